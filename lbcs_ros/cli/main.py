@@ -1,0 +1,30 @@
+"""The `lbcs` command line: offline simulation, bags, plots and sweeps."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+from lbcs_ros.cli import simulate
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="lbcs", description="Lyapunov-based switched "
+                                     "landmark navigation (lbcs_ros), without ROS.")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    simulate.register(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args))
+    except KeyboardInterrupt:
+        print("lbcs: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,92 @@
+"""`lbcs simulate`: run a scenario offline and print the switching record and a summary."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+from typing import Any
+
+from lbcs_ros.core import (
+    MODES,
+    Run,
+    Scenario,
+    ScenarioError,
+    format_switching_record,
+    load_scenario,
+)
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser("simulate", help="integrate a scenario without ROS",
+                              description="Integrate a scenario file and print the switching "
+                              "record S|p, I(S|p) and a summary. Exit 0 when the target was "
+                              "reached, 1 when not, 2 for bad input.")
+    p.add_argument("scenario", type=Path, help="scenario YAML (see config/scenarios/)")
+    p.add_argument("--mode", choices=MODES, help="integration mode (default: the file's)")
+    p.add_argument("--dt", type=float, help="step size in seconds (default: the file's)")
+    p.add_argument("--t-final", type=float, help="end time in seconds (default: the file's)")
+    p.add_argument("--out", type=Path, help="write the per-step table to this CSV")
+    p.add_argument("--quiet", action="store_true", help="print the summary only")
+    p.set_defaults(func=run)
+
+
+def overrides_from(args: argparse.Namespace) -> dict[str, Any]:
+    """Command-line settings as scenario overrides, so they are validated like the file."""
+    out: dict[str, Any] = {}
+    if args.mode is not None:
+        out["integration.mode"] = args.mode
+    if args.dt is not None:
+        out["integration.dt"] = args.dt
+    if args.t_final is not None:
+        out["integration.t_final"] = args.t_final
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    try:
+        scenario = load_scenario(args.scenario, overrides_from(args))
+    except ScenarioError as exc:
+        print(f"lbcs simulate: {args.scenario}: {exc}", file=sys.stderr)
+        return 2
+    result = scenario.run()
+    if args.out is not None:
+        try:
+            with args.out.open("w", encoding="utf-8") as out:
+                result.to_csv(out)
+        except OSError as exc:
+            print(f"lbcs simulate: --out {args.out}: {exc.strerror or exc}", file=sys.stderr)
+            return 2
+    print(report(scenario, result, quiet=args.quiet))
+    return 0 if result.reached else 1
+
+
+def report(scenario: Scenario, result: Run, quiet: bool = False) -> str:
+    """The switching record and summary as `lbcs simulate` prints them."""
+    s = result.summary()
+    integ = scenario.integration
+    lines = [f"{scenario.name}: {scenario.model}, {scenario.rule} rule, {result.mode} mode, "
+             f"dt {result.dt:g} s, t_final {integ.t_final:g} s"]
+    if not quiet:
+        lines.append(format_switching_record(result.switching_record(), result.dt))
+    verdict = {"reached": "reached the target", "timeout": "did not reach the target by t_final",
+               "collision": "collided", "stalled": "stalled",
+               "step_underflow": "stopped: no acceptable step"}[result.status]
+    lines.append(f"result           {verdict}")
+    if result.collision is not None:
+        c = result.collision
+        lines.append(f"collision        obstacles[{c.obstacle}] at t = {c.t:g} s, "
+                     f"({c.x:.4g}, {c.y:.4g})")
+    lines += [
+        f"final distance   {s['final_distance']:.6g}",
+        f"time             {s['time']:g} s ({s['steps']} steps)",
+        f"path length      {s['path_length']:.6g}",
+        f"closest approach {s['closest_approach']:.6g}",
+        f"switches         {s['switches']}",
+    ]
+    if scenario.car is not None:
+        limit = math.degrees(scenario.car.phi_max)
+        lines.append(f"max steering     {s['max_steering_angle']:.4f} rad "
+                     f"({math.degrees(s['max_steering_angle']):.1f} deg; phi_max {limit:.1f} deg)")
+    return "\n".join(lines)

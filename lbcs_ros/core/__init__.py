@@ -1,0 +1,27 @@
+"""The ROS-free core: the paper's potentials, switching rules, vehicles, laws and integrators.
+
+Nothing under this package imports rclpy; it needs numpy and PyYAML only.
+"""
+
+from lbcs_ros.core.errors import ScenarioError
+from lbcs_ros.core.integration import MODES, simulate
+from lbcs_ros.core.potentials import NO_LANDMARK, LyapunovField, Subsystem
+from lbcs_ros.core.record import Run, format_switching_record
+from lbcs_ros.core.scenario import Scenario, load_scenario, parse_scenario
+from lbcs_ros.core.system import System
+
+__all__ = [
+    "MODES",
+    "NO_LANDMARK",
+    "LyapunovField",
+    "Run",
+    "Scenario",
+    "ScenarioError",
+    "Subsystem",
+    "System",
+    "format_switching_record",
+    "load_scenario",
+    "parse_scenario",
+    "simulate",
+]
+

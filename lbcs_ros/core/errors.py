@@ -1,0 +1,16 @@
+"""The one error type of the core."""
+
+from __future__ import annotations
+
+
+class ScenarioError(ValueError):
+    """A scenario (or a parameter set from it) that cannot be run as written.
+
+    `field` is the dotted path of the offending key (``gains.mu``, ``obstacles[3]``),
+    so every message reads as one line: ``gains.mu: must be > 0, got -1``.
+    """
+
+    def __init__(self, field: str, reason: str) -> None:
+        super().__init__(f"{field}: {reason}")
+        self.field = field
+        self.reason = reason

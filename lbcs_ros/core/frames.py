@@ -1,0 +1,59 @@
+"""REP 103 frame conventions shared by the nodes and the sampled-mode integrator.
+
+The sampled integrator calls the same conversions as the nodes (yaw through a
+quaternion, commands through the body frame), so both compute the same numbers.
+"""
+
+from __future__ import annotations
+
+import math
+
+from lbcs_ros.core.vehicles import Control
+
+Quaternion = tuple[float, float, float, float]
+
+
+def yaw_to_quaternion(yaw: float) -> Quaternion:
+    """(x, y, z, w) of a rotation by `yaw` about z."""
+    return 0.0, 0.0, math.sin(0.5 * yaw), math.cos(0.5 * yaw)
+
+
+def quaternion_to_yaw(x: float, y: float, z: float, w: float) -> float:
+    """Yaw (rotation about z) of a quaternion, in (-pi, pi]."""
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+def measured_yaw(yaw: float) -> float:
+    """The yaw a subscriber reads back from an Odometry carrying `yaw`."""
+    return quaternion_to_yaw(*yaw_to_quaternion(yaw))
+
+
+def command_to_body(control: Control, yaw: float, model: str) -> tuple[float, float, float]:
+    """A control as a body-frame twist (linear.x, linear.y, angular.z).
+
+    Car: (v, 0, w). Point mass: its world-frame velocity rotated into base_link.
+    """
+    if model == "car":
+        return control[0], 0.0, control[1]
+    c = math.cos(yaw)
+    s = math.sin(yaw)
+    return c * control[0] + s * control[1], -s * control[0] + c * control[1], 0.0
+
+
+def body_to_command(linear_x: float, linear_y: float, angular_z: float, yaw: float,
+                    model: str) -> Control:
+    """Inverse of `command_to_body`, at the vehicle's own yaw."""
+    if model == "car":
+        return linear_x, angular_z
+    c = math.cos(yaw)
+    s = math.sin(yaw)
+    return c * linear_x - s * linear_y, s * linear_x + c * linear_y
+
+
+def control_point(x: float, y: float, yaw: float, offset: float) -> tuple[float, float]:
+    """The paper's (x, y), the vehicle centre, from a pose reported `offset` behind it.
+
+    A car whose odometry is at the rear axle has offset eta/2 (NOTES: (41) is the motion
+    of the point eta/2 ahead of the rear axle).
+    """
+    return x + offset * math.cos(yaw), y + offset * math.sin(yaw)

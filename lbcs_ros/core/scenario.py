@@ -1,0 +1,456 @@
+"""Scenario files: the documented, validated contract of a world, its gains and its run.
+
+`load_scenario` reads YAML, applies dotted overrides (``{"integration.dt": 0.05}``),
+checks every key, and returns a `Scenario`. Every problem raises `ScenarioError` naming
+the field. Random landmarks and obstacles are drawn from the seed in the file, so a
+scenario is one world, always.
+"""
+
+from __future__ import annotations
+
+import copy
+import difflib
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from lbcs_ros.core.controllers import PointMassController, SteeringController
+from lbcs_ros.core.errors import ScenarioError
+from lbcs_ros.core.integration import MODES, simulate
+from lbcs_ros.core.potentials import FloatArray, LyapunovField
+from lbcs_ros.core.record import Run
+from lbcs_ros.core.switching import DetectionRegion, DetectionRule, HierarchicalRule
+from lbcs_ros.core.system import System
+from lbcs_ros.core.vehicles import CarLike, PointMass, protective_radius
+
+MODELS = ("point_mass", "car")
+RULES = ("hierarchical", "detection")
+_MAX_PLACEMENT_TRIES = 10_000
+
+_KEYS: dict[str, tuple[str, ...]] = {
+    "": ("name", "description", "model", "rule", "start", "target", "robot_radius", "car",
+         "landmarks", "obstacles", "gains", "detection", "integration"),
+    "target": ("position", "radius"),
+    "car": ("eta", "l", "clearance", "v_max", "chi", "phi_max"),
+    "gains": ("mu", "varphi", "alpha", "gamma", "beta", "lambda", "epsilon"),
+    "detection": ("range", "half_angle"),
+    "integration": ("mode", "dt", "t_final", "safe_fraction", "stop_at_target"),
+    "random": ("count", "seed", "area", "radius", "min_gap"),
+}
+
+
+@dataclass(frozen=True)
+class CarParams:
+    """Section 9: axle distance eta, axle length l, clearances, speed and steering limits."""
+
+    eta: float
+    l: float  # noqa: E741 - the paper's name for the axle length
+    clearance: tuple[float, float]
+    v_max: float
+    chi: float
+    phi_max: float
+
+    @property
+    def protective_radius(self) -> float:
+        return protective_radius(self.eta, self.l, *self.clearance)
+
+    @property
+    def rho(self) -> float:
+        """rho of (47): the steering limit is |w| <= |v| / rho."""
+        return self.eta / math.tan(self.phi_max)
+
+
+@dataclass(frozen=True)
+class Gains:
+    """Gains of (16)/(27), (11)/(25) and (39); alpha has n+1 entries, beta q."""
+
+    mu: float
+    varphi: float
+    alpha: tuple[float, ...]
+    gamma: float
+    beta: tuple[float, ...]
+    lam: float
+    epsilon: float
+
+
+@dataclass(frozen=True)
+class Integration:
+    mode: str
+    dt: float
+    t_final: float
+    safe_fraction: float
+    stop_at_target: bool
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One world, its gains and how to integrate it.
+
+    Landmarks and obstacles are (n, 3) arrays of [x, y, r].
+    """
+
+    name: str
+    description: str
+    model: str
+    rule: str
+    start: tuple[float, float, float]
+    target: tuple[float, float]
+    target_radius: float
+    robot_radius: float
+    car: CarParams | None
+    landmarks: FloatArray
+    obstacles: FloatArray
+    gains: Gains
+    detection: DetectionRegion | None
+    integration: Integration
+    source: str = "<scenario>"
+
+    def build_system(self) -> System:
+        """The closed loop of this scenario."""
+        o = self.obstacles
+        field = LyapunovField(self.target, self.gains.gamma, self.gains.epsilon, o[:, :2],
+                              o[:, 2], np.asarray(self.gains.beta), self.robot_radius)
+        if self.rule == "hierarchical":
+            rule: HierarchicalRule | DetectionRule = HierarchicalRule(
+                self.start[:2], self.landmarks[:, :2], self.target, self.gains.alpha)
+        else:
+            assert self.detection is not None
+            rule = DetectionRule(self.landmarks[:, :2], self.target, self.detection,
+                                 self.gains.lam)
+        if self.car is None:
+            return System(field, rule, PointMass(self.robot_radius),
+                          PointMassController(self.gains.mu, self.gains.varphi),
+                          self.target, self.target_radius)
+        car = self.car
+        return System(field, rule, CarLike(car.eta, car.l, self.robot_radius),
+                      SteeringController(car.eta, car.v_max, car.chi),
+                      self.target, self.target_radius, v_max=car.v_max)
+
+    def run(self, mode: str | None = None, dt: float | None = None,
+            t_final: float | None = None) -> Run:
+        """Simulate with the file's integration settings unless overridden."""
+        integ = self.integration
+        run = simulate(self.build_system(), self.start, dt or integ.dt, t_final or integ.t_final,
+                       mode or integ.mode, integ.safe_fraction, integ.stop_at_target)
+        run.world = self.world()
+        return run
+
+    def world(self) -> dict[str, Any]:
+        """The resolved world as plain data (JSON), for CSV headers, bags and plots."""
+        out: dict[str, Any] = {
+            "name": self.name, "model": self.model, "rule": self.rule,
+            "start": list(self.start), "target": [*self.target, self.target_radius],
+            "robot_radius": self.robot_radius,
+            "landmarks": self.landmarks.tolist(), "obstacles": self.obstacles.tolist(),
+        }
+        if self.detection is not None:
+            out["detection"] = {"range": self.detection.range_,
+                                "half_angle": self.detection.half_angle}
+        if self.car is not None:
+            out["car"] = {"eta": self.car.eta, "l": self.car.l, "phi_max": self.car.phi_max,
+                          "v_max": self.car.v_max}
+        return out
+
+
+def load_scenario(path: str | Path, overrides: Mapping[str, Any] | None = None) -> Scenario:
+    """Read, override and validate a scenario file. Raises `ScenarioError`."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ScenarioError(str(path), f"cannot read: {exc.strerror or exc}") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}" if mark is not None else ""
+        raise ScenarioError(str(path), f"not valid YAML{where}") from None
+    return parse_scenario(data, overrides, source=str(path))
+
+
+def apply_overrides(data: dict[str, Any], overrides: Mapping[str, Any]) -> dict[str, Any]:
+    """A copy of `data` with dotted keys (``gains.mu``) set to new values."""
+    out = copy.deepcopy(data)
+    for dotted, value in overrides.items():
+        node = out
+        parts = dotted.split(".")
+        for part in parts[:-1]:
+            child = node.get(part)
+            if not isinstance(child, dict):
+                child = {}
+                node[part] = child
+            node = child
+        node[parts[-1]] = value
+    return out
+
+
+def parse_scenario(data: Any, overrides: Mapping[str, Any] | None = None,
+                   source: str = "<scenario>") -> Scenario:
+    """Validate a scenario mapping (already loaded from YAML). Raises `ScenarioError`."""
+    root = _mapping(data, "scenario")
+    if overrides:
+        root = apply_overrides(root, overrides)
+    _check_keys(root, "", "")
+    model = _choice(root, "model", MODELS)
+    rule = _choice(root, "rule", RULES)
+    start = _vector(_require(root, "start", ""), "start", 3)
+    target_map = _mapping(_require(root, "target", ""), "target")
+    _check_keys(target_map, "target", "target")
+    target = _vector(_require(target_map, "position", "target"), "target.position", 2)
+    target_radius = _number(_require(target_map, "radius", "target"), "target.radius", lo=0.0,
+                            lo_open=True)
+
+    car = None
+    if model == "car":
+        car = _car(_mapping(_require(root, "car", ""), "car"))
+        robot_radius = (car.protective_radius if "robot_radius" not in root else
+                        _number(root["robot_radius"], "robot_radius", lo=0.0, lo_open=True))
+    else:
+        if "car" in root:
+            raise ScenarioError("car", "only for model: car")
+        robot_radius = _number(_require(root, "robot_radius", ""), "robot_radius", lo=0.0,
+                               lo_open=True)
+
+    obstacles = _disks(root.get("obstacles", []), "obstacles", robot_radius, start[:2], target,
+                       None, positive_radius=True)
+    landmarks = _disks(root.get("landmarks", []), "landmarks", robot_radius, start[:2], target,
+                       obstacles, positive_radius=False)
+    n, q = len(landmarks), len(obstacles)
+
+    detection = None
+    if rule == "detection":
+        det = _mapping(_require(root, "detection", ""), "detection")
+        _check_keys(det, "detection", "detection")
+        detection = DetectionRegion(
+            _number(_require(det, "range", "detection"), "detection.range", lo=0.0, lo_open=True),
+            _number(_require(det, "half_angle", "detection"), "detection.half_angle", lo=0.0,
+                    hi=math.pi, lo_open=True))
+    elif "detection" in root:
+        raise ScenarioError("detection", "only for rule: detection")
+
+    gains = _gains(_mapping(_require(root, "gains", ""), "gains"), rule, n, q)
+    integ = _integration(_mapping(_require(root, "integration", ""), "integration"))
+
+    reach = obstacles[:, 2] + robot_radius
+    for what, point in (("start", start[:2]), ("target.position", target)):
+        w = 0.5 * ((point[0] - obstacles[:, 0]) ** 2 + (point[1] - obstacles[:, 1]) ** 2
+                   - reach**2)
+        inside = np.flatnonzero(w <= 0.0)
+        if inside.size:
+            k = int(inside[0])
+            raise ScenarioError(what, f"inside obstacles[{k}] (W_{k + 1} = {w[k]:.6g} <= 0, "
+                                "counting the robot radius)")
+    scenario = Scenario(
+        name=str(root.get("name", Path(source).stem)), description=str(root.get("description", "")),
+        model=model, rule=rule, start=(start[0], start[1], start[2]),
+        target=(target[0], target[1]), target_radius=target_radius, robot_radius=robot_radius,
+        car=car, landmarks=landmarks, obstacles=obstacles, gains=gains, detection=detection,
+        integration=integ, source=source)
+    scenario.build_system()  # the rules' own checks (e.g. a landmark beyond the target)
+    return scenario
+
+
+# --- field checks -------------------------------------------------------------------------
+
+
+def _mapping(value: Any, where: str) -> dict[str, Any]:
+    if not isinstance(value, dict):
+        raise ScenarioError(where, f"must be a mapping, got {_kind(value)}")
+    return value
+
+
+def _kind(value: Any) -> str:
+    return "nothing" if value is None else type(value).__name__
+
+
+def _check_keys(mapping: dict[str, Any], schema: str, where: str) -> None:
+    allowed = _KEYS[schema]
+    for key in mapping:
+        if key not in allowed:
+            near = difflib.get_close_matches(str(key), allowed, n=1)
+            hint = f" (did you mean '{near[0]}'?)" if near else f" (allowed: {', '.join(allowed)})"
+            raise ScenarioError(f"{where}.{key}" if where else str(key), f"unknown key{hint}")
+
+
+def _require(mapping: dict[str, Any], key: str, where: str) -> Any:
+    if key not in mapping:
+        raise ScenarioError(f"{where}.{key}" if where else key, "missing")
+    return mapping[key]
+
+
+def _choice(mapping: dict[str, Any], key: str, options: tuple[str, ...]) -> str:
+    value = _require(mapping, key, "")
+    if value not in options:
+        raise ScenarioError(key, f"must be one of {', '.join(options)}, got {value!r}")
+    return str(value)
+
+
+def _number(value: Any, where: str, lo: float | None = None, hi: float | None = None,
+            lo_open: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ScenarioError(where, f"must be a number, got {_kind(value)} {value!r}")
+    x = float(value)
+    if not math.isfinite(x):
+        raise ScenarioError(where, f"must be finite, got {x}")
+    if lo is not None and (x <= lo if lo_open else x < lo):
+        raise ScenarioError(where, f"must be {'>' if lo_open else '>='} {lo:g}, got {x:g}")
+    if hi is not None and x > hi:
+        raise ScenarioError(where, f"must be <= {hi:g}, got {x:g}")
+    return x
+
+
+def _vector(value: Any, where: str, size: int) -> list[float]:
+    if not isinstance(value, list | tuple) or len(value) != size:
+        raise ScenarioError(where, f"must be a list of {size} numbers, got {value!r}")
+    return [_number(v, f"{where}[{i}]") for i, v in enumerate(value)]
+
+
+def _per_item(value: Any, where: str, count: int, lo: float, lo_open: bool) -> tuple[float, ...]:
+    """A gain given as one number for all, or as a list of `count` numbers."""
+    if isinstance(value, list | tuple):
+        if len(value) != count:
+            raise ScenarioError(where, f"needs {count} values, got {len(value)}")
+        return tuple(_number(v, f"{where}[{i}]", lo=lo, lo_open=lo_open)
+                     for i, v in enumerate(value))
+    return (_number(value, where, lo=lo, lo_open=lo_open),) * count
+
+
+def _car(car: dict[str, Any]) -> CarParams:
+    _check_keys(car, "car", "car")
+    clearance = car.get("clearance", 0.0)
+    if isinstance(clearance, list | tuple):
+        eps = _vector(clearance, "car.clearance", 2)
+    else:
+        eps = [_number(clearance, "car.clearance")] * 2
+    for i, e in enumerate(eps):
+        if e < 0.0:
+            raise ScenarioError(f"car.clearance[{i}]", f"must be >= 0, got {e:g}")
+    return CarParams(
+        eta=_number(_require(car, "eta", "car"), "car.eta", lo=0.0, lo_open=True),
+        l=_number(_require(car, "l", "car"), "car.l", lo=0.0, lo_open=True),
+        clearance=(eps[0], eps[1]),
+        v_max=_number(_require(car, "v_max", "car"), "car.v_max", lo=0.0, lo_open=True),
+        chi=_number(_require(car, "chi", "car"), "car.chi", lo=0.0, lo_open=True),
+        phi_max=_number(car.get("phi_max", math.atan(2.0)), "car.phi_max", lo=0.0,
+                        hi=math.pi / 2 - 1e-9, lo_open=True),
+    )
+
+
+def _gains(g: dict[str, Any], rule: str, n: int, q: int) -> Gains:
+    _check_keys(g, "gains", "gains")
+    if rule == "hierarchical":
+        alpha = _per_item(_require(g, "alpha", "gains"), "gains.alpha", n + 1, 0.0, True)
+        lam = 0.0
+        if "lambda" in g:
+            raise ScenarioError("gains.lambda", "only for rule: detection (rule (39))")
+    else:
+        if "alpha" in g:
+            raise ScenarioError("gains.alpha", "not used by rule: detection; set gains.lambda")
+        alpha = (0.0,) * (n + 1)
+        lam = _number(_require(g, "lambda", "gains"), "gains.lambda", lo=0.0, lo_open=True)
+    beta: tuple[float, ...] = ()
+    if q:
+        beta = _per_item(_require(g, "beta", "gains"), "gains.beta", q, 0.0, True)
+    epsilon = _number(g.get("epsilon", 0.0), "gains.epsilon", lo=0.0)
+    if q and epsilon == 0.0:
+        raise ScenarioError("gains.epsilon", "must be > 0 with obstacles (H of (23))")
+    return Gains(
+        mu=_number(g.get("mu", 1.0), "gains.mu", lo=0.0, lo_open=True),
+        varphi=_number(g.get("varphi", 1.0), "gains.varphi", lo=0.0, lo_open=True),
+        alpha=alpha,
+        gamma=_number(_require(g, "gamma", "gains"), "gains.gamma", lo=0.0, lo_open=True),
+        beta=beta, lam=lam, epsilon=epsilon)
+
+
+def _integration(i: dict[str, Any]) -> Integration:
+    _check_keys(i, "integration", "integration")
+    mode = i.get("mode", "safe")
+    if mode not in MODES:
+        raise ScenarioError("integration.mode", f"must be one of {', '.join(MODES)}, got {mode!r}")
+    stop = i.get("stop_at_target", True)
+    if not isinstance(stop, bool):
+        raise ScenarioError("integration.stop_at_target", f"must be true or false, got {stop!r}")
+    dt = _number(_require(i, "dt", "integration"), "integration.dt", lo=0.0, lo_open=True)
+    t_final = _number(_require(i, "t_final", "integration"), "integration.t_final", lo=0.0,
+                      lo_open=True)
+    if t_final < dt:
+        raise ScenarioError("integration.t_final", f"must be >= dt ({dt:g}), got {t_final:g}")
+    return Integration(mode=str(mode), dt=dt, t_final=t_final,
+                       safe_fraction=_number(i.get("safe_fraction", 0.5),
+                                             "integration.safe_fraction", lo=0.0, hi=1.0,
+                                             lo_open=True),
+                       stop_at_target=stop)
+
+
+def _disks(value: Any, where: str, robot_radius: float, start: list[float], target: list[float],
+           obstacles: FloatArray | None, positive_radius: bool) -> FloatArray:
+    """Landmarks or obstacles: a list of [x, y, r], or {random: {...}}."""
+    if isinstance(value, dict):
+        if set(value) != {"random"}:
+            raise ScenarioError(where, "must be a list of [x, y, r] or {random: {...}}")
+        return _random_disks(_mapping(value["random"], f"{where}.random"), f"{where}.random",
+                             robot_radius, start, target, obstacles, positive_radius)
+    if value is None:
+        value = []
+    if not isinstance(value, list):
+        raise ScenarioError(where, f"must be a list of [x, y, r], got {_kind(value)}")
+    rows = []
+    for i, item in enumerate(value):
+        x, y, r = _vector(item, f"{where}[{i}]", 3)
+        if r < 0.0 or (positive_radius and r == 0.0):
+            bound = ">" if positive_radius else ">="
+            raise ScenarioError(f"{where}[{i}]", f"radius must be {bound} 0, got {r:g}")
+        rows.append((x, y, r))
+    return np.asarray(rows, dtype=float).reshape(-1, 3)
+
+
+def _random_disks(spec: dict[str, Any], where: str, robot_radius: float, start: list[float],
+                  target: list[float], obstacles: FloatArray | None,
+                  positive_radius: bool) -> FloatArray:
+    """Draw disks from `spec`'s seed: obstacles keep clear of start, target and each other
+    by `min_gap` (default: the robot's diameter); landmarks keep clear of obstacles."""
+    _check_keys(spec, "random", where)
+    count = _require(spec, "count", where)
+    seed = _require(spec, "seed", where)
+    for key, v in (("count", count), ("seed", seed)):
+        if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+            raise ScenarioError(f"{where}.{key}", f"must be a whole number >= 0, got {v!r}")
+    xmin, xmax, ymin, ymax = _vector(_require(spec, "area", where), f"{where}.area", 4)
+    if not (xmin < xmax and ymin < ymax):
+        raise ScenarioError(f"{where}.area", "must be [xmin, xmax, ymin, ymax] with min < max")
+    radius = spec.get("radius", 0.5)
+    if isinstance(radius, list | tuple):
+        rmin, rmax = _vector(radius, f"{where}.radius", 2)
+    else:
+        rmin = rmax = _number(radius, f"{where}.radius")
+    if rmin > rmax or rmin < 0.0 or (positive_radius and rmin == 0.0):
+        raise ScenarioError(f"{where}.radius", "must be > 0 (or [min, max] with 0 < min <= max)")
+    gap = _number(spec.get("min_gap", 2.0 * robot_radius), f"{where}.min_gap", lo=0.0)
+    rng = np.random.default_rng(seed)
+    placed: list[tuple[float, float, float]] = []
+    avoid = obstacles if obstacles is not None else np.zeros((0, 3))
+    for _ in range(_MAX_PLACEMENT_TRIES):
+        if len(placed) == count:
+            break
+        x = float(rng.uniform(xmin, xmax))
+        y = float(rng.uniform(ymin, ymax))
+        r = float(rng.uniform(rmin, rmax)) if rmax > rmin else rmin
+        if obstacles is None:  # placing obstacles
+            clear = r + robot_radius + gap
+            if math.dist((x, y), start) <= clear or math.dist((x, y), target) <= clear:
+                continue
+            if any(math.dist((x, y), p[:2]) <= r + p[2] + gap for p in placed):
+                continue
+        elif any(math.dist((x, y), o[:2]) <= o[2] + robot_radius + gap for o in avoid):
+            continue
+        placed.append((x, y, r))
+    if len(placed) < count:
+        raise ScenarioError(where, f"placed only {len(placed)} of {count} after "
+                            f"{_MAX_PLACEMENT_TRIES} draws; enlarge the area or shrink "
+                            "radius/min_gap")
+    return np.asarray(placed, dtype=float).reshape(-1, 3)

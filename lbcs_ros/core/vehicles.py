@@ -1,0 +1,62 @@
+"""Vehicle models: the point mass (5) and the car-like vehicle (41).
+
+A state is (x, y, theta): the position of the vehicle's centre and its heading. The
+point mass keeps its heading; its control is the world-frame velocity (v, w) = (x', y')
+of Section 5 (the paper's v and w there are velocities, not speed and yaw rate).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Protocol
+
+State = tuple[float, float, float]
+Control = tuple[float, float]
+
+
+class Vehicle(Protocol):
+    """Kinematics of one model."""
+
+    model: str
+    radius: float
+
+    def rates(self, state: State, control: Control) -> State: ...
+
+
+@dataclass(frozen=True)
+class PointMass:
+    """Def. 5.1: a disk of radius r_a moving with x' = v, y' = w, eq. (4)/(5)."""
+
+    radius: float
+    model: str = "point_mass"
+
+    def rates(self, state: State, control: Control) -> State:
+        """(x', y', theta') under control (v, w) = (x', y')."""
+        return control[0], control[1], 0.0
+
+
+def protective_radius(eta: float, axle_length: float, eps1: float, eps2: float) -> float:
+    """r_v of Section 9.1: the smallest circle about the centre enclosing the car and clearances."""
+    return 0.5 * math.hypot(2.0 * eps1 + eta, 2.0 * eps2 + axle_length)
+
+
+@dataclass(frozen=True)
+class CarLike:
+    """Def. 9.1: rear-wheel driven, front-wheel steered car; state is its centre and heading.
+
+    `eta` is the distance between the axles, `axle_length` the length l of each axle.
+    """
+
+    eta: float
+    axle_length: float
+    radius: float
+    model: str = "car"
+
+    def rates(self, state: State, control: Control) -> State:
+        """Eq. (41): x' = v cos th - (eta/2) w sin th, y' = v sin th + (eta/2) w cos th, th' = w."""
+        v, w = control
+        c = math.cos(state[2])
+        s = math.sin(state[2])
+        half = 0.5 * self.eta * w
+        return v * c - half * s, v * s + half * c, w

@@ -1,0 +1,37 @@
+"""ament_python build of lbcs_ros; also a plain setuptools package for `pip install -e .`."""
+
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = "lbcs_ros"
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(exclude=["test", "test.*", "bench", "bench.*"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+        (f"share/{PACKAGE}/launch", glob("launch/*.launch.py")),
+        (f"share/{PACKAGE}/config", glob("config/*.yaml")),
+        (f"share/{PACKAGE}/config/scenarios", glob("config/scenarios/*.yaml")),
+    ],
+    install_requires=["setuptools", "numpy", "pyyaml"],
+    zip_safe=True,
+    maintainer="lbcs_ros maintainers",
+    maintainer_email="maintainers@lbcs-ros.org",
+    description="Lyapunov-based switched landmark navigation for ROS 2",
+    license="Apache-2.0",
+    python_requires=">=3.10",
+    entry_points={
+        "console_scripts": [
+            "lbcs = lbcs_ros.cli.main:main",
+            "simulator = lbcs_ros.nodes.simulator:main",
+            "landmark_detector = lbcs_ros.nodes.landmark_detector:main",
+            "controller = lbcs_ros.nodes.controller:main",
+            "recorder = lbcs_ros.nodes.recorder:main",
+            "player = lbcs_ros.nodes.player:main",
+        ],
+    },
+)
