@@ -1,0 +1,126 @@
+"""Packaging: the repo builds as an ament_python package with colcon, package.xml is valid,
+and the pip install exposes the console scripts (in the venv's bin/ as well)."""
+
+from __future__ import annotations
+
+import importlib.metadata
+import os
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+PACKAGE = "lbcs_ros"
+EXECUTABLES = ["lbcs", "simulator", "landmark_detector", "controller"]
+EXEC_DEPENDS = {
+    "rclpy",
+    "geometry_msgs",
+    "nav_msgs",
+    "visualization_msgs",
+    "std_msgs",
+    "rosgraph_msgs",
+    "python3-numpy",
+    "python3-yaml",
+}
+# Top-level entries that are local state, not package sources.
+NOT_SOURCES = {"build", "install", "log", ".git", "out", "bags"}
+CACHES = shutil.ignore_patterns("__pycache__", ".pytest_cache", ".ruff_cache", ".hypothesis")
+
+
+def _colcon() -> str | None:
+    here = Path(sys.prefix) / "bin" / "colcon"  # the venv's, even when it is not activated
+    return str(here) if here.exists() else shutil.which("colcon")
+
+
+def _ignore(directory: str, names: list[str]) -> set[str]:
+    ignored = set(CACHES(directory, names))
+    if Path(directory).resolve() == REPO:
+        ignored |= {n for n in names if n in NOT_SOURCES or n.startswith(".venv")}
+    return ignored
+
+
+@pytest.fixture(scope="module")
+def colcon_ws(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    colcon = _colcon()
+    if colcon is None:
+        pytest.skip("colcon is not installed (pip install -r requirements/base.txt)")
+    ws = tmp_path_factory.mktemp("colcon_ws")
+    shutil.copytree(REPO, ws / "src" / PACKAGE, ignore=_ignore)
+    env = dict(os.environ, AMENT_PREFIX_PATH=sys.prefix, COLCON_HOME=str(ws / ".colcon"))
+    listed = subprocess.run(
+        [colcon, "list"], cwd=ws, env=env, capture_output=True, text=True, check=True
+    )
+    (ws / "colcon_list.txt").write_text(listed.stdout)
+    built = subprocess.run(
+        [colcon, "build", "--event-handlers", "console_cohesion+"],
+        cwd=ws,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert built.returncode == 0, f"colcon build failed:\n{built.stdout}\n{built.stderr}"
+    return ws
+
+
+def test_colcon_sees_an_ament_python_package(colcon_ws: Path) -> None:
+    rows = [line.split("\t") for line in (colcon_ws / "colcon_list.txt").read_text().splitlines()]
+    assert rows == [[PACKAGE, f"src/{PACKAGE}", "(ros.ament_python)"]], rows
+
+
+def test_colcon_build_installs_executables_and_index(colcon_ws: Path) -> None:
+    install = colcon_ws / "install" / PACKAGE
+    for name in EXECUTABLES:
+        exe = install / "lib" / PACKAGE / name
+        assert exe.is_file(), f"{exe} missing"
+        assert os.access(exe, os.X_OK), f"{exe} is not executable"
+    assert (install / "share" / "ament_index" / "resource_index" / "packages" / PACKAGE).is_file()
+    assert (install / "share" / PACKAGE / "package.xml").is_file()
+
+
+def test_package_xml() -> None:
+    catkin_package = pytest.importorskip("catkin_pkg.package")
+    pkg = catkin_package.parse_package(str(REPO / "package.xml"))
+    pkg.validate()  # raises InvalidPackage, e.g. for a malformed maintainer email
+    assert pkg.name == PACKAGE
+    assert pkg.package_format == 3
+    assert pkg.get_build_type() == "ament_python"
+    assert pkg.maintainers
+    for person in pkg.maintainers:
+        # colcon silently treats a package with an invalid email as plain Python.
+        assert person.email and re.fullmatch(r"[^@\s]+@[^@\s]+\.[A-Za-z]{2,}", person.email)
+        person.validate()
+    missing = EXEC_DEPENDS - {dep.name for dep in pkg.exec_depends}
+    assert not missing, f"exec_depend missing from package.xml: {sorted(missing)}"
+    assert (REPO / "resource" / PACKAGE).is_file()
+
+
+def _installed_dist() -> importlib.metadata.Distribution:
+    try:
+        return importlib.metadata.distribution(PACKAGE)
+    except importlib.metadata.PackageNotFoundError:
+        pytest.skip(f"{PACKAGE} is not pip-installed here (scripts/setup_env.sh does it)")
+
+
+def test_console_scripts_entry_points() -> None:
+    dist = _installed_dist()
+    scripts = {ep.name: ep for ep in dist.entry_points if ep.group == "console_scripts"}
+    everywhere = {ep.name: ep for ep in importlib.metadata.entry_points(group="console_scripts")}
+    for name in EXECUTABLES:
+        assert name in scripts, f"console script {name!r} not declared"
+        assert scripts[name].module.startswith(f"{PACKAGE}."), scripts[name]
+        assert everywhere[name].value == scripts[name].value, "shadowed by another package"
+
+
+def test_console_scripts_land_in_venv_bin() -> None:
+    # setup.cfg sends scripts to lib/lbcs_ros for colcon (`setup.py install`); pip ignores
+    # that and writes them to <venv>/bin, so `lbcs` works without ROS sourced.
+    _installed_dist()
+    if sys.prefix == sys.base_prefix:
+        pytest.skip("not running in a virtualenv")
+    for name in EXECUTABLES:
+        assert os.access(Path(sys.prefix) / "bin" / name, os.X_OK), f"{name} not in venv bin/"
