@@ -54,3 +54,26 @@ def test_unwritable_csv_is_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture[
     target = tmp_path / "no" / "such" / "dir" / "run.csv"
     assert main(["simulate", str(SCENARIOS / "example_9_2.yaml"), "--out", str(target)]) == 2
     assert "--out" in capsys.readouterr().err
+
+
+def test_csv_round_trip(tmp_path: Path) -> None:
+    from lbcs_ros.core import load_scenario
+    from lbcs_ros.core.record import read_csv
+
+    run = load_scenario(SCENARIOS / "example_9_4.yaml").run(t_final=10.0)
+    path = tmp_path / "run.csv"
+    path.write_text(run.csv_text())
+    back = read_csv(path)
+    for name in COLUMNS:
+        assert (back[name] == run[name]).all(), name
+    assert back.world == run.world and back.status == run.status and back.dt == run.dt
+
+
+@pytest.mark.parametrize("content", ["", "a,b,c\n1,2,3\n", "t,x\n"])
+def test_read_csv_rejects_other_files(tmp_path: Path, content: str) -> None:
+    from lbcs_ros.core.record import read_csv
+
+    path = tmp_path / "other.csv"
+    path.write_text(content)
+    with pytest.raises(ValueError, match=str(path)):
+        read_csv(path)

@@ -6,6 +6,7 @@ import io
 import json
 import math
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, TextIO
 
 import numpy as np
@@ -94,6 +95,39 @@ class Run:
         buf = io.StringIO()
         self.to_csv(buf)
         return buf.getvalue()
+
+
+def read_csv(path: str | Path) -> Run:
+    """Read a run written by `Run.to_csv` (`lbcs simulate --out`, `lbcs bag export`).
+
+    Raises ValueError with one line naming the file and what is wrong.
+    """
+    path = Path(path)
+    try:
+        lines = path.read_text(encoding="utf-8").splitlines()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{path}: cannot read: {getattr(exc, 'strerror', None) or exc}") from None
+    world: dict[str, Any] = {}
+    if lines and lines[0].startswith(WORLD_PREFIX):
+        try:
+            world = json.loads(lines[0][len(WORLD_PREFIX):])
+        except json.JSONDecodeError:
+            raise ValueError(f"{path}: line 1: the world comment is not valid JSON") from None
+        lines = lines[1:]
+    if not lines or tuple(lines[0].split(",")) != COLUMNS:
+        raise ValueError(f"{path}: not an lbcs run: the header must be {','.join(COLUMNS)}")
+    try:
+        table = np.loadtxt(lines[1:], delimiter=",", dtype=float, ndmin=2)
+    except ValueError as exc:
+        raise ValueError(f"{path}: bad row: {exc}") from None
+    if table.size == 0:
+        raise ValueError(f"{path}: no rows")
+    columns = {name: table[:, i] for i, name in enumerate(COLUMNS)}
+    for name in INT_COLUMNS:
+        columns[name] = columns[name].astype(np.int64)
+    dt = float(world.get("dt", columns["t"][1] - columns["t"][0] if len(table) > 1 else 0.0))
+    return Run(columns, str(world.get("status", "timeout")), str(world.get("mode", "")), dt,
+               world={k: v for k, v in world.items() if k not in ("status", "mode", "dt")})
 
 
 def switching_intervals(t: FloatArray, subsystem: np.ndarray) -> Intervals:
