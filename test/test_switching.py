@@ -111,3 +111,16 @@ def test_hierarchical_landmark_beyond_target_is_an_error() -> None:
     with pytest.raises(ScenarioError, match=r"landmarks\[1\].*nearer than the target"):
         HierarchicalRule((0.0, 0.0), np.array([[1.0, 0.0], [0.0, 12.0]]), (10.0, 0.0),
                          alpha=[1.0, 1.0, 1.0])
+
+
+def test_landmark_at_maps_points_back_to_ids() -> None:
+    from lbcs_ros.core.switching import landmark_at
+
+    rule = hierarchical()
+    assert landmark_at(rule, 0.0, 4.0) == 2
+    assert landmark_at(rule, 10.0, 0.0) == 3  # the target is id n
+    assert landmark_at(rule, 0.0, 4.001) == -1
+    assert rule.subsystem_of(2).p == 2 and rule.subsystem_of(0).p == 3
+    det = DetectionRule(np.array([[1.0, 1.0]]), (5.0, 5.0), DetectionRegion(5.0, PSI), 0.1)
+    assert landmark_at(det, 5.0, 5.0) == 1 and det.subsystem_of(1).p == 2
+    assert det.subsystem_of(-1).p == 0

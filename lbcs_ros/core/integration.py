@@ -7,8 +7,9 @@
   `safe_fraction` of the current clearance, or raise the active L_p (which the ODE
   cannot do) is rejected and retried with half the step; so no run enters an obstacle.
 - ``sampled``: the nodes' pipeline. Each period the measured pose (yaw through a
-  quaternion, as in Odometry) selects the subsystem and the command, which is sent as a
-  body-frame twist and held (zero-order hold) while RK4 integrates the vehicle.
+  quaternion, as in Odometry) selects the subsystem and the command (zero inside the
+  target), which is sent as a body-frame twist and held (zero-order hold) while RK4
+  integrates the vehicle.
 """
 
 from __future__ import annotations
@@ -72,9 +73,14 @@ def sensed_state(state: State) -> State:
 
 
 def sampled_command(system: System, state: State) -> tuple[Subsystem, Control]:
-    """Detector and controller of the node pipeline on the pose that odometry carries."""
+    """Detector and controller of the node pipeline on the pose that odometry carries.
+
+    Like the controller node, it commands zero once the vehicle is in the target.
+    """
     seen = sensed_state(state)
     sub = system.select(seen)
+    if system.in_target(seen):
+        return sub, (0.0, 0.0)
     return sub, system.command(seen, sub)
 
 

@@ -21,7 +21,22 @@ from lbcs_ros.core.potentials import NO_LANDMARK, FloatArray, Subsystem
 class SwitchingRule(Protocol):
     """Chooses the subsystem in force at a position."""
 
+    # Landmark ids 0..n-1 in scenario order, then the target as id n: shape (n + 1, 2).
+    positions: FloatArray
+
     def select(self, x: float, y: float) -> Subsystem: ...
+
+    def subsystem_of(self, landmark: int) -> Subsystem: ...
+
+
+def landmark_at(rule: SwitchingRule, x: float, y: float, tolerance: float = 1e-9) -> int:
+    """The id of the landmark (or target, id n) at (x, y), or -1 if none is there.
+
+    Nodes pass the action landmark as a point; this maps it back to its subsystem.
+    """
+    gap = np.hypot(rule.positions[:, 0] - x, rule.positions[:, 1] - y)
+    best = int(np.argmin(gap))
+    return best if gap[best] <= tolerance * max(1.0, abs(x), abs(y)) else -1
 
 
 def wrap_angle(angle: float | FloatArray) -> FloatArray | float:
@@ -48,6 +63,8 @@ class HierarchicalRule:
         if len(alpha) != n + 1:
             raise ScenarioError("gains.alpha", f"needs {n + 1} values (landmarks, then target)")
         self.x0, self.y0 = float(start[0]), float(start[1])
+        self.positions = np.vstack([np.asarray(landmarks, dtype=float).reshape(-1, 2),
+                                    np.asarray([target], dtype=float)])
         d_target = math.hypot(target[0] - self.x0, target[1] - self.y0)
         d_lm = [math.hypot(lx - self.x0, ly - self.y0) for lx, ly in landmarks]
         for i, d in enumerate(d_lm):
@@ -66,6 +83,7 @@ class HierarchicalRule:
             for k, i in enumerate(order)
         ] + [Subsystem(p=n + 1, landmark=n, alpha=float(alpha[n]),
                        xl=float(target[0]), yl=float(target[1]))]
+        self._by_landmark = {sub.landmark: sub for sub in self.subsystems}
 
     def distance_from_start(self, x: float, y: float) -> float:
         """d of (12)."""
@@ -74,6 +92,10 @@ class HierarchicalRule:
     def select(self, x: float, y: float) -> Subsystem:
         """The subsystem of (12)/(26) at (x, y)."""
         return self.subsystems[bisect_right(self.thresholds, self.distance_from_start(x, y))]
+
+    def subsystem_of(self, landmark: int) -> Subsystem:
+        """The subsystem whose attracting landmark is `landmark` (its rank by (8))."""
+        return self._by_landmark[landmark] if landmark >= 0 else NO_LANDMARK
 
 
 @dataclass(frozen=True)
@@ -119,16 +141,16 @@ class DetectionRule:
         lam: float,
     ) -> None:
         self.target = (float(target[0]), float(target[1]))
-        self.candidates = np.vstack([np.asarray(landmarks, dtype=float).reshape(-1, 2),
-                                     np.asarray([self.target])])
+        self.positions = np.vstack([np.asarray(landmarks, dtype=float).reshape(-1, 2),
+                                    np.asarray([self.target])])
         self.region = region
         self.lam = float(lam)
-        self.to_target = np.hypot(self.candidates[:, 0] - self.target[0],
-                                  self.candidates[:, 1] - self.target[1])
+        self.to_target = np.hypot(self.positions[:, 0] - self.target[0],
+                                  self.positions[:, 1] - self.target[1])
 
     def detected(self, x: float, y: float) -> np.ndarray:
         """Mask over landmark ids 0..n (n is the target) of the detected set M."""
-        return self.region.detected(x, y, self.candidates, self.target)
+        return self.region.detected(x, y, self.positions, self.target)
 
     def select(self, x: float, y: float) -> Subsystem:
         """The action landmark of (39) at (x, y), as a subsystem (p = id + 1)."""
@@ -136,6 +158,12 @@ class DetectionRule:
         if not mask.any():
             return NO_LANDMARK
         ids = np.flatnonzero(mask)
-        best = int(ids[np.argmin(self.to_target[ids])])
-        xl, yl = self.candidates[best]
-        return Subsystem(p=best + 1, landmark=best, alpha=self.lam, xl=float(xl), yl=float(yl))
+        return self.subsystem_of(int(ids[np.argmin(self.to_target[ids])]))
+
+    def subsystem_of(self, landmark: int) -> Subsystem:
+        """Landmark `landmark` as the action landmark: alpha = lambda, p = id + 1."""
+        if landmark < 0:
+            return NO_LANDMARK
+        xl, yl = self.positions[landmark]
+        return Subsystem(p=landmark + 1, landmark=landmark, alpha=self.lam, xl=float(xl),
+                         yl=float(yl))
