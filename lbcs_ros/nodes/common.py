@@ -1,0 +1,195 @@
+"""What the three nodes share: the scenario as ROS parameters, QoS, messages, main()."""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import sys
+from collections.abc import Callable, Iterator, Sequence
+from pathlib import Path
+from typing import Any
+
+import rclpy
+import yaml
+from builtin_interfaces.msg import Time
+from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from lbcs_ros.core import Scenario, ScenarioError, parse_scenario
+from lbcs_ros.core.frames import control_point, quaternion_to_yaw
+
+# Reliable and deep enough that lockstep never drops a step; REP 2003 asks sensor data to
+# be best effort, but these are one message per control period and must all arrive.
+STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                        reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.VOLATILE)
+# Latched: the world and its markers reach RViz, Foxglove and a recorder that start late.
+LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+# Scenario keys that may change while running (`ros2 param set`); the rest are read-only.
+RUNTIME_KEYS = ("gains.", "detection.range", "detection.half_angle")
+
+
+class StartupError(Exception):
+    """A node cannot start as configured; the message is one line."""
+
+
+def flatten(data: dict[str, Any], prefix: str = "") -> Iterator[tuple[str, Any]]:
+    """Scenario leaves as (dotted name, value) that a ROS parameter can hold."""
+    for key, value in data.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict):
+            yield from flatten(value, f"{name}.")
+        elif isinstance(value, bool | int | float | str):
+            yield name, value
+        elif (isinstance(value, list) and value
+              and all(isinstance(v, int | float) and not isinstance(v, bool) for v in value)):
+            yield name, [float(v) for v in value]
+        # Lists of disks (landmarks, obstacles) have no ROS parameter type: file only.
+
+
+class ScenarioParameters:
+    """The `scenario` file of a node, with every scalar value overridable as a parameter.
+
+    ``ros2 run lbcs_ros controller --ros-args -p scenario:=x.yaml -p gains.lambda:=0.1``.
+    Gains and the detection region can also be changed at run time; each change is
+    validated as the whole scenario and refused with the validator's reason.
+    """
+
+    def __init__(self, node: Node, on_change: Callable[[Scenario], None] | None = None,
+                 skip: Sequence[str] = ()) -> None:
+        self.node = node
+        path = node.declare_parameter(
+            "scenario", "", ParameterDescriptor(description="scenario YAML file",
+                                                read_only=True)).value
+        if not path:
+            raise StartupError("parameter 'scenario' is not set: pass -p scenario:=FILE.yaml")
+        self.path = Path(str(path))
+        try:
+            self.data = yaml.safe_load(self.path.read_text(encoding="utf-8"))
+        except OSError as exc:
+            raise StartupError(f"scenario: {self.path}: cannot read: {exc.strerror}") from None
+        except yaml.YAMLError:
+            raise StartupError(f"scenario: {self.path}: not valid YAML") from None
+        if not isinstance(self.data, dict):
+            raise StartupError(f"scenario: {self.path}: must be a mapping")
+        self.names: list[str] = []
+        for name, value in flatten(self.data):
+            if name in skip:
+                continue
+            runtime = name.startswith(RUNTIME_KEYS)
+            node.declare_parameter(name, value, ParameterDescriptor(
+                dynamic_typing=True, read_only=not runtime,
+                description="from the scenario file" + ("" if runtime else " (start-up only)")))
+            self.names.append(name)
+        self.scenario = self._parse(self._overrides())
+        self.on_change = on_change
+        node.add_on_set_parameters_callback(self._validate)
+        node.add_post_set_parameters_callback(self._apply)
+
+    def _overrides(self, pending: Sequence[Parameter] = ()) -> dict[str, Any]:
+        values = {name: self.node.get_parameter(name).value for name in self.names}
+        values.update({p.name: p.value for p in pending if p.name in self.names})
+        return values
+
+    def _parse(self, overrides: dict[str, Any]) -> Scenario:
+        try:
+            return parse_scenario(self.data, overrides, source=str(self.path))
+        except ScenarioError as exc:
+            raise StartupError(f"scenario: {self.path}: {exc}") from None
+
+    def _validate(self, params: list[Parameter]) -> SetParametersResult:
+        if not any(p.name in self.names for p in params):
+            return SetParametersResult(successful=True)
+        try:
+            parse_scenario(self.data, self._overrides(params), source=str(self.path))
+        except ScenarioError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        return SetParametersResult(successful=True)
+
+    def _apply(self, params: list[Parameter]) -> None:
+        changed = [p for p in params if p.name in self.names]
+        if not changed:
+            return
+        self.scenario = self._parse(self._overrides())
+        self.node.get_logger().info(
+            "scenario updated: " + ", ".join(f"{p.name}={p.value}" for p in changed))
+        if self.on_change is not None:
+            self.on_change(self.scenario)
+
+
+def declare(node: Node, name: str, default: Any, description: str,
+            validate: Callable[[Any], str | None] | None = None) -> Any:
+    """Declare a node parameter (not from the scenario) and return its value."""
+    descriptor = ParameterDescriptor(description=description)
+    value = node.declare_parameter(name, default, descriptor).value
+    if validate is not None and (problem := validate(value)) is not None:
+        raise StartupError(f"parameter '{name}': {problem}")
+    return value
+
+
+def non_negative(value: Any) -> str | None:
+    return None if isinstance(value, float | int) and value >= 0 else f"must be >= 0, got {value}"
+
+
+def positive(value: Any) -> str | None:
+    return None if isinstance(value, float | int) and value > 0 else f"must be > 0, got {value}"
+
+
+def seconds_to_stamp(t: float) -> Time:
+    """Simulation time t (seconds) as a message stamp."""
+    ns = round(t * 1e9)
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def stamp_ns(stamp: Time) -> int:
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def odometry_pose(msg: Odometry, offset: float = 0.0) -> tuple[float, float, float] | None:
+    """The paper's (x, y, theta) from odometry, or None if any value is not finite.
+
+    `offset` moves a pose reported at the rear axle forward to the vehicle's centre.
+    """
+    p = msg.pose.pose.position
+    q = msg.pose.pose.orientation
+    values = (p.x, p.y, q.x, q.y, q.z, q.w)
+    if not all(math.isfinite(v) for v in values):
+        return None
+    yaw = quaternion_to_yaw(q.x, q.y, q.z, q.w)
+    x, y = control_point(p.x, p.y, yaw, offset) if offset else (p.x, p.y)
+    return x, y, yaw
+
+
+def run_node(name: str, factory: Callable[[], Node], args: Sequence[str] | None = None) -> int:
+    """Init rclpy, spin the node, and end cleanly on SIGINT/SIGTERM (no traceback).
+
+    A `StartupError` is printed as one line naming the node and gives exit status 2.
+    """
+    rclpy.init(args=args)
+    node: Node | None = None
+    status = 0
+    try:
+        node = factory()
+        rclpy.spin(node)
+    except StartupError as exc:
+        print(f"[FATAL] [{name}]: {exc}", file=sys.stderr)
+        status = 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except SystemExit as exc:  # a node that finishes its run on its own
+        status = int(exc.code or 0)
+    finally:
+        # A second Ctrl-C (or a SIGTERM after SIGINT) while tearing down is not an error.
+        with contextlib.suppress(KeyboardInterrupt, ExternalShutdownException):
+            if node is not None:
+                node.destroy_node()
+            if rclpy.ok():
+                rclpy.shutdown()
+    return status

@@ -1,0 +1,225 @@
+"""controller: the laws (16)/(27) or (43)/(46) on odometry and the action landmark.
+
+Publishes `cmd_vel` (Twist, or TwistStamped with `stamped: true`, stamped with the odom
+it answers), and `lbcs/lyapunov` (Float64, the active L_p) and `lbcs/subsystem` (Int32,
+the paper's p; 0 = no action landmark), one of each per command.
+
+In lockstep it answers each odom stamp exactly once, pairing odom and action landmark by
+stamp; in real time it uses the latest action landmark. For real robots: `v_max` bounds
+every command, a watchdog commands zero once when odometry is older than `odom_timeout`,
+the target commands zero, and NaN or inf odometry is ignored (never reaches cmd_vel).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import sys
+from collections import OrderedDict
+from collections.abc import Sequence
+
+from geometry_msgs.msg import PointStamped, Twist, TwistStamped
+from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.time import Time
+from std_msgs.msg import Float64, Int32
+
+from lbcs_ros.core import Scenario, Subsystem
+from lbcs_ros.core.frames import command_to_body
+from lbcs_ros.core.switching import landmark_at
+from lbcs_ros.core.vehicles import State
+from lbcs_ros.nodes.common import (
+    STREAM_QOS,
+    ScenarioParameters,
+    StartupError,
+    declare,
+    odometry_pose,
+    positive,
+    run_node,
+    stamp_ns,
+)
+
+_PAIRING_MEMORY = 1000  # stamps remembered while pairing, and answered
+
+
+class Controller(Node):
+    def __init__(self) -> None:
+        super().__init__("controller")
+        # car.v_max is this node's `v_max`: one name for the one limit.
+        self.params = ScenarioParameters(self, on_change=self.rebuild, skip=("car.v_max",))
+        scenario = self.params.scenario
+        default_v_max = scenario.car.v_max if scenario.car is not None else math.inf
+        self.v_max = float(self.declare_parameter("v_max", default_v_max, ParameterDescriptor(
+            description="speed limit on every command; for the car also v_max of (46)")).value)
+        if not self.v_max > 0:
+            raise StartupError(f"parameter 'v_max': must be > 0, got {self.v_max}")
+        self.add_on_set_parameters_callback(self.validate_v_max)
+        self.add_post_set_parameters_callback(self.apply_v_max)
+        self.offset = float(declare(self, "control_point_offset", 0.0,
+                                    "distance from the odometry frame forward to the vehicle "
+                                    "centre (eta/2 for odometry at the rear axle)"))
+        self.timeout = float(declare(self, "odom_timeout", 0.5,
+                                     "command zero when odometry is older than this (s)",
+                                     positive))
+        self.lockstep = bool(declare(self, "lockstep", False,
+                                     "pair odom and action landmark by stamp, answer each once"))
+        self.stamped = bool(declare(self, "stamped", False, "publish TwistStamped on cmd_vel"))
+        self.rebuild(scenario)
+
+        self.landmark: Subsystem | None = None  # latest, real time
+        self.odoms: OrderedDict[int, tuple[Odometry, State]] = OrderedDict()
+        self.landmarks: OrderedDict[int, Subsystem] = OrderedDict()
+        self.answered: OrderedDict[int, None] = OrderedDict()
+        self.last_odom: Time | None = None
+        self.stale = False
+        self.arrived = False
+        self.waiting_logged = False
+
+        self.cmd_pub = self.create_publisher(TwistStamped if self.stamped else Twist, "cmd_vel",
+                                             STREAM_QOS)
+        self.lyapunov_pub = self.create_publisher(Float64, "lbcs/lyapunov", STREAM_QOS)
+        self.subsystem_pub = self.create_publisher(Int32, "lbcs/subsystem", STREAM_QOS)
+        self.create_subscription(Odometry, "odom", self.on_odom, STREAM_QOS)
+        self.create_subscription(PointStamped, "action_landmark", self.on_landmark, STREAM_QOS)
+        if not self.lockstep:
+            self.create_timer(min(self.timeout / 5.0, 0.1), self.watchdog)
+        self.get_logger().info(
+            f"{scenario.name}: {scenario.model} laws, v_max {self.v_max:g}, "
+            f"{'lockstep' if self.lockstep else 'real time'}, "
+            f"cmd_vel as {'TwistStamped' if self.stamped else 'Twist'}")
+
+    # --- configuration ----------------------------------------------------------------
+
+    def rebuild(self, scenario: Scenario) -> None:
+        if scenario.car is not None:
+            scenario = dataclasses.replace(
+                scenario, car=dataclasses.replace(scenario.car, v_max=self.v_max))
+        self.scenario = scenario
+        self.system = scenario.build_system()
+        self.system.v_max = self.v_max
+
+    def validate_v_max(self, params: list[Parameter]) -> SetParametersResult:
+        for p in params:
+            if p.name == "v_max" and not (isinstance(p.value, float | int) and p.value > 0):
+                return SetParametersResult(successful=False,
+                                           reason=f"v_max: must be > 0, got {p.value}")
+        return SetParametersResult(successful=True)
+
+    def apply_v_max(self, params: list[Parameter]) -> None:
+        for p in params:
+            if p.name == "v_max":
+                self.v_max = float(p.value)
+                self.rebuild(self.params.scenario)
+                self.get_logger().info(f"v_max set to {self.v_max:g}")
+
+    # --- inputs -----------------------------------------------------------------------
+
+    def on_odom(self, msg: Odometry) -> None:
+        pose = odometry_pose(msg, self.offset)
+        if pose is None:
+            self.get_logger().warn("odom: ignoring a pose with NaN or inf; no command from it",
+                                   throttle_duration_sec=5.0)
+            return
+        self.last_odom = self.get_clock().now()
+        if self.stale:
+            self.stale = False
+            self.get_logger().info("odom: receiving again")
+        if self.lockstep:
+            key = stamp_ns(msg.header.stamp)
+            if key not in self.answered:
+                self.odoms[key] = (msg, pose)
+                self.pair(key)
+            return
+        if self.landmark is None:
+            if not self.waiting_logged:
+                self.get_logger().info("waiting for action_landmark; commanding zero")
+                self.waiting_logged = True
+            self.publish(msg, None, (0.0, 0.0), pose)
+            return
+        self.command(msg, pose, self.landmark)
+
+    def on_landmark(self, msg: PointStamped) -> None:
+        p = msg.point
+        if math.isnan(p.x) and math.isnan(p.y):
+            sub = self.system.rule.subsystem_of(-1)
+        else:
+            ident = landmark_at(self.system.rule, p.x, p.y)
+            if ident < 0:
+                self.get_logger().warn(f"action_landmark: ({p.x:g}, {p.y:g}) is no landmark of "
+                                       "the scenario; ignored", throttle_duration_sec=5.0)
+                return
+            sub = self.system.rule.subsystem_of(ident)
+        if not self.lockstep:
+            self.landmark = sub
+            return
+        key = stamp_ns(msg.header.stamp)
+        if key not in self.answered:
+            self.landmarks[key] = sub
+            self.pair(key)
+
+    def pair(self, key: int) -> None:
+        if key in self.odoms and key in self.landmarks:
+            msg, pose = self.odoms.pop(key)
+            self.command(msg, pose, self.landmarks.pop(key))
+            self.answered[key] = None
+            while len(self.answered) > _PAIRING_MEMORY:
+                self.answered.popitem(last=False)
+        for pending in (self.odoms, self.landmarks):
+            while len(pending) > _PAIRING_MEMORY:
+                pending.popitem(last=False)
+
+    # --- output -----------------------------------------------------------------------
+
+    def command(self, msg: Odometry, pose: State, sub: Subsystem) -> None:
+        system = self.system
+        if system.in_target(pose):
+            if not self.arrived:
+                self.get_logger().info(
+                    f"target reached at ({pose[0]:.3f}, {pose[1]:.3f}), "
+                    f"{system.distance_to_target(pose):.3f} from its centre; commanding zero")
+                self.arrived = True
+            control = (0.0, 0.0)
+        else:
+            self.arrived = False
+            control = system.command(pose, sub)
+        self.publish(msg, sub, control, pose)
+
+    def publish(self, msg: Odometry | None, sub: Subsystem | None,
+                control: tuple[float, float], pose: State) -> None:
+        lx, ly, wz = command_to_body(control, pose[2], self.system.model)
+        twist = Twist()
+        twist.linear.x, twist.linear.y, twist.angular.z = lx, ly, wz
+        if self.stamped:
+            out = TwistStamped(twist=twist)
+            if msg is not None:
+                out.header.stamp = msg.header.stamp
+            else:
+                out.header.stamp = self.get_clock().now().to_msg()
+            out.header.frame_id = "base_link"
+            self.cmd_pub.publish(out)
+        else:
+            self.cmd_pub.publish(twist)
+        if sub is not None:
+            self.lyapunov_pub.publish(
+                Float64(data=self.system.field.value(pose[0], pose[1], sub)))
+            self.subsystem_pub.publish(Int32(data=sub.p))
+
+    def watchdog(self) -> None:
+        if self.last_odom is None or self.stale:
+            return
+        age = (self.get_clock().now() - self.last_odom).nanoseconds * 1e-9
+        if age > self.timeout:
+            self.stale = True
+            self.get_logger().warn(f"odom: none for {age:.2f} s (odom_timeout "
+                                   f"{self.timeout:g} s); commanding zero")
+            self.publish(None, None, (0.0, 0.0), (0.0, 0.0, 0.0))
+
+
+def main(args: Sequence[str] | None = None) -> None:
+    sys.exit(run_node("controller", Controller, args))
+
+
+if __name__ == "__main__":
+    main()

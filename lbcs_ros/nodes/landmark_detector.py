@@ -1,0 +1,109 @@
+"""landmark_detector: the switching rule on odometry; publishes the action landmark.
+
+Applies the hierarchical rule (12)/(26) or the detection region of Def. 8.1 with rule
+(39) to each odometry message and publishes `action_landmark` (PointStamped, the odom's
+stamp, frame `odom`). No action landmark (rule (39) with nothing detected) is published
+as a point whose x, y and z are all NaN. The start x(t0) of rule (12) is the scenario's,
+never the first odometry, so a restarted detector resumes the same subsystem.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+import time
+from collections.abc import Sequence
+
+import numpy as np
+from geometry_msgs.msg import PointStamped
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from std_msgs.msg import String
+from visualization_msgs.msg import MarkerArray
+
+from lbcs_ros.core import Scenario
+from lbcs_ros.core.switching import DetectionRule
+from lbcs_ros.nodes import markers
+from lbcs_ros.nodes.common import (
+    LATCHED_QOS,
+    STREAM_QOS,
+    ScenarioParameters,
+    declare,
+    odometry_pose,
+    positive,
+    run_node,
+)
+
+NO_LANDMARK_POINT = (math.nan, math.nan, math.nan)
+
+
+class LandmarkDetector(Node):
+    def __init__(self) -> None:
+        super().__init__("landmark_detector")
+        self.params = ScenarioParameters(self, on_change=self.rebuild)
+        self.offset = float(declare(self, "control_point_offset", 0.0,
+                                    "distance from the odometry frame forward to the vehicle "
+                                    "centre (eta/2 for odometry at the rear axle)"))
+        self.marker_period = 1.0 / declare(self, "marker_rate", 5.0,
+                                           "detection marker updates per wall s", positive)
+        self.rebuild(self.params.scenario)
+        self.current = -2  # no message yet
+        self.last_markers = 0.0
+        self.pub = self.create_publisher(PointStamped, "action_landmark", STREAM_QOS)
+        self.marker_pub = self.create_publisher(MarkerArray, "lbcs/detection_markers",
+                                                STREAM_QOS)
+        self.world_pub = self.create_publisher(String, "lbcs/world", LATCHED_QOS)
+        self.world_pub.publish(String(data=json.dumps(self.scenario.world())))
+        self.create_subscription(Odometry, "odom", self.on_odom, STREAM_QOS)
+        self.get_logger().info(f"{self.scenario.name}: {self.scenario.rule} rule over "
+                               f"{len(self.scenario.landmarks)} landmarks")
+
+    def rebuild(self, scenario: Scenario) -> None:
+        self.scenario = scenario
+        self.rule = scenario.build_system().rule
+
+    def on_odom(self, msg: Odometry) -> None:
+        pose = odometry_pose(msg, self.offset)
+        if pose is None:
+            self.get_logger().warn("odom: ignoring a pose with NaN or inf",
+                                   throttle_duration_sec=5.0)
+            return
+        x, y, _ = pose
+        sub = self.rule.select(x, y)
+        out = PointStamped()
+        out.header.stamp = msg.header.stamp
+        out.header.frame_id = msg.header.frame_id or "odom"
+        if sub.landmark >= 0:
+            out.point.x, out.point.y = sub.xl, sub.yl
+        else:
+            out.point.x, out.point.y, out.point.z = NO_LANDMARK_POINT
+        self.pub.publish(out)
+        if sub.landmark != self.current:
+            t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+            self.get_logger().info(f"t = {t:.3f} s: subsystem {sub.p}, action landmark "
+                                   f"{self.describe(sub.landmark)}")
+            self.current = sub.landmark
+        now = time.monotonic()
+        if now - self.last_markers >= self.marker_period:
+            self.last_markers = now
+            detected: list[int] = []
+            if isinstance(self.rule, DetectionRule):
+                detected = np.flatnonzero(self.rule.detected(x, y)).tolist()
+            self.marker_pub.publish(markers.detection_markers(
+                self.scenario, (x, y), detected, sub.landmark, msg.header.stamp))
+
+    def describe(self, landmark: int) -> str:
+        if landmark < 0:
+            return "none"
+        if landmark == len(self.scenario.landmarks):
+            return "the target"
+        return str(landmark)
+
+
+def main(args: Sequence[str] | None = None) -> None:
+    sys.exit(run_node("landmark_detector", LandmarkDetector, args))
+
+
+if __name__ == "__main__":
+    main()

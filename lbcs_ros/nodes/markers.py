@@ -1,0 +1,140 @@
+"""RViz/Foxglove markers of the world, the vehicle and the detection region."""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Sequence
+
+from builtin_interfaces.msg import Duration, Time
+from geometry_msgs.msg import Point
+from std_msgs.msg import ColorRGBA
+from visualization_msgs.msg import Marker, MarkerArray
+
+from lbcs_ros.core import Scenario
+from lbcs_ros.core.frames import yaw_to_quaternion
+
+FRAME = "odom"
+OBSTACLE = ColorRGBA(r=0.45, g=0.45, b=0.45, a=1.0)
+MARGIN = ColorRGBA(r=0.45, g=0.45, b=0.45, a=0.25)
+LANDMARK = ColorRGBA(r=0.1, g=0.4, b=0.9, a=0.9)
+TARGET = ColorRGBA(r=0.1, g=0.7, b=0.2, a=0.9)
+VEHICLE = ColorRGBA(r=0.9, g=0.5, b=0.1, a=0.9)
+PROTECTIVE = ColorRGBA(r=0.9, g=0.5, b=0.1, a=0.3)
+SECTOR = ColorRGBA(r=0.9, g=0.8, b=0.1, a=0.35)
+DETECTED = ColorRGBA(r=0.95, g=0.75, b=0.1, a=1.0)
+ACTION = ColorRGBA(r=0.9, g=0.1, b=0.1, a=1.0)
+
+
+def _marker(ns: str, ident: int, kind: int, stamp: Time, color: ColorRGBA) -> Marker:
+    m = Marker()
+    m.header.frame_id = FRAME
+    m.header.stamp = stamp
+    m.ns = ns
+    m.id = ident
+    m.type = kind
+    m.action = Marker.ADD
+    m.color = color
+    m.pose.orientation.w = 1.0
+    m.lifetime = Duration()  # forever
+    return m
+
+
+def disk(ns: str, ident: int, x: float, y: float, r: float, stamp: Time, color: ColorRGBA,
+         height: float = 0.05) -> Marker:
+    m = _marker(ns, ident, Marker.CYLINDER, stamp, color)
+    m.pose.position.x, m.pose.position.y, m.pose.position.z = x, y, height / 2
+    m.scale.x = m.scale.y = max(2.0 * r, 1e-3)
+    m.scale.z = height
+    return m
+
+
+def circle(ns: str, ident: int, x: float, y: float, r: float, stamp: Time, color: ColorRGBA,
+           width: float = 0.05, segments: int = 48) -> Marker:
+    m = _marker(ns, ident, Marker.LINE_STRIP, stamp, color)
+    m.scale.x = width
+    m.points = [Point(x=x + r * math.cos(a), y=y + r * math.sin(a))
+                for a in (2 * math.pi * k / segments for k in range(segments + 1))]
+    return m
+
+
+def label(ns: str, ident: int, x: float, y: float, text: str, stamp: Time) -> Marker:
+    m = _marker(ns, ident, Marker.TEXT_VIEW_FACING, stamp, ColorRGBA(r=1.0, g=1.0, b=1.0, a=1.0))
+    m.pose.position.x, m.pose.position.y, m.pose.position.z = x, y, 0.5
+    m.scale.z = 0.6
+    m.text = text
+    return m
+
+
+def world_markers(scenario: Scenario, stamp: Time) -> list[Marker]:
+    """Obstacles (with the robot-radius margin), landmarks and the target."""
+    out: list[Marker] = []
+    for k, (x, y, r) in enumerate(scenario.obstacles):
+        out.append(disk("obstacles", k, x, y, r, stamp, OBSTACLE, height=0.5))
+        out.append(circle("obstacle_margins", k, x, y, r + scenario.robot_radius, stamp, MARGIN))
+    for i, (x, y, r) in enumerate(scenario.landmarks):
+        out.append(disk("landmarks", i, x, y, max(r, 0.1), stamp, LANDMARK))
+        out.append(label("landmark_ids", i, x, y, str(i), stamp))
+    tx, ty = scenario.target
+    out.append(disk("target", 0, tx, ty, scenario.target_radius, stamp, TARGET))
+    return out
+
+
+def vehicle_markers(scenario: Scenario, pose: tuple[float, float, float], stamp: Time,
+                    trajectory: Sequence[tuple[float, float]]) -> list[Marker]:
+    """The footprint (car: eta x l rectangle; point mass: its disk), protective circle, path."""
+    x, y, yaw = pose
+    out: list[Marker] = []
+    if scenario.car is not None:
+        body = _marker("vehicle", 0, Marker.CUBE, stamp, VEHICLE)
+        body.pose.position.x, body.pose.position.y, body.pose.position.z = x, y, 0.25
+        q = yaw_to_quaternion(yaw)
+        body.pose.orientation.x, body.pose.orientation.y = q[0], q[1]
+        body.pose.orientation.z, body.pose.orientation.w = q[2], q[3]
+        body.scale.x, body.scale.y, body.scale.z = scenario.car.eta, scenario.car.l, 0.5
+        out.append(body)
+    else:
+        out.append(disk("vehicle", 0, x, y, scenario.robot_radius, stamp, VEHICLE, height=0.3))
+    out.append(circle("protective_circle", 0, x, y, scenario.robot_radius, stamp, PROTECTIVE))
+    path = _marker("trajectory", 0, Marker.LINE_STRIP, stamp, VEHICLE)
+    path.scale.x = 0.08
+    path.points = [Point(x=px, y=py) for px, py in trajectory]
+    if len(path.points) >= 2:
+        out.append(path)
+    return out
+
+
+def detection_markers(scenario: Scenario, pose: tuple[float, float], detected: Sequence[int],
+                      action: int, stamp: Time) -> MarkerArray:
+    """The sector of Def. 8.1 aimed at the target, the detected set M, the action landmark."""
+    out = MarkerArray()
+    clear = Marker()
+    clear.action = Marker.DELETEALL
+    clear.header.frame_id = FRAME
+    out.markers.append(clear)
+    x, y = pose
+    region = scenario.detection
+    if region is not None:
+        sector = _marker("detection_sector", 0, Marker.TRIANGLE_LIST, stamp, SECTOR)
+        sector.scale.x = sector.scale.y = sector.scale.z = 1.0
+        phi = math.atan2(scenario.target[1] - y, scenario.target[0] - x)
+        steps = 24
+        half = region.half_angle
+        arc = [phi - half + 2 * half * k / steps for k in range(steps + 1)]
+        for a, b in itertools.pairwise(arc):
+            sector.points += [Point(x=x, y=y),
+                              Point(x=x + region.range_ * math.cos(a),
+                                    y=y + region.range_ * math.sin(a)),
+                              Point(x=x + region.range_ * math.cos(b),
+                                    y=y + region.range_ * math.sin(b))]
+        out.markers.append(sector)
+    positions = [*map(tuple, scenario.landmarks[:, :2]), scenario.target]
+    for i in detected:
+        lx, ly = positions[i]
+        color = ACTION if i == action else DETECTED
+        out.markers.append(circle("detected", i, lx, ly, 0.6, stamp, color, width=0.1))
+    return out
+
+
+def as_array(markers: list[Marker]) -> MarkerArray:
+    return MarkerArray(markers=markers)

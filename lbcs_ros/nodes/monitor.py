@@ -1,0 +1,41 @@
+"""A listener that keeps the pipeline's messages as `Streams`, to rebuild the run."""
+
+from __future__ import annotations
+
+from geometry_msgs.msg import PointStamped, Twist, TwistStamped
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from std_msgs.msg import Float64, Int32
+
+from lbcs_ros.core.frames import quaternion_to_yaw
+from lbcs_ros.core.record import Streams
+from lbcs_ros.nodes.common import STREAM_QOS, stamp_ns
+
+
+class RunMonitor(Node):
+    """Subscribes to odom, cmd_vel, action_landmark, lbcs/subsystem and lbcs/lyapunov."""
+
+    def __init__(self, stamped: bool = False, name: str = "lbcs_monitor") -> None:
+        super().__init__(name)
+        self.streams = Streams()
+        self.create_subscription(Odometry, "odom", self.on_odom, STREAM_QOS)
+        self.create_subscription(TwistStamped if stamped else Twist, "cmd_vel", self.on_cmd,
+                                 STREAM_QOS)
+        self.create_subscription(PointStamped, "action_landmark", self.on_landmark, STREAM_QOS)
+        self.create_subscription(Int32, "lbcs/subsystem",
+                                 lambda m: self.streams.subsystems.append(m.data), STREAM_QOS)
+        self.create_subscription(Float64, "lbcs/lyapunov",
+                                 lambda m: self.streams.lyapunov.append(m.data), STREAM_QOS)
+
+    def on_odom(self, msg: Odometry) -> None:
+        p, q = msg.pose.pose.position, msg.pose.pose.orientation
+        self.streams.odom.append((stamp_ns(msg.header.stamp), p.x, p.y,
+                                  quaternion_to_yaw(q.x, q.y, q.z, q.w)))
+
+    def on_cmd(self, msg: Twist | TwistStamped) -> None:
+        stamp = stamp_ns(msg.header.stamp) if isinstance(msg, TwistStamped) else None
+        t = msg.twist if isinstance(msg, TwistStamped) else msg
+        self.streams.commands.append((stamp, t.linear.x, t.linear.y, t.angular.z))
+
+    def on_landmark(self, msg: PointStamped) -> None:
+        self.streams.landmarks.append((stamp_ns(msg.header.stamp), msg.point.x, msg.point.y))

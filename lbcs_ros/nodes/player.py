@@ -1,0 +1,241 @@
+"""``player`` node: republish a bag's messages with their original timing.
+
+Parameters:
+  bag (string)                  bag folder or ``.mcap`` file (required)
+  rate (double)                 playback speed factor (default 1.0)
+  loop (bool)                   start over at the end (default false)
+  start_offset (double)         seconds into the bag to start at (default 0)
+  topics (string[])             topics to play; empty = all
+  remap (string[])              ``from:=to`` topic renames
+  clock (bool)                  publish ``/clock`` from the bag time (default true)
+  clock_frequency (double)      ``/clock`` messages per second (default 100)
+  wait_for_subscribers (double) seconds to wait for a subscriber on every topic (default 0)
+  queue_depth (int)             KEEP_LAST depth of each volatile publisher (default 1000)
+
+Each message is published as the stored CDR bytes, with the recorded type and QoS. A
+damaged bag plays what is readable after a one-line warning. A bag that cannot be opened
+at all ends the process with one line on stderr and exit code 2.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import rclpy
+from rclpy.duration import Duration
+from rclpy.exceptions import ParameterUninitializedException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.publisher import Publisher
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+
+from lbcs_ros.bag import BagError, BagReader
+from lbcs_ros.bag._nodeutil import StopFlag, first_line
+from lbcs_ros.bag.qos import offer_for_recorded
+from lbcs_ros.nodes.recorder import message_class
+
+CLOCK_TOPIC = "/clock"
+RCLError = _rclpy.RCLError
+
+
+def parse_remaps(items: list[str]) -> dict[str, str]:
+    """``["/a:=/b", ...]`` to ``{"/a": "/b"}``; raises BagError naming a bad entry."""
+    out: dict[str, str] = {}
+    for item in items:
+        if not item:
+            continue
+        src, sep, dst = item.partition(":=")
+        if not sep or not src.strip() or not dst.strip():
+            raise BagError("remap", f"expected from:=to, got {item!r}")
+        out[src.strip()] = dst.strip()
+    return out
+
+
+@dataclass
+class _Output:
+    topic: str
+    publisher: Publisher
+
+
+class Player(Node):
+    """Opens the bag and owns one publisher per played topic; `play` does the timing."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__("player", **kwargs)
+        self.declare_parameter("bag", "")
+        self.declare_parameter("rate", 1.0)
+        self.declare_parameter("loop", False)
+        self.declare_parameter("start_offset", 0.0)
+        self.declare_parameter("topics", Parameter.Type.STRING_ARRAY)
+        self.declare_parameter("remap", Parameter.Type.STRING_ARRAY)
+        self.declare_parameter("clock", True)
+        self.declare_parameter("clock_frequency", 100.0)
+        self.declare_parameter("wait_for_subscribers", 0.0)
+        self.declare_parameter("queue_depth", 1000)
+
+        bag = str(self.get_parameter("bag").value)
+        if not bag:
+            raise BagError("bag", "parameter is required (a bag folder or .mcap file)")
+        self.rate = float(self.get_parameter("rate").value)
+        if self.rate <= 0:
+            raise BagError("rate", f"must be > 0, got {self.rate}")
+        self.loop = bool(self.get_parameter("loop").value)
+        self.start_offset = float(self.get_parameter("start_offset").value)
+        if self.start_offset < 0:
+            raise BagError("start_offset", f"must be >= 0, got {self.start_offset}")
+        self.clock_period = 1.0 / max(1e-3, float(self.get_parameter("clock_frequency").value))
+        self.wait_subscribers = float(self.get_parameter("wait_for_subscribers").value)
+        depth = int(self.get_parameter("queue_depth").value)
+        remaps = parse_remaps(self._strings("remap"))
+
+        self.reader = BagReader(bag, tolerant=True).open()
+        self._warned: set[str] = set()
+        self._warn_new()
+        info = self.reader.info()
+        self.bag_start_ns = info.start_ns
+        self.bag_end_ns = info.end_ns
+        wanted = set(self._strings("topics"))
+        missing = sorted(wanted - set(self.reader.topics))
+        if missing:
+            self.get_logger().warning(f"not in the bag: {', '.join(missing)}")
+
+        self.outputs: dict[str, _Output] = {}
+        for name, topic in sorted(self.reader.topics.items()):
+            if wanted and name not in wanted:
+                continue
+            try:
+                cls = message_class(topic.msgtype)
+            except (ImportError, AttributeError, ValueError):
+                self.get_logger().warning(f"{name}: type {topic.msgtype!r} not installed; skipped")
+                continue
+            qos, warning = offer_for_recorded(topic.offered_qos_profiles, depth=depth)
+            if warning:
+                self.get_logger().warning(f"{name}: {warning}")
+            out_topic = remaps.get(name, name)
+            self.outputs[name] = _Output(out_topic, self.create_publisher(cls, out_topic, qos))
+        self.clock_pub: Publisher | None = None
+        if bool(self.get_parameter("clock").value):
+            if any(o.topic == CLOCK_TOPIC for o in self.outputs.values()):
+                self.get_logger().warning("the bag has /clock: not generating another one")
+            else:
+                clock_cls = message_class("rosgraph_msgs/msg/Clock")
+                self.clock_pub = self.create_publisher(clock_cls, CLOCK_TOPIC, QoSProfile(depth=10))
+                self._clock_msg = clock_cls()
+        self.published = 0
+
+    def _warn_new(self) -> None:
+        for warning in self.reader.warnings:
+            if warning not in self._warned:
+                self._warned.add(warning)
+                self.get_logger().warning(warning)
+
+    def _strings(self, name: str) -> list[str]:
+        # rcl turns `-p name:=[]` into "not set".
+        try:
+            value = self.get_parameter(name).value
+        except ParameterUninitializedException:
+            return []
+        return [str(v) for v in value if str(v)]
+
+    def _publish_clock(self, bag_ns: int) -> None:
+        if self.clock_pub is None:
+            return
+        self._clock_msg.clock.sec, self._clock_msg.clock.nanosec = divmod(bag_ns, 1_000_000_000)
+        self.clock_pub.publish(self._clock_msg)
+
+    def wait_for_subscribers(self, stop: StopFlag) -> None:
+        """Wait (up to `wait_for_subscribers` s) until every publisher has a subscriber."""
+        if self.wait_subscribers <= 0 or not self.outputs:
+            return
+        deadline = time.monotonic() + self.wait_subscribers
+        while not stop and time.monotonic() < deadline:
+            if all(o.publisher.get_subscription_count() for o in self.outputs.values()):
+                return
+            time.sleep(0.02)
+        if not stop:
+            lonely = [
+                o.topic for o in self.outputs.values() if not o.publisher.get_subscription_count()
+            ]
+            self.get_logger().warning(
+                f"no subscriber after {self.wait_subscribers:g} s on {', '.join(lonely)}; playing"
+            )
+
+    def play(self, stop: StopFlag) -> None:
+        """Play the bag once (or until `stop`, forever with ``loop``)."""
+        begin = self.bag_start_ns + int(self.start_offset * 1e9)
+        topics = list(self.outputs)
+        while not stop:
+            self._play_once(begin, topics, stop)
+            self._warn_new()
+            if not self.loop or not topics:
+                break
+
+    def _play_once(self, begin: int, topics: list[str], stop: StopFlag) -> None:
+        t0 = time.monotonic()
+        next_clock = t0
+        scale = 1e-9 / self.rate
+        last_ns = begin
+        for msg in self.reader.messages(topics):
+            if msg.log_time_ns < begin:
+                continue
+            due = t0 + (msg.log_time_ns - begin) * scale
+            while True:
+                if stop:
+                    return
+                now = time.monotonic()
+                if self.clock_pub is not None and now >= next_clock:
+                    self._publish_clock(begin + int((now - t0) * self.rate * 1e9))
+                    next_clock = now + self.clock_period
+                if now >= due:
+                    break
+                wake = min(due, next_clock) if self.clock_pub is not None else due
+                time.sleep(max(0.0, min(wake - now, 0.05)))
+            data = msg.data if isinstance(msg.data, bytes) else bytes(msg.data)
+            self.outputs[msg.topic].publisher.publish(data)
+            self.published += 1
+            last_ns = msg.log_time_ns
+        self._publish_clock(max(last_ns, begin))
+
+    def linger(self, timeout: float = 5.0) -> None:
+        """Wait until reliable subscribers acknowledged everything (bounded)."""
+        limit = Duration(nanoseconds=int(timeout * 1e9))
+        for out in self.outputs.values():
+            if out.publisher.qos_profile.reliability == ReliabilityPolicy.RELIABLE:
+                out.publisher.wait_for_all_acked(limit)
+
+
+def main(args: list[str] | None = None) -> int:
+    """Play the bag; 0 when done or stopped by SIGINT/SIGTERM, 2 when it cannot start."""
+    stop = StopFlag()
+    try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    except RCLError as exc:
+        print(f"player: bad ROS arguments: {first_line(exc)}", file=sys.stderr)
+        return 2
+    stop.install()
+    node: Player | None = None
+    try:
+        try:
+            node = Player()
+        except BagError as exc:
+            print(f"player: {exc}", file=sys.stderr)
+            return 2
+        node.wait_for_subscribers(stop)
+        node.play(stop)
+        if not stop:
+            node.linger()
+        node.get_logger().info(f"played {node.published} messages from {node.reader.path}")
+        return 0
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    sys.exit(main())

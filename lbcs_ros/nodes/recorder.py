@@ -1,0 +1,219 @@
+"""``recorder`` node: record topics to an MCAP bag in the rosbag2 layout.
+
+Parameters:
+  output (string)          bag folder (or a ``.mcap`` file); default ``bags/run_<timestamp>``
+  topics (string[])        topics to record; empty = every topic discovered
+  exclude (string[])       topics never recorded; default ``/rosout``, ``/parameter_events``
+                           (``['']`` for none: rcl reads ``[]`` as unset)
+  compression (string)     ``zstd`` | ``lz4`` | ``none``
+  qos_override_reliable    subscribe reliable even where a publisher is best effort
+  queue_depth (int)        KEEP_LAST depth of each subscription (default 1000)
+  poll_period (double)     seconds between graph polls for new topics (default 0.5)
+  flush_interval (double)  most seconds a message waits in an unflushed chunk (default 1.0)
+  include_hidden (bool)    also record hidden topics (names starting with ``_``)
+
+Each topic is subscribed with QoS matched to its publishers (reliable/transient-local
+only when every publisher is), so latched topics are recorded. SIGINT or SIGTERM finishes
+the bag (summary, index, metadata.yaml) and exits 0.
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+import time
+from collections.abc import Callable
+from typing import Any
+
+import rclpy
+from rclpy.exceptions import ParameterUninitializedException
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.signals import SignalHandlerOptions
+from rclpy.subscription import Subscription
+from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
+
+from lbcs_ros.bag import BagError, BagWriter
+from lbcs_ros.bag._nodeutil import StopFlag, first_line, ros_distro, spin_until
+from lbcs_ros.bag.qos import qos_to_dict, request_for_offers
+
+DEFAULT_EXCLUDE = ["/rosout", "/parameter_events"]
+RCLError = _rclpy.RCLError
+
+
+def message_class(msgtype: str) -> Any:
+    """The Python class of ``pkg/msg/Type`` (raises ImportError/AttributeError if absent)."""
+    pkg, ns, name = msgtype.split("/")
+    return getattr(importlib.import_module(f"{pkg}.{ns}"), name)
+
+
+def _absolute(topic: str) -> str:
+    return topic if topic.startswith("/") else "/" + topic
+
+
+class Recorder(Node):
+    """Subscribes raw to the chosen topics and writes every message to a `BagWriter`."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__("recorder", **kwargs)
+        self.declare_parameter("output", "")
+        self.declare_parameter("topics", Parameter.Type.STRING_ARRAY)
+        self.declare_parameter("exclude", Parameter.Type.STRING_ARRAY)
+        self.declare_parameter("compression", "zstd")
+        self.declare_parameter("qos_override_reliable", False)
+        self.declare_parameter("queue_depth", 1000)
+        self.declare_parameter("poll_period", 0.5)
+        self.declare_parameter("flush_interval", 1.0)
+        self.declare_parameter("include_hidden", False)
+
+        output = self._param("output") or time.strftime("bags/run_%Y%m%d_%H%M%S")
+        self.wanted = {_absolute(t) for t in self._strings("topics", []) if t}
+        self.exclude = {_absolute(t) for t in self._strings("exclude", DEFAULT_EXCLUDE) if t}
+        self.force_reliable = bool(self._param("qos_override_reliable"))
+        self.depth = int(self._param("queue_depth"))
+        self.include_hidden = bool(self._param("include_hidden"))
+        if self.depth < 1:
+            raise BagError("queue_depth", f"must be >= 1, got {self.depth}")
+        self.writer = BagWriter(
+            output,
+            compression=str(self._param("compression")),
+            flush_interval=float(self._param("flush_interval")),
+            ros_distro=ros_distro(),
+        )
+        self.writer.open()
+        self._subs: dict[str, Subscription] = {}
+        self._skipped: set[str] = set()
+        self.get_logger().info(f"recording to {self.writer.folder or self.writer.mcap_path}")
+        self._poll()
+        poll = float(self._param("poll_period"))
+        self.create_timer(poll if poll > 0 else 0.5, self._poll)
+        self.create_timer(min(0.25, self.writer.flush_interval / 2), self._flush)
+
+    def _param(self, name: str) -> Any:
+        return self.get_parameter(name).value
+
+    def _strings(self, name: str, default: list[str]) -> list[str]:
+        # rcl turns `-p name:=[]` into "not set"; pass `['']` to mean an empty list.
+        try:
+            value = self.get_parameter(name).value
+        except ParameterUninitializedException:
+            return list(default)
+        return [str(v) for v in value]
+
+    def _poll(self) -> None:
+        """Subscribe to topics that have appeared since the last poll."""
+        for name, types in self.get_topic_names_and_types():
+            if name in self._subs or name in self._skipped or name in self.exclude:
+                continue
+            if self.wanted and name not in self.wanted:
+                continue
+            if not self.wanted and not self.include_hidden and topic_or_service_is_hidden(name):
+                continue
+            infos = self.get_publishers_info_by_topic(name)
+            if not infos:
+                continue  # only subscribers so far: no QoS to match yet
+            self._subscribe(name, types, infos)
+
+    def _subscribe(self, name: str, types: list[str], infos: list[Any]) -> None:
+        msgtype = types[0]
+        if len(types) > 1:
+            self.get_logger().warning(f"{name}: several types {types}; recording {msgtype}")
+        try:
+            cls = message_class(msgtype)
+            offers = [qos_to_dict(i.qos_profile) for i in infos if i.topic_type == msgtype]
+            self.writer.add_topic(name, msgtype, offered_qos_profiles=offers)
+        except (ImportError, AttributeError, ValueError, BagError) as exc:
+            self._skipped.add(name)
+            self.get_logger().warning(f"{name}: not recorded ({exc})")
+            return
+        profile, warnings = request_for_offers(
+            offers, depth=self.depth, force_reliable=self.force_reliable
+        )
+        for warning in warnings:
+            self.get_logger().warning(f"{name}: {warning}")
+        self._subs[name] = self.create_subscription(
+            cls, name, self._make_callback(name), profile, raw=True
+        )
+        self.get_logger().info(
+            f"recording {name} [{msgtype}] {profile.reliability.name.lower()}, "
+            f"{profile.durability.name.lower()}"
+        )
+
+    def _make_callback(self, topic: str) -> Callable[[bytes, Any], None]:
+        write = self.writer.write
+
+        def callback(data: bytes, info: Any) -> None:
+            # The middleware's receive stamp is what rosbag2 (Jazzy) logs; fall back to now.
+            received = info.get("received_timestamp") if isinstance(info, dict) else None
+            source = info.get("source_timestamp") if isinstance(info, dict) else None
+            sequence = info.get("publication_sequence_number") if isinstance(info, dict) else 0
+            log_time = received or time.time_ns()
+            write(topic, data, log_time, source or log_time, sequence or 0)
+
+        return callback
+
+    def _flush(self) -> None:
+        self.writer.maybe_flush()
+
+    def drain(self, spin_once: Callable[[float], None], limit: float = 1.0) -> None:
+        """Take what the middleware already queued, until 0.1 s pass without a message."""
+        deadline = time.monotonic() + limit
+        quiet_since = time.monotonic()
+        count = self.writer.message_count
+        while time.monotonic() < deadline and time.monotonic() - quiet_since < 0.1:
+            spin_once(0.02)
+            if self.writer.message_count != count:
+                count = self.writer.message_count
+                quiet_since = time.monotonic()
+
+    def finish(self) -> str:
+        """Stop subscribing, close the bag and return the closing log line."""
+        for sub in self._subs.values():
+            self.destroy_subscription(sub)
+        self._subs.clear()
+        self.writer.close()
+        counts = ", ".join(f"{t} {m.message_count}" for t, m in sorted(self.writer.topics.items()))
+        missing = sorted(self.wanted - set(self.writer.topics))
+        where = self.writer.folder or self.writer.mcap_path
+        line = (
+            f"recorded {self.writer.message_count} messages on {len(self.writer.topics)} topics"
+            f" to {where}"
+        )
+        line += f" ({counts})" if counts else ""
+        return line + (f"; never seen: {', '.join(missing)}" if missing else "")
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the recorder until SIGINT/SIGTERM; 0 on a clean finish, 2 on a bad setup."""
+    stop = StopFlag()
+    try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    except RCLError as exc:
+        print(f"recorder: bad ROS arguments: {first_line(exc)}", file=sys.stderr)
+        return 2
+    stop.install()
+    node: Recorder | None = None
+    try:
+        try:
+            node = Recorder()
+        except BagError as exc:
+            print(f"recorder: {exc}", file=sys.stderr)
+            return 2
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        spin_until(lambda timeout: executor.spin_once(timeout_sec=timeout), stop)
+        node.drain(lambda timeout: executor.spin_once(timeout_sec=timeout))
+        node.get_logger().info(node.finish())
+        return 0
+    finally:
+        if node is not None:
+            if node.writer.is_open:
+                node.writer.close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    sys.exit(main())

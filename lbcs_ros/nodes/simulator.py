@@ -1,0 +1,213 @@
+"""simulator: integrates the car (41) or the point mass (5) from cmd_vel, publishes odom.
+
+Two clock modes:
+- real time: a timer at `rate` Hz (sped up by `time_scale`) holds the latest cmd_vel for
+  one period (zero-order hold) and publishes `odom` and `/clock`;
+- lockstep: odom for step k is published, and step k is integrated only once the command
+  computed from that odom has arrived, so the whole pipeline is deterministic and equals
+  `lbcs simulate --mode sampled`.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from collections.abc import Sequence
+
+from geometry_msgs.msg import Twist, TwistStamped
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from visualization_msgs.msg import MarkerArray
+
+from lbcs_ros.core.frames import yaw_to_quaternion
+from lbcs_ros.core.integration import plant_step, segment_hits_obstacle
+from lbcs_ros.core.vehicles import State
+from lbcs_ros.nodes import markers
+from lbcs_ros.nodes.common import (
+    LATCHED_QOS,
+    STREAM_QOS,
+    ScenarioParameters,
+    declare,
+    non_negative,
+    positive,
+    run_node,
+    seconds_to_stamp,
+    stamp_ns,
+)
+
+_MAX_TRAJECTORY_POINTS = 2000
+
+
+class Simulator(Node):
+    def __init__(self) -> None:
+        super().__init__("simulator")
+        self.params = ScenarioParameters(self)
+        scenario = self.params.scenario
+        self.scenario = scenario
+        self.system = scenario.build_system()
+        rate = declare(self, "rate", 1.0 / scenario.integration.dt,
+                       "steps per second of simulated time (default 1 / integration.dt)",
+                       positive)
+        self.dt = 1.0 / rate
+        self.lockstep = bool(declare(self, "lockstep", False,
+                                     "integrate step k only after the command for odom k"))
+        time_scale = declare(self, "time_scale", 1.0, "real-time mode: simulated s per wall s",
+                             positive)
+        self.publish_clock = bool(declare(self, "publish_clock", True, "publish /clock"))
+        self.frame_id = declare(self, "frame_id", "odom", "odometry frame (REP 105)")
+        self.child_frame_id = declare(self, "child_frame_id", "base_link", "body frame")
+        stamped = bool(declare(self, "stamped", False, "cmd_vel is TwistStamped"))
+        self.peers = declare(self, "lockstep_peers", 2,
+                             "lockstep: odom subscribers to wait for before step 0",
+                             non_negative)
+        self.resend_after = declare(self, "lockstep_resend", 1.0,
+                                    "lockstep: republish odom k if no command after this (s)",
+                                    positive)
+        self.exit_on_finish = bool(declare(self, "exit_on_finish", False,
+                                           "exit once t_final or the target is reached"))
+        marker_rate = declare(self, "marker_rate", 5.0, "world marker updates per wall s",
+                              positive)
+
+        self.state: State = scenario.start
+        self.k = 0
+        self.last_steps = round(scenario.integration.t_final / self.dt)
+        self.twist = (0.0, 0.0, 0.0)  # zero until the first command arrives
+        self.trajectory: list[tuple[float, float]] = [scenario.start[:2]]
+        self.finished = False
+        self.started = not self.lockstep
+        self.waiting_since = 0.0
+
+        self.odom_pub = self.create_publisher(Odometry, "odom", STREAM_QOS)
+        self.clock_pub = self.create_publisher(Clock, "/clock", STREAM_QOS)
+        self.marker_pub = self.create_publisher(MarkerArray, "lbcs/world_markers", LATCHED_QOS)
+        self.cmd_type = TwistStamped if stamped else Twist
+        self.cmd_sub = self.create_subscription(self.cmd_type, "cmd_vel", self.on_cmd_vel,
+                                                STREAM_QOS)
+        self.world = markers.world_markers(scenario, seconds_to_stamp(0.0))
+        self.create_timer(1.0 / marker_rate, self.publish_markers)
+        if self.lockstep:
+            self.create_timer(0.05, self.lockstep_watch)
+        else:
+            self.create_timer(self.dt / time_scale, self.tick)
+            self.publish_odom()
+        self.get_logger().info(
+            f"{scenario.name}: {scenario.model} from ({scenario.start[0]:g}, "
+            f"{scenario.start[1]:g}, {scenario.start[2]:g}), dt {self.dt:g} s, "
+            + ("lockstep" if self.lockstep else f"real time x{time_scale:g}"))
+
+    # --- stepping ---------------------------------------------------------------------
+
+    @property
+    def t(self) -> float:
+        return self.k * self.dt
+
+    def tick(self) -> None:
+        """Real time: advance one period with the latest command held."""
+        if not self.finished:
+            self.advance()
+
+    def advance(self) -> None:
+        before = self.state
+        self.state = plant_step(self.system, self.state, self.twist, self.dt)
+        self.k += 1
+        hit = segment_hits_obstacle(self.system, before, self.state)
+        self.trajectory.append(self.state[:2])
+        if len(self.trajectory) > _MAX_TRAJECTORY_POINTS:
+            self.trajectory = [*self.trajectory[::2], self.trajectory[-1]]
+        self.publish_odom()
+        self.check_finished(hit)
+
+    def check_finished(self, hit: int = -1) -> None:
+        in_target = self.system.in_target(self.state)
+        if hit < 0 and not (self.k >= self.last_steps or
+                            (in_target and self.scenario.integration.stop_at_target)):
+            return
+        self.finished = True
+        if hit >= 0:
+            what = f"COLLISION with obstacles[{hit}]"
+            self.get_logger().error(f"t = {self.t:g} s: the step entered obstacles[{hit}]")
+        elif in_target:
+            what = "reached the target"
+        else:
+            what = "t_final without reaching the target"
+        self.get_logger().info(
+            f"finished at t = {self.t:g} s: {what}; pose ({self.state[0]:.4f}, "
+            f"{self.state[1]:.4f}, {self.state[2]:.4f}), "
+            f"distance {self.system.distance_to_target(self.state):.4f}")
+        self.publish_markers()
+        if self.exit_on_finish:
+            raise SystemExit(0 if in_target and hit < 0 else 1)
+
+    def on_cmd_vel(self, msg: Twist | TwistStamped) -> None:
+        twist = msg.twist if isinstance(msg, TwistStamped) else msg
+        values = (twist.linear.x, twist.linear.y, twist.angular.z)
+        if not all(math.isfinite(v) for v in values):
+            self.get_logger().warn("cmd_vel: ignoring a command with NaN or inf",
+                                   throttle_duration_sec=5.0)
+            return
+        if not self.lockstep:
+            self.twist = values
+            return
+        if not self.started or self.finished:
+            return
+        if isinstance(msg, TwistStamped) and stamp_ns(msg.header.stamp) != stamp_ns(
+                seconds_to_stamp(self.t)):
+            return  # an answer to another step
+        self.twist = values
+        self.advance()
+
+    def lockstep_watch(self) -> None:
+        """Start when the pipeline is connected; republish odom k if its command is late."""
+        now = time.monotonic()
+        if not self.started:
+            if (self.odom_pub.get_subscription_count() >= self.peers
+                    and self.cmd_sub.get_publisher_count() > 0):
+                self.started = True
+                self.get_logger().info("lockstep: pipeline connected, starting")
+                self.publish_odom()
+            return
+        if not self.finished and now - self.waiting_since > self.resend_after:
+            self.get_logger().warn(f"lockstep: no command for t = {self.t:g} s yet; "
+                                   "republishing odom", throttle_duration_sec=5.0)
+            self.publish_odom()
+
+    # --- output -------------------------------------------------------------------------
+
+    def publish_odom(self) -> None:
+        x, y, yaw = self.state
+        stamp = seconds_to_stamp(self.t)
+        msg = Odometry()
+        msg.header.stamp = stamp
+        msg.header.frame_id = self.frame_id
+        msg.child_frame_id = self.child_frame_id
+        msg.pose.pose.position.x = x
+        msg.pose.pose.position.y = y
+        q = yaw_to_quaternion(yaw)
+        o = msg.pose.pose.orientation
+        o.x, o.y, o.z, o.w = q
+        # Twist of base_link in base_link: the held command; for the car the centre moves
+        # at (v, eta w / 2) in the body frame, by (41).
+        lx, ly, wz = self.twist
+        if self.scenario.car is not None:
+            ly = 0.5 * self.scenario.car.eta * wz
+        msg.twist.twist.linear.x, msg.twist.twist.linear.y = lx, ly
+        msg.twist.twist.angular.z = wz
+        if self.publish_clock:
+            self.clock_pub.publish(Clock(clock=stamp))
+        self.odom_pub.publish(msg)
+        self.waiting_since = time.monotonic()
+
+    def publish_markers(self) -> None:
+        stamp = seconds_to_stamp(self.t)
+        vehicle = markers.vehicle_markers(self.scenario, self.state, stamp, self.trajectory)
+        self.marker_pub.publish(markers.as_array(self.world + vehicle))
+
+
+def main(args: Sequence[str] | None = None) -> None:
+    sys.exit(run_node("simulator", Simulator, args))
+
+
+if __name__ == "__main__":
+    main()
