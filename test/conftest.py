@@ -4,9 +4,15 @@ from __future__ import annotations
 
 import itertools
 import os
-from collections.abc import Iterator
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
 
 import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENARIOS = ROOT / "config" / "scenarios"
 
 # A run's base domain comes from the environment (.ci/run picks one); each test that asks
 # for `ros_env` gets the next id, so a straggler process of one test never hears the next.
@@ -30,3 +36,65 @@ def ros_env(monkeypatch: pytest.MonkeyPatch) -> Iterator[dict[str, str]]:
     monkeypatch.setenv("ROS_DOMAIN_ID", domain)
     monkeypatch.setenv("PYTHONUNBUFFERED", "1")
     yield dict(os.environ)
+
+
+class RosHarness:
+    """An in-process rclpy node for a test, plus the node processes it started."""
+
+    def __init__(self, env: dict[str, str], log_dir: Path) -> None:
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+
+        from lbcs_ros.nodes import processes
+
+        self.env = env
+        self.log_dir = log_dir
+        self._processes = processes
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node("lbcs_test", context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.started: list[Any] = []
+
+    def start(self, executable: str, params: dict[str, Any], name: str | None = None,
+              remaps: dict[str, str] | None = None) -> Any:
+        proc = self._processes.start_node(executable, params, self.log_dir, self.env,
+                                          remaps=remaps, name=name)
+        self.started.append(proc)
+        return proc
+
+    def logs(self) -> str:
+        return "\n".join(f"--- {p.name}\n{p.text()[-3000:]}" for p in self.started)
+
+    def spin_until(self, predicate: Callable[[], bool], timeout: float = 30.0,
+                   what: str = "condition") -> None:
+        """Spin until predicate() holds; the timeout is a liveness bound, not a measurement."""
+        deadline = time.monotonic() + timeout
+        while not predicate():
+            if time.monotonic() > deadline:
+                raise AssertionError(f"timed out waiting for {what}\n{self.logs()}")
+            self.executor.spin_once(timeout_sec=0.02)
+
+    def spin_for(self, seconds: float) -> None:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=0.01)
+
+    def close(self) -> dict[str, int]:
+        codes = self._processes.stop(self.started)
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self.context.try_shutdown()
+        return codes
+
+
+@pytest.fixture
+def ros(ros_env: dict[str, str], tmp_path: Path) -> Iterator[RosHarness]:
+    """rclpy in this process (its own context) and node processes, all in one fresh domain."""
+    pytest.importorskip("rclpy")
+    harness = RosHarness(ros_env, tmp_path)
+    try:
+        yield harness
+    finally:
+        harness.close()

@@ -68,9 +68,13 @@ def run(args: argparse.Namespace) -> int:
     started = time.monotonic()
     nodes = [processes.start_node(name, params[name], log_dir, env)
              for name in ("landmark_detector", "controller")]
-    nodes.append(processes.start_node("simulator", params["simulator"], log_dir, env))
-    simulator = nodes[-1]
     try:
+        # The monitor must hear the run from step 0: the simulator starts once it does.
+        while not monitor.connected() and time.monotonic() - started < args.timeout:
+            executor.spin_once(timeout_sec=0.05)
+        params["simulator"]["wait_for_subscribers"] = 3  # detector, controller, monitor
+        nodes.append(processes.start_node("simulator", params["simulator"], log_dir, env))
+        simulator = nodes[-1]
         while simulator.popen.poll() is None and time.monotonic() - started < args.timeout:
             executor.spin_once(timeout_sec=0.05)
         for _ in range(20):  # the last messages still in flight
@@ -83,7 +87,7 @@ def run(args: argparse.Namespace) -> int:
         monitor.destroy_node()
         rclpy.try_shutdown()
     elapsed = time.monotonic() - started
-    if codes.get("simulator") != 0 or not monitor.streams.odom:
+    if "simulator" not in codes or not monitor.streams.odom:
         print(f"lbcs demo: the pipeline did not finish in {args.timeout:g} s "
               f"(exit codes {codes}); see {log_dir}", file=sys.stderr)
         return 1

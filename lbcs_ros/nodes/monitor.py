@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 from geometry_msgs.msg import PointStamped, Twist, TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
@@ -15,17 +17,28 @@ from lbcs_ros.nodes.common import STREAM_QOS, stamp_ns
 class RunMonitor(Node):
     """Subscribes to odom, cmd_vel, action_landmark, lbcs/subsystem and lbcs/lyapunov."""
 
-    def __init__(self, stamped: bool = False, name: str = "lbcs_monitor") -> None:
-        super().__init__(name)
+    def __init__(self, stamped: bool = False, name: str = "lbcs_monitor",
+                 **node_options: Any) -> None:
+        super().__init__(name, **node_options)
         self.streams = Streams()
         self.create_subscription(Odometry, "odom", self.on_odom, STREAM_QOS)
-        self.create_subscription(TwistStamped if stamped else Twist, "cmd_vel", self.on_cmd,
-                                 STREAM_QOS)
-        self.create_subscription(PointStamped, "action_landmark", self.on_landmark, STREAM_QOS)
-        self.create_subscription(Int32, "lbcs/subsystem",
-                                 lambda m: self.streams.subsystems.append(m.data), STREAM_QOS)
-        self.create_subscription(Float64, "lbcs/lyapunov",
-                                 lambda m: self.streams.lyapunov.append(m.data), STREAM_QOS)
+        # What the detector and controller publish: matched before the simulator starts.
+        self.upstream = [
+            self.create_subscription(TwistStamped if stamped else Twist, "cmd_vel",
+                                     self.on_cmd, STREAM_QOS),
+            self.create_subscription(PointStamped, "action_landmark", self.on_landmark,
+                                     STREAM_QOS),
+            self.create_subscription(Int32, "lbcs/subsystem",
+                                     lambda m: self.streams.subsystems.append(m.data),
+                                     STREAM_QOS),
+            self.create_subscription(Float64, "lbcs/lyapunov",
+                                     lambda m: self.streams.lyapunov.append(m.data),
+                                     STREAM_QOS),
+        ]
+
+    def connected(self) -> bool:
+        """True once the detector's and controller's publishers are matched."""
+        return all(s.get_publisher_count() > 0 for s in self.upstream)
 
     def on_odom(self, msg: Odometry) -> None:
         p, q = msg.pose.pose.position, msg.pose.pose.orientation

@@ -59,9 +59,9 @@ class Simulator(Node):
         self.frame_id = declare(self, "frame_id", "odom", "odometry frame (REP 105)")
         self.child_frame_id = declare(self, "child_frame_id", "base_link", "body frame")
         stamped = bool(declare(self, "stamped", False, "cmd_vel is TwistStamped"))
-        self.peers = declare(self, "lockstep_peers", 2,
-                             "lockstep: odom subscribers to wait for before step 0",
-                             non_negative)
+        self.peers = declare(self, "wait_for_subscribers", 2,
+                             "odom subscribers (and a cmd_vel publisher) to wait for before "
+                             "step 0; 0 starts at once", non_negative)
         self.resend_after = declare(self, "lockstep_resend", 1.0,
                                     "lockstep: republish odom k if no command after this (s)",
                                     positive)
@@ -76,8 +76,9 @@ class Simulator(Node):
         self.twist = (0.0, 0.0, 0.0)  # zero until the first command arrives
         self.trajectory: list[tuple[float, float]] = [scenario.start[:2]]
         self.finished = False
-        self.started = not self.lockstep
+        self.started = False
         self.waiting_since = 0.0
+        self.time_scale = time_scale
 
         self.odom_pub = self.create_publisher(Odometry, "odom", STREAM_QOS)
         self.clock_pub = self.create_publisher(Clock, "/clock", STREAM_QOS)
@@ -87,11 +88,7 @@ class Simulator(Node):
                                                 STREAM_QOS)
         self.world = markers.world_markers(scenario, seconds_to_stamp(0.0))
         self.create_timer(1.0 / marker_rate, self.publish_markers)
-        if self.lockstep:
-            self.create_timer(0.05, self.lockstep_watch)
-        else:
-            self.create_timer(self.dt / time_scale, self.tick)
-            self.publish_odom()
+        self.create_timer(0.05, self.watch)
         self.get_logger().info(
             f"{scenario.name}: {scenario.model} from ({scenario.start[0]:g}, "
             f"{scenario.start[1]:g}, {scenario.start[2]:g}), dt {self.dt:g} s, "
@@ -107,6 +104,13 @@ class Simulator(Node):
         """Real time: advance one period with the latest command held."""
         if not self.finished:
             self.advance()
+
+    def start(self) -> None:
+        self.started = True
+        self.get_logger().info("pipeline connected, starting")
+        self.publish_odom()
+        if not self.lockstep:
+            self.create_timer(self.dt / self.time_scale, self.tick)
 
     def advance(self) -> None:
         before = self.state
@@ -158,17 +162,15 @@ class Simulator(Node):
         self.twist = values
         self.advance()
 
-    def lockstep_watch(self) -> None:
-        """Start when the pipeline is connected; republish odom k if its command is late."""
-        now = time.monotonic()
+    def watch(self) -> None:
+        """Start once the pipeline is connected; in lockstep, republish odom k if late."""
         if not self.started:
-            if (self.odom_pub.get_subscription_count() >= self.peers
-                    and self.cmd_sub.get_publisher_count() > 0):
-                self.started = True
-                self.get_logger().info("lockstep: pipeline connected, starting")
-                self.publish_odom()
+            if self.peers == 0 or (self.odom_pub.get_subscription_count() >= self.peers
+                                   and self.cmd_sub.get_publisher_count() > 0):
+                self.start()
             return
-        if not self.finished and now - self.waiting_since > self.resend_after:
+        late = time.monotonic() - self.waiting_since > self.resend_after
+        if self.lockstep and not self.finished and late:
             self.get_logger().warn(f"lockstep: no command for t = {self.t:g} s yet; "
                                    "republishing odom", throttle_duration_sec=5.0)
             self.publish_odom()
