@@ -58,9 +58,9 @@ class RosHarness:
         self.started: list[Any] = []
 
     def start(self, executable: str, params: dict[str, Any], name: str | None = None,
-              remaps: dict[str, str] | None = None) -> Any:
+              remaps: dict[str, str] | None = None, params_file: Path | None = None) -> Any:
         proc = self._processes.start_node(executable, params, self.log_dir, self.env,
-                                          remaps=remaps, name=name)
+                                          remaps=remaps, name=name, params_file=params_file)
         self.started.append(proc)
         return proc
 

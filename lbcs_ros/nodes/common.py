@@ -14,7 +14,7 @@ import yaml
 from builtin_interfaces.msg import Time
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -177,7 +177,11 @@ def run_node(name: str, factory: Callable[[], Node], args: Sequence[str] | None 
     status = 0
     try:
         node = factory()
-        rclpy.spin(node)
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        # Not rclpy.spin(): a wait with no timer to wake it misses rclpy's SIGTERM shutdown.
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.25)
     except StartupError as exc:
         print(f"[FATAL] [{name}]: {exc}", file=sys.stderr)
         status = 2

@@ -30,9 +30,12 @@ def loopback_env(base: Mapping[str, str] | None = None) -> dict[str, str]:
     return env
 
 
-def ros_args(params: Mapping[str, Any], remaps: Mapping[str, str] | None = None) -> list[str]:
-    """`--ros-args -p name:=value ... -r from:=to` for a node's command line."""
+def ros_args(params: Mapping[str, Any], remaps: Mapping[str, str] | None = None,
+             params_file: Path | None = None) -> list[str]:
+    """`--ros-args [--params-file F] -p name:=value ... -r from:=to` for a command line."""
     out = ["--ros-args"]
+    if params_file is not None:
+        out += ["--params-file", str(params_file)]
     for name, value in params.items():
         if isinstance(value, bool):
             text = "true" if value else "false"
@@ -59,12 +62,13 @@ class NodeProcess:
 
 def start_node(executable: str, params: Mapping[str, Any], log_dir: Path,
                env: Mapping[str, str], remaps: Mapping[str, str] | None = None,
-               name: str | None = None) -> NodeProcess:
+               name: str | None = None, params_file: Path | None = None) -> NodeProcess:
     """Start `lbcs_ros.nodes.<executable>` with its stdout and stderr in log_dir/NAME.log."""
     name = name or executable
     log = log_dir / f"{name}.log"
     handle = log.open("wb")
-    cmd = [sys.executable, "-m", f"lbcs_ros.nodes.{executable}", *ros_args(params, remaps)]
+    cmd = [sys.executable, "-m", f"lbcs_ros.nodes.{executable}",
+           *ros_args(params, remaps, params_file)]
     popen = subprocess.Popen(cmd, stdout=handle, stderr=subprocess.STDOUT, env=dict(env),
                              stdin=subprocess.DEVNULL)
     return NodeProcess(name, popen, log, handle)

@@ -1,0 +1,27 @@
+# Node parameters for `--params-file` (ros2 run ... --ros-args --params-file) and the launch
+# file. The scenario itself (world, gains, integration) is the `scenario` parameter, a path;
+# any of its scalar values can also be set here, e.g. `gains.lambda: 0.05`.
+simulator:
+  ros__parameters:
+    lockstep: false          # true: step k waits for the command computed from odom k
+    time_scale: 1.0          # real time: simulated seconds per wall second
+    publish_clock: true      # /clock, for nodes with use_sim_time
+    frame_id: odom           # REP 105
+    child_frame_id: base_link
+    stamped: false           # cmd_vel is geometry_msgs/TwistStamped
+    wait_for_subscribers: 2  # odom subscribers (detector, controller) before step 0
+    lockstep_resend: 1.0     # s without a command before odom k is sent again
+    exit_on_finish: false
+    marker_rate: 5.0         # Hz (wall) of lbcs/world_markers
+
+landmark_detector:
+  ros__parameters:
+    control_point_offset: 0.0  # m from the odometry frame forward to the vehicle centre
+    marker_rate: 5.0
+
+controller:
+  ros__parameters:
+    lockstep: false
+    stamped: false             # true for Nav2-style TwistStamped (Jazzy)
+    odom_timeout: 0.5          # s: older odometry makes the controller command zero
+    control_point_offset: 0.0

@@ -1,0 +1,136 @@
+"""The node executables as a user starts them: signals, bad scenarios, params files, launch."""
+
+from __future__ import annotations
+
+import ast
+import importlib.metadata
+import signal
+from pathlib import Path
+
+import pytest
+import yaml
+from conftest import ROOT, SCENARIOS, RosHarness
+
+pytest.importorskip("rclpy")
+
+from rcl_interfaces.srv import GetParameters, ListParameters
+from rclpy.parameter import parameter_value_to_python
+
+from lbcs_ros.nodes.processes import NODES
+
+SCENARIO = SCENARIOS / "example_9_4.yaml"
+STARTUP_LINE = {"simulator": "car from", "landmark_detector": "rule over",
+                "controller": "car laws"}
+
+
+def wait_started(ros: RosHarness, proc, node: str) -> None:
+    ros.spin_until(lambda: STARTUP_LINE[node] in proc.text() or proc.popen.poll() is not None,
+                   what=f"{node} to start")
+    assert proc.popen.poll() is None, proc.text()
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+@pytest.mark.parametrize("node", NODES)
+def test_node_exits_cleanly_on_signal(ros: RosHarness, node: str, sig: int) -> None:
+    proc = ros.start(node, {"scenario": str(SCENARIO)})
+    wait_started(ros, proc, node)
+    proc.popen.send_signal(sig)
+    assert proc.popen.wait(timeout=20) == 0
+    assert "Traceback" not in proc.text()
+
+
+BAD = [
+    ("missing", {"scenario": "/no/such/scenario.yaml"}, "cannot read"),
+    ("unset", {}, "parameter 'scenario' is not set"),
+    ("bad gain", {"gains.lambda": -1.0}, "gains.lambda: must be > 0, got -1"),
+    ("bad YAML", None, "not valid YAML"),
+]
+
+
+@pytest.mark.parametrize(("case", "params", "message"), BAD, ids=[b[0] for b in BAD])
+@pytest.mark.parametrize("node", NODES)
+def test_bad_scenario_is_one_line_and_nonzero_exit(ros: RosHarness, tmp_path: Path, node: str,
+                                                   case: str, params: dict | None,
+                                                   message: str) -> None:
+    if params is None:
+        broken = tmp_path / "broken.yaml"
+        broken.write_text("model: [car\n")
+        params = {"scenario": str(broken)}
+    elif case == "bad gain":
+        params = {"scenario": str(SCENARIO), **params}
+    proc = ros.start(node, params)
+    assert proc.popen.wait(timeout=30) == 2
+    lines = [line for line in proc.text().splitlines() if line.strip()]
+    assert len(lines) == 1, proc.text()
+    assert message in lines[0] and node in lines[0]
+    assert "Traceback" not in proc.text()
+
+
+def declared_parameters(ros: RosHarness, node: str) -> dict[str, object]:
+    lister = ros.node.create_client(ListParameters, f"/{node}/list_parameters")
+    getter = ros.node.create_client(GetParameters, f"/{node}/get_parameters")
+    ros.spin_until(lambda: lister.service_is_ready() and getter.service_is_ready(),
+                   what=f"{node}'s parameter services")
+    future = lister.call_async(ListParameters.Request())
+    ros.spin_until(future.done, what="list_parameters")
+    names = list(future.result().result.names)
+    future = getter.call_async(GetParameters.Request(names=names))
+    ros.spin_until(future.done, what="get_parameters")
+    values = [parameter_value_to_python(v) for v in future.result().values]
+    return dict(zip(names, values, strict=True))
+
+
+PARAM_FILES = sorted(p for p in (ROOT / "config").glob("*.yaml"))
+
+
+@pytest.mark.parametrize("path", PARAM_FILES, ids=[p.name for p in PARAM_FILES])
+def test_params_files_set_only_declared_parameters(ros: RosHarness, path: Path) -> None:
+    data = yaml.safe_load(path.read_text())
+    for node, section in data.items():
+        assert node in NODES, f"{path.name}: {node} is no node of this package"
+        proc = ros.start(node, {"scenario": str(SCENARIO)}, params_file=path,
+                         name=f"{node}_{path.stem}")
+        wait_started(ros, proc, node)
+        declared = declared_parameters(ros, node)
+        for name, value in section["ros__parameters"].items():
+            assert name in declared, f"{path.name}: {node} has no parameter {name}"
+            assert declared[name] == value, f"{path.name}: {node}.{name}"
+        proc.popen.send_signal(signal.SIGINT)
+        assert proc.popen.wait(timeout=20) == 0
+
+
+def launch_nodes() -> list[tuple[str, set[str]]]:
+    """(executable, parameter names) of every Node(...) in launch/sim.launch.py, by reading it."""
+    tree = ast.parse((ROOT / "launch" / "sim.launch.py").read_text())
+    found = []
+    for call in ast.walk(tree):
+        if isinstance(call, ast.Call) and getattr(call.func, "id", None) == "Node":
+            kw = {k.arg: k.value for k in call.keywords}
+            executable = ast.literal_eval(kw["executable"])
+            names = set()
+            for item in kw["parameters"].elts:
+                if isinstance(item, ast.Dict):
+                    names |= {ast.literal_eval(k) for k in item.keys}
+            found.append((executable, names))
+    return found
+
+
+def test_launch_file_names_existing_executables_and_parameters(ros: RosHarness) -> None:
+    scripts = {ep.name for ep in importlib.metadata.entry_points(group="console_scripts")
+               if ep.value.startswith("lbcs_ros.")}
+    nodes = launch_nodes()
+    assert {e for e, _ in nodes} == set(NODES)
+    for executable, names in nodes:
+        assert executable in scripts
+        proc = ros.start(executable, {"scenario": str(SCENARIO)})
+        wait_started(ros, proc, executable)
+        missing = names - set(declared_parameters(ros, executable))
+        assert not missing, f"{executable} does not declare {missing}"
+
+
+def test_launch_file_imports_when_launch_is_present() -> None:
+    pytest.importorskip("launch_ros", reason="launch_ros is not on PyPI; install ROS to run")
+    spec = importlib.util.spec_from_file_location("sim_launch", ROOT / "launch" / "sim.launch.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    assert len(module.generate_launch_description().entities) >= 3
