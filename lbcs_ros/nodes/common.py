@@ -5,6 +5,7 @@ from __future__ import annotations
 import contextlib
 import math
 import sys
+import time
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
@@ -167,6 +168,36 @@ def odometry_pose(msg: Odometry, offset: float = 0.0) -> tuple[float, float, flo
     return x, y, yaw
 
 
+class CallbackTimes:
+    """CPU time of a node's main callback; summarised in the log when the node stops.
+
+    Thread CPU time, not wall time: on a busy machine the wall time of a callback mostly
+    measures how long the other nodes held the cores.
+    """
+
+    def __init__(self, node: Node, what: str) -> None:
+        self.node = node
+        self.what = what
+        self.samples: list[float] = []
+
+    def __enter__(self) -> CallbackTimes:
+        self.start = time.thread_time()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if len(self.samples) < 1_000_000:
+            self.samples.append(time.thread_time() - self.start)
+
+    def summary(self) -> str:
+        if not self.samples:
+            return f"{self.what}: no callbacks"
+        data = sorted(self.samples)
+        p50 = data[len(data) // 2]
+        p99 = data[min(len(data) - 1, int(0.99 * len(data)))]
+        return (f"{self.what} CPU time over {len(data)} callbacks: "
+                f"p50 {p50 * 1e6:.0f} us, p99 {p99 * 1e6:.0f} us")
+
+
 def run_node(name: str, factory: Callable[[], Node], args: Sequence[str] | None = None) -> int:
     """Init rclpy, spin the node, and end cleanly on SIGINT/SIGTERM (no traceback).
 
@@ -193,6 +224,9 @@ def run_node(name: str, factory: Callable[[], Node], args: Sequence[str] | None 
         # A second Ctrl-C (or a SIGTERM after SIGINT) while tearing down is not an error.
         with contextlib.suppress(KeyboardInterrupt, ExternalShutdownException):
             if node is not None:
+                times = getattr(node, "callback_times", None)
+                if isinstance(times, CallbackTimes):
+                    print(f"[INFO] [{name}]: {times.summary()}", file=sys.stderr, flush=True)
                 node.destroy_node()
             if rclpy.ok():
                 rclpy.shutdown()

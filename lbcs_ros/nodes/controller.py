@@ -32,6 +32,7 @@ from lbcs_ros.core.switching import landmark_at
 from lbcs_ros.core.vehicles import State
 from lbcs_ros.nodes.common import (
     STREAM_QOS,
+    CallbackTimes,
     ScenarioParameters,
     StartupError,
     declare,
@@ -67,6 +68,7 @@ class Controller(Node):
                                      "pair odom and action landmark by stamp, answer each once"))
         self.stamped = bool(declare(self, "stamped", False, "publish TwistStamped on cmd_vel"))
         self.rebuild(scenario)
+        self.callback_times = CallbackTimes(self, "odom and action_landmark")
 
         self.landmark: Subsystem | None = None  # latest, real time
         self.odoms: OrderedDict[int, tuple[Odometry, State]] = OrderedDict()
@@ -117,6 +119,10 @@ class Controller(Node):
     # --- inputs -----------------------------------------------------------------------
 
     def on_odom(self, msg: Odometry) -> None:
+        with self.callback_times:
+            self.handle_odom(msg)
+
+    def handle_odom(self, msg: Odometry) -> None:
         pose = odometry_pose(msg, self.offset)
         if pose is None:
             self.get_logger().warn("odom: ignoring a pose with NaN or inf; no command from it",
@@ -141,6 +147,10 @@ class Controller(Node):
         self.command(msg, pose, self.landmark)
 
     def on_landmark(self, msg: PointStamped) -> None:
+        with self.callback_times:
+            self.handle_landmark(msg)
+
+    def handle_landmark(self, msg: PointStamped) -> None:
         p = msg.point
         if math.isnan(p.x) and math.isnan(p.y):
             sub = self.system.rule.subsystem_of(-1)

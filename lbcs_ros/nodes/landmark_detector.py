@@ -28,6 +28,7 @@ from lbcs_ros.nodes import markers
 from lbcs_ros.nodes.common import (
     LATCHED_QOS,
     STREAM_QOS,
+    CallbackTimes,
     ScenarioParameters,
     declare,
     odometry_pose,
@@ -48,6 +49,7 @@ class LandmarkDetector(Node):
         self.marker_period = 1.0 / declare(self, "marker_rate", 5.0,
                                            "detection marker updates per wall s", positive)
         self.rebuild(self.params.scenario)
+        self.callback_times = CallbackTimes(self, "odom")
         self.current = -2  # no message yet
         self.last_markers = 0.0
         self.pub = self.create_publisher(PointStamped, "action_landmark", STREAM_QOS)
@@ -64,6 +66,10 @@ class LandmarkDetector(Node):
         self.rule = scenario.build_system().rule
 
     def on_odom(self, msg: Odometry) -> None:
+        with self.callback_times:
+            self.handle_odom(msg)
+
+    def handle_odom(self, msg: Odometry) -> None:
         pose = odometry_pose(msg, self.offset)
         if pose is None:
             self.get_logger().warn("odom: ignoring a pose with NaN or inf",

@@ -28,6 +28,7 @@ from lbcs_ros.nodes import markers
 from lbcs_ros.nodes.common import (
     LATCHED_QOS,
     STREAM_QOS,
+    CallbackTimes,
     ScenarioParameters,
     declare,
     non_negative,
@@ -70,6 +71,7 @@ class Simulator(Node):
         marker_rate = declare(self, "marker_rate", 5.0, "world marker updates per wall s",
                               positive)
 
+        self.callback_times = CallbackTimes(self, "cmd_vel")
         self.state: State = scenario.start
         self.k = 0
         self.last_steps = round(scenario.integration.t_final / self.dt)
@@ -145,6 +147,10 @@ class Simulator(Node):
             raise SystemExit(0 if in_target and hit < 0 else 1)
 
     def on_cmd_vel(self, msg: Twist | TwistStamped) -> None:
+        with self.callback_times:
+            self.handle_cmd_vel(msg)
+
+    def handle_cmd_vel(self, msg: Twist | TwistStamped) -> None:
         twist = msg.twist if isinstance(msg, TwistStamped) else msg
         values = (twist.linear.x, twist.linear.y, twist.angular.z)
         if not all(math.isfinite(v) for v in values):
