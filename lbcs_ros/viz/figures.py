@@ -1,0 +1,90 @@
+"""Regenerate the committed figures of the paper's six examples (docs/figures/).
+
+    python -m lbcs_ros.viz.figures            # or: docs/make_figures.sh
+
+Each scenario in config/scenarios/ is integrated in safe mode and drawn with the default
+panels: Examples 6.1 and 7.2 as Figs. 3 and 4, 8.2 as Fig. 6, 9.2 and 9.3 as Figs. 9
+and 10, 9.4 as Fig. 11. The PNGs are reduced to a 256-colour palette (line art loses
+nothing visible) to stay well under 300 KB each.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from PIL import Image
+
+from lbcs_ros.core import ScenarioError, load_scenario
+from lbcs_ros.viz.errors import PlotError
+from lbcs_ros.viz.plot import plot_run
+
+REPO = Path(__file__).resolve().parents[2]
+EXAMPLES = ("example_6_1", "example_7_2", "example_8_2", "example_9_2", "example_9_3",
+            "example_9_4")
+# Detection snapshots (seconds), read off the switching records so that each shows a
+# different action landmark; None is the default (evenly spaced along the path).
+SNAPSHOTS: dict[str, tuple[float, ...] | None] = {
+    "example_8_2": None,  # 0.07 s: landmark 1, 2.48 s: 7, 3.59 s: 13, 4.08 s: 12
+    # 30 s: none detected; 50.5 s: landmark 4 of M = {4, 13, 25}; 58.5 s: 20; 65 s: target.
+    "example_9_4": (30.0, 50.5, 58.5, 65.0),
+}
+
+
+def shrink_png(path: Path) -> None:
+    """Rewrite a PNG with a 256-colour palette, no dithering (flat colours stay flat)."""
+    with Image.open(path) as im:
+        rgb = im.convert("RGB")
+    rgb.quantize(colors=256, method=Image.Quantize.MEDIANCUT,
+                 dither=Image.Dither.NONE).save(path, optimize=True)
+
+
+# Close-ups of the spatial panels where the switching is too dense to read in the whole
+# world: (zoom box xmin, xmax, ymin, ymax in m, snapshot times in s).
+ZOOMS: dict[str, tuple[tuple[float, float, float, float], tuple[float, ...]]] = {
+    # 49.7 s: 13 of M; 53 s: 3; 58.5 s: 20; 61 s: 1 (the lighthouse remark under (39)).
+    "example_9_4": ((14.0, 27.0, 12.0, 27.0), (49.7, 53.0, 58.5, 61.0)),
+}
+
+
+def make(out_dir: Path, scenarios: Path, names: Sequence[str] = EXAMPLES) -> list[Path]:
+    """Simulate and draw each example (and its close-up); return the figures written."""
+    written = []
+    for name in names:
+        run = load_scenario(scenarios / f"{name}.yaml").run(mode="safe")
+        written.append(plot_run(run, out_dir / f"{name}.png", at=SNAPSHOTS.get(name)))
+        if name in ZOOMS:
+            box, at = ZOOMS[name]
+            written.append(plot_run(run, out_dir / f"{name}_zoom.png",
+                                    panels=["trajectory", "detection"], at=at, zoom=box,
+                                    title=f"{name}: close-up of the switching, x in "
+                                    f"[{box[0]:g}, {box[1]:g}] m, y in [{box[2]:g}, {box[3]:g}] m"))
+    for path in written:
+        shrink_png(path)
+    return written
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m lbcs_ros.viz.figures",
+                                     description=__doc__.splitlines()[0] if __doc__ else None)
+    parser.add_argument("--out", type=Path, default=REPO / "docs" / "figures",
+                        help="folder for the PNGs (default: docs/figures)")
+    parser.add_argument("--scenarios", type=Path, default=REPO / "config" / "scenarios",
+                        help="folder of the example scenario files")
+    parser.add_argument("names", nargs="*", default=list(EXAMPLES),
+                        help="examples to draw (default: all six)")
+    args = parser.parse_args(argv)
+    args.out.mkdir(parents=True, exist_ok=True)
+    try:
+        for path in make(args.out, args.scenarios, args.names):
+            print(f"wrote {path} ({path.stat().st_size // 1024} KB)")
+    except (ScenarioError, PlotError) as exc:
+        print(f"figures: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
