@@ -77,3 +77,14 @@ def test_read_csv_rejects_other_files(tmp_path: Path, content: str) -> None:
     path.write_text(content)
     with pytest.raises(ValueError, match=str(path)):
         read_csv(path)
+
+
+def test_simulate_with_plot(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    figure = tmp_path / "run.png"
+    assert main(["simulate", str(SCENARIOS / "example_9_2.yaml"), "--plot", str(figure)]) == 0
+    assert figure.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert f"figure           {figure}" in capsys.readouterr().out
+    assert main(["simulate", str(SCENARIOS / "example_9_2.yaml"), "--plot",
+                 str(tmp_path / "run.bmp")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("lbcs simulate: --plot ")

@@ -7,7 +7,7 @@ import os
 import sys
 from collections.abc import Sequence
 
-from lbcs_ros.cli import demo, simulate
+from lbcs_ros.cli import demo, plot, simulate
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -16,6 +16,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     simulate.register(sub)
     demo.register(sub)
+    plot.register(sub)
     return parser
 
 

@@ -28,6 +28,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--dt", type=float, help="step size in seconds (default: the file's)")
     p.add_argument("--t-final", type=float, help="end time in seconds (default: the file's)")
     p.add_argument("--out", type=Path, help="write the per-step table to this CSV")
+    p.add_argument("--plot", type=Path, metavar="FIGURE",
+                   help="also draw the run's figures to this PNG or SVG (see lbcs plot)")
     p.add_argument("--quiet", action="store_true", help="print the summary only")
     p.set_defaults(func=run)
 
@@ -59,6 +61,16 @@ def run(args: argparse.Namespace) -> int:
             print(f"lbcs simulate: --out {args.out}: {exc.strerror or exc}", file=sys.stderr)
             return 2
     print(report(scenario, result, quiet=args.quiet))
+    if args.plot is not None:
+        from lbcs_ros.cli.plot import plot_after_simulate
+        from lbcs_ros.viz import PlotError
+
+        try:
+            plot_after_simulate(result, args.plot)
+        except PlotError as exc:
+            print(f"lbcs simulate: --plot {args.plot}: {exc}", file=sys.stderr)
+            return 2
+        print(f"figure           {args.plot}")
     return 0 if result.reached else 1
 
 
