@@ -6,6 +6,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 
@@ -134,3 +135,14 @@ def test_overrides_are_validated_like_the_file() -> None:
 def test_car_protective_radius_from_clearances() -> None:
     s = load_scenario(SCENARIOS / "example_9_4.yaml")
     assert s.robot_radius == pytest.approx(2.506, abs=1e-3)  # "about 2.51", Section 9.4
+
+
+def test_random_landmarks_are_reachable_and_spread_over_the_area() -> None:
+    """Landmarks lie outside every obstacle's reach, but no farther out than that needs."""
+    s = load_scenario(SCENARIOS / "example_9_4.yaml")
+    o, lm = s.obstacles, s.landmarks
+    gaps = np.hypot(lm[:, None, 0] - o[None, :, 0], lm[:, None, 1] - o[None, :, 1])
+    assert np.all(gaps > o[None, :, 2] + s.robot_radius)
+    # The car's protective diameter (5 m) as a gap would push them into the corners.
+    assert np.ptp(lm[:, 0]) > 20 and np.ptp(lm[:, 1]) > 20
+    assert np.sum((lm[:, 0] > 8) & (lm[:, 0] < 22) & (lm[:, 1] > 8) & (lm[:, 1] < 22)) >= 3

@@ -412,8 +412,12 @@ def _disks(value: Any, where: str, robot_radius: float, start: list[float], targ
 def _random_disks(spec: dict[str, Any], where: str, robot_radius: float, start: list[float],
                   target: list[float], obstacles: FloatArray | None,
                   positive_radius: bool) -> FloatArray:
-    """Draw disks from `spec`'s seed: obstacles keep clear of start, target and each other
-    by `min_gap` (default: the robot's diameter); landmarks keep clear of obstacles."""
+    """Draw disks from `spec`'s seed.
+
+    Obstacles keep `min_gap` (default: the robot's diameter) clear of the start, the target
+    and each other; landmarks lie outside every obstacle's reach r_o + r_a, by `min_gap`
+    (default 0), so each one can be reached.
+    """
     _check_keys(spec, "random", where)
     count = _require(spec, "count", where)
     seed = _require(spec, "seed", where)
@@ -430,7 +434,8 @@ def _random_disks(spec: dict[str, Any], where: str, robot_radius: float, start: 
         rmin = rmax = _number(radius, f"{where}.radius")
     if rmin > rmax or rmin < 0.0 or (positive_radius and rmin == 0.0):
         raise ScenarioError(f"{where}.radius", "must be > 0 (or [min, max] with 0 < min <= max)")
-    gap = _number(spec.get("min_gap", 2.0 * robot_radius), f"{where}.min_gap", lo=0.0)
+    default_gap = 2.0 * robot_radius if obstacles is None else 0.0
+    gap = _number(spec.get("min_gap", default_gap), f"{where}.min_gap", lo=0.0)
     rng = np.random.default_rng(seed)
     placed: list[tuple[float, float, float]] = []
     avoid = obstacles if obstacles is not None else np.zeros((0, 3))
