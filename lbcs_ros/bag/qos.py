@@ -1,0 +1,262 @@
+"""QoS profiles <-> rosbag2's ``offered_qos_profiles`` (metadata version 9, Jazzy).
+
+Each profile is a mapping with the policy names rmw prints (``keep_last``, ``reliable``,
+``transient_local``, ``automatic``; ``unknown`` where rmw has no name) and durations as
+``{sec, nsec}``. In ``metadata.yaml`` the list is a YAML sequence; in an MCAP channel's
+metadata it is the same list dumped to a YAML string. Older bags (metadata version <= 8)
+use the integer enum values, which `load_profiles` also accepts.
+
+Only the functions that build or take an rclpy ``QoSProfile`` import rclpy.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING, Any, TypedDict
+
+import yaml
+
+from .errors import BagError
+
+if TYPE_CHECKING:
+    from rclpy.qos import QoSProfile
+
+
+class TimeDict(TypedDict):
+    """An ``rmw_time_t``."""
+
+    sec: int
+    nsec: int
+
+
+class QosDict(TypedDict):
+    """One offered QoS profile, as rosbag2 stores it."""
+
+    history: str
+    depth: int
+    reliability: str
+    durability: str
+    deadline: TimeDict
+    lifespan: TimeDict
+    liveliness: str
+    liveliness_lease_duration: TimeDict
+    avoid_ros_namespace_conventions: bool
+
+
+# Enum values are rmw's (and rclpy's); names are rmw_qos_*_policy_to_str().
+_NAMES: dict[str, dict[int, str]] = {
+    "history": {0: "system_default", 1: "keep_last", 2: "keep_all", 3: "unknown"},
+    "reliability": {
+        0: "system_default", 1: "reliable", 2: "best_effort", 3: "unknown", 4: "best_available",
+    },
+    "durability": {
+        0: "system_default", 1: "transient_local", 2: "volatile", 3: "unknown",
+        4: "best_available",
+    },
+    "liveliness": {
+        0: "system_default", 1: "automatic", 2: "manual_by_node", 3: "manual_by_topic",
+        4: "unknown", 5: "best_available",
+    },
+}  # fmt: skip
+_VALUES = {policy: {v: k for k, v in names.items()} for policy, names in _NAMES.items()}
+_POLICIES = ("history", "reliability", "durability", "liveliness")
+_DURATIONS = ("deadline", "lifespan", "liveliness_lease_duration")
+
+INFINITE_NS = 2**63 - 1
+# What Foxy-era RMWs reported as "infinite"; rosbag2 maps them to RMW_DURATION_INFINITE.
+_FOXY_INFINITE = {(0x7FFFFFFF, 0xFFFFFFFF), (0x7FFFFFFF, 0x7FFFFFFF)}
+DEFAULT_DEPTH = 10
+
+
+def _time_from_ns(ns: int) -> TimeDict:
+    return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
+
+
+def time_to_ns(value: Mapping[str, Any]) -> int:
+    """Nanoseconds of an ``{sec, nsec}`` mapping; Foxy's infinities become 2**63-1."""
+    sec, nsec = int(value.get("sec", 0)), int(value.get("nsec", 0))
+    if (sec, nsec) in _FOXY_INFINITE:
+        return INFINITE_NS
+    return min(sec * 1_000_000_000 + nsec, INFINITE_NS)
+
+
+def _policy_name(policy: str, value: Any) -> str:
+    if isinstance(value, str):
+        name = value.strip().lower()
+        return name if name in _VALUES[policy] else "unknown"
+    return _NAMES[policy].get(int(value), "unknown")
+
+
+def qos_to_dict(profile: Any) -> QosDict:
+    """Convert an rclpy ``QoSProfile`` (duck-typed, no rclpy import) to a `QosDict`."""
+    return {
+        "history": _policy_name("history", int(profile.history)),
+        "depth": int(profile.depth),
+        "reliability": _policy_name("reliability", int(profile.reliability)),
+        "durability": _policy_name("durability", int(profile.durability)),
+        "deadline": _time_from_ns(int(profile.deadline.nanoseconds)),
+        "lifespan": _time_from_ns(int(profile.lifespan.nanoseconds)),
+        "liveliness": _policy_name("liveliness", int(profile.liveliness)),
+        "liveliness_lease_duration": _time_from_ns(
+            int(profile.liveliness_lease_duration.nanoseconds)
+        ),
+        "avoid_ros_namespace_conventions": bool(profile.avoid_ros_namespace_conventions),
+    }
+
+
+def normalize_profile(item: Mapping[str, Any], where: str = "offered_qos_profiles") -> QosDict:
+    """A complete `QosDict` from a stored mapping (names or enum integers)."""
+    if not isinstance(item, Mapping):
+        raise BagError(where, f"expected a mapping per profile, got {type(item).__name__}")
+    try:
+        out: dict[str, Any] = {
+            policy: _policy_name(policy, item.get(policy, "system_default")) for policy in _POLICIES
+        }
+        out["depth"] = int(item.get("depth", 0))
+        for key in _DURATIONS:
+            value = item.get(key) or {}
+            out[key] = _time_from_ns(time_to_ns(value))
+        out["avoid_ros_namespace_conventions"] = bool(
+            item.get("avoid_ros_namespace_conventions", False)
+        )
+    except (TypeError, ValueError, AttributeError) as exc:
+        raise BagError(where, f"bad QoS profile: {exc}") from None
+    return {
+        "history": out["history"],
+        "depth": out["depth"],
+        "reliability": out["reliability"],
+        "durability": out["durability"],
+        "deadline": out["deadline"],
+        "lifespan": out["lifespan"],
+        "liveliness": out["liveliness"],
+        "liveliness_lease_duration": out["liveliness_lease_duration"],
+        "avoid_ros_namespace_conventions": out["avoid_ros_namespace_conventions"],
+    }
+
+
+def load_profiles(value: Any, where: str = "offered_qos_profiles") -> list[QosDict]:
+    """Parse stored profiles: a YAML string (channel metadata, metadata v4-8) or a list."""
+    if value is None or value == "":
+        return []
+    if isinstance(value, str):
+        try:
+            value = yaml.safe_load(value)
+        except yaml.YAMLError as exc:
+            first = str(exc).splitlines()[0] if str(exc) else "bad YAML"
+            raise BagError(where, f"not valid YAML: {first}") from None
+        if value is None:
+            return []
+    if not isinstance(value, list):
+        raise BagError(where, f"expected a list of profiles, got {type(value).__name__}")
+    return [normalize_profile(item, where) for item in value]
+
+
+def dump_profiles(profiles: Sequence[QosDict]) -> str:
+    """The YAML string rosbag2 puts in an MCAP channel's ``offered_qos_profiles``."""
+    if not profiles:
+        return ""
+    text: str = yaml.safe_dump(
+        [dict(p) for p in profiles], sort_keys=False, default_flow_style=False
+    )
+    return text.rstrip("\n")
+
+
+def qos_from_dict(item: Mapping[str, Any], *, depth: int | None = None) -> QoSProfile:
+    """Build an rclpy ``QoSProfile`` from a stored profile.
+
+    ``unknown`` history (what discovery reports for remote publishers) becomes KEEP_LAST;
+    `depth` overrides the stored depth (a depth of 0 becomes rosbag2's default of 10).
+    """
+    from rclpy.duration import Duration
+    from rclpy.qos import (
+        DurabilityPolicy,
+        HistoryPolicy,
+        LivelinessPolicy,
+        QoSProfile,
+        ReliabilityPolicy,
+    )
+
+    p = normalize_profile(item)
+
+    def enum(policy: str, cls: Any, fallback: Any) -> Any:
+        value = _VALUES[policy][p[policy]]  # type: ignore[literal-required]
+        return fallback if p[policy] == "unknown" else cls(value)  # type: ignore[literal-required]
+
+    history = enum("history", HistoryPolicy, HistoryPolicy.KEEP_LAST)
+    if history == HistoryPolicy.SYSTEM_DEFAULT:
+        history = HistoryPolicy.KEEP_LAST
+    want_depth = depth if depth is not None else p["depth"]
+
+    def dur(key: str) -> Duration:
+        ns = time_to_ns(p[key])  # type: ignore[literal-required]
+        return Duration(nanoseconds=ns)
+
+    return QoSProfile(
+        history=history,
+        depth=want_depth if want_depth > 0 else DEFAULT_DEPTH,
+        reliability=enum("reliability", ReliabilityPolicy, ReliabilityPolicy.RELIABLE),
+        durability=enum("durability", DurabilityPolicy, DurabilityPolicy.VOLATILE),
+        deadline=dur("deadline"),
+        lifespan=dur("lifespan"),
+        liveliness=enum("liveliness", LivelinessPolicy, LivelinessPolicy.SYSTEM_DEFAULT),
+        liveliness_lease_duration=dur("liveliness_lease_duration"),
+        avoid_ros_namespace_conventions=p["avoid_ros_namespace_conventions"],
+    )
+
+
+def request_for_offers(
+    offers: Sequence[QosDict], *, depth: int, force_reliable: bool = False
+) -> tuple[QoSProfile, list[str]]:
+    """Subscription QoS that matches every offered profile, as rosbag2's recorder picks it.
+
+    Reliable only if every publisher is reliable, transient-local only if every publisher
+    is; deadline and liveliness left unspecified (always compatible). Returns the profile
+    and warnings for mixed offers.
+    """
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    warnings: list[str] = []
+    reliable = [p["reliability"] == "reliable" for p in offers]
+    latched = [p["durability"] == "transient_local" for p in offers]
+    all_reliable = bool(offers) and all(reliable)
+    if force_reliable:
+        if not all_reliable and any(not r for r in reliable):
+            warnings.append("reliable subscription forced: best-effort publishers are not heard")
+        all_reliable = True
+    elif any(reliable) and not all_reliable:
+        warnings.append("some publishers are best effort: subscribing best effort")
+    all_latched = bool(offers) and all(latched)
+    if any(latched) and not all_latched:
+        warnings.append("some publishers are volatile: latched messages are not retrieved")
+    profile = QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=depth,
+        reliability=ReliabilityPolicy.RELIABLE if all_reliable or not offers
+        else ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if all_latched
+        else DurabilityPolicy.VOLATILE,
+    )  # fmt: skip
+    return profile, warnings
+
+
+def offer_for_recorded(recorded: Sequence[QosDict], *, depth: int) -> tuple[QoSProfile, str | None]:
+    """Publisher QoS to replay a topic with, as rosbag2's player picks it.
+
+    If all recorded offers agree on the policies that decide compatibility, offer the
+    first one (history KEEP_LAST, `depth`, or the recorded depth for a latched topic);
+    otherwise offer the default (reliable, volatile) and return a warning.
+    """
+    from rclpy.qos import HistoryPolicy, QoSProfile
+
+    if not recorded:
+        return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth), None
+    keys = ("reliability", "durability", "deadline", "liveliness", "liveliness_lease_duration")
+    first = recorded[0]
+    if all(all(p[k] == first[k] for k in keys) for p in recorded[1:]):  # type: ignore[literal-required]
+        latched = first["durability"] == "transient_local"
+        use_depth = (first["depth"] or DEFAULT_DEPTH) if latched else depth
+        return qos_from_dict({**first, "history": "keep_last"}, depth=use_depth), None
+    return (
+        QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth),
+        "recorded publishers offered different QoS: replaying with the default profile",
+    )
