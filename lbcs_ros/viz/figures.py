@@ -28,8 +28,8 @@ EXAMPLES = ("example_6_1", "example_7_2", "example_8_2", "example_9_2", "example
 # different action landmark; None is the default (evenly spaced along the path).
 SNAPSHOTS: dict[str, tuple[float, ...] | None] = {
     "example_8_2": None,  # 0.07 s: landmark 1, 2.48 s: 7, 3.59 s: 13, 4.08 s: 12
-    # 30 s: none detected; 50.5 s: landmark 4 of M = {4, 13, 25}; 58.5 s: 20; 65 s: target.
-    "example_9_4": (30.0, 50.5, 58.5, 65.0),
+    # 4 s: p 19; 22 s: p 13; 35 s: p 30; 44 s: p 7 (p = landmark id + 1).
+    "example_9_4": (4.0, 22.0, 35.0, 44.0),
 }
 
 
@@ -44,8 +44,9 @@ def shrink_png(path: Path) -> None:
 # Close-ups of the spatial panels where the switching is too dense to read in the whole
 # world: (zoom box xmin, xmax, ymin, ymax in m, snapshot times in s).
 ZOOMS: dict[str, tuple[tuple[float, float, float, float], tuple[float, ...]]] = {
-    # 49.7 s: 13 of M; 53 s: 3; 58.5 s: 20; 61 s: 1 (the lighthouse remark under (39)).
-    "example_9_4": ((14.0, 27.0, 12.0, 27.0), (49.7, 53.0, 58.5, 61.0)),
+    # The run of quick switches before the target takes over: 39.6 s: p 23; 41.5 s: p 25;
+    # 44 s: p 7; 46.3 s: p 4 (the lighthouse remark under (39): none of them is reached).
+    "example_9_4": ((15.0, 28.0, 13.0, 28.0), (39.6, 41.5, 44.0, 46.3)),
 }
 
 
