@@ -77,3 +77,50 @@ def limit_speed(control: Control, model: str, v_max: float) -> Control:
         return control
     scale = v_max / speed
     return control[0] * scale, control[1] * scale
+
+
+def feasible_steering_law(
+    f: float, g: float, theta: float, eta: float, v_max: float, chi: float, rho: float
+) -> Control:
+    """Steering laws (43)/(46) made to satisfy the steering limit (47), |w| <= |v| / rho.
+
+    With A = f cos th + g sin th and B = f sin th - g cos th, (43) is v = -kappa A,
+    w = (2 kappa / eta) B, and along (41) dL/dt = v A - (eta / 2) w B. This law keeps w
+    = s (2 kappa / eta) B with s in [0, 1], and adds speed only *along descent*:
+
+        v = -kappa A - sgn(A) delta,  delta >= 0   (sgn(0) = -1: forward when A = 0)
+
+    so that dL/dt = -kappa A^2 - delta |A| - s kappa B^2 <= 0 everywhere. delta is the
+    least extra speed that lets the wanted turn (s = 1) be made within (47), capped so
+    |v| <= v_max; s is then the largest fraction of the turn (47) allows. Clipping w alone
+    (delta = 0) stalls where A = 0, because turning then needs v = 0 (NOTES); here v = 0
+    only where A = B = 0, i.e. where the gradient vanishes (the target or a local minimum),
+    so dL/dt < 0 at every other point. When the car faces away from descent (A > 0) it
+    reverses while it turns: the reversing manoeuvre needs no mode of its own.
+    """
+    k = kappa(f, g, v_max, chi)
+    c = math.cos(theta)
+    s_ = math.sin(theta)
+    a = f * c + g * s_
+    b = f * s_ - g * c
+    w_wanted = (2.0 * k / eta) * b
+    speed = min(v_max, max(k * abs(a), rho * abs(w_wanted)))
+    v = -math.copysign(speed, a) if a != 0.0 else speed
+    if w_wanted == 0.0:
+        return v, 0.0
+    scale = min(1.0, abs(v) / (rho * abs(w_wanted)))
+    return v, w_wanted * scale
+
+
+@dataclass(frozen=True)
+class FeasibleSteeringController:
+    """`feasible_steering_law`: (43)/(46) with the steering limit (47) enforced."""
+
+    eta: float
+    v_max: float
+    chi: float
+    rho: float
+
+    def command(self, f: float, g: float, theta: float) -> Control:
+        """Speed v and yaw rate w with |w| <= |v| / rho and dL/dt <= 0."""
+        return feasible_steering_law(f, g, theta, self.eta, self.v_max, self.chi, self.rho)

@@ -19,7 +19,11 @@ from typing import Any
 import numpy as np
 import yaml
 
-from lbcs_ros.core.controllers import PointMassController, SteeringController
+from lbcs_ros.core.controllers import (
+    FeasibleSteeringController,
+    PointMassController,
+    SteeringController,
+)
 from lbcs_ros.core.errors import ScenarioError
 from lbcs_ros.core.integration import MODES, simulate
 from lbcs_ros.core.potentials import FloatArray, LyapunovField
@@ -30,13 +34,14 @@ from lbcs_ros.core.vehicles import CarLike, PointMass, protective_radius
 
 MODELS = ("point_mass", "car")
 RULES = ("hierarchical", "detection")
+STEERING = ("paper", "feasible")
 _MAX_PLACEMENT_TRIES = 10_000
 
 _KEYS: dict[str, tuple[str, ...]] = {
     "": ("name", "description", "model", "rule", "start", "target", "robot_radius", "car",
          "landmarks", "obstacles", "gains", "detection", "integration"),
     "target": ("position", "radius"),
-    "car": ("eta", "l", "clearance", "v_max", "chi", "phi_max"),
+    "car": ("eta", "l", "clearance", "v_max", "chi", "phi_max", "steering"),
     "gains": ("mu", "varphi", "alpha", "gamma", "beta", "lambda", "epsilon"),
     "detection": ("range", "half_angle"),
     "integration": ("mode", "dt", "t_final", "safe_fraction", "stop_at_target"),
@@ -54,6 +59,7 @@ class CarParams:
     v_max: float
     chi: float
     phi_max: float
+    steering: str = "paper"  # "feasible": (43)/(46) with the limit (47) enforced
 
     @property
     def protective_radius(self) -> float:
@@ -127,8 +133,10 @@ class Scenario:
                           PointMassController(self.gains.mu, self.gains.varphi),
                           self.target, self.target_radius)
         car = self.car
-        return System(field, rule, CarLike(car.eta, car.l, self.robot_radius),
-                      SteeringController(car.eta, car.v_max, car.chi),
+        law: SteeringController | FeasibleSteeringController = (
+            FeasibleSteeringController(car.eta, car.v_max, car.chi, car.rho)
+            if car.steering == "feasible" else SteeringController(car.eta, car.v_max, car.chi))
+        return System(field, rule, CarLike(car.eta, car.l, self.robot_radius), law,
                       self.target, self.target_radius, v_max=car.v_max)
 
     def run(self, mode: str | None = None, dt: float | None = None,
@@ -153,7 +161,7 @@ class Scenario:
                                 "half_angle": self.detection.half_angle}
         if self.car is not None:
             out["car"] = {"eta": self.car.eta, "l": self.car.l, "phi_max": self.car.phi_max,
-                          "v_max": self.car.v_max}
+                          "v_max": self.car.v_max, "steering": self.car.steering}
         return out
 
 
@@ -330,7 +338,12 @@ def _car(car: dict[str, Any]) -> CarParams:
     for i, e in enumerate(eps):
         if e < 0.0:
             raise ScenarioError(f"car.clearance[{i}]", f"must be >= 0, got {e:g}")
+    steering = car.get("steering", "paper")
+    if steering not in STEERING:
+        raise ScenarioError("car.steering", f"must be one of {', '.join(STEERING)}, got "
+                            f"{steering!r}")
     return CarParams(
+        steering=str(steering),
         eta=_number(_require(car, "eta", "car"), "car.eta", lo=0.0, lo_open=True),
         l=_number(_require(car, "l", "car"), "car.l", lo=0.0, lo_open=True),
         clearance=(eps[0], eps[1]),

@@ -6,6 +6,7 @@ import math
 from dataclasses import dataclass
 
 from lbcs_ros.core.controllers import (
+    FeasibleSteeringController,
     PointMassController,
     SteeringController,
     limit_speed,
@@ -23,7 +24,7 @@ class System:
     field: LyapunovField
     rule: SwitchingRule
     vehicle: PointMass | CarLike
-    controller: PointMassController | SteeringController
+    controller: PointMassController | SteeringController | FeasibleSteeringController
     target: tuple[float, float]
     target_radius: float
     v_max: float = math.inf
