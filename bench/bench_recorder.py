@@ -186,7 +186,7 @@ def run_trial(node, pub, workdir, name, rate, duration, compression="zstd") -> d
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--duration", type=float, default=5.0, help="endurance seconds at 1 kHz")
-    rates = [1000.0, 2000.0, 3000.0, 4000.0, 5000.0, 6000.0]
+    rates = [1000.0, 2000.0, 3000.0, 4000.0, 5000.0, 5500.0, 6000.0, 7000.0]
     parser.add_argument("--sweep", type=float, nargs="*", default=rates)
     parser.add_argument("--sweep-duration", type=float, default=2.0)
     parser.add_argument("--compressions", nargs="*", default=["zstd", "lz4", "none"])
@@ -232,6 +232,12 @@ def main(argv: list[str] | None = None) -> int:
         "target_ratio": 0.8,
         "target_met": bool(bare_best and rec_best / bare_best >= 0.8),
         "sweep_top_is_limit": bool(sweep and sweep[-1]["recorder_lost"] == 0),
+        # Past the zero-loss rate: what share of the bare subscription's messages it gets.
+        "overload_ratio": (
+            sweep[-1]["recorder_count"] / sweep[-1]["bare_count"]
+            if sweep and sweep[-1]["bare_count"]
+            else None
+        ),
         "endurance_zero_loss": all(r["recorder_lost"] == 0 for r in endurance),
     }
     result = {
@@ -255,6 +261,12 @@ def main(argv: list[str] | None = None) -> int:
         "sweep_top_is_limit"] else ""  # fmt: skip
     print(f"zero-loss rate: recorder {rec_best:.0f}/s, bare {bare_best:.0f}/s, ratio {ratio}"
           f"{limit}")  # fmt: skip
+    if summary["overload_ratio"] is not None:
+        top = sweep[-1]
+        print(
+            f"at {top['achieved_rate']:.0f}/s the recorder got {top['recorder_count']} and the "
+            f"bare subscription {top['bare_count']} ({summary['overload_ratio']:.0%})"
+        )
     print()
     print(f"{'compression':>11} {'recorded':>15} {'MB/s':>7} {'B/msg':>7} {'rec CPU':>8}")
     for r in endurance:

@@ -18,7 +18,7 @@ from rclpy.serialization import serialize_message
 from rosbags.highlevel import AnyReader
 from test_bag_helpers import assert_same, msg_class, sample_messages
 
-from lbcs_ros.bag import BagError, BagReader, BagWriter, read_info, recover
+from lbcs_ros.bag import BagError, BagReader, BagWriter, message_definition, read_info, recover
 from lbcs_ros.bag.qos import qos_to_dict
 
 T0 = 1_700_000_000_000_000_000
@@ -174,6 +174,86 @@ def test_reads_bags_from_rosbags_and_mcap_ros2_writers(tmp_path):
             serialize_message(msg_class("std_msgs/msg/Int32")(data=i * 3)) for i in range(4)
         ]
         assert r.topics["/n"].offered_qos_profiles == []
+
+
+HUMBLE_QOS = """- history: 3
+  depth: 0
+  reliability: 1
+  durability: 1
+  deadline:
+    sec: 9223372036
+    nsec: 854775807
+  lifespan:
+    sec: 9223372036
+    nsec: 854775807
+  liveliness: 1
+  liveliness_lease_duration:
+    sec: 9223372036
+    nsec: 854775807
+  avoid_ros_namespace_conventions: false"""
+
+
+def test_reads_a_rosbag2_style_bag_with_older_metadata(tmp_path):
+    """As rosbag2's C++ plugin lays it out: no chunk CRCs, no compression, v5 metadata
+    with the QoS as a YAML string of enum integers."""
+    from mcap.writer import CompressionType
+    from mcap.writer import Writer as McapWriter
+
+    folder = tmp_path / "rosbag2_2024_05_30-10_00_00"
+    folder.mkdir()
+    name = f"{folder.name}_0.mcap"
+    Odom = msg_class("nav_msgs/msg/Odometry")
+    payloads = []
+    with (folder / name).open("wb") as fh:
+        w = McapWriter(fh, compression=CompressionType.NONE, enable_crcs=False)
+        w.start(profile="ros2", library="libmcap 0.8.0")
+        schema = w.register_schema(
+            "nav_msgs/msg/Odometry", "ros2msg", message_definition("nav_msgs/msg/Odometry").encode()
+        )
+        channel = w.register_channel("/odom", "cdr", schema, {"offered_qos_profiles": HUMBLE_QOS})
+        for i in range(10):
+            msg = Odom()
+            msg.pose.pose.position.x = float(i)
+            payloads.append(serialize_message(msg))
+            w.add_message(channel, T0 + i, payloads[-1], T0 + i)
+        w.add_metadata("rosbag2", {"ROS_DISTRO": "humble"})
+        w.finish()
+    metadata = {
+        "rosbag2_bagfile_information": {
+            "version": 5,
+            "storage_identifier": "mcap",
+            "duration": {"nanoseconds": 9},
+            "starting_time": {"nanoseconds_since_epoch": T0},
+            "message_count": 10,
+            "topics_with_message_count": [
+                {
+                    "topic_metadata": {
+                        "name": "/odom",
+                        "type": "nav_msgs/msg/Odometry",
+                        "serialization_format": "cdr",
+                        "offered_qos_profiles": HUMBLE_QOS,
+                    },
+                    "message_count": 10,
+                }
+            ],
+            "compression_format": "",
+            "compression_mode": "",
+            "relative_file_paths": [name],
+            "files": [{"path": name, "starting_time": {"nanoseconds_since_epoch": T0},
+                       "duration": {"nanoseconds": 9}, "message_count": 10}],
+        }
+    }  # fmt: skip
+    (folder / "metadata.yaml").write_text(yaml.safe_dump(metadata))
+    with BagReader(folder) as r:
+        assert [m.data for m in r.messages()] == payloads
+        (qos,) = r.topics["/odom"].offered_qos_profiles
+        info = r.info()
+    assert (qos["history"], qos["reliability"], qos["durability"]) == (
+        "unknown",
+        "reliable",
+        "transient_local",
+    )
+    assert info.ros_distro == "humble" and info.compression == ["none"]
 
 
 def test_writer_refuses_existing_output_and_bad_options(tmp_path):
@@ -352,3 +432,15 @@ def test_cli_info_recover_and_errors(tmp_path):
     assert rec.returncode == 0, rec.stderr
     assert rec.stdout.startswith("recovered 24 messages on 8 topics")
     assert read_info(tmp_path / "fixed").message_count == 24
+
+
+def test_bag_io_and_cli_work_without_rclpy(tmp_path):
+    bag = tmp_path / "run"
+    write_samples(bag)
+    code = "import sys\nsys.modules['rclpy'] = None  # importing rclpy now fails\n" + CLI
+    done = subprocess.run(
+        [sys.executable, "-c", code, "bag", "info", str(bag)],
+        capture_output=True, text=True, timeout=60,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert "Messages:          24" in done.stdout

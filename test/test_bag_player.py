@@ -210,3 +210,25 @@ def test_sigint_stops_a_looping_player_cleanly(ros_env, tmp_path):
     assert proc.stop(signal.SIGINT, timeout=10) == 0
     log = proc.log()
     assert "Traceback" not in log and "played 1 messages" in log, log
+
+
+def test_start_offset_rate_and_topic_filter(ros, ros_env, tmp_path):
+    bag = tmp_path / "two"
+    with BagWriter(bag) as w:
+        w.add_topic("/keep", "std_msgs/msg/String")
+        w.add_topic("/drop", "std_msgs/msg/String")
+        for i in range(20):  # 50 ms apart: 0.95 s of bag
+            t = T0 + i * 50_000_000
+            w.write("/keep", serialize_message(String(data=f"k{i}")), t)
+            w.write("/drop", serialize_message(String(data=f"d{i}")), t + 1)
+    keep = Inbox(ros.node, String, "/keep")
+    drop = Inbox(ros.node, String, "/drop")
+    proc = player(
+        tmp_path, ros_env, bag, topics="['/keep']", start_offset="0.5", rate="4.0",
+        wait_for_subscribers="20.0", clock="false",
+    )  # fmt: skip
+    assert proc.wait(60) == 0, proc.log()
+    assert "played 10 messages" in proc.log()
+    assert wait_until(lambda: len(keep) == 10, 10)
+    assert [m.data for m in keep.items] == [f"k{i}" for i in range(10, 20)]
+    assert len(drop) == 0

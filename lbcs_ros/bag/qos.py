@@ -59,8 +59,6 @@ _NAMES: dict[str, dict[int, str]] = {
     },
 }  # fmt: skip
 _VALUES = {policy: {v: k for k, v in names.items()} for policy, names in _NAMES.items()}
-_POLICIES = ("history", "reliability", "durability", "liveliness")
-_DURATIONS = ("deadline", "lifespan", "liveliness_lease_duration")
 
 INFINITE_NS = 2**63 - 1
 # What Foxy-era RMWs reported as "infinite"; rosbag2 maps them to RMW_DURATION_INFINITE.
@@ -108,30 +106,29 @@ def normalize_profile(item: Mapping[str, Any], where: str = "offered_qos_profile
     """A complete `QosDict` from a stored mapping (names or enum integers)."""
     if not isinstance(item, Mapping):
         raise BagError(where, f"expected a mapping per profile, got {type(item).__name__}")
+
+    def policy(name: str) -> str:
+        return _policy_name(name, item.get(name, "system_default"))
+
+    def duration(name: str) -> TimeDict:
+        return _time_from_ns(time_to_ns(item.get(name) or {}))
+
     try:
-        out: dict[str, Any] = {
-            policy: _policy_name(policy, item.get(policy, "system_default")) for policy in _POLICIES
+        return {
+            "history": policy("history"),
+            "depth": int(item.get("depth", 0)),
+            "reliability": policy("reliability"),
+            "durability": policy("durability"),
+            "deadline": duration("deadline"),
+            "lifespan": duration("lifespan"),
+            "liveliness": policy("liveliness"),
+            "liveliness_lease_duration": duration("liveliness_lease_duration"),
+            "avoid_ros_namespace_conventions": bool(
+                item.get("avoid_ros_namespace_conventions", False)
+            ),
         }
-        out["depth"] = int(item.get("depth", 0))
-        for key in _DURATIONS:
-            value = item.get(key) or {}
-            out[key] = _time_from_ns(time_to_ns(value))
-        out["avoid_ros_namespace_conventions"] = bool(
-            item.get("avoid_ros_namespace_conventions", False)
-        )
     except (TypeError, ValueError, AttributeError) as exc:
         raise BagError(where, f"bad QoS profile: {exc}") from None
-    return {
-        "history": out["history"],
-        "depth": out["depth"],
-        "reliability": out["reliability"],
-        "durability": out["durability"],
-        "deadline": out["deadline"],
-        "lifespan": out["lifespan"],
-        "liveliness": out["liveliness"],
-        "liveliness_lease_duration": out["liveliness_lease_duration"],
-        "avoid_ros_namespace_conventions": out["avoid_ros_namespace_conventions"],
-    }
 
 
 def load_profiles(value: Any, where: str = "offered_qos_profiles") -> list[QosDict]:
@@ -176,11 +173,11 @@ def qos_from_dict(item: Mapping[str, Any], *, depth: int | None = None) -> QoSPr
         ReliabilityPolicy,
     )
 
-    p = normalize_profile(item)
+    p: dict[str, Any] = dict(normalize_profile(item))
 
     def enum(policy: str, cls: Any, fallback: Any) -> Any:
-        value = _VALUES[policy][p[policy]]  # type: ignore[literal-required]
-        return fallback if p[policy] == "unknown" else cls(value)  # type: ignore[literal-required]
+        name = p[policy]
+        return fallback if name == "unknown" else cls(_VALUES[policy][name])
 
     history = enum("history", HistoryPolicy, HistoryPolicy.KEEP_LAST)
     if history == HistoryPolicy.SYSTEM_DEFAULT:
@@ -188,8 +185,7 @@ def qos_from_dict(item: Mapping[str, Any], *, depth: int | None = None) -> QoSPr
     want_depth = depth if depth is not None else p["depth"]
 
     def dur(key: str) -> Duration:
-        ns = time_to_ns(p[key])  # type: ignore[literal-required]
-        return Duration(nanoseconds=ns)
+        return Duration(nanoseconds=time_to_ns(p[key]))
 
     return QoSProfile(
         history=history,
@@ -250,9 +246,11 @@ def offer_for_recorded(recorded: Sequence[QosDict], *, depth: int) -> tuple[QoSP
 
     if not recorded:
         return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth), None
+    # The policies that decide whether a subscriber matches; history and lifespan do not.
     keys = ("reliability", "durability", "deadline", "liveliness", "liveliness_lease_duration")
     first = recorded[0]
-    if all(all(p[k] == first[k] for k in keys) for p in recorded[1:]):  # type: ignore[literal-required]
+    signature = [first.get(k) for k in keys]
+    if all([p.get(k) for k in keys] == signature for p in recorded[1:]):
         latched = first["durability"] == "transient_local"
         use_depth = (first["depth"] or DEFAULT_DEPTH) if latched else depth
         return qos_from_dict({**first, "history": "keep_last"}, depth=use_depth), None

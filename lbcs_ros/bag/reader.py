@@ -14,7 +14,7 @@ import struct
 import time
 import zlib
 from collections.abc import Iterable, Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from types import TracebackType
 from typing import NamedTuple
@@ -404,8 +404,8 @@ class BagReader:
             for name, info in f.topics.items():
                 known = self.topics.get(name)
                 if known is None:
-                    self.topics[name] = TopicInfo(**{**info.__dict__})
-                    known = self.topics[name]
+                    known = replace(info, offered_qos_profiles=list(info.offered_qos_profiles))
+                    self.topics[name] = known
                 else:
                     known.message_count += info.message_count
                 meta = recorded.get(name)

@@ -26,7 +26,7 @@ from typing import Any
 
 import rclpy
 from rclpy.duration import Duration
-from rclpy.exceptions import ParameterUninitializedException
+from rclpy.exceptions import ParameterException, ParameterUninitializedException
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -222,8 +222,8 @@ def main(args: list[str] | None = None) -> int:
     try:
         try:
             node = Player()
-        except BagError as exc:
-            print(f"player: {exc}", file=sys.stderr)
+        except (BagError, ParameterException) as exc:
+            print(f"player: {first_line(exc)}", file=sys.stderr)
             return 2
         node.wait_for_subscribers(stop)
         node.play(stop)

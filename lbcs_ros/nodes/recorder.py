@@ -19,6 +19,7 @@ the bag (summary, index, metadata.yaml) and exits 0.
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import sys
 import time
@@ -26,7 +27,7 @@ from collections.abc import Callable
 from typing import Any
 
 import rclpy
-from rclpy.exceptions import ParameterUninitializedException
+from rclpy.exceptions import ParameterException, ParameterUninitializedException
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
@@ -198,19 +199,24 @@ def main(args: list[str] | None = None) -> int:
     try:
         try:
             node = Recorder()
-        except BagError as exc:
-            print(f"recorder: {exc}", file=sys.stderr)
+        except (BagError, ParameterException) as exc:
+            print(f"recorder: {first_line(exc)}", file=sys.stderr)
             return 2
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        spin_until(lambda timeout: executor.spin_once(timeout_sec=timeout), stop)
-        node.drain(lambda timeout: executor.spin_once(timeout_sec=timeout))
-        node.get_logger().info(node.finish())
+        try:
+            spin_until(lambda timeout: executor.spin_once(timeout_sec=timeout), stop)
+            node.drain(lambda timeout: executor.spin_once(timeout_sec=timeout))
+            node.get_logger().info(node.finish())
+        except (OSError, BagError) as exc:  # disk full, output removed under us
+            node.get_logger().error(f"recording stopped: {first_line(exc)}")
+            return 1
         return 0
     finally:
         if node is not None:
             if node.writer.is_open:
-                node.writer.close()
+                with contextlib.suppress(OSError, BagError):
+                    node.writer.close()
             node.destroy_node()
         rclpy.try_shutdown()
 
