@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import shutil
+import struct
 import subprocess
 import sys
 from pathlib import Path
@@ -345,6 +346,25 @@ def test_corrupt_summary_and_header_are_errors(tmp_path):
         with pytest.raises(BagError) as err:
             read_info(path)
         assert str(err.value).startswith(str(path)) and "\n" not in str(err.value)
+
+
+def test_damaged_index_over_intact_data_is_read_by_scanning(tmp_path):
+    src = tmp_path / "full.mcap"
+    payloads = chunked_bag(src)
+    data = bytearray(src.read_bytes())
+    (summary_start,) = struct.unpack_from("<Q", data, len(data) - 8 - 20)
+    assert data[summary_start] == 0x03  # the summary opens with the repeated Schema
+    (name_len,) = struct.unpack_from("<I", data, summary_start + 11)
+    enc_at = summary_start + 15 + name_len
+    (enc_len,) = struct.unpack_from("<I", data, enc_at)
+    data[enc_at + 4 + enc_len + 4] ^= 0x20  # one letter of the schema text: CRC breaks
+    bad = tmp_path / "bad_index.mcap"
+    bad.write_bytes(bytes(data))
+    with BagReader(bad) as r:
+        assert [m.data for m in r.messages()] == payloads
+        assert r.topics["/s"].msgdef == message_definition("std_msgs/msg/String")
+        (warning,) = r.warnings
+    assert "summary section fails its CRC check" in warning and "\n" not in warning
 
 
 def test_corrupt_chunk_raises_or_stops_with_warning(tmp_path):

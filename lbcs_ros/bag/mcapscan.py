@@ -246,6 +246,7 @@ def _records(path: Path, result: ScanResult) -> Iterator[Record]:
 def _walk(buf: memoryview, result: ScanResult) -> Iterator[Record]:
     pos = len(MAGIC)
     size = len(buf)
+    in_summary = False  # after DataEnd: copies of what the data section already gave
     while True:
         if pos == size:
             result.problem = "file ends without a footer (cut short)"
@@ -278,6 +279,9 @@ def _walk(buf: memoryview, result: ScanResult) -> Iterator[Record]:
                 return
             elif op == 0:
                 raise _Bad(f"invalid opcode 0x{op:02x}")
+            elif op == OP_DATA_END or in_summary:
+                in_summary = True
+                records = []
             else:
                 record = _parse(op, body)
                 records = [record] if record is not None else []

@@ -183,22 +183,24 @@ class _File:
         self.ros_distro = ""
         self.warning = ""
         self._scanned: list[BagMessage] | None = None
-        problem = _footer_problem(path)
-        if problem is None:
+        # Why the index cannot be used; None when the file simply has no summary.
+        damage = _footer_problem(path)
+        if damage is None:
             try:
-                self._open_indexed()
-                return
+                if self._open_indexed():
+                    return
             except (McapError, OSError, ValueError, KeyError, struct.error, EOFError) as exc:
-                problem = f"unreadable summary ({type(exc).__name__}: {exc})"
-        self._open_scanned(problem)
+                damage = f"unreadable summary ({type(exc).__name__}: {exc})"
+        self.topics = {}
+        self._open_scanned(damage)
 
-    # Indexed files are read lazily through the mcap library.
-    def _open_indexed(self) -> None:
+    def _open_indexed(self) -> bool:
+        """Take topics and counts from the summary; False if the file has none."""
         with self.path.open("rb") as fh:
             reader = SeekingReader(fh, validate_crcs=True)
             summary = reader.get_summary()
             if summary is None or summary.statistics is None:
-                raise ValueError("no summary statistics")
+                return False
             stats = summary.statistics
             for channel in summary.channels.values():
                 schema = summary.schemas.get(channel.schema_id)
@@ -217,8 +219,9 @@ class _File:
             self.compression = {c.compression or "none" for c in summary.chunk_indexes}
             for record in reader.iter_metadata():
                 self._take_metadata(record.name, record.metadata)
+        return True
 
-    def _open_scanned(self, problem: str) -> None:
+    def _open_scanned(self, damage: str | None) -> None:
         result, records = mcapscan.scan(self.path)
         schemas: dict[int, mcapscan.Schema] = {}
         channels: dict[int, mcapscan.Channel] = {}
@@ -250,9 +253,11 @@ class _File:
             if not self.tolerant:
                 raise BagError(
                     str(self.path),
-                    f"{result.problem or problem}; `lbcs bag recover` rebuilds what is readable",
+                    f"{result.problem}; `lbcs bag recover` rebuilds what is readable",
                 )
             self.warning = result.warning()
+        elif damage:  # the data section is whole: read it, but say the index was bad
+            self.warning = f"{self.path}: {damage}; read by scanning the data section"
         for channel in channels.values():
             schema = schemas.get(channel.schema_id)
             self._add_topic(
@@ -434,7 +439,8 @@ class BagReader:
 
     @property
     def warnings(self) -> list[str]:
-        """One line per problem met so far (tolerant mode only)."""
+        """One line per problem met so far: damage read around (tolerant mode only), or
+        a damaged index worked around by scanning an intact data section."""
         out = [self._metadata_warning] if self._metadata_warning else []
         return out + [f.warning for f in self._files if f.warning]
 
