@@ -6,6 +6,8 @@
 - ``safe``: the same, but a step that would make any W_k <= 0, move farther than
   `safe_fraction` of the current clearance, or raise the active L_p (which the ODE
   cannot do) is rejected and retried with half the step; so no run enters an obstacle.
+  The obstacle terms of each state (W_k > 0, clearance, sum beta_k / W_k of (25)) are
+  evaluated once and shared by the acceptance test and the record row.
 - ``sampled``: the nodes' pipeline. Each period the measured pose (yaw through a
   quaternion, as in Odometry) selects the subsystem and the command (zero inside the
   target), which is sent as a body-frame twist and held (zero-order hold) while RK4
@@ -21,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from lbcs_ros.core.frames import body_to_command, command_to_body, measured_yaw
-from lbcs_ros.core.potentials import Subsystem
+from lbcs_ros.core.potentials import LyapunovField, ObstacleTerms, Subsystem
 from lbcs_ros.core.record import Run, RunBuilder
 from lbcs_ros.core.system import System
 from lbcs_ros.core.vehicles import Control, State
@@ -30,9 +32,15 @@ MODES = ("paper", "safe", "sampled")
 _MAX_HALVINGS = 40
 
 
-def rk4_step(rates: Callable[[State], State], s: State, h: float) -> State:
-    """One classical Runge-Kutta step of size h."""
-    k1 = rates(s)
+def rk4_step(rates: Callable[[State], State], s: State, h: float,
+             k1: State | None = None) -> State:
+    """One classical Runge-Kutta step of size h.
+
+    `k1`, if given, must be `rates(s)`: a caller that already has the rates at the start of
+    the step (the command in force there) saves one evaluation of the field.
+    """
+    if k1 is None:
+        k1 = rates(s)
     k2 = rates((s[0] + 0.5 * h * k1[0], s[1] + 0.5 * h * k1[1], s[2] + 0.5 * h * k1[2]))
     k3 = rates((s[0] + 0.5 * h * k2[0], s[1] + 0.5 * h * k2[1], s[2] + 0.5 * h * k2[2]))
     k4 = rates((s[0] + h * k3[0], s[1] + h * k3[1], s[2] + h * k3[2]))
@@ -45,10 +53,36 @@ def rk4_step(rates: Callable[[State], State], s: State, h: float) -> State:
 
 
 def segment_hits_obstacle(system: System, a: State, b: State) -> int:
-    """Index of an obstacle the straight move a -> b enters (W_k <= 0 on it), else -1."""
+    """Index of an obstacle the straight move a -> b enters (W_k <= 0 on it), else -1.
+
+    The point of the segment nearest o_k is a + u (b - a), u clipped to [0, 1]; the move
+    enters obstacle k when that point is within r_ok + r_a of o_k, i.e. W_k (24) <= 0 there.
+    """
     field = system.field
     if not field.has_obstacles:
         return -1
+    if field.scalar:  # few obstacles: a loop beats numpy's per-call cost (potentials.py)
+        return segment_hits_loop(field, a, b)
+    return segment_hits_numpy(field, a, b)
+
+
+def segment_hits_loop(field: LyapunovField, a: State, b: State) -> int:
+    """`segment_hits_obstacle` as a scalar loop; the same arithmetic as the numpy one."""
+    ex, ey = b[0] - a[0], b[1] - a[1]
+    length2 = ex * ex + ey * ey
+    for k, (ox, oy, reach2) in enumerate(field.discs):
+        cx = ox - a[0]
+        cy = oy - a[1]
+        u = min(max((cx * ex + cy * ey) / length2, 0.0), 1.0) if length2 > 0.0 else 0.0
+        gx = cx - u * ex
+        gy = cy - u * ey
+        if gx * gx + gy * gy - reach2 <= 0.0:
+            return k
+    return -1
+
+
+def segment_hits_numpy(field: LyapunovField, a: State, b: State) -> int:
+    """`segment_hits_obstacle` with numpy over the obstacle arrays."""
     ex, ey = b[0] - a[0], b[1] - a[1]
     cx, cy = field.ox - a[0], field.oy - a[1]
     length2 = ex * ex + ey * ey
@@ -105,13 +139,41 @@ class Integrator:
         self.mode = mode
         self.dt = dt
         self.safe_fraction = safe_fraction
+        # The last (state, sub, control) that `control` returned: its command is the first
+        # RK4 stage of the step from that state, reused when `step` gets the same objects.
+        self._last: tuple[State, Subsystem, Control] | None = None
+        # Obstacle terms of the last two states (a safe step's start and candidate).
+        self._terms: list[tuple[float, float, ObstacleTerms]] = []
 
     def control(self, state: State) -> tuple[Subsystem, Control]:
         """Subsystem and command in force over the step that starts at `state`."""
         if self.mode == "sampled":
             return sampled_command(self.system, state)
         sub = self.system.select(state)
-        return sub, self.system.command(state, sub)
+        control = self.system.command(state, sub)
+        self._last = (state, sub, control)
+        return sub, control
+
+    def obstacle_terms(self, state: State) -> ObstacleTerms:
+        """`field.obstacle_terms` of `state`, evaluated once per state (24)-(25)."""
+        x, y = state[0], state[1]
+        for cx, cy, terms in self._terms:
+            if cx == x and cy == y:
+                return terms
+        terms = self.system.field.obstacle_terms(x, y)
+        self._terms = [self._terms[-1], (x, y, terms)] if self._terms else [(x, y, terms)]
+        return terms
+
+    def _first_stage(self, state: State, sub: Subsystem, control: Control) -> State | None:
+        """k1 = closed_loop(state, sub) from the command `control` returned, else None.
+
+        Only for the very objects `control` returned, so a caller passing another command
+        gets the step it got before.
+        """
+        last = self._last
+        if last is not None and last[0] is state and last[1] is sub and last[2] is control:
+            return self.system.vehicle.rates(state, control)
+        return None
 
     def step(self, state: State, sub: Subsystem, control: Control) -> Step:
         """Advance by dt with `sub` (and, when sampled, `control`) held."""
@@ -120,12 +182,13 @@ class Integrator:
             twist = command_to_body(control, measured_yaw(state[2]), system.model)
             new = plant_step(system, state, twist, self.dt)
         elif self.mode == "paper":
-            new = rk4_step(lambda s: system.closed_loop(s, sub), state, self.dt)
+            new = rk4_step(lambda s: system.closed_loop(s, sub), state, self.dt,
+                           k1=self._first_stage(state, sub, control))
         else:
-            return self._safe_step(state, sub)
+            return self._safe_step(state, sub, self._first_stage(state, sub, control))
         return Step(new, collided_with=segment_hits_obstacle(system, state, new))
 
-    def _safe_step(self, state: State, sub: Subsystem) -> Step:
+    def _safe_step(self, state: State, sub: Subsystem, k1: State | None = None) -> Step:
         system = self.system
 
         def rates(s: State) -> State:
@@ -136,9 +199,12 @@ class Integrator:
         done, level, s = 0, 0, state
         while done < full:
             h = self.dt / (1 << level)
-            cand = rk4_step(rates, s, h)
+            if k1 is None:
+                k1 = rates(s)  # kept for the retries from s: rates(s) does not depend on h
+            cand = rk4_step(rates, s, h, k1=k1)
             if self._acceptable(s, cand, sub):
                 s = cand
+                k1 = None
                 done += full >> level
                 if level and done % (full >> (level - 1)) == 0:
                     level -= 1
@@ -150,14 +216,17 @@ class Integrator:
 
     def _acceptable(self, s: State, cand: State, sub: Subsystem) -> bool:
         field = self.system.field
+        start = end = None
         if field.has_obstacles:
-            if not bool(np.all(field.barriers(cand[0], cand[1]) > 0.0)):
+            start = self.obstacle_terms(s)
+            end = self.obstacle_terms(cand)
+            if not end.outside:
                 return False
             moved = math.hypot(cand[0] - s[0], cand[1] - s[1])
-            if moved > self.safe_fraction * field.clearance(s[0], s[1]):
+            if moved > self.safe_fraction * start.clearance:
                 return False
-        before = field.value(s[0], s[1], sub)
-        after = field.value(cand[0], cand[1], sub)
+        before = field.value(s[0], s[1], sub, start)
+        after = field.value(cand[0], cand[1], sub, end)
         return after <= before + 1e-12 * abs(before)
 
 
@@ -178,7 +247,7 @@ def simulate(
     for k in range(steps + 1):
         t = k * dt
         sub, control = integrator.control(state)
-        builder.add(t, state, sub, control)
+        builder.add(t, state, sub, control, integrator.obstacle_terms(state))
         if k == steps or (stop_at_target and system.in_target(state)):
             return builder.finish("reached" if system.in_target(state) else "timeout")
         result = integrator.step(state, sub, control)

@@ -12,7 +12,7 @@ from typing import Any, TextIO
 import numpy as np
 
 from lbcs_ros.core.frames import body_to_command
-from lbcs_ros.core.potentials import FloatArray, Subsystem
+from lbcs_ros.core.potentials import FloatArray, ObstacleTerms, Subsystem
 from lbcs_ros.core.switching import landmark_at
 from lbcs_ros.core.system import System
 from lbcs_ros.core.vehicles import Control, State
@@ -174,12 +174,17 @@ class RunBuilder:
         self.rows: list[tuple[float, ...]] = []
         self.collision_at: Collision | None = None
 
-    def add(self, t: float, state: State, sub: Subsystem, control: Control) -> None:
+    def add(self, t: float, state: State, sub: Subsystem, control: Control,
+            terms: ObstacleTerms | None = None) -> None:
+        """One row at `state`: L_p (11)/(25) and the clearance from `terms`, which, if
+        given, must be `field.obstacle_terms(x, y)` (the integrator has them already)."""
         field_ = self.system.field
         x, y, theta = state
+        if terms is None:
+            terms = field_.obstacle_terms(x, y)
         self.rows.append((
             t, x, y, theta, control[0], control[1], self.system.steering_angle(control),
-            sub.p, sub.landmark, field_.value(x, y, sub), field_.clearance(x, y),
+            sub.p, sub.landmark, field_.value(x, y, sub, terms), terms.clearance,
         ))
 
     def collision(self, t: float, state: State, obstacle: int) -> None:

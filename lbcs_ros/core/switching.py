@@ -131,7 +131,18 @@ class DetectionRule:
 
     Candidates are the n landmarks and the target itself (landmark n+1, id n). With none
     detected, no landmark attracts (`NO_LANDMARK`, p = 0).
+
+    `select` is the hot path of every step, so it does not build the mask of `detected`:
+    the candidates are sorted once by d_p = |U - x_LMp| (stable, so equal distances keep
+    the lowest id first, the tie rule of argmin over the mask), condition 3 of Def. 8.1
+    becomes a bisection on that order, and the walk stops at the first candidate that
+    also meets conditions 1 and 2: by the sort it is the detected one nearest the target.
     """
+
+    # Decisions within this margin of the range or half angle are recomputed with numpy
+    # (math.hypot and math.atan2 can differ from np.hypot and np.arctan2 by an ulp), so
+    # `select` agrees bit for bit with `detected`.
+    _MARGIN = 1e-12
 
     def __init__(
         self,
@@ -145,20 +156,53 @@ class DetectionRule:
                                     np.asarray([self.target])])
         self.region = region
         self.lam = float(lam)
+        # d_p of (39), computed as `DetectionRegion.detected` computes it (np.hypot).
         self.to_target = np.hypot(self.positions[:, 0] - self.target[0],
                                   self.positions[:, 1] - self.target[1])
+        order = sorted(range(len(self.positions)), key=lambda i: float(self.to_target[i]))
+        self._sorted_d = [float(self.to_target[i]) for i in order]
+        self._sorted_x = [float(self.positions[i, 0]) for i in order]
+        self._sorted_y = [float(self.positions[i, 1]) for i in order]
+        self._sorted_sub = [self.subsystem_of(i) for i in order]  # built once, not per call
+        r, psi = float(region.range_), float(region.half_angle)
+        self._range = (r, r * (1.0 - self._MARGIN), r * (1.0 + self._MARGIN))
+        self._psi = (psi, psi - self._MARGIN, psi + self._MARGIN)
 
     def detected(self, x: float, y: float) -> np.ndarray:
         """Mask over landmark ids 0..n (n is the target) of the detected set M."""
         return self.region.detected(x, y, self.positions, self.target)
 
     def select(self, x: float, y: float) -> Subsystem:
-        """The action landmark of (39) at (x, y), as a subsystem (p = id + 1)."""
-        mask = self.detected(x, y)
-        if not mask.any():
-            return NO_LANDMARK
-        ids = np.flatnonzero(mask)
-        return self.subsystem_of(int(ids[np.argmin(self.to_target[ids])]))
+        """The action landmark of (39) at (x, y), as a subsystem (p = id + 1).
+
+        Same result as the detected landmark of least d_p in `detected(x, y)`, lowest id
+        on ties; NO_LANDMARK when none is detected (also when x or y is NaN).
+        """
+        tx, ty = self.target
+        r, r_lo, r_hi = self._range
+        psi, psi_lo, psi_hi = self._psi
+        # Condition 3: d_p <= |x - U|, i.e. a prefix of the sorted candidates.
+        ahead = bisect_right(self._sorted_d, math.hypot(x - tx, y - ty))
+        phi = math.atan2(ty - y, tx - x)  # bearing to the target
+        xs, ys = self._sorted_x, self._sorted_y
+        for k in range(ahead):
+            dx = xs[k] - x
+            dy = ys[k] - y
+            # Condition 2 (range), cheapest first; written so that NaN fails it.
+            if not (-r <= dx <= r and -r <= dy <= r):
+                continue
+            dist = math.hypot(dx, dy)
+            if not dist <= r_lo and not (dist <= r_hi and float(np.hypot(dx, dy)) <= r):
+                continue
+            if dist == 0.0:  # a landmark at the robot counts as inside the sector
+                return self._sorted_sub[k]
+            # Condition 1: |Psi_p - Phi| <= psi, the difference wrapped into (-pi, pi].
+            bearing = abs(_wrap(math.atan2(dy, dx) - phi))
+            if bearing > psi_lo and (
+                    bearing > psi_hi or abs(_wrap(float(np.arctan2(dy, dx)) - phi)) > psi):
+                continue
+            return self._sorted_sub[k]
+        return NO_LANDMARK
 
     def subsystem_of(self, landmark: int) -> Subsystem:
         """Landmark `landmark` as the action landmark: alpha = lambda, p = id + 1."""
@@ -167,3 +211,12 @@ class DetectionRule:
         xl, yl = self.positions[landmark]
         return Subsystem(p=landmark + 1, landmark=landmark, alpha=self.lam, xl=float(xl),
                          yl=float(yl))
+
+
+_PI = math.pi
+_TWO_PI = 2.0 * math.pi
+
+
+def _wrap(angle: float) -> float:
+    """`wrap_angle` for one float, into (-pi, pi], with the same operations (bit-identical)."""
+    return _PI - (_PI - angle) % _TWO_PI
