@@ -10,6 +10,7 @@ simulator:
     child_frame_id: base_link
     stamped: false           # cmd_vel is geometry_msgs/TwistStamped
     wait_for_subscribers: 2  # odom subscribers (detector, controller) before step 0
+    wait_for_clock_subscribers: 0  # /clock subscribers (1 with a recorder)
     lockstep_resend: 1.0     # s without a command before odom k is sent again
     exit_on_finish: false
     marker_rate: 5.0         # Hz (wall) of lbcs/world_markers
@@ -18,6 +19,11 @@ landmark_detector:
   ros__parameters:
     control_point_offset: 0.0  # m from the odometry frame forward to the vehicle centre
     marker_rate: 5.0
+
+recorder:
+  ros__parameters:
+    compression: zstd        # zstd | lz4 | none
+    flush_interval: 1.0      # s: a killed recorder loses at most about this much
 
 controller:
   ros__parameters:

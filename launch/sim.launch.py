@@ -8,6 +8,7 @@ and remap odom and cmd_vel to the robot's topics.
 
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument
+from launch.conditions import IfCondition
 from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
 from launch_ros.actions import Node
 from launch_ros.substitutions import FindPackageShare
@@ -30,6 +31,10 @@ def generate_launch_description() -> LaunchDescription:
                               description="real time: simulated seconds per wall second"),
         DeclareLaunchArgument("use_sim_time", default_value="false",
                               description="detector and controller follow /clock"),
+        DeclareLaunchArgument("record", default_value="true",
+                              description="record every topic to an MCAP bag"),
+        DeclareLaunchArgument("bag", default_value="",
+                              description="bag folder (default: bags/run_<time>)"),
     ]
     scenario = LaunchConfiguration("scenario")
     params_file = LaunchConfiguration("params_file")
@@ -45,5 +50,8 @@ def generate_launch_description() -> LaunchDescription:
         Node(package="lbcs_ros", executable="controller", name="controller", output="screen",
              parameters=[params_file, {"scenario": scenario, "lockstep": lockstep,
                                        "use_sim_time": use_sim_time}]),
+        Node(package="lbcs_ros", executable="recorder", name="recorder", output="screen",
+             condition=IfCondition(LaunchConfiguration("record")),
+             parameters=[params_file, {"output": LaunchConfiguration("bag")}]),
     ]
     return LaunchDescription(arguments + nodes)

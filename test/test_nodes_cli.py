@@ -20,7 +20,7 @@ from lbcs_ros.nodes.processes import NODES
 
 SCENARIO = SCENARIOS / "example_9_4.yaml"
 STARTUP_LINE = {"simulator": "car from", "landmark_detector": "rule over",
-                "controller": "car laws"}
+                "controller": "car laws", "recorder": "recording"}
 
 
 def wait_started(ros: RosHarness, proc, node: str) -> None:
@@ -73,11 +73,20 @@ def declared_parameters(ros: RosHarness, node: str) -> dict[str, object]:
                    what=f"{node}'s parameter services")
     future = lister.call_async(ListParameters.Request())
     ros.spin_until(future.done, what="list_parameters")
-    names = list(future.result().result.names)
-    future = getter.call_async(GetParameters.Request(names=names))
-    ros.spin_until(future.done, what="get_parameters")
-    values = [parameter_value_to_python(v) for v in future.result().values]
-    return dict(zip(names, values, strict=True))
+    out: dict[str, object] = {}
+    for name in future.result().result.names:
+        # One at a time: a parameter declared without a value has no entry in a batch.
+        got = getter.call_async(GetParameters.Request(names=[name]))
+        ros.spin_until(got.done, what=f"get_parameters {name}")
+        values = got.result().values
+        out[name] = parameter_value_to_python(values[0]) if values else None
+    return out
+
+
+def node_params(node: str, ros: RosHarness) -> dict[str, str]:
+    if node == "recorder":  # never into the checkout
+        return {"output": str(ros.log_dir / f"bag_{len(ros.started)}")}
+    return {"scenario": str(SCENARIO)}
 
 
 PARAM_FILES = sorted(p for p in (ROOT / "config").glob("*.yaml"))
@@ -87,8 +96,8 @@ PARAM_FILES = sorted(p for p in (ROOT / "config").glob("*.yaml"))
 def test_params_files_set_only_declared_parameters(ros: RosHarness, path: Path) -> None:
     data = yaml.safe_load(path.read_text())
     for node, section in data.items():
-        assert node in NODES, f"{path.name}: {node} is no node of this package"
-        proc = ros.start(node, {"scenario": str(SCENARIO)}, params_file=path,
+        assert node in (*NODES, "recorder"), f"{path.name}: {node} is no node of this package"
+        proc = ros.start(node, node_params(node, ros), params_file=path,
                          name=f"{node}_{path.stem}")
         wait_started(ros, proc, node)
         declared = declared_parameters(ros, node)
@@ -119,10 +128,10 @@ def test_launch_file_names_existing_executables_and_parameters(ros: RosHarness) 
     scripts = {ep.name for ep in importlib.metadata.entry_points(group="console_scripts")
                if ep.value.startswith("lbcs_ros.")}
     nodes = launch_nodes()
-    assert {e for e, _ in nodes} == set(NODES)
+    assert {e for e, _ in nodes} == {*NODES, "recorder"}
     for executable, names in nodes:
         assert executable in scripts
-        proc = ros.start(executable, {"scenario": str(SCENARIO)})
+        proc = ros.start(executable, node_params(executable, ros))
         wait_started(ros, proc, executable)
         missing = names - set(declared_parameters(ros, executable))
         assert not missing, f"{executable} does not declare {missing}"

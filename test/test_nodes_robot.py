@@ -163,6 +163,10 @@ def test_watchdog_commands_zero_within_timeout_plus_one_period(ros: RosHarness) 
             robot.landmark.publish(landmark(t, 8.0, 3.0))
             robot.odom.publish(odometry(t, 0.0, 0.0, 0.0))
             last_odom = t
+            # A sync point: the controller has handled this odom before time moves on, so
+            # its clock at receipt is within a tick of t however loaded the machine is.
+            n = len(robot.commands)
+            ros.spin_until(lambda n=n: len(robot.commands) > n, what=f"the command at {t:g}")
         ros.spin_for(0.01)
     moving = [c for c in robot.commands if stamp_ns(c.header.stamp) <= last_odom * 1e9 + 1]
     # Moving up to the last odometry (the first may precede the first action landmark).
@@ -171,8 +175,8 @@ def test_watchdog_commands_zero_within_timeout_plus_one_period(ros: RosHarness) 
     assert len(zeros) == 1, "one zero command, logged once"
     assert zeros[0].twist.linear.x == 0.0 and zeros[0].twist.angular.z == 0.0
     waited = stamp_ns(zeros[0].header.stamp) * 1e-9 - last_odom
-    assert timeout < waited <= timeout + period + 2 * step
-    assert ros.started[0].text().count("commanding zero") == 1
+    assert timeout - step < waited <= timeout + period + 2 * step
+    assert ros.started[0].text().count("odom: none for") == 1  # the watchdog logs once
 
 
 def test_nan_odometry_never_reaches_cmd_vel(ros: RosHarness) -> None:

@@ -2,6 +2,8 @@
 
     lbcs bag info BAG              what ``ros2 bag info`` shows
     lbcs bag recover SRC [-o DST]  rebuild an indexed bag from a file cut short
+    lbcs bag export BAG -o RUN.csv the run as the CSV of ``lbcs simulate``
+    lbcs bag check-controller BAG  the recorded commands against this code's controller
 
 Every subcommand prints ``lbcs bag: <one line>`` on stderr and returns 2 on a BagError.
 """
@@ -11,9 +13,14 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Callable
+from pathlib import Path
+
+import yaml
 
 from lbcs_ros.bag import BagError, read_info, recover
+from lbcs_ros.bag.export import bag_to_run, check_controller
 from lbcs_ros.bag.writer import COMPRESSIONS
+from lbcs_ros.core import Scenario, ScenarioError, load_scenario
 
 Command = Callable[[argparse.Namespace], int]
 
@@ -49,6 +56,49 @@ def cmd_recover(args: argparse.Namespace) -> int:
     return 0 if report.messages_kept or not report.problems else 1
 
 
+def _scenario(path: Path | None, overrides: dict[str, object]) -> Scenario | None:
+    if path is None:
+        return None
+    try:
+        return load_scenario(path, overrides)
+    except ScenarioError as exc:
+        raise BagError(str(path), str(exc)) from None
+
+
+def _overrides(items: list[str]) -> dict[str, object]:
+    out: dict[str, object] = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise BagError("--set", f"expected KEY=VALUE, got {item!r}")
+        out[key] = yaml.safe_load(value)
+    return out
+
+
+def cmd_export(args: argparse.Namespace) -> int:
+    """Write the recorded run as the CSV `lbcs simulate --out` writes."""
+    run = bag_to_run(args.bag, _scenario(args.scenario, {}), tolerant=args.tolerant)
+    try:
+        with args.out.open("w", encoding="utf-8") as out:
+            run.to_csv(out)
+    except OSError as exc:
+        raise BagError(str(args.out), exc.strerror or str(exc)) from None
+    print(f"{args.out}: {len(run)} steps, {run.status}")
+    return 0
+
+
+def cmd_check_controller(args: argparse.Namespace) -> int:
+    """Replay the recorded inputs through the controller; 1 above the tolerance."""
+    overrides = _overrides(args.set)
+    check = check_controller(args.bag, _scenario(args.scenario, overrides), overrides,
+                             args.tolerance)
+    verdict = "PASS" if check.passed else "FAIL"
+    where = f" at step {check.worst_step}" if check.worst_step >= 0 else " (all equal)"
+    print(f"{verdict}: {check.steps} commands compared, largest difference "
+          f"{check.worst_difference:.3g}{where} (tolerance {check.tolerance:g})")
+    return 0 if check.passed else 1
+
+
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``bag`` and its subcommands to the ``lbcs`` parser's `subparsers`."""
     parser = subparsers.add_parser(
@@ -73,5 +123,23 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     rec.add_argument("--compression", choices=sorted(COMPRESSIONS), default="zstd")
     rec.set_defaults(func=_guarded(cmd_recover))
 
-    # More subcommands (`export`, `check-controller`) register on `sub` here, each with
-    # set_defaults(func=_guarded(<callable(args) -> int>)).
+    exp = sub.add_parser("export", help="write the run as the CSV of `lbcs simulate`")
+    exp.add_argument("bag", help="bag folder or .mcap file")
+    exp.add_argument("-o", "--out", type=Path, required=True, help="CSV to write")
+    exp.add_argument("--scenario", type=Path,
+                     help="scenario file (default: the one recorded on /lbcs/scenario)")
+    exp.add_argument("--tolerant", action="store_true",
+                     help="export the readable part of a damaged bag")
+    exp.set_defaults(func=_guarded(cmd_export))
+
+    chk = sub.add_parser("check-controller",
+                         help="replay recorded odom and action landmarks through this code's "
+                         "controller and compare with the recorded cmd_vel")
+    chk.add_argument("bag", help="bag folder or .mcap file (a lockstep recording)")
+    chk.add_argument("--scenario", type=Path,
+                     help="scenario file (default: the one recorded on /lbcs/scenario)")
+    chk.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                     help="change a scenario value first, e.g. --set gains.lambda=0.06")
+    chk.add_argument("--tolerance", type=float, default=1e-9,
+                     help="largest difference allowed (default 1e-9)")
+    chk.set_defaults(func=_guarded(cmd_check_controller))

@@ -1,9 +1,12 @@
-"""`lbcs demo`: the paper's Example 9.4 through the three nodes, as separate processes."""
+"""`lbcs demo`: a scenario (Example 9.4 by default) through the nodes, as processes.
+
+The simulator, landmark_detector, controller and recorder run as separate processes on
+loopback; the summary is read back from the bag the recorder wrote.
+"""
 
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 import tempfile
 import time
@@ -17,10 +20,10 @@ DEFAULT = Path(__file__).resolve().parents[2] / "config" / "scenarios" / "exampl
 def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "demo", help="run a scenario through simulator, landmark_detector and controller",
-        description="Start the simulator, landmark_detector and controller nodes as separate "
-        "processes on loopback (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST), run the scenario "
-        "to the end, and print its switching record and summary. Exit 0 when the target "
-        "was reached.")
+        description="Start the simulator, landmark_detector, controller and recorder nodes "
+        "as separate processes on loopback (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST), run "
+        "the scenario to the end, record it to an MCAP bag, and print its switching record "
+        "and summary from the bag. Exit 0 when the target was reached.")
     p.add_argument("scenario", type=Path, nargs="?", default=DEFAULT,
                    help="scenario YAML (default: Example 9.4)")
     p.add_argument("--realtime", action="store_true",
@@ -29,6 +32,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="with --realtime: simulated seconds per wall second (default 10)")
     p.add_argument("--timeout", type=float, default=110.0,
                    help="give up after this many wall seconds (default 110)")
+    p.add_argument("--record", type=Path, metavar="BAG",
+                   help="bag folder to write (default: a new folder under the logs folder)")
     p.add_argument("--logs", type=Path, help="keep the nodes' logs in this folder")
     p.set_defaults(func=run)
 
@@ -42,60 +47,52 @@ def run(args: argparse.Namespace) -> int:
     if args.realtime and not args.time_scale > 0:
         print("lbcs demo: --time-scale: must be > 0", file=sys.stderr)
         return 2
-    # ROS is needed from here on only; `lbcs simulate` works without it.
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
-
+    from lbcs_ros.bag import BagError
+    from lbcs_ros.bag.export import bag_to_run
     from lbcs_ros.cli.simulate import report
-    from lbcs_ros.core.record import assemble_run
     from lbcs_ros.nodes import processes
-    from lbcs_ros.nodes.monitor import RunMonitor
 
     env = processes.loopback_env()
     log_dir = args.logs or Path(tempfile.mkdtemp(prefix="lbcs_demo_"))
     log_dir.mkdir(parents=True, exist_ok=True)
-    extra = {"simulator": {"time_scale": args.time_scale}} if args.realtime else None
+    bag = (args.record or log_dir / scenario.name).resolve()
+    if bag.exists():
+        print(f"lbcs demo: --record {bag}: already exists", file=sys.stderr)
+        return 2
+    extra = {"simulator": {"time_scale": args.time_scale, "wait_for_subscribers": 3,
+                           "wait_for_clock_subscribers": 1}}
     params = processes.pipeline_params(args.scenario.resolve(), not args.realtime, extra)
     clock = f"real time x{args.time_scale:g}" if args.realtime else "lockstep"
-    print(f"lbcs demo: {scenario.name} through 3 node processes ({clock}), "
+    print(f"lbcs demo: {scenario.name} through 3 node processes and a recorder ({clock}), "
           f"ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}, logs in {log_dir}", flush=True)
 
-    os.environ.update(env)  # the in-process monitor joins the same domain, on loopback
-    rclpy.init()
-    monitor = RunMonitor()
-    executor = SingleThreadedExecutor()
-    executor.add_node(monitor)
     started = time.monotonic()
+    recorder = processes.start_node("recorder", {"output": str(bag)}, log_dir, env)
     nodes = [processes.start_node(name, params[name], log_dir, env)
              for name in ("landmark_detector", "controller")]
+    # Waits for detector, controller and recorder (odom, /clock): step 0 is recorded too.
+    simulator = processes.start_node("simulator", params["simulator"], log_dir, env)
+    nodes.append(simulator)
     try:
-        # The monitor must hear the run from step 0: the simulator starts once it does.
-        while not monitor.connected() and time.monotonic() - started < args.timeout:
-            executor.spin_once(timeout_sec=0.05)
-        params["simulator"]["wait_for_subscribers"] = 3  # detector, controller, monitor
-        nodes.append(processes.start_node("simulator", params["simulator"], log_dir, env))
-        simulator = nodes[-1]
         while simulator.popen.poll() is None and time.monotonic() - started < args.timeout:
-            executor.spin_once(timeout_sec=0.05)
-        for _ in range(20):  # the last messages still in flight
-            executor.spin_once(timeout_sec=0.02)
+            time.sleep(0.05)
     except KeyboardInterrupt:
         print("lbcs demo: interrupted", file=sys.stderr)
     finally:
         codes = processes.stop(nodes)
-        executor.shutdown()
-        monitor.destroy_node()
-        rclpy.try_shutdown()
+        codes.update(processes.stop([recorder]))  # last: it drains what is still queued
     elapsed = time.monotonic() - started
-    if "simulator" not in codes or not monitor.streams.odom:
+    if simulator.popen.returncode is None or "finished at t" not in simulator.text():
         print(f"lbcs demo: the pipeline did not finish in {args.timeout:g} s "
               f"(exit codes {codes}); see {log_dir}", file=sys.stderr)
         return 1
-    system = scenario.build_system()
-    last = monitor.streams.odom[-1]
-    status = "reached" if system.in_target((last[1], last[2], last[3])) else "timeout"
-    result = assemble_run(system, monitor.streams, status, "lockstep" if not args.realtime
-                          else "realtime", scenario.world())
+    try:
+        result = bag_to_run(bag)
+    except BagError as exc:
+        print(f"lbcs demo: {exc}", file=sys.stderr)
+        return 1
+    result.mode = "realtime" if args.realtime else "lockstep"
     print(report(scenario, result))
     print(f"wall time        {elapsed:.1f} s for {len(result)} odometry messages")
+    print(f"bag              {bag}")
     return 0 if result.reached else 1

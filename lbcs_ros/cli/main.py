@@ -7,7 +7,7 @@ import os
 import sys
 from collections.abc import Sequence
 
-from lbcs_ros.cli import demo, plot, simulate
+from lbcs_ros.cli import bag, demo, plot, simulate
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -17,6 +17,7 @@ def build_parser() -> argparse.ArgumentParser:
     simulate.register(sub)
     demo.register(sub)
     plot.register(sub)
+    bag.register(sub)
     return parser
 
 

@@ -148,6 +148,42 @@ class Scenario:
         run.world = self.world()
         return run
 
+    def to_mapping(self) -> dict[str, Any]:
+        """This scenario as a mapping `parse_scenario` accepts, random worlds resolved.
+
+        Recordings carry it (topic lbcs/scenario), so a bag can be replayed through the
+        same closed loop it was made with.
+        """
+        g = self.gains
+        gains: dict[str, Any] = {"mu": g.mu, "varphi": g.varphi, "gamma": g.gamma,
+                                 "epsilon": g.epsilon}
+        if self.rule == "hierarchical":
+            gains["alpha"] = list(g.alpha)
+        else:
+            gains["lambda"] = g.lam
+        if len(self.obstacles):
+            gains["beta"] = list(g.beta)
+        i = self.integration
+        out: dict[str, Any] = {
+            "name": self.name, "description": self.description, "model": self.model,
+            "rule": self.rule, "start": list(self.start),
+            "target": {"position": list(self.target), "radius": self.target_radius},
+            "robot_radius": self.robot_radius,
+            "landmarks": self.landmarks.tolist(), "obstacles": self.obstacles.tolist(),
+            "gains": gains,
+            "integration": {"mode": i.mode, "dt": i.dt, "t_final": i.t_final,
+                            "safe_fraction": i.safe_fraction, "stop_at_target": i.stop_at_target},
+        }
+        if self.car is not None:
+            c = self.car
+            out["car"] = {"eta": c.eta, "l": c.l, "clearance": list(c.clearance),
+                          "v_max": c.v_max, "chi": c.chi, "phi_max": c.phi_max,
+                          "steering": c.steering}
+        if self.detection is not None:
+            out["detection"] = {"range": self.detection.range_,
+                                "half_angle": self.detection.half_angle}
+        return out
+
     def world(self) -> dict[str, Any]:
         """The resolved world as plain data (JSON), for CSV headers, bags and plots."""
         out: dict[str, Any] = {

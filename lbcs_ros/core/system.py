@@ -13,7 +13,7 @@ from lbcs_ros.core.controllers import (
     steering_angle,
 )
 from lbcs_ros.core.potentials import LyapunovField, Subsystem
-from lbcs_ros.core.switching import SwitchingRule
+from lbcs_ros.core.switching import SwitchingRule, landmark_at
 from lbcs_ros.core.vehicles import CarLike, Control, PointMass, State
 
 
@@ -41,6 +41,23 @@ class System:
         """The control law of subsystem `sub` at `state`, with the speed limit enforced."""
         f, g = self.field.gradient(state[0], state[1], sub)
         return limit_speed(self.controller.command(f, g, state[2]), self.model, self.v_max)
+
+    def subsystem_at_point(self, x: float, y: float) -> Subsystem | None:
+        """The subsystem of an action landmark given as a point (NaN: none in force).
+
+        None when the point is no landmark of this world. This is how the controller
+        node reads the detector's `action_landmark`.
+        """
+        if math.isnan(x) and math.isnan(y):
+            return self.rule.subsystem_of(-1)
+        ident = landmark_at(self.rule, x, y)
+        return self.rule.subsystem_of(ident) if ident >= 0 else None
+
+    def controller_output(self, state: State, sub: Subsystem) -> Control:
+        """What the controller node commands: the law of `sub`, or zero in the target."""
+        if self.in_target(state):
+            return 0.0, 0.0
+        return self.command(state, sub)
 
     def closed_loop(self, state: State, sub: Subsystem) -> State:
         """State derivative with the law of `sub` applied continuously."""

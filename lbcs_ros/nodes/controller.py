@@ -28,7 +28,6 @@ from std_msgs.msg import Float64, Int32
 
 from lbcs_ros.core import Scenario, Subsystem
 from lbcs_ros.core.frames import command_to_body
-from lbcs_ros.core.switching import landmark_at
 from lbcs_ros.core.vehicles import State
 from lbcs_ros.nodes.common import (
     STREAM_QOS,
@@ -152,15 +151,11 @@ class Controller(Node):
 
     def handle_landmark(self, msg: PointStamped) -> None:
         p = msg.point
-        if math.isnan(p.x) and math.isnan(p.y):
-            sub = self.system.rule.subsystem_of(-1)
-        else:
-            ident = landmark_at(self.system.rule, p.x, p.y)
-            if ident < 0:
-                self.get_logger().warn(f"action_landmark: ({p.x:g}, {p.y:g}) is no landmark of "
-                                       "the scenario; ignored", throttle_duration_sec=5.0)
-                return
-            sub = self.system.rule.subsystem_of(ident)
+        sub = self.system.subsystem_at_point(p.x, p.y)
+        if sub is None:
+            self.get_logger().warn(f"action_landmark: ({p.x:g}, {p.y:g}) is no landmark of "
+                                   "the scenario; ignored", throttle_duration_sec=5.0)
+            return
         if not self.lockstep:
             self.landmark = sub
             return
@@ -184,17 +179,13 @@ class Controller(Node):
 
     def command(self, msg: Odometry, pose: State, sub: Subsystem) -> None:
         system = self.system
-        if system.in_target(pose):
-            if not self.arrived:
-                self.get_logger().info(
-                    f"target reached at ({pose[0]:.3f}, {pose[1]:.3f}), "
-                    f"{system.distance_to_target(pose):.3f} from its centre; commanding zero")
-                self.arrived = True
-            control = (0.0, 0.0)
-        else:
-            self.arrived = False
-            control = system.command(pose, sub)
-        self.publish(msg, sub, control, pose)
+        arrived = system.in_target(pose)
+        if arrived and not self.arrived:
+            self.get_logger().info(
+                f"target reached at ({pose[0]:.3f}, {pose[1]:.3f}), "
+                f"{system.distance_to_target(pose):.3f} from its centre; commanding zero")
+        self.arrived = arrived
+        self.publish(msg, sub, system.controller_output(pose, sub), pose)
 
     def publish(self, msg: Odometry | None, sub: Subsystem | None,
                 control: tuple[float, float], pose: State) -> None:

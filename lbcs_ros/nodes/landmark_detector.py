@@ -55,8 +55,9 @@ class LandmarkDetector(Node):
         self.pub = self.create_publisher(PointStamped, "action_landmark", STREAM_QOS)
         self.marker_pub = self.create_publisher(MarkerArray, "lbcs/detection_markers",
                                                 STREAM_QOS)
-        self.world_pub = self.create_publisher(String, "lbcs/world", LATCHED_QOS)
-        self.world_pub.publish(String(data=json.dumps(self.scenario.world())))
+        # The resolved scenario, so a recording can be replayed through the same loop.
+        self.scenario_pub = self.create_publisher(String, "lbcs/scenario", LATCHED_QOS)
+        self.publish_scenario()
         self.create_subscription(Odometry, "odom", self.on_odom, STREAM_QOS)
         self.get_logger().info(f"{self.scenario.name}: {self.scenario.rule} rule over "
                                f"{len(self.scenario.landmarks)} landmarks")
@@ -64,6 +65,11 @@ class LandmarkDetector(Node):
     def rebuild(self, scenario: Scenario) -> None:
         self.scenario = scenario
         self.rule = scenario.build_system().rule
+        if hasattr(self, "scenario_pub"):
+            self.publish_scenario()
+
+    def publish_scenario(self) -> None:
+        self.scenario_pub.publish(String(data=json.dumps(self.scenario.to_mapping())))
 
     def on_odom(self, msg: Odometry) -> None:
         with self.callback_times:

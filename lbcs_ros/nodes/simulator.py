@@ -63,6 +63,9 @@ class Simulator(Node):
         self.peers = declare(self, "wait_for_subscribers", 2,
                              "odom subscribers (and a cmd_vel publisher) to wait for before "
                              "step 0; 0 starts at once", non_negative)
+        self.clock_peers = declare(self, "wait_for_clock_subscribers", 0,
+                                   "/clock subscribers (e.g. a recorder) to wait for too",
+                                   non_negative)
         self.resend_after = declare(self, "lockstep_resend", 1.0,
                                     "lockstep: republish odom k if no command after this (s)",
                                     positive)
@@ -171,8 +174,10 @@ class Simulator(Node):
     def watch(self) -> None:
         """Start once the pipeline is connected; in lockstep, republish odom k if late."""
         if not self.started:
-            if self.peers == 0 or (self.odom_pub.get_subscription_count() >= self.peers
-                                   and self.cmd_sub.get_publisher_count() > 0):
+            clock_ready = self.clock_pub.get_subscription_count() >= self.clock_peers
+            if clock_ready and (self.peers == 0 or (
+                    self.odom_pub.get_subscription_count() >= self.peers
+                    and self.cmd_sub.get_publisher_count() > 0)):
                 self.start()
             return
         late = time.monotonic() - self.waiting_since > self.resend_after

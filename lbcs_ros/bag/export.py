@@ -1,0 +1,173 @@
+"""A recorded run back as a `Run`, and the recorded commands checked against the code.
+
+Needs no rclpy: messages are decoded from CDR with the message definitions stored in the
+bag (mcap_ros2's decoder). The scenario comes from the bag's `lbcs/scenario` topic (the
+landmark detector publishes it, latched) unless one is given.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Callable, Iterator, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from mcap.records import Schema
+from mcap_ros2.decoder import DecoderFactory
+
+from lbcs_ros.bag.errors import BagError
+from lbcs_ros.bag.reader import BagReader
+from lbcs_ros.core import Run, Scenario, ScenarioError, parse_scenario
+from lbcs_ros.core.frames import command_to_body, quaternion_to_yaw
+from lbcs_ros.core.record import Streams, assemble_run
+
+
+@dataclass(frozen=True)
+class Topics:
+    """Where the run's messages are in the bag (remapped runs: give the names used)."""
+
+    odom: str = "/odom"
+    cmd_vel: str = "/cmd_vel"
+    action_landmark: str = "/action_landmark"
+    subsystem: str = "/lbcs/subsystem"
+    lyapunov: str = "/lbcs/lyapunov"
+    scenario: str = "/lbcs/scenario"
+
+
+def _stamp_ns(header: Any) -> int:
+    return int(header.stamp.sec) * 1_000_000_000 + int(header.stamp.nanosec)
+
+
+def decoded(reader: BagReader, topics: set[str]) -> Iterator[tuple[str, Any]]:
+    """(topic, message) in log-time order, decoded with the bag's own definitions."""
+    factory = DecoderFactory()
+    decoders: dict[str, Callable[[bytes], Any]] = {}
+    for ident, name in enumerate(sorted(topics & set(reader.topics)), start=1):
+        info = reader.topics[name]
+        # The factory caches decoders by schema id: one id per topic.
+        schema = Schema(id=ident, name=info.msgtype, encoding=info.msgdef_encoding or "ros2msg",
+                        data=info.msgdef.encode())
+        decoder = factory.decoder_for(info.serialization_format or "cdr", schema)
+        if decoder is None:
+            raise BagError(name, f"cannot decode {info.msgtype} ({info.msgdef_encoding})")
+        decoders[name] = decoder
+    for msg in reader.messages(set(decoders)):
+        try:
+            yield msg.topic, decoders[msg.topic](msg.data)
+        except Exception as exc:  # a corrupt payload: one line, naming the topic
+            raise BagError(msg.topic, f"undecodable message at {msg.log_time_ns} ns: "
+                           f"{type(exc).__name__}") from None
+
+
+def read_streams(path: str | Path, topics: Topics = Topics(),
+                 tolerant: bool = False) -> tuple[dict[str, Any] | None, Streams, list[str]]:
+    """The scenario mapping (or None), the run's messages as `Streams`, and warnings."""
+    streams = Streams()
+    scenario: dict[str, Any] | None = None
+    wanted = {topics.odom, topics.cmd_vel, topics.action_landmark, topics.subsystem,
+              topics.lyapunov, topics.scenario}
+    with BagReader(path, tolerant=tolerant) as reader:
+        if topics.odom not in reader.topics:
+            raise BagError(str(path), f"no {topics.odom} topic (a run records nav_msgs/Odometry)")
+        for topic, m in decoded(reader, wanted):
+            if topic == topics.odom:
+                p, q = m.pose.pose.position, m.pose.pose.orientation
+                streams.odom.append((_stamp_ns(m.header), p.x, p.y,
+                                     quaternion_to_yaw(q.x, q.y, q.z, q.w)))
+            elif topic == topics.cmd_vel:
+                twist = m.twist if hasattr(m, "header") else m
+                stamp = _stamp_ns(m.header) if hasattr(m, "header") else None
+                streams.commands.append((stamp, twist.linear.x, twist.linear.y,
+                                         twist.angular.z))
+            elif topic == topics.action_landmark:
+                streams.landmarks.append((_stamp_ns(m.header), m.point.x, m.point.y))
+            elif topic == topics.subsystem:
+                streams.subsystems.append(int(m.data))
+            elif topic == topics.lyapunov:
+                streams.lyapunov.append(float(m.data))
+            elif scenario is None:
+                try:
+                    scenario = json.loads(m.data)
+                except json.JSONDecodeError:
+                    raise BagError(topics.scenario, "not JSON") from None
+        warnings = list(reader.warnings)
+    return scenario, streams, warnings
+
+
+def scenario_of(path: str | Path, recorded: dict[str, Any] | None,
+                scenario: Scenario | None, overrides: Mapping[str, Any] | None) -> Scenario:
+    """The given scenario, else the recorded one (with `overrides`)."""
+    if scenario is not None:
+        return scenario
+    if recorded is None:
+        raise BagError(str(path), "no /lbcs/scenario in the bag: give the scenario file")
+    try:
+        return parse_scenario(recorded, overrides, source=f"{path} (lbcs/scenario)")
+    except ScenarioError as exc:
+        raise BagError(f"{path} (lbcs/scenario)", str(exc)) from None
+
+
+def bag_to_run(path: str | Path, scenario: Scenario | None = None,
+               topics: Topics = Topics(), tolerant: bool = False) -> Run:
+    """The recorded run as a `Run`: the same table `lbcs simulate` writes."""
+    recorded, streams, _ = read_streams(path, topics, tolerant)
+    sc = scenario_of(path, recorded, scenario, None)
+    system = sc.build_system()
+    if not streams.odom:
+        raise BagError(str(path), f"no messages on {topics.odom}")
+    _, x, y, yaw = streams.odom[-1]
+    status = "reached" if system.in_target((x, y, yaw)) else "timeout"
+    run = assemble_run(system, streams, status, "recorded", sc.world())
+    run.notes["source"] = str(path)
+    return run
+
+
+@dataclass(frozen=True)
+class ControllerCheck:
+    """Recorded cmd_vel against the current controller on the recorded inputs."""
+
+    steps: int
+    worst_step: int
+    worst_difference: float
+    tolerance: float
+
+    @property
+    def passed(self) -> bool:
+        return self.worst_difference <= self.tolerance
+
+
+def check_controller(path: str | Path, scenario: Scenario | None = None,
+                     overrides: Mapping[str, Any] | None = None, tolerance: float = 1e-9,
+                     topics: Topics = Topics()) -> ControllerCheck:
+    """Feed every recorded odom and its action landmark to the controller of this code.
+
+    Commands pair with the odom they answer as in `assemble_run` (by stamp when stamped,
+    else in order, which is exact for lockstep recordings). The difference of a step is
+    the largest absolute difference over linear.x, linear.y and angular.z.
+    """
+    recorded, streams, _ = read_streams(path, topics)
+    system = scenario_of(path, recorded, scenario, overrides).build_system()
+    landmarks = {s: (x, y) for s, x, y in streams.landmarks}
+    by_stamp = {c[0]: c for c in streams.commands if c[0] is not None}
+    worst, worst_step, steps = 0.0, -1, 0
+    for i, (stamp, x, y, yaw) in enumerate(streams.odom):
+        cmd = by_stamp.get(stamp) if by_stamp else (
+            streams.commands[i] if i < len(streams.commands) else None)
+        point = landmarks.get(stamp)
+        if cmd is None or point is None:
+            continue
+        sub = system.subsystem_at_point(*point)
+        if sub is None:
+            raise BagError(topics.action_landmark, f"step {i}: ({point[0]:g}, {point[1]:g}) "
+                           "is no landmark of the scenario")
+        pose = (x, y, yaw)
+        ours = command_to_body(system.controller_output(pose, sub), yaw, system.model)
+        diff = max(abs(a - b) for a, b in zip(ours, cmd[1:], strict=True))
+        if math.isnan(diff) or diff > worst:
+            worst, worst_step = (math.inf if math.isnan(diff) else diff), i
+        steps += 1
+    if steps == 0:
+        raise BagError(str(path), "no odom with its command and action landmark to compare")
+    return ControllerCheck(steps, worst_step, worst, tolerance)
