@@ -20,6 +20,9 @@ landmarks:
   - [0.6, 0.4, 0.03]
 obstacles: []
 gains: {mu: 1.0, varphi: 1.0, alpha: 0.05, gamma: 0.00003, epsilon: 0.0}
+# This one-unit world is slow by design (its slowest point outside the target moves at
+# 8.5e-6 units/s), so the stall test's default thresholds (1e-3) would fire.
+stall: {speed: 1.0e-6, gradient: 1.0e-6, dwell: 50.0}
 integration:
   mode: safe
   dt: 0.1

@@ -29,6 +29,9 @@ obstacles:
   - [0.70, 0.35, 0.05]
   - [0.62, 0.62, 0.05]
 gains: {mu: 1.0, varphi: 1.0, alpha: 0.6, gamma: 0.0008, beta: 1.0e-8, epsilon: 0.01}
+# This one-unit world is slow by design (its slowest point outside the target moves at
+# 2.3e-4 units/s), so the stall test's default thresholds (1e-3) would fire.
+stall: {speed: 1.0e-5, gradient: 1.0e-5, dwell: 50.0}
 integration:
   mode: safe
   dt: 0.1

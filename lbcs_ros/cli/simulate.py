@@ -86,6 +86,14 @@ def report(scenario: Scenario, result: Run, quiet: bool = False) -> str:
                "collision": "collided", "stalled": "stalled",
                "step_underflow": "stopped: no acceptable step"}[result.status]
     lines.append(f"result           {verdict}")
+    if result.stall is not None:
+        st = result.stall
+        lines.append(f"stalled          at ({st.x:.4g}, {st.y:.4g}), t = {st.t:g} s, subsystem "
+                     f"{st.p} (landmark {st.landmark}): a local minimum of L")
+    escapes = result.notes.get("escapes")
+    if escapes:
+        points = ", ".join(f"({x:.3g}, {y:.3g})" for x, y in escapes)
+        lines.append(f"escapes          {len(escapes)} virtual landmark(s): {points}")
     if result.collision is not None:
         c = result.collision
         lines.append(f"collision        obstacles[{c.obstacle}] at t = {c.t:g} s, "

@@ -16,6 +16,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -25,6 +26,7 @@ import numpy as np
 from lbcs_ros.core.frames import body_to_command, command_to_body, measured_yaw
 from lbcs_ros.core.potentials import LyapunovField, ObstacleTerms, Subsystem
 from lbcs_ros.core.record import Run, RunBuilder
+from lbcs_ros.core.stall import EscapeRule, EscapeSettings, Stall, StallDetector, StallSettings
 from lbcs_ros.core.system import System
 from lbcs_ros.core.vehicles import Control, State
 
@@ -238,24 +240,43 @@ def simulate(
     mode: str = "safe",
     safe_fraction: float = 0.5,
     stop_at_target: bool = True,
+    stall: StallSettings | None = None,
+    escape: EscapeSettings | None = None,
 ) -> Run:
-    """Integrate from `start` until t_final, the target (if `stop_at_target`), or a failure."""
+    """Integrate from `start` until t_final, the target (if `stop_at_target`), or a failure.
+
+    With `stall` settings, a local minimum ends the run as "stalled" (or, with `escape`
+    enabled, puts a virtual landmark in force; see `lbcs_ros.core.stall`).
+    """
+    rule = None
+    if escape is not None and escape.enabled:
+        rule = EscapeRule(system.rule, system.field, system.target, escape)
+        system = dataclasses.replace(system, rule=rule)
     integrator = Integrator(system, mode, dt, safe_fraction)
     builder = RunBuilder(system, mode, dt)
+    detector = StallDetector(stall) if stall is not None else None
     steps = round(t_final / dt)
     state = (float(start[0]), float(start[1]), float(start[2]))
     for k in range(steps + 1):
         t = k * dt
         sub, control = integrator.control(state)
         builder.add(t, state, sub, control, integrator.obstacle_terms(state))
-        if k == steps or (stop_at_target and system.in_target(state)):
-            return builder.finish("reached" if system.in_target(state) else "timeout")
+        in_target = system.in_target(state)
+        if k == steps or (stop_at_target and in_target):
+            return builder.finish("reached" if in_target else "timeout", rule)
+        if detector is not None and detector.update(
+                t, in_target, state[0], state[1], *system.field.gradient(state[0], state[1], sub)):
+            if rule is None or not rule.on_stall(state[0], state[1]):
+                builder.stall = Stall(t, state[0], state[1], sub.p, sub.landmark)
+                return builder.finish("stalled", rule)
+            detector.reset()
+            sub, control = integrator.control(state)  # the virtual landmark, from now on
         result = integrator.step(state, sub, control)
         if result.underflow:
-            return builder.finish("step_underflow")
+            return builder.finish("step_underflow", rule)
         if result.collided_with >= 0:
             new = result.state
             builder.collision(t + dt, new, result.collided_with)
-            return builder.finish("collision")
+            return builder.finish("collision", rule)
         state = result.state
     raise AssertionError("unreachable")

@@ -13,6 +13,7 @@ import numpy as np
 
 from lbcs_ros.core.frames import body_to_command
 from lbcs_ros.core.potentials import FloatArray, ObstacleTerms, Subsystem
+from lbcs_ros.core.stall import EscapeRule, Stall
 from lbcs_ros.core.switching import landmark_at
 from lbcs_ros.core.system import System
 from lbcs_ros.core.vehicles import Control, State
@@ -46,6 +47,7 @@ class Run:
     mode: str
     dt: float
     collision: Collision | None = None
+    stall: Stall | None = None
     world: dict[str, Any] = field(default_factory=dict)
     notes: dict[str, Any] = field(default_factory=dict)
 
@@ -173,6 +175,7 @@ class RunBuilder:
         self.dt = dt
         self.rows: list[tuple[float, ...]] = []
         self.collision_at: Collision | None = None
+        self.stall: Stall | None = None
 
     def add(self, t: float, state: State, sub: Subsystem, control: Control,
             terms: ObstacleTerms | None = None) -> None:
@@ -190,12 +193,16 @@ class RunBuilder:
     def collision(self, t: float, state: State, obstacle: int) -> None:
         self.collision_at = Collision(t, state[0], state[1], obstacle)
 
-    def finish(self, status: str) -> Run:
+    def finish(self, status: str, escape: EscapeRule | None = None) -> Run:
         table = np.array(self.rows, dtype=float).reshape(-1, len(COLUMNS))
         columns = {name: table[:, i] for i, name in enumerate(COLUMNS)}
         for name in INT_COLUMNS:
             columns[name] = columns[name].astype(np.int64)
-        return Run(columns, status, self.mode, self.dt, collision=self.collision_at)
+        run = Run(columns, status, self.mode, self.dt, collision=self.collision_at,
+                  stall=self.stall)
+        if escape is not None:
+            run.notes["escapes"] = list(escape.escapes)  # the virtual landmarks, in order
+        return run
 
 
 @dataclass

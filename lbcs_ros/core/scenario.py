@@ -9,6 +9,7 @@ scenario is one world, always.
 from __future__ import annotations
 
 import copy
+import dataclasses
 import difflib
 import math
 from collections.abc import Mapping
@@ -28,6 +29,7 @@ from lbcs_ros.core.errors import ScenarioError
 from lbcs_ros.core.integration import MODES, simulate
 from lbcs_ros.core.potentials import FloatArray, LyapunovField
 from lbcs_ros.core.record import Run
+from lbcs_ros.core.stall import EscapeSettings, StallSettings
 from lbcs_ros.core.switching import DetectionRegion, DetectionRule, HierarchicalRule
 from lbcs_ros.core.system import System
 from lbcs_ros.core.vehicles import CarLike, PointMass, protective_radius
@@ -39,13 +41,15 @@ _MAX_PLACEMENT_TRIES = 10_000
 
 _KEYS: dict[str, tuple[str, ...]] = {
     "": ("name", "description", "model", "rule", "start", "target", "robot_radius", "car",
-         "landmarks", "obstacles", "gains", "detection", "integration"),
+         "landmarks", "obstacles", "gains", "detection", "integration", "stall", "escape"),
     "target": ("position", "radius"),
     "car": ("eta", "l", "clearance", "v_max", "chi", "phi_max", "steering"),
     "gains": ("mu", "varphi", "alpha", "gamma", "beta", "lambda", "epsilon"),
     "detection": ("range", "half_angle"),
     "integration": ("mode", "dt", "t_final", "safe_fraction", "stop_at_target"),
     "random": ("count", "seed", "area", "radius", "min_gap"),
+    "stall": ("enabled", "speed", "gradient", "dwell"),
+    "escape": ("enabled", "alpha", "margin", "release", "attempts"),
 }
 
 
@@ -114,6 +118,8 @@ class Scenario:
     gains: Gains
     detection: DetectionRegion | None
     integration: Integration
+    stall: StallSettings = dataclasses.field(default_factory=StallSettings)
+    escape: EscapeSettings = dataclasses.field(default_factory=EscapeSettings)
     source: str = "<scenario>"
 
     def build_system(self) -> System:
@@ -144,7 +150,8 @@ class Scenario:
         """Simulate with the file's integration settings unless overridden."""
         integ = self.integration
         run = simulate(self.build_system(), self.start, dt or integ.dt, t_final or integ.t_final,
-                       mode or integ.mode, integ.safe_fraction, integ.stop_at_target)
+                       mode or integ.mode, integ.safe_fraction, integ.stop_at_target,
+                       self.stall, self.escape)
         run.world = self.world()
         return run
 
@@ -174,6 +181,8 @@ class Scenario:
             "integration": {"mode": i.mode, "dt": i.dt, "t_final": i.t_final,
                             "safe_fraction": i.safe_fraction, "stop_at_target": i.stop_at_target},
         }
+        out["stall"] = dataclasses.asdict(self.stall)
+        out["escape"] = dataclasses.asdict(self.escape)
         if self.car is not None:
             c = self.car
             out["car"] = {"eta": c.eta, "l": c.l, "clearance": list(c.clearance),
@@ -279,6 +288,9 @@ def parse_scenario(data: Any, overrides: Mapping[str, Any] | None = None,
 
     gains = _gains(_mapping(_require(root, "gains", ""), "gains"), rule, n, q)
     integ = _integration(_mapping(_require(root, "integration", ""), "integration"))
+    stall = _stall(_mapping(root.get("stall", {}), "stall"))
+    default_alpha = gains.lam if rule == "detection" else max(gains.alpha)
+    escape = _escape(_mapping(root.get("escape", {}), "escape"), default_alpha)
 
     reach = obstacles[:, 2] + robot_radius
     for what, point in (("start", start[:2]), ("target.position", target)):
@@ -294,7 +306,7 @@ def parse_scenario(data: Any, overrides: Mapping[str, Any] | None = None,
         model=model, rule=rule, start=(start[0], start[1], start[2]),
         target=(target[0], target[1]), target_radius=target_radius, robot_radius=robot_radius,
         car=car, landmarks=landmarks, obstacles=obstacles, gains=gains, detection=detection,
-        integration=integ, source=source)
+        integration=integ, stall=stall, escape=escape, source=source)
     scenario.build_system()  # the rules' own checks (e.g. a landmark beyond the target)
     return scenario
 
@@ -414,6 +426,39 @@ def _gains(g: dict[str, Any], rule: str, n: int, q: int) -> Gains:
         alpha=alpha,
         gamma=_number(_require(g, "gamma", "gains"), "gains.gamma", lo=0.0, lo_open=True),
         beta=beta, lam=lam, epsilon=epsilon)
+
+
+def _flag(mapping: dict[str, Any], key: str, where: str, default: bool) -> bool:
+    value = mapping.get(key, default)
+    if not isinstance(value, bool):
+        raise ScenarioError(f"{where}.{key}", f"must be true or false, got {value!r}")
+    return value
+
+
+def _stall(m: dict[str, Any]) -> StallSettings:
+    """Local-minimum detection (on by default): slow and flat for `dwell` seconds."""
+    _check_keys(m, "stall", "stall")
+    d = StallSettings()
+    return StallSettings(
+        enabled=_flag(m, "enabled", "stall", d.enabled),
+        speed=_number(m.get("speed", d.speed), "stall.speed", lo=0.0, lo_open=True),
+        gradient=_number(m.get("gradient", d.gradient), "stall.gradient", lo=0.0, lo_open=True),
+        dwell=_number(m.get("dwell", d.dwell), "stall.dwell", lo=0.0, lo_open=True))
+
+
+def _escape(m: dict[str, Any], default_alpha: float) -> EscapeSettings:
+    """The escape from a local minimum through a virtual landmark (off by default)."""
+    _check_keys(m, "escape", "escape")
+    d = EscapeSettings()
+    attempts = m.get("attempts", d.attempts)
+    if isinstance(attempts, bool) or not isinstance(attempts, int) or attempts < 1:
+        raise ScenarioError("escape.attempts", f"must be a whole number >= 1, got {attempts!r}")
+    return EscapeSettings(
+        enabled=_flag(m, "enabled", "escape", d.enabled),
+        alpha=_number(m.get("alpha", default_alpha), "escape.alpha", lo=0.0, lo_open=True),
+        margin=_number(m.get("margin", d.margin), "escape.margin", lo=0.0),
+        release=_number(m.get("release", d.release), "escape.release", lo=0.0, lo_open=True),
+        attempts=attempts)
 
 
 def _integration(i: dict[str, Any]) -> Integration:

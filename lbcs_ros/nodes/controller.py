@@ -24,12 +24,14 @@ from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.time import Time
-from std_msgs.msg import Float64, Int32
+from std_msgs.msg import Bool, Float64, Int32
 
 from lbcs_ros.core import Scenario, Subsystem
 from lbcs_ros.core.frames import command_to_body
+from lbcs_ros.core.stall import StallDetector
 from lbcs_ros.core.vehicles import State
 from lbcs_ros.nodes.common import (
+    LATCHED_QOS,
     STREAM_QOS,
     CallbackTimes,
     ScenarioParameters,
@@ -80,6 +82,8 @@ class Controller(Node):
 
         self.cmd_pub = self.create_publisher(TwistStamped if self.stamped else Twist, "cmd_vel",
                                              STREAM_QOS)
+        self.stalled_pub = self.create_publisher(Bool, "lbcs/stalled", LATCHED_QOS)
+        self.stalled = False
         self.lyapunov_pub = self.create_publisher(Float64, "lbcs/lyapunov", STREAM_QOS)
         self.subsystem_pub = self.create_publisher(Int32, "lbcs/subsystem", STREAM_QOS)
         self.create_subscription(Odometry, "odom", self.on_odom, STREAM_QOS)
@@ -94,6 +98,7 @@ class Controller(Node):
     # --- configuration ----------------------------------------------------------------
 
     def rebuild(self, scenario: Scenario) -> None:
+        self.stall = StallDetector(scenario.stall)
         if scenario.car is not None:
             scenario = dataclasses.replace(
                 scenario, car=dataclasses.replace(scenario.car, v_max=self.v_max))
@@ -185,7 +190,25 @@ class Controller(Node):
                 f"target reached at ({pose[0]:.3f}, {pose[1]:.3f}), "
                 f"{system.distance_to_target(pose):.3f} from its centre; commanding zero")
         self.arrived = arrived
+        self.watch_for_stall(msg, pose, sub, arrived)
         self.publish(msg, sub, system.controller_output(pose, sub), pose)
+
+    def watch_for_stall(self, msg: Odometry, pose: State, sub: Subsystem, arrived: bool) -> None:
+        """A local minimum: at rest short of the target with L flat (logged once)."""
+        t = stamp_ns(msg.header.stamp) * 1e-9
+        f, g = self.system.field.gradient(pose[0], pose[1], sub)
+        stalled = self.stall.update(t, arrived, pose[0], pose[1], f, g)
+        if stalled and not self.stalled:
+            s = self.scenario.stall
+            self.get_logger().warn(
+                f"stalled at ({pose[0]:.3f}, {pose[1]:.3f}), t = {t:.3f} s, subsystem {sub.p}: "
+                f"a local minimum of L (moved < {s.speed:g} m/s and mean |grad L| < "
+                f"{s.gradient:g} over {s.dwell:g} s)")
+        elif self.stalled and not stalled:
+            self.get_logger().info("moving again")
+        if stalled != self.stalled:
+            self.stalled = stalled
+            self.stalled_pub.publish(Bool(data=stalled))
 
     def publish(self, msg: Odometry | None, sub: Subsystem | None,
                 control: tuple[float, float], pose: State) -> None:

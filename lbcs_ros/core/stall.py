@@ -1,0 +1,216 @@
+"""Local minima: detecting a stall, and the opt-in escape through a virtual landmark.
+
+LbCS has local minima (the paper's Limitations): the robot can come to rest short of the
+target where the gradient of L vanishes. A *stall* is reported when, away from the target,
+the centre's mean speed and mean gradient of L stay below thresholds for a dwell time.
+
+The escape (off by default) answers a stall with a temporary *virtual landmark* beside
+the obstacle that holds the robot, across the line to the target, clear of every obstacle
+and in plain view from where the robot rests. While it is in force the robot
+runs the subsystem gamma H + alpha V_v H + sum beta H / W (eq. (25) with V_v the virtual
+landmark's attraction (9)); once the robot is within `release` of it, or nearer the target
+than where it stalled by the blocking obstacle's reach, the paper's rule takes over again.
+Each piece is an LbCS subsystem of the paper's form, so between switches dL/dt =
+-(mu f^2 + varphi g^2) <= 0 (point mass, (30)) or -(1/kappa)(v^2 + eta^2 w^2 / 4) <= 0
+(car), exactly as for a real landmark; the escape adds switches, not a new kind of law.
+Successive attempts try the other side, then farther out; after `attempts` the stall stands.
+The k-th virtual landmark's subsystem has p = -k in the run's table.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from lbcs_ros.core.potentials import LyapunovField, Subsystem
+from lbcs_ros.core.switching import SwitchingRule
+
+VIRTUAL_P = -1          # subsystem of the first escape; the k-th is -k (CSV `subsystem`)
+VIRTUAL_LANDMARK = -2   # landmark id of the virtual landmark
+
+
+@dataclass(frozen=True)
+class StallSettings:
+    """Thresholds of the stall test (mean speed, mean |grad L| over `dwell` seconds)."""
+
+    speed: float = 1e-3
+    gradient: float = 1e-3
+    dwell: float = 5.0
+    enabled: bool = True
+
+
+@dataclass(frozen=True)
+class Stall:
+    """Where and in which subsystem the robot came to rest."""
+
+    t: float
+    x: float
+    y: float
+    p: int
+    landmark: int
+
+
+class StallDetector:
+    """Watches the last `dwell` seconds: stalled when, all that time away from the target,
+    the mean velocity (net displacement / dwell) and the mean gradient of L are both below
+    their thresholds.
+
+    Means over the window, not instantaneous values: at rest against a stiff barrier a
+    fixed-step integrator jitters about the equilibrium, and the jitter alone can keep the
+    instantaneous speed and gradient above any fixed threshold.
+    """
+
+    def __init__(self, settings: StallSettings) -> None:
+        self.settings = settings
+        self.window: deque[tuple[float, float, float, float, float]] = deque()
+        self.sums = [0.0, 0.0]
+
+    def reset(self) -> None:
+        self.window.clear()
+        self.sums = [0.0, 0.0]
+
+    def update(self, t: float, in_target: bool, x: float, y: float, f: float,
+               g: float) -> bool:
+        """Add the sample at time t; True once the robot has been at rest for `dwell`."""
+        s = self.settings
+        if not s.enabled or in_target:
+            self.reset()
+            return False
+        w = self.window
+        w.append((t, x, y, f, g))
+        self.sums[0] += f
+        self.sums[1] += g
+        while len(w) > 1 and t - w[1][0] >= s.dwell:
+            _, _, _, f0, g0 = w.popleft()
+            self.sums[0] -= f0
+            self.sums[1] -= g0
+        span = t - w[0][0]
+        if span < s.dwell:
+            return False
+        moved = math.hypot(x - w[0][1], y - w[0][2])
+        mean_gradient = math.hypot(*self.sums) / len(w)
+        return moved < s.speed * span and mean_gradient < s.gradient
+
+
+@dataclass(frozen=True)
+class EscapeSettings:
+    """The escape strategy: off unless `enabled`; `alpha` is the virtual landmark's gain."""
+
+    enabled: bool = False
+    alpha: float = 0.1
+    margin: float = 0.5
+    release: float = 0.5
+    attempts: int = 4
+
+
+class EscapeRule:
+    """A switching rule that defers to `base` except while a virtual landmark is in force."""
+
+    def __init__(self, base: SwitchingRule, field: LyapunovField, target: tuple[float, float],
+                 settings: EscapeSettings) -> None:
+        self.base = base
+        self.field = field
+        self.target = target
+        self.settings = settings
+        self.positions = base.positions
+        self.virtual: Subsystem | None = None
+        self.release_distance = math.inf
+        self.attempts = 0
+        self.escapes: list[tuple[float, float]] = []
+
+    def subsystem_of(self, landmark: int) -> Subsystem:
+        if landmark == VIRTUAL_LANDMARK and self.virtual is not None:
+            return self.virtual
+        return self.base.subsystem_of(landmark)
+
+    def select(self, x: float, y: float) -> Subsystem:
+        v = self.virtual
+        if v is not None:
+            done = (math.hypot(x - v.xl, y - v.yl) <= self.settings.release
+                    or math.hypot(x - self.target[0], y - self.target[1]) < self.release_distance)
+            if not done:
+                return v
+            self.virtual = None
+        return self.base.select(x, y)
+
+    def on_stall(self, x: float, y: float) -> bool:
+        """Put a virtual landmark in force; False when the attempts are used up."""
+        if self.attempts >= self.settings.attempts:
+            return False
+        point = self.virtual_landmark(x, y, self.attempts)
+        if point is None:
+            return False
+        self.attempts += 1
+        self.escapes.append(point)
+        # Each virtual landmark is a subsystem of its own: -1, -2, ... in the record.
+        self.virtual = Subsystem(p=VIRTUAL_P - (self.attempts - 1), landmark=VIRTUAL_LANDMARK,
+                                 alpha=self.settings.alpha, xl=point[0], yl=point[1])
+        k = self.blocker(x, y)
+        reach = float(self.field.reach[k]) if k >= 0 else self.settings.release
+        self.release_distance = math.hypot(x - self.target[0], y - self.target[1]) - reach
+        return True
+
+    def blocker(self, x: float, y: float) -> int:
+        """The obstacle the robot rests against (smallest clearance), or -1."""
+        f = self.field
+        if not f.has_obstacles:
+            return -1
+        return int(np.argmin(np.hypot(x - f.ox, y - f.oy) - f.reach))
+
+    def virtual_landmark(self, x: float, y: float, attempt: int) -> tuple[float, float] | None:
+        """Off to one side of the robot, across the line to the target, in plain view.
+
+        A candidate is the robot's position moved `out` (at least the blocker's reach plus
+        `margin`, so it clears the blocker) across the line to the target and
+        `ahead` along it, for growing `out` and, first, `ahead` of two and one reach of
+        the blocking obstacle (past it) and then none. It must be `margin` clear of every
+        obstacle, with a clear straight way to it from the robot, so that its own pull
+        does not press the robot into the obstacles again. Attempts alternate sides, the
+        nearer first; later attempts go farther out.
+        """
+        f = self.field
+        tx, ty = self.target
+        d = math.hypot(tx - x, ty - y)
+        if d == 0.0:
+            return None
+        ux, uy = (tx - x) / d, (ty - y) / d
+        nx, ny = -uy, ux
+        k = self.blocker(x, y)
+        reach = float(f.reach[k]) if k >= 0 else self.settings.release
+        extra = (attempt // 2) * (reach + self.settings.margin)
+        candidates = []
+        for side in (1.0, -1.0):
+            found = None
+            for step in range(200):
+                out = reach + self.settings.margin + 0.25 * step + extra
+                for ahead in (2.0 * reach, reach, 0.0):
+                    px = x + side * nx * out + ux * ahead
+                    py = y + side * ny * out + uy * ahead
+                    if (f.clearance(px, py) > self.settings.margin
+                            and self._clear_way(x, y, px, py)):
+                        found = (out, (px, py))
+                        break
+                if found:
+                    break
+            if found:
+                candidates.append(found)
+        if not candidates:
+            return None
+        candidates.sort()  # the nearer side first
+        return candidates[attempt % len(candidates)][1]
+
+    def _clear_way(self, x: float, y: float, px: float, py: float) -> bool:
+        """The straight move from (x, y) to (px, py) keeps off every obstacle's reach."""
+        f = self.field
+        if not f.has_obstacles:
+            return True
+        ex, ey = px - x, py - y
+        length2 = ex * ex + ey * ey
+        cx, cy = f.ox - x, f.oy - y
+        u = np.clip((cx * ex + cy * ey) / length2, 0.0, 1.0) if length2 else 0.0
+        gap = np.hypot(cx - u * ex, cy - u * ey) - f.reach
+        # The robot starts against the blocker; only what lies ahead of it must be clear.
+        return bool(np.all((gap > 0.0) | (u == 0.0)))
