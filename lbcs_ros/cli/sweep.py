@@ -1,0 +1,125 @@
+"""`lbcs sweep`: run a sweep spec (random worlds x gain sets) and print the summary table.
+
+Also runnable on its own: ``python -m lbcs_ros.cli.sweep SPEC.yaml ...``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from pathlib import Path
+from types import FrameType
+
+from lbcs_ros.sweep import SweepError, format_table, load_spec, run_sweep, summary_path
+
+EPILOG = """\
+Rows are appended as chunks finish; Ctrl-C or SIGTERM keeps every finished run, and the
+same command resumes. The spec's hash is kept in OUT.spec.json: a changed spec refuses to
+resume unless --restart. Exit 0 when done, 2 for bad input, 130 when interrupted."""
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser("sweep", help="random worlds x gain sets, in parallel",
+                              description="Run every (world, gain set) of a sweep spec "
+                              "(see config/sweeps/README.md), write one row per run and a "
+                              "summary per gain set.", epilog=EPILOG,
+                              formatter_class=argparse.RawDescriptionHelpFormatter)
+    add_arguments(p)
+    p.set_defaults(func=run)
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("spec", type=Path, help="sweep spec YAML (see config/sweeps/)")
+    p.add_argument("--out", type=Path, help="results file, .csv or .parquet "
+                   "(default: NAME.csv, NAME the spec's name)")
+    p.add_argument("--workers", type=_positive, metavar="N",
+                   help="local worker processes (default: all cores; 1 runs in this process)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="run on this Dask scheduler (tcp://host:port) instead of locally")
+    p.add_argument("--chunk", type=_positive, metavar="K",
+                   help="runs per chunk (default: about 8 chunks per worker, at most 16)")
+    p.add_argument("--limit-worlds", type=_positive, metavar="N",
+                   help="only the first N worlds (resume later without it for the rest)")
+    p.add_argument("--restart", action="store_true",
+                   help="discard existing results for OUT and start over")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+
+
+def _positive(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
+
+@contextmanager
+def sigterm_as_interrupt() -> Iterator[None]:
+    """SIGTERM stops the sweep as Ctrl-C does: finished chunks are kept."""
+    def handler(signum: int, frame: FrameType | None) -> None:
+        raise KeyboardInterrupt
+
+    try:
+        previous = signal.signal(signal.SIGTERM, handler)
+    except ValueError:  # not the main thread: leave signals alone
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def run(args: argparse.Namespace) -> int:
+    try:
+        spec = load_spec(args.spec)
+    except SweepError as exc:
+        print(f"lbcs sweep: {exc}", file=sys.stderr)
+        return 2
+    out = args.out if args.out is not None else Path(f"{spec.name}.csv")
+    if args.scheduler is not None and args.workers is not None:
+        print("lbcs sweep: --workers is ignored with --scheduler (the cluster's threads "
+              "run the chunks)", file=sys.stderr)
+    try:
+        with sigterm_as_interrupt():
+            result = run_sweep(spec, out, workers=args.workers, scheduler=args.scheduler,
+                               chunk=args.chunk, limit_worlds=args.limit_worlds,
+                               restart=args.restart, progress=not args.no_progress)
+    except SweepError as exc:
+        print(f"lbcs sweep: {args.spec}: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        print(f"lbcs sweep: {exc.filename or out}: {exc.strerror or exc}", file=sys.stderr)
+        return 2
+    if result.ran:
+        print(f"lbcs sweep: ran {result.ran} runs in {result.elapsed:.1f} s "
+              f"({result.rate:.2f} runs/s on {result.workers} workers)", file=sys.stderr)
+    if result.interrupted:
+        print(f"lbcs sweep: interrupted: {result.done_before + result.ran} of {result.total} "
+              f"runs are in {result.out}; run the same command again to resume",
+              file=sys.stderr)
+        return 130
+    print(f"{spec.name}: {result.total} runs, results in {result.out}")
+    print(format_table(result.summary))
+    print(f"summary in {summary_path(result.out)}")
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="lbcs sweep", description=__doc__, epilog=EPILOG,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    add_arguments(parser)
+    try:
+        return run(parser.parse_args(argv))
+    except KeyboardInterrupt:  # before or after the runner's own handling
+        print("lbcs sweep: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,139 @@
+"""Where chunks run: in this process, in a local process pool, or on a Dask cluster.
+
+Every backend takes the same chunk function and chunks and yields each chunk's rows as
+it finishes, in completion order. `cancel` drops queued and running work at once (an
+interrupted sweep loses at most the chunks that were running).
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import signal
+from collections.abc import Iterator, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from typing import Any, Protocol
+
+from lbcs_ros.sweep.chunk import ChunkFn, Row, Task, one_line
+from lbcs_ros.sweep.errors import SweepError
+
+
+class Backend(Protocol):
+    workers: int
+    description: str
+
+    def run(self, fn: ChunkFn, chunks: Sequence[list[Task]]) -> Iterator[list[Row]]: ...
+    def cancel(self) -> None: ...
+    def close(self) -> None: ...
+
+
+def available_cores() -> int:
+    """Cores this process may use (the affinity mask, not the machine's count)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not Linux
+        return os.cpu_count() or 1
+
+
+class SerialBackend:
+    """Chunks one after another in this process (--workers 1; hooks and debuggers see it)."""
+
+    workers = 1
+    description = "this process"
+
+    def run(self, fn: ChunkFn, chunks: Sequence[list[Task]]) -> Iterator[list[Row]]:
+        for chunk in chunks:
+            yield fn(chunk)
+
+    def cancel(self) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
+def _ignore_sigint() -> None:
+    # Ctrl-C reaches the whole process group: only the parent reacts (it saves what is
+    # finished and stops the pool), so workers print no tracebacks.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+class PoolBackend:
+    """A local process pool (concurrent.futures): a dead worker fails the sweep, never
+    hangs it."""
+
+    def __init__(self, workers: int) -> None:
+        self.workers = workers
+        self.description = f"{workers} local processes"
+        # forkserver: workers fork from a clean server, not from a parent that may run
+        # threads (a Dask client, a test harness).
+        methods = multiprocessing.get_all_start_methods()
+        context = multiprocessing.get_context("forkserver" if "forkserver" in methods
+                                              else "spawn")
+        self._pool = ProcessPoolExecutor(workers, mp_context=context,
+                                         initializer=_ignore_sigint)
+
+    def run(self, fn: ChunkFn, chunks: Sequence[list[Task]]) -> Iterator[list[Row]]:
+        pending: set[Future[list[Row]]] = {self._pool.submit(fn, c) for c in chunks}
+        while pending:
+            done, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for future in done:
+                yield future.result()
+
+    def cancel(self) -> None:
+        terminate = getattr(self._pool, "terminate_workers", None)  # Python >= 3.14
+        if terminate is not None:
+            terminate()
+            return
+        # Before 3.14 there is no public way to stop a running chunk; the pool keeps its
+        # processes here (and drops the dict on shutdown, so take them first).
+        processes = list((getattr(self._pool, "_processes", None) or {}).values())
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        for process in processes:
+            process.terminate()
+
+    def close(self) -> None:
+        self._pool.shutdown(wait=True)
+
+
+class DaskBackend:
+    """A Dask cluster at `address` (``tcp://host:port``), through distributed.Client.
+
+    Its workers must be able to import lbcs_ros (the chunk function is pickled by
+    reference).
+    """
+
+    def __init__(self, address: str, timeout: float = 30.0) -> None:
+        from distributed import Client
+
+        try:
+            self._client: Any = Client(address, timeout=timeout)
+        except (OSError, ValueError) as exc:  # refused, timed out, or not an address
+            raise SweepError("--scheduler", f"cannot connect to {address}: "
+                             f"{one_line(exc)}") from None
+        self.workers = max(1, sum(self._client.nthreads().values()))
+        self.description = f"Dask at {address} ({self.workers} threads)"
+        self._futures: list[Any] = []
+
+    def run(self, fn: ChunkFn, chunks: Sequence[list[Task]]) -> Iterator[list[Row]]:
+        from distributed import as_completed
+
+        # pure=False: a chunk is work to do, not a value Dask may reuse from its cache.
+        self._futures = self._client.map(fn, list(chunks), pure=False)
+        for _future, rows in as_completed(self._futures, with_results=True):
+            yield rows
+
+    def cancel(self) -> None:
+        if self._futures:
+            self._client.cancel(self._futures, force=True)
+            self._futures = []
+
+    def close(self) -> None:
+        self._client.close()
+
+
+def make_backend(workers: int | None, scheduler: str | None) -> Backend:
+    if scheduler is not None:
+        return DaskBackend(scheduler)
+    n = workers if workers is not None else available_cores()
+    return SerialBackend() if n <= 1 else PoolBackend(n)

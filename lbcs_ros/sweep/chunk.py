@@ -1,0 +1,104 @@
+"""The unit of work: a `Task` is one (world, gain set) run; `run_chunk` runs a list of them.
+
+A chunk function takes a list of tasks and returns one row (a dict over `row_columns`)
+per task, in any order. `run_chunk` loops `Scenario.run`; a batch simulator can replace
+it (`run_sweep(..., chunk_fn=...)`) as long as it is a module-level function (the process
+pool and Dask pickle it by reference) and fills the same rows.
+"""
+
+from __future__ import annotations
+
+import traceback
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from lbcs_ros.core.errors import ScenarioError
+from lbcs_ros.core.record import Run
+from lbcs_ros.core.scenario import parse_scenario
+
+Row = dict[str, Any]
+ChunkFn = Callable[[Sequence["Task"]], list[Row]]
+
+# Statuses of a row: the core's run statuses, plus two of the sweep's own.
+INVALID = "invalid"  # the world could not be built (random placement, a rule's check)
+ERROR = "error"  # the simulation raised; the row keeps the exception, the sweep goes on
+
+ID_COLUMNS = ("world", "gains", "landmarks_seed", "obstacles_seed", "start_heading")
+RESULT_COLUMNS = ("status", "reached", "stalled", "collided", "time", "steps", "path_length",
+                  "closest_approach", "switches", "max_steering_angle", "final_distance",
+                  "error")
+INT_COLUMNS = ("world", "gains", "landmarks_seed", "obstacles_seed", "steps", "switches")
+BOOL_COLUMNS = ("reached", "stalled", "collided")
+FLOAT_COLUMNS = ("start_heading", "time", "path_length", "closest_approach",
+                 "max_steering_angle", "final_distance")
+GAIN_PREFIX = "gain."
+
+
+def row_columns(gain_keys: Sequence[str]) -> tuple[str, ...]:
+    """The columns of a results file for a spec whose gain sets set `gain_keys`."""
+    return (*ID_COLUMNS, *(GAIN_PREFIX + k for k in gain_keys), *RESULT_COLUMNS)
+
+
+@dataclass(frozen=True)
+class Task:
+    """One run: world `world` with gain set `gains`, as a ready scenario mapping."""
+
+    world: int
+    gains: int
+    landmarks_seed: int | None
+    obstacles_seed: int | None
+    start_heading: float | None
+    gain_values: tuple[tuple[str, Any], ...]
+    scenario: dict[str, Any]
+    source: str
+
+    @property
+    def key(self) -> tuple[int, int]:
+        return self.world, self.gains
+
+    def row(self, **result: Any) -> Row:
+        """This task's identity columns plus `result`."""
+        out: Row = {"world": self.world, "gains": self.gains,
+                    "landmarks_seed": self.landmarks_seed,
+                    "obstacles_seed": self.obstacles_seed, "start_heading": self.start_heading}
+        out.update({GAIN_PREFIX + k: v for k, v in self.gain_values})
+        return {**out, **{c: None for c in RESULT_COLUMNS}, **result}
+
+
+def result_fields(run: Run) -> Row:
+    """The result columns of a finished run."""
+    s = run.summary()
+    return {
+        "status": run.status, "reached": run.status == "reached",
+        "stalled": run.status == "stalled", "collided": run.status == "collision",
+        "time": s["time"], "steps": s["steps"], "path_length": s["path_length"],
+        "closest_approach": s["closest_approach"], "switches": s["switches"],
+        "max_steering_angle": s["max_steering_angle"], "final_distance": s["final_distance"],
+        "error": None,
+    }
+
+
+def one_line(exc: BaseException) -> str:
+    """An exception as one CSV-friendly line."""
+    return " ".join(str(exc).split()) or type(exc).__name__
+
+
+def run_task(task: Task) -> Row:
+    """Build and run one task; a world that cannot be built is an "invalid" row."""
+    try:
+        scenario = parse_scenario(task.scenario, source=task.source)
+    except ScenarioError as exc:
+        return task.row(status=INVALID, error=one_line(exc))
+    try:
+        run = scenario.run()
+    except Exception as exc:  # a core bug must not cost the other 999 worlds
+        where = traceback.extract_tb(exc.__traceback__)[-1]
+        return task.row(status=ERROR, error=f"{type(exc).__name__}: {one_line(exc)} "
+                        f"({where.filename.rsplit('/', 1)[-1]}:{where.lineno})")
+    return task.row(**result_fields(run))
+
+
+def run_chunk(tasks: Sequence[Task]) -> list[Row]:
+    """The default chunk function: the tasks one after another through `Scenario.run`."""
+    return [run_task(t) for t in tasks]

@@ -1,0 +1,173 @@
+"""Run a sweep: every (world, gain set) of a spec, in chunks, resumable.
+
+Beside the results file `out` the runner keeps ``<out>.spec.json`` (the spec's hash, per
+section, and the resolved spec). Running again with the same spec resumes: pairs already
+in `out` are skipped. A different spec refuses to resume (a `SweepError` naming the
+changed sections) unless `restart`, which deletes the old results first. When every run
+is done it writes ``<out>.summary.csv``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+import time
+from collections.abc import Sequence
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TextIO
+
+from lbcs_ros.sweep.backends import Backend, make_backend
+from lbcs_ros.sweep.chunk import ERROR, ChunkFn, Row, Task, run_chunk
+from lbcs_ros.sweep.errors import SweepError
+from lbcs_ros.sweep.progress import Progress
+from lbcs_ros.sweep.spec import SweepSpec
+from lbcs_ros.sweep.store import Store, open_store
+from lbcs_ros.sweep.summary import GainSummary, summarise, write_summary_csv
+
+MAX_AUTO_CHUNK = 16  # runs per chunk at most by default: progress and Ctrl-C stay fine-grained
+
+
+@dataclass
+class SweepResult:
+    """What a session did. `rows` are all rows in the file (earlier sessions' too)."""
+
+    out: Path
+    total: int
+    done_before: int
+    ran: int
+    elapsed: float
+    workers: int
+    interrupted: bool
+    rows: list[Row] = field(default_factory=list)
+    summary: list[GainSummary] = field(default_factory=list)
+
+    @property
+    def rate(self) -> float:
+        """Runs per second of this session."""
+        return self.ran / self.elapsed if self.elapsed > 0 else math.nan
+
+    @property
+    def complete(self) -> bool:
+        return self.done_before + self.ran >= self.total and not self.interrupted
+
+
+def spec_record_path(out: Path) -> Path:
+    return out.with_name(out.name + ".spec.json")
+
+
+def summary_path(out: Path) -> Path:
+    return out.with_name(out.name + ".summary.csv")
+
+
+def auto_chunk(runs: int, workers: int) -> int:
+    """About 8 chunks per worker, at most MAX_AUTO_CHUNK runs each."""
+    return max(1, min(MAX_AUTO_CHUNK, runs // (8 * max(1, workers))))
+
+
+def chunked(tasks: Sequence[Task], size: int) -> list[list[Task]]:
+    return [list(tasks[i:i + size]) for i in range(0, len(tasks), size)]
+
+
+def prepare(spec: SweepSpec, store: Store, restart: bool) -> list[Row]:
+    """Check that `store` may be resumed with `spec` (or clear it); its finished rows."""
+    record = spec_record_path(store.path)
+    if restart:
+        store.remove()
+        summary_path(store.path).unlink(missing_ok=True)
+    elif store.exists():
+        if not record.exists():
+            raise SweepError("--out", f"{store.path} exists but {record.name} does not, so "
+                             "it cannot be resumed; pass --restart to overwrite it")
+        try:
+            old = json.loads(record.read_text(encoding="utf-8"))
+            old_hash, old_sections = old["spec_hash"], old["sections"]
+        except (OSError, ValueError, KeyError, TypeError):
+            raise SweepError("--out", f"{record} is unreadable; pass --restart to start "
+                             "over") from None
+        if old_hash != spec.spec_hash:
+            changed = [k for k, v in spec.section_hashes().items() if old_sections.get(k) != v]
+            raise SweepError("--out", f"{store.path} was written by a different spec "
+                             f"(changed: {', '.join(changed) or 'format'}); pass --restart "
+                             "to start over, or choose another --out")
+    rows = store.read() if store.exists() else []
+    record.parent.mkdir(parents=True, exist_ok=True)
+    record.write_text(json.dumps({
+        "spec_hash": spec.spec_hash, "sections": spec.section_hashes(), "name": spec.name,
+        "source": spec.source, "worlds.count": spec.world_count, "spec": spec.hashed(),
+    }, indent=1, default=str) + "\n", encoding="utf-8")
+    return rows
+
+
+def run_sweep(spec: SweepSpec, out: Path, *, workers: int | None = None,
+              scheduler: str | None = None, chunk: int | None = None,
+              limit_worlds: int | None = None, restart: bool = False,
+              chunk_fn: ChunkFn = run_chunk, progress: bool = True,
+              log: TextIO | None = None, backend: Backend | None = None) -> SweepResult:
+    """Run the spec's (world, gain set) pairs that are not in `out` yet.
+
+    Ctrl-C (KeyboardInterrupt) stops it with every finished chunk saved, and returns with
+    `interrupted` set. `chunk_fn` must be a module-level function for the process pool
+    and Dask (they pickle it by reference); `backend` overrides workers/scheduler.
+    """
+    log = log if log is not None else sys.stderr
+    store, warning = open_store(Path(out), spec.columns)
+    if warning:
+        print(f"lbcs sweep: warning: {warning}", file=log)
+    previous = prepare(spec, store, restart)
+    done = {(r["world"], r["gains"]) for r in previous}
+    all_tasks = list(spec.tasks(limit_worlds))
+    todo = [t for t in all_tasks if t.key not in done]
+    total = len(all_tasks)
+    before = total - len(todo)
+    n_worlds = spec.n_worlds(limit_worlds)
+    n_sets = len(spec.gain_sets)
+
+    t0 = time.monotonic()
+    ran = 0
+    interrupted = False
+    workers_used = 0
+    new_rows: list[Row] = []
+    if todo:
+        backend = backend or make_backend(workers, scheduler)
+        workers_used = backend.workers
+        size = chunk or auto_chunk(len(todo), backend.workers)
+        print(f"lbcs sweep: {spec.name}: {total} runs ({n_worlds} worlds x {n_sets} gain "
+              f"sets); {before} already in {store.path}, {len(todo)} to run on "
+              f"{backend.description}, {size} per chunk", file=log)
+        bar = Progress(total, before, stream=log, enabled=progress)
+        try:
+            for rows in backend.run(chunk_fn, chunked(todo, size)):
+                store.append(rows)
+                new_rows.extend(rows)
+                ran += len(rows)
+                bar.update(len(rows))
+        except KeyboardInterrupt:
+            interrupted = True
+            backend.cancel()
+        except BrokenProcessPool:
+            backend.cancel()
+            raise SweepError("--workers", f"a worker process died; the {ran} runs finished "
+                             f"so far are in {store.path}, re-run to resume") from None
+        finally:
+            bar.close()
+            backend.close()
+            store.close(complete=not interrupted and before + ran >= total)
+    else:
+        print(f"lbcs sweep: {spec.name}: all {total} runs are in {store.path}", file=log)
+        store.close(complete=True)
+    elapsed = time.monotonic() - t0
+
+    result = SweepResult(store.path, total, before, ran, elapsed, workers_used, interrupted)
+    if interrupted:
+        return result
+    result.rows = store.read()
+    result.summary = summarise(result.rows, [spec.gain_label(j) for j in range(n_sets)])
+    write_summary_csv(summary_path(store.path), result.summary)
+    errors = [r for r in new_rows if r["status"] == ERROR]
+    if errors:
+        print(f"lbcs sweep: warning: {len(errors)} runs raised (status error), e.g. world "
+              f"{errors[0]['world']}: {errors[0]['error']}", file=log)
+    return result

@@ -1,0 +1,145 @@
+"""Per-gain-set summary of a sweep: success rate with a 95% Wilson interval, and the best set.
+
+Rates are over the valid runs (n): rows with status "invalid" (the world could not be
+placed) or "error" (the simulation raised) are counted apart. The best gain set is the
+one with the highest lower bound of the success interval (ties: the higher rate, then the
+shorter mean time), the set that is most surely good rather than luckiest.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+
+from lbcs_ros.sweep.chunk import ERROR, INVALID, Row
+
+Z95 = 1.959963984540054  # the 97.5% quantile of the standard normal
+
+
+def wilson_interval(k: int, n: int, z: float = Z95) -> tuple[float, float]:
+    """Wilson score interval for k successes in n trials ((0, 1) for n = 0)."""
+    if n == 0:
+        return 0.0, 1.0
+    if not 0 <= k <= n:
+        raise ValueError(f"need 0 <= k <= n, got k={k}, n={n}")
+    p = k / n
+    z2 = z * z
+    denom = 1.0 + z2 / n
+    centre = (p + z2 / (2 * n)) / denom
+    half = z / denom * math.sqrt(p * (1 - p) / n + z2 / (4 * n * n))
+    # At k = 0 and k = n the bound is exactly 0 or 1; the formula leaves rounding there.
+    lo = 0.0 if k == 0 else centre - half
+    hi = 1.0 if k == n else centre + half
+    return lo, hi
+
+
+@dataclass(frozen=True)
+class GainSummary:
+    """One gain set's line of the summary table."""
+
+    gains: int
+    label: str
+    rows: int
+    invalid: int
+    errors: int
+    n: int
+    reached: int
+    stalled: int
+    collided: int
+    timeout: int
+    step_underflow: int
+    success_rate: float
+    success_low: float
+    success_high: float
+    stall_rate: float
+    collision_rate: float
+    mean_time: float
+    mean_path_length: float
+    best: bool = False
+
+
+def summarise(rows: Iterable[Row], labels: Sequence[str]) -> list[GainSummary]:
+    """One `GainSummary` per gain set (index into `labels`), best one flagged."""
+    by_set: dict[int, list[Row]] = {j: [] for j in range(len(labels))}
+    for r in rows:
+        by_set.setdefault(int(r["gains"]), []).append(r)
+    out = [_one(j, labels[j] if j < len(labels) else f"set {j}", rs)
+           for j, rs in sorted(by_set.items())]
+    ranked = [s for s in out if s.n]
+    if not ranked:
+        return out
+    best = max(ranked, key=lambda s: (s.success_low, s.success_rate,
+                                      -s.mean_time if math.isfinite(s.mean_time) else -math.inf))
+    return [GainSummary(**{**asdict(s), "best": s.gains == best.gains}) for s in out]
+
+
+def _one(j: int, label: str, rows: list[Row]) -> GainSummary:
+    status = [r["status"] for r in rows]
+    valid = [r for r in rows if r["status"] not in (INVALID, ERROR)]
+    n = len(valid)
+    ok = [r for r in valid if r["status"] == "reached"]
+    k = len(ok)
+    lo, hi = wilson_interval(k, n)
+
+    def rate(count: int) -> float:
+        return count / n if n else math.nan
+
+    def mean(key: str) -> float:
+        return sum(float(r[key]) for r in ok) / k if k else math.nan
+
+    stalled = status.count("stalled")
+    collided = status.count("collision")
+    return GainSummary(
+        gains=j, label=label, rows=len(rows), invalid=status.count(INVALID),
+        errors=status.count(ERROR), n=n, reached=k, stalled=stalled, collided=collided,
+        timeout=status.count("timeout"), step_underflow=status.count("step_underflow"),
+        success_rate=rate(k), success_low=lo, success_high=hi, stall_rate=rate(stalled),
+        collision_rate=rate(collided), mean_time=mean("time"),
+        mean_path_length=mean("path_length"))
+
+
+def format_table(summaries: Sequence[GainSummary]) -> str:
+    """The summary as a fixed-width text table; the best set is marked with *."""
+    head = ("", "gains", "n", "success [95% CI]", "stall", "collide", "timeout", "invalid",
+            "mean time", "mean path")
+    body = []
+    for s in summaries:
+        body.append((
+            "*" if s.best else "", s.label, str(s.n),
+            f"{_pct(s.success_rate)} [{_pct(s.success_low)}, {_pct(s.success_high)}]",
+            _pct(s.stall_rate), _pct(s.collision_rate), _pct(_ratio(s.timeout, s.n)),
+            str(s.invalid) + (f" (+{s.errors} errors)" if s.errors else ""),
+            _num(s.mean_time, " s"), _num(s.mean_path_length, "")))
+    widths = [max(len(r[i]) for r in (head, *body)) for i in range(len(head))]
+    lines = ["  ".join(c.ljust(w) if i < 2 else c.rjust(w)
+                       for i, (c, w) in enumerate(zip(r, widths, strict=True))).rstrip()
+             for r in (head, *body)]
+    best = next((s for s in summaries if s.best), None)
+    if best is not None:
+        lines.append(f"best (highest success lower bound): gain set {best.gains}, {best.label}")
+    return "\n".join(lines)
+
+
+def write_summary_csv(path: Path, summaries: Sequence[GainSummary]) -> None:
+    names = [f.name for f in fields(GainSummary)]
+    with path.open("w", newline="", encoding="utf-8") as f:
+        writer = csv.writer(f, lineterminator="\n")
+        writer.writerow(names)
+        for s in summaries:
+            d = asdict(s)
+            writer.writerow([repr(d[k]) if isinstance(d[k], float) else d[k] for k in names])
+
+
+def _ratio(a: int, n: int) -> float:
+    return a / n if n else math.nan
+
+
+def _pct(x: float) -> str:
+    return "-" if math.isnan(x) else f"{100 * x:.1f}%"
+
+
+def _num(x: float, unit: str) -> str:
+    return "-" if math.isnan(x) else f"{x:.2f}{unit}"

@@ -1,0 +1,85 @@
+"""Random worlds of a sweep: per-world seeds and the scenario mapping of world i.
+
+World i of a sweep with ``worlds.seed: s`` draws its landmarks, obstacles and initial
+heading from three seeds of ``numpy.random.SeedSequence(s, spawn_key=(i,))``. The seeds
+depend on (s, i) only, not on the world count, the gain sets or the order the runs are
+executed in, so world 17 is the same world in a 20-world and a 1,000-world sweep.
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from lbcs_ros.core.scenario import apply_overrides
+
+RANDOM_SECTIONS = ("landmarks", "obstacles")
+# Scenario gain names; a gain-set key without a dot means gains.<key>.
+GAIN_NAMES = ("mu", "varphi", "alpha", "gamma", "beta", "lambda", "epsilon")
+
+
+@dataclass(frozen=True)
+class WorldSeeds:
+    """The seeds of one world (32-bit, as `numpy.random.default_rng` takes them)."""
+
+    landmarks: int
+    obstacles: int
+    heading: int
+
+
+def world_seeds(seed: int, index: int) -> WorldSeeds:
+    """Seeds of world `index` of a sweep seeded `seed`: independent streams per world."""
+    a, b, c = np.random.SeedSequence(seed, spawn_key=(index,)).generate_state(3)
+    return WorldSeeds(int(a), int(b), int(c))
+
+
+def random_section(base: Mapping[str, Any], kind: str) -> dict[str, Any] | None:
+    """The ``random:`` mapping of the base's landmarks or obstacles, or None if listed."""
+    section = base.get(kind)
+    if isinstance(section, dict) and isinstance(section.get("random"), dict):
+        return dict(section["random"])
+    return None
+
+
+def world_mapping(base: Mapping[str, Any], vary: Mapping[str, Any],
+                  seeds: WorldSeeds) -> tuple[dict[str, Any], float | None]:
+    """The scenario mapping of one world and its initial heading (None: the base's).
+
+    Each random section of the base (merged with its `vary` entry) is re-seeded from
+    `seeds`; a `vary` entry for a section the base lists explicitly replaces the list.
+    """
+    out = copy.deepcopy(dict(base))
+    for kind in RANDOM_SECTIONS:
+        section = random_section(base, kind)
+        if kind in vary:
+            section = {**(section or {}), **vary[kind]}
+        if section is not None:
+            section["seed"] = getattr(seeds, kind)
+            out[kind] = {"random": section}
+    heading: float | None = None
+    if "start_heading" in vary:
+        lo, hi = vary["start_heading"]
+        heading = float(np.random.default_rng(seeds.heading).uniform(lo, hi)) if hi > lo else lo
+        start = out.get("start")
+        if isinstance(start, list) and len(start) == 3:
+            out["start"] = [start[0], start[1], heading]
+        # A malformed start is left as it is for the scenario validator to name.
+    else:
+        start = out.get("start")
+        if isinstance(start, list) and len(start) == 3 and isinstance(start[2], int | float):
+            heading = float(start[2])
+    return out, heading
+
+
+def scenario_key(gain_key: str) -> str:
+    """The dotted scenario key a gain-set key sets (``lambda`` -> ``gains.lambda``)."""
+    return gain_key if "." in gain_key else f"gains.{gain_key}"
+
+
+def with_gains(mapping: Mapping[str, Any], gain_set: Mapping[str, Any]) -> dict[str, Any]:
+    """A copy of a world's mapping with one gain set applied."""
+    return apply_overrides(dict(mapping), {scenario_key(k): v for k, v in gain_set.items()})
