@@ -475,18 +475,4 @@ def test_load_run_hands_bags_to_the_exporter(runs: dict[str, Run], tmp_path: Pat
         load_run(tmp_path / "bad.mcap")
     assert seen == [folder, tmp_path / "run.mcap", tmp_path / "bad.mcap"]
 
-
-def test_plot_a_bag_through_the_exporter(runs: dict[str, Run], tmp_path: Path) -> None:
-    try:
-        export = __import__("lbcs_ros.bag.export", fromlist=["bag_to_run"])
-    except ImportError:
-        pytest.skip("lbcs_ros.bag.export is not importable yet (the bag exporter)")
-    # The exporter's counterpart writes the test bag; if it has none, this test needs one.
-    writer = getattr(export, "run_to_bag", None)
-    assert writer is not None, "lbcs_ros.bag.export has no run_to_bag(run, path) for this test"
-    run = runs["car_detection"]
-    writer(run, tmp_path / "bag")
-    back = load_run(tmp_path / "bag")
-    np.testing.assert_allclose(back["x"], run["x"])
-    out = plot_run(back, tmp_path / "bag.png", size=SMALL, dpi=DPI)
-    assert png_size(out) == (300, 250)
+# Plotting a real recorded bag: test/test_bags_runs.py::test_plot_a_shipped_bag.

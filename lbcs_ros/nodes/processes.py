@@ -39,6 +39,8 @@ def ros_args(params: Mapping[str, Any], remaps: Mapping[str, str] | None = None,
     for name, value in params.items():
         if isinstance(value, bool):
             text = "true" if value else "false"
+        elif isinstance(value, list | tuple) and all(isinstance(v, str) for v in value):
+            text = "[" + ",".join(f"'{v}'" for v in value) + "]"
         elif isinstance(value, list | tuple):
             text = "[" + ",".join(repr(float(v)) for v in value) + "]"
         else:

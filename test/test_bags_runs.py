@@ -1,0 +1,172 @@
+"""Bags of real runs: the shipped recordings in bags/, lbcs demo, export, check-controller."""
+
+from __future__ import annotations
+
+import dataclasses
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import ROOT, SCENARIOS, RosHarness
+from mcap_ros2.reader import read_ros2_messages
+from rosbags.highlevel import AnyReader
+
+from lbcs_ros.bag import BagError, BagReader
+from lbcs_ros.bag.export import bag_to_run, check_controller
+from lbcs_ros.cli.main import main
+from lbcs_ros.core import load_scenario
+
+BAGS = sorted(p for p in (ROOT / "bags").iterdir() if p.is_dir())
+NAMES = [p.name for p in BAGS]
+
+
+def test_the_shipped_bags_are_the_paper_examples_and_small() -> None:
+    assert {"example_8_2", "example_9_2", "example_9_3", "example_9_4"} <= set(NAMES)
+    for bag in BAGS:
+        assert sum(f.stat().st_size for f in bag.iterdir()) < 2 * 1024 * 1024, bag
+
+
+@pytest.mark.parametrize("bag", BAGS, ids=NAMES)
+def test_rosbags_and_mcap_ros2_decode_every_message_alike(bag: Path) -> None:
+    with AnyReader([bag]) as reader:
+        ours = [(c.topic, t, reader.deserialize(raw, c.msgtype))
+                for c, t, raw in reader.messages()]
+    theirs = [(d.channel.topic, d.log_time_ns, d.ros_msg)
+              for d in read_ros2_messages(str(next(bag.glob("*.mcap"))))]
+    assert [(t, s) for t, s, _ in ours] == [(t, s) for t, s, _ in theirs]
+    with BagReader(bag) as reader:
+        assert reader.message_count == len(ours)
+    for (topic, _, a), (_, _, b) in zip(ours, theirs, strict=True):
+        compare(a, b, topic)
+
+
+def compare(a: object, b: object, path: str) -> None:
+    """rosbags' and mcap_ros2's decodings of one message hold the same values."""
+    if dataclasses.is_dataclass(a):
+        # mcap_ros2's classes name exactly the message's fields in __slots__; rosbags'
+        # dataclass also lists constants (Marker.ARROW) and its own __msgtype__.
+        names = list(type(b).__slots__)
+        assert names, path
+        for name in names:
+            compare(getattr(a, name), getattr(b, name), f"{path}.{name}")
+        return
+    if isinstance(a, np.ndarray) or isinstance(a, list | tuple):
+        a_list, b_list = list(a), list(b)
+        assert len(a_list) == len(b_list), path
+        for i, (x, y) in enumerate(zip(a_list, b_list, strict=True)):
+            compare(x, y, f"{path}[{i}]")
+        return
+    if isinstance(a, float) and np.isnan(a):
+        assert np.isnan(b), path
+        return
+    assert a == b, f"{path}: {a!r} != {b!r}"
+
+
+@pytest.mark.parametrize("bag", BAGS, ids=NAMES)
+def test_shipped_bag_is_the_core_sampled_run(bag: Path) -> None:
+    """What was published is what the core computes: poses to 1e-9, same subsystems."""
+    run = bag_to_run(bag)
+    expected = load_scenario(SCENARIOS / f"{bag.name}.yaml").run(mode="sampled")
+    assert run.status == expected.status == "reached"
+    assert len(run) == len(expected)
+    assert np.max(np.abs(run["x"] - expected["x"])) <= 1e-9
+    assert np.max(np.abs(run["y"] - expected["y"])) <= 1e-9
+    n = len(run) - 1  # the last odom may go unanswered when the simulator stops
+    assert (run["subsystem"][:n] == expected["subsystem"][:n]).all()
+    assert np.allclose(run["lyapunov"][:n], expected["lyapunov"][:n], rtol=1e-12)
+
+
+@pytest.mark.parametrize("bag", BAGS, ids=NAMES)
+def test_check_controller_passes_on_shipped_bags(bag: Path) -> None:
+    check = check_controller(bag)
+    assert check.passed and check.worst_difference == 0.0 and check.steps >= 500
+
+
+def test_check_controller_fails_when_a_gain_changes(capsys: pytest.CaptureFixture[str]) -> None:
+    bag = ROOT / "bags" / "example_9_4"
+    assert main(["bag", "check-controller", str(bag)]) == 0
+    assert main(["bag", "check-controller", str(bag), "--set", "gains.lambda=0.06"]) == 1
+    out = capsys.readouterr().out.splitlines()
+    assert out[0].startswith("PASS: ")
+    assert out[1].startswith("FAIL: ") and " at step " in out[1]
+    check = check_controller(bag, overrides={"gains.gamma": 0.051})
+    assert not check.passed and check.worst_step >= 0 and check.worst_difference > 1e-6
+
+
+def test_export_writes_the_simulate_csv(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from lbcs_ros.core.record import read_csv
+
+    out = tmp_path / "run.csv"
+    assert main(["bag", "export", str(ROOT / "bags" / "example_9_2"), "-o", str(out)]) == 0
+    run = read_csv(out)
+    assert run.world["name"] == "example_9_2" and run.reached
+    assert (run["subsystem"][:-1] > 0).all()
+
+
+@pytest.mark.parametrize("damage", ["truncate", "corrupt", "empty"])
+def test_damaged_bag_to_export_is_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                           damage: str) -> None:
+    src = next((ROOT / "bags" / "example_9_4").glob("*.mcap"))
+    data = src.read_bytes()
+    bad = tmp_path / "bad.mcap"
+    if damage == "truncate":
+        bad.write_bytes(data[: len(data) // 2])
+    elif damage == "corrupt":
+        bad.write_bytes(data[:64] + bytes(len(data) - 128) + data[-64:])
+    else:
+        bad.write_bytes(b"")
+    code = main(["bag", "export", str(bad), "-o", str(tmp_path / "x.csv")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and err[0].startswith("lbcs bag: "), err
+    with pytest.raises(BagError):
+        bag_to_run(bad)
+
+
+def test_plot_a_shipped_bag(tmp_path: Path) -> None:
+    from lbcs_ros.viz import load_run, plot_run
+
+    run = load_run(ROOT / "bags" / "example_9_4")
+    out = plot_run(run, tmp_path / "bag.png", size=(3.0, 2.5), dpi=100)
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert len(run) > 600 and run.world["name"] == "example_9_4"
+
+
+def contents(bag: Path) -> tuple[dict[str, str], dict[str, list[bytes]], list[int]]:
+    with BagReader(bag) as reader:
+        types = {t.name: t.msgtype for t in reader.topics.values()}
+        data: dict[str, list[bytes]] = {}
+        for m in reader.messages():
+            data.setdefault(m.topic, []).append(m.data)
+        times = [m.log_time_ns for m in reader.messages(["/odom"])]
+    return types, data, times
+
+
+def test_lockstep_run_record_play_record_round_trip(ros: RosHarness, tmp_path: Path) -> None:
+    """Record a lockstep run (lbcs demo), play it back, record the playback."""
+    first = tmp_path / "first"
+    demo = subprocess.run([sys.executable, "-m", "lbcs_ros.cli.main", "demo",
+                           str(SCENARIOS / "example_9_2.yaml"), "--record", str(first),
+                           "--logs", str(tmp_path / "logs")],
+                          env=ros.env, capture_output=True, text=True, timeout=120)
+    assert demo.returncode == 0, demo.stdout + demo.stderr
+    assert f"bag              {first}" in demo.stdout and "reached the target" in demo.stdout
+    second = tmp_path / "second"
+    rec = ros.start("recorder", {"output": str(second)})
+    ros.spin_until(lambda: "recording to" in rec.text(), what="the recorder")
+    play = ros.start("player", {"bag": str(first), "wait_for_subscribers": 30.0})
+    ros.spin_until(lambda: play.popen.poll() is not None, timeout=120, what="the player")
+    assert play.popen.returncode == 0, play.text()
+    ros.spin_for(1.0)
+    rec.popen.send_signal(signal.SIGINT)
+    assert rec.popen.wait(timeout=30) == 0, rec.text()
+    types1, data1, times1 = contents(first)
+    types2, data2, times2 = contents(second)
+    assert types2 == types1
+    assert {t: len(v) for t, v in data2.items()} == {t: len(v) for t, v in data1.items()}
+    assert data2 == data1  # the same payload bytes, in the same order per topic
+    # The player keeps the original timing (rate 1): the replay spans about as long.
+    span1, span2 = times1[-1] - times1[0], times2[-1] - times2[0]
+    assert 0.5 * span1 < span2 < 2.0 * span1 + 1e9
