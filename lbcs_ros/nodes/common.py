@@ -198,6 +198,17 @@ class CallbackTimes:
                 f"p50 {p50 * 1e6:.0f} us, p99 {p99 * 1e6:.0f} us")
 
 
+def checked_pose(node: Node, msg: Odometry, offset: float) -> tuple[float, float, float] | None:
+    """`odometry_pose`, with a throttled warning when the pose is not finite.
+
+    NaN or inf odometry is dropped here, so it never reaches a command or a landmark.
+    """
+    pose = odometry_pose(msg, offset)
+    if pose is None:
+        node.get_logger().warn("odom: ignoring a pose with NaN or inf", throttle_duration_sec=5.0)
+    return pose
+
+
 def run_node(name: str, factory: Callable[[], Node], args: Sequence[str] | None = None) -> int:
     """Init rclpy, spin the node, and end cleanly on SIGINT/SIGTERM (no traceback).
 

@@ -36,8 +36,8 @@ from lbcs_ros.nodes.common import (
     CallbackTimes,
     ScenarioParameters,
     StartupError,
+    checked_pose,
     declare,
-    odometry_pose,
     positive,
     run_node,
     stamp_ns,
@@ -127,10 +127,8 @@ class Controller(Node):
             self.handle_odom(msg)
 
     def handle_odom(self, msg: Odometry) -> None:
-        pose = odometry_pose(msg, self.offset)
+        pose = checked_pose(self, msg, self.offset)
         if pose is None:
-            self.get_logger().warn("odom: ignoring a pose with NaN or inf; no command from it",
-                                   throttle_duration_sec=5.0)
             return
         self.last_odom = self.get_clock().now()
         if self.stale:

@@ -30,8 +30,8 @@ from lbcs_ros.nodes.common import (
     STREAM_QOS,
     CallbackTimes,
     ScenarioParameters,
+    checked_pose,
     declare,
-    odometry_pose,
     positive,
     run_node,
 )
@@ -76,10 +76,8 @@ class LandmarkDetector(Node):
             self.handle_odom(msg)
 
     def handle_odom(self, msg: Odometry) -> None:
-        pose = odometry_pose(msg, self.offset)
+        pose = checked_pose(self, msg, self.offset)
         if pose is None:
-            self.get_logger().warn("odom: ignoring a pose with NaN or inf",
-                                   throttle_duration_sec=5.0)
             return
         x, y, _ = pose
         sub = self.rule.select(x, y)
