@@ -125,13 +125,18 @@ def test_damaged_bag_to_export_is_one_line(tmp_path: Path, capsys: pytest.Captur
         bag_to_run(bad)
 
 
-def test_plot_a_shipped_bag(tmp_path: Path) -> None:
-    from lbcs_ros.viz import load_run, plot_run
+@pytest.mark.parametrize("name", ["example_8_2", "example_9_4"])  # point mass, car
+def test_plot_every_panel_of_a_shipped_bag(tmp_path: Path, name: str) -> None:
+    from lbcs_ros.viz import PANELS, load_run, plot_run
 
-    run = load_run(ROOT / "bags" / "example_9_4")
-    out = plot_run(run, tmp_path / "bag.png", size=(3.0, 2.5), dpi=100)
-    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert len(run) > 600 and run.world["name"] == "example_9_4"
+    run = load_run(ROOT / "bags" / name)
+    assert run.world["name"] == name and len(run) > 600
+    for panel in (*PANELS, "all"):
+        out = plot_run(run, tmp_path / f"{panel}.png", panels=[panel], size=(3.0, 2.5), dpi=100)
+        data = out.read_bytes()
+        assert data[:8] == b"\x89PNG\r\n\x1a\n"
+        width, height = int.from_bytes(data[16:20], "big"), int.from_bytes(data[20:24], "big")
+        assert (width, height) == (300, 250), panel
 
 
 def contents(bag: Path) -> tuple[dict[str, str], dict[str, list[bytes]], list[int]]:
