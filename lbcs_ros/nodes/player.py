@@ -24,18 +24,16 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
-import rclpy
 from rclpy.duration import Duration
-from rclpy.exceptions import ParameterException, ParameterUninitializedException
+from rclpy.exceptions import ParameterUninitializedException
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.publisher import Publisher
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from rclpy.signals import SignalHandlerOptions
 
 from lbcs_ros.bag import BagError, BagReader
-from lbcs_ros.bag._nodeutil import StopFlag, first_line
+from lbcs_ros.bag._nodeutil import StopFlag, run_stoppable
 from lbcs_ros.bag.qos import offer_for_recorded
 from lbcs_ros.nodes.recorder import message_class
 
@@ -211,30 +209,16 @@ class Player(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Play the bag; 0 when done or stopped by SIGINT/SIGTERM, 2 when it cannot start."""
-    stop = StopFlag()
-    try:
-        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    except RCLError as exc:
-        print(f"player: bad ROS arguments: {first_line(exc)}", file=sys.stderr)
-        return 2
-    stop.install()
-    node: Player | None = None
-    try:
-        try:
-            node = Player()
-        except (BagError, ParameterException) as exc:
-            print(f"player: {first_line(exc)}", file=sys.stderr)
-            return 2
+
+    def play(node: Player, stop: StopFlag) -> int:
         node.wait_for_subscribers(stop)
         node.play(stop)
         if not stop:
             node.linger()
         node.get_logger().info(f"played {node.published} messages from {node.reader.path}")
         return 0
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+
+    return run_stoppable("player", Player, play, args)
 
 
 if __name__ == "__main__":

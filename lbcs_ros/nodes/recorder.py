@@ -26,18 +26,16 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-import rclpy
-from rclpy.exceptions import ParameterException, ParameterUninitializedException
+from rclpy.exceptions import ParameterUninitializedException
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
 from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
 
 from lbcs_ros.bag import BagError, BagWriter
-from lbcs_ros.bag._nodeutil import StopFlag, first_line, ros_distro, spin_until
+from lbcs_ros.bag._nodeutil import StopFlag, first_line, ros_distro, run_stoppable, spin_until
 from lbcs_ros.bag.qos import qos_to_dict, request_for_offers
 
 DEFAULT_EXCLUDE = ["/rosout", "/parameter_events"]
@@ -188,20 +186,8 @@ class Recorder(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Run the recorder until SIGINT/SIGTERM; 0 on a clean finish, 2 on a bad setup."""
-    stop = StopFlag()
-    try:
-        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    except RCLError as exc:
-        print(f"recorder: bad ROS arguments: {first_line(exc)}", file=sys.stderr)
-        return 2
-    stop.install()
-    node: Recorder | None = None
-    try:
-        try:
-            node = Recorder()
-        except (BagError, ParameterException) as exc:
-            print(f"recorder: {first_line(exc)}", file=sys.stderr)
-            return 2
+
+    def record(node: Recorder, stop: StopFlag) -> int:
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         try:
@@ -212,13 +198,13 @@ def main(args: list[str] | None = None) -> int:
             node.get_logger().error(f"recording stopped: {first_line(exc)}")
             return 1
         return 0
-    finally:
-        if node is not None:
-            if node.writer.is_open:
-                with contextlib.suppress(OSError, BagError):
-                    node.writer.close()
-            node.destroy_node()
-        rclpy.try_shutdown()
+
+    def close(node: Recorder) -> None:
+        if node.writer.is_open:
+            with contextlib.suppress(OSError, BagError):
+                node.writer.close()
+
+    return run_stoppable("recorder", Recorder, record, args, cleanup=close)
 
 
 if __name__ == "__main__":
