@@ -38,7 +38,6 @@ from lbcs_ros.bag.qos import offer_for_recorded
 from lbcs_ros.nodes.recorder import message_class
 
 CLOCK_TOPIC = "/clock"
-RCLError = _rclpy.RCLError
 
 
 def parse_remaps(items: list[str]) -> dict[str, str]:

@@ -39,7 +39,6 @@ from lbcs_ros.bag._nodeutil import StopFlag, first_line, ros_distro, run_stoppab
 from lbcs_ros.bag.qos import qos_to_dict, request_for_offers
 
 DEFAULT_EXCLUDE = ["/rosout", "/parameter_events"]
-RCLError = _rclpy.RCLError
 
 
 def message_class(msgtype: str) -> Any:
