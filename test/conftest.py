@@ -76,6 +76,25 @@ class RosHarness:
                 raise AssertionError(f"timed out waiting for {what}\n{self.logs()}")
             self.executor.spin_once(timeout_sec=0.02)
 
+    def call(self, client: Any, request: Any, what: str, attempts: int = 6,
+             wait: float = 5.0) -> Any:
+        """A service call that is sent again when no answer comes.
+
+        service_is_ready() can hold before the server's response writer has matched this
+        client (seen on Kilted: "failed to send response (timeout)"), so a first request
+        may go unanswered; a later one is answered once discovery has caught up.
+        """
+        self.spin_until(client.service_is_ready, what=f"the {what} service")
+        for _ in range(attempts):
+            future = client.call_async(request)
+            deadline = time.monotonic() + wait
+            while not future.done() and time.monotonic() < deadline:
+                self.executor.spin_once(timeout_sec=0.02)
+            if future.done():
+                return future.result()
+            client.remove_pending_request(future)
+        raise AssertionError(f"no answer from the {what} service\n{self.logs()}")
+
     def spin_for(self, seconds: float) -> None:
         end = time.monotonic() + seconds
         while time.monotonic() < end:

@@ -35,7 +35,7 @@ def test_node_exits_cleanly_on_signal(ros: RosHarness, node: str, sig: int) -> N
     proc = ros.start(node, {"scenario": str(SCENARIO)})
     wait_started(ros, proc, node)
     proc.popen.send_signal(sig)
-    assert proc.popen.wait(timeout=20) == 0
+    assert proc.popen.wait(timeout=20) == 0, proc.text()
     assert "Traceback" not in proc.text()
 
 
@@ -69,16 +69,12 @@ def test_bad_scenario_is_one_line_and_nonzero_exit(ros: RosHarness, tmp_path: Pa
 def declared_parameters(ros: RosHarness, node: str) -> dict[str, object]:
     lister = ros.node.create_client(ListParameters, f"/{node}/list_parameters")
     getter = ros.node.create_client(GetParameters, f"/{node}/get_parameters")
-    ros.spin_until(lambda: lister.service_is_ready() and getter.service_is_ready(),
-                   what=f"{node}'s parameter services")
-    future = lister.call_async(ListParameters.Request())
-    ros.spin_until(future.done, what="list_parameters")
+    names = ros.call(lister, ListParameters.Request(), f"{node}/list_parameters").result.names
     out: dict[str, object] = {}
-    for name in future.result().result.names:
+    for name in names:
         # One at a time: a parameter declared without a value has no entry in a batch.
-        got = getter.call_async(GetParameters.Request(names=[name]))
-        ros.spin_until(got.done, what=f"get_parameters {name}")
-        values = got.result().values
+        values = ros.call(getter, GetParameters.Request(names=[name]),
+                          f"{node}/get_parameters").values
         out[name] = parameter_value_to_python(values[0]) if values else None
     return out
 

@@ -106,15 +106,12 @@ def test_controller_alone_drives_a_rear_axle_robot_to_the_target(ros: RosHarness
 
 def set_parameter(ros: RosHarness, node_name: str, name: str, value: float | str):
     client = ros.node.create_client(SetParameters, f"/{node_name}/set_parameters")
-    ros.spin_until(lambda: client.service_is_ready(), what=f"{node_name}/set_parameters")
     if isinstance(value, str):
         pv = ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=value)
     else:
         pv = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=float(value))
-    future = client.call_async(SetParameters.Request(parameters=[ParameterMsg(name=name,
-                                                                              value=pv)]))
-    ros.spin_until(future.done, what="set_parameters")
-    return future.result().results[0]
+    request = SetParameters.Request(parameters=[ParameterMsg(name=name, value=pv)])
+    return ros.call(client, request, f"{node_name}/set_parameters").results[0]
 
 
 def test_runtime_parameters_are_validated_and_applied(ros: RosHarness) -> None:

@@ -231,6 +231,12 @@ def run_node(name: str, factory: Callable[[], Node], args: Sequence[str] | None 
         pass
     except SystemExit as exc:  # a node that finishes its run on its own
         status = int(exc.code or 0)
+    except Exception:
+        # A signal in the last moments of start-up shuts rclpy down under the executor
+        # being built ("context is invalid"): that is a clean stop too. Anything else is
+        # a real error.
+        if rclpy.ok():
+            raise
     finally:
         # A second Ctrl-C (or a SIGTERM after SIGINT) while tearing down is not an error.
         with contextlib.suppress(KeyboardInterrupt, ExternalShutdownException):
