@@ -8,7 +8,8 @@ bench/results/sweeps/NAME.csv (+ .summary.csv, .spec.json). The spec named by
 --interrupt gets SIGINT once its results file holds `--at` of its runs, and is then run
 again with the same command, which must resume: the first session's rows are kept and
 only the rest are run. Timings (wall time per session, runs/s as the CLI reports them)
-and the summary tables go to bench/results/sweeps/bench_sweep.json; each session's
+and the summary tables go to bench/results/sweeps/bench_sweep.json (with the commit
+each sweep ran on); each session's
 stderr (progress lines) to /tmp/lbcs_bench_sweep/NAME.log.
 """
 
@@ -86,8 +87,6 @@ def main() -> int:
     report: dict[str, Any] = {
         "machine": {"cpus": os.cpu_count(), "affinity": len(os.sched_getaffinity(0)),
                     "python": platform.python_version(), "platform": platform.platform()},
-        "commit": git("rev-parse", "HEAD").strip(),
-        "uncommitted_core_files": git("status", "--porcelain", "lbcs_ros/core").split("\n")[:-1],
         "sweeps": {},
     }
     previous = OUT_DIR / "bench_sweep.json"
@@ -113,7 +112,10 @@ def main() -> int:
         with log.open("a") as f:
             f.write(f"\n=== session {len(sessions) + 1}\n")
         sessions.append(session(cmd + restart, log, out, None))
-        entry = {"runs": total, "sessions": sessions,
+        entry = {"runs": total, "commit": git("rev-parse", "HEAD").strip(),
+                 "uncommitted_core_files": git("status", "--porcelain",
+                                               "lbcs_ros/core").split("\n")[:-1],
+                 "sessions": sessions,
                  "wall_s": round(sum(s["wall_s"] for s in sessions), 2),
                  "runs_per_s_overall": round(total / sum(s["run_s"] or 0 for s in sessions), 3)}
         report["sweeps"][name] = entry

@@ -459,6 +459,8 @@ def test_dask_cluster_on_loopback_gives_the_pool_rows(tmp_path: Path) -> None:
                                   processes=True, dashboard_address=None) as cluster:
         address = cluster.scheduler_address
         assert address.startswith("tcp://127.0.0.1:")
+        workers = list(cluster.scheduler_info["workers"])
+        assert len(workers) == 2 and all(w.startswith("tcp://127.0.0.1:") for w in workers)
         log = io.StringIO()
         result = run_sweep(spec, dask_out, scheduler=address, chunk=2, progress=False, log=log)
     assert result.complete and result.workers == 2 and "Dask at tcp://127.0.0.1:" in log.getvalue()
@@ -508,6 +510,23 @@ def test_parquet_without_pyarrow_falls_back_to_csv(tmp_path: Path,
     assert result.out == tmp_path / "r.csv" and len(read_rows(tmp_path / "r.csv")) == 2
     assert "pyarrow is not installed: writing CSV to" in log.getvalue()
     assert not (tmp_path / "r.parquet").exists()
+
+
+def test_table_marks_the_best_and_says_when_intervals_overlap() -> None:
+    def rows(j: int, ok: int, n: int) -> list[dict]:
+        return [{"gains": j, "status": "reached" if i < ok else "stalled", "time": 10.0 + j,
+                 "path_length": 30.0} for i in range(n)]
+
+    clear = summarise(rows(0, 90, 100) + rows(1, 10, 100), ["a", "b"])
+    assert [s.best for s in clear] == [True, False]
+    assert clear[1].stall_rate == pytest.approx(0.9)
+    assert format_table(clear).splitlines()[-1] == (
+        "best (highest success lower bound): gain set 0, a")
+    close = summarise(rows(0, 50, 100) + rows(1, 52, 100) + rows(2, 5, 100), ["a", "b", "c"])
+    assert [s.best for s in close] == [False, True, False]
+    assert format_table(close).splitlines()[-1].endswith(
+        "gain set 1, b; its 95% interval overlaps 1 other set")
+    assert format_table(close).splitlines()[2].startswith("*  b ")
 
 
 # --- Wilson interval ----------------------------------------------------------------------

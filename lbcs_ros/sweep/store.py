@@ -15,8 +15,10 @@ from __future__ import annotations
 import contextlib
 import csv
 import importlib.util
+import io
 import os
-from collections.abc import Iterable, Sequence
+import signal
+from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
 from typing import IO, Any, Protocol
 
@@ -76,6 +78,20 @@ def parse_value(column: str, text: str) -> Any:
     return text
 
 
+@contextlib.contextmanager
+def deferred_signals() -> Iterator[None]:
+    """Hold SIGINT and SIGTERM until the block ends (POSIX main thread; else no-op)."""
+    try:
+        old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+    except (AttributeError, ValueError, OSError):
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
 class CsvStore:
     """A CSV results file, appended to and flushed per chunk."""
 
@@ -83,7 +99,6 @@ class CsvStore:
         self.path = path
         self.columns = columns
         self._file: IO[str] | None = None
-        self._writer: Any = None
 
     def exists(self) -> bool:
         return self.path.exists()
@@ -123,15 +138,18 @@ class CsvStore:
                 f.truncate(data.rfind(b"\n") + 1)
 
     def append(self, rows: Sequence[Row]) -> None:
+        buf = io.StringIO()
+        writer = csv.writer(buf, lineterminator="\n")
         if self._file is None:
             new = not self.path.exists() or self.path.stat().st_size == 0
             self.path.parent.mkdir(parents=True, exist_ok=True)
             self._file = self.path.open("a", newline="", encoding="utf-8")
-            self._writer = csv.writer(self._file, lineterminator="\n")
             if new:
-                self._writer.writerow(self.columns)
-        self._writer.writerows([format_value(r[c]) for c in self.columns] for r in rows)
-        self._file.flush()  # a finished chunk survives whatever stops this process
+                writer.writerow(self.columns)
+        writer.writerows([format_value(r[c]) for c in self.columns] for r in rows)
+        with deferred_signals():  # a chunk's rows land whole, never cut by Ctrl-C
+            self._file.write(buf.getvalue())
+            self._file.flush()  # a finished chunk survives whatever stops this process
 
     def close(self, complete: bool) -> None:
         if self._file is not None:

@@ -119,7 +119,14 @@ def format_table(summaries: Sequence[GainSummary]) -> str:
              for r in (head, *body)]
     best = next((s for s in summaries if s.best), None)
     if best is not None:
-        lines.append(f"best (highest success lower bound): gain set {best.gains}, {best.label}")
+        line = f"best (highest success lower bound): gain set {best.gains}, {best.label}"
+        # Overlapping intervals: the ranking may be chance; say so rather than crown it.
+        overlap = [s for s in summaries if s is not best and s.n
+                   and s.success_high >= best.success_low]
+        if overlap:
+            line += (f"; its 95% interval overlaps {len(overlap)} other "
+                     f"set{'s' if len(overlap) > 1 else ''}")
+        lines.append(line)
     return "\n".join(lines)
 
 
