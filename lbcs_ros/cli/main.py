@@ -7,7 +7,7 @@ import os
 import sys
 from collections.abc import Sequence
 
-from lbcs_ros.cli import bag, demo, plot, simulate
+from lbcs_ros.cli import bag, demo, plot, simulate, sweep
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -18,6 +18,7 @@ def build_parser() -> argparse.ArgumentParser:
     demo.register(sub)
     plot.register(sub)
     bag.register(sub)
+    sweep.register(sub)
     return parser
 
 
