@@ -11,6 +11,6 @@ vary:
   start_heading: [-3.141592653589793, 3.141592653589793]
 gains:
   list:
-    - {lambda: 0.05, gamma: 0.05, beta: 0.001, escape.enabled: true}
+    - {lambda: 0.05, gamma: 0.05, beta: 0.001, escape.enabled: true, car.steering: paper}
     - {lambda: 0.05, gamma: 0.05, beta: 0.001, escape.enabled: true, car.steering: feasible}
 overrides: {integration.mode: safe}
