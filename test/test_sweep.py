@@ -171,7 +171,8 @@ def test_shipped_specs_load() -> None:
         spec = load_spec(path)
         sizes[spec.name] = (spec.world_count, len(spec.gain_sets))
     assert sizes == {"gains_8_2": (1000, 3), "gains_9_4": (1000, 3),
-                     "paper_8_2": (1000, 1), "paper_9_4": (1000, 1)}
+                     "paper_8_2": (1000, 1), "paper_9_4": (1000, 1),
+                     "escape_8_2": (1000, 1), "escape_9_4": (1000, 2)}
 
 
 # --- worlds and gain sets -----------------------------------------------------------------

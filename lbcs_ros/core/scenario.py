@@ -12,7 +12,7 @@ import copy
 import dataclasses
 import difflib
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -210,20 +210,27 @@ class Scenario:
         return out
 
 
-def load_scenario(path: str | Path, overrides: Mapping[str, Any] | None = None) -> Scenario:
-    """Read, override and validate a scenario file. Raises `ScenarioError`."""
-    path = Path(path)
+def read_yaml(path: Path, error: Callable[[str, str], Exception] = ScenarioError) -> Any:
+    """A YAML file's content; `error(where, reason)` is raised, one line, if it cannot be read.
+
+    Scenario files, sweep specs and the nodes' `scenario` parameter all read through here.
+    """
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
-        raise ScenarioError(str(path), f"cannot read: {exc.strerror or exc}") from None
+        raise error(str(path), f"cannot read: {exc.strerror or exc}") from None
     try:
-        data = yaml.safe_load(text)
+        return yaml.safe_load(text)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}" if mark is not None else ""
-        raise ScenarioError(str(path), f"not valid YAML{where}") from None
-    return parse_scenario(data, overrides, source=str(path))
+        raise error(str(path), f"not valid YAML{where}") from None
+
+
+def load_scenario(path: str | Path, overrides: Mapping[str, Any] | None = None) -> Scenario:
+    """Read, override and validate a scenario file. Raises `ScenarioError`."""
+    path = Path(path)
+    return parse_scenario(read_yaml(path), overrides, source=str(path))
 
 
 def apply_overrides(data: dict[str, Any], overrides: Mapping[str, Any]) -> dict[str, Any]:

@@ -11,7 +11,6 @@ from pathlib import Path
 from typing import Any
 
 import rclpy
-import yaml
 from builtin_interfaces.msg import Time
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
@@ -22,6 +21,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from lbcs_ros.core import Scenario, ScenarioError, parse_scenario
 from lbcs_ros.core.frames import control_point, quaternion_to_yaw
+from lbcs_ros.core.scenario import read_yaml
 
 # Reliable and deep enough that lockstep never drops a step; REP 2003 asks sensor data to
 # be best effort, but these are one message per control period and must all arrive.
@@ -72,12 +72,8 @@ class ScenarioParameters:
         if not path:
             raise StartupError("parameter 'scenario' is not set: pass -p scenario:=FILE.yaml")
         self.path = Path(str(path))
-        try:
-            self.data = yaml.safe_load(self.path.read_text(encoding="utf-8"))
-        except OSError as exc:
-            raise StartupError(f"scenario: {self.path}: cannot read: {exc.strerror}") from None
-        except yaml.YAMLError:
-            raise StartupError(f"scenario: {self.path}: not valid YAML") from None
+        self.data = read_yaml(self.path, lambda where, why: StartupError(
+            f"scenario: {where}: {why}"))
         if not isinstance(self.data, dict):
             raise StartupError(f"scenario: {self.path}: must be a mapping")
         self.names: list[str] = []

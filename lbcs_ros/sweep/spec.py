@@ -55,7 +55,7 @@ from typing import Any
 import yaml
 
 from lbcs_ros.core.errors import ScenarioError
-from lbcs_ros.core.scenario import apply_overrides, parse_scenario
+from lbcs_ros.core.scenario import apply_overrides, parse_scenario, read_yaml
 from lbcs_ros.sweep.chunk import Task, row_columns
 from lbcs_ros.sweep.errors import SweepError
 from lbcs_ros.sweep.worlds import (
@@ -151,17 +151,7 @@ class SweepSpec:
 def load_spec(path: str | Path) -> SweepSpec:
     """Read and validate a spec file. Raises `SweepError`, one line naming the field."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise SweepError(str(path), f"cannot read: {exc.strerror or exc}") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark is not None else ""
-        raise SweepError(str(path), f"not valid YAML{where}") from None
-    return parse_spec(data, path.parent, source=str(path))
+    return parse_spec(read_yaml(path, SweepError), path.parent, source=str(path))
 
 
 def parse_spec(data: Any, directory: str | Path = ".", source: str = "<spec>") -> SweepSpec:
