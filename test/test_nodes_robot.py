@@ -173,11 +173,7 @@ def test_watchdog_commands_zero_within_timeout_plus_one_period(ros: RosHarness) 
     assert zeros[0].twist.linear.x == 0.0 and zeros[0].twist.angular.z == 0.0
     waited = stamp_ns(zeros[0].header.stamp) * 1e-9 - last_odom
     assert timeout - step < waited <= timeout + period + 2 * step
-    # One log line per stale episode. Under load the controller's own /clock subscription
-    # can fall behind and jump (seen once on Kilted in CI), making an early episode that
-    # ends with "receiving again"; the one after the last odometry must be logged once.
-    log = ros.started[0].text()
-    assert log.count("odom: none for") == 1 + log.count("odom: receiving again") >= 1
+    assert ros.started[0].text().count("odom: none for") == 1  # the watchdog logs once
 
 
 def test_nan_odometry_never_reaches_cmd_vel(ros: RosHarness) -> None:

@@ -201,7 +201,8 @@ def checked_pose(node: Node, msg: Odometry, offset: float) -> tuple[float, float
     """
     pose = odometry_pose(msg, offset)
     if pose is None:
-        node.get_logger().warn("odom: ignoring a pose with NaN or inf", throttle_duration_sec=5.0)
+        node.get_logger().warning("odom: ignoring a pose with NaN or inf",
+                                  throttle_duration_sec=5.0)
     return pose
 
 

@@ -156,7 +156,7 @@ class Controller(Node):
         p = msg.point
         sub = self.system.subsystem_at_point(p.x, p.y)
         if sub is None:
-            self.get_logger().warn(f"action_landmark: ({p.x:g}, {p.y:g}) is no landmark of "
+            self.get_logger().warning(f"action_landmark: ({p.x:g}, {p.y:g}) is no landmark of "
                                    "the scenario; ignored", throttle_duration_sec=5.0)
             return
         if not self.lockstep:
@@ -198,7 +198,7 @@ class Controller(Node):
         stalled = self.stall.update(t, arrived, pose[0], pose[1], f, g)
         if stalled and not self.stalled:
             s = self.scenario.stall
-            self.get_logger().warn(
+            self.get_logger().warning(
                 f"stalled at ({pose[0]:.3f}, {pose[1]:.3f}), t = {t:.3f} s, subsystem {sub.p}: "
                 f"a local minimum of L (moved < {s.speed:g} m/s and mean |grad L| < "
                 f"{s.gradient:g} over {s.dwell:g} s)")
@@ -234,7 +234,7 @@ class Controller(Node):
         age = (self.get_clock().now() - self.last_odom).nanoseconds * 1e-9
         if age > self.timeout:
             self.stale = True
-            self.get_logger().warn(f"odom: none for {age:.2f} s (odom_timeout "
+            self.get_logger().warning(f"odom: none for {age:.2f} s (odom_timeout "
                                    f"{self.timeout:g} s); commanding zero")
             self.publish(None, None, (0.0, 0.0), (0.0, 0.0, 0.0))
 

@@ -157,7 +157,7 @@ class Simulator(Node):
         twist = msg.twist if isinstance(msg, TwistStamped) else msg
         values = (twist.linear.x, twist.linear.y, twist.angular.z)
         if not all(math.isfinite(v) for v in values):
-            self.get_logger().warn("cmd_vel: ignoring a command with NaN or inf",
+            self.get_logger().warning("cmd_vel: ignoring a command with NaN or inf",
                                    throttle_duration_sec=5.0)
             return
         if not self.lockstep:
@@ -182,7 +182,7 @@ class Simulator(Node):
             return
         late = time.monotonic() - self.waiting_since > self.resend_after
         if self.lockstep and not self.finished and late:
-            self.get_logger().warn(f"lockstep: no command for t = {self.t:g} s yet; "
+            self.get_logger().warning(f"lockstep: no command for t = {self.t:g} s yet; "
                                    "republishing odom", throttle_duration_sec=5.0)
             self.publish_odom()
 
