@@ -17,7 +17,7 @@ from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from types import TracebackType
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import yaml
 from mcap.exceptions import McapError
@@ -203,16 +203,8 @@ class _File:
                 return False
             stats = summary.statistics
             for channel in summary.channels.values():
-                schema = summary.schemas.get(channel.schema_id)
-                self._add_topic(
-                    channel.topic,
-                    schema.name if schema else "",
-                    channel.message_encoding,
-                    channel.metadata,
-                    schema.data.decode("utf-8", "replace") if schema else "",
-                    schema.encoding if schema else "",
-                    stats.channel_message_counts.get(channel.id, 0),
-                )
+                self._add_channel(channel, summary.schemas.get(channel.schema_id),
+                                  stats.channel_message_counts.get(channel.id, 0))
             self.message_count = stats.message_count
             self.start_ns = stats.message_start_time
             self.end_ns = stats.message_end_time
@@ -259,16 +251,8 @@ class _File:
         elif damage:  # the data section is whole: read it, but say the index was bad
             self.warning = f"{self.path}: {damage}; read by scanning the data section"
         for channel in channels.values():
-            schema = schemas.get(channel.schema_id)
-            self._add_topic(
-                channel.topic,
-                schema.name if schema else "",
-                channel.message_encoding,
-                channel.metadata,
-                schema.data.decode("utf-8", "replace") if schema else "",
-                schema.encoding if schema else "",
-                counts.get(channel.topic, 0),
-            )
+            self._add_channel(channel, schemas.get(channel.schema_id),
+                              counts.get(channel.topic, 0))
         messages.sort(key=lambda m: m.log_time_ns)
         self._scanned = messages
         self.message_count = len(messages)
@@ -276,6 +260,18 @@ class _File:
             self.start_ns = messages[0].log_time_ns
             self.end_ns = messages[-1].log_time_ns
         self.compression = set(result.compressions)
+
+    def _add_channel(self, channel: Any, schema: Any, count: int) -> None:
+        """`_add_topic` for an MCAP channel and its schema (None when it has none)."""
+        self._add_topic(
+            channel.topic,
+            schema.name if schema else "",
+            channel.message_encoding,
+            channel.metadata,
+            schema.data.decode("utf-8", "replace") if schema else "",
+            schema.encoding if schema else "",
+            count,
+        )
 
     def _add_topic(
         self,
