@@ -11,6 +11,7 @@ simulator:
     stamped: false           # cmd_vel is geometry_msgs/TwistStamped
     wait_for_subscribers: 2  # odom subscribers (detector, controller) before step 0
     wait_for_clock_subscribers: 0  # /clock subscribers (1 with a recorder)
+    start_delay: 0.5         # s from looking connected to step 0 (lets DDS match both ends)
     lockstep_resend: 1.0     # s without a command before odom k is sent again
     exit_on_finish: false
     marker_rate: 5.0         # Hz (wall) of lbcs/world_markers

@@ -68,12 +68,23 @@ class RosHarness:
         return "\n".join(f"--- {p.name}\n{p.text()[-3000:]}" for p in self.started)
 
     def spin_until(self, predicate: Callable[[], bool], timeout: float = 30.0,
-                   what: str = "condition") -> None:
-        """Spin until predicate() holds; the timeout is a liveness bound, not a measurement."""
-        deadline = time.monotonic() + timeout
+                   what: str = "condition", resend: Callable[[], None] | None = None,
+                   every: float = 1.0) -> None:
+        """Spin until predicate() holds; the timeout is a liveness bound, not a measurement.
+
+        `resend` (called every `every` s while waiting) sends the question again: a node's
+        publisher can match this node's subscription later than the subscription matches it,
+        and an answer sent in between is lost.
+        """
+        start = time.monotonic()
+        deadline, again = start + timeout, start + every
         while not predicate():
-            if time.monotonic() > deadline:
+            now = time.monotonic()
+            if now > deadline:
                 raise AssertionError(f"timed out waiting for {what}\n{self.logs()}")
+            if resend is not None and now > again:
+                resend()
+                again = now + every
             self.executor.spin_once(timeout_sec=0.02)
 
     def call(self, client: Any, request: Any, what: str, attempts: int = 6,

@@ -127,6 +127,19 @@ def wait_until(predicate: Callable[[], bool], timeout: float, step: float = 0.02
     return predicate()
 
 
+def wait_matched(publishers: Sequence[Any], timeout: float = 30.0, settle: float = 0.5) -> bool:
+    """Wait until every publisher has a subscriber, then `settle` s more.
+
+    A publisher sees the match when its own end has it; the subscriber's end matches on its
+    own, and a volatile reader drops what arrives before then. Nothing here can see the
+    far end, so the margin is a guess (the simulator's `start_delay` is the same idea).
+    """
+    if not wait_until(lambda: all(p.get_subscription_count() for p in publishers), timeout):
+        return False
+    time.sleep(settle)
+    return True
+
+
 class Ros:
     """An rclpy context of its own with one node spun in a background thread."""
 

@@ -16,6 +16,7 @@ from test_bag_helpers import (
     msg_class,
     reliable_qos,
     ros_harness,
+    wait_matched,
     wait_until,
 )
 
@@ -52,6 +53,8 @@ class Inbox:
 
 
 def player(tmp_path: Path, env, bag: Path, name: str = "player", **params: str) -> NodeProcess:
+    if "wait_for_subscribers" in params:  # and let this end of each match catch up
+        params.setdefault("delay", "0.5")
     return NodeProcess("player", {"bag": str(bag), **params}, env, tmp_path / f"{name}.log")
 
 
@@ -89,6 +92,35 @@ def test_plays_a_bag_written_by_mcap_ros2_with_remap_and_clock(ros, ros_env, tmp
     assert T0 <= stamps[0] and stamps[-1] <= T0 + 39 * 5_000_000 + 1
 
 
+def test_clock_never_runs_past_the_message_to_come_when_playing_fast(ros, ros_env, tmp_path):
+    """With /clock due on every pass of the play loop, the tick that finds a message due is
+    always late for it: /clock must still never pass the message to come (nor run backwards
+    when the last one is played)."""
+    path = tmp_path / "fast.mcap"
+    with path.open("wb") as fh:
+        writer = Ros2Writer(fh)
+        schema = writer.register_msgdef("std_msgs/msg/String", "string data")
+        for i in range(400):
+            t = T0 + i * 1_000_000
+            writer.write_message("/chatter", schema, {"data": str(i)}, t, t)
+        writer.finish()
+    talk = Inbox(ros.node, String, "/chatter")
+    clock = Inbox(ros.node, Clock, "/clock")
+    proc = player(tmp_path, ros_env, path, rate="20.0", clock_frequency="1e6",
+                  wait_for_subscribers="20.0")
+    assert proc.wait(60) == 0, proc.log()
+    assert wait_until(lambda: len(talk) == 400, 10)
+    last = T0 + 399 * 1_000_000
+    assert wait_until(lambda: clock.items and stamp_of(clock.items[-1]) == last, 10)
+    stamps = [stamp_of(c) for c in clock.items]
+    assert stamps == sorted(stamps), "/clock ran backwards"
+    assert T0 <= stamps[0] and stamps[-1] == last
+
+
+def stamp_of(clock) -> int:
+    return clock.clock.sec * 1_000_000_000 + clock.clock.nanosec
+
+
 def test_round_trip_record_play_record_keeps_topics_counts_and_bytes(ros, ros_env, tmp_path):
     node = ros.node
     odom = node.create_publisher(Odometry, "/odom", reliable_qos())
@@ -100,7 +132,7 @@ def test_round_trip_record_play_record_keeps_topics_counts_and_bytes(ros, ros_en
     rec1 = NodeProcess("recorder", {"output": str(first), "topics": topics}, ros_env,
                        tmp_path / "rec1.log")  # fmt: skip
     pubs = [odom, status, latched]
-    assert wait_until(lambda: all(p.get_subscription_count() for p in pubs), 30), rec1.log()
+    assert wait_matched(pubs), rec1.log()
     msg = Odometry()
     for i in range(150):
         msg.pose.pose.position.x = float(i)
@@ -186,6 +218,7 @@ def test_truncated_bag_plays_its_readable_part_after_one_warning(ros, ros_env, t
         ({}, "player: bag: parameter is required"),
         ({"bag": "NOTE"}, "player: NOTE: not a bag folder or an .mcap file"),
         ({"bag": "/", "rate": "0.0"}, "player: rate: must be > 0, got 0.0"),
+        ({"bag": "/", "delay": "-1.0"}, "player: delay: must be >= 0, got -1.0"),
     ],
 )
 def test_bad_bag_is_one_line_and_exit_2(ros_env, tmp_path, params, expected):

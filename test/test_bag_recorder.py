@@ -19,7 +19,7 @@ from test_bag_helpers import (
     reliable_qos,
     ros_harness,
     sample_messages,
-    wait_until,
+    wait_matched,
 )
 
 from lbcs_ros.bag import BagError, BagReader, read_info, recover
@@ -63,7 +63,7 @@ def test_records_every_type_and_latched_topics_then_sigterm(ros, ros_env, tmp_pa
     pubs = {t: node.create_publisher(msg_class(m), t, reliable_qos()) for t, m, _ in samples}
     rec, out = start_recorder(tmp_path, ros_env)
     every = [*pubs.values(), latched]
-    assert wait_until(lambda: all(p.get_subscription_count() for p in every), 30), rec.log()
+    assert wait_matched(every), rec.log()
     for _ in range(3):
         for topic, _, msg in samples:
             pubs[topic].publish(msg)
@@ -101,7 +101,7 @@ def test_records_every_type_and_latched_topics_then_sigterm(ros, ros_env, tmp_pa
 def test_no_loss_at_1khz_and_sigint_leaves_an_indexed_file(ros, ros_env, tmp_path):
     pub = ros.node.create_publisher(Odometry, "/odom", reliable_qos())
     rec, out = start_recorder(tmp_path, ros_env, topics="[/odom]")
-    assert wait_until(lambda: pub.get_subscription_count() > 0, 30), rec.log()
+    assert wait_matched([pub]), rec.log()
     publish_paced(pub, 3000, 1000.0)
     assert pub.wait_for_all_acked(Duration(seconds=10))
     rc = rec.stop(signal.SIGINT)
@@ -128,7 +128,7 @@ def test_sigkill_loses_at_most_the_last_second_and_recover_fixes_it(ros, ros_env
     rate = 500.0
     pub = ros.node.create_publisher(Odometry, "/odom", reliable_qos())
     rec, out = start_recorder(tmp_path, ros_env, topics="[/odom]")
-    assert wait_until(lambda: pub.get_subscription_count() > 0, 30), rec.log()
+    assert wait_matched([pub]), rec.log()
     sent = []
 
     def kill_after_2_5_s(i: int) -> bool:

@@ -9,7 +9,7 @@ import pytest
 from conftest import SCENARIOS, RosHarness
 
 from lbcs_ros.core import load_scenario
-from lbcs_ros.core.frames import yaw_to_quaternion
+from lbcs_ros.core.frames import command_to_body, yaw_to_quaternion
 from lbcs_ros.core.integration import rk4_step
 
 pytest.importorskip("rclpy")
@@ -20,6 +20,7 @@ from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.msg import ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
 from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Float64
 
 from lbcs_ros.nodes.common import STREAM_QOS, seconds_to_stamp, stamp_ns
 
@@ -48,16 +49,40 @@ def landmark(t: float, x: float, y: float) -> PointStamped:
 class Robot:
     """Publishers and a cmd_vel listener in the test's own node."""
 
-    def __init__(self, ros: RosHarness, stamped: bool = False) -> None:
-        node = ros.node
+    def __init__(self, ros: RosHarness, stamped: bool = False, listen: bool = True) -> None:
+        node = self.node = ros.node
+        self.stamped = stamped
         self.odom = node.create_publisher(Odometry, "odom", STREAM_QOS)
         self.landmark = node.create_publisher(PointStamped, "action_landmark", STREAM_QOS)
         self.commands: list = []
         self.landmarks: list = []
-        self.cmd_sub = node.create_subscription(TwistStamped if stamped else Twist, "cmd_vel",
-                                                self.commands.append, STREAM_QOS)
+        if listen:
+            self.listen()
         self.lm_sub = node.create_subscription(PointStamped, "action_landmark",
                                                self.landmarks.append, STREAM_QOS)
+
+    def listen(self) -> None:
+        self.cmd_sub = self.node.create_subscription(
+            TwistStamped if self.stamped else Twist, "cmd_vel", self.commands.append, STREAM_QOS)
+
+    def ask(self, ros: RosHarness, t: float, pose: tuple[float, float, float],
+            action_landmark: tuple[float, float] | None = None) -> Twist | TwistStamped:
+        """Publish odometry (and the action landmark) at t; return the command they bring.
+
+        They are sent again while no command comes: the controller answers a repeated stamp
+        only when its first answer reached nobody (or is stamped), so the list stays in step.
+        """
+        n = len(self.commands)
+
+        def send() -> None:
+            if action_landmark is not None:
+                self.landmark.publish(landmark(t, *action_landmark))
+            self.odom.publish(odometry(t, *pose))
+
+        send()
+        ros.spin_until(lambda: len(self.commands) > n, what=f"the command at t = {t:g}",
+                       resend=send)
+        return self.commands[n]
 
     def connected_to_controller(self) -> bool:
         return (self.odom.get_subscription_count() > 0
@@ -89,10 +114,8 @@ def test_controller_alone_drives_a_rear_axle_robot_to_the_target(ros: RosHarness
         if system.in_target(c):
             break
         sub = system.select(c)
-        robot.landmark.publish(landmark(t, sub.xl, sub.yl))
-        robot.odom.publish(odometry(t, rear[0], rear[1], rear[2]))
-        ros.spin_until(lambda k=k: len(robot.commands) > k, timeout=10, what=f"command {k}")
-        v, w = robot.commands[k].linear.x, robot.commands[k].angular.z
+        cmd = robot.ask(ros, t, rear, (sub.xl, sub.yl))
+        v, w = cmd.linear.x, cmd.angular.z
 
         def bicycle(s, v=v, w=w):  # rear axle moves at v with yaw rate w
             return v * math.cos(s[2]), v * math.sin(s[2]), w
@@ -102,6 +125,64 @@ def test_controller_alone_drives_a_rear_axle_robot_to_the_target(ros: RosHarness
     assert system.in_target(centre(rear)), f"centre {centre(rear)} after {k * dt:g} s"
     assert k * dt < 100.0  # about the 55.6 s of the simulated example
     assert ctl.popen.poll() is None
+
+
+def test_lockstep_answers_again_a_subscriber_that_came_after_the_answer(ros: RosHarness) -> None:
+    """The first answer can go out before the controller's cmd_vel writer has matched the
+    simulator (each end of a topic matches the other on its own): the simulator sends odom
+    again, and the controller must answer it then, but never twice to a listener it reached.
+    Each odom is at a pose of its own, so a Twist (no stamp) tells which odom it answers."""
+    scenario = load_scenario(SCENARIO_9_3)
+    system = scenario.build_system()
+    system.v_max = scenario.car.v_max  # the controller's default v_max
+    goal = system.subsystem_at_point(8.0, 3.0)
+
+    def pose(i: int) -> tuple[float, float, float]:
+        return 0.01 * i, 0.0, 0.0
+
+    def answers(i: int) -> int:
+        want = command_to_body(system.controller_output(pose(i), goal), 0.0, system.model)
+        return sum((c.linear.x, c.linear.y, c.angular.z) == pytest.approx(want, rel=1e-12)
+                   for c in robot.commands)
+
+    ros.start("controller", {"scenario": str(SCENARIO_9_3), "lockstep": True})
+    robot = Robot(ros, listen=False)
+    heard: list[Float64] = []
+    ros.node.create_subscription(Float64, "lbcs/lyapunov", heard.append, STREAM_QOS)
+    sent = [0]
+
+    def send(i: int) -> None:
+        robot.landmark.publish(landmark(0.1 * i, 8.0, 3.0))
+        robot.odom.publish(odometry(0.1 * i, *pose(i)))
+
+    def send_next() -> None:
+        sent.append(sent[-1] + 1)
+        send(sent[-1])
+
+    ros.spin_until(lambda: robot.odom.get_subscription_count()
+                   and robot.landmark.get_subscription_count(), what="the controller")
+    send(0)
+    # lbcs/lyapunov shows odom 0 was answered (in order, so before anything heard), and on
+    # cmd_vel to nobody; new odoms (not 0 again) until that topic too is matched.
+    ros.spin_until(lambda: heard, what="lbcs/lyapunov", resend=send_next)
+    robot.listen()
+    ros.spin_until(lambda: robot.cmd_sub.get_publisher_count(), what="cmd_vel")
+    ros.spin_until(lambda: answers(0), what="odom 0 answered again", resend=lambda: send(0))
+    for _ in range(3):
+        send(0)
+        ros.spin_for(0.3)
+    assert answers(0) == 1, "a Twist carries no stamp: a second one would shift the lockstep"
+    assert robot.commands[0].linear.x != 0.0
+
+
+def test_lockstep_repeats_a_stamped_answer_when_asked_again(ros: RosHarness) -> None:
+    ros.start("controller", {"scenario": str(SCENARIO_9_3), "lockstep": True, "stamped": True})
+    robot = Robot(ros, stamped=True)
+    ros.spin_until(robot.connected_to_controller, what="the controller")
+    first = robot.ask(ros, 0.5, (0.0, 0.0, 0.0), (8.0, 3.0))
+    again = robot.ask(ros, 0.5, (0.0, 0.0, 0.0), (8.0, 3.0))
+    assert stamp_ns(first.header.stamp) == stamp_ns(again.header.stamp) == 500_000_000
+    assert again.twist == first.twist
 
 
 def set_parameter(ros: RosHarness, node_name: str, name: str, value: float | str):
@@ -128,11 +209,7 @@ def test_runtime_parameters_are_validated_and_applied(ros: RosHarness) -> None:
     def command_at(t: float, v_max: float | None = None) -> Twist:
         if v_max is not None:
             assert set_parameter(ros, "controller", "v_max", v_max).successful
-        n = len(robot.commands)
-        robot.landmark.publish(landmark(t, 8.0, 3.0))
-        robot.odom.publish(odometry(t, 0.0, 0.0, 0.0))
-        ros.spin_until(lambda: len(robot.commands) > n, what="a command")
-        return robot.commands[-1]
+        return robot.ask(ros, t, (0.0, 0.0, 0.0), (8.0, 3.0))
 
     fast = command_at(0.0)
     slow = command_at(0.1, v_max=0.25)
@@ -157,13 +234,10 @@ def test_watchdog_commands_zero_within_timeout_plus_one_period(ros: RosHarness) 
         t = i * step
         clock.publish(Clock(clock=seconds_to_stamp(t)))
         if t <= 1.5 and i % 5 == 0:
-            robot.landmark.publish(landmark(t, 8.0, 3.0))
-            robot.odom.publish(odometry(t, 0.0, 0.0, 0.0))
-            last_odom = t
             # A sync point: the controller has handled this odom before time moves on, so
             # its clock at receipt is within a tick of t however loaded the machine is.
-            n = len(robot.commands)
-            ros.spin_until(lambda n=n: len(robot.commands) > n, what=f"the command at {t:g}")
+            robot.ask(ros, t, (0.0, 0.0, 0.0), (8.0, 3.0))
+            last_odom = t
         ros.spin_for(0.01)
     moving = [c for c in robot.commands if stamp_ns(c.header.stamp) <= last_odom * 1e9 + 1]
     # Moving up to the last odometry (the first may precede the first action landmark).
@@ -193,9 +267,7 @@ def test_nan_odometry_never_reaches_cmd_vel(ros: RosHarness) -> None:
     ros.spin_for(1.0)
     assert robot.commands == []
     assert len(robot.landmarks) == before  # the detector ignored them too
-    robot.odom.publish(odometry(0.4, 0.0, 0.0, 0.0))
-    ros.spin_until(lambda: robot.commands, what="a command from valid odometry")
-    c = robot.commands[-1]
+    c = robot.ask(ros, 0.4, (0.0, 0.0, 0.0))
     assert all(math.isfinite(v) for v in (c.linear.x, c.linear.y, c.angular.z))
     assert "NaN or inf" in ros.started[0].text()
 

@@ -4,10 +4,15 @@ Publishes `cmd_vel` (Twist, or TwistStamped with `stamped: true`, stamped with t
 it answers), and `lbcs/lyapunov` (Float64, the active L_p) and `lbcs/subsystem` (Int32,
 the paper's p; 0 = no action landmark), one of each per command.
 
-In lockstep it answers each odom stamp exactly once, pairing odom and action landmark by
-stamp; in real time it uses the latest action landmark. For real robots: `v_max` bounds
-every command, a watchdog commands zero once when odometry is older than `odom_timeout`,
-the target commands zero, and NaN or inf odometry is ignored (never reaches cmd_vel).
+In lockstep it computes each odom stamp's command once, pairing odom and action landmark by
+stamp. An odom sent again (the simulator's `lockstep_resend`) gets the same command again
+when it cannot be taken for another step's: when it is a TwistStamped (consumers match it by
+stamp), or when more cmd_vel subscribers are matched now than when it last went out (one of
+them can have missed it: DDS matches the two ends of a topic separately, so the simulator
+can hear the controller before the controller's writer has matched the simulator). In real
+time it uses the latest action landmark. For real robots: `v_max` bounds every command, a
+watchdog commands zero once when odometry is older than `odom_timeout`, the target commands
+zero, and NaN or inf odometry is ignored (never reaches cmd_vel).
 """
 
 from __future__ import annotations
@@ -74,7 +79,8 @@ class Controller(Node):
         self.landmark: Subsystem | None = None  # latest, real time
         self.odoms: OrderedDict[int, tuple[Odometry, State]] = OrderedDict()
         self.landmarks: OrderedDict[int, Subsystem] = OrderedDict()
-        self.answered: OrderedDict[int, None] = OrderedDict()
+        # stamp -> (the command sent, cmd_vel subscribers matched just after it went out)
+        self.answered: OrderedDict[int, tuple[Twist | TwistStamped, int]] = OrderedDict()
         self.last_odom: Time | None = None
         self.stale = False
         self.arrived = False
@@ -139,6 +145,8 @@ class Controller(Node):
             if key not in self.answered:
                 self.odoms[key] = (msg, pose)
                 self.pair(key)
+            else:
+                self.answer_again(key)
             return
         if self.landmark is None:
             if not self.waiting_logged:
@@ -170,17 +178,25 @@ class Controller(Node):
     def pair(self, key: int) -> None:
         if key in self.odoms and key in self.landmarks:
             msg, pose = self.odoms.pop(key)
-            self.command(msg, pose, self.landmarks.pop(key))
-            self.answered[key] = None
+            sent = self.command(msg, pose, self.landmarks.pop(key))
+            # Counted after publishing: a reader matched later never got it (volatile).
+            self.answered[key] = (sent, self.cmd_pub.get_subscription_count())
             while len(self.answered) > _PAIRING_MEMORY:
                 self.answered.popitem(last=False)
         for pending in (self.odoms, self.landmarks):
             while len(pending) > _PAIRING_MEMORY:
                 pending.popitem(last=False)
 
+    def answer_again(self, key: int) -> None:
+        sent, heard_by = self.answered[key]
+        now = self.cmd_pub.get_subscription_count()
+        if self.stamped or now > heard_by:
+            self.cmd_pub.publish(sent)
+            self.answered[key] = (sent, max(now, heard_by))
+
     # --- output -----------------------------------------------------------------------
 
-    def command(self, msg: Odometry, pose: State, sub: Subsystem) -> None:
+    def command(self, msg: Odometry, pose: State, sub: Subsystem) -> Twist | TwistStamped:
         system = self.system
         arrived = system.in_target(pose)
         if arrived and not self.arrived:
@@ -189,7 +205,7 @@ class Controller(Node):
                 f"{system.distance_to_target(pose):.3f} from its centre; commanding zero")
         self.arrived = arrived
         self.watch_for_stall(msg, pose, sub, arrived)
-        self.publish(msg, sub, system.controller_output(pose, sub), pose)
+        return self.publish(msg, sub, system.controller_output(pose, sub), pose)
 
     def watch_for_stall(self, msg: Odometry, pose: State, sub: Subsystem, arrived: bool) -> None:
         """A local minimum: at rest short of the target with L flat (logged once)."""
@@ -209,10 +225,11 @@ class Controller(Node):
             self.stalled_pub.publish(Bool(data=stalled))
 
     def publish(self, msg: Odometry | None, sub: Subsystem | None,
-                control: tuple[float, float], pose: State) -> None:
+                control: tuple[float, float], pose: State) -> Twist | TwistStamped:
         lx, ly, wz = command_to_body(control, pose[2], self.system.model)
         twist = Twist()
         twist.linear.x, twist.linear.y, twist.angular.z = lx, ly, wz
+        out: Twist | TwistStamped = twist
         if self.stamped:
             out = TwistStamped(twist=twist)
             if msg is not None:
@@ -220,13 +237,12 @@ class Controller(Node):
             else:
                 out.header.stamp = self.get_clock().now().to_msg()
             out.header.frame_id = "base_link"
-            self.cmd_pub.publish(out)
-        else:
-            self.cmd_pub.publish(twist)
+        self.cmd_pub.publish(out)
         if sub is not None:
             self.lyapunov_pub.publish(
                 Float64(data=self.system.field.value(pose[0], pose[1], sub)))
             self.subsystem_pub.publish(Int32(data=sub.p))
+        return out
 
     def watchdog(self) -> None:
         if self.last_odom is None or self.stale:

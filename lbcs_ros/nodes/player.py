@@ -10,6 +10,10 @@ Parameters:
   clock (bool)                  publish ``/clock`` from the bag time (default true)
   clock_frequency (double)      ``/clock`` messages per second (default 100)
   wait_for_subscribers (double) seconds to wait for a subscriber on every topic (default 0)
+  delay (double)                seconds to sleep before each play (default 0, as rosbag2's
+                                ``--delay``): a publisher sees a subscriber before the
+                                subscriber's end of the match is made, and a volatile
+                                subscriber drops what it is sent until then
   queue_depth (int)             KEEP_LAST depth of each volatile publisher (default 1000)
 
 Each message is published as the stored CDR bytes, with the recorded type and QoS. A
@@ -72,6 +76,7 @@ class Player(Node):
         self.declare_parameter("clock", True)
         self.declare_parameter("clock_frequency", 100.0)
         self.declare_parameter("wait_for_subscribers", 0.0)
+        self.declare_parameter("delay", 0.0)
         self.declare_parameter("queue_depth", 1000)
 
         bag = str(self.get_parameter("bag").value)
@@ -86,6 +91,9 @@ class Player(Node):
             raise BagError("start_offset", f"must be >= 0, got {self.start_offset}")
         self.clock_period = 1.0 / max(1e-3, float(self.get_parameter("clock_frequency").value))
         self.wait_subscribers = float(self.get_parameter("wait_for_subscribers").value)
+        self.delay = float(self.get_parameter("delay").value)
+        if not self.delay >= 0:
+            raise BagError("delay", f"must be >= 0, got {self.delay}")
         depth = int(self.get_parameter("queue_depth").value)
         remaps = parse_remaps(self._strings("remap"))
 
@@ -166,6 +174,11 @@ class Player(Node):
         begin = self.bag_start_ns + int(self.start_offset * 1e9)
         topics = list(self.outputs)
         while not stop:
+            end = time.monotonic() + self.delay
+            while not stop and (left := end - time.monotonic()) > 0:
+                time.sleep(min(left, 0.05))
+            if stop:
+                break
             self._play_once(begin, topics, stop)
             self._warn_new()
             if not self.loop or not topics:
@@ -185,7 +198,10 @@ class Player(Node):
                     return
                 now = time.monotonic()
                 if self.clock_pub is not None and now >= next_clock:
-                    self._publish_clock(begin + int((now - t0) * self.rate * 1e9))
+                    # Never past the message still to come (a late wake-up would put it
+                    # ahead), so /clock never runs backwards when the message is played.
+                    clock_ns = begin + int((now - t0) * self.rate * 1e9)
+                    self._publish_clock(min(clock_ns, msg.log_time_ns))
                     next_clock = now + self.clock_period
                 if now >= due:
                     break

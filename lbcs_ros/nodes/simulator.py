@@ -66,6 +66,11 @@ class Simulator(Node):
         self.clock_peers = declare(self, "wait_for_clock_subscribers", 0,
                                    "/clock subscribers (e.g. a recorder) to wait for too",
                                    non_negative)
+        # DDS matches the two ends of a topic separately: the far end of a link that looks
+        # connected from here can lag, and what is sent before it catches up is lost.
+        self.start_delay = declare(self, "start_delay", 0.5,
+                                   "s from the pipeline looking connected to step 0",
+                                   non_negative)
         self.resend_after = declare(self, "lockstep_resend", 1.0,
                                     "lockstep: republish odom k if no command after this (s)",
                                     positive)
@@ -82,6 +87,7 @@ class Simulator(Node):
         self.trajectory: list[tuple[float, float]] = [scenario.start[:2]]
         self.finished = False
         self.started = False
+        self.connected_since: float | None = None
         self.waiting_since = 0.0
         self.time_scale = time_scale
 
@@ -171,13 +177,22 @@ class Simulator(Node):
         self.twist = values
         self.advance()
 
+    def connected(self) -> bool:
+        if self.clock_pub.get_subscription_count() < self.clock_peers:
+            return False
+        return self.peers == 0 or (self.odom_pub.get_subscription_count() >= self.peers
+                                   and self.cmd_sub.get_publisher_count() > 0)
+
     def watch(self) -> None:
         """Start once the pipeline is connected; in lockstep, republish odom k if late."""
         if not self.started:
-            clock_ready = self.clock_pub.get_subscription_count() >= self.clock_peers
-            if clock_ready and (self.peers == 0 or (
-                    self.odom_pub.get_subscription_count() >= self.peers
-                    and self.cmd_sub.get_publisher_count() > 0)):
+            if not self.connected():
+                self.connected_since = None
+                return
+            now = time.monotonic()
+            if self.connected_since is None:
+                self.connected_since = now
+            if self.peers == 0 or now - self.connected_since >= self.start_delay:
                 self.start()
             return
         late = time.monotonic() - self.waiting_since > self.resend_after
