@@ -16,6 +16,7 @@ pytest.importorskip("rclpy")
 from rcl_interfaces.srv import GetParameters, ListParameters
 from rclpy.parameter import parameter_value_to_python
 
+from lbcs_ros.nodes.common import EXECUTOR_ENV, StartupError, make_executor
 from lbcs_ros.nodes.processes import NODES
 
 SCENARIO = SCENARIOS / "example_9_4.yaml"
@@ -29,9 +30,12 @@ def wait_started(ros: RosHarness, proc, node: str) -> None:
     assert proc.popen.poll() is None, proc.text()
 
 
+@pytest.mark.parametrize("executor", ["events", "single_threaded"])
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 @pytest.mark.parametrize("node", NODES)
-def test_node_exits_cleanly_on_signal(ros: RosHarness, node: str, sig: int) -> None:
+def test_node_exits_cleanly_on_signal(ros: RosHarness, node: str, sig: int,
+                                      executor: str) -> None:
+    ros.env[EXECUTOR_ENV] = executor
     proc = ros.start(node, {"scenario": str(SCENARIO)})
     wait_started(ros, proc, node)
     proc.popen.send_signal(sig)
@@ -64,6 +68,28 @@ def test_bad_scenario_is_one_line_and_nonzero_exit(ros: RosHarness, tmp_path: Pa
     assert len(lines) == 1, proc.text()
     assert message in lines[0] and node in lines[0]
     assert "Traceback" not in proc.text()
+
+
+def test_executor_is_the_events_one_unless_told(ros: RosHarness,
+                                                monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.delenv(EXECUTOR_ENV, raising=False)
+    # Jazzy and Kilted both have it
+    assert type(make_executor(ros.context)).__name__ == "EventsExecutor"
+    monkeypatch.setenv(EXECUTOR_ENV, "single_threaded")
+    assert type(make_executor(ros.context)).__name__ == "SingleThreadedExecutor"
+    monkeypatch.setenv(EXECUTOR_ENV, "multi")
+    with pytest.raises(StartupError, match="LBCS_ROS_EXECUTOR: must be events or "
+                                           "single_threaded, got 'multi'"):
+        make_executor(ros.context)
+
+
+def test_a_bad_executor_choice_is_one_line_and_exit_2(ros: RosHarness) -> None:
+    ros.env[EXECUTOR_ENV] = "multi"
+    proc = ros.start("controller", {"scenario": str(SCENARIO)})
+    assert proc.popen.wait(timeout=30) == 2
+    lines = [line for line in proc.text().splitlines() if line.strip()]
+    assert lines == ["[FATAL] [controller]: LBCS_ROS_EXECUTOR: must be events or "
+                     "single_threaded, got 'multi'"], proc.text()
 
 
 def declared_parameters(ros: RosHarness, node: str) -> dict[str, object]:
