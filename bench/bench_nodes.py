@@ -10,10 +10,6 @@
         steps/s >= 0.5 * (2 * round_trips/s) / 3,
     i.e. the nodes' own work costs no more than the middleware does. (c) each node's
     CPU time per callback (p50, p99), from the line it logs when it stops.
-The nodes spin rclpy's EventsExecutor (lbcs_ros.nodes.common.make_executor). The target's
-ping-pong is raw rclpy (a SingleThreadedExecutor, as rclpy.spin uses); the pipeline on that
-executor and a ping-pong on the events executor are measured in the same run too, so each
-pipeline can be set against the middleware on its own executor.
 Results go to bench/results/nodes.json. DDS stays on loopback.
 """
 
@@ -35,13 +31,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from lbcs_ros.nodes import processes  # noqa: E402
-from lbcs_ros.nodes.common import EXECUTOR_ENV  # noqa: E402
 
 CRITICAL_PATH_MESSAGES = 3
 SCENARIO = ROOT / "config" / "scenarios" / "example_9_4.yaml"
-
-
-EXECUTORS = ("single_threaded", "events")
 
 
 def echo_main() -> None:
@@ -50,12 +42,10 @@ def echo_main() -> None:
     from geometry_msgs.msg import Twist
     from nav_msgs.msg import Odometry
 
-    from lbcs_ros.nodes.common import STREAM_QOS, make_executor
+    from lbcs_ros.nodes.common import STREAM_QOS
 
     rclpy.init()
-    executor = make_executor()
     node = rclpy.create_node("bench_echo")
-    executor.add_node(node)
     pub = node.create_publisher(Twist, "pong", STREAM_QOS)
 
     def answer(msg: Odometry) -> None:
@@ -66,45 +56,41 @@ def echo_main() -> None:
     node.create_subscription(Odometry, "ping", answer, STREAM_QOS)
     try:
         while rclpy.ok():
-            executor.spin_once(timeout_sec=0.25)
+            rclpy.spin_once(node, timeout_sec=0.25)
     except (KeyboardInterrupt, Exception):
         pass
 
 
 def ping_pong(round_trips: int, env: dict[str, str]) -> float:
-    """Round trips per second between this process and an echo process (both spinning the
-    executor that env[EXECUTOR_ENV] names)."""
+    """Round trips per second between this process and an echo process."""
     import rclpy
     from geometry_msgs.msg import Twist
     from nav_msgs.msg import Odometry
 
-    from lbcs_ros.nodes.common import EXECUTOR_ENV, STREAM_QOS, make_executor
+    from lbcs_ros.nodes.common import STREAM_QOS
 
     echo = subprocess.Popen([sys.executable, __file__, "--echo"], env=env)
-    os.environ[EXECUTOR_ENV] = env[EXECUTOR_ENV]
     rclpy.init()
-    executor = make_executor()
     node = rclpy.create_node("bench_ping")
-    executor.add_node(node)
     pub = node.create_publisher(Odometry, "ping", STREAM_QOS)
     got: list[float] = []
     sub = node.create_subscription(Twist, "pong", lambda m: got.append(m.linear.x), STREAM_QOS)
     try:
         while not (pub.get_subscription_count() and sub.get_publisher_count()):
-            executor.spin_once(timeout_sec=0.05)
+            rclpy.spin_once(node, timeout_sec=0.05)
         msg = Odometry()
         for warm in range(100):  # warm-up, not timed
             msg.pose.pose.position.x = float(warm)
             pub.publish(msg)
             while len(got) <= warm:
-                executor.spin_once(timeout_sec=1.0)
+                rclpy.spin_once(node, timeout_sec=1.0)
         got.clear()
         start = time.perf_counter()
         for i in range(round_trips):
             msg.pose.pose.position.x = float(i)
             pub.publish(msg)
             while len(got) <= i:
-                executor.spin_once(timeout_sec=1.0)
+                rclpy.spin_once(node, timeout_sec=1.0)
         elapsed = time.perf_counter() - start
     finally:
         node.destroy_node()
@@ -152,37 +138,26 @@ def main() -> None:
     if args.echo:
         echo_main()
         return
-    rtts: dict[str, list[float]] = {e: [] for e in EXECUTORS}
-    steps_per_s: dict[str, list[float]] = {e: [] for e in EXECUTORS}
-    times = []
-    for _ in range(args.repeats):  # interleaved, so load drifts hit all alike
-        for executor in EXECUTORS:
-            run_env = {**env, EXECUTOR_ENV: executor}
-            rtts[executor].append(ping_pong(args.round_trips, run_env))
-            with tempfile.TemporaryDirectory() as tmp:
-                rate, steps, logs = lockstep_pipeline(run_env, Path(tmp))
-            steps_per_s[executor].append(rate)
-            if executor == "events":
-                times.append(callback_times(logs))
-    rtt = {e: statistics.median(v) for e, v in rtts.items()}
-    pipeline = {e: statistics.median(v) for e, v in steps_per_s.items()}
-
-    def bound(executor: str) -> float:
-        return 0.5 * (2 * rtt[executor]) / CRITICAL_PATH_MESSAGES
-
-    target = bound("single_threaded")  # the raw rclpy ping-pong
+    rtts, steps_per_s, times = [], [], []
+    for _ in range(args.repeats):  # interleaved, so load drifts hit both alike
+        rtts.append(ping_pong(args.round_trips, env))
+        with tempfile.TemporaryDirectory() as tmp:
+            rate, steps, logs = lockstep_pipeline(env, Path(tmp))
+        steps_per_s.append(rate)
+        times.append(callback_times(logs))
+    rtt = statistics.median(rtts)
+    pipeline = statistics.median(steps_per_s)
+    bound = 0.5 * (2 * rtt) / CRITICAL_PATH_MESSAGES
     result = {
-        "executors": list(EXECUTORS),
         "ping_pong_round_trips_per_s": rtts,
         "pipeline_steps_per_s": steps_per_s,
         "pipeline_steps": steps,
         "median_round_trips_per_s": rtt,
         "median_pipeline_steps_per_s": pipeline,
         "critical_path_messages": CRITICAL_PATH_MESSAGES,
-        "target_steps_per_s": target,
-        "pipeline_vs_target": pipeline["events"] / target,
-        "single_threaded_pipeline_vs_target": pipeline["single_threaded"] / target,
-        "events_pipeline_vs_events_ping_pong_bound": pipeline["events"] / bound("events"),
+        "target_steps_per_s": bound,
+        "pipeline_vs_target": pipeline / bound,
+        "pipeline_vs_middleware_bound": pipeline / (2 * rtt / CRITICAL_PATH_MESSAGES),
         "callback_times": times[len(times) // 2],
         "machine": {"python": platform.python_version(), "cpu": platform.processor()
                     or platform.machine(), "cores": os.cpu_count(),
@@ -190,17 +165,11 @@ def main() -> None:
     }
     out = ROOT / "bench" / "results" / "nodes.json"
     out.write_text(json.dumps(result, indent=2) + "\n")
-    for e in EXECUTORS:
-        print(f"{e:16s} ping-pong {rtt[e]:6.0f} round trips/s, lockstep pipeline "
-              f"{pipeline[e]:5.0f} steps/s on Example 9.4 ({steps} steps; medians of "
-              f"{args.repeats})")
-    print(f"target               {target:8.0f} steps/s = 0.5 x 2 x rtt/s / "
-          f"{CRITICAL_PATH_MESSAGES} (raw rclpy ping-pong)")
-    verdict = "PASS" if pipeline["events"] >= target else "MISS"
-    print(f"pipeline / target    {pipeline['events'] / target:8.2f}  {verdict}  (the nodes, "
-          "events executor)")
-    print(f"  single_threaded    {pipeline['single_threaded'] / target:8.2f}")
-    print(f"  events vs events ping-pong bound {pipeline['events'] / bound('events'):.2f}")
+    print(f"ping-pong            {rtt:8.0f} round trips/s (median of {args.repeats})")
+    print(f"lockstep pipeline    {pipeline:8.0f} steps/s on Example 9.4 ({steps} steps)")
+    print(f"target               {bound:8.0f} steps/s = 0.5 x 2 x rtt/s / {CRITICAL_PATH_MESSAGES}")
+    verdict = "PASS" if pipeline >= bound else "MISS"
+    print(f"pipeline / target    {pipeline / bound:8.2f}  {verdict}")
     for name, t in result["callback_times"].items():
         print(f"{name:20s} p50 {t['p50_us']:6.0f} us  p99 {t['p99_us']:6.0f} us  "
               f"({t['callbacks']} callbacks)")

@@ -5,6 +5,8 @@ from __future__ import annotations
 import ast
 import importlib.metadata
 import signal
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -16,8 +18,7 @@ pytest.importorskip("rclpy")
 from rcl_interfaces.srv import GetParameters, ListParameters
 from rclpy.parameter import parameter_value_to_python
 
-from lbcs_ros.nodes.common import EXECUTOR_ENV, StartupError, make_executor
-from lbcs_ros.nodes.processes import NODES
+from lbcs_ros.nodes.processes import NODES, ros_args
 
 SCENARIO = SCENARIOS / "example_9_4.yaml"
 STARTUP_LINE = {"simulator": "car from", "landmark_detector": "rule over",
@@ -30,17 +31,34 @@ def wait_started(ros: RosHarness, proc, node: str) -> None:
     assert proc.popen.poll() is None, proc.text()
 
 
-@pytest.mark.parametrize("executor", ["events", "single_threaded"])
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 @pytest.mark.parametrize("node", NODES)
-def test_node_exits_cleanly_on_signal(ros: RosHarness, node: str, sig: int,
-                                      executor: str) -> None:
-    ros.env[EXECUTOR_ENV] = executor
+def test_node_exits_cleanly_on_signal(ros: RosHarness, node: str, sig: int) -> None:
     proc = ros.start(node, {"scenario": str(SCENARIO)})
     wait_started(ros, proc, node)
     proc.popen.send_signal(sig)
     assert proc.popen.wait(timeout=20) == 0, proc.text()
     assert "Traceback" not in proc.text()
+
+
+def test_a_signal_right_after_start_up_is_a_clean_exit_every_time(ros: RosHarness) -> None:
+    """The start-up line comes from the node's constructor, so a signal sent the moment it
+    is read lands in the last moments of start-up: the executor and rclpy's shutdown must
+    not race it (they did: 1 stop in 4 printed a traceback, some exited 1)."""
+    for i in range(24):
+        node, sig = NODES[i % 3], (signal.SIGINT, signal.SIGTERM)[i // 3 % 2]
+        cmd = [sys.executable, "-m", f"lbcs_ros.nodes.{node}",
+               *ros_args({"scenario": str(SCENARIO)})]
+        proc = subprocess.Popen(cmd, env=ros.env, stdout=subprocess.PIPE,
+                                stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, text=True)
+        seen = ""
+        while STARTUP_LINE[node] not in seen and proc.poll() is None:
+            seen += proc.stdout.readline()
+        proc.send_signal(sig)  # at once, not after a poll interval
+        rc = proc.wait(timeout=20)
+        out = seen + proc.stdout.read()
+        assert rc == 0, out
+        assert "Traceback" not in out and "Exception ignored" not in out, out
 
 
 BAD = [
@@ -68,28 +86,6 @@ def test_bad_scenario_is_one_line_and_nonzero_exit(ros: RosHarness, tmp_path: Pa
     assert len(lines) == 1, proc.text()
     assert message in lines[0] and node in lines[0]
     assert "Traceback" not in proc.text()
-
-
-def test_executor_is_the_events_one_unless_told(ros: RosHarness,
-                                                monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.delenv(EXECUTOR_ENV, raising=False)
-    # Jazzy and Kilted both have it
-    assert type(make_executor(ros.context)).__name__ == "EventsExecutor"
-    monkeypatch.setenv(EXECUTOR_ENV, "single_threaded")
-    assert type(make_executor(ros.context)).__name__ == "SingleThreadedExecutor"
-    monkeypatch.setenv(EXECUTOR_ENV, "multi")
-    with pytest.raises(StartupError, match="LBCS_ROS_EXECUTOR: must be events or "
-                                           "single_threaded, got 'multi'"):
-        make_executor(ros.context)
-
-
-def test_a_bad_executor_choice_is_one_line_and_exit_2(ros: RosHarness) -> None:
-    ros.env[EXECUTOR_ENV] = "multi"
-    proc = ros.start("controller", {"scenario": str(SCENARIO)})
-    assert proc.popen.wait(timeout=30) == 2
-    lines = [line for line in proc.text().splitlines() if line.strip()]
-    assert lines == ["[FATAL] [controller]: LBCS_ROS_EXECUTOR: must be events or "
-                     "single_threaded, got 'multi'"], proc.text()
 
 
 def declared_parameters(ros: RosHarness, node: str) -> dict[str, object]:

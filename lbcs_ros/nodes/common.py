@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import contextlib
 import math
-import os
 import sys
 import time
 from collections.abc import Callable, Iterator, Sequence
@@ -15,8 +14,7 @@ import rclpy
 from builtin_interfaces.msg import Time
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
-from rclpy.context import Context
-from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -208,29 +206,6 @@ def checked_pose(node: Node, msg: Odometry, offset: float) -> tuple[float, float
     return pose
 
 
-EXECUTOR_ENV = "LBCS_ROS_EXECUTOR"
-
-
-def make_executor(context: Context | None = None) -> Executor:
-    """rclpy's EventsExecutor where there is one (Jazzy and later), else SingleThreadedExecutor.
-
-    The events executor dispatches in C++: the lockstep pipeline runs about 1.5x as many steps
-    per second with it (bench/bench_nodes.py). It is marked experimental, so
-    LBCS_ROS_EXECUTOR=single_threaded selects the classic one.
-    """
-    choice = os.environ.get(EXECUTOR_ENV, "events")
-    if choice not in ("events", "single_threaded"):
-        raise StartupError(f"{EXECUTOR_ENV}: must be events or single_threaded, got {choice!r}")
-    if choice == "events":
-        try:
-            from rclpy.experimental import EventsExecutor
-        except ImportError:  # rclpy before Jazzy
-            pass
-        else:
-            return EventsExecutor(context=context)
-    return SingleThreadedExecutor(context=context)
-
-
 def run_node(name: str, factory: Callable[[], Node], args: Sequence[str] | None = None) -> int:
     """Init rclpy, spin the node, and end cleanly on SIGINT/SIGTERM (no traceback).
 
@@ -240,7 +215,9 @@ def run_node(name: str, factory: Callable[[], Node], args: Sequence[str] | None 
     node: Node | None = None
     status = 0
     try:
-        executor = make_executor()
+        # Before the node: once its start-up line is out, a signal must not find the
+        # executor half built (its __del__ then prints tracebacks on a clean exit).
+        executor = SingleThreadedExecutor()
         node = factory()
         executor.add_node(node)
         # Not rclpy.spin(): a wait with no timer to wake it misses rclpy's SIGTERM shutdown.
@@ -267,6 +244,9 @@ def run_node(name: str, factory: Callable[[], Node], args: Sequence[str] | None 
                 if isinstance(times, CallbackTimes):
                     print(f"[INFO] [{name}]: {times.summary()}", file=sys.stderr, flush=True)
                 node.destroy_node()
-            if rclpy.ok():
-                rclpy.shutdown()
+            try:
+                rclpy.try_shutdown()
+            except Exception:
+                if rclpy.ok():
+                    raise  # else the signal handler shut it down between check and call
     return status

@@ -53,6 +53,7 @@ class LandmarkDetector(Node):
         self.current = -2  # no message yet
         self.last_markers = 0.0
         self.pub = self.create_publisher(PointStamped, "action_landmark", STREAM_QOS)
+        self.out = PointStamped()
         self.marker_pub = self.create_publisher(MarkerArray, "lbcs/detection_markers",
                                                 STREAM_QOS)
         # The resolved scenario, so a recording can be replayed through the same loop.
@@ -81,11 +82,11 @@ class LandmarkDetector(Node):
             return
         x, y, _ = pose
         sub = self.rule.select(x, y)
-        out = PointStamped()
+        out = self.out  # refilled, not rebuilt, every odom
         out.header.stamp = msg.header.stamp
         out.header.frame_id = msg.header.frame_id or "odom"
         if sub.landmark >= 0:
-            out.point.x, out.point.y = sub.xl, sub.yl
+            out.point.x, out.point.y, out.point.z = sub.xl, sub.yl, 0.0
         else:
             out.point.x, out.point.y, out.point.z = NO_LANDMARK_POINT
         self.pub.publish(out)

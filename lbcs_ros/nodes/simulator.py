@@ -92,6 +92,9 @@ class Simulator(Node):
         self.time_scale = time_scale
 
         self.odom_pub = self.create_publisher(Odometry, "odom", STREAM_QOS)
+        self.odom_msg = Odometry()
+        self.odom_msg.header.frame_id = self.frame_id
+        self.odom_msg.child_frame_id = self.child_frame_id
         self.clock_pub = self.create_publisher(Clock, "/clock", STREAM_QOS)
         self.marker_pub = self.create_publisher(MarkerArray, "lbcs/world_markers", LATCHED_QOS)
         self.cmd_type = TwistStamped if stamped else Twist
@@ -206,10 +209,8 @@ class Simulator(Node):
     def publish_odom(self) -> None:
         x, y, yaw = self.state
         stamp = seconds_to_stamp(self.t)
-        msg = Odometry()
+        msg = self.odom_msg  # one message, refilled: building an Odometry costs ~50 us
         msg.header.stamp = stamp
-        msg.header.frame_id = self.frame_id
-        msg.child_frame_id = self.child_frame_id
         msg.pose.pose.position.x = x
         msg.pose.pose.position.y = y
         q = yaw_to_quaternion(yaw)
