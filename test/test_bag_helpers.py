@@ -210,13 +210,7 @@ class NodeProcess:
     def stop(self, sig: int = signal.SIGINT, timeout: float = 20.0) -> int:
         if self.proc.poll() is None:
             self.proc.send_signal(sig)
-        try:
-            rc = self.proc.wait(timeout=timeout)
-        except subprocess.TimeoutExpired:
-            self.proc.kill()
-            rc = self.proc.wait()
-        self._log.close()
-        return rc
+        return self.wait(timeout)
 
     def wait(self, timeout: float = 30.0) -> int:
         try:

@@ -12,7 +12,7 @@ import copy
 import dataclasses
 import difflib
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -331,12 +331,17 @@ def _kind(value: Any) -> str:
     return "nothing" if value is None else type(value).__name__
 
 
+def unknown_key_hint(key: Any, allowed: Sequence[str]) -> str:
+    """The tail of an "unknown key" error: the nearest allowed key, else all of them."""
+    near = difflib.get_close_matches(str(key), allowed, n=1)
+    return f" (did you mean '{near[0]}'?)" if near else f" (allowed: {', '.join(allowed)})"
+
+
 def _check_keys(mapping: dict[str, Any], schema: str, where: str) -> None:
     allowed = _KEYS[schema]
     for key in mapping:
         if key not in allowed:
-            near = difflib.get_close_matches(str(key), allowed, n=1)
-            hint = f" (did you mean '{near[0]}'?)" if near else f" (allowed: {', '.join(allowed)})"
+            hint = unknown_key_hint(key, allowed)
             raise ScenarioError(f"{where}.{key}" if where else str(key), f"unknown key{hint}")
 
 

@@ -55,7 +55,7 @@ from typing import Any
 import yaml
 
 from lbcs_ros.core.errors import ScenarioError
-from lbcs_ros.core.scenario import apply_overrides, parse_scenario, read_yaml
+from lbcs_ros.core.scenario import apply_overrides, parse_scenario, read_yaml, unknown_key_hint
 from lbcs_ros.sweep.chunk import Task, row_columns
 from lbcs_ros.sweep.errors import SweepError
 from lbcs_ros.sweep.worlds import (
@@ -364,8 +364,7 @@ def _check_keys(mapping: dict[str, Any], schema: str, where: str) -> None:
     allowed = _KEYS[schema]
     for key in mapping:
         if key not in allowed:
-            near = difflib.get_close_matches(str(key), allowed, n=1)
-            hint = f" (did you mean '{near[0]}'?)" if near else f" (allowed: {', '.join(allowed)})"
+            hint = unknown_key_hint(key, allowed)
             if schema == "random" and key == "seed":
                 hint = " (seeds come from worlds.seed and the world index)"
             raise SweepError(f"{where}.{key}" if where else str(key), f"unknown key{hint}")
