@@ -2,6 +2,9 @@
 
     ros2 launch lbcs_ros sim.launch.py scenario:=/path/to/example_9_4.yaml lockstep:=true
 
+A lockstep run is recorded on the simulator's /clock (the recorder's use_sim_time), so the
+bag spans the simulated time and plays back as the motion happened.
+
 For a real robot, start only landmark_detector and controller (see config/real_robot.yaml)
 and remap odom and cmd_vel to the robot's topics.
 """
@@ -35,6 +38,10 @@ def generate_launch_description() -> LaunchDescription:
                               description="record every topic to an MCAP bag"),
         DeclareLaunchArgument("bag", default_value="",
                               description="bag folder (default: bags/run_<time>)"),
+        DeclareLaunchArgument("record_sim_time", default_value=LaunchConfiguration("lockstep"),
+                              description="the recorder logs on /clock (use_sim_time); "
+                                          "default: as lockstep, so a lockstep bag plays in "
+                                          "simulated time"),
     ]
     scenario = LaunchConfiguration("scenario")
     params_file = LaunchConfiguration("params_file")
@@ -52,6 +59,7 @@ def generate_launch_description() -> LaunchDescription:
                                        "use_sim_time": use_sim_time}]),
         Node(package="lbcs_ros", executable="recorder", name="recorder", output="screen",
              condition=IfCondition(LaunchConfiguration("record")),
-             parameters=[params_file, {"output": LaunchConfiguration("bag")}]),
+             parameters=[params_file, {"output": LaunchConfiguration("bag"),
+                                       "use_sim_time": LaunchConfiguration("record_sim_time")}]),
     ]
     return LaunchDescription(arguments + nodes)

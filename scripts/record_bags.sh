@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Record the sample bags in bags/: each paper example that runs through the nodes
-# (lockstep, so every recording is deterministic), with the package's own recorder.
+# (lockstep, so every recording is deterministic), with the package's own recorder on the
+# simulator's /clock (use_sim_time): each bag spans its run's simulated time.
 #   bash scripts/record_bags.sh            (in a venv made by scripts/setup_env.sh)
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."

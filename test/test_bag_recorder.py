@@ -151,3 +151,63 @@ def test_sigkill_loses_at_most_the_last_second_and_recover_fixes_it(ros, ros_env
     with BagReader(report.dst) as reader:
         xs = [deserialize_message(m.data, Odometry).pose.pose.position.x for m in reader.messages()]
     assert xs == [float(i) for i in range(kept)]
+
+
+def test_use_sim_time_logs_on_clock_and_holds_what_came_before_it(ros, ros_env, tmp_path):
+    """Log time = the last /clock received before the message; earlier ones at the first."""
+    Clock = msg_class("rosgraph_msgs/msg/Clock")
+    node = ros.node
+    latched = node.create_publisher(String, "/map_info", reliable_qos(depth=1, latched=True))
+    latched.publish(String(data="before any clock"))
+    clock = node.create_publisher(Clock, "/clock", reliable_qos())
+    odom = node.create_publisher(Odometry, "/odom", reliable_qos())
+    rec, out = start_recorder(tmp_path, ros_env, use_sim_time="true")
+    pubs = [latched, clock, odom]
+    assert wait_matched(pubs), rec.log()
+    msg = Odometry()
+    odom.publish(msg)  # volatile, before the first /clock: held, logged at it
+    t0 = 5 * 1_000_000_000
+    for i in range(50):
+        t = t0 + i * 100_000_000
+        stamp = Clock()
+        stamp.clock.sec, stamp.clock.nanosec = divmod(t, 1_000_000_000)
+        clock.publish(stamp)
+        msg.header.stamp = stamp.clock
+        odom.publish(msg)
+        time.sleep(0.002)
+    for pub in pubs:
+        assert pub.wait_for_all_acked(Duration(seconds=10))
+    assert rec.stop() == 0, rec.log()
+    log = rec.log()
+    assert "Traceback" not in log and "(log times on /clock: use_sim_time)" in log, log
+    assert "first /clock at 5 s: what was received before it is logged at this time" in log
+    assert "log times on /clock, 2 messages received before the first logged at its time" in log
+    with BagReader(out) as reader:
+        info = reader.info()
+        got = [(m.topic, m.log_time_ns, m.data) for m in reader.messages()]
+    assert info.start_ns == t0 and info.duration_ns == 49 * 100_000_000
+    assert [t for topic, t, _ in got if topic == "/map_info"] == [t0]
+    for topic, t, data in got:
+        if topic == "/odom":
+            header = deserialize_message(data, Odometry).header.stamp
+            sent = header.sec * 1_000_000_000 + header.nanosec
+            assert t == (sent or t0)  # odom k at clock k; the one sent before any at the first
+        elif topic == "/clock":
+            value = deserialize_message(data, Clock).clock
+            assert t == value.sec * 1_000_000_000 + value.nanosec
+    meta = yaml.safe_load((out / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["starting_time"]["nanoseconds_since_epoch"] == t0
+    assert meta["duration"]["nanoseconds"] == 49 * 100_000_000
+
+
+def test_use_sim_time_without_clock_records_nothing_and_says_so(ros, ros_env, tmp_path):
+    pub = ros.node.create_publisher(String, "/status", reliable_qos())
+    rec, out = start_recorder(tmp_path, ros_env, use_sim_time="true")
+    assert wait_matched([pub]), rec.log()
+    for i in range(3):
+        pub.publish(String(data=str(i)))
+    assert pub.wait_for_all_acked(Duration(seconds=10))
+    assert rec.stop() == 0, rec.log()
+    log = rec.log()
+    assert "use_sim_time: no /clock received; 3 messages not recorded" in log, log
+    assert read_info(out).message_count == 0

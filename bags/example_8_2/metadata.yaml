@@ -2,33 +2,11 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   duration:
-    nanoseconds: 4025839493
+    nanoseconds: 21310000000
   starting_time:
-    nanoseconds_since_epoch: 1797135410652630940
-  message_count: 12835
+    nanoseconds_since_epoch: 0
+  message_count: 12864
   topics_with_message_count:
-  - topic_metadata:
-      name: /action_landmark
-      type: geometry_msgs/msg/PointStamped
-      serialization_format: cdr
-      offered_qos_profiles:
-      - history: unknown
-        depth: 0
-        reliability: reliable
-        durability: volatile
-        deadline:
-          sec: 9223372036
-          nsec: 854775807
-        lifespan:
-          sec: 9223372036
-          nsec: 854775807
-        liveliness: automatic
-        liveliness_lease_duration:
-          sec: 9223372036
-          nsec: 854775807
-        avoid_ros_namespace_conventions: false
-      type_description_hash: RIHS01_4c0296af86e01e562e9e0405d138a01537247580076c58ea38d7923ac1045897
-    message_count: 2132
   - topic_metadata:
       name: /clock
       type: rosgraph_msgs/msg/Clock
@@ -50,6 +28,28 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_692f7a66e93a3c83e71765d033b60349ba68023a8c689a79e48078bcb5c58564
+    message_count: 2132
+  - topic_metadata:
+      name: /action_landmark
+      type: geometry_msgs/msg/PointStamped
+      serialization_format: cdr
+      offered_qos_profiles:
+      - history: unknown
+        depth: 0
+        reliability: reliable
+        durability: volatile
+        deadline:
+          sec: 9223372036
+          nsec: 854775807
+        lifespan:
+          sec: 9223372036
+          nsec: 854775807
+        liveliness: automatic
+        liveliness_lease_duration:
+          sec: 9223372036
+          nsec: 854775807
+        avoid_ros_namespace_conventions: false
+      type_description_hash: RIHS01_4c0296af86e01e562e9e0405d138a01537247580076c58ea38d7923ac1045897
     message_count: 2132
   - topic_metadata:
       name: /cmd_vel
@@ -94,7 +94,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_86cb8800b6fb05b5eff1abd7a56f62a5641d3ae9a1c29e78e67e704f1d067dcf
-    message_count: 20
+    message_count: 33
   - topic_metadata:
       name: /lbcs/lyapunov
       type: std_msgs/msg/Float64
@@ -204,7 +204,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_86cb8800b6fb05b5eff1abd7a56f62a5641d3ae9a1c29e78e67e704f1d067dcf
-    message_count: 22
+    message_count: 38
   - topic_metadata:
       name: /odom
       type: nav_msgs/msg/Odometry
@@ -234,9 +234,9 @@ rosbag2_bagfile_information:
   files:
   - path: example_8_2_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797135410652630940
+      nanoseconds_since_epoch: 0
     duration:
-      nanoseconds: 4025839493
-    message_count: 12835
+      nanoseconds: 21310000000
+    message_count: 12864
   custom_data: null
   ros_distro: jazzy

@@ -73,9 +73,11 @@ def read_streams(path: str | Path, topics: Topics = Topics(),
             raise BagError(str(path), f"no {topics.odom} topic (a run records nav_msgs/Odometry)")
         for topic, m in decoded(reader, wanted):
             if topic == topics.odom:
+                stamp = _stamp_ns(m.header)
+                if streams.odom and streams.odom[-1][0] == stamp:
+                    continue  # sent again (the simulator's lockstep_resend): the same step
                 p, q = m.pose.pose.position, m.pose.pose.orientation
-                streams.odom.append((_stamp_ns(m.header), p.x, p.y,
-                                     quaternion_to_yaw(q.x, q.y, q.z, q.w)))
+                streams.odom.append((stamp, p.x, p.y, quaternion_to_yaw(q.x, q.y, q.z, q.w)))
             elif topic == topics.cmd_vel:
                 twist = m.twist if hasattr(m, "header") else m
                 stamp = _stamp_ns(m.header) if hasattr(m, "header") else None

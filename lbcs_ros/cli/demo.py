@@ -1,7 +1,8 @@
 """`lbcs demo`: a scenario (Example 9.4 by default) through the nodes, as processes.
 
 The simulator, landmark_detector, controller and recorder run as separate processes on
-loopback; the summary is read back from the bag the recorder wrote.
+loopback; the summary is read back from the bag the recorder wrote. A lockstep run is
+recorded in simulated time (the recorder's use_sim_time), a real-time run in wall time.
 """
 
 from __future__ import annotations
@@ -67,7 +68,10 @@ def run(args: argparse.Namespace) -> int:
           f"ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}, logs in {log_dir}", flush=True)
 
     started = time.monotonic()
-    recorder = processes.start_node("recorder", {"output": str(bag)}, log_dir, env)
+    # Lockstep: log times on the simulator's /clock, so the bag spans the simulated time.
+    recorder = processes.start_node("recorder", {"output": str(bag),
+                                                 "use_sim_time": not args.realtime},
+                                    log_dir, env)
     nodes = [processes.start_node(name, params[name], log_dir, env)
              for name in ("landmark_detector", "controller")]
     # Waits for detector, controller and recorder (odom, /clock): step 0 is recorded too.

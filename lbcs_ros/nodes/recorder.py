@@ -11,6 +11,15 @@ Parameters:
   poll_period (double)     seconds between graph polls for new topics (default 0.5)
   flush_interval (double)  most seconds a message waits in an unflushed chunk (default 1.0)
   include_hidden (bool)    also record hidden topics (names starting with ``_``)
+  use_sim_time (bool)      log times on the ROS clock (``/clock``), as
+                           ``ros2 bag record --use-sim-time`` (see below)
+
+With ``use_sim_time`` each message's log time is the ROS clock, the last ``/clock``, when it
+was received (`lbcs_ros.bag.simtime`), so a simulated run is recorded in simulated time and
+the bag's start, duration and metadata.yaml follow. ``/clock`` is subscribed to even when it
+is not recorded. Messages received before the first ``/clock`` are held and written with
+its time (one log line says how many); if no ``/clock`` comes they are dropped, with a
+warning. The recorder's own timers run on the steady clock either way.
 
 Each topic is subscribed with QoS matched to its publishers (reliable/transient-local
 only when every publisher is), so latched topics are recorded. SIGINT or SIGTERM finishes
@@ -26,18 +35,27 @@ import time
 from collections.abc import Callable
 from typing import Any
 
+from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterUninitializedException
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.serialization import deserialize_message
 from rclpy.subscription import Subscription
 from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
+from rosgraph_msgs.msg import Clock as ClockMessage
 
 from lbcs_ros.bag import BagError, BagWriter
 from lbcs_ros.bag._nodeutil import StopFlag, first_line, ros_distro, run_stoppable, spin_until
 from lbcs_ros.bag.qos import qos_to_dict, request_for_offers
+from lbcs_ros.bag.simtime import SimClock
 
 DEFAULT_EXCLUDE = ["/rosout", "/parameter_events"]
+CLOCK_TOPIC = "/clock"
+CLOCK_TYPE = "rosgraph_msgs/msg/Clock"
+
+# (topic, data, source stamp, sequence) of a message waiting for the first /clock
+_Held = tuple[str, bytes, int, int]
 
 
 def message_class(msgtype: str) -> Any:
@@ -48,6 +66,14 @@ def message_class(msgtype: str) -> Any:
 
 def _absolute(topic: str) -> str:
     return topic if topic.startswith("/") else "/" + topic
+
+
+def _info_fields(info: Any) -> tuple[int, int, int]:
+    """(received, source, sequence) of a message; now for a receive stamp the rmw lacks."""
+    if not isinstance(info, dict):
+        return time.time_ns(), 0, 0
+    received = info.get("received_timestamp") or time.time_ns()
+    return received, info.get("source_timestamp") or 0, info.get("publication_sequence_number") or 0
 
 
 class Recorder(Node):
@@ -73,6 +99,10 @@ class Recorder(Node):
         self.include_hidden = bool(self._param("include_hidden"))
         if self.depth < 1:
             raise BagError("queue_depth", f"must be >= 1, got {self.depth}")
+        # rclpy declares use_sim_time on every node; rosbag2's --use-sim-time sets it too.
+        self.sim_clock: SimClock[_Held] | None = (
+            SimClock() if bool(self._param("use_sim_time")) else None)
+        self._clock_sub: Subscription | None = None
         self.writer = BagWriter(
             output,
             compression=str(self._param("compression")),
@@ -82,11 +112,15 @@ class Recorder(Node):
         self.writer.open()
         self._subs: dict[str, Subscription] = {}
         self._skipped: set[str] = set()
-        self.get_logger().info(f"recording to {self.writer.folder or self.writer.mcap_path}")
+        self.get_logger().info(
+            f"recording to {self.writer.folder or self.writer.mcap_path}"
+            + (" (log times on /clock: use_sim_time)" if self.sim_clock else ""))
         self._poll()
         poll = float(self._param("poll_period"))
-        self.create_timer(poll if poll > 0 else 0.5, self._poll)
-        self.create_timer(min(0.25, self.writer.flush_interval / 2), self._flush)
+        # Steady: on sim time, timers would stop with /clock (and never start before it).
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(poll if poll > 0 else 0.5, self._poll, clock=steady)
+        self.create_timer(min(0.25, self.writer.flush_interval / 2), self._flush, clock=steady)
 
     def _param(self, name: str) -> Any:
         return self.get_parameter(name).value
@@ -99,10 +133,21 @@ class Recorder(Node):
             return list(default)
         return [str(v) for v in value]
 
+    def _records(self, name: str) -> bool:
+        return name not in self.exclude and (not self.wanted or name in self.wanted)
+
     def _poll(self) -> None:
-        """Subscribe to topics that have appeared since the last poll."""
-        for name, types in self.get_topic_names_and_types():
-            if name in self._subs or name in self._skipped or name in self.exclude:
+        """Subscribe to topics that have appeared since the last poll (/clock first)."""
+        found = sorted(self.get_topic_names_and_types(), key=lambda nt: nt[0] != CLOCK_TOPIC)
+        for name, types in found:
+            if name in self._subs or name in self._skipped:
+                continue
+            if name == CLOCK_TOPIC and self.sim_clock is not None:
+                infos = self.get_publishers_info_by_topic(name)
+                if infos:
+                    self._subscribe_clock(types, infos)
+                continue
+            if name in self.exclude:
                 continue
             if self.wanted and name not in self.wanted:
                 continue
@@ -113,41 +158,90 @@ class Recorder(Node):
                 continue  # only subscribers so far: no QoS to match yet
             self._subscribe(name, types, infos)
 
-    def _subscribe(self, name: str, types: list[str], infos: list[Any]) -> None:
+    def _subscribe(self, name: str, types: list[str], infos: list[Any],
+                   callback: Callable[[bytes, Any], None] | None = None,
+                   record: bool = True) -> Subscription | None:
         msgtype = types[0]
         if len(types) > 1:
             self.get_logger().warning(f"{name}: several types {types}; recording {msgtype}")
         try:
             cls = message_class(msgtype)
             offers = [qos_to_dict(i.qos_profile) for i in infos if i.topic_type == msgtype]
-            self.writer.add_topic(name, msgtype, offered_qos_profiles=offers)
+            if record:
+                self.writer.add_topic(name, msgtype, offered_qos_profiles=offers)
         except (ImportError, AttributeError, ValueError, BagError) as exc:
             self._skipped.add(name)
             self.get_logger().warning(f"{name}: not recorded ({exc})")
-            return
+            return None
         profile, warnings = request_for_offers(
             offers, depth=self.depth, force_reliable=self.force_reliable
         )
         for warning in warnings:
             self.get_logger().warning(f"{name}: {warning}")
-        self._subs[name] = self.create_subscription(
-            cls, name, self._make_callback(name), profile, raw=True
+        sub = self.create_subscription(
+            cls, name, callback or self._make_callback(name), profile, raw=True
         )
+        self._subs[name] = sub
         self.get_logger().info(
-            f"recording {name} [{msgtype}] {profile.reliability.name.lower()}, "
-            f"{profile.durability.name.lower()}"
+            f"{'recording' if record else 'following'} {name} [{msgtype}] "
+            f"{profile.reliability.name.lower()}, {profile.durability.name.lower()}"
         )
+        return sub
+
+    def _subscribe_clock(self, types: list[str], infos: list[Any]) -> None:
+        """use_sim_time: /clock sets the log times (and is recorded when wanted)."""
+        if types[0] != CLOCK_TYPE:
+            self._skipped.add(CLOCK_TOPIC)
+            self.get_logger().error(f"{CLOCK_TOPIC}: type {types[0]}, not {CLOCK_TYPE}: "
+                                    "no ROS time to record on")
+            return
+        self._clock_sub = self._subscribe(CLOCK_TOPIC, types, infos, self._on_clock,
+                                          record=self._records(CLOCK_TOPIC))
+
+    def _on_clock(self, data: bytes, info: Any) -> None:
+        assert self.sim_clock is not None
+        received, source, sequence = _info_fields(info)
+        stamp = deserialize_message(data, ClockMessage).clock
+        value = stamp.sec * 1_000_000_000 + stamp.nanosec
+        first = not self.sim_clock.started
+        held = self.sim_clock.tick(received, value)
+        for topic, payload, held_source, held_sequence in held:
+            self.writer.write(topic, payload, value, held_source or value, held_sequence)
+        if first:
+            self.get_logger().info(f"first {CLOCK_TOPIC} at {value * 1e-9:.9g} s: what was "
+                                   "received before it is logged at this time")
+        if self._records(CLOCK_TOPIC):
+            self.writer.write(CLOCK_TOPIC, data, value, source or value, sequence)
+
+    def _take_clock(self) -> None:
+        """Take every /clock already queued, so the next message's stamp is known."""
+        sub = self._clock_sub
+        if sub is None:
+            return
+        while True:
+            # What rclpy's executor does to take a message (there is no public take).
+            with sub.handle:
+                taken = sub.handle.take_message(sub.msg_type, sub.raw)
+            if taken is None:
+                return
+            self._on_clock(*taken)
 
     def _make_callback(self, topic: str) -> Callable[[bytes, Any], None]:
         write = self.writer.write
+        sim_clock = self.sim_clock
 
         def callback(data: bytes, info: Any) -> None:
             # The middleware's receive stamp is what rosbag2 (Jazzy) logs; fall back to now.
-            received = info.get("received_timestamp") if isinstance(info, dict) else None
-            source = info.get("source_timestamp") if isinstance(info, dict) else None
-            sequence = info.get("publication_sequence_number") if isinstance(info, dict) else 0
-            log_time = received or time.time_ns()
-            write(topic, data, log_time, source or log_time, sequence or 0)
+            received, source, sequence = _info_fields(info)
+            if sim_clock is None:
+                write(topic, data, received, source or received, sequence)
+                return
+            self._take_clock()
+            log_time = sim_clock.stamp(received)
+            if log_time is None:
+                sim_clock.hold((topic, data, source, sequence))
+                return
+            write(topic, data, log_time, source or log_time, sequence)
 
         return callback
 
@@ -170,6 +264,10 @@ class Recorder(Node):
         for sub in self._subs.values():
             self.destroy_subscription(sub)
         self._subs.clear()
+        self._clock_sub = None
+        if self.sim_clock is not None and (dropped := self.sim_clock.drop_held()):
+            self.get_logger().warning(f"use_sim_time: no {CLOCK_TOPIC} received; {dropped} "
+                                      "messages not recorded (they have no ROS time)")
         self.writer.close()
         counts = ", ".join(f"{t} {m.message_count}" for t, m in sorted(self.writer.topics.items()))
         missing = sorted(self.wanted - set(self.writer.topics))
@@ -179,6 +277,9 @@ class Recorder(Node):
             f" to {where}"
         )
         line += f" ({counts})" if counts else ""
+        if self.sim_clock is not None and self.sim_clock.started:
+            line += (f"; log times on {CLOCK_TOPIC}, {self.sim_clock.early} messages received "
+                     "before the first logged at its time")
         return line + (f"; never seen: {', '.join(missing)}" if missing else "")
 
 
