@@ -14,7 +14,7 @@ from conftest import ROOT, SCENARIOS, RosHarness
 from mcap_ros2.reader import read_ros2_messages
 from rosbags.highlevel import AnyReader
 
-from lbcs_ros.bag import BagError, BagReader
+from lbcs_ros.bag import BagError, BagReader, read_info
 from lbcs_ros.bag.export import bag_to_run, check_controller
 from lbcs_ros.cli.main import main
 from lbcs_ros.core import load_scenario
@@ -63,6 +63,26 @@ def compare(a: object, b: object, path: str) -> None:
         assert np.isnan(b), path
         return
     assert a == b, f"{path}: {a!r} != {b!r}"
+
+
+@pytest.mark.parametrize("bag", BAGS, ids=NAMES)
+def test_shipped_bag_lasts_its_simulated_run(bag: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """Recorded on the simulator's /clock: the bag spans the motion, in every reader."""
+    scenario = load_scenario(SCENARIOS / f"{bag.name}.yaml")
+    dt = scenario.integration.dt
+    t_end = float(scenario.run(mode="sampled")["t"][-1])
+    info = read_info(bag)
+    assert info.start_ns == 0 and abs(info.duration_ns * 1e-9 - t_end) < dt
+    assert main(["bag", "info", str(bag)]) == 0
+    shown = f"Duration:          {info.duration_ns // 1_000_000 / 1000:.3f}s"
+    assert shown in capsys.readouterr().out
+    with AnyReader([bag]) as reader:
+        odom = [(t, reader.deserialize(raw, c.msgtype).header.stamp)
+                for c, t, raw in reader.messages() if c.topic == "/odom"]
+    theirs = [d.log_time_ns for d in read_ros2_messages(str(next(bag.glob("*.mcap"))))]
+    assert max(theirs) - min(theirs) == info.duration_ns
+    # Odom k is logged at t_k, its own stamp.
+    assert all(t == s.sec * 1_000_000_000 + s.nanosec for t, s in odom)
 
 
 @pytest.mark.parametrize("bag", BAGS, ids=NAMES)
@@ -159,9 +179,9 @@ def test_lockstep_run_record_play_record_round_trip(ros: RosHarness, tmp_path: P
     assert demo.returncode == 0, demo.stdout + demo.stderr
     assert f"bag              {first}" in demo.stdout and "reached the target" in demo.stdout
     second = tmp_path / "second"
-    rec = ros.start("recorder", {"output": str(second)})
+    rec = ros.start("recorder", {"output": str(second), "use_sim_time": True})
     ros.spin_until(lambda: "recording to" in rec.text(), what="the recorder")
-    play = ros.start("player", {"bag": str(first), "wait_for_subscribers": 30.0})
+    play = ros.start("player", {"bag": str(first), "wait_for_subscribers": 30.0, "rate": 10.0})
     ros.spin_until(lambda: play.popen.poll() is not None, timeout=120, what="the player")
     assert play.popen.returncode == 0, play.text()
     ros.spin_for(1.0)
@@ -172,6 +192,28 @@ def test_lockstep_run_record_play_record_round_trip(ros: RosHarness, tmp_path: P
     assert types2 == types1
     assert {t: len(v) for t, v in data2.items()} == {t: len(v) for t, v in data1.items()}
     assert data2 == data1  # the same payload bytes, in the same order per topic
-    # The player keeps the original timing (rate 1): the replay spans about as long.
-    span1, span2 = times1[-1] - times1[0], times2[-1] - times2[0]
-    assert 0.5 * span1 < span2 < 2.0 * span1 + 1e9
+    # The demo records in simulated time; recorded again on the player's /clock, each odom
+    # keeps its log time (to a step, should one arrive behind the next /clock).
+    dt = 100_000_000
+    assert times1[0] == 0 and times1[-1] == 606 * dt  # Example 9.2 ends at t = 60.6 s
+    assert max(abs(a - b) for a, b in zip(times1, times2, strict=True)) <= dt
+
+
+def test_an_odom_sent_again_is_one_step(tmp_path: Path) -> None:
+    """The simulator's lockstep_resend repeats odom k; the export counts step k once."""
+    from nav_msgs.msg import Odometry
+    from rclpy.serialization import serialize_message
+
+    from lbcs_ros.bag import BagWriter
+    from lbcs_ros.bag.export import read_streams
+
+    bag = tmp_path / "resent"
+    with BagWriter(bag) as writer:
+        writer.add_topic("/odom", "nav_msgs/msg/Odometry")
+        for k in (0, 0, 1, 2, 2):
+            msg = Odometry()
+            msg.header.stamp.nanosec = k * 100_000_000
+            msg.pose.pose.position.x = float(k)
+            writer.write("/odom", serialize_message(msg), k * 100_000_000)
+    _, streams, _ = read_streams(bag)
+    assert [(s, x) for s, x, _, _ in streams.odom] == [(0, 0.0), (10**8, 1.0), (2 * 10**8, 2.0)]

@@ -16,6 +16,11 @@ Parameters:
                                 subscriber drops what it is sent until then
   queue_depth (int)             KEEP_LAST depth of each volatile publisher (default 1000)
 
+Messages are paced by their log times, scaled by ``rate``: a bag recorded in wall time
+plays in wall time, and one recorded on ``/clock`` (the recorder's ``use_sim_time``, as the
+lockstep demo does) takes its simulated time to play. ``/clock`` follows the bag's time; a
+bag that holds ``/clock`` plays its own, so nodes with ``use_sim_time`` follow the run.
+
 Each message is published as the stored CDR bytes, with the recorded type and QoS. A
 damaged bag plays what is readable after a one-line warning. A bag that cannot be opened
 at all ends the process with one line on stderr and exit code 2.
@@ -125,7 +130,7 @@ class Player(Node):
         self.clock_pub: Publisher | None = None
         if bool(self.get_parameter("clock").value):
             if any(o.topic == CLOCK_TOPIC for o in self.outputs.values()):
-                self.get_logger().warning("the bag has /clock: not generating another one")
+                self.get_logger().info("the bag has /clock: playing it, not generating one")
             else:
                 clock_cls = message_class("rosgraph_msgs/msg/Clock")
                 self.clock_pub = self.create_publisher(clock_cls, CLOCK_TOPIC, QoSProfile(depth=10))
