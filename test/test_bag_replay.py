@@ -93,7 +93,11 @@ def test_odom_arrives_at_one_over_dt_of_the_ros_clock_for_the_whole_run(
     # Paced, not dumped: the ROS clock never ran faster than `rate` times the wall clock
     # (a loaded machine can only make it slower).
     wall = (arrivals.odoms[-1][0] - arrivals.odoms[0][0]) * 1e-9
-    assert (ros_times[-1] - ros_times[0]) * 1e-9 <= 1.1 * rate * wall
+    span = (ros_times[-1] - ros_times[0]) * 1e-9
+    print(f"rate {rate:g}: {len(stamps)} odom at {hz:.4f} Hz of the ROS clock (1/dt "
+          f"{1 / dt:g}), {np.count_nonzero(late)} a step off, {span:.2f} s of ROS clock in "
+          f"{wall:.2f} s wall")
+    assert span <= 1.1 * rate * wall
 
 
 def test_controller_on_sim_time_fed_by_the_player_computes_the_recorded_commands(
