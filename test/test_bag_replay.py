@@ -124,7 +124,8 @@ def test_controller_on_sim_time_fed_by_the_player_computes_the_recorded_commands
     ros.spin_for(1.0)  # the far ends of those matches (what is sent before them is lost)
     _, streams, _ = read_streams(BAG)
     expected = [c[1:] for c in streams.commands]
-    play(ros, 10.0, timeout=120)
+    # Rate 5: /odom at 50 Hz, so the nodes' 100-deep queues absorb 2 s of lag on a busy machine.
+    play(ros, 5.0, timeout=120)
     try:
         ros.spin_until(lambda: len(commands) >= len(expected), timeout=15, what="every command")
     except AssertionError as exc:
