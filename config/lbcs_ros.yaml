@@ -8,6 +8,9 @@ simulator:
     publish_clock: true      # /clock, for nodes with use_sim_time
     frame_id: odom           # REP 105
     child_frame_id: base_link
+    publish_tf: true         # frame_id -> child_frame_id on /tf (needs tf2_msgs)
+    publish_map_odom_tf: false  # an identity map_frame_id -> frame_id on /tf_static
+    map_frame_id: map
     stamped: false           # cmd_vel is geometry_msgs/TwistStamped
     wait_for_subscribers: 2  # odom subscribers (detector, controller) before step 0
     wait_for_clock_subscribers: 0  # /clock subscribers (1 with a recorder)

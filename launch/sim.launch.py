@@ -2,14 +2,19 @@
 
     ros2 launch lbcs_ros sim.launch.py scenario:=/path/to/example_9_4.yaml lockstep:=true
 
+With exit_on_finish (on with lockstep) the launch ends, exit status 0, once the simulator has
+finished its run; the recorder closes its bag first. rviz:=true opens RViz with
+rviz/lbcs_ros.rviz.
+
 For a real robot, start only landmark_detector and controller (see config/real_robot.yaml)
 and remap odom and cmd_vel to the robot's topics.
 """
 
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument
+from launch.actions import DeclareLaunchArgument, RegisterEventHandler, Shutdown
 from launch.conditions import IfCondition
-from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
+from launch.event_handlers import OnProcessExit
+from launch.substitutions import LaunchConfiguration, PathJoinSubstitution, PythonExpression
 from launch_ros.actions import Node
 from launch_ros.substitutions import FindPackageShare
 
@@ -35,15 +40,31 @@ def generate_launch_description() -> LaunchDescription:
                               description="record every topic to an MCAP bag"),
         DeclareLaunchArgument("bag", default_value="",
                               description="bag folder (default: bags/run_<time>)"),
+        DeclareLaunchArgument("exit_on_finish", default_value=LaunchConfiguration("lockstep"),
+                              description="end the launch when the simulator finishes its run "
+                              "(default: the value of lockstep)"),
+        DeclareLaunchArgument("rviz", default_value="false",
+                              description="open RViz with rviz/lbcs_ros.rviz"),
     ]
     scenario = LaunchConfiguration("scenario")
     params_file = LaunchConfiguration("params_file")
     lockstep = LaunchConfiguration("lockstep")
     use_sim_time = LaunchConfiguration("use_sim_time")
+    exit_on_finish = LaunchConfiguration("exit_on_finish")
+    record = LaunchConfiguration("record")
+    # With a recorder, step 0 waits for it too (odom and /clock), so the bag has every step.
+    recording = ["'", record, "'.lower() in ('true', '1', 'yes', 'on')"]
+    simulator = Node(package="lbcs_ros", executable="simulator", name="simulator",
+                     output="screen",
+                     parameters=[params_file, {"scenario": scenario, "lockstep": lockstep,
+                                               "time_scale": LaunchConfiguration("time_scale"),
+                                               "exit_on_finish": exit_on_finish,
+                                               "wait_for_subscribers": PythonExpression(
+                                                   ["3 if ", *recording, " else 2"]),
+                                               "wait_for_clock_subscribers": PythonExpression(
+                                                   ["1 if ", *recording, " else 0"])}])
     nodes = [
-        Node(package="lbcs_ros", executable="simulator", name="simulator", output="screen",
-             parameters=[params_file, {"scenario": scenario, "lockstep": lockstep,
-                                       "time_scale": LaunchConfiguration("time_scale")}]),
+        simulator,
         Node(package="lbcs_ros", executable="landmark_detector", name="landmark_detector",
              output="screen",
              parameters=[params_file, {"scenario": scenario, "use_sim_time": use_sim_time}]),
@@ -51,7 +72,16 @@ def generate_launch_description() -> LaunchDescription:
              parameters=[params_file, {"scenario": scenario, "lockstep": lockstep,
                                        "use_sim_time": use_sim_time}]),
         Node(package="lbcs_ros", executable="recorder", name="recorder", output="screen",
-             condition=IfCondition(LaunchConfiguration("record")),
+             condition=IfCondition(record),
              parameters=[params_file, {"output": LaunchConfiguration("bag")}]),
+        Node(package="rviz2", executable="rviz2", name="rviz2", output="screen",
+             condition=IfCondition(LaunchConfiguration("rviz")),
+             arguments=["-d", PathJoinSubstitution([share, "rviz", "lbcs_ros.rviz"])],
+             parameters=[{"use_sim_time": use_sim_time}]),
     ]
-    return LaunchDescription(arguments + nodes)
+    # The other nodes get SIGINT and end cleanly; the recorder closes its bag.
+    end = RegisterEventHandler(
+        OnProcessExit(target_action=simulator,
+                      on_exit=[Shutdown(reason="the simulator finished its run")]),
+        condition=IfCondition(exit_on_finish))
+    return LaunchDescription([*arguments, *nodes, end])

@@ -22,4 +22,9 @@ if [ -n "${VIRTUAL_ENV:-}" ]; then
     # The wheels' start-up hook re-execs python once to set LD_LIBRARY_PATH and marks that
     # with this variable; one inherited from another venv would leave its libraries in place.
     unset _ROS_WHEELS_BOOTSTRAP_COMPLETE
+    # ros2 run/launch/param/topic and tf2_msgs, when scripts/ros2_tools.sh put them in.
+    if [ -f "$VIRTUAL_ENV/ros2-tools/activate" ]; then
+        # shellcheck source=/dev/null
+        . "$VIRTUAL_ENV/ros2-tools/activate"
+    fi
 fi

@@ -6,7 +6,9 @@
 # VENV_DIR defaults to <repo>/.venv-DISTRO. A stamp file in the venv holds a hash of
 # everything the install depends on; when it matches, nothing is installed again.
 # PYTHON selects the interpreter (default python3); SETUP_ENV_FRESH=1 rebuilds from scratch.
-# The venv path is printed on the last line of stdout.
+# With ../shared/ros2-tools beside the clone, scripts/ros2_tools.sh adds the real ros2 tools and
+# tf2_msgs (scripts/ros_env.sh then activates them). The venv path is printed on the last line
+# of stdout.
 set -euo pipefail
 
 usage() { echo "usage: $0 DISTRO [VENV_DIR]" >&2; exit 2; }
@@ -29,8 +31,13 @@ hash=$(
     } | sha256sum | cut -d' ' -f1
 )
 
+# The real ros2 tools and tf2_msgs, when ../shared/ros2-tools is beside the clone (CI); a
+# no-op without it, and quick when they are in already.
+ros2_tools() { "$repo/scripts/ros2_tools.sh" "$venv" >/dev/null; }
+
 if [[ ${SETUP_ENV_FRESH:-0} != 1 && -x $venv/bin/python && -f $stamp && $(<"$stamp") == "$hash" ]]; then
     echo "setup_env: $venv is up to date" >&2
+    ros2_tools
     echo "$venv"
     exit 0
 fi
@@ -51,6 +58,7 @@ export PIP_NO_INPUT=1
 # --no-build-isolation: build with the pinned setuptools already in the venv (no extra download).
 "${pip[@]}" install -q --no-build-isolation -e "$repo" >&2
 
+ros2_tools
 echo "$hash" >"$stamp"
 echo "setup_env: $venv ready for ROS 2 $distro" >&2
 echo "$venv"

@@ -2,8 +2,14 @@
 
 from __future__ import annotations
 
+import contextlib
+import functools
 import itertools
 import os
+import shutil
+import signal
+import subprocess
+import sys
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -13,6 +19,9 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / "config" / "scenarios"
+PACKAGE = "lbcs_ros"
+# The official ros2cli/launch sources that CI copies beside the clone (scripts/ros2_tools.sh).
+ROS2_TOOLS = Path(os.environ.get("LBCS_ROS2_TOOLS", ROOT.parent / "shared" / "ros2-tools"))
 
 # A run's base domain comes from the environment (.ci/run picks one); each test that asks
 # for `ros_env` gets the next id, so a straggler process of one test never hears the next.
@@ -128,3 +137,173 @@ def ros(ros_env: dict[str, str], tmp_path: Path) -> Iterator[RosHarness]:
         yield harness
     finally:
         harness.close()
+
+
+# --- the real ros2 command-line tools -------------------------------------------------------
+
+_TOOLS_PROBE = "import launch_ros, ros2cli, tf2_msgs.msg"
+
+
+def _tools_work(env: dict[str, str]) -> bool:
+    if shutil.which("ros2", path=env.get("PATH")) is None:
+        return False
+    probe = subprocess.run([sys.executable, "-c", _TOOLS_PROBE], env=env, capture_output=True)
+    return probe.returncode == 0
+
+
+@functools.cache
+def ros2_tools_env() -> dict[str, str] | str:
+    """The environment in which `ros2`, launch_ros and tf2_msgs work, or why there is none.
+
+    That is this process's (a ROS 2 install sourced, or scripts/ros_env.sh with the tools in
+    the venv), else the venv's ros2-tools/activate sourced on top of it.
+    """
+    env = dict(os.environ)
+    if _tools_work(env):
+        return env
+    activate = Path(sys.prefix) / "ros2-tools" / "activate"
+    if activate.is_file():
+        dump = subprocess.run(["bash", "-c", f'source "{activate}" && env -0'], env=env,
+                              capture_output=True, check=True).stdout
+        env = dict(item.split("=", 1) for item in dump.decode().split("\0") if "=" in item)
+        if _tools_work(env):
+            return env
+    if (ROS2_TOOLS / "install.sh").is_file():
+        return (f"FAIL: {ROS2_TOOLS} is there but its tools are not in {sys.prefix}: run "
+                f"scripts/ros2_tools.sh {sys.prefix}, then source scripts/ros_env.sh")
+    return ("no ros2 CLI, launch_ros and tf2_msgs (neither a ROS 2 install sourced nor "
+            "../shared/ros2-tools beside the clone; see scripts/ros2_tools.sh)")
+
+
+def require_ros2_tools() -> dict[str, str]:
+    """The tools' environment; skips (no ROS 2 and no ../shared) or fails (not installed)."""
+    env = ros2_tools_env()
+    if isinstance(env, str):
+        if env.startswith("FAIL: "):
+            pytest.fail(env[6:])
+        pytest.skip(env)
+    return env
+
+
+def _ignore_in_copy(directory: str, names: list[str]) -> set[str]:
+    ignored = set(shutil.ignore_patterns("__pycache__", ".pytest_cache", ".ruff_cache",
+                                         ".hypothesis")(directory, names))
+    if Path(directory).resolve() == ROOT:  # local state, not package sources
+        ignored |= {n for n in names if n in {"build", "install", "log", ".git", "out", "bags"}
+                    or n.startswith(".venv")}
+    return ignored
+
+
+def colcon() -> str | None:
+    here = Path(sys.prefix) / "bin" / "colcon"  # the venv's, even when it is not activated
+    return str(here) if here.exists() else shutil.which("colcon")
+
+
+@pytest.fixture(scope="session")
+def colcon_ws(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """This checkout built with `colcon build` in a workspace of its own (once per run)."""
+    exe = colcon()
+    if exe is None:
+        pytest.skip("colcon is not installed (pip install -r requirements/base.txt)")
+    ws = tmp_path_factory.mktemp("colcon_ws")
+    shutil.copytree(ROOT, ws / "src" / PACKAGE, ignore=_ignore_in_copy)
+    env = dict(os.environ, AMENT_PREFIX_PATH=sys.prefix, COLCON_HOME=str(ws / ".colcon"))
+    listed = subprocess.run([exe, "list"], cwd=ws, env=env, capture_output=True, text=True,
+                            check=True)
+    (ws / "colcon_list.txt").write_text(listed.stdout)
+    built = subprocess.run([exe, "build", "--event-handlers", "console_cohesion+"], cwd=ws,
+                           env=env, capture_output=True, text=True, timeout=600)
+    assert built.returncode == 0, f"colcon build failed:\n{built.stdout}\n{built.stderr}"
+    return ws
+
+
+def workspace_env(base: dict[str, str], ws: Path) -> dict[str, str]:
+    """`base` with the colcon-installed package in front (what install/setup.bash does)."""
+    install = ws / "install" / PACKAGE
+    site = next((install / "lib").glob("python3*/site-packages"))
+    env = dict(base)
+    for name, value in (("AMENT_PREFIX_PATH", install), ("PYTHONPATH", site)):
+        env[name] = os.pathsep.join([str(value), *filter(None, [env.get(name)])])
+    return env
+
+
+class Ros2Cli:
+    """The real `ros2` command in a fresh domain, with the colcon-built package found.
+
+    `start` puts each command in a process group of its own: `ros2 run` and `ros2 launch`
+    hand Ctrl-C to their children only through the group, so `stop` signals the group.
+    """
+
+    def __init__(self, env: dict[str, str], log_dir: Path) -> None:
+        self.env = env
+        self.log_dir = log_dir
+        self.started: list[tuple[subprocess.Popen[bytes], Path]] = []
+
+    def run(self, *args: str, timeout: float = 60.0) -> subprocess.CompletedProcess[str]:
+        return subprocess.run(["ros2", *args], env=self.env, capture_output=True, text=True,
+                              timeout=timeout, stdin=subprocess.DEVNULL)
+
+    def start(self, *args: str, name: str) -> subprocess.Popen[bytes]:
+        log = self.log_dir / f"{name}.log"
+        with log.open("wb") as out:
+            proc = subprocess.Popen(["ros2", *args], env=self.env, stdout=out,
+                                    stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                                    start_new_session=True)
+        self.started.append((proc, log))
+        return proc
+
+    def log(self, proc: subprocess.Popen[bytes]) -> str:
+        path = next(p for q, p in self.started if q is proc)
+        return path.read_text(errors="replace")
+
+    def logs(self) -> str:
+        return "\n".join(f"--- {p.args}\n{log.read_text(errors='replace')[-3000:]}"
+                         for p, log in self.started)
+
+    def wait_for(self, proc: subprocess.Popen[bytes], text: str, timeout: float = 60.0) -> None:
+        """Until `text` is in the process's output; a liveness bound, not a measurement."""
+        deadline = time.monotonic() + timeout
+        while text not in self.log(proc):
+            if proc.poll() is not None or time.monotonic() > deadline:
+                raise AssertionError(f"no {text!r} from {proc.args}\n{self.logs()}")
+            time.sleep(0.1)
+
+    def stop(self, proc: subprocess.Popen[bytes], grace: float = 20.0) -> int:
+        """SIGINT to the process group (a terminal's Ctrl-C), then SIGKILL if it hangs."""
+        if proc.poll() is None:
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(proc.pid, signal.SIGINT)
+        try:
+            return proc.wait(timeout=grace)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+            raise AssertionError(f"{proc.args} ignored SIGINT\n{self.logs()}") from None
+
+    def close(self) -> None:
+        for proc, _ in self.started:
+            if proc.poll() is None:
+                with contextlib.suppress(AssertionError):
+                    self.stop(proc, grace=5.0)
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(proc.pid, signal.SIGKILL)  # stragglers of the group
+
+
+@pytest.fixture(scope="session")
+def ros2_tools() -> dict[str, str]:
+    """The one place that decides whether the ros2 CLI tests run, skip or fail."""
+    return require_ros2_tools()
+
+
+@pytest.fixture
+def ros2(ros2_tools: dict[str, str], ros_env: dict[str, str], colcon_ws: Path,
+         tmp_path: Path) -> Iterator[Ros2Cli]:
+    """The real ros2 CLI; skips with the reason where neither ROS 2 nor ../shared is here."""
+    tools = ros2_tools
+    domain = {k: ros_env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE",
+                                      "PYTHONUNBUFFERED")}
+    cli = Ros2Cli(workspace_env(dict(tools, **domain), colcon_ws), tmp_path)
+    try:
+        yield cli
+    finally:
+        cli.close()

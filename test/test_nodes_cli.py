@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import ast
 import importlib.metadata
+import importlib.util
 import signal
 import subprocess
 import sys
@@ -133,6 +134,8 @@ def launch_nodes() -> list[tuple[str, set[str]]]:
     for call in ast.walk(tree):
         if isinstance(call, ast.Call) and getattr(call.func, "id", None) == "Node":
             kw = {k.arg: k.value for k in call.keywords}
+            if ast.literal_eval(kw["package"]) != "lbcs_ros":
+                continue  # rviz2
             executable = ast.literal_eval(kw["executable"])
             names = set()
             for item in kw["parameters"].elts:
@@ -155,9 +158,26 @@ def test_launch_file_names_existing_executables_and_parameters(ros: RosHarness) 
         assert not missing, f"{executable} does not declare {missing}"
 
 
-def test_launch_file_imports_when_launch_is_present() -> None:
-    pytest.importorskip("launch_ros", reason="launch_ros is not on PyPI; install ROS to run")
+def test_launch_file_imports(ros2_tools: dict[str, str]) -> None:
+    """launch_ros is no wheel: the ros2_tools fixture finds it (or says why it skips)."""
+    if "launch_ros" not in sys.modules and importlib.util.find_spec("launch_ros") is None:
+        pytest.fail("launch_ros works in a subprocess but not here: source scripts/ros_env.sh")
     spec = importlib.util.spec_from_file_location("sim_launch", ROOT / "launch" / "sim.launch.py")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     assert len(module.generate_launch_description().entities) >= 3
+
+
+def test_simulator_without_tf2_msgs_warns_once_and_runs(ros_env: dict[str, str]) -> None:
+    """tf2_msgs has no wheel: hidden here as on a venv without it; the run goes on."""
+    hide = ("import sys; sys.modules['tf2_msgs'] = sys.modules['tf2_msgs.msg'] = None; "
+            "from lbcs_ros.nodes.simulator import main; main()")
+    cmd = [sys.executable, "-c", hide, *ros_args({
+        "scenario": str(SCENARIO), "wait_for_subscribers": 0, "exit_on_finish": True,
+        "time_scale": 1000.0, "integration.t_final": 3.0})]
+    done = subprocess.run(cmd, env=ros_env, capture_output=True, text=True, timeout=60)
+    out = done.stdout + done.stderr
+    assert done.returncode == 1, out  # t_final without reaching the target
+    assert "finished at t = 3 s" in out, out
+    warnings = [line for line in out.splitlines() if "running without /tf" in line]
+    assert len(warnings) == 1 and "tf2_msgs is not installed" in warnings[0], out

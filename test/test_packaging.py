@@ -6,7 +6,6 @@ from __future__ import annotations
 import importlib.metadata
 import os
 import re
-import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -26,47 +25,6 @@ EXEC_DEPENDS = {
     "python3-numpy",
     "python3-yaml",
 }
-# Top-level entries that are local state, not package sources.
-NOT_SOURCES = {"build", "install", "log", ".git", "out", "bags"}
-CACHES = shutil.ignore_patterns("__pycache__", ".pytest_cache", ".ruff_cache", ".hypothesis")
-
-
-def _colcon() -> str | None:
-    here = Path(sys.prefix) / "bin" / "colcon"  # the venv's, even when it is not activated
-    return str(here) if here.exists() else shutil.which("colcon")
-
-
-def _ignore(directory: str, names: list[str]) -> set[str]:
-    ignored = set(CACHES(directory, names))
-    if Path(directory).resolve() == REPO:
-        ignored |= {n for n in names if n in NOT_SOURCES or n.startswith(".venv")}
-    return ignored
-
-
-@pytest.fixture(scope="module")
-def colcon_ws(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    colcon = _colcon()
-    if colcon is None:
-        pytest.skip("colcon is not installed (pip install -r requirements/base.txt)")
-    ws = tmp_path_factory.mktemp("colcon_ws")
-    shutil.copytree(REPO, ws / "src" / PACKAGE, ignore=_ignore)
-    env = dict(os.environ, AMENT_PREFIX_PATH=sys.prefix, COLCON_HOME=str(ws / ".colcon"))
-    listed = subprocess.run(
-        [colcon, "list"], cwd=ws, env=env, capture_output=True, text=True, check=True
-    )
-    (ws / "colcon_list.txt").write_text(listed.stdout)
-    built = subprocess.run(
-        [colcon, "build", "--event-handlers", "console_cohesion+"],
-        cwd=ws,
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
-    assert built.returncode == 0, f"colcon build failed:\n{built.stdout}\n{built.stderr}"
-    return ws
-
-
 def test_colcon_sees_an_ament_python_package(colcon_ws: Path) -> None:
     rows = [line.split("\t") for line in (colcon_ws / "colcon_list.txt").read_text().splitlines()]
     assert rows == [[PACKAGE, f"src/{PACKAGE}", "(ros.ament_python)"]], rows

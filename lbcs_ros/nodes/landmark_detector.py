@@ -102,7 +102,8 @@ class LandmarkDetector(Node):
             if isinstance(self.rule, DetectionRule):
                 detected = np.flatnonzero(self.rule.detected(x, y)).tolist()
             self.marker_pub.publish(markers.detection_markers(
-                self.scenario, (x, y), detected, sub.landmark, msg.header.stamp))
+                self.scenario, (x, y), detected, sub.landmark, msg.header.stamp,
+                msg.header.frame_id or markers.FRAME))
 
     def describe(self, landmark: int) -> str:
         if landmark < 0:

@@ -1,4 +1,7 @@
-"""RViz/Foxglove markers of the world, the vehicle and the detection region."""
+"""RViz/Foxglove markers of the world, the vehicle and the detection region.
+
+Every marker is in the node's odometry frame (`frame`, default ``odom``).
+"""
 
 from __future__ import annotations
 
@@ -26,9 +29,10 @@ DETECTED = ColorRGBA(r=0.95, g=0.75, b=0.1, a=1.0)
 ACTION = ColorRGBA(r=0.9, g=0.1, b=0.1, a=1.0)
 
 
-def _marker(ns: str, ident: int, kind: int, stamp: Time, color: ColorRGBA) -> Marker:
+def _marker(ns: str, ident: int, kind: int, stamp: Time, color: ColorRGBA,
+            frame: str = FRAME) -> Marker:
     m = Marker()
-    m.header.frame_id = FRAME
+    m.header.frame_id = frame
     m.header.stamp = stamp
     m.ns = ns
     m.id = ident
@@ -41,8 +45,8 @@ def _marker(ns: str, ident: int, kind: int, stamp: Time, color: ColorRGBA) -> Ma
 
 
 def disk(ns: str, ident: int, x: float, y: float, r: float, stamp: Time, color: ColorRGBA,
-         height: float = 0.05) -> Marker:
-    m = _marker(ns, ident, Marker.CYLINDER, stamp, color)
+         height: float = 0.05, frame: str = FRAME) -> Marker:
+    m = _marker(ns, ident, Marker.CYLINDER, stamp, color, frame)
     m.pose.position.x, m.pose.position.y, m.pose.position.z = x, y, height / 2
     m.scale.x = m.scale.y = max(2.0 * r, 1e-3)
     m.scale.z = height
@@ -50,43 +54,47 @@ def disk(ns: str, ident: int, x: float, y: float, r: float, stamp: Time, color: 
 
 
 def circle(ns: str, ident: int, x: float, y: float, r: float, stamp: Time, color: ColorRGBA,
-           width: float = 0.05, segments: int = 48) -> Marker:
-    m = _marker(ns, ident, Marker.LINE_STRIP, stamp, color)
+           width: float = 0.05, segments: int = 48, frame: str = FRAME) -> Marker:
+    m = _marker(ns, ident, Marker.LINE_STRIP, stamp, color, frame)
     m.scale.x = width
     m.points = [Point(x=x + r * math.cos(a), y=y + r * math.sin(a))
                 for a in (2 * math.pi * k / segments for k in range(segments + 1))]
     return m
 
 
-def label(ns: str, ident: int, x: float, y: float, text: str, stamp: Time) -> Marker:
-    m = _marker(ns, ident, Marker.TEXT_VIEW_FACING, stamp, ColorRGBA(r=1.0, g=1.0, b=1.0, a=1.0))
+def label(ns: str, ident: int, x: float, y: float, text: str, stamp: Time,
+          frame: str = FRAME) -> Marker:
+    m = _marker(ns, ident, Marker.TEXT_VIEW_FACING, stamp, ColorRGBA(r=1.0, g=1.0, b=1.0, a=1.0),
+                frame)
     m.pose.position.x, m.pose.position.y, m.pose.position.z = x, y, 0.5
     m.scale.z = 0.6
     m.text = text
     return m
 
 
-def world_markers(scenario: Scenario, stamp: Time) -> list[Marker]:
+def world_markers(scenario: Scenario, stamp: Time, frame: str = FRAME) -> list[Marker]:
     """Obstacles (with the robot-radius margin), landmarks and the target."""
     out: list[Marker] = []
     for k, (x, y, r) in enumerate(scenario.obstacles):
-        out.append(disk("obstacles", k, x, y, r, stamp, OBSTACLE, height=0.5))
-        out.append(circle("obstacle_margins", k, x, y, r + scenario.robot_radius, stamp, MARGIN))
+        out.append(disk("obstacles", k, x, y, r, stamp, OBSTACLE, height=0.5, frame=frame))
+        out.append(circle("obstacle_margins", k, x, y, r + scenario.robot_radius, stamp, MARGIN,
+                          frame=frame))
     for i, (x, y, r) in enumerate(scenario.landmarks):
-        out.append(disk("landmarks", i, x, y, max(r, 0.1), stamp, LANDMARK))
-        out.append(label("landmark_ids", i, x, y, str(i), stamp))
+        out.append(disk("landmarks", i, x, y, max(r, 0.1), stamp, LANDMARK, frame=frame))
+        out.append(label("landmark_ids", i, x, y, str(i), stamp, frame))
     tx, ty = scenario.target
-    out.append(disk("target", 0, tx, ty, scenario.target_radius, stamp, TARGET))
+    out.append(disk("target", 0, tx, ty, scenario.target_radius, stamp, TARGET, frame=frame))
     return out
 
 
 def vehicle_markers(scenario: Scenario, pose: tuple[float, float, float], stamp: Time,
-                    trajectory: Sequence[tuple[float, float]]) -> list[Marker]:
+                    trajectory: Sequence[tuple[float, float]],
+                    frame: str = FRAME) -> list[Marker]:
     """The footprint (car: eta x l rectangle; point mass: its disk), protective circle, path."""
     x, y, yaw = pose
     out: list[Marker] = []
     if scenario.car is not None:
-        body = _marker("vehicle", 0, Marker.CUBE, stamp, VEHICLE)
+        body = _marker("vehicle", 0, Marker.CUBE, stamp, VEHICLE, frame)
         body.pose.position.x, body.pose.position.y, body.pose.position.z = x, y, 0.25
         q = yaw_to_quaternion(yaw)
         body.pose.orientation.x, body.pose.orientation.y = q[0], q[1]
@@ -94,9 +102,11 @@ def vehicle_markers(scenario: Scenario, pose: tuple[float, float, float], stamp:
         body.scale.x, body.scale.y, body.scale.z = scenario.car.eta, scenario.car.l, 0.5
         out.append(body)
     else:
-        out.append(disk("vehicle", 0, x, y, scenario.robot_radius, stamp, VEHICLE, height=0.3))
-    out.append(circle("protective_circle", 0, x, y, scenario.robot_radius, stamp, PROTECTIVE))
-    path = _marker("trajectory", 0, Marker.LINE_STRIP, stamp, VEHICLE)
+        out.append(disk("vehicle", 0, x, y, scenario.robot_radius, stamp, VEHICLE, height=0.3,
+                        frame=frame))
+    out.append(circle("protective_circle", 0, x, y, scenario.robot_radius, stamp, PROTECTIVE,
+                      frame=frame))
+    path = _marker("trajectory", 0, Marker.LINE_STRIP, stamp, VEHICLE, frame)
     path.scale.x = 0.08
     path.points = [Point(x=px, y=py) for px, py in trajectory]
     if len(path.points) >= 2:
@@ -105,17 +115,17 @@ def vehicle_markers(scenario: Scenario, pose: tuple[float, float, float], stamp:
 
 
 def detection_markers(scenario: Scenario, pose: tuple[float, float], detected: Sequence[int],
-                      action: int, stamp: Time) -> MarkerArray:
+                      action: int, stamp: Time, frame: str = FRAME) -> MarkerArray:
     """The sector of Def. 8.1 aimed at the target, the detected set M, the action landmark."""
     out = MarkerArray()
     clear = Marker()
     clear.action = Marker.DELETEALL
-    clear.header.frame_id = FRAME
+    clear.header.frame_id = frame
     out.markers.append(clear)
     x, y = pose
     region = scenario.detection
     if region is not None:
-        sector = _marker("detection_sector", 0, Marker.TRIANGLE_LIST, stamp, SECTOR)
+        sector = _marker("detection_sector", 0, Marker.TRIANGLE_LIST, stamp, SECTOR, frame)
         sector.scale.x = sector.scale.y = sector.scale.z = 1.0
         phi = math.atan2(scenario.target[1] - y, scenario.target[0] - x)
         steps = 24
@@ -132,7 +142,8 @@ def detection_markers(scenario: Scenario, pose: tuple[float, float], detected: S
     for i in detected:
         lx, ly = positions[i]
         color = ACTION if i == action else DETECTED
-        out.markers.append(circle("detected", i, lx, ly, 0.6, stamp, color, width=0.1))
+        out.markers.append(circle("detected", i, lx, ly, 0.6, stamp, color, width=0.1,
+                                  frame=frame))
     return out
 
 

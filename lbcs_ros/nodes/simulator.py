@@ -37,6 +37,7 @@ from lbcs_ros.nodes.common import (
     seconds_to_stamp,
     stamp_ns,
 )
+from lbcs_ros.nodes.tf import TfBroadcaster
 
 _MAX_TRAJECTORY_POINTS = 2000
 
@@ -78,6 +79,7 @@ class Simulator(Node):
                                            "exit once t_final or the target is reached"))
         marker_rate = declare(self, "marker_rate", 5.0, "world marker updates per wall s",
                               positive)
+        self.tf = self.declare_tf()
 
         self.callback_times = CallbackTimes(self, "cmd_vel")
         self.state: State = scenario.start
@@ -100,13 +102,22 @@ class Simulator(Node):
         self.cmd_type = TwistStamped if stamped else Twist
         self.cmd_sub = self.create_subscription(self.cmd_type, "cmd_vel", self.on_cmd_vel,
                                                 STREAM_QOS)
-        self.world = markers.world_markers(scenario, seconds_to_stamp(0.0))
+        self.world = markers.world_markers(scenario, seconds_to_stamp(0.0), self.frame_id)
         self.create_timer(1.0 / marker_rate, self.publish_markers)
         self.create_timer(0.05, self.watch)
         self.get_logger().info(
             f"{scenario.name}: {scenario.model} from ({scenario.start[0]:g}, "
             f"{scenario.start[1]:g}, {scenario.start[2]:g}), dt {self.dt:g} s, "
             + ("lockstep" if self.lockstep else f"real time x{time_scale:g}"))
+
+    def declare_tf(self) -> TfBroadcaster | None:
+        if not declare(self, "publish_tf", True, "broadcast frame_id -> child_frame_id on /tf"):
+            return None
+        map_frame = declare(self, "map_frame_id", "map", "map frame (REP 105)")
+        with_map = declare(self, "publish_map_odom_tf", False,
+                           "also an identity map_frame_id -> frame_id on /tf_static")
+        return TfBroadcaster(self, self.frame_id, self.child_frame_id,
+                             map_frame if with_map else None)
 
     # --- stepping ---------------------------------------------------------------------
 
@@ -225,12 +236,15 @@ class Simulator(Node):
         msg.twist.twist.angular.z = wz
         if self.publish_clock:
             self.clock_pub.publish(Clock(clock=stamp))
+        if self.tf is not None:  # before odom: a user of odom k finds its transform
+            self.tf.publish(stamp, x, y, q)
         self.odom_pub.publish(msg)
         self.waiting_since = time.monotonic()
 
     def publish_markers(self) -> None:
         stamp = seconds_to_stamp(self.t)
-        vehicle = markers.vehicle_markers(self.scenario, self.state, stamp, self.trajectory)
+        vehicle = markers.vehicle_markers(self.scenario, self.state, stamp, self.trajectory,
+                                          self.frame_id)
         self.marker_pub.publish(markers.as_array(self.world + vehicle))
 
 
