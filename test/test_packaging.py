@@ -38,6 +38,9 @@ def test_colcon_build_installs_executables_and_index(colcon_ws: Path) -> None:
         assert os.access(exe, os.X_OK), f"{exe} is not executable"
     assert (install / "share" / "ament_index" / "resource_index" / "packages" / PACKAGE).is_file()
     assert (install / "share" / PACKAGE / "package.xml").is_file()
+    for shipped in ("launch/sim.launch.py", "rviz/lbcs_ros.rviz",
+                    "foxglove/lbcs_ros.foxglove.json", "config/lbcs_ros.yaml"):
+        assert (install / "share" / PACKAGE / shipped).is_file(), f"{shipped} not installed"
 
 
 def test_package_xml() -> None:

@@ -15,6 +15,7 @@ import yaml
 from conftest import ROOT, Ros2Cli
 
 from lbcs_ros.bag import BagReader
+from lbcs_ros.nodes.topics import CONTROLLER, DETECTOR, SIMULATOR, TOPICS
 
 SCENARIO = ROOT / "config" / "scenarios" / "example_9_4.yaml"
 SHIPPED_BAG = ROOT / "bags" / "example_9_4"
@@ -122,8 +123,42 @@ def test_ros2_run_every_executable(ros2: Ros2Cli, tmp_path: Path) -> None:
         time.sleep(0.5)
     assert "Type: tf2_msgs/msg/TFMessage" in info.stdout, info.stdout + info.stderr
     assert f"Topic type hash: {TF_MESSAGE_HASH}" in info.stdout, info.stdout
+    for node in (SIMULATOR, DETECTOR, CONTROLLER):
+        assert_graph_matches_the_table(ros2, node)
     for name, proc in nodes.items():
         assert ros2.stop(proc) == 0, f"{name}\n{ros2.log(proc)}"
+
+
+def node_endpoints(ros2: Ros2Cli, node: str) -> dict[str, set[tuple[str, str]]]:
+    """`ros2 node info`: {"Publishers": {(topic, type)}, "Subscribers": ...} of a node."""
+    for _ in range(20):  # the CLI's own node discovers the graph from scratch
+        done = ros2.run("node", "info", "--no-daemon", f"/{node}")
+        if done.returncode == 0 and "Subscribers:" in done.stdout:
+            break
+        time.sleep(0.5)
+    out: dict[str, set[tuple[str, str]]] = {}
+    section = ""
+    for line in done.stdout.splitlines():
+        if line.strip().endswith(":") and not line.startswith("    "):
+            section = line.strip()[:-1]
+            out[section] = set()
+        elif section and ": " in line:
+            topic, msgtype = line.strip().split(": ", 1)
+            out[section].add((topic, msgtype))
+    return out
+
+
+def assert_graph_matches_the_table(ros2: Ros2Cli, node: str) -> None:
+    """The running node's topics are the table's (lbcs_ros.nodes.topics), and no others."""
+    endpoints = node_endpoints(ros2, node)
+    assert endpoints.get("Publishers"), f"ros2 node info /{node}: {endpoints}"
+    for section, column in (("Publishers", "publishers"), ("Subscribers", "subscribers")):
+        graph = {(t, m) for t, m in endpoints[section]
+                 if t not in ("/rosout", "/parameter_events")}
+        table = {(t.name, t.msgtype) for t in TOPICS if node in getattr(t, column)}
+        pending = {(t.name, t.msgtype) for t in TOPICS if t.pending}
+        assert graph <= table, f"{node} {section} not in the table: {graph - table}"
+        assert table - graph <= pending, f"{node} {section} missing: {table - graph}"
 
 
 def _param(ros2: Ros2Cli, *args: str) -> str:

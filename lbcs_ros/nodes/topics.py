@@ -1,0 +1,45 @@
+"""Every topic the nodes publish or subscribe, in one table (no ROS imports).
+
+The RViz config and the Foxglove layout may name only these (test/test_viz_configs.py), and
+a test compares the table with the graph of the running nodes (test/test_ros2_cli.py).
+Names are absolute, as the nodes resolve them in the root namespace.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Topic:
+    name: str
+    msgtype: str
+    publishers: tuple[str, ...] = ()
+    subscribers: tuple[str, ...] = ()
+    latched: bool = False  # transient local: a late subscriber gets the last message
+    pending: str = ""  # the issue that brings it: not in the nodes of this branch yet
+
+
+SIMULATOR, DETECTOR, CONTROLLER = "simulator", "landmark_detector", "controller"
+
+TOPICS: tuple[Topic, ...] = (
+    Topic("/odom", "nav_msgs/msg/Odometry", (SIMULATOR,), (DETECTOR, CONTROLLER)),
+    # geometry_msgs/msg/TwistStamped with the nodes' `stamped` parameter.
+    Topic("/cmd_vel", "geometry_msgs/msg/Twist", (CONTROLLER,), (SIMULATOR,)),
+    Topic("/clock", "rosgraph_msgs/msg/Clock", (SIMULATOR,)),
+    Topic("/tf", "tf2_msgs/msg/TFMessage", (SIMULATOR,)),
+    Topic("/tf_static", "tf2_msgs/msg/TFMessage", (SIMULATOR,), latched=True),
+    Topic("/lbcs/world_markers", "visualization_msgs/msg/MarkerArray", (SIMULATOR,),
+          latched=True),
+    Topic("/action_landmark", "geometry_msgs/msg/PointStamped", (DETECTOR,), (CONTROLLER,)),
+    Topic("/lbcs/detection_markers", "visualization_msgs/msg/MarkerArray", (DETECTOR,)),
+    Topic("/lbcs/scenario", "std_msgs/msg/String", (DETECTOR,), latched=True),
+    Topic("/lbcs/lyapunov", "std_msgs/msg/Float64", (CONTROLLER,)),
+    Topic("/lbcs/subsystem", "std_msgs/msg/Int32", (CONTROLLER,)),
+    Topic("/lbcs/stalled", "std_msgs/msg/Bool", (CONTROLLER,), latched=True),
+    Topic("/goal_pose", "geometry_msgs/msg/PoseStamped", (), (DETECTOR,), pending="issue 9"),
+    Topic("/lbcs/plan", "nav_msgs/msg/Path", (DETECTOR,), (CONTROLLER,), latched=True,
+          pending="issue 9"),
+)
+
+BY_NAME = {t.name: t for t in TOPICS}
