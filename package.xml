@@ -9,7 +9,11 @@
     controller node, MCAP recording and replay.
   </description>
   <maintainer email="maintainers@lbcs-ros.org">lbcs_ros maintainers</maintainer>
-  <license>Apache-2.0</license>
+  <license file="LICENSE">Apache-2.0</license>
+
+  <url type="website">https://github.com/lbcs-ros/lbcs_ros</url>
+  <url type="repository">https://github.com/lbcs-ros/lbcs_ros.git</url>
+  <url type="bugtracker">https://github.com/lbcs-ros/lbcs_ros/issues</url>
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
@@ -17,10 +21,12 @@
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
+  <exec_depend>tf2_msgs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
+  <exec_depend>launch_xml</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>

@@ -20,6 +20,8 @@ setup(
         (f"share/{PACKAGE}/config/scenarios", glob("config/scenarios/*.yaml")),
     ],
     install_requires=["setuptools", "numpy", "pyyaml", "matplotlib", "mcap", "mcap-ros2-support"],
+    # colcon test runs pytest (test/, lint included) for a package with this test extra.
+    extras_require={"test": ["pytest"]},
     zip_safe=True,
     maintainer="lbcs_ros maintainers",
     maintainer_email="maintainers@lbcs-ros.org",

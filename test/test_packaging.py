@@ -24,6 +24,9 @@ EXEC_DEPENDS = {
     "rosgraph_msgs",
     "python3-numpy",
     "python3-yaml",
+    "tf2_msgs",
+    "launch_ros",
+    "launch_xml",
 }
 def test_colcon_sees_an_ament_python_package(colcon_ws: Path) -> None:
     rows = [line.split("\t") for line in (colcon_ws / "colcon_list.txt").read_text().splitlines()]
@@ -58,6 +61,22 @@ def test_package_xml() -> None:
     missing = EXEC_DEPENDS - {dep.name for dep in pkg.exec_depends}
     assert not missing, f"exec_depend missing from package.xml: {sorted(missing)}"
     assert (REPO / "resource" / PACKAGE).is_file()
+    assert {url.type for url in pkg.urls} == {"website", "repository", "bugtracker"}
+    assert all(url.url.startswith("https://") for url in pkg.urls)
+    (licence,) = pkg.licenses
+    assert licence == "Apache-2.0" and licence.file == "LICENSE"
+
+
+def test_licence_file_and_changelog() -> None:
+    text = (REPO / "LICENSE").read_text()
+    assert text.split()[:4] == ["Apache", "License", "Version", "2.0,"]
+    assert "TERMS AND CONDITIONS FOR USE, REPRODUCTION, AND DISTRIBUTION" in text
+    assert 'license="Apache-2.0"' in (REPO / "setup.py").read_text()
+    catkin_changelog = pytest.importorskip("catkin_pkg.changelog")
+    changelog = catkin_changelog.get_changelog_from_path(str(REPO / "CHANGELOG.rst"))
+    versions = [version for version, _, _ in changelog.foreach_version()]
+    catkin_package = pytest.importorskip("catkin_pkg.package")
+    assert catkin_package.parse_package(str(REPO / "package.xml")).version in versions
 
 
 def _installed_dist() -> importlib.metadata.Distribution:
@@ -113,3 +132,18 @@ def test_colcon_installed_simulator_starts(colcon_ws: Path, ros_env: dict[str, s
     assert "example_9_4: car from" in line, line
     proc.send_signal(signal.SIGINT)
     assert proc.wait(timeout=20) == 0
+
+
+def test_colcon_test_runs_the_lint_tests(colcon_ws: Path) -> None:
+    """`colcon test` finds pytest through setup.py's test extra and runs test/test_lint.py."""
+    from conftest import colcon
+
+    env = dict(os.environ, AMENT_PREFIX_PATH=sys.prefix, COLCON_HOME=str(colcon_ws / ".colcon"))
+    tested = subprocess.run(
+        [colcon(), "test", "--packages-select", PACKAGE, "--event-handlers", "console_cohesion+",
+         "--pytest-args", "test/test_lint.py"],
+        cwd=colcon_ws, env=env, capture_output=True, text=True, timeout=300)
+    assert tested.returncode == 0, tested.stdout + tested.stderr
+    results = subprocess.run([colcon(), "test-result", "--all"], cwd=colcon_ws, env=env,
+                             capture_output=True, text=True)
+    assert "1 test, 0 errors, 0 failures, 0 skipped" in results.stdout, results.stdout

@@ -8,6 +8,7 @@ is present, the `ros2` fixture (test/conftest.py) skips them with that reason.
 from __future__ import annotations
 
 import importlib.metadata
+import re
 import time
 from pathlib import Path
 
@@ -192,3 +193,36 @@ def test_ros2_param_set_get_describe_dump_and_load_back(ros2: Ros2Cli, tmp_path:
 
     controller("--params-file", str(dump))  # a fresh process from the dump
     assert "0.07" in _param(ros2, "get", "/controller", "gains.lambda")
+
+
+def launch_arguments(ros2: Ros2Cli, launch_file: str) -> set[str]:
+    shown = ros2.run("launch", "lbcs_ros", launch_file, "--show-args")
+    assert shown.returncode == 0, shown.stderr
+    return set(re.findall(r"^    '(\w+)':$", shown.stdout, flags=re.MULTILINE))
+
+
+def test_xml_launch_file_is_the_python_ones_twin(ros2: Ros2Cli, tmp_path: Path) -> None:
+    """sim.launch.xml: the same arguments; lockstep to the target, every step recorded."""
+    names = launch_arguments(ros2, "sim.launch.xml")
+    assert names == launch_arguments(ros2, "sim.launch.py")
+    assert {"scenario", "lockstep", "record", "exit_on_finish", "rviz"} <= names
+    bag = tmp_path / "bag"
+    done = ros2.run("launch", "lbcs_ros", "sim.launch.xml", "lockstep:=true", f"bag:={bag}",
+                    timeout=240)
+    out = done.stdout + done.stderr
+    assert done.returncode == 0, out[-4000:]
+    assert "finished at t = 68.7 s: reached the target" in out, out[-4000:]
+    tf, odom, _ = tf_and_odom(bag)
+    assert len(odom) == 688
+    assert_tf_equals_odom(tf, odom)
+
+
+def test_ros2_run_lbcs_demo_records_tf(ros2: Ros2Cli, tmp_path: Path) -> None:
+    """`ros2 run lbcs_ros lbcs demo` from the colcon install: its default scenario is found in
+    share/lbcs_ros, and its bag holds /tf equal to odom at every step."""
+    bag = tmp_path / "demo"
+    done = ros2.run("run", "lbcs_ros", "lbcs", "demo", "--record", str(bag), timeout=180)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "reached the target" in done.stdout
+    tf, odom, _ = tf_and_odom(bag)
+    assert_tf_equals_odom(tf, odom)

@@ -13,8 +13,9 @@ import time
 from pathlib import Path
 
 from lbcs_ros.core import ScenarioError, load_scenario
+from lbcs_ros.paths import share_file
 
-DEFAULT = Path(__file__).resolve().parents[2] / "config" / "scenarios" / "example_9_4.yaml"
+DEFAULT = share_file("config", "scenarios", "example_9_4.yaml")
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
