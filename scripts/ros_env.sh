@@ -22,9 +22,13 @@ if [ -n "${VIRTUAL_ENV:-}" ]; then
     # The wheels' start-up hook re-execs python once to set LD_LIBRARY_PATH and marks that
     # with this variable; one inherited from another venv would leave its libraries in place.
     unset _ROS_WHEELS_BOOTSTRAP_COMPLETE
-    # ros2 run/launch/param/topic and tf2_msgs, when scripts/ros2_tools.sh put them in.
+    # ros2 run/launch/param/topic and tf2_msgs, when scripts/ros2_tools.sh put them in; else
+    # tf2_msgs alone, when scripts/build_tf2_msgs.sh built it.
     if [ -f "$VIRTUAL_ENV/ros2-tools/activate" ]; then
         # shellcheck source=/dev/null
         . "$VIRTUAL_ENV/ros2-tools/activate"
+    elif [ -f "$VIRTUAL_ENV/tf2_msgs/activate" ]; then
+        # shellcheck source=/dev/null
+        . "$VIRTUAL_ENV/tf2_msgs/activate"
     fi
 fi

@@ -7,8 +7,8 @@
 # everything the install depends on; when it matches, nothing is installed again.
 # PYTHON selects the interpreter (default python3); SETUP_ENV_FRESH=1 rebuilds from scratch.
 # With ../shared/ros2-tools beside the clone, scripts/ros2_tools.sh adds the real ros2 tools and
-# tf2_msgs (scripts/ros_env.sh then activates them). The venv path is printed on the last line
-# of stdout.
+# tf2_msgs; without it, scripts/build_tf2_msgs.sh builds tf2_msgs (scripts/ros_env.sh then
+# activates either). The venv path is printed on the last line of stdout.
 set -euo pipefail
 
 usage() { echo "usage: $0 DISTRO [VENV_DIR]" >&2; exit 2; }
@@ -31,9 +31,15 @@ hash=$(
     } | sha256sum | cut -d' ' -f1
 )
 
-# The real ros2 tools and tf2_msgs, when ../shared/ros2-tools is beside the clone (CI); a
-# no-op without it, and quick when they are in already.
-ros2_tools() { "$repo/scripts/ros2_tools.sh" "$venv" >/dev/null; }
+# The real ros2 tools and tf2_msgs when ../shared/ros2-tools is beside the clone (CI); else
+# tf2_msgs alone, built from vendor/tf2_msgs (LBCS_BUILD_TF2_MSGS=0 skips that: the simulator
+# then runs without /tf). Quick when they are in already.
+ros2_tools() {
+    "$repo/scripts/ros2_tools.sh" "$venv" >/dev/null
+    if [[ ! -f $venv/ros2-tools/activate && ${LBCS_BUILD_TF2_MSGS:-1} != 0 ]]; then
+        "$repo/scripts/build_tf2_msgs.sh" "$venv"
+    fi
+}
 
 if [[ ${SETUP_ENV_FRESH:-0} != 1 && -x $venv/bin/python && -f $stamp && $(<"$stamp") == "$hash" ]]; then
     echo "setup_env: $venv is up to date" >&2

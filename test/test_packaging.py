@@ -147,3 +147,25 @@ def test_colcon_test_runs_the_lint_tests(colcon_ws: Path) -> None:
     results = subprocess.run([colcon(), "test-result", "--all"], cwd=colcon_ws, env=env,
                              capture_output=True, text=True)
     assert "1 test, 0 errors, 0 failures, 0 skipped" in results.stdout, results.stdout
+
+
+@pytest.mark.parametrize("store", ["ROS2_JAZZY", "ROS2_KILTED"])
+def test_vendored_tf2_msgs_is_the_official_definition(store: str) -> None:
+    """vendor/tf2_msgs (built by scripts/build_tf2_msgs.sh) defines TFMessage as the distro
+    does: rosbags refuses a type of the same name with another definition."""
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+    typestore = get_typestore(getattr(Stores, store))
+    text = (REPO / "vendor" / "tf2_msgs" / "msg" / "TFMessage.msg").read_text()
+    typestore.register(get_types_from_msg(text, "tf2_msgs/msg/TFMessage"))
+    assert typestore.hash_rihs01("tf2_msgs/msg/TFMessage") == (
+        "RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087")
+    vendored = catkin_package_of(REPO / "vendor" / "tf2_msgs" / "package.xml")
+    assert vendored.name == "tf2_msgs" and vendored.licenses == ["BSD"]
+    assert (REPO / "vendor" / "tf2_msgs" / "LICENSE").read_text().startswith(
+        "BSD 3-Clause License")
+
+
+def catkin_package_of(path: Path):
+    catkin_package = pytest.importorskip("catkin_pkg.package")
+    return catkin_package.parse_package(str(path))
