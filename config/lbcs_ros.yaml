@@ -11,7 +11,8 @@ simulator:
     publish_tf: true         # frame_id -> child_frame_id on /tf (needs tf2_msgs)
     publish_map_odom_tf: false  # an identity map_frame_id -> frame_id on /tf_static
     map_frame_id: map
-    stamped: false           # cmd_vel is geometry_msgs/TwistStamped
+    # stamped (or Nav2's enable_stamped_cmd_vel): cmd_vel is geometry_msgs/TwistStamped;
+    # unset, as Nav2 on this distro (TwistStamped from Kilted on, Twist on Jazzy).
     wait_for_subscribers: 2  # odom subscribers (detector, controller) before step 0
     wait_for_clock_subscribers: 0  # /clock subscribers (1 with a recorder)
     start_delay: 0.5         # s from looking connected to step 0 (lets DDS match both ends)
@@ -32,6 +33,6 @@ recorder:
 controller:
   ros__parameters:
     lockstep: false
-    stamped: false             # true for Nav2-style TwistStamped (Jazzy)
+    # stamped / enable_stamped_cmd_vel: as the simulator's (unset: Nav2's default).
     odom_timeout: 0.5          # s: older odometry makes the controller command zero
     control_point_offset: 0.0

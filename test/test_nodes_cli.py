@@ -181,3 +181,44 @@ def test_simulator_without_tf2_msgs_warns_once_and_runs(ros_env: dict[str, str])
     assert "finished at t = 3 s" in out, out
     warnings = [line for line in out.splitlines() if "running without /tf" in line]
     assert len(warnings) == 1 and "tf2_msgs is not installed" in warnings[0], out
+
+
+def test_stamped_default_follows_the_distro_as_nav2() -> None:
+    from lbcs_ros.nodes.common import stamped_by_default
+
+    assert [stamped_by_default(d) for d in ("humble", "jazzy", "kilted", "lyrical", "rolling")] \
+        == [False, False, True, True, True]
+    assert stamped_by_default("") is False  # unknown: Twist, as before
+
+
+@pytest.mark.parametrize("node", ["simulator", "controller"])
+def test_stamped_takes_nav2s_parameter_name(ros: RosHarness, node: str) -> None:
+    from lbcs_ros.nodes.common import stamped_by_default
+
+    default = ros.start(node, {"scenario": str(SCENARIO)})
+    nav2 = ros.start(node, {"scenario": str(SCENARIO), "enable_stamped_cmd_vel": True},
+                     remaps={"__node": f"{node}_nav2"}, name=f"{node}_nav2")
+    for proc in (default, nav2):
+        wait_started(ros, proc, node)
+    values = declared_parameters(ros, node)
+    assert values["stamped"] is values["enable_stamped_cmd_vel"] is stamped_by_default()
+    values = declared_parameters(ros, f"{node}_nav2")
+    assert values["stamped"] is values["enable_stamped_cmd_vel"] is True
+    ends = (ros.node.get_publisher_names_and_types_by_node if node == "controller"
+            else ros.node.get_subscriber_names_and_types_by_node)
+
+    def cmd_vel_type() -> list[str]:
+        return dict(ends(f"{node}_nav2", "/")).get("/cmd_vel", [])
+
+    ros.spin_until(lambda: bool(cmd_vel_type()), what=f"{node}_nav2 in the graph")
+    assert cmd_vel_type() == ["geometry_msgs/msg/TwistStamped"]
+
+
+@pytest.mark.parametrize("node", ["simulator", "controller"])
+def test_stamped_and_its_nav2_name_must_agree(ros: RosHarness, node: str) -> None:
+    proc = ros.start(node, {"scenario": str(SCENARIO), "stamped": True,
+                            "enable_stamped_cmd_vel": False})
+    assert proc.popen.wait(timeout=30) == 2
+    lines = [line for line in proc.text().splitlines() if line.strip()]
+    assert len(lines) == 1 and "'stamped' and 'enable_stamped_cmd_vel' disagree" in lines[0], \
+        proc.text()

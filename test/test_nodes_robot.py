@@ -98,7 +98,7 @@ def test_controller_alone_drives_a_rear_axle_robot_to_the_target(ros: RosHarness
     system = scenario.build_system()
     eta, dt = scenario.car.eta, scenario.integration.dt
     ctl = ros.start("controller", {"scenario": str(SCENARIO_9_3), "lockstep": True,
-                                   "control_point_offset": eta / 2})
+                                   "control_point_offset": eta / 2, "stamped": False})
     robot = Robot(ros)
     ros.spin_until(robot.connected_to_controller, what="the controller")
     x0, y0, th0 = scenario.start
@@ -145,7 +145,7 @@ def test_lockstep_answers_again_a_subscriber_that_came_after_the_answer(ros: Ros
         return sum((c.linear.x, c.linear.y, c.angular.z) == pytest.approx(want, rel=1e-12)
                    for c in robot.commands)
 
-    ros.start("controller", {"scenario": str(SCENARIO_9_3), "lockstep": True})
+    ros.start("controller", {"scenario": str(SCENARIO_9_3), "lockstep": True, "stamped": False})
     robot = Robot(ros, listen=False)
     heard: list[Float64] = []
     ros.node.create_subscription(Float64, "lbcs/lyapunov", heard.append, STREAM_QOS)
@@ -196,7 +196,7 @@ def set_parameter(ros: RosHarness, node_name: str, name: str, value: float | str
 
 
 def test_runtime_parameters_are_validated_and_applied(ros: RosHarness) -> None:
-    ros.start("controller", {"scenario": str(SCENARIO_9_3), "lockstep": True})
+    ros.start("controller", {"scenario": str(SCENARIO_9_3), "lockstep": True, "stamped": False})
     robot = Robot(ros)
     ros.spin_until(robot.connected_to_controller, what="the controller")
 
@@ -251,7 +251,7 @@ def test_watchdog_commands_zero_within_timeout_plus_one_period(ros: RosHarness) 
 
 
 def test_nan_odometry_never_reaches_cmd_vel(ros: RosHarness) -> None:
-    ros.start("controller", {"scenario": str(SCENARIO_9_3)})
+    ros.start("controller", {"scenario": str(SCENARIO_9_3), "stamped": False})
     ros.start("landmark_detector", {"scenario": str(SCENARIO_9_3)})
     robot = Robot(ros)
     ros.spin_until(lambda: robot.connected_to_controller()

@@ -156,10 +156,12 @@ def assert_graph_matches_the_table(ros2: Ros2Cli, node: str) -> None:
     for section, column in (("Publishers", "publishers"), ("Subscribers", "subscribers")):
         graph = {(t, m) for t, m in endpoints[section]
                  if t not in ("/rosout", "/parameter_events")}
-        table = {(t.name, t.msgtype) for t in TOPICS if node in getattr(t, column)}
-        pending = {(t.name, t.msgtype) for t in TOPICS if t.pending}
+        table = {(t.name, m) for t in TOPICS if node in getattr(t, column) for m in t.msgtypes}
         assert graph <= table, f"{node} {section} not in the table: {graph - table}"
-        assert table - graph <= pending, f"{node} {section} missing: {table - graph}"
+        present = {t for t, _ in graph}
+        missing = {t.name for t in TOPICS if node in getattr(t, column) and not t.pending
+                   and t.name not in present}
+        assert not missing, f"{node} {section} missing: {missing}"
 
 
 def _param(ros2: Ros2Cli, *args: str) -> str:

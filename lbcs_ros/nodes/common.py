@@ -14,6 +14,7 @@ import rclpy
 from builtin_interfaces.msg import Time
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -129,6 +130,49 @@ def declare(node: Node, name: str, default: Any, description: str,
     if validate is not None and (problem := validate(value)) is not None:
         raise StartupError(f"parameter '{name}': {problem}")
     return value
+
+
+# Nav2 publishes cmd_vel as TwistStamped by default from Kilted on, as Twist up to Jazzy.
+TWIST_DISTROS = ("foxy", "galactic", "humble", "iron", "jazzy")
+STAMPED_NAMES = ("stamped", "enable_stamped_cmd_vel")
+
+
+def stamped_by_default(distro: str | None = None) -> bool:
+    """Nav2's default for this ROS distro: TwistStamped from Kilted on (Twist when unknown)."""
+    if distro is None:
+        from lbcs_ros.bag._nodeutil import ros_distro
+
+        distro = ros_distro()
+    return bool(distro) and distro not in TWIST_DISTROS
+
+
+def declare_stamped(node: Node) -> bool:
+    """Whether cmd_vel is TwistStamped: `stamped`, or Nav2's name `enable_stamped_cmd_vel`.
+
+    Either may be given (both: they must agree); neither, Nav2's default for the distro.
+    Both are then declared read-only with the value in use, so `ros2 param get` shows it.
+    """
+    given: dict[str, bool] = {}
+    for name in STAMPED_NAMES:
+        try:
+            value = node.declare_parameter(name, Parameter.Type.BOOL).value
+        except InvalidParameterTypeException:
+            raise StartupError(f"parameter '{name}': must be true or false") from None
+        if value is not None:
+            given[name] = bool(value)
+    if len(set(given.values())) > 1:
+        raise StartupError("parameters 'stamped' and 'enable_stamped_cmd_vel' disagree: "
+                           "set one of them")
+    stamped = next(iter(given.values()), None)
+    if stamped is None:
+        stamped = stamped_by_default()
+    descriptor = ParameterDescriptor(
+        read_only=True, description="cmd_vel is geometry_msgs/TwistStamped (default: as Nav2 "
+        "on this distro, TwistStamped from Kilted on; start-up only)")
+    for name in STAMPED_NAMES:
+        node.undeclare_parameter(name)
+        node.declare_parameter(name, stamped, descriptor, ignore_override=True)
+    return stamped
 
 
 def non_negative(value: Any) -> str | None:

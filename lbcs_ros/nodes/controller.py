@@ -1,8 +1,9 @@
 """controller: the laws (16)/(27) or (43)/(46) on odometry and the action landmark.
 
-Publishes `cmd_vel` (Twist, or TwistStamped with `stamped: true`, stamped with the odom
-it answers), and `lbcs/lyapunov` (Float64, the active L_p) and `lbcs/subsystem` (Int32,
-the paper's p; 0 = no action landmark), one of each per command.
+Publishes `cmd_vel` (TwistStamped with `stamped` or `enable_stamped_cmd_vel`, by default from
+Kilted on as Nav2 does, else Twist; stamped with the odom it answers), and `lbcs/lyapunov`
+(Float64, the active L_p) and `lbcs/subsystem` (Int32, the paper's p; 0 = no action
+landmark), one of each per command.
 
 In lockstep it computes each odom stamp's command once, pairing odom and action landmark by
 stamp. An odom sent again (the simulator's `lockstep_resend`) gets the same command again
@@ -43,6 +44,7 @@ from lbcs_ros.nodes.common import (
     StartupError,
     checked_pose,
     declare,
+    declare_stamped,
     positive,
     run_node,
     stamp_ns,
@@ -72,7 +74,7 @@ class Controller(Node):
                                      positive))
         self.lockstep = bool(declare(self, "lockstep", False,
                                      "pair odom and action landmark by stamp, answer each once"))
-        self.stamped = bool(declare(self, "stamped", False, "publish TwistStamped on cmd_vel"))
+        self.stamped = declare_stamped(self)
         self.rebuild(scenario)
         self.callback_times = CallbackTimes(self, "odom and action_landmark")
 

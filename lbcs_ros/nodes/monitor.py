@@ -11,15 +11,17 @@ from std_msgs.msg import Float64, Int32
 
 from lbcs_ros.core.frames import quaternion_to_yaw
 from lbcs_ros.core.record import Streams
-from lbcs_ros.nodes.common import STREAM_QOS, stamp_ns
+from lbcs_ros.nodes.common import STREAM_QOS, stamp_ns, stamped_by_default
 
 
 class RunMonitor(Node):
     """Subscribes to odom, cmd_vel, action_landmark, lbcs/subsystem and lbcs/lyapunov."""
 
-    def __init__(self, stamped: bool = False, name: str = "lbcs_monitor",
+    def __init__(self, stamped: bool | None = None, name: str = "lbcs_monitor",
                  **node_options: Any) -> None:
         super().__init__(name, **node_options)
+        if stamped is None:  # as the nodes' default
+            stamped = stamped_by_default()
         self.streams = Streams()
         self.create_subscription(Odometry, "odom", self.on_odom, STREAM_QOS)
         # What the detector and controller publish: matched before the simulator starts.

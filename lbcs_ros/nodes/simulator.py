@@ -31,6 +31,7 @@ from lbcs_ros.nodes.common import (
     CallbackTimes,
     ScenarioParameters,
     declare,
+    declare_stamped,
     non_negative,
     positive,
     run_node,
@@ -60,7 +61,7 @@ class Simulator(Node):
         self.publish_clock = bool(declare(self, "publish_clock", True, "publish /clock"))
         self.frame_id = declare(self, "frame_id", "odom", "odometry frame (REP 105)")
         self.child_frame_id = declare(self, "child_frame_id", "base_link", "body frame")
-        stamped = bool(declare(self, "stamped", False, "cmd_vel is TwistStamped"))
+        stamped = declare_stamped(self)
         self.peers = declare(self, "wait_for_subscribers", 2,
                              "odom subscribers (and a cmd_vel publisher) to wait for before "
                              "step 0; 0 starts at once", non_negative)

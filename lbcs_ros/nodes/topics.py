@@ -18,14 +18,20 @@ class Topic:
     subscribers: tuple[str, ...] = ()
     latched: bool = False  # transient local: a late subscriber gets the last message
     pending: str = ""  # the issue that brings it: not in the nodes of this branch yet
+    other_type: str = ""  # the type under a parameter (cmd_vel: TwistStamped)
+
+    @property
+    def msgtypes(self) -> tuple[str, ...]:
+        return (self.msgtype, self.other_type) if self.other_type else (self.msgtype,)
 
 
 SIMULATOR, DETECTOR, CONTROLLER = "simulator", "landmark_detector", "controller"
 
 TOPICS: tuple[Topic, ...] = (
     Topic("/odom", "nav_msgs/msg/Odometry", (SIMULATOR,), (DETECTOR, CONTROLLER)),
-    # geometry_msgs/msg/TwistStamped with the nodes' `stamped` parameter.
-    Topic("/cmd_vel", "geometry_msgs/msg/Twist", (CONTROLLER,), (SIMULATOR,)),
+    # TwistStamped with the nodes' `stamped` / `enable_stamped_cmd_vel` (default from Kilted on).
+    Topic("/cmd_vel", "geometry_msgs/msg/Twist", (CONTROLLER,), (SIMULATOR,),
+          other_type="geometry_msgs/msg/TwistStamped"),
     Topic("/clock", "rosgraph_msgs/msg/Clock", (SIMULATOR,)),
     Topic("/tf", "tf2_msgs/msg/TFMessage", (SIMULATOR,)),
     Topic("/tf_static", "tf2_msgs/msg/TFMessage", (SIMULATOR,), latched=True),
