@@ -135,7 +135,8 @@ def test_colcon_installed_simulator_starts(colcon_ws: Path, ros_env: dict[str, s
 
 
 def test_colcon_test_runs_the_lint_tests(colcon_ws: Path) -> None:
-    """`colcon test` finds pytest through setup.py's test extra and runs test/test_lint.py."""
+    """`colcon test` finds pytest through setup.py's test extra and runs test/test_lint.py
+    (ruff and the SPDX lines)."""
     from conftest import colcon
 
     env = dict(os.environ, AMENT_PREFIX_PATH=sys.prefix, COLCON_HOME=str(colcon_ws / ".colcon"))
@@ -146,7 +147,8 @@ def test_colcon_test_runs_the_lint_tests(colcon_ws: Path) -> None:
     assert tested.returncode == 0, tested.stdout + tested.stderr
     results = subprocess.run([colcon(), "test-result", "--all"], cwd=colcon_ws, env=env,
                              capture_output=True, text=True)
-    assert "1 test, 0 errors, 0 failures, 0 skipped" in results.stdout, results.stdout
+    assert re.search(r"Summary: [1-9]\d* tests?, 0 errors, 0 failures, 0 skipped",
+                     results.stdout), results.stdout
 
 
 @pytest.mark.parametrize("store", ["ROS2_JAZZY", "ROS2_KILTED"])

@@ -7,11 +7,18 @@ from typing import Any
 from geometry_msgs.msg import PointStamped, Twist, TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile
 from std_msgs.msg import Float64, Int32
 
 from lbcs_ros.core.frames import quaternion_to_yaw
 from lbcs_ros.core.record import Streams
 from lbcs_ros.nodes.common import STREAM_QOS, stamp_ns, stamped_by_default
+
+# A whole run deep: the monitor is no part of the lockstep loop, so on a loaded machine its
+# process can fall more than STREAM_QOS's 100 messages behind it (seen: 51 of 4001 odoms
+# lost at load 6 on 2 cores), and a KEEP_LAST reader cache drops the oldest.
+MONITOR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5000,
+                         reliability=STREAM_QOS.reliability, durability=STREAM_QOS.durability)
 
 
 class RunMonitor(Node):
@@ -23,19 +30,19 @@ class RunMonitor(Node):
         if stamped is None:  # as the nodes' default
             stamped = stamped_by_default()
         self.streams = Streams()
-        self.create_subscription(Odometry, "odom", self.on_odom, STREAM_QOS)
+        self.create_subscription(Odometry, "odom", self.on_odom, MONITOR_QOS)
         # What the detector and controller publish: matched before the simulator starts.
         self.upstream = [
             self.create_subscription(TwistStamped if stamped else Twist, "cmd_vel",
-                                     self.on_cmd, STREAM_QOS),
+                                     self.on_cmd, MONITOR_QOS),
             self.create_subscription(PointStamped, "action_landmark", self.on_landmark,
-                                     STREAM_QOS),
+                                     MONITOR_QOS),
             self.create_subscription(Int32, "lbcs/subsystem",
                                      lambda m: self.streams.subsystems.append(m.data),
-                                     STREAM_QOS),
+                                     MONITOR_QOS),
             self.create_subscription(Float64, "lbcs/lyapunov",
                                      lambda m: self.streams.lyapunov.append(m.data),
-                                     STREAM_QOS),
+                                     MONITOR_QOS),
         ]
 
     def connected(self) -> bool:
