@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """ament_python build of lbcs_ros; also a plain setuptools package for `pip install -e .`."""
 
 from glob import glob

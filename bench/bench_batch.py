@@ -1,4 +1,5 @@
 #!/usr/bin/env python
+# SPDX-License-Identifier: Apache-2.0
 """Batch simulator benchmark: scenario-steps per second of `lbcs_ros.core.batch` against
 the single-world integrator (`Scenario.run`) and a plain-Python RK4 loop, in one run.
 

@@ -1,4 +1,5 @@
 #!/usr/bin/env python
+# SPDX-License-Identifier: Apache-2.0
 """Core benchmark: whole runs, one closed-loop RK4 step, the package against solve_ivp, and
 the speed-ups P1-P3 (before against after, in the same run).
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Benchmark: lockstep pipeline steps/s against a raw rclpy ping-pong, in the same run.
 
     python bench/bench_nodes.py [--round-trips 3000] [--repeats 3]

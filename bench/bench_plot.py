@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Plot cost of a 100,000-step run: target under 5 s for the full default figure.
 
 Two real runs of about 100,000 steps (the integration is not timed):

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Recorder throughput: zero-loss rate vs a bare rclpy subscription, and file cost.
 
 Each trial publishes Odometry (reliable, KEEP_ALL) from this process while two

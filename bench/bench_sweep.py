@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Benchmark: full sweeps through `lbcs sweep`, one of them interrupted once and resumed.
 
     python bench/bench_sweep.py [SPEC ...] [--interrupt NAME] [--at 0.5] [--workers N]

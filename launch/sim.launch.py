@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Simulator, landmark detector and controller for one scenario.
 
     ros2 launch lbcs_ros sim.launch.py scenario:=/path/to/example_9_4.yaml lockstep:=true

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Files shipped with the package, in a checkout and in a colcon install alike."""
 
 from __future__ import annotations

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Shared fixtures: every ROS test runs on loopback in a domain of its own."""
 
 from __future__ import annotations

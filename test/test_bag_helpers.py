@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Shared helpers for the bag tests (no tests here): sample messages, value comparison,
 an in-process rclpy harness and the recorder/player subprocesses."""
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """BagWriter / BagReader / recover on real files, checked against rosbags and mcap_ros2."""
 
 from __future__ import annotations

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Complete message definitions in the rosbag2 ``ros2msg`` layout."""
 
 from __future__ import annotations

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The player node over real DDS on loopback: foreign bags, round trip, faults."""
 
 from __future__ import annotations

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """QoS profiles <-> rosbag2's offered_qos_profiles (metadata v9 names, v8 integers)."""
 
 from __future__ import annotations

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The recorder node over real DDS on loopback: types, latched topics, no loss, faults."""
 
 from __future__ import annotations

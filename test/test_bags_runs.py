@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Bags of real runs: the shipped recordings in bags/, lbcs demo, export, check-controller."""
 
 from __future__ import annotations

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The batch simulator (`lbcs_ros.core.batch`) gives the single-world runs.
 
 - Agreement: 20 random worlds per family (detection: 8.2-like point mass, 9.4-like car with

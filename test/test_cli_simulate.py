@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """`lbcs simulate`: exit codes, printed record and summary, the CSV."""
 
 from __future__ import annotations

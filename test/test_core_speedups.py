@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The core's speed-ups keep its results.
 
 - P1, `DetectionRule.select` (sorted candidates, bisection, first hit): the same subsystem

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The paper's six examples, as shipped in config/scenarios/, in safe mode."""
 
 from __future__ import annotations

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Integration modes: collisions in paper mode, none in safe mode, the car's re-timed path."""
 
 from __future__ import annotations

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """DDS traffic stays on loopback: a publisher and a subscriber process run under strace and
 every network destination they send to (or connect to) must be 127.0.0.0/8 or ::1.
 

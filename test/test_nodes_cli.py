@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The node executables as a user starts them: signals, bad scenarios, params files, launch."""
 
 from __future__ import annotations

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The detector and controller against odometry the test makes itself (a 'real robot')."""
 
 from __future__ import annotations

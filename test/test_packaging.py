@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Packaging: the repo builds as an ament_python package with colcon, package.xml is valid,
 and the pip install exposes the console scripts (in the venv's bin/ as well)."""
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """lbcs_ros.viz and `lbcs plot`: every panel, the files, the data drawn, decimation, errors."""
 
 from __future__ import annotations

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Gradients and Lyapunov derivatives checked against finite differences (hypothesis)."""
 
 from __future__ import annotations

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The real ros2 tools on the colcon-built package: launch, run, param, topic echo /tf.
 
 They need the ros2 CLI, launch_ros and tf2_msgs: a ROS 2 install, or the official sources

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Bad scenarios: one line naming the field, exit 2, never a traceback."""
 
 from __future__ import annotations

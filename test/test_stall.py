@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Local minima: stall detection (core, lbcs simulate, controller node) and the escape."""
 
 from __future__ import annotations

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Steering feasibility (opt-in, car.steering: feasible): |w| <= |v| / rho, and still there."""
 
 from __future__ import annotations

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """`lbcs sweep`: spec validation, results and summary, resume after interruption, Dask.
 
 The sweeps here are small (a few dozen short runs of Example 8.2's worlds at dt 0.02 and

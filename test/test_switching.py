@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The hierarchical rule (12)/(26), the detection region of Def. 8.1 and rule (39)."""
 
 from __future__ import annotations

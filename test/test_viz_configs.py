@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The shipped RViz config and Foxglove layout parse, and name only topics and types that the
 nodes create (lbcs_ros.nodes.topics, checked against the running nodes in test_ros2_cli) and
 that a shipped bag holds with that type and durability.

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The core as it was before the speed-ups P1-P3, to time "before" and "after" in one run.
 
 `potentials.py`, `switching.py`, `integration.py` and `record.py` are verbatim copies of

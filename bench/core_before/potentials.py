@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Potential and Lyapunov-like functions of the LbCS, and their gradients.
 
 One vectorised implementation serves both scenarios of the paper: with no obstacles and

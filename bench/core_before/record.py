@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """A run's record: the per-step table, the switching record S|p, I(S|p), and the summary."""
 
 from __future__ import annotations

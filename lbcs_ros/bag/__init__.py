@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """MCAP bag I/O in the rosbag2 layout: write, read, recover; QoS and message definitions.
 
 Nothing here needs rclpy except the QoSProfile helpers in `lbcs_ros.bag.qos`.

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Process plumbing for the bag nodes: clean stop on SIGINT/SIGTERM, distro, main().
 
 rclpy is imported only inside `run_stoppable`, so `lbcs_ros.bag` works without ROS.

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """A recorded run back as a `Run`, and the recorded commands checked against the code.
 
 Needs no rclpy: messages are decoded from CDR with the message definitions stored in the

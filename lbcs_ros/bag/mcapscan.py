@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """A forgiving linear scan of an MCAP file, record by record.
 
 Used where the file's summary cannot be trusted or is missing: a recorder that was killed,

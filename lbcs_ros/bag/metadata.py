@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """rosbag2 ``metadata.yaml`` (version 9, as ``ros2 bag record -s mcap`` writes it on Jazzy)."""
 
 from __future__ import annotations

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Complete message definitions (``ros2msg``/``ros2idl``) from the installed interface files.
 
 The text is built exactly as rosbag2's ``LocalMessageDefinitionSource`` builds it for the

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """QoS profiles <-> rosbag2's ``offered_qos_profiles`` (metadata version 9, Jazzy).
 
 Each profile is a mapping with the policy names rmw prints (``keep_last``, ``reliable``,

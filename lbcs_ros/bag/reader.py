@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Read rosbag2 MCAP bags: a bag folder (``metadata.yaml`` or its ``*.mcap`` files) or a
 bare ``.mcap`` file, written by us, by ``ros2 bag record -s mcap`` or by ``mcap_ros2``.
 

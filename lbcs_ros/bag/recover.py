@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Rebuild a valid, indexed bag from an MCAP file that was cut short.
 
 A recorder killed outright leaves an MCAP file without summary, index or footer, and

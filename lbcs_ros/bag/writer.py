@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Write rosbag2 bags in MCAP (``ros2`` profile), as ``ros2 bag record -s mcap`` does.
 
 A target ending in ``.mcap`` is written as that one file; any other target is a bag

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """``lbcs bag``: look at and repair MCAP bags, without ROS.
 
     lbcs bag info BAG              what ``ros2 bag info`` shows

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """`lbcs demo`: a scenario (Example 9.4 by default) through the nodes, as processes.
 
 The simulator, landmark_detector, controller and recorder run as separate processes on

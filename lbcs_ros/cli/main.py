@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The `lbcs` command line: offline simulation, bags, plots and sweeps."""
 
 from __future__ import annotations

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """``lbcs plot``: draw a run (CSV, bag folder or ``.mcap``) as the paper's figures.
 
     lbcs plot RUN --out FIGURE [--panel NAME ...|all] [--at 10,40,80] [--title T]

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """`lbcs simulate`: run a scenario offline and print the switching record and a summary."""
 
 from __future__ import annotations

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """`lbcs sweep`: run a sweep spec (random worlds x gain sets) and print the summary table.
 
 Also runnable on its own: ``python -m lbcs_ros.cli.sweep SPEC.yaml ...``.

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The ROS-free core: the paper's potentials, switching rules, vehicles, laws and integrators.
 
 Nothing under this package imports rclpy; it needs numpy and PyYAML only.

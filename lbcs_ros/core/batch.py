@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Vectorised batch simulation: many worlds advanced in lock step with numpy.
 
 `BatchSimulator` integrates a batch of worlds that share the model (point mass (5) or car

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Control laws: the point-mass velocity controllers (16)/(27) and the steering laws (43)/(46)."""
 
 from __future__ import annotations

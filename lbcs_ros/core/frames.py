@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """REP 103 frame conventions shared by the nodes and the sampled-mode integrator.
 
 The sampled integrator calls the same conversions as the nodes (yaw through a

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Fixed-step RK4 integration of the switched system, in three modes.
 
 - ``paper``: closed-loop RK4 as in the paper; the switching rule is evaluated at the

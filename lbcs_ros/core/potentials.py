@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Potential and Lyapunov-like functions of the LbCS, and their gradients.
 
 One implementation of each formula serves both scenarios of the paper: with no obstacles

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Scenario files: the documented, validated contract of a world, its gains and its run.
 
 `load_scenario` reads YAML, applies dotted overrides (``{"integration.dt": 0.05}``),

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Local minima: detecting a stall, and the opt-in escape through a virtual landmark.
 
 LbCS has local minima (the paper's Limitations): the robot can come to rest short of the

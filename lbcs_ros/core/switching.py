@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Switching rules: the hierarchical rule (12)/(26) and detection with rule (39).
 
 Both are pure functions of the position (and, for (12), of the fixed start x(t0)), so a

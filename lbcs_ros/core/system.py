@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """One world's closed loop: field, switching rule, vehicle and control law together."""
 
 from __future__ import annotations

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Vehicle models: the point mass (5) and the car-like vehicle (41).
 
 A state is (x, y, theta): the position of the vehicle's centre and its heading. The

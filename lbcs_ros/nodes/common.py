@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """What the three nodes share: the scenario as ROS parameters, QoS, messages, main()."""
 
 from __future__ import annotations

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """controller: the laws (16)/(27) or (43)/(46) on odometry and the action landmark.
 
 Publishes `cmd_vel` (TwistStamped with `stamped` or `enable_stamped_cmd_vel`, by default from

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """landmark_detector: the switching rule on odometry; publishes the action landmark.
 
 Applies the hierarchical rule (12)/(26) or the detection region of Def. 8.1 with rule

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """RViz/Foxglove markers of the world, the vehicle and the detection region.
 
 Every marker is in the node's odometry frame (`frame`, default ``odom``).

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """A listener that keeps the pipeline's messages as `Streams`, to rebuild the run."""
 
 from __future__ import annotations

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """``player`` node: republish a bag's messages with their original timing.
 
 Parameters:

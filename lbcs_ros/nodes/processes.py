@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Start the nodes as separate processes on loopback (the demo and the tests use this).
 
 There is no `ros2 launch` without the launch packages (not on PyPI); this starts the same

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """``recorder`` node: record topics to an MCAP bag in the rosbag2 layout.
 
 Parameters:

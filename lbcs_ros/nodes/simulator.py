@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """simulator: integrates the car (41) or the point mass (5) from cmd_vel, publishes odom.
 
 Two clock modes:

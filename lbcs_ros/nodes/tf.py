@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The simulator's transforms (REP 105): odom -> base_link on /tf, optionally map -> odom.
 
 `tf2_msgs` has no PyPI wheel: a ROS 2 install has it, and `scripts/ros2_tools.sh` builds it

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Every topic the nodes publish or subscribe, in one table (no ROS imports).
 
 The RViz config and the Foxglove layout may name only these (test/test_viz_configs.py), and

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """`lbcs sweep`: random worlds x gain sets, in parallel, resumable, optionally on Dask.
 
 - `spec`: the SPEC.yaml format (documented there and in config/sweeps/README.md);

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Where chunks run: in this process, in a local process pool, or on a Dask cluster.
 
 Every backend takes the same chunk function and chunks and yields each chunk's rows as

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The unit of work: a `Task` is one (world, gain set) run; `run_chunk` runs a list of them.
 
 A chunk function takes a list of tasks and returns one row (a dict over `row_columns`)

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """A one-line progress bar with rate and ETA on stderr.
 
 On a terminal the line is redrawn in place (``\\r``); into a file or pipe (a background

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Run a sweep: every (world, gain set) of a spec, in chunks, resumable.
 
 Beside the results file `out` the runner keeps ``<out>.spec.json`` (the spec's hash, per

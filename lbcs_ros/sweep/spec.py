@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Sweep spec files: a distribution of random worlds times a set of gain sets.
 
 A spec is YAML::

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Results files: one row per (world, gain set), appended as chunks finish.
 
 CSV is the working format: rows are appended and flushed after every chunk, so an

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Per-gain-set summary of a sweep: success rate with a 95% Wilson interval, and the best set.
 
 Rates are over the valid runs (n): rows with status "invalid" (the world could not be

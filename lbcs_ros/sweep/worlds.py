@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Random worlds of a sweep: per-world seeds and the scenario mapping of world i.
 
 World i of a sweep with ``worlds.seed: s`` draws its landmarks, obstacles and initial

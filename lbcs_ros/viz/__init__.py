@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Figures of runs: trajectory (Figs. 3a, 4a, 9a, 10a), detection snapshots (Figs. 6, 11),
 the Lyapunov function (Figs. 3b, 4b) and velocity/heading (Figs. 9b-c, 10b-c).
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Decimation: never hand matplotlib more points than the figure can show.
 
 A 100,000-step run drawn point by point makes a slow figure and a huge SVG, but a plain

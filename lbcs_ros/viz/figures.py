@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Regenerate the committed figures of the paper's six examples (docs/figures/).
 
     python -m lbcs_ros.viz.figures            # or: docs/make_figures.sh

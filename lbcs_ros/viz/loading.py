@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """`load_run`: a run from a CSV (`lbcs simulate --out`), a bag folder or an ``.mcap`` file."""
 
 from __future__ import annotations

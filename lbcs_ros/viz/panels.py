@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The four panels: trajectory (Figs. 3a, 4a, 9a, 10a), detection (Figs. 6, 11),
 Lyapunov function (Figs. 3b, 4b) and velocity/heading (Figs. 9b-c, 10b-c).
 

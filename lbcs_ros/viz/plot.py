@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """`plot_run`: a run's figure, in the layout of the paper's Figs. 3-4, 6, 9-11.
 
 Spatial panels (trajectory, detection) are stacked in a left column drawn to scale; the

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Colours and names shared by the panels, so subsystem p looks the same in every panel."""
 
 from __future__ import annotations

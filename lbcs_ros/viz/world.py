@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The world a run was simulated in, read from `Run.world` for plotting.
 
 `Run.world` is plain JSON (the CSV's first line, or what a bag exporter fills in): this
