@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """A lockstep bag replayed in its simulated time: /odom at 1/dt Hz of the ROS clock the
 player publishes, and a controller on that clock computing the commands the bag holds.
 

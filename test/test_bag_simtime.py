@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """SimClock: log times on the ROS clock of a use_sim_time recorder, without DDS."""
 
 from __future__ import annotations

@@ -1,9 +1,11 @@
+# SPDX-License-Identifier: Apache-2.0
 """The node executables as a user starts them: signals, bad scenarios, params files, launch."""
 
 from __future__ import annotations
 
 import ast
 import importlib.metadata
+import importlib.util
 import signal
 import subprocess
 import sys
@@ -133,6 +135,8 @@ def launch_nodes() -> list[tuple[str, set[str]]]:
     for call in ast.walk(tree):
         if isinstance(call, ast.Call) and getattr(call.func, "id", None) == "Node":
             kw = {k.arg: k.value for k in call.keywords}
+            if ast.literal_eval(kw["package"]) != "lbcs_ros":
+                continue  # rviz2
             executable = ast.literal_eval(kw["executable"])
             names = set()
             for item in kw["parameters"].elts:
@@ -155,9 +159,67 @@ def test_launch_file_names_existing_executables_and_parameters(ros: RosHarness) 
         assert not missing, f"{executable} does not declare {missing}"
 
 
-def test_launch_file_imports_when_launch_is_present() -> None:
-    pytest.importorskip("launch_ros", reason="launch_ros is not on PyPI; install ROS to run")
+def test_launch_file_imports(ros2_tools: dict[str, str]) -> None:
+    """launch_ros is no wheel: the ros2_tools fixture finds it (or says why it skips)."""
+    if "launch_ros" not in sys.modules and importlib.util.find_spec("launch_ros") is None:
+        pytest.fail("launch_ros works in a subprocess but not here: source scripts/ros_env.sh")
     spec = importlib.util.spec_from_file_location("sim_launch", ROOT / "launch" / "sim.launch.py")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     assert len(module.generate_launch_description().entities) >= 3
+
+
+def test_simulator_without_tf2_msgs_warns_once_and_runs(ros_env: dict[str, str]) -> None:
+    """tf2_msgs has no wheel: hidden here as on a venv without it; the run goes on."""
+    hide = ("import sys; sys.modules['tf2_msgs'] = sys.modules['tf2_msgs.msg'] = None; "
+            "from lbcs_ros.nodes.simulator import main; main()")
+    cmd = [sys.executable, "-c", hide, *ros_args({
+        "scenario": str(SCENARIO), "wait_for_subscribers": 0, "exit_on_finish": True,
+        "time_scale": 1000.0, "integration.t_final": 3.0})]
+    done = subprocess.run(cmd, env=ros_env, capture_output=True, text=True, timeout=60)
+    out = done.stdout + done.stderr
+    assert done.returncode == 1, out  # t_final without reaching the target
+    assert "finished at t = 3 s" in out, out
+    warnings = [line for line in out.splitlines() if "running without /tf" in line]
+    assert len(warnings) == 1 and "tf2_msgs is not installed" in warnings[0], out
+
+
+def test_stamped_default_follows_the_distro_as_nav2() -> None:
+    from lbcs_ros.nodes.common import stamped_by_default
+
+    assert [stamped_by_default(d) for d in ("humble", "jazzy", "kilted", "lyrical", "rolling")] \
+        == [False, False, True, True, True]
+    assert stamped_by_default("") is False  # unknown: Twist, as before
+
+
+@pytest.mark.parametrize("node", ["simulator", "controller"])
+def test_stamped_takes_nav2s_parameter_name(ros: RosHarness, node: str) -> None:
+    from lbcs_ros.nodes.common import stamped_by_default
+
+    default = ros.start(node, {"scenario": str(SCENARIO)})
+    nav2 = ros.start(node, {"scenario": str(SCENARIO), "enable_stamped_cmd_vel": True},
+                     remaps={"__node": f"{node}_nav2"}, name=f"{node}_nav2")
+    for proc in (default, nav2):
+        wait_started(ros, proc, node)
+    values = declared_parameters(ros, node)
+    assert values["stamped"] is values["enable_stamped_cmd_vel"] is stamped_by_default()
+    values = declared_parameters(ros, f"{node}_nav2")
+    assert values["stamped"] is values["enable_stamped_cmd_vel"] is True
+    ends = (ros.node.get_publisher_names_and_types_by_node if node == "controller"
+            else ros.node.get_subscriber_names_and_types_by_node)
+
+    def cmd_vel_type() -> list[str]:
+        return dict(ends(f"{node}_nav2", "/")).get("/cmd_vel", [])
+
+    ros.spin_until(lambda: bool(cmd_vel_type()), what=f"{node}_nav2 in the graph")
+    assert cmd_vel_type() == ["geometry_msgs/msg/TwistStamped"]
+
+
+@pytest.mark.parametrize("node", ["simulator", "controller"])
+def test_stamped_and_its_nav2_name_must_agree(ros: RosHarness, node: str) -> None:
+    proc = ros.start(node, {"scenario": str(SCENARIO), "stamped": True,
+                            "enable_stamped_cmd_vel": False})
+    assert proc.popen.wait(timeout=30) == 2
+    lines = [line for line in proc.text().splitlines() if line.strip()]
+    assert len(lines) == 1 and "'stamped' and 'enable_stamped_cmd_vel' disagree" in lines[0], \
+        proc.text()

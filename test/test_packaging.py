@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Packaging: the repo builds as an ament_python package with colcon, package.xml is valid,
 and the pip install exposes the console scripts (in the venv's bin/ as well)."""
 
@@ -6,7 +7,6 @@ from __future__ import annotations
 import importlib.metadata
 import os
 import re
-import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -25,48 +25,10 @@ EXEC_DEPENDS = {
     "rosgraph_msgs",
     "python3-numpy",
     "python3-yaml",
+    "tf2_msgs",
+    "launch_ros",
+    "launch_xml",
 }
-# Top-level entries that are local state, not package sources.
-NOT_SOURCES = {"build", "install", "log", ".git", "out", "bags"}
-CACHES = shutil.ignore_patterns("__pycache__", ".pytest_cache", ".ruff_cache", ".hypothesis")
-
-
-def _colcon() -> str | None:
-    here = Path(sys.prefix) / "bin" / "colcon"  # the venv's, even when it is not activated
-    return str(here) if here.exists() else shutil.which("colcon")
-
-
-def _ignore(directory: str, names: list[str]) -> set[str]:
-    ignored = set(CACHES(directory, names))
-    if Path(directory).resolve() == REPO:
-        ignored |= {n for n in names if n in NOT_SOURCES or n.startswith(".venv")}
-    return ignored
-
-
-@pytest.fixture(scope="module")
-def colcon_ws(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    colcon = _colcon()
-    if colcon is None:
-        pytest.skip("colcon is not installed (pip install -r requirements/base.txt)")
-    ws = tmp_path_factory.mktemp("colcon_ws")
-    shutil.copytree(REPO, ws / "src" / PACKAGE, ignore=_ignore)
-    env = dict(os.environ, AMENT_PREFIX_PATH=sys.prefix, COLCON_HOME=str(ws / ".colcon"))
-    listed = subprocess.run(
-        [colcon, "list"], cwd=ws, env=env, capture_output=True, text=True, check=True
-    )
-    (ws / "colcon_list.txt").write_text(listed.stdout)
-    built = subprocess.run(
-        [colcon, "build", "--event-handlers", "console_cohesion+"],
-        cwd=ws,
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
-    assert built.returncode == 0, f"colcon build failed:\n{built.stdout}\n{built.stderr}"
-    return ws
-
-
 def test_colcon_sees_an_ament_python_package(colcon_ws: Path) -> None:
     rows = [line.split("\t") for line in (colcon_ws / "colcon_list.txt").read_text().splitlines()]
     assert rows == [[PACKAGE, f"src/{PACKAGE}", "(ros.ament_python)"]], rows
@@ -80,6 +42,9 @@ def test_colcon_build_installs_executables_and_index(colcon_ws: Path) -> None:
         assert os.access(exe, os.X_OK), f"{exe} is not executable"
     assert (install / "share" / "ament_index" / "resource_index" / "packages" / PACKAGE).is_file()
     assert (install / "share" / PACKAGE / "package.xml").is_file()
+    for shipped in ("launch/sim.launch.py", "rviz/lbcs_ros.rviz",
+                    "foxglove/lbcs_ros.foxglove.json", "config/lbcs_ros.yaml"):
+        assert (install / "share" / PACKAGE / shipped).is_file(), f"{shipped} not installed"
 
 
 def test_package_xml() -> None:
@@ -97,6 +62,22 @@ def test_package_xml() -> None:
     missing = EXEC_DEPENDS - {dep.name for dep in pkg.exec_depends}
     assert not missing, f"exec_depend missing from package.xml: {sorted(missing)}"
     assert (REPO / "resource" / PACKAGE).is_file()
+    assert {url.type for url in pkg.urls} == {"website", "repository", "bugtracker"}
+    assert all(url.url.startswith("https://") for url in pkg.urls)
+    (licence,) = pkg.licenses
+    assert licence == "Apache-2.0" and licence.file == "LICENSE"
+
+
+def test_licence_file_and_changelog() -> None:
+    text = (REPO / "LICENSE").read_text()
+    assert text.split()[:4] == ["Apache", "License", "Version", "2.0,"]
+    assert "TERMS AND CONDITIONS FOR USE, REPRODUCTION, AND DISTRIBUTION" in text
+    assert 'license="Apache-2.0"' in (REPO / "setup.py").read_text()
+    catkin_changelog = pytest.importorskip("catkin_pkg.changelog")
+    changelog = catkin_changelog.get_changelog_from_path(str(REPO / "CHANGELOG.rst"))
+    versions = [version for version, _, _ in changelog.foreach_version()]
+    catkin_package = pytest.importorskip("catkin_pkg.package")
+    assert catkin_package.parse_package(str(REPO / "package.xml")).version in versions
 
 
 def _installed_dist() -> importlib.metadata.Distribution:
@@ -152,3 +133,42 @@ def test_colcon_installed_simulator_starts(colcon_ws: Path, ros_env: dict[str, s
     assert "example_9_4: car from" in line, line
     proc.send_signal(signal.SIGINT)
     assert proc.wait(timeout=20) == 0
+
+
+def test_colcon_test_runs_the_lint_tests(colcon_ws: Path) -> None:
+    """`colcon test` finds pytest through setup.py's test extra and runs test/test_lint.py
+    (ruff and the SPDX lines)."""
+    from conftest import colcon
+
+    env = dict(os.environ, AMENT_PREFIX_PATH=sys.prefix, COLCON_HOME=str(colcon_ws / ".colcon"))
+    tested = subprocess.run(
+        [colcon(), "test", "--packages-select", PACKAGE, "--event-handlers", "console_cohesion+",
+         "--pytest-args", "test/test_lint.py"],
+        cwd=colcon_ws, env=env, capture_output=True, text=True, timeout=300)
+    assert tested.returncode == 0, tested.stdout + tested.stderr
+    results = subprocess.run([colcon(), "test-result", "--all"], cwd=colcon_ws, env=env,
+                             capture_output=True, text=True)
+    assert re.search(r"Summary: [1-9]\d* tests?, 0 errors, 0 failures, 0 skipped",
+                     results.stdout), results.stdout
+
+
+@pytest.mark.parametrize("store", ["ROS2_JAZZY", "ROS2_KILTED"])
+def test_vendored_tf2_msgs_is_the_official_definition(store: str) -> None:
+    """vendor/tf2_msgs (built by scripts/build_tf2_msgs.sh) defines TFMessage as the distro
+    does: rosbags refuses a type of the same name with another definition."""
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+    typestore = get_typestore(getattr(Stores, store))
+    text = (REPO / "vendor" / "tf2_msgs" / "msg" / "TFMessage.msg").read_text()
+    typestore.register(get_types_from_msg(text, "tf2_msgs/msg/TFMessage"))
+    assert typestore.hash_rihs01("tf2_msgs/msg/TFMessage") == (
+        "RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087")
+    vendored = catkin_package_of(REPO / "vendor" / "tf2_msgs" / "package.xml")
+    assert vendored.name == "tf2_msgs" and vendored.licenses == ["BSD"]
+    assert (REPO / "vendor" / "tf2_msgs" / "LICENSE").read_text().startswith(
+        "BSD 3-Clause License")
+
+
+def catkin_package_of(path: Path):
+    catkin_package = pytest.importorskip("catkin_pkg.package")
+    return catkin_package.parse_package(str(path))

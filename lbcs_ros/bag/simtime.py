@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The ROS clock of a recorder with ``use_sim_time``, as each message's log time.
 
 As with ``ros2 bag record --use-sim-time``, a message's log time is the ROS clock, the last

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """`lbcs demo`: a scenario (Example 9.4 by default) through the nodes, as processes.
 
 The simulator, landmark_detector, controller and recorder run as separate processes on
@@ -14,8 +15,9 @@ import time
 from pathlib import Path
 
 from lbcs_ros.core import ScenarioError, load_scenario
+from lbcs_ros.paths import share_file
 
-DEFAULT = Path(__file__).resolve().parents[2] / "config" / "scenarios" / "example_9_4.yaml"
+DEFAULT = share_file("config", "scenarios", "example_9_4.yaml")
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

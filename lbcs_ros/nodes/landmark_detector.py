@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """landmark_detector: the switching rule on odometry; publishes the action landmark.
 
 Applies the hierarchical rule (12)/(26) or the detection region of Def. 8.1 with rule
@@ -102,7 +103,8 @@ class LandmarkDetector(Node):
             if isinstance(self.rule, DetectionRule):
                 detected = np.flatnonzero(self.rule.detected(x, y)).tolist()
             self.marker_pub.publish(markers.detection_markers(
-                self.scenario, (x, y), detected, sub.landmark, msg.header.stamp))
+                self.scenario, (x, y), detected, sub.landmark, msg.header.stamp,
+                msg.header.frame_id or markers.FRAME))
 
     def describe(self, landmark: int) -> str:
         if landmark < 0:
