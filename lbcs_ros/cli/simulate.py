@@ -13,6 +13,7 @@ from lbcs_ros.core import (
     Run,
     Scenario,
     ScenarioError,
+    UnreachableError,
     format_switching_record,
     load_scenario,
 )
@@ -22,11 +23,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("simulate", help="integrate a scenario without ROS",
                               description="Integrate a scenario file and print the switching "
                               "record S|p, I(S|p) and a summary. Exit 0 when the target was "
-                              "reached, 1 when not, 2 for bad input.")
+                              "reached, 1 when not (or when --plan finds it unreachable), "
+                              "2 for bad input.")
     p.add_argument("scenario", type=Path, help="scenario YAML (see config/scenarios/)")
     p.add_argument("--mode", choices=MODES, help="integration mode (default: the file's)")
     p.add_argument("--dt", type=float, help="step size in seconds (default: the file's)")
     p.add_argument("--t-final", type=float, help="end time in seconds (default: the file's)")
+    p.add_argument("--plan", action="store_true",
+                   help="plan the landmarks (the scenario's planning section, enabled): keep "
+                   "its obstacles, start and target, replace its landmarks and rule by a "
+                   "planned path's, followed in path order")
     p.add_argument("--out", type=Path, help="write the per-step table to this CSV")
     p.add_argument("--plot", type=Path, metavar="FIGURE",
                    help="also draw the run's figures to this PNG or SVG (see lbcs plot)")
@@ -43,12 +49,17 @@ def overrides_from(args: argparse.Namespace) -> dict[str, Any]:
         out["integration.dt"] = args.dt
     if args.t_final is not None:
         out["integration.t_final"] = args.t_final
+    if getattr(args, "plan", False):
+        out["planning.enabled"] = True
     return out
 
 
 def run(args: argparse.Namespace) -> int:
     try:
         scenario = load_scenario(args.scenario, overrides_from(args))
+    except UnreachableError as exc:  # a valid scenario whose target cannot be reached
+        print(f"lbcs simulate: {args.scenario}: {exc}", file=sys.stderr)
+        return 1
     except ScenarioError as exc:
         print(f"lbcs simulate: {args.scenario}: {exc}", file=sys.stderr)
         return 2
@@ -90,6 +101,16 @@ def report(scenario: Scenario, result: Run, quiet: bool = False) -> str:
         st = result.stall
         lines.append(f"stalled          at ({st.x:.4g}, {st.y:.4g}), t = {st.t:g} s, subsystem "
                      f"{st.p} (landmark {st.landmark}): a local minimum of L")
+    plan = scenario.landmark_plan
+    if plan is not None:
+        lines.append(f"plan             {len(plan.landmarks)} landmarks along a "
+                     f"{plan.path.length:.4g} m path (margin {plan.margin:g}, spacing "
+                     f"{plan.spacing:g}, capture {plan.capture:g})")
+        lines += [f"plan check       {v}" for v in plan.violations]
+    replans = result.notes.get("replans")
+    if replans:
+        points = ", ".join(f"({r['at'][0]:.3g}, {r['at'][1]:.3g})" for r in replans)
+        lines.append(f"replans          {len(replans)}, from {points}")
     escapes = result.notes.get("escapes")
     if escapes:
         points = ", ".join(f"({x:.3g}, {y:.3g})" for x, y in escapes)

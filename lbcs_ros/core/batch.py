@@ -38,7 +38,8 @@ provably cannot change (`_detect`); in safe mode each world keeps its own clock,
 that a world halving its step delays no other (`_run_safe`); finished worlds are dropped
 from the arrays.
 
-Not in the batch: the escape strategy (`escape.enabled`); `simulate_many` runs such scenarios
+Not in the batch: the escape strategy (`escape.enabled`) and the path rule of planned
+landmarks (rule "planned", stateful, with replans); `simulate_many` runs such scenarios
 with `Scenario.run`. The record's lyapunov, clearance and steering_angle columns are computed
 with x * x, sqrt and np.arctan where the core uses ** 2, math.hypot and math.atan, so they
 may differ from the core's by a few ulps (they feed no decision).
@@ -197,16 +198,16 @@ def simulate_many(scenarios: Sequence[Scenario], mode: str | None = None,
 
     Scenarios are grouped by `batch_key` into homogeneous batches of at most `batch_size`
     worlds, each run by `BatchSimulator`; the results come back in the order given.
-    Scenarios with ``escape.enabled`` are not batched (the escape through virtual landmarks
-    is per world): they run with `Scenario.run` (and, with `summaries`, are summarised
-    from that run).
+    Scenarios with ``escape.enabled`` or planned landmarks are not batched (`batchable`:
+    their switching is stateful per world): they run with `Scenario.run` (and, with
+    `summaries`, are summarised from that run).
     """
     if mode is not None and mode not in MODES:
         raise ValueError(f"mode: must be one of {', '.join(MODES)}, got {mode!r}")
     out: list[Any] = [None] * len(scenarios)
     groups: dict[BatchKey, list[int]] = {}
     for i, sc in enumerate(scenarios):
-        if sc.escape.enabled:
+        if not batchable(sc):
             run = sc.run(mode=mode)
             out[i] = summarize_run(run) if summaries else run
         else:
@@ -218,6 +219,12 @@ def simulate_many(scenarios: Sequence[Scenario], mode: str | None = None,
             for i, res in zip(chunk, results, strict=True):
                 out[i] = res
     return out
+
+
+def batchable(scenario: Scenario) -> bool:
+    """Whether `BatchSimulator` implements this scenario's closed loop (no escape, no
+    planned landmarks: both switch per world, statefully)."""
+    return not scenario.escape.enabled and scenario.rule != "planned"
 
 
 def summarize_run(run: Run) -> RunSummary:
@@ -394,9 +401,10 @@ class BatchSimulator:
                              f"steering, rule, mode and dt; got {sorted(keys)} (use "
                              "simulate_many)")
         for sc in scenarios:
-            if sc.escape.enabled:
-                raise ValueError(f"BatchSimulator: {sc.name} has escape.enabled; the batch does "
-                                 "not implement the escape (simulate_many runs it alone)")
+            if not batchable(sc):
+                raise ValueError(f"BatchSimulator: {sc.name} has escape.enabled or planned "
+                                 "landmarks; the batch implements neither (simulate_many runs "
+                                 "it alone)")
         self.model, self.steering, self.rule, self.mode, self.dt = next(iter(keys))
         if self.mode not in MODES:
             raise ValueError(f"mode: must be one of {', '.join(MODES)}, got {self.mode!r}")

@@ -14,3 +14,8 @@ class ScenarioError(ValueError):
         super().__init__(f"{field}: {reason}")
         self.field = field
         self.reason = reason
+
+
+class UnreachableError(ScenarioError):
+    """The planner found no collision-free way (`planning.Unreachable`): ``target:
+    unreachable: <reason>``. Raised before any motion; `lbcs simulate` exits 1 on it."""

@@ -26,7 +26,14 @@ import numpy as np
 from lbcs_ros.core.frames import body_to_command, command_to_body, measured_yaw
 from lbcs_ros.core.potentials import LyapunovField, ObstacleTerms, Subsystem
 from lbcs_ros.core.record import Run, RunBuilder
-from lbcs_ros.core.stall import EscapeRule, EscapeSettings, Stall, StallDetector, StallSettings
+from lbcs_ros.core.stall import (
+    EscapeRule,
+    EscapeSettings,
+    Stall,
+    StallDetector,
+    StallResponse,
+    StallSettings,
+)
 from lbcs_ros.core.system import System
 from lbcs_ros.core.vehicles import Control, State
 
@@ -245,10 +252,16 @@ def simulate(
 ) -> Run:
     """Integrate from `start` until t_final, the target (if `stop_at_target`), or a failure.
 
-    With `stall` settings, a local minimum ends the run as "stalled" (or, with `escape`
-    enabled, puts a virtual landmark in force; see `lbcs_ros.core.stall`).
+    With `stall` settings, a local minimum ends the run as "stalled", unless the rule
+    answers it (`StallResponse`: with `escape` enabled a virtual landmark is put in force,
+    see `lbcs_ros.core.stall`; the path rule of planned landmarks replans). A stateful rule
+    (`reset`) starts from its first state.
     """
-    rule = None
+    reset = getattr(system.rule, "reset", None)
+    if reset is not None:
+        reset()
+    rule: StallResponse | None = (system.rule if isinstance(system.rule, StallResponse)
+                                  else None)
     if escape is not None and escape.enabled:
         rule = EscapeRule(system.rule, system.field, system.target, escape)
         system = dataclasses.replace(system, rule=rule)
@@ -270,7 +283,7 @@ def simulate(
                 builder.stall = Stall(t, state[0], state[1], sub.p, sub.landmark)
                 return builder.finish("stalled", rule)
             detector.reset()
-            sub, control = integrator.control(state)  # the virtual landmark, from now on
+            sub, control = integrator.control(state)  # the new landmark, from now on
         result = integrator.step(state, sub, control)
         if result.underflow:
             return builder.finish("step_underflow", rule)

@@ -13,7 +13,7 @@ import numpy as np
 
 from lbcs_ros.core.frames import body_to_command
 from lbcs_ros.core.potentials import FloatArray, ObstacleTerms, Subsystem
-from lbcs_ros.core.stall import EscapeRule, Stall
+from lbcs_ros.core.stall import Stall, StallResponse
 from lbcs_ros.core.switching import landmark_at
 from lbcs_ros.core.system import System
 from lbcs_ros.core.vehicles import Control, State
@@ -193,15 +193,15 @@ class RunBuilder:
     def collision(self, t: float, state: State, obstacle: int) -> None:
         self.collision_at = Collision(t, state[0], state[1], obstacle)
 
-    def finish(self, status: str, escape: EscapeRule | None = None) -> Run:
+    def finish(self, status: str, responder: StallResponse | None = None) -> Run:
         table = np.array(self.rows, dtype=float).reshape(-1, len(COLUMNS))
         columns = {name: table[:, i] for i, name in enumerate(COLUMNS)}
         for name in INT_COLUMNS:
             columns[name] = columns[name].astype(np.int64)
         run = Run(columns, status, self.mode, self.dt, collision=self.collision_at,
                   stall=self.stall)
-        if escape is not None:
-            run.notes["escapes"] = list(escape.escapes)  # the virtual landmarks, in order
+        if responder is not None:
+            run.notes.update(responder.notes())  # virtual landmarks, replans, in order
         return run
 
 

@@ -25,23 +25,32 @@ from lbcs_ros.core.controllers import (
     PointMassController,
     SteeringController,
 )
-from lbcs_ros.core.errors import ScenarioError
+from lbcs_ros.core.errors import ScenarioError, UnreachableError
 from lbcs_ros.core.integration import MODES, simulate
+from lbcs_ros.core.planned import LandmarkPlan, PlanningSettings, place_landmarks
+from lbcs_ros.core.planning import PlannedPath, plan_path
 from lbcs_ros.core.potentials import FloatArray, LyapunovField
 from lbcs_ros.core.record import Run
 from lbcs_ros.core.stall import EscapeSettings, StallSettings
-from lbcs_ros.core.switching import DetectionRegion, DetectionRule, HierarchicalRule
+from lbcs_ros.core.switching import (
+    DetectionRegion,
+    DetectionRule,
+    HierarchicalRule,
+    PathRule,
+    SwitchingRule,
+)
 from lbcs_ros.core.system import System
 from lbcs_ros.core.vehicles import CarLike, PointMass, protective_radius
 
 MODELS = ("point_mass", "car")
-RULES = ("hierarchical", "detection")
+RULES = ("hierarchical", "detection", "planned")
 STEERING = ("paper", "feasible")
 _MAX_PLACEMENT_TRIES = 10_000
 
 _KEYS: dict[str, tuple[str, ...]] = {
     "": ("name", "description", "model", "rule", "start", "target", "robot_radius", "car",
-         "landmarks", "obstacles", "gains", "detection", "integration", "stall", "escape"),
+         "landmarks", "obstacles", "gains", "detection", "integration", "stall", "escape",
+         "planning"),
     "target": ("position", "radius"),
     "car": ("eta", "l", "clearance", "v_max", "chi", "phi_max", "steering"),
     "gains": ("mu", "varphi", "alpha", "gamma", "beta", "lambda", "epsilon"),
@@ -50,7 +59,11 @@ _KEYS: dict[str, tuple[str, ...]] = {
     "random": ("count", "seed", "area", "radius", "min_gap"),
     "stall": ("enabled", "speed", "gradient", "dwell"),
     "escape": ("enabled", "alpha", "margin", "release", "attempts"),
+    "planning": ("enabled", "margin", "spacing", "capture", "alpha", "replan"),
 }
+# Planned runs replan with a smaller spacing each time, and plan with less margin when
+# no path keeps the full margin (a narrow passage): these fractions of it, in order.
+_MARGIN_FRACTIONS = (1.0, 0.5, 0.0)
 
 
 @dataclass(frozen=True)
@@ -101,7 +114,9 @@ class Integration:
 class Scenario:
     """One world, its gains and how to integrate it.
 
-    Landmarks and obstacles are (n, 3) arrays of [x, y, r].
+    Landmarks and obstacles are (n, 3) arrays of [x, y, r]. A planned scenario
+    (`plan_scenario`, or a file with ``planning: {enabled: true}``) has rule "planned",
+    its landmarks in path order (r = the capture distance) and `landmark_plan`.
     """
 
     name: str
@@ -121,15 +136,64 @@ class Scenario:
     stall: StallSettings = dataclasses.field(default_factory=StallSettings)
     escape: EscapeSettings = dataclasses.field(default_factory=EscapeSettings)
     source: str = "<scenario>"
+    planning: PlanningSettings = dataclasses.field(default_factory=PlanningSettings)
+    landmark_plan: LandmarkPlan | None = None
+
+    @property
+    def plan(self) -> PlannedPath | None:
+        """The planned path the landmarks lie on (None if the landmarks were not planned)."""
+        return self.landmark_plan.path if self.landmark_plan is not None else None
+
+    def field(self, target: tuple[float, float] | None = None) -> LyapunovField:
+        """The world's L1p/L2p functions (11)/(25), for this or another target."""
+        o = self.obstacles
+        return LyapunovField(target if target is not None else self.target, self.gains.gamma,
+                             self.gains.epsilon, o[:, :2], o[:, 2], np.asarray(self.gains.beta),
+                             self.robot_radius)
+
+    def plan_landmarks(self, start: tuple[float, float], target: tuple[float, float],
+                       attempt: int = 0) -> LandmarkPlan | str:
+        """Landmarks along a shortest path from `start` to `target`, or why there is none.
+
+        The path keeps `planning.margin` (for the car at least rho - r_v - min r_k, so that
+        its arcs can be steered, `lbcs_ros.core.planned`); where no path keeps it, half of
+        it, then none. Replan `attempt` k places the landmarks at spacing / (k + 1).
+        """
+        settings = self.planning
+        margin = settings.margin
+        rho = self.car.rho if self.car is not None else None
+        if rho is not None and len(self.obstacles):
+            margin = max(margin, rho - self.robot_radius - float(self.obstacles[:, 2].min()))
+        reason = ""
+        for fraction in _MARGIN_FRACTIONS:
+            path = plan_path(start, target, self.obstacles, self.robot_radius,
+                             margin * fraction)
+            if isinstance(path, PlannedPath):
+                assert settings.alpha is not None  # resolved by parse_scenario
+                return place_landmarks(path, self.field(target), settings.spacing / (attempt + 1),
+                                       settings.capture, settings.alpha, margin * fraction,
+                                       self.target_radius, rho)
+            reason = path.reason
+            if margin == 0.0:
+                break
+        return reason
 
     def build_system(self) -> System:
         """The closed loop of this scenario."""
-        o = self.obstacles
-        field = LyapunovField(self.target, self.gains.gamma, self.gains.epsilon, o[:, :2],
-                              o[:, 2], np.asarray(self.gains.beta), self.robot_radius)
+        field = self.field()
+        rule: SwitchingRule
         if self.rule == "hierarchical":
-            rule: HierarchicalRule | DetectionRule = HierarchicalRule(
+            rule = HierarchicalRule(
                 self.start[:2], self.landmarks[:, :2], self.target, self.gains.alpha)
+        elif self.rule == "planned":
+            target = self.target
+
+            def replan(x: float, y: float, attempt: int) -> LandmarkPlan | None:
+                plan = self.plan_landmarks((x, y), target, attempt)
+                return plan if isinstance(plan, LandmarkPlan) else None
+
+            rule = PathRule(self.start[:2], self.landmarks[:, :2], self.target, self.gains.alpha,
+                            self.planning.capture, replan, self.planning.replan)
         else:
             assert self.detection is not None
             rule = DetectionRule(self.landmarks[:, :2], self.target, self.detection,
@@ -153,6 +217,10 @@ class Scenario:
                        mode or integ.mode, integ.safe_fraction, integ.stop_at_target,
                        self.stall, self.escape)
         run.world = self.world()
+        replans = run.notes.get("replans")
+        if replans is not None:
+            run.world["replans"] = [{"at": r["at"], "first_p": r["first_p"],
+                                     **plan_record(r["plan"])} for r in replans]
         return run
 
     def to_mapping(self) -> dict[str, Any]:
@@ -164,7 +232,7 @@ class Scenario:
         g = self.gains
         gains: dict[str, Any] = {"mu": g.mu, "varphi": g.varphi, "gamma": g.gamma,
                                  "epsilon": g.epsilon}
-        if self.rule == "hierarchical":
+        if self.rule in ("hierarchical", "planned"):
             gains["alpha"] = list(g.alpha)
         else:
             gains["lambda"] = g.lam
@@ -183,6 +251,7 @@ class Scenario:
         }
         out["stall"] = dataclasses.asdict(self.stall)
         out["escape"] = dataclasses.asdict(self.escape)
+        out["planning"] = dataclasses.asdict(self.planning)
         if self.car is not None:
             c = self.car
             out["car"] = {"eta": c.eta, "l": c.l, "clearance": list(c.clearance),
@@ -207,7 +276,63 @@ class Scenario:
         if self.car is not None:
             out["car"] = {"eta": self.car.eta, "l": self.car.l, "phi_max": self.car.phi_max,
                           "v_max": self.car.v_max, "steering": self.car.steering}
+        if self.landmark_plan is not None:
+            out["plan"] = plan_record(self.landmark_plan)
         return out
+
+
+def plan_record(plan: LandmarkPlan) -> dict[str, Any]:
+    """A landmark plan as plain data (JSON) for the world of a run: the path as a polyline."""
+    return {"path": plan.path.polyline(0.25).tolist(), "length": plan.path.length,
+            "landmarks": plan.landmarks.tolist(), "alpha": list(plan.alpha),
+            "capture": plan.capture, "spacing": plan.spacing, "margin": plan.margin,
+            "violations": list(plan.violations)}
+
+
+def plan_scenario(scenario: Scenario, start: tuple[float, float, float] | None = None,
+                  target: tuple[float, float] | None = None) -> Scenario:
+    """A copy of `scenario` with landmarks planned from `start` to `target` and the path rule.
+
+    Start and target default to the scenario's; obstacles, gains, model and integration are
+    kept, the landmarks and the rule replaced (`lbcs_ros.core.planned`). Raises
+    `ScenarioError` for a start or target inside an obstacle and `UnreachableError`
+    (``target: unreachable: <reason>``) when no collision-free path exists, before any motion.
+    """
+    s = scenario.start if start is None else (float(start[0]), float(start[1]), float(start[2]))
+    t = scenario.target if target is None else (float(target[0]), float(target[1]))
+    for what, point in (("start", s[:2]), ("target", t)):
+        _check_outside(point, what, scenario.obstacles, scenario.robot_radius)
+    planning = scenario.planning
+    if planning.alpha is None:
+        planning = dataclasses.replace(planning, alpha=_base_alpha(scenario.rule,
+                                                                   scenario.gains))
+    scenario = dataclasses.replace(scenario, planning=dataclasses.replace(planning,
+                                                                          enabled=True))
+    plan = scenario.plan_landmarks(s[:2], t)
+    if isinstance(plan, str):
+        raise UnreachableError("target", f"unreachable: {plan}")
+    n = len(plan.landmarks)
+    landmarks = np.column_stack([plan.landmarks, np.full(n, plan.capture)]).reshape(-1, 3)
+    return dataclasses.replace(
+        scenario, rule="planned", start=s, target=t, landmarks=landmarks, detection=None,
+        gains=dataclasses.replace(scenario.gains, alpha=plan.alpha), landmark_plan=plan)
+
+
+def _base_alpha(rule: str, gains: Gains) -> float:
+    """alpha of planned landmarks by default: lambda (detection) or the largest alpha."""
+    return gains.lam if rule == "detection" else max(gains.alpha)
+
+
+def _check_outside(point: Sequence[float], what: str, obstacles: FloatArray,
+                   robot_radius: float) -> None:
+    """ScenarioError naming `what` if the robot's disk at `point` overlaps an obstacle."""
+    reach = obstacles[:, 2] + robot_radius
+    w = 0.5 * ((point[0] - obstacles[:, 0]) ** 2 + (point[1] - obstacles[:, 1]) ** 2 - reach**2)
+    inside = np.flatnonzero(w <= 0.0)
+    if inside.size:
+        k = int(inside[0])
+        raise ScenarioError(what, f"inside obstacles[{k}] (W_{k + 1} = {w[k]:.6g} <= 0, "
+                            "counting the robot radius)")
 
 
 def read_yaml(path: Path, error: Callable[[str, str], Exception] = ScenarioError) -> Any:
@@ -296,24 +421,22 @@ def parse_scenario(data: Any, overrides: Mapping[str, Any] | None = None,
     gains = _gains(_mapping(_require(root, "gains", ""), "gains"), rule, n, q)
     integ = _integration(_mapping(_require(root, "integration", ""), "integration"))
     stall = _stall(_mapping(root.get("stall", {}), "stall"))
-    default_alpha = gains.lam if rule == "detection" else max(gains.alpha)
+    default_alpha = _base_alpha(rule, gains)
     escape = _escape(_mapping(root.get("escape", {}), "escape"), default_alpha)
-
-    reach = obstacles[:, 2] + robot_radius
+    planning = _planning(_mapping(root.get("planning", {}), "planning"), default_alpha)
+    if planning.enabled and escape.enabled:
+        raise ScenarioError("escape.enabled", "not with planning.enabled (a planned run "
+                            "replans on a stall: planning.replan)")
     for what, point in (("start", start[:2]), ("target.position", target)):
-        w = 0.5 * ((point[0] - obstacles[:, 0]) ** 2 + (point[1] - obstacles[:, 1]) ** 2
-                   - reach**2)
-        inside = np.flatnonzero(w <= 0.0)
-        if inside.size:
-            k = int(inside[0])
-            raise ScenarioError(what, f"inside obstacles[{k}] (W_{k + 1} = {w[k]:.6g} <= 0, "
-                                "counting the robot radius)")
+        _check_outside(point, what, obstacles, robot_radius)
     scenario = Scenario(
         name=str(root.get("name", Path(source).stem)), description=str(root.get("description", "")),
         model=model, rule=rule, start=(start[0], start[1], start[2]),
         target=(target[0], target[1]), target_radius=target_radius, robot_radius=robot_radius,
         car=car, landmarks=landmarks, obstacles=obstacles, gains=gains, detection=detection,
-        integration=integ, stall=stall, escape=escape, source=source)
+        integration=integ, stall=stall, escape=escape, source=source, planning=planning)
+    if planning.enabled:
+        return plan_scenario(scenario)
     scenario.build_system()  # the rules' own checks (e.g. a landmark beyond the target)
     return scenario
 
@@ -416,7 +539,7 @@ def _car(car: dict[str, Any]) -> CarParams:
 
 def _gains(g: dict[str, Any], rule: str, n: int, q: int) -> Gains:
     _check_keys(g, "gains", "gains")
-    if rule == "hierarchical":
+    if rule in ("hierarchical", "planned"):
         alpha = _per_item(_require(g, "alpha", "gains"), "gains.alpha", n + 1, 0.0, True)
         lam = 0.0
         if "lambda" in g:
@@ -471,6 +594,22 @@ def _escape(m: dict[str, Any], default_alpha: float) -> EscapeSettings:
         margin=_number(m.get("margin", d.margin), "escape.margin", lo=0.0),
         release=_number(m.get("release", d.release), "escape.release", lo=0.0, lo_open=True),
         attempts=attempts)
+
+
+def _planning(m: dict[str, Any], default_alpha: float) -> PlanningSettings:
+    """Planned landmarks (off by default): `lbcs_ros.core.planned`."""
+    _check_keys(m, "planning", "planning")
+    d = PlanningSettings()
+    replan = m.get("replan", d.replan)
+    if isinstance(replan, bool) or not isinstance(replan, int) or replan < 0:
+        raise ScenarioError("planning.replan", f"must be a whole number >= 0, got {replan!r}")
+    return PlanningSettings(
+        enabled=_flag(m, "enabled", "planning", d.enabled),
+        margin=_number(m.get("margin", d.margin), "planning.margin", lo=0.0),
+        spacing=_number(m.get("spacing", d.spacing), "planning.spacing", lo=0.0, lo_open=True),
+        capture=_number(m.get("capture", d.capture), "planning.capture", lo=0.0, lo_open=True),
+        alpha=_number(m.get("alpha", default_alpha), "planning.alpha", lo=0.0, lo_open=True),
+        replan=replan)
 
 
 def _integration(i: dict[str, Any]) -> Integration:

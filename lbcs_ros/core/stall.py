@@ -15,6 +15,10 @@ Each piece is an LbCS subsystem of the paper's form, so between switches dL/dt =
 (car), exactly as for a real landmark; the escape adds switches, not a new kind of law.
 Successive attempts try the other side, then farther out; after `attempts` the stall stands.
 The k-th virtual landmark's subsystem has p = -k in the run's table.
+
+A rule that answers stalls itself (`StallResponse`: the path rule of planned landmarks
+replans, `switching.PathRule`) is asked the same way: `integration.simulate` calls its
+`on_stall` when the detector fires, and records its `notes()` in the run.
 """
 
 from __future__ import annotations
@@ -22,6 +26,7 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -95,6 +100,15 @@ class StallDetector:
         return moved < s.speed * span and mean_gradient < s.gradient
 
 
+@runtime_checkable
+class StallResponse(Protocol):
+    """A switching rule that can answer a stall by switching (escape, replan)."""
+
+    def on_stall(self, x: float, y: float) -> bool: ...
+
+    def notes(self) -> dict[str, Any]: ...
+
+
 @dataclass(frozen=True)
 class EscapeSettings:
     """The escape strategy: off unless `enabled`; `alpha` is the virtual landmark's gain."""
@@ -152,6 +166,10 @@ class EscapeRule:
         reach = float(self.field.reach[k]) if k >= 0 else self.settings.release
         self.release_distance = math.hypot(x - self.target[0], y - self.target[1]) - reach
         return True
+
+    def notes(self) -> dict[str, Any]:
+        """For the run's record: the virtual landmarks, in order."""
+        return {"escapes": list(self.escapes)}
 
     def blocker(self, x: float, y: float) -> int:
         """The obstacle the robot rests against (smallest clearance), or -1."""

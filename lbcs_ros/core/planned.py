@@ -1,0 +1,238 @@
+"""Landmarks from a planned path, and why the path-order rule reaches the target through them.
+
+`lbcs_ros.core.planning` finds a shortest collision-free path for the robot's disk (plus a
+margin); this module places the landmarks along it and checks, at plan time, the
+conditions under which the switched system of the paper (one subsystem L2p (25) per
+landmark, `switching.PathRule` choosing them in path order) really passes through every
+one of them. A condition that does not hold is reported in `LandmarkPlan.violations`
+(and by `lbcs simulate`), never silently accepted.
+
+Why L2p falls between switches. While landmark p is active the closed loop is the
+paper's subsystem p: L2p = gamma H + alpha_p V_p H + sum_k beta_k H / W_k (25) with a fixed
+alpha_p and a fixed landmark, and the laws are (27) (point mass) or (43)/(46) (car). So
+along the motion dL2p/dt = -(mu f^2 + varphi g^2) <= 0 (30) for the point mass and
+-(1/kappa)(v^2 + eta^2 w^2 / 4) <= 0 for the car; the steering-feasible law keeps
+dL/dt = -kappa A^2 - delta |A| - s kappa B^2 <= 0 (`controllers.feasible_steering_law`).
+The rule only changes which L is in force, at a switch; it never changes the law between
+switches, so the argument of the paper applies to each piece unchanged.
+
+What makes every switch happen. Subsystem p is left when the robot comes within the
+capture distance c of landmark p. L2p is bounded below and falls, so the robot tends to
+the set where its gradient vanishes: a minimiser of L2p (a local minimum; a saddle is
+unstable). The switch happens if the minimiser it tends to lies inside the capture disk.
+At the landmark x = x_LMp the term alpha_p V_p vanishes with its gradient, so the gradient
+there does not depend on alpha_p:
+
+    grad L2p(x_LMp) = (gamma + S) (x_LMp - U) - H sum_k beta_k (x_LMp - o_k) / W_k^2,
+
+with U the target, S = sum_k beta_k / W_k and H = |x_LMp - U|^2 / 2 + eps^2, all taken at
+x_LMp. The Hessian there is about (alpha_p H + gamma + S) I, so one Newton step puts the
+minimiser at an offset
+
+    delta_p ~= |grad L2p(x_LMp)| / (alpha_p H + gamma + S)
+
+from the landmark. Without obstacles, with D = |x_LMp - U|, this is
+delta = gamma D / (alpha_p (D^2 / 2 + eps^2) + gamma): small for a far landmark, at most
+about sqrt(gamma / (2 alpha_p)) (at D ~ sqrt(2 gamma / alpha_p)), and always less than D
+(the exact minimiser lies on the segment from the landmark to the target, a root of
+alpha d^3 - (3/2) alpha D d^2 + (alpha D^2 / 2 + alpha eps^2 + gamma) d - gamma D = 0 in the
+offset d). The estimate holds while delta << D; when alpha D^2 / 2 is not large against
+gamma (D^2 < 4 eps^2 + 4 gamma / alpha: one root only) L2p has no minimum near the landmark
+at all, and the flow goes on to the target. Obstacles near
+the landmark add their push, the last term. The condition is delta_p < c. `place_landmarks`
+takes alpha_p = max(alpha, the alpha that gives delta_p = c / 2 by the estimate) (a larger
+alpha_p pulls the minimiser in), then locates the minimiser numerically (damped Newton on
+L2p from the landmark, `locate_minimiser`) and reports every landmark whose minimiser lies
+outside the capture disk. Landmarks within c of the target are dropped: the target is the
+last landmark, and its own L2p (V = R) has its minimum at the target.
+
+A minimiser inside the disk is necessary, not sufficient: from where it switches the robot
+must also descend to it, not to another minimum between the landmarks. The path keeps
+`margin` clear of every obstacle; the robot starts each piece within c of the previous
+landmark and heads for the next, so it stays close to the chord between landmarks, which
+lies within the sagitta spacing^2 / (8 R) of the path (R the inflated radius, at least
+r_k + r_a). Its direction mixes the pull to the landmark and to the target,
+grad ~ alpha H (x - x_LMp) + alpha V_p (x - U), weights |x - U| and |x - x_LMp|: a spacing that
+is small against the distance to the target keeps it on the chord. Where this fails
+anyway the stall detector fires and the robot replans from where it stands
+(`planning.replan`).
+
+Landmark spacing for the car. Landmarks are placed every `spacing` of arc length along the
+path. The car's steering limit (47) gives a minimum turning radius rho = eta / tan(phi_max)
+(2 m for the paper's car with phi_max = atan 2). The path is made of straight tangents and
+arcs of the inflated circles, radius R_k = r_k + r_v + margin; consecutive landmarks on an arc
+of radius R turn the direction by spacing / R, which the car can follow when R >= rho.
+For the car the margin is therefore raised to at least rho - r_v - min_k r_k (nothing for
+the paper's car: r_v = 2.51 > rho), and the turning radius of the landmark sequence
+(circumradius of each three consecutive landmarks) is checked against rho; a tighter turn
+is reported. The start heading is free: the feasible law reverses while it turns when the
+first landmark lies behind the car (`controllers.feasible_steering_law`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from lbcs_ros.core.planning import PlannedPath
+from lbcs_ros.core.potentials import FloatArray, LyapunovField, Subsystem
+
+_NEWTON_STEPS = 60
+_ALPHA_CAP = 1.0e3  # at most this many times the base alpha (a landmark against a barrier)
+_ALPHA_DOUBLINGS = 12
+
+
+@dataclass(frozen=True)
+class PlanningSettings:
+    """The scenario's `planning:` section.
+
+    `enabled` replaces the landmarks and the rule by planned ones; `margin` is added to the
+    robot's radius around every obstacle; landmarks are `spacing` apart along the path and
+    captured at `capture`; `alpha` is the least alpha_p (None: the scenario's lambda or
+    largest alpha); `replan` is the number of replans allowed after stalls.
+    """
+
+    enabled: bool = False
+    margin: float = 0.5
+    spacing: float = 2.0
+    capture: float = 0.5
+    alpha: float | None = None
+    replan: int = 3
+
+
+@dataclass(frozen=True)
+class LandmarkPlan:
+    """Landmarks placed along a planned path, their gains and the checks made on them.
+
+    `landmarks` is (n, 2) in path order; `alpha` has n + 1 entries (the target last);
+    `offsets[p]` is the distance of the minimiser of L2p from landmark p (inf if none was
+    found); `violations` lists, one line each, every condition of the module doc that fails.
+    """
+
+    path: PlannedPath
+    landmarks: FloatArray
+    alpha: tuple[float, ...]
+    capture: float
+    spacing: float
+    margin: float
+    offsets: tuple[float, ...]
+    violations: tuple[str, ...]
+
+
+def minimiser_offset_estimate(field: LyapunovField, xl: float, yl: float, alpha: float) -> float:
+    """delta_p of the module doc: one Newton step from the landmark to the minimiser of L2p."""
+    sub = Subsystem(p=1, landmark=0, alpha=alpha, xl=xl, yl=yl)
+    f, g = field.gradient(xl, yl, sub)
+    return math.hypot(f, g) / _curvature(field, xl, yl, alpha)
+
+
+def _curvature(field: LyapunovField, x: float, y: float, alpha: float) -> float:
+    """alpha H + gamma + sum_k beta_k / W_k: the Hessian of L2p near the landmark, about."""
+    h = 0.5 * ((x - field.a) ** 2 + (y - field.b) ** 2) + field.eps2
+    return alpha * h + field.gamma + field.obstacle_terms(x, y).inverse_sum
+
+
+def capture_alpha(field: LyapunovField, xl: float, yl: float, alpha: float,
+                  capture: float) -> float:
+    """The least alpha_p >= alpha whose estimated offset is at most capture / 2."""
+    f, g = field.gradient(xl, yl, Subsystem(p=1, landmark=0, alpha=0.0, xl=xl, yl=yl))
+    rest = _curvature(field, xl, yl, 0.0)  # gamma + S
+    h = 0.5 * ((xl - field.a) ** 2 + (yl - field.b) ** 2) + field.eps2
+    need = (math.hypot(f, g) / (0.5 * capture) - rest) / h
+    return float(min(max(alpha, need), _ALPHA_CAP * alpha))
+
+
+def locate_minimiser(field: LyapunovField, sub: Subsystem, limit: float,
+                     tolerance: float) -> tuple[float, float]:
+    """The minimiser of L2p (25) near landmark `sub`, by damped Newton from the landmark.
+
+    Steps are the gradient over `_curvature` (the Hessian's dominant part), at most `limit`
+    long and halved until L2p falls; it stops when a step is shorter than `tolerance`.
+    (nan, nan) when no descent stays outside the obstacles.
+    """
+    x, y = sub.xl, sub.yl
+    value = field.value(x, y, sub)
+    for _ in range(_NEWTON_STEPS):
+        f, g = field.gradient(x, y, sub)
+        step = 1.0 / _curvature(field, x, y, sub.alpha)
+        norm = math.hypot(f, g) * step
+        if norm < tolerance:
+            break
+        if norm > limit:
+            step *= limit / norm
+        for _ in range(30):
+            nx, ny = x - step * f, y - step * g
+            terms = field.obstacle_terms(nx, ny)
+            if terms.outside:
+                new = field.value(nx, ny, sub, terms)
+                if new <= value:
+                    break
+            step *= 0.5
+        else:
+            return (x, y) if field.obstacle_terms(x, y).outside else (math.nan, math.nan)
+        x, y, value = nx, ny, new
+    return x, y
+
+
+def turning_radii(points: FloatArray) -> FloatArray:
+    """Circumradius of each three consecutive points (inf where they are collinear)."""
+    if len(points) < 3:
+        return np.zeros(0)
+    a, b, c = points[:-2], points[1:-1], points[2:]
+    ab = np.hypot(*(b - a).T)
+    bc = np.hypot(*(c - b).T)
+    ca = np.hypot(*(a - c).T)
+    cross = np.abs((b - a)[:, 0] * (c - a)[:, 1] - (b - a)[:, 1] * (c - a)[:, 0])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        radius = ab * bc * ca / (2.0 * cross)
+    return np.where(cross > 1e-12 * np.maximum(ab * bc, 1e-300), radius, np.inf)
+
+
+def place_landmarks(path: PlannedPath, field: LyapunovField, spacing: float, capture: float,
+                    alpha: float, margin: float, target_radius: float,
+                    rho: float | None = None) -> LandmarkPlan:
+    """Landmarks every `spacing` along `path`, alpha_p chosen and checked (module doc).
+
+    `field` is the world's L2p without a landmark (target, gamma, eps, obstacles, beta);
+    `rho` the car's minimum turning radius (None for the point mass).
+    """
+    points = path.sample(spacing)[:-1]  # the last sample is the target, landmark n+1
+    target = path.vertices[-1]
+    if len(points):
+        points = points[np.hypot(*(points - target).T) > capture]
+    violations: list[str] = []
+    alphas: list[float] = []
+    offsets: list[float] = []
+    tx, ty = float(target[0]), float(target[1])
+    for p, (xl, yl) in enumerate(points):
+        a = capture_alpha(field, float(xl), float(yl), alpha, capture)
+        # The estimate is first order; double alpha_p until the minimiser is in the disk.
+        for _ in range(_ALPHA_DOUBLINGS):
+            mx, my = locate_minimiser(field, Subsystem(p + 1, p, a, float(xl), float(yl)),
+                                      0.25 * capture, 1e-3 * capture)
+            offset = math.hypot(mx - xl, my - yl) if math.isfinite(mx) else math.inf
+            # A minimiser inside the target disk ends the run there: as good as a switch.
+            if offset < capture or math.hypot(mx - tx, my - ty) <= target_radius:
+                break
+            if a >= _ALPHA_CAP * alpha:
+                break
+            a = min(2.0 * a, _ALPHA_CAP * alpha)
+        alphas.append(a)
+        offsets.append(offset)
+        if not (offset < capture or math.hypot(mx - tx, my - ty) <= target_radius):
+            violations.append(
+                f"landmarks[{p}]: the minimiser of L2p lies {offset:.3g} from it, outside the "
+                f"capture distance {capture:g} (alpha_p {a:.3g}); the switch may not happen")
+    if rho is not None and len(points) >= 1:
+        chain = np.vstack([path.vertices[:1], points, path.vertices[-1:]])
+        radii = turning_radii(chain)
+        for i in np.flatnonzero(radii < rho):
+            violations.append(
+                f"landmarks[{i}]: the landmarks turn with radius {radii[i]:.3g} < rho "
+                f"{rho:.3g}, tighter than the car can steer (47)")
+    alphas.append(alpha)  # the target's own subsystem
+    return LandmarkPlan(path=path, landmarks=np.asarray(points, dtype=float).reshape(-1, 2),
+                        alpha=tuple(alphas), capture=capture, spacing=spacing, margin=margin,
+                        offsets=tuple(offsets), violations=tuple(violations))
