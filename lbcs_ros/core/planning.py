@@ -52,8 +52,13 @@ from lbcs_ros.core.potentials import FloatArray
 TWO_PI = 2.0 * math.pi
 # A segment may graze an inflated disk by this much (rounding of the tangent points).
 _GRAZE = 1e-10
+# Pieces shorter than this are left out of a path (a segment's direction would be rounding).
+_TOUCH = 1e-9
 # Segment-disk tests are done in blocks of about this many pairs (memory bound).
 _BLOCK = 1 << 20
+# The disks next to a segment's ends it is tested against first, in tiers: the 8 nearest
+# to each end, then the next 56 (when there are that many).
+_NEAR = (8, 64)
 
 
 @dataclass(frozen=True)
@@ -175,6 +180,9 @@ def plan_path(start: Sequence[float], target: Sequence[float], obstacles: FloatA
             return Unreachable(f"the {name} is within obstacles[{k}] "
                                f"(clearance {clear[k]:.3g} for a disk of radius {radius:g})")
     inflated = _inflated(s, t, obs, radius, margin)
+    none = np.full(1, -1)
+    if _segments_free(s[None], t[None], none, none, obs[:, :2], inflated)[0]:
+        return PlannedPath(np.vstack((s, t)), (), math.dist(s, t))
     circles = _active_circles(obs[:, :2], inflated)
     found = _search(s, t, obs[circles, :2], inflated[circles])
     if found is None:
@@ -253,15 +261,208 @@ def _inflated(s: FloatArray, t: FloatArray, obs: FloatArray, radius: float,
 # --- the tangent graph ------------------------------------------------------------------
 
 
-def _active_circles(centres: FloatArray, R: FloatArray) -> FloatArray:
+def _active_circles(centres: FloatArray, R: FloatArray) -> np.ndarray:
     """Indices of the inflated disks not contained in another one (the same free space)."""
-    d = np.hypot(*(centres[:, None, :] - centres[None, :, :]).transpose(2, 0, 1))
-    q = len(R)
-    index = np.arange(q)
+    d = _distances(centres, centres)
+    index = np.arange(len(R))
     inside = (d + R[:, None] <= R[None, :]) & ((R[None, :] > R[:, None])
                                                | (index[None, :] < index[:, None]))
     inside[index, index] = False
     return np.flatnonzero(~inside.any(axis=1))
+
+
+def _distances(a: FloatArray, b: FloatArray) -> FloatArray:
+    """|a_i - b_j| for all i, j."""
+    return np.hypot(a[:, None, 0] - b[None, :, 0], a[:, None, 1] - b[None, :, 1])
+
+
+@dataclass(frozen=True)
+class _Covered:
+    """The arcs of the circles that other inflated disks cover, merged, per circle.
+
+    Angles on circle k are taken relative to ref[k], which starts one of its covered
+    arcs (so none wraps past 2 pi); interval m covers (lo[m], hi[m]) of circle[m], stored
+    as keys 8 k + angle so that one sorted array serves all circles.
+    """
+
+    ref: FloatArray
+    circle: np.ndarray
+    lo: FloatArray
+    hi: FloatArray
+
+    @classmethod
+    def of(cls, centres: FloatArray, R: FloatArray, d: FloatArray) -> _Covered:
+        q = len(R)
+        k, j = np.nonzero((d < R[:, None] + R[None, :]) & (d > np.abs(R[:, None] - R[None, :])))
+        dk = d[k, j]
+        half = np.arccos(np.clip((dk**2 + R[k] ** 2 - R[j] ** 2) / (2.0 * dk * R[k]), -1.0,
+                                 1.0))
+        mid = np.arctan2(centres[j, 1] - centres[k, 1], centres[j, 0] - centres[k, 0])
+        lo = np.mod(mid - half, TWO_PI)
+        ref = np.zeros(q)
+        first = np.flatnonzero(np.concatenate(([True], k[1:] != k[:-1]))) if k.size else k
+        ref[k[first]] = lo[first]
+        lo = np.mod(lo - ref[k], TWO_PI)
+        lo[first] = 0.0
+        hi = lo + 2.0 * half
+        wrap = hi > TWO_PI
+        k = np.concatenate((k, k[wrap]))
+        lo = np.concatenate((lo, np.zeros(int(wrap.sum()))))
+        hi = np.concatenate((np.minimum(hi, TWO_PI), hi[wrap] - TWO_PI))
+        key_lo, key_hi = 8.0 * k + lo, 8.0 * k + hi
+        order = np.argsort(key_lo, kind="stable")
+        key_lo, key_hi, k = key_lo[order], np.maximum.accumulate(key_hi[order]), k[order]
+        start = np.concatenate(([True], key_lo[1:] > key_hi[:-1])) if k.size else k
+        end = np.concatenate((start[1:], [True])) if k.size else k
+        return cls(ref, k[start], key_lo[start], key_hi[end])
+
+    def gap(self, circle: np.ndarray, angle: FloatArray) -> tuple[np.ndarray, FloatArray]:
+        """The free arc of its circle each point is on (-1: covered), and its relative angle."""
+        rel = np.mod(angle - self.ref[circle], TWO_PI)
+        key = 8.0 * circle + rel
+        m = np.searchsorted(self.lo, key, side="right") - 1
+        mc = np.maximum(m, 0)
+        covered = (m >= 0) & (self.circle[mc] == circle) & (key > self.lo[mc]) & (
+            key < self.hi[mc]) if len(self.lo) else np.zeros(len(circle), dtype=bool)
+        return np.where(covered, -1, m + 1), rel
+
+    def free_circles(self, q: int) -> np.ndarray:
+        """Whether each circle is covered nowhere (its arcs close on themselves)."""
+        free = np.ones(q, dtype=bool)
+        free[self.circle] = False
+        return free
+
+
+def _tangent_candidates(centres: FloatArray, R: FloatArray, d: FloatArray
+                        ) -> tuple[np.ndarray, np.ndarray, FloatArray, FloatArray]:
+    """Every tangent segment of every pair of circles: their circles and end angles.
+
+    Circles with R = 0 are the start and the target: their outer tangents are the tangents
+    from a point (the inner ones coincide with them), and between two points the direct
+    segment.
+    """
+    i, j = np.triu_indices(len(R), 1)
+    dij = d[i, j]
+    phi = np.arctan2(centres[j, 1] - centres[i, 1], centres[j, 0] - centres[i, 0])
+    points = (R[i] == 0.0) & (R[j] == 0.0)
+    outer = (dij >= np.abs(R[i] - R[j])) & (dij > 0.0)
+    inner = (dij > R[i] + R[j]) & (R[i] > 0.0) & (R[j] > 0.0)
+    beta_o = np.arccos(np.clip((R[i] - R[j])[outer] / dij[outer], -1.0, 1.0))
+    beta_i = np.arccos(np.clip((R[i] + R[j])[inner] / dij[inner], -1.0, 1.0))
+    minus = outer & ~points
+    theta = np.concatenate((phi[outer] + beta_o, phi[minus] - beta_o[minus[outer]],
+                            phi[inner] + beta_i, phi[inner] - beta_i))
+    ci = np.concatenate((i[outer], i[minus], i[inner], i[inner]))
+    cj = np.concatenate((j[outer], j[minus], j[inner], j[inner]))
+    n_outer = int(outer.sum() + minus.sum())
+    theta_j = theta.copy()
+    theta_j[n_outer:] += math.pi
+    return ci, cj, theta, theta_j
+
+
+def _segments_free(a: FloatArray, b: FloatArray, own_a: np.ndarray, own_b: np.ndarray,
+                   centres: FloatArray, R: FloatArray, near: np.ndarray | None = None
+                   ) -> np.ndarray:
+    """Whether each segment a[m] -> b[m] enters no inflated disk but its own circles'.
+
+    With `near`, only the disks near[own_a[m]] and near[own_b[m]] are tested.
+    """
+    n = len(a)
+    width = len(R) if near is None else 2 * near.shape[1]
+    free = np.ones(n, dtype=bool)
+    if width == 0 or n == 0:
+        return free
+    block = max(1, _BLOCK // width)
+    every = np.arange(len(R))
+    for lo in range(0, n, block):
+        sl = slice(lo, lo + block)
+        k = (every[None, :] if near is None
+             else np.hstack((near[own_a[sl]], near[own_b[sl]])))
+        ab = b[sl] - a[sl]
+        ac_x = centres[k, 0] - a[sl, 0, None]
+        ac_y = centres[k, 1] - a[sl, 1, None]
+        length2 = np.maximum(ab[:, 0] ** 2 + ab[:, 1] ** 2, 1e-300)[:, None]
+        tau = np.clip((ac_x * ab[:, 0, None] + ac_y * ab[:, 1, None]) / length2, 0.0, 1.0)
+        dx = ac_x - tau * ab[:, 0, None]
+        dy = ac_y - tau * ab[:, 1, None]
+        hit = dx * dx + dy * dy < (R[k] - _GRAZE) ** 2
+        hit &= (k != own_a[sl, None]) & (k != own_b[sl, None])
+        free[sl] = ~hit.any(axis=1)
+    return free
+
+
+def _graph(s: FloatArray, t: FloatArray, centres: FloatArray, R: FloatArray) -> _Graph:
+    """The tangent graph: node 0 the start, node 1 the target, then tangent points."""
+    q = len(R)
+    # The start and the target are circles q and q + 1 of radius 0.
+    cx = np.vstack((centres, s, t))
+    rx = np.concatenate((R, [0.0, 0.0]))
+    d = _distances(cx, cx)
+    covered = _Covered.of(centres, R, d[:q, :q])
+    ci, cj, ai, aj = _tangent_candidates(cx, rx, d)
+    # Tangent points covered by another disk are not in the free space.
+    keep = np.ones(len(ci), dtype=bool)
+    for c, a in ((ci, ai), (cj, aj)):
+        real = c < q
+        gap, _ = covered.gap(c[real], a[real])
+        keep[np.flatnonzero(real)[gap < 0]] = False
+    ci, cj, ai, aj = ci[keep], cj[keep], ai[keep], aj[keep]
+    pa = cx[ci] + rx[ci, None] * np.column_stack((np.cos(ai), np.sin(ai)))
+    pb = cx[cj] + rx[cj, None] * np.column_stack((np.cos(aj), np.sin(aj)))
+    # Most blocked segments cross a disk next to one of their ends: test those first,
+    # nearest first, then all disks for the few segments left.
+    if q > 2 * _NEAR[0]:
+        gaps = d[:, :q] - rx[:, None] - R[None, :]
+        gaps[np.arange(q), np.arange(q)] = np.inf
+        width = min(q, _NEAR[-1])
+        near = np.argpartition(gaps, width - 1, axis=1)[:, :width]
+        near = np.take_along_axis(near, np.argsort(np.take_along_axis(gaps, near, 1), 1), 1)
+        begin = 0
+        for end in _NEAR:
+            if end > begin and q > 2 * end:
+                free = _segments_free(pa, pb, ci, cj, centres, R, near[:, begin:end])
+                ci, cj, ai, aj, pa, pb = (ci[free], cj[free], ai[free], aj[free], pa[free],
+                                          pb[free])
+                begin = end
+    free = _segments_free(pa, pb, ci, cj, centres, R)
+    ci, cj, ai, aj, pa, pb = ci[free], cj[free], ai[free], aj[free], pa[free], pb[free]
+    # Nodes: the ends of the free segments (the start and the target once each).
+    n_seg = len(ci)
+    circle = np.concatenate(([-1, -1], ci, cj))
+    angle = np.mod(np.concatenate(([0.0, 0.0], ai, aj)), TWO_PI)
+    points = np.vstack((s, t, pa, pb))
+    ends = 2 + np.arange(2 * n_seg)
+    node = np.where(circle[2:] == q, 0, np.where(circle[2:] == q + 1, 1, ends))
+    seg_u, seg_v = node[:n_seg], node[n_seg:]
+    seg_w = np.hypot(*(pb - pa).T)
+    circle[2:][circle[2:] >= q] = -1
+    # Arcs: consecutive tangent points in the same free arc of a circle.
+    on = ends[circle[2:] >= 0]
+    gap, rel = covered.gap(circle[on], angle[on])
+    order = np.lexsort((rel, circle[on]))
+    on, gap, rel, c = on[order], gap[order], rel[order], circle[on][order]
+    same = (c[1:] == c[:-1]) & (gap[1:] == gap[:-1])
+    arc_u, arc_v = on[:-1][same], on[1:][same]
+    arc_w = R[c[:-1][same]] * (rel[1:] - rel[:-1])[same]
+    arc_c = c[:-1][same]
+    # A circle no other disk covers closes on itself: from its last point to its first.
+    if on.size:
+        first = np.flatnonzero(np.concatenate(([True], c[1:] != c[:-1])))
+        last = np.concatenate((first[1:] - 1, [len(c) - 1]))
+        wrap = covered.free_circles(q)[c[first]] & (last > first)
+        first, last = first[wrap], last[wrap]
+        arc_u = np.concatenate((arc_u, on[last]))
+        arc_v = np.concatenate((arc_v, on[first]))
+        arc_w = np.concatenate((arc_w, R[c[first]] * (TWO_PI - rel[last] + rel[first])))
+        arc_c = np.concatenate((arc_c, c[first]))
+    u = np.concatenate((seg_u, arc_u, seg_v, arc_v))
+    v = np.concatenate((seg_v, arc_v, seg_u, arc_u))
+    n_arc = len(arc_u)
+    kind = np.concatenate((np.full(n_seg, -1), arc_c))
+    ccw = np.concatenate((np.zeros(n_seg, dtype=bool), np.ones(n_arc, dtype=bool)))
+    return _Graph(points, circle, angle, np.column_stack((u, v)), np.concatenate(
+        (seg_w, arc_w, seg_w, arc_w)), np.concatenate((kind, kind)), np.concatenate(
+        (ccw, ~ccw)))
 
 
 @dataclass(frozen=True)
@@ -273,197 +474,6 @@ class _Graph:
     weight: FloatArray     # (E,)
     arc: np.ndarray        # (E,) circle of an arc edge, -1 for a segment
     ccw: np.ndarray        # (E,) an arc edge turns counter-clockwise from edges[:, 0]
-
-
-def _covered_intervals(centres: FloatArray, R: FloatArray) -> list[FloatArray]:
-    """Per circle, the merged angular intervals (lo, hi) covered by other disks.
-
-    Angles are measured from a reference that starts a covered interval (so none wraps);
-    the reference is stored as the first row's lo, intervals are relative to it.
-    """
-    q = len(R)
-    diff = centres[None, :, :] - centres[:, None, :]
-    d = np.hypot(diff[..., 0], diff[..., 1])
-    cross = (d < R[:, None] + R[None, :]) & (d > np.abs(R[:, None] - R[None, :]))
-    np.fill_diagonal(cross, False)
-    out: list[FloatArray] = []
-    for k in range(q):
-        js = np.flatnonzero(cross[k])
-        if js.size == 0:
-            out.append(np.zeros((0, 2)))
-            continue
-        dk = d[k, js]
-        half = np.arccos(np.clip((dk**2 + R[k] ** 2 - R[js] ** 2) / (2.0 * dk * R[k]), -1, 1))
-        mid = np.arctan2(diff[k, js, 1], diff[k, js, 0])
-        lo = np.mod(mid - half, TWO_PI)
-        ref = lo[0]
-        lo = np.mod(lo - ref, TWO_PI)
-        lo[0] = 0.0
-        hi = lo + 2.0 * half
-        wrap = hi > TWO_PI
-        lo = np.concatenate((lo, np.zeros(int(wrap.sum()))))
-        hi = np.concatenate((np.minimum(hi, TWO_PI), hi[wrap] - TWO_PI))
-        order = np.argsort(lo, kind="stable")
-        lo, hi = lo[order], np.maximum.accumulate(hi[order])
-        start = np.concatenate(([True], lo[1:] > hi[:-1]))
-        groups = np.cumsum(start) - 1
-        merged_hi = np.zeros(int(groups[-1]) + 1)
-        np.maximum.at(merged_hi, groups, hi)
-        merged = np.column_stack((lo[start], merged_hi))
-        out.append(np.vstack(([ref, ref], merged)))
-    return out
-
-
-def _free_gap(angles: FloatArray, intervals: FloatArray) -> np.ndarray:
-    """Which free gap of its circle each angle lies in, -1 where covered."""
-    if len(intervals) == 0:
-        return np.zeros(len(angles), dtype=int)
-    ref, merged = intervals[0, 0], intervals[1:]
-    rel = np.mod(angles - ref, TWO_PI)
-    gap = np.searchsorted(merged[:, 0], rel, side="right") - 1
-    covered = (gap >= 0) & (rel < merged[np.maximum(gap, 0), 1]) & (rel > merged[
-        np.maximum(gap, 0), 0])
-    # An angle exactly at an interval's start is on the edge: free.
-    return np.where(covered, -1, gap)
-
-
-def _tangents_from_point(p: FloatArray, centres: FloatArray, R: FloatArray
-                         ) -> tuple[FloatArray, FloatArray]:
-    """Angles (q, 2) of the two tangent points from p on each circle, and the circles."""
-    v = p - centres
-    d = np.hypot(v[:, 0], v[:, 1])
-    phi = np.arctan2(v[:, 1], v[:, 0])
-    alpha = np.arccos(np.clip(R / np.maximum(d, 1e-300), -1.0, 1.0))
-    return np.column_stack((phi + alpha, phi - alpha)), np.arange(len(R))
-
-
-def _bitangents(centres: FloatArray, R: FloatArray
-                ) -> tuple[np.ndarray, np.ndarray, FloatArray, FloatArray]:
-    """Every bitangent of every pair: circles i, j and the angles of its two tangent points."""
-    q = len(R)
-    i, j = np.triu_indices(q, 1)
-    v = centres[j] - centres[i]
-    d = np.hypot(v[:, 0], v[:, 1])
-    phi = np.arctan2(v[:, 1], v[:, 0])
-    pairs_i, pairs_j, ai, aj = [], [], [], []
-    outer = d > np.abs(R[i] - R[j])
-    beta = np.arccos(np.clip((R[i] - R[j])[outer] / d[outer], -1.0, 1.0))
-    for sign in (1.0, -1.0):
-        theta = phi[outer] + sign * beta
-        pairs_i.append(i[outer])
-        pairs_j.append(j[outer])
-        ai.append(theta)
-        aj.append(theta)
-    inner = d > R[i] + R[j]
-    beta = np.arccos(np.clip((R[i] + R[j])[inner] / d[inner], -1.0, 1.0))
-    for sign in (1.0, -1.0):
-        theta = phi[inner] + sign * beta
-        pairs_i.append(i[inner])
-        pairs_j.append(j[inner])
-        ai.append(theta)
-        aj.append(theta + math.pi)
-    return (np.concatenate(pairs_i), np.concatenate(pairs_j), np.concatenate(ai),
-            np.concatenate(aj))
-
-
-def _segments_free(a: FloatArray, b: FloatArray, own_a: np.ndarray, own_b: np.ndarray,
-                   centres: FloatArray, R: FloatArray) -> np.ndarray:
-    """Whether each segment a[m] -> b[m] enters no inflated disk but its own circles'."""
-    n, q = len(a), len(R)
-    free = np.ones(n, dtype=bool)
-    if q == 0 or n == 0:
-        return free
-    block = max(1, _BLOCK // q)
-    for lo in range(0, n, block):
-        sl = slice(lo, lo + block)
-        ab = b[sl] - a[sl]
-        ac = centres[None, :, :] - a[sl, None, :]
-        length2 = np.maximum((ab**2).sum(axis=1), 1e-300)
-        tau = np.clip((ac * ab[:, None, :]).sum(axis=2) / length2[:, None], 0.0, 1.0)
-        closest = ac - tau[..., None] * ab[:, None, :]
-        dist2 = (closest**2).sum(axis=2)
-        hit = dist2 < (R[None, :] - _GRAZE) ** 2
-        rows = np.arange(hit.shape[0])
-        for own in (own_a[sl], own_b[sl]):
-            mine = own >= 0
-            hit[rows[mine], own[mine]] = False
-        free[sl] = ~hit.any(axis=1)
-    return free
-
-
-def _graph(s: FloatArray, t: FloatArray, centres: FloatArray, R: FloatArray) -> _Graph:
-    q = len(R)
-    ts, cs = _tangents_from_point(s, centres, R)
-    tt, ct = _tangents_from_point(t, centres, R)
-    bi, bj, ai, aj = _bitangents(centres, R)
-    # Nodes: start, target, start tangents, target tangents, bitangent ends (i then j).
-    circle = np.concatenate(([-1, -1], np.repeat(cs, 2), np.repeat(ct, 2), bi, bj))
-    angle = np.mod(np.concatenate(([0.0, 0.0], ts.ravel(), tt.ravel(), ai, aj)), TWO_PI)
-    points = np.empty((len(circle), 2))
-    points[:2] = s, t
-    c = circle[2:]
-    points[2:] = centres[c] + R[c, None] * np.column_stack((np.cos(angle[2:]),
-                                                             np.sin(angle[2:])))
-    n_s, n_b = 2 * q, len(bi)
-    first_s, first_t, first_b = 2, 2 + n_s, 2 + 2 * n_s
-    seg_a = np.concatenate(([0], np.zeros(n_s, dtype=int), np.ones(n_s, dtype=int),
-                            first_b + np.arange(n_b)))
-    seg_b = np.concatenate(([1], first_s + np.arange(n_s), first_t + np.arange(n_s),
-                            first_b + n_b + np.arange(n_b)))
-    intervals = _covered_intervals(centres, R)
-    gap = np.zeros(len(circle), dtype=int)
-    for k in range(q):
-        on = np.flatnonzero(circle == k)
-        gap[on] = _free_gap(angle[on], intervals[k])
-    ok = gap[seg_a] >= 0
-    ok &= gap[seg_b] >= 0
-    cand = np.flatnonzero(ok)
-    free = _segments_free(points[seg_a[cand]], points[seg_b[cand]], circle[seg_a[cand]],
-                          circle[seg_b[cand]], centres, R)
-    cand = cand[free]
-    seg_a, seg_b = seg_a[cand], seg_b[cand]
-    seg_w = np.hypot(*(points[seg_b] - points[seg_a]).T)
-    # Arcs between consecutive used tangent points of a free gap of each circle.
-    used = np.zeros(len(circle), dtype=bool)
-    used[seg_a] = used[seg_b] = True
-    arc_a, arc_b, arc_w, arc_c = [], [], [], []
-    for k in range(q):
-        on = np.flatnonzero(used & (circle == k))
-        if on.size < 2:
-            continue
-        iv = intervals[k]
-        ref = iv[0, 0] if len(iv) else 0.0
-        rel = np.mod(angle[on] - ref, TWO_PI)
-        order = np.argsort(rel, kind="stable")
-        on, rel, g = on[order], rel[order], gap[on[order]]
-        same = g[1:] == g[:-1]
-        arc_a.append(on[:-1][same])
-        arc_b.append(on[1:][same])
-        arc_w.append(R[k] * (rel[1:] - rel[:-1])[same])
-        arc_c.append(np.full(int(same.sum()), k))
-        if len(iv) == 0 and on.size > 2:  # a free circle closes on itself
-            arc_a.append(on[-1:])
-            arc_b.append(on[:1])
-            arc_w.append(np.array([R[k] * (TWO_PI - rel[-1] + rel[0])]))
-            arc_c.append(np.array([k]))
-        elif len(iv) == 0:  # two points: the short way (both ways are free)
-            sweep = rel[1] - rel[0]
-            if sweep > math.pi:
-                arc_a[-1], arc_b[-1] = on[1:], on[:1]
-                arc_w[-1] = np.array([R[k] * (TWO_PI - sweep)])
-    arcs_a = np.concatenate([*arc_a, np.zeros(0, dtype=int)])
-    arcs_b = np.concatenate([*arc_b, np.zeros(0, dtype=int)])
-    arcs_w = np.concatenate([*arc_w, np.zeros(0)])
-    arcs_c = np.concatenate([*arc_c, np.zeros(0, dtype=int)])
-    u = np.concatenate((seg_a, arcs_a))
-    v = np.concatenate((seg_b, arcs_b))
-    w = np.concatenate((seg_w, arcs_w))
-    kind = np.concatenate((np.full(len(seg_a), -1), arcs_c))
-    ccw = np.concatenate((np.zeros(len(seg_a), dtype=bool), np.ones(len(arcs_a), dtype=bool)))
-    return _Graph(points, circle, angle, np.column_stack((np.concatenate((u, v)),
-                                                          np.concatenate((v, u)))),
-                  np.concatenate((w, w)), np.concatenate((kind, kind)),
-                  np.concatenate((ccw, ~ccw)))
 
 
 def _search(s: FloatArray, t: FloatArray, centres: FloatArray, R: FloatArray
@@ -519,11 +529,14 @@ def _path(s: FloatArray, t: FloatArray, found: tuple[_Graph, list[int]], centres
         k = int(graph.arc[e])
         end = graph.points[b]
         if k < 0:
-            if math.dist(vertices[-1], end) > 0.0:
+            # A start or target on its circle (margin reduced) touches it: no piece.
+            if math.dist(vertices[-1], end) > _TOUCH:
                 vertices.append(end)
             continue
         direction = 1 if graph.ccw[e] else -1
         sweep = float(np.mod(direction * (graph.angle[b] - graph.angle[a]), TWO_PI))
+        if sweep * R[k] <= _TOUCH:
+            continue
         last = arcs[-1] if arcs else None
         if last is not None and last.index == len(vertices) - 2 and last.obstacle == int(
                 circles[k]) and last.direction == direction:
@@ -546,7 +559,7 @@ def _enclosure(s: FloatArray, t: FloatArray, centres: FloatArray, R: FloatArray,
     """The reason there is no path: the ring of overlapping disks around start or target."""
     disk = f"a disk of radius {radius:g}" + (f" (margin {margin:g})" if margin > 0 else "")
     c, r = centres[circles], R[circles]
-    d = np.hypot(*(c[:, None, :] - c[None, :, :]).transpose(2, 0, 1))
+    d = _distances(c, c)
     parent = list(range(len(r)))
 
     def root(a: int) -> int:
