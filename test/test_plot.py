@@ -476,3 +476,28 @@ def test_load_run_hands_bags_to_the_exporter(runs: dict[str, Run], tmp_path: Pat
     assert seen == [folder, tmp_path / "run.mcap", tmp_path / "bad.mcap"]
 
 # Plotting a real recorded bag: test/test_bags_runs.py::test_plot_a_shipped_bag.
+
+
+def test_a_planned_run_plots_its_path_and_replans_from_the_csv(tmp_path: Path) -> None:
+    # One hand-placed landmark behind a wall (rule planned): a stall, then a replan.
+    world = {
+        "model": "point_mass", "rule": "planned", "start": [0.0, 0.0, 0.0],
+        "target": {"position": [20.0, 0.0], "radius": 0.5}, "robot_radius": 0.5,
+        "landmarks": [[14.0, 0.0, 0.5]],
+        "obstacles": [[10.0, -3.0, 1.8], [10.0, 0.0, 1.8], [10.0, 3.0, 1.8]],
+        "gains": {"alpha": [0.05, 0.05], "gamma": 0.05, "beta": 0.005, "epsilon": 0.1},
+        "integration": {"mode": "safe", "dt": 0.05, "t_final": 60.0}, "planning": {"replan": 1},
+    }
+    run = _csv_round_trip(parse_scenario(world).run(), tmp_path / "replan.csv")
+    fig = render(run, ["trajectory", "lyapunov"], size=SMALL, dpi=DPI)
+    (line,) = lines_with_gid(fig, "plan:")
+    path = np.asarray(run.world["replans"][0]["path"])
+    np.testing.assert_array_equal(line.get_xdata(), path[:, 0])
+    assert line.get_label().startswith("replan 1 from (7.")
+    labels = [ln.get_label() for ax in fig.get_axes() for ln in ax.get_lines()]
+    assert any(label.endswith("landmark 1 of replan 1") for label in labels)
+    planned = load_scenario(SCENARIOS / "example_9_2.yaml", {"planning.enabled": True})
+    run = _csv_round_trip(planned.run(t_final=5.0), tmp_path / "planned.csv")
+    (line,) = lines_with_gid(render(run, ["trajectory"], size=SMALL, dpi=DPI), "plan:")
+    assert line.get_label() == "planned path"
+    assert (line.get_xdata()[0], line.get_ydata()[0]) == tuple(planned.start[:2])

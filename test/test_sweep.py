@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import csv
 import io
+import json
 import re
 import signal
 import subprocess
@@ -26,6 +27,7 @@ from lbcs_ros.cli import sweep as cli
 from lbcs_ros.core import parse_scenario
 from lbcs_ros.sweep import (
     SweepError,
+    Task,
     format_table,
     load_spec,
     row_columns,
@@ -172,7 +174,8 @@ def test_shipped_specs_load() -> None:
         sizes[spec.name] = (spec.world_count, len(spec.gain_sets))
     assert sizes == {"gains_8_2": (1000, 3), "gains_9_4": (1000, 3),
                      "paper_8_2": (1000, 1), "paper_9_4": (1000, 1),
-                     "escape_8_2": (1000, 1), "escape_9_4": (1000, 2)}
+                     "escape_8_2": (1000, 1), "escape_9_4": (1000, 2),
+                     "planned_8_2": (1000, 1), "planned_9_4": (1000, 1)}
 
 
 # --- worlds and gain sets -----------------------------------------------------------------
@@ -574,3 +577,49 @@ def test_progress_line_counts_and_estimates() -> None:
     assert "ETA 0:04" in line
     assert format_duration(3725) == "1:02:05" and format_duration(float("nan")) == "--:--"
 
+
+
+# --- planned landmarks as a sweep option -----------------------------------------------
+
+
+def test_planning_spec_key_plans_every_world_and_adds_its_columns(tmp_path: Path) -> None:
+    data = spec_data(planning={"spacing": 2.0, "replan": 2}, gains=None,
+                     worlds={"count": 3, "seed": 3})
+    spec = load_spec(write_spec(tmp_path, data))
+    assert spec.planned and spec.columns[-2:] == ("replans", "plan_length")
+    assert spec.task(0, 0).scenario["planning"] == {"enabled": True, "spacing": 2.0,
+                                                    "replan": 2}
+    out = tmp_path / "out.csv"
+    result = run_sweep(spec, out, workers=1, progress=False, log=io.StringIO())
+    rows = read_rows(out)
+    assert [r["status"] for r in rows] == ["reached"] * 3
+    assert all(float(r["plan_length"]) > 0 and r["replans"] == "0" for r in rows)
+    assert result.summary[0].replans == 0 and result.summary[0].unreachable == 0
+    # The spec's hash covers it; the hashes of specs without it are what they were.
+    assert spec.spec_hash != load_spec(write_spec(tmp_path, spec_data(gains=None, worlds={
+        "count": 3, "seed": 3}), "plain.yaml")).spec_hash
+    for name in ("paper_9_4", "escape_8_2"):
+        record = ROOT / "bench" / "results" / "sweeps" / f"{name}.csv.spec.json"
+        old = json.loads(record.read_text(encoding="utf-8"))["spec_hash"]
+        assert load_spec(SWEEPS / f"{name}.yaml").spec_hash == old
+
+
+def test_planning_spec_errors_name_the_field(tmp_path: Path) -> None:
+    with pytest.raises(SweepError, match=r"^planning\.capture: must be > 0"):
+        load_spec(write_spec(tmp_path, spec_data(planning={"capture": -1.0})))
+    with pytest.raises(SweepError, match=r"^planning: must be a mapping"):
+        load_spec(write_spec(tmp_path, spec_data(planning=[1])))
+
+
+def test_an_unreachable_world_is_its_own_status_outside_the_rate() -> None:
+    enclosed = yaml.safe_load((ROOT / "config" / "scenarios" / "enclosed_target.yaml")
+                              .read_text(encoding="utf-8"))
+    task = Task(0, 0, None, None, 0.0, (), enclosed, "enclosed")
+    row = run_task(task)
+    assert row["status"] == "unreachable" and "unreachable" in row["error"]
+    reached = {**row, "world": 1, "status": "reached", "time": 1.0, "path_length": 1.0,
+               "replans": 2}
+    (summary,) = summarise([row, reached], ["planned"])
+    assert (summary.n, summary.unreachable, summary.success_rate) == (1, 1, 1.0)
+    assert (summary.replans, summary.replanned) == (2, 1)
+    assert "unreachable" in format_table([summary]).splitlines()[0]

@@ -13,7 +13,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from lbcs_ros.core.errors import ScenarioError
+from lbcs_ros.core.errors import ScenarioError, UnreachableError
 from lbcs_ros.core.record import Run
 from lbcs_ros.core.scenario import parse_scenario
 
@@ -23,21 +23,27 @@ ChunkFn = Callable[[Sequence["Task"]], list[Row]]
 # Statuses of a row: the core's run statuses, plus two of the sweep's own.
 INVALID = "invalid"  # the world could not be built (random placement, a rule's check)
 ERROR = "error"  # the simulation raised; the row keeps the exception, the sweep goes on
+UNREACHABLE = "unreachable"  # planned landmarks: the planner proved there is no way
 
 ID_COLUMNS = ("world", "gains", "landmarks_seed", "obstacles_seed", "start_heading")
 RESULT_COLUMNS = ("status", "reached", "stalled", "collided", "time", "steps", "path_length",
                   "closest_approach", "switches", "max_steering_angle", "final_distance",
                   "error")
-INT_COLUMNS = ("world", "gains", "landmarks_seed", "obstacles_seed", "steps", "switches")
+# Only in the rows of a spec that plans the landmarks (its `planning` key): the number of
+# replans after stalls and the length of the first planned path.
+PLAN_COLUMNS = ("replans", "plan_length")
+INT_COLUMNS = ("world", "gains", "landmarks_seed", "obstacles_seed", "steps", "switches",
+               "replans")
 BOOL_COLUMNS = ("reached", "stalled", "collided")
 FLOAT_COLUMNS = ("start_heading", "time", "path_length", "closest_approach",
-                 "max_steering_angle", "final_distance")
+                 "max_steering_angle", "final_distance", "plan_length")
 GAIN_PREFIX = "gain."
 
 
-def row_columns(gain_keys: Sequence[str]) -> tuple[str, ...]:
+def row_columns(gain_keys: Sequence[str], planned: bool = False) -> tuple[str, ...]:
     """The columns of a results file for a spec whose gain sets set `gain_keys`."""
-    return (*ID_COLUMNS, *(GAIN_PREFIX + k for k in gain_keys), *RESULT_COLUMNS)
+    return (*ID_COLUMNS, *(GAIN_PREFIX + k for k in gain_keys), *RESULT_COLUMNS,
+            *(PLAN_COLUMNS if planned else ()))
 
 
 @dataclass(frozen=True)
@@ -63,7 +69,7 @@ class Task:
                     "landmarks_seed": self.landmarks_seed,
                     "obstacles_seed": self.obstacles_seed, "start_heading": self.start_heading}
         out.update({GAIN_PREFIX + k: v for k, v in self.gain_values})
-        return {**out, **{c: None for c in RESULT_COLUMNS}, **result}
+        return {**out, **{c: None for c in (*RESULT_COLUMNS, *PLAN_COLUMNS)}, **result}
 
 
 def result_fields(run: Run) -> Row:
@@ -75,7 +81,8 @@ def result_fields(run: Run) -> Row:
         "time": s["time"], "steps": s["steps"], "path_length": s["path_length"],
         "closest_approach": s["closest_approach"], "switches": s["switches"],
         "max_steering_angle": s["max_steering_angle"], "final_distance": s["final_distance"],
-        "error": None,
+        "error": None, "replans": len(run.notes.get("replans", ())),
+        "plan_length": run.world["plan"]["length"] if "plan" in run.world else None,
     }
 
 
@@ -88,6 +95,8 @@ def run_task(task: Task) -> Row:
     """Build and run one task; a world that cannot be built is an "invalid" row."""
     try:
         scenario = parse_scenario(task.scenario, source=task.source)
+    except UnreachableError as exc:
+        return task.row(status=UNREACHABLE, error=one_line(exc))
     except ScenarioError as exc:
         return task.row(status=INVALID, error=one_line(exc))
     try:

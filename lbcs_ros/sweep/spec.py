@@ -14,6 +14,7 @@ A spec is YAML::
       grid: {lambda: [0.05, 0.1, 0.2], gamma: [0.05]}    # cartesian product, or
       # list: [{lambda: 0.1, gamma: 0.05}, {lambda: 0.2, gamma: 0.05}]
     overrides: {integration.mode: safe, integration.t_final: 200}  # dotted, onto the base
+    planning: {margin: 0.5, spacing: 2.0}  # optional: planned landmarks (scenario planning)
 
 World i is the base scenario with `overrides` applied, then every ``random:`` section of
 its landmarks and obstacles re-seeded from (worlds.seed, i) (the seeds in the base file
@@ -21,6 +22,12 @@ are not used) after merging the section's `vary` entry into it (count, area, rad
 min_gap: the keys of a scenario's ``random:`` section, except seed); a `vary` entry for a
 section the base lists explicitly replaces the list and must then give count and area.
 `start_heading` draws theta of ``start`` uniformly from [lo, hi].
+
+`planning` (optional) plans the landmarks of every world (`lbcs_ros.core.planned`): its keys
+are those of a scenario's ``planning:`` section (enabled defaults to true here) and are
+merged into the base's after `overrides`; the rows then get the columns `replans` and
+`plan_length`, and a world the planner proves unreachable is a row with status
+"unreachable".
 
 A gain-set key is a scenario gain (``lambda`` means ``gains.lambda``: mu, varphi, alpha,
 gamma, beta, lambda, epsilon) or any dotted scenario key (``integration.dt``), so a grid
@@ -42,6 +49,7 @@ cover the simulator's code: after changing the core, start over with ``--restart
 
 from __future__ import annotations
 
+import dataclasses
 import difflib
 import hashlib
 import itertools
@@ -54,7 +62,7 @@ from typing import Any
 
 import yaml
 
-from lbcs_ros.core.errors import ScenarioError
+from lbcs_ros.core.errors import ScenarioError, UnreachableError
 from lbcs_ros.core.scenario import apply_overrides, parse_scenario, read_yaml, unknown_key_hint
 from lbcs_ros.sweep.chunk import Task, row_columns
 from lbcs_ros.sweep.errors import SweepError
@@ -70,7 +78,7 @@ from lbcs_ros.sweep.worlds import (
 
 SPEC_FORMAT = 1  # part of the hash: bump when a row's meaning changes
 _KEYS: dict[str, tuple[str, ...]] = {
-    "": ("name", "description", "base", "worlds", "vary", "gains", "overrides"),
+    "": ("name", "description", "base", "worlds", "vary", "gains", "overrides", "planning"),
     "worlds": ("count", "seed"),
     "vary": ("landmarks", "obstacles", "start_heading"),
     "random": ("count", "area", "radius", "min_gap"),
@@ -94,10 +102,15 @@ class SweepSpec:
     gain_keys: tuple[str, ...]
     gain_sets: tuple[dict[str, Any], ...]
     overrides: dict[str, Any]
+    planning: dict[str, Any] = dataclasses.field(default_factory=dict)
+
+    @property
+    def planned(self) -> bool:
+        return bool(self.planning) and self.planning.get("enabled", True) is True
 
     @property
     def columns(self) -> tuple[str, ...]:
-        return row_columns(self.gain_keys)
+        return row_columns(self.gain_keys, self.planned)
 
     def gain_label(self, j: int) -> str:
         """``lambda=0.1 gamma=0.05``; ``base gains`` for a spec without gain sets."""
@@ -107,8 +120,11 @@ class SweepSpec:
 
     def hashed(self) -> dict[str, Any]:
         """The sections that decide the rows, as plain JSON data."""
-        return {"format": SPEC_FORMAT, "base": self.base, "worlds.seed": self.world_seed,
-                "vary": self.vary, "gains": list(self.gain_sets), "overrides": self.overrides}
+        out = {"format": SPEC_FORMAT, "base": self.base, "worlds.seed": self.world_seed,
+               "vary": self.vary, "gains": list(self.gain_sets), "overrides": self.overrides}
+        if self.planning:  # only then: the hashes of specs without it stay as they were
+            out["planning"] = self.planning
+        return out
 
     def section_hashes(self) -> dict[str, str]:
         return {k: _digest(v) for k, v in self.hashed().items()}
@@ -124,6 +140,9 @@ class SweepSpec:
         """World `index` (its mapping, before gains) and a template task (gain set 0)."""
         seeds = world_seeds(self.world_seed, index)
         base = apply_overrides(self.base, self.overrides)
+        if self.planning:
+            base = apply_overrides(base, {f"planning.{k}": v for k, v in
+                                          {"enabled": True, **self.planning}.items()})
         mapping, heading = world_mapping(base, self.vary, seeds)
         lm = seeds.landmarks if _is_random(mapping, "landmarks") else None
         ob = seeds.obstacles if _is_random(mapping, "obstacles") else None
@@ -175,7 +194,9 @@ def parse_spec(data: Any, directory: str | Path = ".", source: str = "<spec>") -
     overrides = _overrides(root.get("overrides", {}))
     vary = _vary(root.get("vary", {}), apply_overrides(base, overrides))
     keys, sets = _gain_sets(root.get("gains"))
+    planning = _mapping(root.get("planning") or {}, "planning")
     spec = SweepSpec(
+        planning={str(k): v for k, v in planning.items()},
         name=_string(root.get("name", Path(source).stem), "name"),
         description=str(root.get("description", "")), source=source, base_path=base_path,
         base=base, world_count=count, world_seed=seed, vary=vary, gain_keys=keys,
@@ -293,13 +314,16 @@ def _check_worlds(spec: SweepSpec, gains_section: Any) -> None:
         try:
             parse_scenario(mapping, source=spec.source)
         except ScenarioError as exc:
-            if exc.reason.startswith("placed only"):
+            # A world that cannot be placed, or (planning) has no way through, is a row.
+            if exc.reason.startswith("placed only") or isinstance(exc, UnreachableError):
                 placement = exc
                 continue
             raise _spec_error(spec, exc, None, gains_section) from None
         for j in range(len(spec.gain_sets)):
             try:
                 parse_scenario(spec.task(i, j).scenario, source=spec.source)
+            except UnreachableError:
+                continue
             except ScenarioError as exc:
                 raise _spec_error(spec, exc, j, gains_section) from None
         return
@@ -331,6 +355,8 @@ def _spec_error(spec: SweepSpec, exc: ScenarioError, j: int | None, gains_sectio
     for key in spec.overrides:
         if f == key or f.startswith(key + ".") or f.startswith(key + "["):
             return SweepError(f"overrides.{key}", reason)
+    if spec.planning and f.startswith("planning."):
+        return SweepError(f, reason)
     return SweepError("base", f"{spec.base_path}: {exc}")
 
 

@@ -1,7 +1,9 @@
 """Per-gain-set summary of a sweep: success rate with a 95% Wilson interval, and the best set.
 
 Rates are over the valid runs (n): rows with status "invalid" (the world could not be
-placed) or "error" (the simulation raised) are counted apart. The best gain set is the
+placed), "unreachable" (planned landmarks: the planner, which is complete, proved there is
+no way through) or "error" (the simulation raised) are counted apart. `replans` totals
+the replans after stalls of planned runs. The best gain set is the
 one with the highest lower bound of the success interval (ties: the higher rate, then the
 shorter mean time), the set that is most surely good rather than luckiest.
 """
@@ -14,7 +16,7 @@ from collections.abc import Iterable, Sequence
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
-from lbcs_ros.sweep.chunk import ERROR, INVALID, Row
+from lbcs_ros.sweep.chunk import ERROR, INVALID, UNREACHABLE, Row
 
 Z95 = 1.959963984540054  # the 97.5% quantile of the standard normal
 
@@ -59,6 +61,9 @@ class GainSummary:
     mean_time: float
     mean_path_length: float
     best: bool = False
+    unreachable: int = 0
+    replans: int = 0
+    replanned: int = 0  # runs with at least one replan
 
 
 def summarise(rows: Iterable[Row], labels: Sequence[str]) -> list[GainSummary]:
@@ -78,7 +83,7 @@ def summarise(rows: Iterable[Row], labels: Sequence[str]) -> list[GainSummary]:
 
 def _one(j: int, label: str, rows: list[Row]) -> GainSummary:
     status = [r["status"] for r in rows]
-    valid = [r for r in rows if r["status"] not in (INVALID, ERROR)]
+    valid = [r for r in rows if r["status"] not in (INVALID, ERROR, UNREACHABLE)]
     n = len(valid)
     ok = [r for r in valid if r["status"] == "reached"]
     k = len(ok)
@@ -92,19 +97,22 @@ def _one(j: int, label: str, rows: list[Row]) -> GainSummary:
 
     stalled = status.count("stalled")
     collided = status.count("collision")
+    replans = [int(r.get("replans") or 0) for r in valid]
     return GainSummary(
         gains=j, label=label, rows=len(rows), invalid=status.count(INVALID),
         errors=status.count(ERROR), n=n, reached=k, stalled=stalled, collided=collided,
         timeout=status.count("timeout"), step_underflow=status.count("step_underflow"),
         success_rate=rate(k), success_low=lo, success_high=hi, stall_rate=rate(stalled),
         collision_rate=rate(collided), mean_time=mean("time"),
-        mean_path_length=mean("path_length"))
+        mean_path_length=mean("path_length"), unreachable=status.count(UNREACHABLE),
+        replans=sum(replans), replanned=sum(1 for k in replans if k))
 
 
 def format_table(summaries: Sequence[GainSummary]) -> str:
     """The summary as a fixed-width text table; the best set is marked with *."""
+    planned = any(s.unreachable or s.replans for s in summaries)
     head = ("", "gains", "n", "success [95% CI]", "stall", "collide", "timeout", "invalid",
-            "mean time", "mean path")
+            "mean time", "mean path", *(("unreachable", "replans") if planned else ()))
     body = []
     for s in summaries:
         body.append((
@@ -112,7 +120,8 @@ def format_table(summaries: Sequence[GainSummary]) -> str:
             f"{_pct(s.success_rate)} [{_pct(s.success_low)}, {_pct(s.success_high)}]",
             _pct(s.stall_rate), _pct(s.collision_rate), _pct(_ratio(s.timeout, s.n)),
             str(s.invalid) + (f" (+{s.errors} errors)" if s.errors else ""),
-            _num(s.mean_time, " s"), _num(s.mean_path_length, "")))
+            _num(s.mean_time, " s"), _num(s.mean_path_length, ""),
+            *((str(s.unreachable), f"{s.replans} in {s.replanned} runs") if planned else ())))
     widths = [max(len(r[i]) for r in (head, *body)) for i in range(len(head))]
     lines = ["  ".join(c.ljust(w) if i < 2 else c.rjust(w)
                        for i, (c, w) in enumerate(zip(r, widths, strict=True))).rstrip()

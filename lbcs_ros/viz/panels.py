@@ -32,6 +32,8 @@ from lbcs_ros.viz.style import (
     LIMIT_COLOR,
     MARGIN_COLOR,
     OBSTACLE_COLOR,
+    PLAN_COLOR,
+    REPLAN_COLOR,
     SNAPSHOT_COLORS,
     TARGET_COLOR,
     Color,
@@ -121,14 +123,16 @@ def world_limits(canvas: Canvas) -> tuple[float, float, float, float]:
     return x0 - pad, x1 + pad, y0 - pad, y1 + pad
 
 
-def draw_world(ax: Axes, canvas: Canvas, fill: dict[int, Color] | None = None) -> list[Patch]:
-    """Obstacles with their robot-radius margin, numbered landmarks, the target and start.
+def draw_world(ax: Axes, canvas: Canvas,
+               fill: dict[int, Color] | None = None) -> list[Patch | Line2D]:
+    """Obstacles with their robot-radius margin, the planned path(s), numbered landmarks,
+    the target and start.
 
     `fill` colours landmark ids (e.g. by the subsystem they drive). Returns legend proxies.
     """
     w = canvas.world
     fill = fill or {}
-    handles: list[Patch] = []
+    handles: list[Patch | Line2D] = []
     if len(w.obstacles):
         for ox, oy, r in w.obstacles:
             # The margin r_ok + r_a is where the robot's centre may not go (W_k <= 0, (24)).
@@ -140,6 +144,7 @@ def draw_world(ax: Axes, canvas: Canvas, fill: dict[int, Color] | None = None) -
         handles += [Patch(facecolor=OBSTACLE_COLOR, label="obstacle"),
                     Patch(facecolor=MARGIN_COLOR, edgecolor=(0.8, 0.4, 0.35, 0.5),
                           linestyle="--", label=f"+ robot radius {w.robot_radius:.3g} m")]
+    handles += draw_plans(ax, canvas)
     numbers = w.numbers()
     for i, (lx, ly, r) in enumerate(w.landmarks):
         face = fill.get(i, (1.0, 1.0, 1.0, 1.0))
@@ -150,7 +155,7 @@ def draw_world(ax: Axes, canvas: Canvas, fill: dict[int, Color] | None = None) -
                     textcoords="offset points", fontsize=7, color="0.1", zorder=6,
                     path_effects=HALO)
     if len(w.landmarks):
-        how = "rank p" if w.rule == "hierarchical" else "id + 1 = p"
+        how = {"hierarchical": "rank p", "planned": "path order p"}.get(w.rule, "id + 1 = p")
         handles.append(Patch(facecolor="white", edgecolor="0.15",
                              label=f"landmark (numbered by {how})"))
     if w.target is not None:
@@ -161,6 +166,25 @@ def draw_world(ax: Axes, canvas: Canvas, fill: dict[int, Color] | None = None) -
                 zorder=7)
         handles.append(Patch(facecolor=(*TARGET_COLOR[:3], 0.25), edgecolor=TARGET_COLOR,
                              label="target"))
+    return handles
+
+
+def draw_plans(ax: Axes, canvas: Canvas) -> list[Line2D]:
+    """The planned path (and each replan's, from where the robot stalled), dashed, with the
+    landmarks of the replans as small rings (the first plan's are the world's landmarks)."""
+    handles: list[Line2D] = []
+    k = 0
+    for plan in canvas.world.plans:
+        color = PLAN_COLOR if plan.at is None else REPLAN_COLOR
+        k += plan.at is not None
+        (line,) = ax.plot(plan.path[:, 0], plan.path[:, 1], color=color, linewidth=1.1,
+                          linestyle=(0, (4, 2)), zorder=4, gid=f"plan:{k}",
+                          label="planned path" if plan.at is None else
+                          f"replan {k} from ({plan.at[0]:.3g}, {plan.at[1]:.3g})")
+        handles.append(line)
+        if plan.at is not None and len(plan.landmarks):
+            ax.plot(plan.landmarks[:, 0], plan.landmarks[:, 1], marker="o", markersize=3.5,
+                    markerfacecolor="none", markeredgecolor=color, linestyle="none", zorder=4)
     return handles
 
 

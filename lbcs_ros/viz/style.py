@@ -17,6 +17,8 @@ OBSTACLE_COLOR: Color = (0.30, 0.30, 0.33, 1.0)
 MARGIN_COLOR: Color = (0.85, 0.45, 0.40, 0.18)
 TARGET_COLOR: Color = (0.10, 0.60, 0.20, 1.0)
 LIMIT_COLOR: Color = (0.80, 0.10, 0.10, 1.0)
+PLAN_COLOR: Color = (0.15, 0.35, 0.75, 0.9)    # the planned path
+REPLAN_COLOR: Color = (0.60, 0.25, 0.70, 0.9)  # a replan's path
 # Dark2: distinct from the subsystem palette, one colour per detection snapshot.
 SNAPSHOT_COLORS: tuple[str, ...] = ("#1b9e77", "#d95f02", "#7570b3", "#e7298a", "#66a61e",
                                     "#a6761d", "#e6ab02", "#666666")
@@ -53,7 +55,7 @@ def subsystem_names(run: Run, world: World) -> dict[int, str]:
         if int(p) == 0:
             out[0] = "p = 0: none detected"
         elif named:
-            out[int(p)] = f"p = {int(p)}: {world.landmark_name(int(lm[i]))}"
+            out[int(p)] = f"p = {int(p)}: {world.landmark_name(int(lm[i]), int(p))}"
         else:
             out[int(p)] = f"p = {int(p)}"
     return out

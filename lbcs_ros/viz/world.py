@@ -31,8 +31,23 @@ class CarShape:
 
 
 @dataclass(frozen=True)
+class PlanShape:
+    """A planned path (polyline) and its landmarks, both (k, 2); `at` is where a replan
+    started (None for the first plan); its subsystems are p = first_p, ... (the target last).
+    """
+
+    path: FloatArray
+    landmarks: FloatArray
+    at: tuple[float, float] | None = None
+    first_p: int = 1
+
+
+@dataclass(frozen=True)
 class World:
-    """Landmarks and obstacles are (n, 3) arrays of [x, y, r]; the target is [x, y, r]."""
+    """Landmarks and obstacles are (n, 3) arrays of [x, y, r]; the target is [x, y, r].
+
+    `plans`: the planned path of a run with planned landmarks, then one per replan.
+    """
 
     name: str
     model: str
@@ -44,6 +59,7 @@ class World:
     obstacles: FloatArray
     detection: tuple[float, float] | None
     car: CarShape | None
+    plans: tuple[PlanShape, ...] = ()
 
     @property
     def n(self) -> int:
@@ -69,8 +85,19 @@ class World:
             rank[i] = k + 1
         return rank
 
-    def landmark_name(self, landmark: int) -> str:
-        """How the figures name landmark id `landmark` (the target is id n)."""
+    def landmark_name(self, landmark: int, p: int | None = None) -> str:
+        """How the figures name landmark id `landmark` (the target is id n).
+
+        After a replan the ids are the new plan's: subsystem `p` tells which plan it is.
+        """
+        replans = [k for k, plan in enumerate(self.plans) if plan.at is not None]
+        if p is not None and replans:
+            plan = max((q for q in self.plans if q.first_p <= p), key=lambda q: q.first_p,
+                       default=None)
+            if plan is not None and plan.at is not None:
+                k = [q.first_p for q in self.plans if q.at is not None].index(plan.first_p) + 1
+                i = p - plan.first_p
+                return "target" if i >= len(plan.landmarks) else f"landmark {i + 1} of replan {k}"
         if landmark == self.n:
             return "target"
         if 0 <= landmark < self.n:
@@ -107,6 +134,35 @@ def _disks(value: Any, where: str) -> FloatArray:
     return np.asarray(rows, dtype=float).reshape(-1, 3)
 
 
+def _points(value: Any, where: str) -> FloatArray:
+    if not isinstance(value, list | tuple):
+        raise PlotError(f"run world: {where}: must be a list of [x, y]")
+    rows = [_floats(item, f"{where}[{i}]", 2) for i, item in enumerate(value)]
+    return np.asarray(rows, dtype=float).reshape(-1, 2)
+
+
+def _plans(w: dict[str, Any]) -> tuple[PlanShape, ...]:
+    """The plan and the replans of a run's world ({"path", "landmarks"}, "at" for a replan)."""
+    entries = ([("plan", w["plan"])] if w.get("plan") is not None else [])
+    replans = w.get("replans") or []
+    if not isinstance(replans, list):
+        raise PlotError("run world: replans: must be a list")
+    entries += [(f"replans[{i}]", r) for i, r in enumerate(replans)]
+    out = []
+    for where, entry in entries:
+        if not isinstance(entry, dict):
+            raise PlotError(f"run world: {where}: must be {{path, landmarks}}")
+        at = entry.get("at")
+        point = _floats(at, f"{where}.at", 2) if at is not None else None
+        first = entry.get("first_p", 1)
+        if isinstance(first, bool) or not isinstance(first, int):
+            raise PlotError(f"run world: {where}.first_p: must be a whole number")
+        out.append(PlanShape(_points(entry.get("path"), f"{where}.path"),
+                             _points(entry.get("landmarks", []), f"{where}.landmarks"),
+                             (point[0], point[1]) if point is not None else None, first))
+    return tuple(out)
+
+
 def world_of(run: Run) -> World:
     """The checked world of `run`; an empty world (no landmarks, obstacles or target)
     when the run carries none. Raises PlotError for a malformed one."""
@@ -141,4 +197,4 @@ def world_of(run: Run) -> World:
         robot_radius=robot_radius,
         landmarks=_disks(w.get("landmarks"), "landmarks"),
         obstacles=_disks(w.get("obstacles"), "obstacles"),
-        detection=detection, car=car)
+        detection=detection, car=car, plans=_plans(w))
