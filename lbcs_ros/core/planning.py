@@ -40,6 +40,7 @@ from there; within `radius` (the robot's disk overlaps the obstacle) there is no
 from __future__ import annotations
 
 import heapq
+import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -56,9 +57,11 @@ _GRAZE = 1e-10
 _TOUCH = 1e-9
 # Segment-disk tests are done in blocks of about this many pairs (memory bound).
 _BLOCK = 1 << 20
-# The disks next to a segment's ends it is tested against first, in tiers: the 8 nearest
-# to each end, then the next 56 (when there are that many).
-_NEAR = (8, 64)
+# The disks next to a segment's ends it is tested against first, in tiers: the 4 nearest
+# to each end, then the next 12, then the next 48 (when there are that many).
+_NEAR = (4, 16, 64)
+# Below this many disks one test against all of them is faster (bench_planning.py).
+_TIERED = 20
 
 
 @dataclass(frozen=True)
@@ -411,19 +414,17 @@ def _graph(s: FloatArray, t: FloatArray, centres: FloatArray, R: FloatArray) -> 
     pb = cx[cj] + rx[cj, None] * np.column_stack((np.cos(aj), np.sin(aj)))
     # Most blocked segments cross a disk next to one of their ends: test those first,
     # nearest first, then all disks for the few segments left.
-    if q > 2 * _NEAR[0]:
+    if q >= _TIERED:
         gaps = d[:, :q] - rx[:, None] - R[None, :]
         gaps[np.arange(q), np.arange(q)] = np.inf
         width = min(q, _NEAR[-1])
         near = np.argpartition(gaps, width - 1, axis=1)[:, :width]
         near = np.take_along_axis(near, np.argsort(np.take_along_axis(gaps, near, 1), 1), 1)
-        begin = 0
-        for end in _NEAR:
-            if end > begin and q > 2 * end:
-                free = _segments_free(pa, pb, ci, cj, centres, R, near[:, begin:end])
-                ci, cj, ai, aj, pa, pb = (ci[free], cj[free], ai[free], aj[free], pa[free],
-                                          pb[free])
-                begin = end
+        for begin, end in itertools.pairwise((0, *_NEAR)):
+            if q <= 2 * end:  # about all of them: the test below
+                break
+            free = _segments_free(pa, pb, ci, cj, centres, R, near[:, begin:end])
+            ci, cj, ai, aj, pa, pb = ci[free], cj[free], ai[free], aj[free], pa[free], pb[free]
     free = _segments_free(pa, pb, ci, cj, centres, R)
     ci, cj, ai, aj, pa, pb = ci[free], cj[free], ai[free], aj[free], pa[free], pb[free]
     # Nodes: the ends of the free segments (the start and the target once each).
