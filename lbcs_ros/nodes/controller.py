@@ -13,6 +13,10 @@ can hear the controller before the controller's writer has matched the simulator
 time it uses the latest action landmark. For real robots: `v_max` bounds every command, a
 watchdog commands zero once when odometry is older than `odom_timeout`, the target commands
 zero, and NaN or inf odometry is ignored (never reaches cmd_vel).
+
+Goals at run time are planned by the landmark detector; the controller follows its plans
+(`lbcs/plan`) and reads each action landmark in the plan its `lbcs/plan_stamp` names, so in
+lockstep a command is never computed with another plan (`lbcs_ros.nodes.plans`).
 """
 
 from __future__ import annotations
@@ -24,15 +28,17 @@ from collections import OrderedDict
 from collections.abc import Sequence
 
 from geometry_msgs.msg import PointStamped, Twist, TwistStamped
-from nav_msgs.msg import Odometry
+from nav_msgs.msg import Odometry, Path
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.time import Time
+from sensor_msgs.msg import TimeReference
 from std_msgs.msg import Bool, Float64, Int32
 
-from lbcs_ros.core import Scenario, Subsystem
+from lbcs_ros.core import Scenario, ScenarioError, Subsystem, System
 from lbcs_ros.core.frames import command_to_body
+from lbcs_ros.core.scenario import plan_scenario
 from lbcs_ros.core.stall import StallDetector
 from lbcs_ros.core.vehicles import State
 from lbcs_ros.nodes.common import (
@@ -47,6 +53,8 @@ from lbcs_ros.nodes.common import (
     run_node,
     stamp_ns,
 )
+from lbcs_ros.nodes.plan_messages import PLAN_QOS, plan_inputs
+from lbcs_ros.nodes.plans import PlanFollower, Ready
 
 _PAIRING_MEMORY = 1000  # stamps remembered while pairing, and answered
 
@@ -73,7 +81,10 @@ class Controller(Node):
         self.lockstep = bool(declare(self, "lockstep", False,
                                      "pair odom and action landmark by stamp, answer each once"))
         self.stamped = bool(declare(self, "stamped", False, "publish TwistStamped on cmd_vel"))
+        self.plan_ident = 0  # the plan in force (lbcs_ros.nodes.plans)
         self.rebuild(scenario)
+        self.plans = PlanFollower(self.plan_system)
+        self.plan_of: OrderedDict[int, tuple[int, System]] = OrderedDict()
         self.callback_times = CallbackTimes(self, "odom and action_landmark")
 
         self.landmark: Subsystem | None = None  # latest, real time
@@ -94,6 +105,9 @@ class Controller(Node):
         self.subsystem_pub = self.create_publisher(Int32, "lbcs/subsystem", STREAM_QOS)
         self.create_subscription(Odometry, "odom", self.on_odom, STREAM_QOS)
         self.create_subscription(PointStamped, "action_landmark", self.on_landmark, STREAM_QOS)
+        self.create_subscription(Path, "lbcs/plan", self.on_plan, PLAN_QOS)
+        self.stamp_sub = self.create_subscription(TimeReference, "lbcs/plan_stamp",
+                                                  self.on_plan_stamp, STREAM_QOS)
         if not self.lockstep:
             self.create_timer(min(self.timeout / 5.0, 0.1), self.watchdog)
         self.get_logger().info(
@@ -109,8 +123,18 @@ class Controller(Node):
             scenario = dataclasses.replace(
                 scenario, car=dataclasses.replace(scenario.car, v_max=self.v_max))
         self.scenario = scenario
-        self.system = scenario.build_system()
-        self.system.v_max = self.v_max
+        if hasattr(self, "plans"):
+            self.plans.rebuild()
+            self.system = self.plans.systems[self.plan_ident]
+        else:
+            self.system = self.plan_system(None)
+
+    def plan_system(self, inputs: tuple[State, tuple[float, float]] | None) -> System:
+        """The closed loop of the scenario's own plan (None) or of a detector's plan."""
+        scenario = self.scenario if inputs is None else plan_scenario(self.scenario, *inputs)
+        system = scenario.build_system()
+        system.v_max = self.v_max
+        return system
 
     def validate_v_max(self, params: list[Parameter]) -> SetParametersResult:
         for p in params:
@@ -161,23 +185,68 @@ class Controller(Node):
             self.handle_landmark(msg)
 
     def handle_landmark(self, msg: PointStamped) -> None:
-        p = msg.point
-        sub = self.system.subsystem_at_point(p.x, p.y)
-        if sub is None:
-            self.get_logger().warning(f"action_landmark: ({p.x:g}, {p.y:g}) is no landmark of "
-                                   "the scenario; ignored", throttle_duration_sec=5.0)
-            return
-        if not self.lockstep:
-            self.landmark = sub
-            return
         key = stamp_ns(msg.header.stamp)
-        if key not in self.answered:
+        if self.lockstep and key in self.answered:
+            return
+        if not self.plans.stamped and self.stamp_sub.get_publisher_count() > 0:
+            self.plans.expect_stamps()
+        self.take(self.plans.add_landmark(key, msg.point.x, msg.point.y))
+
+    def on_plan_stamp(self, msg: TimeReference) -> None:
+        key = stamp_ns(msg.header.stamp)
+        if not (self.lockstep and key in self.answered):
+            self.take(self.plans.add_stamp(key, stamp_ns(msg.time_ref)))
+
+    def on_plan(self, msg: Path) -> None:
+        inputs = plan_inputs(msg)
+        if inputs is None:
+            return
+        ident, start, goal = inputs
+        try:
+            ready = self.plans.add_plan(ident, start, goal)
+        except ScenarioError as exc:
+            self.get_logger().error(f"lbcs/plan of t = {ident * 1e-9:.3f} s: cannot follow it: "
+                                    f"{exc} (do the detector and the controller have the "
+                                    "same scenario?)")
+            return
+        self.take(ready)
+
+    def take(self, ready: list[Ready]) -> None:
+        """Action landmarks read in their plans: the latest (real time), or paired by stamp."""
+        for key, sub, ident, system in ready:
+            if sub is None:
+                self.get_logger().warning("action_landmark: no landmark of the plan in force; "
+                                          "ignored", throttle_duration_sec=5.0)
+                continue
+            if not self.lockstep:
+                self.follow(ident, system)
+                self.landmark = sub
+                continue
+            if key in self.answered:
+                continue
             self.landmarks[key] = sub
+            self.plan_of[key] = (ident, system)
+            while len(self.plan_of) > _PAIRING_MEMORY:
+                self.plan_of.popitem(last=False)
             self.pair(key)
+
+    def follow(self, ident: int, system: System) -> None:
+        """Answer with plan `ident` from now on."""
+        if ident == self.plan_ident and system is self.system:
+            return
+        if ident != self.plan_ident:
+            target = system.target
+            self.get_logger().info(f"following the plan of t = {ident * 1e-9:.3f} s to "
+                                   f"({target[0]:g}, {target[1]:g})")
+            self.stall = StallDetector(self.scenario.stall)
+            self.arrived = False
+        self.plan_ident = ident
+        self.system = system
 
     def pair(self, key: int) -> None:
         if key in self.odoms and key in self.landmarks:
             msg, pose = self.odoms.pop(key)
+            self.follow(*self.plan_of.pop(key, (self.plan_ident, self.system)))
             sent = self.command(msg, pose, self.landmarks.pop(key))
             # Counted after publishing: a reader matched later never got it (volatile).
             self.answered[key] = (sent, self.cmd_pub.get_subscription_count())

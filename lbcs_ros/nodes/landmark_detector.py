@@ -5,6 +5,13 @@ Applies the hierarchical rule (12)/(26) or the detection region of Def. 8.1 with
 stamp, frame `odom`). No action landmark (rule (39) with nothing detected) is published
 as a point whose x, y and z are all NaN. The start x(t0) of rule (12) is the scenario's,
 never the first odometry, so a restarted detector resumes the same subsystem.
+
+Goals at run time: a PoseStamped on `goal_pose` (RViz's "2D Goal Pose") in the odom frame
+(`frame_id`) or with an empty frame is planned from the latest odometry and comes into
+force at the next odom stamp; a refused goal (another frame, inside an obstacle,
+unreachable) is logged with its reason and the plan in force stays. Plans go out on
+`lbcs/plan` (nav_msgs/Path, transient local) and `lbcs/plan_markers`, and every odom's
+answer names its plan on `lbcs/plan_stamp` (the protocol: `lbcs_ros.nodes.plans`).
 """
 
 from __future__ import annotations
@@ -16,9 +23,10 @@ import time
 from collections.abc import Sequence
 
 import numpy as np
-from geometry_msgs.msg import PointStamped
-from nav_msgs.msg import Odometry
+from geometry_msgs.msg import PointStamped, PoseStamped
+from nav_msgs.msg import Odometry, Path
 from rclpy.node import Node
+from sensor_msgs.msg import TimeReference
 from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
@@ -34,7 +42,10 @@ from lbcs_ros.nodes.common import (
     declare,
     positive,
     run_node,
+    stamp_ns,
 )
+from lbcs_ros.nodes.plan_messages import PLAN_QOS, path_message, plan_stamp
+from lbcs_ros.nodes.plans import GoalPlanner, Plan
 
 NO_LANDMARK_POINT = (math.nan, math.nan, math.nan)
 
@@ -48,6 +59,9 @@ class LandmarkDetector(Node):
                                     "centre (eta/2 for odometry at the rear axle)"))
         self.marker_period = 1.0 / declare(self, "marker_rate", 5.0,
                                            "detection marker updates per wall s", positive)
+        self.frame = str(declare(self, "frame_id", "odom",
+                                 "odom frame (REP 105): goals must be in it, or have no frame"))
+        self.planner = GoalPlanner(self.params.scenario, self.frame)
         self.rebuild(self.params.scenario)
         self.callback_times = CallbackTimes(self, "odom")
         self.current = -2  # no message yet
@@ -59,18 +73,31 @@ class LandmarkDetector(Node):
         # The resolved scenario, so a recording can be replayed through the same loop.
         self.scenario_pub = self.create_publisher(String, "lbcs/scenario", LATCHED_QOS)
         self.publish_scenario()
+        self.plan_pub = self.create_publisher(Path, "lbcs/plan", PLAN_QOS)
+        self.plan_marker_pub = self.create_publisher(MarkerArray, "lbcs/plan_markers",
+                                                     LATCHED_QOS)
+        self.stamp_pub = self.create_publisher(TimeReference, "lbcs/plan_stamp", STREAM_QOS)
+        self.stamp_out = TimeReference()
+        if self.scenario.plan is not None:
+            self.publish_plan(self.planner.current)
         self.create_subscription(Odometry, "odom", self.on_odom, STREAM_QOS)
+        self.create_subscription(PoseStamped, "goal_pose", self.on_goal, 10)
         self.get_logger().info(f"{self.scenario.name}: {self.scenario.rule} rule over "
                                f"{len(self.scenario.landmarks)} landmarks")
 
     def rebuild(self, scenario: Scenario) -> None:
-        self.scenario = scenario
-        self.rule = scenario.build_system().rule
+        self.planner.set_base(scenario)
+        # A path rule keeps its place in the plan (gains do not move planned landmarks),
+        # and a goal's plan stays in force.
+        if self.planner.current.ident == 0:
+            if not (hasattr(self, "rule") and scenario.rule == "planned"):
+                self.rule = scenario.build_system().rule
+            self.scenario = scenario
         if hasattr(self, "scenario_pub"):
             self.publish_scenario()
 
     def publish_scenario(self) -> None:
-        self.scenario_pub.publish(String(data=json.dumps(self.scenario.to_mapping())))
+        self.scenario_pub.publish(String(data=json.dumps(self.planner.base.to_mapping())))
 
     def on_odom(self, msg: Odometry) -> None:
         with self.callback_times:
@@ -81,6 +108,9 @@ class LandmarkDetector(Node):
         if pose is None:
             return
         x, y, _ = pose
+        adopted = self.planner.odom(stamp_ns(msg.header.stamp), pose)
+        if adopted is not None:
+            self.adopt(adopted)
         sub = self.rule.select(x, y)
         out = self.out  # refilled, not rebuilt, every odom
         out.header.stamp = msg.header.stamp
@@ -90,6 +120,8 @@ class LandmarkDetector(Node):
         else:
             out.point.x, out.point.y, out.point.z = NO_LANDMARK_POINT
         self.pub.publish(out)
+        self.stamp_pub.publish(plan_stamp(self.stamp_out, msg.header.stamp,
+                                          self.planner.current.ident))
         if sub.landmark != self.current:
             t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
             self.get_logger().info(f"t = {t:.3f} s: subsystem {sub.p}, action landmark "
@@ -103,6 +135,36 @@ class LandmarkDetector(Node):
                 detected = np.flatnonzero(self.rule.detected(x, y)).tolist()
             self.marker_pub.publish(markers.detection_markers(
                 self.scenario, (x, y), detected, sub.landmark, msg.header.stamp))
+
+    def on_goal(self, msg: PoseStamped) -> None:
+        p = msg.pose.position
+        verdict = self.planner.goal(stamp_ns(msg.header.stamp), msg.header.frame_id, p.x, p.y)
+        if verdict is None:
+            return  # the same goal message again
+        if not verdict.accepted:
+            self.get_logger().warning(verdict.text)
+            return
+        self.get_logger().info(verdict.text)
+        plan = self.planner.pending
+        assert plan is not None and plan.scenario.landmark_plan is not None
+        for problem in plan.scenario.landmark_plan.violations:
+            self.get_logger().warning(f"goal_pose: plan check: {problem}")
+
+    def adopt(self, plan: Plan) -> None:
+        """A goal's plan comes into force at the odom stamp `plan.ident`."""
+        self.scenario = plan.scenario
+        self.rule = plan.scenario.build_system().rule
+        self.current = -2  # log the first subsystem of the new plan
+        self.get_logger().info(
+            f"t = {plan.ident * 1e-9:.3f} s: following the plan to ({plan.goal[0]:g}, "
+            f"{plan.goal[1]:g}) over {len(plan.scenario.landmarks)} landmarks")
+        self.publish_plan(plan)
+
+    def publish_plan(self, plan: Plan) -> None:
+        path = path_message(plan, self.frame)
+        self.plan_pub.publish(path)
+        self.plan_marker_pub.publish(markers.plan_markers(plan.scenario, path.header.stamp,
+                                                          self.frame))
 
     def describe(self, landmark: int) -> str:
         if landmark < 0:

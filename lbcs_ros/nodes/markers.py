@@ -138,3 +138,32 @@ def detection_markers(scenario: Scenario, pose: tuple[float, float], detected: S
 
 def as_array(markers: list[Marker]) -> MarkerArray:
     return MarkerArray(markers=markers)
+
+
+PLAN = ColorRGBA(r=0.6, g=0.2, b=0.8, a=0.9)
+CAPTURE = ColorRGBA(r=0.6, g=0.2, b=0.8, a=0.35)
+
+
+def plan_markers(scenario: Scenario, stamp: Time, frame: str = FRAME) -> MarkerArray:
+    """The planned path, its landmarks (numbered in path order, with their capture circles)
+    and the goal; the first marker clears the previous plan's."""
+    clear = Marker()
+    clear.action = Marker.DELETEALL
+    clear.header.frame_id = frame
+    out = [clear]
+    path = scenario.plan
+    if path is not None:
+        line = _marker("plan_path", 0, Marker.LINE_STRIP, stamp, PLAN)
+        line.scale.x = 0.06
+        line.points = [Point(x=float(x), y=float(y)) for x, y in path.polyline(0.1)]
+        out.append(line)
+    capture = scenario.planning.capture
+    for i, (x, y, _) in enumerate(scenario.landmarks):
+        out.append(disk("plan_landmarks", i, x, y, 0.15, stamp, PLAN))
+        out.append(circle("plan_capture", i, x, y, capture, stamp, CAPTURE, width=0.03))
+        out.append(label("plan_landmark_ids", i, x, y, str(i), stamp))
+    tx, ty = scenario.target
+    out.append(disk("plan_goal", 0, tx, ty, scenario.target_radius, stamp, TARGET))
+    for m in out:
+        m.header.frame_id = frame
+    return MarkerArray(markers=out)

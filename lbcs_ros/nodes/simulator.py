@@ -6,6 +6,9 @@ Two clock modes:
 - lockstep: odom for step k is published, and step k is integrated only once the command
   computed from that odom has arrived, so the whole pipeline is deterministic and equals
   `lbcs simulate --mode sampled`.
+
+It follows the landmark detector's plans (`lbcs/plan`): a goal's target is where the run
+finishes, and its landmarks are in the world markers.
 """
 
 from __future__ import annotations
@@ -16,13 +19,15 @@ import time
 from collections.abc import Sequence
 
 from geometry_msgs.msg import Twist, TwistStamped
-from nav_msgs.msg import Odometry
+from nav_msgs.msg import Odometry, Path
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from visualization_msgs.msg import MarkerArray
 
+from lbcs_ros.core import ScenarioError
 from lbcs_ros.core.frames import yaw_to_quaternion
 from lbcs_ros.core.integration import plant_step, segment_hits_obstacle
+from lbcs_ros.core.scenario import plan_scenario
 from lbcs_ros.core.vehicles import State
 from lbcs_ros.nodes import markers
 from lbcs_ros.nodes.common import (
@@ -37,6 +42,7 @@ from lbcs_ros.nodes.common import (
     seconds_to_stamp,
     stamp_ns,
 )
+from lbcs_ros.nodes.plan_messages import PLAN_QOS, plan_inputs
 
 _MAX_TRAJECTORY_POINTS = 2000
 
@@ -101,6 +107,8 @@ class Simulator(Node):
         self.cmd_sub = self.create_subscription(self.cmd_type, "cmd_vel", self.on_cmd_vel,
                                                 STREAM_QOS)
         self.world = markers.world_markers(scenario, seconds_to_stamp(0.0))
+        self.plan_ident = 0
+        self.create_subscription(Path, "lbcs/plan", self.on_plan, PLAN_QOS)
         self.create_timer(1.0 / marker_rate, self.publish_markers)
         self.create_timer(0.05, self.watch)
         self.get_logger().info(
@@ -179,6 +187,24 @@ class Simulator(Node):
             return  # an answer to another step
         self.twist = values
         self.advance()
+
+    def on_plan(self, msg: Path) -> None:
+        """A goal's plan: its target ends the run (the vehicle and its world stay)."""
+        inputs = plan_inputs(msg)
+        if inputs is None or inputs[0] in (0, self.plan_ident):
+            return
+        ident, start, goal = inputs
+        try:
+            planned = plan_scenario(self.params.scenario, start, goal)
+        except ScenarioError as exc:
+            self.get_logger().error(f"lbcs/plan of t = {ident * 1e-9:.3f} s: {exc}")
+            return
+        self.plan_ident = ident
+        self.scenario = planned
+        self.system = planned.build_system()
+        self.world = markers.world_markers(planned, seconds_to_stamp(self.t))
+        self.get_logger().info(f"t = {self.t:g} s: the target is now ({goal[0]:g}, "
+                               f"{goal[1]:g}) (lbcs/plan of t = {ident * 1e-9:.3f} s)")
 
     def connected(self) -> bool:
         if self.clock_pub.get_subscription_count() < self.clock_peers:

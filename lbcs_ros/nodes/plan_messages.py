@@ -1,0 +1,74 @@
+"""lbcs/plan and lbcs/plan_stamp as messages (the protocol is in `lbcs_ros.nodes.plans`)."""
+
+from __future__ import annotations
+
+import math
+
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Path
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import TimeReference
+
+from lbcs_ros.core.frames import quaternion_to_yaw, yaw_to_quaternion
+from lbcs_ros.core.vehicles import State
+from lbcs_ros.nodes.plans import PLAN_HISTORY, Plan
+
+# Transient local: RViz, Foxglove or a recorder that starts late still gets the plan; a
+# history of several so that a slow follower misses none of a quick succession of goals.
+PLAN_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=PLAN_HISTORY,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+PLAN_STAMP_SOURCE = "lbcs/plan"
+_MAX_CHORD = 0.1  # m: arcs of the path as chords this long at most
+
+
+def ns_to_stamp(ns: int) -> Time:
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def path_message(plan: Plan, frame: str) -> Path:
+    """The plan as a Path stamped with its id: the first pose is the pose it was planned
+    from (heading included), the last the goal; each pose between faces along the path."""
+    path = plan.scenario.plan
+    assert path is not None, "a plan without a path"
+    points = path.polyline(_MAX_CHORD)
+    points[0] = plan.start[:2]
+    points[-1] = plan.goal
+    stamp = ns_to_stamp(plan.ident)
+    msg = Path()
+    msg.header.stamp = stamp
+    msg.header.frame_id = frame
+    for i, (x, y) in enumerate(points):
+        if i == 0:
+            yaw = plan.start[2]
+        else:
+            yaw = math.atan2(y - points[i - 1][1], x - points[i - 1][0])
+        pose = PoseStamped()
+        pose.header.stamp = stamp
+        pose.header.frame_id = frame
+        pose.pose.position.x, pose.pose.position.y = float(x), float(y)
+        o = pose.pose.orientation
+        o.x, o.y, o.z, o.w = yaw_to_quaternion(yaw)
+        msg.poses.append(pose)
+    return msg
+
+
+def plan_inputs(msg: Path) -> tuple[int, State, tuple[float, float]] | None:
+    """(id, start pose, goal) of a Path from `path_message`; None if it has no poses."""
+    if not msg.poses:
+        return None
+    first, last = msg.poses[0].pose, msg.poses[-1].pose
+    q = first.orientation
+    start = (first.position.x, first.position.y, quaternion_to_yaw(q.x, q.y, q.z, q.w))
+    stamp = msg.header.stamp
+    return (stamp.sec * 1_000_000_000 + stamp.nanosec, start,
+            (last.position.x, last.position.y))
+
+
+def plan_stamp(msg: TimeReference, odom_stamp: Time, ident: int) -> TimeReference:
+    """Refill `msg`: the plan `ident` answers the odom of `odom_stamp`."""
+    msg.header.stamp = odom_stamp
+    msg.time_ref = ns_to_stamp(ident)
+    msg.source = PLAN_STAMP_SOURCE
+    return msg

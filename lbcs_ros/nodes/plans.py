@@ -1,0 +1,210 @@
+"""Goals at run time, and which plan each odom stamp is answered with (no ROS in here).
+
+The landmark detector plans; every other node follows its plans. The protocol:
+
+- A goal (`goal_pose`, geometry_msgs/PoseStamped, RViz's "2D Goal Pose") must be in the odom
+  frame or have an empty frame: there is no TF lookup. The detector plans it at once from
+  the latest odometry pose (`plan_scenario`, the scenario's `planning` settings); a goal in
+  another frame, inside an obstacle or unreachable is refused with one logged reason and the
+  plan in force stays (`GoalPlanner.goal`).
+- An accepted plan applies from the next odom stamp the detector handles (the first after
+  the pose it was planned from), and that stamp, in ns, is its id. Id 0 is the scenario's
+  own plan: its file landmarks, or the landmarks planned at start-up when its planning is
+  enabled (every node plans those itself, from the same file, to the same result).
+- On adopting a plan the detector publishes it on `lbcs/plan` (nav_msgs/Path stamped with
+  its id; the poses are the path, from the pose it was planned from to the goal). For every
+  odom k it publishes the action landmark k and `lbcs/plan_stamp` k
+  (sensor_msgs/TimeReference: header.stamp k, time_ref the id of the plan it selected with).
+- A follower rebuilds a plan from its Path: `plan_scenario(its scenario, first pose, last
+  pose)` is deterministic, so the landmarks are the detector's to the bit (and the alphas
+  its own gains' ones).
+- The controller answers stamp k only with the plan that stamp's action landmark was
+  selected with (`PlanFollower`), whatever order DDS delivers the three topics in: no
+  message on one topic is ordered against another. Nothing waits for what is not coming:
+  `lbcs/plan` is reliable and transient local and keeps the last `PLAN_HISTORY` plans, and
+  a lost plan stamp is sent again with the landmark when the simulator sends odom k again.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections import OrderedDict
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from typing import NamedTuple
+
+from lbcs_ros.core import Scenario, ScenarioError, Subsystem, System
+from lbcs_ros.core.scenario import plan_scenario
+from lbcs_ros.core.vehicles import State
+
+PLAN_HISTORY = 10  # plans a late or slow follower can still get from lbcs/plan
+_MEMORY = 1000  # stamps remembered while pairing
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A plan in force from odom stamp `ident` (ns; 0 = the scenario's own plan).
+
+    `start` is the pose it was planned from and `goal` its target: the inputs of
+    `plan_scenario`, which is all a follower needs to rebuild it.
+    """
+
+    ident: int
+    scenario: Scenario
+    start: State
+    goal: tuple[float, float]
+
+
+class Verdict(NamedTuple):
+    """What became of a goal: `accepted`, and one line for the log."""
+
+    accepted: bool
+    text: str
+
+
+class GoalPlanner:
+    """The detector's side: goals in, plans out, each applied from the next odom stamp."""
+
+    def __init__(self, base: Scenario, frame: str) -> None:
+        self.base = base
+        self.frame = frame
+        self.current = Plan(0, base, base.start, base.target)
+        self.pending: Plan | None = None
+        self._planned_at = -1  # odom stamp the pending plan was planned from
+        self._pose: tuple[int, State] | None = None  # latest odom stamp and pose
+        self._last_goal: tuple[object, ...] | None = None
+
+    def set_base(self, base: Scenario) -> None:
+        """The scenario after a parameter change; plans of goals stay in force."""
+        self.base = base
+        if self.current.ident == 0:
+            self.current = replace(self.current, scenario=base)
+
+    @property
+    def goal_in_force(self) -> tuple[float, float]:
+        """The goal the robot keeps: the pending one, else the plan in force."""
+        return (self.pending or self.current).goal
+
+    def goal(self, stamp: int, frame: str, x: float, y: float) -> Verdict | None:
+        """Check and plan a goal; None for the same goal message again (a resend)."""
+        key = (stamp, frame, float(x).hex(), float(y).hex())  # NaN too is the same again
+        if key == self._last_goal:
+            return None
+        self._last_goal = key
+        where = f"goal_pose ({x:g}, {y:g})"
+        keep = "; keeping the goal ({:g}, {:g})".format(*self.goal_in_force)
+        if frame not in ("", self.frame):
+            return Verdict(False, f"{where}: refused: frame '{frame}' is not the odom frame "
+                                  f"'{self.frame}' (goals are not transformed){keep}")
+        if not (math.isfinite(x) and math.isfinite(y)):
+            return Verdict(False, f"{where}: refused: not finite{keep}")
+        if self._pose is None:
+            return Verdict(False, f"{where}: refused: no odometry yet to plan from{keep}")
+        at, pose = self._pose
+        began = time.perf_counter()
+        try:
+            planned = plan_scenario(self.base, pose, (x, y))
+        except ScenarioError as exc:
+            return Verdict(False, f"{where}: refused: {exc}{keep}")
+        took = time.perf_counter() - began
+        self.pending = Plan(0, planned, pose, (x, y))
+        self._planned_at = at
+        path = planned.plan
+        length = f", path {path.length:.2f} m" if path is not None else ""
+        return Verdict(True, f"{where}: planned from ({pose[0]:.3f}, {pose[1]:.3f}) in "
+                             f"{took * 1e3:.1f} ms: {len(planned.landmarks)} landmarks{length}; "
+                             "in force from the next odom")
+
+    def odom(self, stamp: int, pose: State) -> Plan | None:
+        """Odometry at `stamp`; returns the pending plan if it comes into force now."""
+        adopted = None
+        if self.pending is not None and stamp > self._planned_at:
+            adopted = self.current = replace(self.pending, ident=stamp)
+            self.pending = None
+        if self._pose is None or stamp >= self._pose[0]:
+            self._pose = (stamp, pose)
+        return adopted
+
+
+class Ready(NamedTuple):
+    """An action landmark matched to its plan: `sub` is None if it is no landmark of it."""
+
+    key: int
+    sub: Subsystem | None
+    ident: int
+    system: System
+
+
+class PlanFollower:
+    """The controller's side: each stamp's action landmark, read in the plan it came from.
+
+    `build(None)` is the closed loop of the scenario's own plan, `build((start, goal))` that
+    of a plan from the detector (`Plan`'s inputs). Until the detector's plan stamps are
+    heard (`expect_stamps`, or a first stamp), a landmark is read in the scenario's own plan:
+    that is the plan in force until a goal comes, and a goal's plan only comes into force
+    after the detector has sent stamps. From then on a landmark waits for its stamp, and a
+    stamp for its plan.
+    """
+
+    def __init__(self, build: Callable[[tuple[State, tuple[float, float]] | None], System]
+                 ) -> None:
+        self.build = build
+        self.inputs: OrderedDict[int, tuple[State, tuple[float, float]] | None] = (
+            OrderedDict({0: None}))
+        self.systems: dict[int, System] = {0: build(None)}
+        self.points: OrderedDict[int, tuple[float, float]] = OrderedDict()
+        self.stamps: OrderedDict[int, int] = OrderedDict()
+        self.stamped = False
+
+    def expect_stamps(self) -> None:
+        self.stamped = True
+
+    def rebuild(self) -> None:
+        """Every known plan again, after the scenario changed (gains, v_max)."""
+        self.systems = {ident: self.build(inputs) for ident, inputs in self.inputs.items()}
+
+    def add_plan(self, ident: int, start: State, goal: tuple[float, float]) -> list[Ready]:
+        """A plan from lbcs/plan; raises ScenarioError if it cannot be rebuilt here."""
+        if ident == 0 or ident in self.systems:
+            return []  # the scenario's own, or one heard before (transient local)
+        self.systems[ident] = self.build((start, goal))
+        self.inputs[ident] = (start, goal)
+        while len(self.inputs) > PLAN_HISTORY + 1:
+            old, _ = next((k, v) for k, v in self.inputs.items() if k != 0)
+            del self.inputs[old], self.systems[old]
+        return [r for key, want in list(self.stamps.items()) if want == ident
+                for r in self._release(key)]
+
+    def add_stamp(self, key: int, ident: int) -> list[Ready]:
+        self.stamped = True
+        self.stamps[key] = ident
+        _bound(self.stamps)
+        return self._release(key)
+
+    def add_landmark(self, key: int, x: float, y: float) -> list[Ready]:
+        self.points[key] = (x, y)
+        _bound(self.points)
+        return self._release(key)
+
+    def _release(self, key: int) -> list[Ready]:
+        point = self.points.get(key)
+        if point is None:
+            return []
+        if key in self.stamps:
+            ident = self.stamps[key]
+        elif self.stamped:
+            return []  # its plan stamp is on the way
+        else:
+            ident = 0
+        system = self.systems.get(ident)
+        if system is None:
+            return []  # its plan is on the way
+        del self.points[key]
+        self.stamps.pop(key, None)
+        return [Ready(key, system.subsystem_at_point(*point), ident, system)]
+
+
+def _bound(pending: OrderedDict[int, object]) -> None:
+    while len(pending) > _MEMORY:
+        pending.popitem(last=False)

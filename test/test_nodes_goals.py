@@ -1,0 +1,147 @@
+"""Goals at run time through the three nodes in lockstep, over DDS on loopback."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+from conftest import RosHarness
+from goal_world import ENCLOSED, GOAL, INSIDE, write_world
+
+from lbcs_ros.core import load_scenario
+from lbcs_ros.core.scenario import plan_scenario
+from lbcs_ros.nodes.processes import pipeline_params
+
+pytest.importorskip("rclpy")
+
+from geometry_msgs.msg import PointStamped, PoseStamped
+from nav_msgs.msg import Path
+
+from lbcs_ros.nodes.common import STREAM_QOS, stamp_ns
+from lbcs_ros.nodes.monitor import RunMonitor
+from lbcs_ros.nodes.plan_messages import PLAN_QOS, plan_inputs
+
+DT = 0.1
+
+
+def goal_message(x: float, y: float, frame: str, stamp_sec: int) -> PoseStamped:
+    msg = PoseStamped()
+    msg.header.frame_id = frame
+    msg.header.stamp.sec = stamp_sec  # one goal, one stamp: a resend is the same goal
+    msg.pose.position.x, msg.pose.position.y = x, y
+    msg.pose.orientation.w = 1.0
+    return msg
+
+
+class Gate:
+    """The detector's action landmarks, passed on to the controller (remapped to
+    relay/action_landmark) except from stamp `at` on while closed: the lockstep pipeline
+    waits at that step, however fast or loaded the machine, until the gate opens."""
+
+    def __init__(self, ros: RosHarness) -> None:
+        self.pub = ros.node.create_publisher(PointStamped, "relay/action_landmark", STREAM_QOS)
+        ros.node.create_subscription(PointStamped, "action_landmark", self.on_landmark,
+                                     STREAM_QOS)
+        self.at: int | None = None
+        self.held: list[PointStamped] = []
+
+    def close(self, step: int) -> None:
+        self.at = round(step * DT * 1e9)
+
+    def on_landmark(self, msg: PointStamped) -> None:
+        if self.at is not None and stamp_ns(msg.header.stamp) >= self.at:
+            self.held.append(msg)
+        else:
+            self.pub.publish(msg)
+
+    def waiting(self) -> bool:
+        return bool(self.held)
+
+    def open(self, until: int | None = None) -> None:
+        """Pass the held landmarks on, and close again at step `until`."""
+        self.at = None
+        if until is not None:
+            self.close(until)
+        for msg in self.held:
+            self.pub.publish(msg)
+        self.held.clear()
+
+
+def start_pipeline(ros: RosHarness, world) -> RunMonitor:
+    monitor = RunMonitor(context=ros.context)
+    ros.executor.add_node(monitor)
+    params = pipeline_params(world, True, {"simulator": {"wait_for_subscribers": 3}})
+    ros.start("landmark_detector", params["landmark_detector"])
+    ros.start("controller", params["controller"],
+              remaps={"action_landmark": "relay/action_landmark"})
+    ros.spin_until(monitor.connected, what="the detector's and controller's publishers")
+    ros.start("simulator", params["simulator"])
+    return monitor
+
+
+def test_goals_mid_run_reached_refused_ones_keep_it_and_a_late_reader_gets_the_plan(
+        ros: RosHarness, tmp_path) -> None:
+    world = write_world(tmp_path)
+    scenario = load_scenario(world)
+    plans: list[Path] = []
+    ros.node.create_subscription(Path, "lbcs/plan", plans.append, PLAN_QOS)
+    goals = ros.node.create_publisher(PoseStamped, "goal_pose", 10)
+    gate = Gate(ros)
+    gate.close(30)
+    monitor = start_pipeline(ros, world)
+    detector, _, sim = ros.started
+    odom = monitor.streams.odom  # (stamp, x, y, yaw); odom sent again comes twice
+
+    def ident(msg: Path) -> int:
+        return stamp_ns(msg.header.stamp)
+
+    # Mid-run (the pipeline held at step 30): a goal, planned from odom 30, in force from 31.
+    ros.spin_until(gate.waiting, what="step 30 of the first leg")
+    ros.spin_until(lambda: "planned from" in detector.text(), what="the goal planned",
+                   resend=lambda: goals.publish(goal_message(*GOAL, "odom", 1)))
+    gate.open(until=80)
+    ros.spin_until(lambda: any(ident(p) > 0 for p in plans), what="the goal's plan")
+    assert ident(plans[0]) == 0  # the start-up plan of the file (planning enabled)
+    (new,) = [p for p in plans if ident(p) > 0]
+    s, start, target = plan_inputs(new)
+    assert s == round(31 * DT * 1e9) and target == GOAL
+
+    # At step 80, on the way to it: goals that are refused.
+    ros.spin_until(gate.waiting, what="step 80")
+    refusals = {"frame 'map' is not the odom frame 'odom'": goal_message(*GOAL, "map", 2),
+                "inside obstacles[0]": goal_message(*INSIDE, "odom", 3),
+                "unreachable: the target is enclosed": goal_message(*ENCLOSED, "", 4)}
+    for reason, msg in refusals.items():
+        ros.spin_until(lambda reason=reason: reason in detector.text(),
+                       what=f"the refusal '{reason}'", resend=lambda msg=msg: goals.publish(msg))
+    gate.open()
+
+    ros.spin_until(lambda: sim.popen.poll() is not None, timeout=120, what="the simulator")
+    assert sim.popen.returncode == 0 and "reached the target" in sim.text(), ros.logs()
+    log = detector.text()
+    for reason in refusals:
+        lines = [line for line in log.splitlines() if reason in line]
+        assert len(lines) == 1 and "refused" in lines[0] and "keeping the goal (0, 6)" in lines[0]
+    assert len([p for p in plans if ident(p) > 0]) == 1  # refused goals planned nothing
+
+    # Planned from odom 30, in force from 31: the run from there is the core's sampled run
+    # of that plan, step for step (no command paired with another plan, and the refused
+    # goals disturbed nothing).
+    odom = list({o[0]: o for o in odom}.values())
+    stamps = [o[0] for o in odom]
+    k = stamps.index(s)
+    assert odom[k - 1][1:3] == start[:2]
+    planned = plan_scenario(scenario, start, GOAL)
+    expected = dataclasses.replace(planned, start=tuple(odom[k][1:])).run(mode="sampled")
+    got = np.array([o[1:] for o in odom[k:]])
+    assert expected.status == "reached" and len(got) == len(expected), ros.logs()
+    assert np.max(np.abs(got[:, 0] - expected["x"])) <= 1e-9
+    assert np.max(np.abs(got[:, 1] - expected["y"])) <= 1e-9
+    assert np.hypot(got[-1, 0] - GOAL[0], got[-1, 1] - GOAL[1]) <= scenario.target_radius
+
+    # A reader that joins now still gets the plan in force (transient local).
+    late: list[Path] = []
+    ros.node.create_subscription(Path, "lbcs/plan", late.append, PLAN_QOS)
+    ros.spin_until(lambda: any(ident(p) == s for p in late), what="lbcs/plan, joined late")
+    assert ident(late[-1]) == s and len(late[-1].poses) >= 2
