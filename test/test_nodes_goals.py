@@ -145,3 +145,34 @@ def test_goals_mid_run_reached_refused_ones_keep_it_and_a_late_reader_gets_the_p
     ros.node.create_subscription(Path, "lbcs/plan", late.append, PLAN_QOS)
     ros.spin_until(lambda: any(ident(p) == s for p in late), what="lbcs/plan, joined late")
     assert ident(late[-1]) == s and len(late[-1].poses) >= 2
+
+
+def test_a_recorded_planned_run_holds_its_plan(ros: RosHarness, tmp_path) -> None:
+    """lbcs demo (the three nodes and the recorder, lockstep) on a world planned at start-up:
+    lbcs/plan is in the bag, the path the nodes planned, and every odom names it."""
+    import subprocess
+    import sys
+
+    from lbcs_ros.bag import BagReader
+    from lbcs_ros.bag.export import decoded
+
+    world = write_world(tmp_path)
+    bag = tmp_path / "bag"
+    demo = subprocess.run([sys.executable, "-m", "lbcs_ros.cli.main", "demo", str(world),
+                           "--record", str(bag), "--logs", str(tmp_path / "logs")],
+                          env=ros.env, capture_output=True, text=True, timeout=120)
+    assert demo.returncode == 0, demo.stdout + demo.stderr
+    with BagReader(bag) as reader:
+        assert reader.topics["/lbcs/plan"].msgtype == "nav_msgs/msg/Path"
+        got: dict[str, list] = {}
+        for topic, msg in decoded(reader, {"/lbcs/plan", "/lbcs/plan_stamp", "/odom"}):
+            got.setdefault(topic, []).append(msg)
+    (plan,) = got["/lbcs/plan"]
+    planned = load_scenario(world).plan
+    points = np.array([(p.pose.position.x, p.pose.position.y) for p in plan.poses])
+    assert np.array_equal(points, planned.polyline(0.1))
+    assert stamp_ns(plan.header.stamp) == 0 and plan.header.frame_id == "odom"
+    stamps = got["/lbcs/plan_stamp"]
+    assert {stamp_ns(m.header.stamp) for m in stamps} == {
+        stamp_ns(m.header.stamp) for m in got["/odom"]}
+    assert {stamp_ns(m.time_ref) for m in stamps} == {0}
