@@ -6,7 +6,7 @@ import dataclasses
 
 import numpy as np
 import pytest
-from conftest import RosHarness
+from conftest import SCENARIOS, RosHarness
 from goal_world import ENCLOSED, GOAL, INSIDE, write_world
 
 from lbcs_ros.core import load_scenario
@@ -176,3 +176,35 @@ def test_a_recorded_planned_run_holds_its_plan(ros: RosHarness, tmp_path) -> Non
     assert {stamp_ns(m.header.stamp) for m in stamps} == {
         stamp_ns(m.header.stamp) for m in got["/odom"]}
     assert {stamp_ns(m.time_ref) for m in stamps} == {0}
+
+
+def test_a_goal_while_stalled_replans_and_the_robot_gets_there(ros: RosHarness) -> None:
+    """local_minimum (no planning): the robot stalls in front of the wall; the same target
+    sent as a goal is planned from where it stands, round the wall, and reached."""
+    from lbcs_ros.nodes.processes import NODES
+
+    world = SCENARIOS / "local_minimum.yaml"
+    quicker = {"gains.mu": 0.3, "gains.varphi": 0.3, "integration.dt": 0.1}
+    params = pipeline_params(world, True, {node: dict(quicker) for node in NODES})
+    params["simulator"]["wait_for_subscribers"] = 3
+    monitor = RunMonitor(context=ros.context)
+    ros.executor.add_node(monitor)
+    gate = Gate(ros)
+    gate.close(130)  # the core's run of these gains stalls at step 124
+    detector = ros.start("landmark_detector", params["landmark_detector"])
+    controller = ros.start("controller", params["controller"],
+                           remaps={"action_landmark": "relay/action_landmark"})
+    ros.spin_until(monitor.connected, what="the detector's and controller's publishers")
+    sim = ros.start("simulator", params["simulator"])
+    goals = ros.node.create_publisher(PoseStamped, "goal_pose", 10)
+    ros.spin_until(gate.waiting, what="step 130")
+    assert "stalled at (6.893, 0.000)" in controller.text(), ros.logs()
+    ros.spin_until(lambda: "planned from (6.893, 0.000)" in detector.text(),
+                   what="the goal planned", resend=lambda: goals.publish(
+                       goal_message(20.0, 0.0, "", 1)))
+    gate.open()
+    ros.spin_until(lambda: sim.popen.poll() is not None, timeout=120, what="the simulator")
+    assert sim.popen.returncode == 0 and "reached the target" in sim.text(), ros.logs()
+    assert "moving again" in controller.text()
+    ys = [o[2] for o in monitor.streams.odom]
+    assert max(abs(y) for y in ys) > 3.0  # round the wall, not through it
