@@ -17,8 +17,10 @@ from lbcs_ros.core.potentials import LyapunovField, Subsystem
 from lbcs_ros.core.record import read_csv
 from lbcs_ros.core.scenario import plan_scenario
 from lbcs_ros.core.switching import PathRule
+from lbcs_ros.sweep import load_spec
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "config" / "scenarios"
+SWEEPS = SCENARIOS.parent / "sweeps"
 EXAMPLES = ("example_6_1", "example_7_2", "example_8_2", "example_9_2", "example_9_3",
             "example_9_4")
 
@@ -206,6 +208,7 @@ def test_cli_plan_flag_plans_any_scenario_and_the_csv_carries_the_plan(tmp_path,
     text = capsys.readouterr().out
     assert code == 0
     assert "planned rule" in text and "landmarks along a" in text
+    assert "\nreplans          0\n" in text
     world = json.loads(out.read_text().splitlines()[0].split(": ", 1)[1])
     assert world["rule"] == "planned"
     assert world["plan"]["length"] > 0 and len(world["plan"]["path"]) >= 2
@@ -237,3 +240,18 @@ def test_lp_rises_finds_a_rise():
                   t=np.array([0.0, 0.1, 0.2, 0.3]))
     assert lp_rises(run) == [(0.2, 1, 0.5)]
     assert math.isfinite(run["lyapunov"][0])
+
+
+@pytest.mark.parametrize("name", ["planned_9_4", "planned_8_2"])
+def test_lp_never_rises_on_sweep_worlds_in_paper_mode(name):
+    # Three worlds here; bench/bench_planned.py checks the first 100 of each (results in
+    # bench/results/planned.json).
+    spec = load_spec(SWEEPS / f"{name}.yaml")
+    for i in range(3):
+        scenario = parse_scenario(spec.task(i, 0).scenario)
+        assert scenario.rule == "planned"
+        run = scenario.run(mode="paper")
+        assert run.status == "reached"
+        assert lp_rises(run) == []
+        if scenario.car is not None:
+            assert np.nanmax(np.abs(run["steering_angle"])) <= scenario.car.phi_max + 1e-12

@@ -28,3 +28,6 @@ integration:
   dt: 0.1
   t_final: 5000.0
   stop_at_target: false   # the paper integrates to t = 5000 whatever happens
+# For --plan (planned landmarks): this world is about 1 m across, so the planning defaults
+# (sized for the 30 m worlds of 8.2 and 9.4) are scaled down here.
+planning: {enabled: false, margin: 0.02, spacing: 0.2, capture: 0.05, replan: 3}
