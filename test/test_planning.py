@@ -382,3 +382,20 @@ def test_bad_spacing_names_the_field():
     for value, call in ((0.0, plan.sample), (-1.0, plan.polyline), (math.nan, plan.sample)):
         with pytest.raises(ScenarioError, match=r"^(spacing|max_chord): "):
             call(value)
+
+
+def test_redundant_and_reordered_disks_change_nothing():
+    world = next(paper_worlds(1, first=7))
+    s, t, obstacles, radius, margin = world
+    plan = plan_path(*world)
+    assert isinstance(plan, PlannedPath)
+    # a copy of every disk, and a small disk inside each one, in shuffled order
+    inner = obstacles.copy()
+    inner[:, 2] *= 0.5
+    more = np.vstack((obstacles, obstacles, inner))
+    order = np.random.default_rng(0).permutation(len(more))
+    again = plan_path(s, t, more[order], radius, margin)
+    assert isinstance(again, PlannedPath)
+    assert again.length == pytest.approx(plan.length, rel=1e-12)
+    for a, b in zip(plan.arcs, again.arcs, strict=True):
+        assert more[order][b.obstacle].tolist() == obstacles[a.obstacle].tolist()
