@@ -20,6 +20,7 @@ landmark_detector:
   ros__parameters:
     control_point_offset: 0.0  # m from the odometry frame forward to the vehicle centre
     marker_rate: 5.0
+    frame_id: odom           # goals on goal_pose must be in this frame (or have none)
 
 recorder:
   ros__parameters:

@@ -7,6 +7,7 @@
 landmark_detector:
   ros__parameters:
     control_point_offset: 2.0  # eta / 2 for eta = 4 m
+    frame_id: odom             # the robot's odometry frame: RViz goals must be in it
     use_sim_time: false
 
 controller:
