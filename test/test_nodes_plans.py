@@ -161,3 +161,29 @@ def test_lockstep_over_any_delivery_order_equals_the_plan_in_force(world, delay:
             state = plant_step(sim, state, command_to_body(control, state[2], model), 0.1)
         assert np.array_equal(np.array(got), np.array(expected)), order
     assert expected[40] != expected[20]
+
+
+def test_a_plan_rebuilt_from_its_path_message_is_the_detectors_to_the_bit(world) -> None:
+    pytest.importorskip("rclpy")
+    from visualization_msgs.msg import Marker
+
+    from lbcs_ros.nodes.markers import plan_markers
+    from lbcs_ros.nodes.plan_messages import path_message, plan_inputs
+
+    planner = GoalPlanner(world, "odom")
+    planner.odom(0, (1.0, -1.5, 2.5))
+    planner.goal(1, "", *GOAL)
+    plan = planner.odom(DT_NS, (1.0, -1.4, 2.5))
+    msg = path_message(plan, "odom")
+    assert msg.header.frame_id == "odom" and msg.header.stamp.nanosec == DT_NS
+    ident, start, goal = plan_inputs(msg)
+    assert ident == plan.ident and start[:2] == plan.start[:2] and goal == GOAL
+    assert start[2] == pytest.approx(2.5, abs=1e-12)
+    rebuilt = plan_scenario(world, start, goal)
+    assert np.array_equal(rebuilt.landmarks, plan.scenario.landmarks)
+    assert rebuilt.gains.alpha == plan.scenario.gains.alpha
+    markers = plan_markers(plan.scenario, msg.header.stamp, "odom").markers
+    assert markers[0].action == Marker.DELETEALL
+    spaces = [m.ns for m in markers[1:]]
+    assert spaces.count("plan_landmarks") == len(plan.scenario.landmarks)
+    assert spaces.count("plan_path") == spaces.count("plan_goal") == 1
