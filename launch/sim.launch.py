@@ -4,6 +4,9 @@
 
 For a real robot, start only landmark_detector and controller (see config/real_robot.yaml)
 and remap odom and cmd_vel to the robot's topics.
+
+Goals: RViz's "2D Goal Pose" (goal_pose, frame odom) is planned by the landmark detector
+from the current pose; the plan is on /lbcs/plan (Path) and /lbcs/plan_markers.
 """
 
 from launch import LaunchDescription

@@ -213,10 +213,11 @@ class Controller(Node):
 
     def take(self, ready: list[Ready]) -> None:
         """Action landmarks read in their plans: the latest (real time), or paired by stamp."""
-        for key, sub, ident, system in ready:
+        for key, sub, ident, system, (x, y) in ready:
             if sub is None:
-                self.get_logger().warning("action_landmark: no landmark of the plan in force; "
-                                          "ignored", throttle_duration_sec=5.0)
+                plan = "the scenario" if ident == 0 else f"the plan of t = {ident * 1e-9:.3f} s"
+                self.get_logger().warning(f"action_landmark: ({x:g}, {y:g}) is no landmark of "
+                                          f"{plan}; ignored", throttle_duration_sec=5.0)
                 continue
             if not self.lockstep:
                 self.follow(ident, system)

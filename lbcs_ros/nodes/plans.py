@@ -128,12 +128,14 @@ class GoalPlanner:
 
 
 class Ready(NamedTuple):
-    """An action landmark matched to its plan: `sub` is None if it is no landmark of it."""
+    """The action landmark `point` of stamp `key` read in plan `ident` (its closed loop
+    `system`): `sub` is None if the point is no landmark of that plan."""
 
     key: int
     sub: Subsystem | None
     ident: int
     system: System
+    point: tuple[float, float]
 
 
 class PlanFollower:
@@ -202,7 +204,7 @@ class PlanFollower:
             return []  # its plan is on the way
         del self.points[key]
         self.stamps.pop(key, None)
-        return [Ready(key, system.subsystem_at_point(*point), ident, system)]
+        return [Ready(key, system.subsystem_at_point(*point), ident, system, point)]
 
 
 def _bound(pending: OrderedDict[int, object]) -> None:
