@@ -339,8 +339,27 @@ def test_margin_shrinks_where_the_robot_stands():
     world = (np.array(start), np.array(target), obstacles, 1.0, 0.5)
     assert_clear(plan, world)
     assert_smooth(plan)
-    # it goes round the disk at the clearance the start has
-    assert plan.arcs[0].radius == pytest.approx(2.1) and plan.arcs[0].index == 0
+    # it goes round the disk at the clearance the start has (after a tangent of ~1e-4 m
+    # from the start, which is 1e-9 m outside that circle)
+    assert plan.arcs[0].radius == pytest.approx(2.1) and plan.arcs[0].index == 1
+    assert math.dist(*plan.vertices[:2]) < 1e-3
+
+
+def test_stalled_in_the_corner_of_two_margins():
+    """Inside the margin bands of two obstacles at once: the start is at the corner where
+    both reduced circles cross, and the path leaves along the free side."""
+    obstacles = np.array([[0.0, 0.0, 1.0], [3.0, 0.0, 1.0]])
+    start = (1.5, math.sqrt(2.2**2 - 1.5**2))  # 2.2 m from both centres
+    target = (-4.0, -2.5)
+    world = (np.array(start), np.array(target), obstacles, 1.0, 0.5)
+    radii = clearance_radii(*world)
+    assert radii == pytest.approx([2.2, 2.2], abs=1e-8)
+    plan = plan_path(*world)
+    assert isinstance(plan, PlannedPath)
+    assert_clear(plan, world)
+    assert_smooth(plan)
+    assert [a.obstacle for a in plan.arcs] == [0]
+    assert plan.length <= grid_path_length(world, 0.01)
 
 
 def test_overlapping_disks_split_the_arcs():
@@ -399,3 +418,24 @@ def test_redundant_and_reordered_disks_change_nothing():
     assert again.length == pytest.approx(plan.length, rel=1e-12)
     for a, b in zip(plan.arcs, again.arcs, strict=True):
         assert more[order][b.obstacle].tolist() == obstacles[a.obstacle].tolist()
+
+
+@pytest.mark.parametrize(("world", "k", "gap", "angle", "reachable"), [
+    (26, 14, 1e-12, 1.2092838037534581, False), (182, 3, 0.0, 3.074030697801341, True)])
+def test_stalled_where_two_margin_circles_cross(world, k, gap, angle, reachable):
+    """Starts found by a stress run where the reduced circles of two obstacles cross at the
+    start: rounding once put it inside a covered arc (a path through a disk, out of a pocket
+    that has no way out) or joined free arcs across one (a path with a cusp)."""
+    s, t, obstacles, radius, _ = next(paper_worlds(1, first=world))
+    start = obstacles[k, :2] + (obstacles[k, 2] + radius + gap) * np.array(
+        [math.cos(angle), math.sin(angle)])
+    for ends in ((start, t), (s, start)):
+        world_ = (*ends, obstacles, radius, 0.5)
+        plan = plan_path(*world_)
+        if not reachable:
+            assert isinstance(plan, Unreachable), plan
+            assert not flood_fill_reachable(world_)[1]  # not even with the disks shrunk by h
+            continue
+        assert isinstance(plan, PlannedPath)
+        assert_clear(plan, world_)
+        assert_smooth(plan)

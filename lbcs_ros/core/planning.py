@@ -35,6 +35,11 @@ rounding); if the graph has no path from start to target, none exists in F, and 
 Where the start or the target lies within `margin` of an obstacle (a robot that stalled
 against it), that obstacle's margin is reduced to what the point has, so it can plan away
 from there; within `radius` (the robot's disk overlaps the obstacle) there is no plan.
+
+Cost. q disks give O(q^2) tangent segments. Each is tested first against the disks nearest
+its two ends (most blocked segments are blocked there), then the few left against all, so
+the O(q^3) of the plain test does not show: bench/bench_planning.py measures about 1 ms for
+15 disks, 50 ms for 200 and 1.3 s for 1,000 (CPU; growth exponent about 1.7).
 """
 
 from __future__ import annotations
@@ -55,6 +60,9 @@ TWO_PI = 2.0 * math.pi
 _GRAZE = 1e-10
 # Pieces shorter than this are left out of a path (a segment's direction would be rounding).
 _TOUCH = 1e-9
+# A start or target within the margin of an obstacle keeps this much clearance (m) from
+# the circle of the reduced margin (and may touch the obstacle by this much).
+_OFF = 1e-9
 # Segment-disk tests are done in blocks of about this many pairs (memory bound).
 _BLOCK = 1 << 20
 # The disks next to a segment's ends it is tested against first, in tiers: the 4 nearest
@@ -163,7 +171,7 @@ def clearance_radii(start: Sequence[float], target: Sequence[float], obstacles: 
     """The inflated radius R_k = r_k + radius + effective margin that `plan_path` uses.
 
     The margin of obstacle k is reduced to the clearance the start or the target has from
-    it, where that is less (never below 0).
+    it, less 1e-9 m, where that is less than `margin`.
     """
     s, t, obs, radius, margin = _validated(start, target, obstacles, radius, margin)
     return _inflated(s, t, obs, radius, margin)
@@ -178,7 +186,7 @@ def plan_path(start: Sequence[float], target: Sequence[float], obstacles: FloatA
     s, t, obs, radius, margin = _validated(start, target, obstacles, radius, margin)
     for name, point in (("start", s), ("target", t)):
         clear = np.hypot(*(obs[:, :2] - point).T) - obs[:, 2] - radius
-        if clear.size and clear.min() < 0.0:
+        if clear.size and clear.min() < -_OFF:  # touching, to rounding, is allowed
             k = int(np.argmin(clear))
             return Unreachable(f"the {name} is within obstacles[{k}] "
                                f"(clearance {clear[k]:.3g} for a disk of radius {radius:g})")
@@ -256,9 +264,11 @@ def _inflated(s: FloatArray, t: FloatArray, obs: FloatArray, radius: float,
               margin: float) -> FloatArray:
     centres = obs[:, :2]
     reach = obs[:, 2] + radius
-    # The start or the target inside the margin band: R_k is its distance (its margin).
+    # The start or the target inside the margin band: R_k is its distance (its margin) less
+    # _OFF, so the point lies just outside that circle, never on it: a point on two circles
+    # would be a corner of the free space that rounding puts on either side.
     limit = np.minimum(np.hypot(*(centres - s).T), np.hypot(*(centres - t).T))
-    return np.maximum(reach, np.minimum(reach + margin, limit))
+    return np.where(limit >= reach - _OFF, np.minimum(reach + margin, limit - _OFF), reach)
 
 
 # --- the tangent graph ------------------------------------------------------------------
@@ -322,8 +332,12 @@ class _Covered:
     def gap(self, circle: np.ndarray, angle: FloatArray) -> tuple[np.ndarray, FloatArray]:
         """The free arc of its circle each point is on (-1: covered), and its relative angle."""
         rel = np.mod(angle - self.ref[circle], TWO_PI)
+        # A point where a covered arc begins ends the free arc before it (a start or target
+        # on two circles, where their margins were reduced): angle 0 is 2 pi on a circle
+        # with covered arcs, and "left" puts a point at lo[m] before interval m.
+        rel[(rel == 0.0) & ~self.free_circles(len(self.ref))[circle]] = TWO_PI
         key = 8.0 * circle + rel
-        m = np.searchsorted(self.lo, key, side="right") - 1
+        m = np.searchsorted(self.lo, key, side="left") - 1
         mc = np.maximum(m, 0)
         covered = (m >= 0) & (self.circle[mc] == circle) & (key > self.lo[mc]) & (
             key < self.hi[mc]) if len(self.lo) else np.zeros(len(circle), dtype=bool)
