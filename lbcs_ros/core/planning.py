@@ -26,15 +26,18 @@ between consecutive tangent points, where the arc between them is not covered by
 inflated disk (overlapping disks split a circle into free arcs). A* with the straight-line
 heuristic (consistent, since an arc is longer than its chord) finds the shortest path.
 
-Guarantee: complete and optimal for disks in the plane. Every path in the graph lies in F,
-and the shortest path of F is one of them, so the planner returns it (length exact up to
-rounding); if the graph has no path from start to target, none exists in F, and the
-`Unreachable` names the ring of overlapping disks that encloses the start or the target
-(a connected union of disks that separates them exists then, by Janiszewski's theorem).
+Guarantee: complete and optimal for disks in the plane. Every path in the graph lies in F
+(a segment may graze a disk by 1e-10 m of rounding), and the shortest path of F is one of
+them, so the planner returns it (its length exact up to rounding). If the graph has no
+path from start to target, none exists in F, and the `Unreachable` names the ring of
+overlapping disks that encloses the start or the target (one connected union of the disks
+separates them then, by Janiszewski's theorem).
 
 Where the start or the target lies within `margin` of an obstacle (a robot that stalled
-against it), that obstacle's margin is reduced to what the point has, so it can plan away
-from there; within `radius` (the robot's disk overlaps the obstacle) there is no plan.
+against it), that obstacle's margin is reduced to what the point has (less 1e-9 m, so that
+the point is never on a circle, nor on the corner where two such circles cross), so it can
+plan away from there; within `radius` (the robot's disk overlaps the obstacle by more than
+1e-9 m) there is no plan.
 
 Cost. q disks give O(q^2) tangent segments. Each is tested first against the disks nearest
 its two ends (most blocked segments are blocked there), then the few left against all, so
