@@ -114,6 +114,10 @@ def test_a_goal_inside_an_obstacle_or_enclosed_is_refused_with_the_field():
     assert err.value.field == "target"
     assert str(err.value).startswith("target: unreachable: the target is enclosed")
     assert "\n" not in str(err.value)
+    # A robot inside the ring: the start is named.
+    with pytest.raises(UnreachableError, match=r"^start: unreachable: the start is enclosed"):
+        load_scenario(SCENARIOS / "enclosed_target.yaml",
+                      {"start": [20.0, 0.0, 0.0], "target.position": [0.0, 0.0]})
 
 
 @pytest.mark.parametrize(("key", "value", "message"), [

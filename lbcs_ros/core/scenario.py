@@ -309,8 +309,9 @@ def plan_scenario(scenario: Scenario, start: tuple[float, float, float] | None =
     scenario = dataclasses.replace(scenario, planning=dataclasses.replace(planning,
                                                                           enabled=True))
     plan = scenario.plan_landmarks(s[:2], t)
-    if isinstance(plan, str):
-        raise UnreachableError("target", f"unreachable: {plan}")
+    if isinstance(plan, str):  # the planner's reason names what is enclosed
+        raise UnreachableError("start" if plan.startswith("the start") else "target",
+                               f"unreachable: {plan}")
     n = len(plan.landmarks)
     landmarks = np.column_stack([plan.landmarks, np.full(n, plan.capture)]).reshape(-1, 3)
     return dataclasses.replace(

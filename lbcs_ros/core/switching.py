@@ -242,10 +242,12 @@ class PathRule:
     moves forward. `select` is idempotent at a position (it advances past every landmark
     already captured), so calling it twice per step changes nothing.
 
-    Resuming after a restart: a process that keeps `index` (and `replans`) restores them
-    with `resume(index=...)`; one that does not calls `resume(x, y)`, which takes the
-    landmark after the nearest piece of the chain start, landmarks..., target to the robot
-    (the piece it is driving along), then skips landmarks already within capture.
+    Resuming after a restart (the same plan): a process that kept `index` restores it with
+    `resume(index=...)`; one that did not calls `resume(x, y)`, which takes the landmark
+    after the piece of the chain start, landmarks..., target nearest the robot (the piece it
+    is driving along), then skips landmarks already within capture. A process that lost a
+    replanned plan plans again from where the robot stands instead
+    (`scenario.plan_scenario(scenario, start=pose)`), which starts at index 0.
 
     A stall (the detector of `lbcs_ros.core.stall`) calls `on_stall`: with a `replanner`
     and attempts left, the rule loads a new plan from where the robot stands. Subsystem
