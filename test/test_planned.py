@@ -12,7 +12,13 @@ import pytest
 
 from lbcs_ros.cli.main import main
 from lbcs_ros.core import ScenarioError, UnreachableError, load_scenario, parse_scenario
-from lbcs_ros.core.planned import locate_minimiser, minimiser_offset_estimate
+from lbcs_ros.core.planned import (
+    locate_minimiser,
+    minimiser_offset_estimate,
+    place_landmarks,
+    turning_radii,
+)
+from lbcs_ros.core.planning import PlannedPath
 from lbcs_ros.core.potentials import LyapunovField, Subsystem
 from lbcs_ros.core.record import read_csv
 from lbcs_ros.core.scenario import plan_scenario
@@ -259,3 +265,30 @@ def test_lp_never_rises_on_sweep_worlds_in_paper_mode(name):
         assert lp_rises(run) == []
         if scenario.car is not None:
             assert np.nanmax(np.abs(run["steering_angle"])) <= scenario.car.phi_max + 1e-12
+
+
+def test_failed_plan_checks_are_reported_not_accepted():
+    straight = PlannedPath(np.array([[0.0, 0.0], [10.0, 0.0]]), (), 10.0)
+    # An obstacle beside the landmark at (5, 0) with a strong barrier, alpha too weak to
+    # hold the minimiser within a tiny capture distance even at its cap.
+    field = LyapunovField((10.0, 0.0), 0.05, 0.1, np.array([[5.0, 1.2]]), np.array([0.5]),
+                          np.array([1.0]), 0.5)
+    plan = place_landmarks(straight, field, spacing=5.0, capture=0.05, alpha=1e-6, margin=0.0,
+                           target_radius=0.5)
+    assert plan.landmarks.tolist() == [[5.0, 0.0]]
+    (problem,) = plan.violations
+    assert problem.startswith("landmarks[0]: the minimiser of L2p lies ")
+    assert "outside the capture distance 0.05" in problem
+    # With a usable alpha the same landmark passes, and alpha_p is raised only as needed.
+    plan = place_landmarks(straight, field, spacing=5.0, capture=0.5, alpha=0.05, margin=0.0,
+                           target_radius=0.5)
+    assert plan.violations == () and plan.offsets[0] < 0.5 and plan.alpha[-1] == 0.05
+    # A corner tighter than the car's turning radius rho.
+    corner = PlannedPath(np.array([[0.0, 0.0], [4.0, 0.0], [4.0, 4.0]]), (), 8.0)
+    free = LyapunovField((4.0, 4.0), 0.05, 0.1, np.zeros((0, 2)), np.zeros(0), np.zeros(0),
+                         0.5)
+    plan = place_landmarks(corner, free, spacing=1.0, capture=0.5, alpha=0.05, margin=0.0,
+                           target_radius=0.5, rho=2.0)
+    turns = [v for v in plan.violations if "tighter than the car can steer (47)" in v]
+    assert turns and turns[0].startswith("landmarks[3]: the landmarks turn with radius 0.707")
+    assert turning_radii(np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]])).tolist() == [math.inf]
