@@ -411,6 +411,17 @@ def _segments_free(a: FloatArray, b: FloatArray, own_a: np.ndarray, own_b: np.nd
     return free
 
 
+@dataclass(frozen=True)
+class _Graph:
+    points: FloatArray     # (N, 2) nodes: 0 start, 1 target, then tangent points
+    circle: np.ndarray     # (N,) circle of each node (-1: start, target)
+    angle: FloatArray      # (N,) angle of each node on its circle, in [0, 2 pi)
+    edges: np.ndarray      # (E, 2) node pairs, both directions listed
+    weight: FloatArray     # (E,)
+    arc: np.ndarray        # (E,) circle of an arc edge, -1 for a segment
+    ccw: np.ndarray        # (E,) an arc edge turns counter-clockwise from edges[:, 0]
+
+
 def _graph(s: FloatArray, t: FloatArray, centres: FloatArray, R: FloatArray) -> _Graph:
     """The tangent graph: node 0 the start, node 1 the target, then tangent points."""
     q = len(R)
@@ -483,17 +494,6 @@ def _graph(s: FloatArray, t: FloatArray, centres: FloatArray, R: FloatArray) -> 
         (ccw, ~ccw)))
 
 
-@dataclass(frozen=True)
-class _Graph:
-    points: FloatArray     # (N, 2) nodes: 0 start, 1 target, then tangent points
-    circle: np.ndarray     # (N,) circle of each node (-1: start, target)
-    angle: FloatArray      # (N,) angle of each node on its circle, in [0, 2 pi)
-    edges: np.ndarray      # (E, 2) node pairs, both directions listed
-    weight: FloatArray     # (E,)
-    arc: np.ndarray        # (E,) circle of an arc edge, -1 for a segment
-    ccw: np.ndarray        # (E,) an arc edge turns counter-clockwise from edges[:, 0]
-
-
 def _search(s: FloatArray, t: FloatArray, centres: FloatArray, R: FloatArray
             ) -> tuple[_Graph, list[int]] | None:
     """A* from node 0 to node 1 of the tangent graph: the graph and the edge sequence."""
@@ -501,6 +501,7 @@ def _search(s: FloatArray, t: FloatArray, centres: FloatArray, R: FloatArray
     n = len(graph.points)
     order = np.argsort(graph.edges[:, 0], kind="stable")
     heads = graph.edges[order, 1].tolist()
+    edge_ids = order.tolist()
     weights = graph.weight[order].tolist()
     indptr = np.searchsorted(graph.edges[order, 0], np.arange(n + 1)).tolist()
     h = np.hypot(*(graph.points - t).T).tolist()
@@ -521,7 +522,7 @@ def _search(s: FloatArray, t: FloatArray, centres: FloatArray, R: FloatArray
             cost = g + weights[e]
             if cost < best[nxt]:
                 best[nxt] = cost
-                via[nxt] = int(order[e])
+                via[nxt] = edge_ids[e]
                 heapq.heappush(heap, (cost + h[nxt], cost, nxt))
     if not done[1]:
         return None
@@ -547,7 +548,7 @@ def _path(s: FloatArray, t: FloatArray, found: tuple[_Graph, list[int]], centres
         k = int(graph.arc[e])
         end = graph.points[b]
         if k < 0:
-            # A start or target on its circle (margin reduced) touches it: no piece.
+            # A tangent point on top of the point it comes from makes no piece.
             if math.dist(vertices[-1], end) > _TOUCH:
                 vertices.append(end)
             continue
