@@ -181,6 +181,7 @@ def test_a_stall_replans_from_where_the_robot_stands(tmp_path):
     assert run.status == "reached"
     replans = run.notes["replans"]
     assert len(replans) == 1 and replans[0]["at"][0] < 10.0
+    assert run.summary()["replans"] == 1
     assert run.world["replans"][0]["first_p"] == 3  # the first plan was p = 1, 2
     assert np.all(np.diff(run["subsystem"]) >= 0)
     out = tmp_path / "run.csv"

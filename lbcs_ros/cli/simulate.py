@@ -107,10 +107,10 @@ def report(scenario: Scenario, result: Run, quiet: bool = False) -> str:
                      f"{plan.path.length:.4g} m path (margin {plan.margin:g}, spacing "
                      f"{plan.spacing:g}, capture {plan.capture:g})")
         lines += [f"plan check       {v}" for v in plan.violations]
-    replans = result.notes.get("replans")
-    if replans is not None:  # the path rule: how often it replanned after a stall
-        points = ", ".join(f"({r['at'][0]:.3g}, {r['at'][1]:.3g})" for r in replans)
-        lines.append(f"replans          {len(replans)}" + (f", from {points}" if points else ""))
+    if "replans" in s:  # the path rule: how often it replanned after a stall
+        points = ", ".join(f"({r['at'][0]:.3g}, {r['at'][1]:.3g})"
+                           for r in result.notes["replans"])
+        lines.append(f"replans          {s['replans']}" + (f", from {points}" if points else ""))
     escapes = result.notes.get("escapes")
     if escapes:
         points = ", ".join(f"({x:.3g}, {y:.3g})" for x, y in escapes)

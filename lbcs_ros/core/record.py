@@ -66,13 +66,13 @@ class Run:
         return switching_intervals(self["t"], self["subsystem"])
 
     def summary(self, target: tuple[float, float] | None = None) -> dict[str, Any]:
-        """The figures `lbcs simulate` prints."""
+        """The figures `lbcs simulate` prints (with planned landmarks also `replans`)."""
         x, y = self["x"], self["y"]
         steer = self["steering_angle"]
         subs = self["subsystem"]
         tx, ty = target if target is not None else self.world.get("target", [x[-1], y[-1]])[:2]
         clear = self["clearance"]
-        return {
+        out = {
             "status": self.status,
             "reached": self.reached,
             "final_distance": float(math.hypot(x[-1] - tx, y[-1] - ty)),
@@ -84,6 +84,9 @@ class Run:
             "max_steering_angle": (float(np.nanmax(np.abs(steer)))
                                    if np.any(np.isfinite(steer)) else math.nan),
         }
+        if "replans" in self.notes:  # the path rule's replans after stalls
+            out["replans"] = len(self.notes["replans"])
+        return out
 
     def to_csv(self, out: TextIO) -> None:
         """Write the table, with the world as a JSON comment on the first line."""

@@ -81,7 +81,7 @@ def result_fields(run: Run) -> Row:
         "time": s["time"], "steps": s["steps"], "path_length": s["path_length"],
         "closest_approach": s["closest_approach"], "switches": s["switches"],
         "max_steering_angle": s["max_steering_angle"], "final_distance": s["final_distance"],
-        "error": None, "replans": len(run.notes.get("replans", ())),
+        "error": None, "replans": s.get("replans", 0),
         "plan_length": run.world["plan"]["length"] if "plan" in run.world else None,
     }
 
