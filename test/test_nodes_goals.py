@@ -148,20 +148,30 @@ def test_goals_mid_run_reached_refused_ones_keep_it_and_a_late_reader_gets_the_p
 
 
 def test_a_recorded_planned_run_holds_its_plan(ros: RosHarness, tmp_path) -> None:
-    """lbcs demo (the three nodes and the recorder, lockstep) on a world planned at start-up:
-    lbcs/plan is in the bag, the path the nodes planned, and every odom names it."""
-    import subprocess
-    import sys
+    """The recorder on a lockstep run planned at start-up: lbcs/plan is in the bag (the path
+    the nodes planned, stamp 0), and lbcs/plan_stamp names it for every odom."""
+    import signal
 
     from lbcs_ros.bag import BagReader
     from lbcs_ros.bag.export import decoded
 
     world = write_world(tmp_path)
     bag = tmp_path / "bag"
-    demo = subprocess.run([sys.executable, "-m", "lbcs_ros.cli.main", "demo", str(world),
-                           "--record", str(bag), "--logs", str(tmp_path / "logs")],
-                          env=ros.env, capture_output=True, text=True, timeout=120)
-    assert demo.returncode == 0, demo.stdout + demo.stderr
+    params = pipeline_params(world, True, {"simulator": {"wait_for_subscribers": 3,
+                                                         "wait_for_clock_subscribers": 1}})
+    recorder = ros.start("recorder", {"output": str(bag)})
+    for node in ("landmark_detector", "controller"):
+        ros.start(node, params[node])
+    # The simulator waits for the recorder on odom and /clock before step 0.
+    topics = ("/lbcs/plan", "/lbcs/plan_stamp", "/lbcs/scenario", "/action_landmark")
+    ros.spin_until(lambda: all(f"recording {t} " in recorder.text() for t in topics),
+                   what="the recorder on the nodes' topics")
+    sim = ros.start("simulator", params["simulator"])
+    ros.spin_until(lambda: sim.popen.poll() is not None, timeout=120, what="the simulator")
+    assert sim.popen.returncode == 0, ros.logs()
+    ros.spin_for(0.5)
+    recorder.popen.send_signal(signal.SIGINT)
+    assert recorder.popen.wait(timeout=30) == 0, recorder.text()
     with BagReader(bag) as reader:
         assert reader.topics["/lbcs/plan"].msgtype == "nav_msgs/msg/Path"
         got: dict[str, list] = {}

@@ -85,7 +85,7 @@ class Controller(Node):
         self.rebuild(scenario)
         self.plans = PlanFollower(self.plan_system)
         self.plan_of: OrderedDict[int, tuple[int, System]] = OrderedDict()
-        self.callback_times = CallbackTimes(self, "odom and action_landmark")
+        self.callback_times = CallbackTimes(self, "odom, action_landmark and lbcs/plan_stamp")
 
         self.landmark: Subsystem | None = None  # latest, real time
         self.odoms: OrderedDict[int, tuple[Odometry, State]] = OrderedDict()
@@ -193,9 +193,10 @@ class Controller(Node):
         self.take(self.plans.add_landmark(key, msg.point.x, msg.point.y))
 
     def on_plan_stamp(self, msg: TimeReference) -> None:
-        key = stamp_ns(msg.header.stamp)
-        if not (self.lockstep and key in self.answered):
-            self.take(self.plans.add_stamp(key, stamp_ns(msg.time_ref)))
+        with self.callback_times:
+            key = stamp_ns(msg.header.stamp)
+            if not (self.lockstep and key in self.answered):
+                self.take(self.plans.add_stamp(key, stamp_ns(msg.time_ref)))
 
     def on_plan(self, msg: Path) -> None:
         inputs = plan_inputs(msg)

@@ -77,7 +77,7 @@ class LandmarkDetector(Node):
         self.plan_marker_pub = self.create_publisher(MarkerArray, "lbcs/plan_markers",
                                                      LATCHED_QOS)
         self.stamp_pub = self.create_publisher(TimeReference, "lbcs/plan_stamp", STREAM_QOS)
-        self.stamp_out = TimeReference()
+        self.stamp_out = plan_stamp(self.planner.current.ident)  # refilled per odom
         if self.scenario.plan is not None:
             self.publish_plan(self.planner.current)
         self.create_subscription(Odometry, "odom", self.on_odom, STREAM_QOS)
@@ -120,8 +120,8 @@ class LandmarkDetector(Node):
         else:
             out.point.x, out.point.y, out.point.z = NO_LANDMARK_POINT
         self.pub.publish(out)
-        self.stamp_pub.publish(plan_stamp(self.stamp_out, msg.header.stamp,
-                                          self.planner.current.ident))
+        self.stamp_out.header.stamp = msg.header.stamp
+        self.stamp_pub.publish(self.stamp_out)
         if sub.landmark != self.current:
             t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
             self.get_logger().info(f"t = {t:.3f} s: subsystem {sub.p}, action landmark "
@@ -155,6 +155,7 @@ class LandmarkDetector(Node):
         self.scenario = plan.scenario
         self.rule = plan.scenario.build_system().rule
         self.current = -2  # log the first subsystem of the new plan
+        self.stamp_out = plan_stamp(plan.ident)
         self.get_logger().info(
             f"t = {plan.ident * 1e-9:.3f} s: following the plan to ({plan.goal[0]:g}, "
             f"{plan.goal[1]:g}) over {len(plan.scenario.landmarks)} landmarks")

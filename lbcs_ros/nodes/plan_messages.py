@@ -66,9 +66,6 @@ def plan_inputs(msg: Path) -> tuple[int, State, tuple[float, float]] | None:
             (last.position.x, last.position.y))
 
 
-def plan_stamp(msg: TimeReference, odom_stamp: Time, ident: int) -> TimeReference:
-    """Refill `msg`: the plan `ident` answers the odom of `odom_stamp`."""
-    msg.header.stamp = odom_stamp
-    msg.time_ref = ns_to_stamp(ident)
-    msg.source = PLAN_STAMP_SOURCE
-    return msg
+def plan_stamp(ident: int) -> TimeReference:
+    """An lbcs/plan_stamp naming plan `ident`; its header.stamp is set per odom."""
+    return TimeReference(time_ref=ns_to_stamp(ident), source=PLAN_STAMP_SOURCE)
