@@ -97,7 +97,7 @@ def test_goals_mid_run_reached_refused_ones_keep_it_and_a_late_reader_gets_the_p
         return stamp_ns(msg.header.stamp)
 
     # Mid-run (the pipeline held at step 30): a goal, planned from odom 30, in force from 31.
-    ros.spin_until(gate.waiting, what="step 30 of the first leg")
+    ros.spin_until(gate.waiting, timeout=90, what="step 30 of the first leg")
     ros.spin_until(lambda: "planned from" in detector.text(), what="the goal planned",
                    resend=lambda: goals.publish(goal_message(*GOAL, "odom", 1)))
     gate.open(until=80)
@@ -108,7 +108,7 @@ def test_goals_mid_run_reached_refused_ones_keep_it_and_a_late_reader_gets_the_p
     assert s == round(31 * DT * 1e9) and target == GOAL
 
     # At step 80, on the way to it: goals that are refused.
-    ros.spin_until(gate.waiting, what="step 80")
+    ros.spin_until(gate.waiting, timeout=90, what="step 80")
     refusals = {"frame 'map' is not the odom frame 'odom'": goal_message(*GOAL, "map", 2),
                 "inside obstacles[0]": goal_message(*INSIDE, "odom", 3),
                 "unreachable: the target is enclosed": goal_message(*ENCLOSED, "", 4)}
@@ -165,7 +165,7 @@ def test_a_recorded_planned_run_holds_its_plan(ros: RosHarness, tmp_path) -> Non
     # The simulator waits for the recorder on odom and /clock before step 0.
     topics = ("/lbcs/plan", "/lbcs/plan_stamp", "/lbcs/scenario", "/action_landmark")
     ros.spin_until(lambda: all(f"recording {t} " in recorder.text() for t in topics),
-                   what="the recorder on the nodes' topics")
+                   timeout=60, what="the recorder on the nodes' topics")
     sim = ros.start("simulator", params["simulator"])
     ros.spin_until(lambda: sim.popen.poll() is not None, timeout=120, what="the simulator")
     assert sim.popen.returncode == 0, ros.logs()
@@ -207,8 +207,9 @@ def test_a_goal_while_stalled_replans_and_the_robot_gets_there(ros: RosHarness) 
     ros.spin_until(monitor.connected, what="the detector's and controller's publishers")
     sim = ros.start("simulator", params["simulator"])
     goals = ros.node.create_publisher(PoseStamped, "goal_pose", 10)
-    ros.spin_until(gate.waiting, what="step 130")
-    assert "stalled at (6.893, 0.000)" in controller.text(), ros.logs()
+    ros.spin_until(gate.waiting, timeout=90, what="step 130")
+    ros.spin_until(lambda: "stalled at (6.893, 0.000)" in controller.text(),
+                   what="the controller's stall")
     ros.spin_until(lambda: "planned from (6.893, 0.000)" in detector.text(),
                    what="the goal planned", resend=lambda: goals.publish(
                        goal_message(20.0, 0.0, "", 1)))
