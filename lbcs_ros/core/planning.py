@@ -42,7 +42,7 @@ plan away from there; within `radius` (the robot's disk overlaps the obstacle by
 Cost. q disks give O(q^2) tangent segments. Each is tested first against the disks nearest
 its two ends (most blocked segments are blocked there), then the few left against all, so
 the O(q^3) of the plain test does not show: bench/bench_planning.py measures about 1 ms for
-15 disks, 50 ms for 200 and 1.3 s for 1,000 (CPU; growth exponent about 1.7).
+15 disks, 50 ms for 200 and 1.5 s for 1,000 (CPU; growth exponent about 1.7).
 """
 
 from __future__ import annotations
