@@ -191,8 +191,8 @@ class Simulator(Node):
     def on_plan(self, msg: Path) -> None:
         """A goal's plan: its target ends the run (the vehicle and its world stay)."""
         inputs = plan_inputs(msg)
-        if inputs is None or inputs[0] in (0, self.plan_ident):
-            return
+        if inputs is None or inputs[0] <= self.plan_ident:
+            return  # the scenario's own plan, or not newer than the one followed
         ident, start, goal = inputs
         try:
             planned = plan_scenario(self.params.scenario, start, goal)
