@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import time
@@ -293,3 +294,22 @@ def test_failed_plan_checks_are_reported_not_accepted():
     turns = [v for v in plan.violations if "tighter than the car can steer (47)" in v]
     assert turns and turns[0].startswith("landmarks[3]: the landmarks turn with radius 0.707")
     assert turning_radii(np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]])).tolist() == [math.inf]
+
+
+def test_no_progress_away_from_a_minimum_is_a_stall_that_replans():
+    # World 56 of planned_9_4 with no margin and spacing 4 (found in a sweep of 200 such
+    # worlds): the feasible law chatters on its gear change against an obstacle and the
+    # car stands still, with a large gradient of L. Under the path rule that is a stall,
+    # and one replan from there reaches the target; without replans the run ends stalled.
+    # (A short dwell: the chattering costs the safe integrator many halvings per step.)
+    spec = load_spec(SWEEPS / "planned_9_4.yaml")
+    tight = parse_scenario(spec.task(56, 0).scenario, {
+        "planning.margin": 0.0, "planning.spacing": 4.0, "stall.dwell": 1.0})
+    run = tight.run()
+    assert run.status == "reached" and run.summary()["replans"] == 1
+    held = dataclasses.replace(tight, planning=dataclasses.replace(tight.planning, replan=0))
+    run = held.run()
+    assert run.status == "stalled" and "replans" in run.notes
+    st = run.stall
+    f, g = held.field().gradient(st.x, st.y, held.build_system().rule.subsystem_of(st.landmark))
+    assert math.hypot(f, g) > 1e-3  # not a local minimum: the paper's test would not fire

@@ -254,8 +254,10 @@ def simulate(
 
     With `stall` settings, a local minimum ends the run as "stalled", unless the rule
     answers it (`StallResponse`: with `escape` enabled a virtual landmark is put in force,
-    see `lbcs_ros.core.stall`; the path rule of planned landmarks replans). A stateful rule
-    (`reset`) starts from its first state.
+    see `lbcs_ros.core.stall`; the path rule of planned landmarks replans). A rule with
+    `stall_without_progress` counts as a stall any `dwell` without progress (mean speed
+    below `stall.speed`), whatever the gradient. A stateful rule (`reset`) starts from its
+    first state.
     """
     reset = getattr(system.rule, "reset", None)
     if reset is not None:
@@ -267,6 +269,8 @@ def simulate(
         system = dataclasses.replace(system, rule=rule)
     integrator = Integrator(system, mode, dt, safe_fraction)
     builder = RunBuilder(system, mode, dt)
+    if stall is not None and getattr(system.rule, "stall_without_progress", False):
+        stall = dataclasses.replace(stall, gradient=math.inf)  # no progress is a stall
     detector = StallDetector(stall) if stall is not None else None
     steps = round(t_final / dt)
     state = (float(start[0]), float(start[1]), float(start[2]))

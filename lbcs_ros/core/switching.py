@@ -250,10 +250,16 @@ class PathRule:
     (`scenario.plan_scenario(scenario, start=pose)`), which starts at index 0.
 
     A stall (the detector of `lbcs_ros.core.stall`) calls `on_stall`: with a `replanner`
-    and attempts left, the rule loads a new plan from where the robot stands. Subsystem
+    and attempts left, the rule loads a new plan from where the robot stands. For this rule
+    a stall is no progress for `stall.dwell`, whatever the gradient
+    (`stall_without_progress`): a replan helps a robot held away from any minimum too, e.g.
+    a car whose steering-feasible law chatters on its gear change (A = 0 in
+    `controllers.feasible_steering_law`) against an obstacle. Subsystem
     numbers continue across replans (the first plan is p = 1..n+1, the next starts at
     n + 2), so the run's table never gives two pieces the same p.
     """
+
+    stall_without_progress = True
 
     def __init__(
         self,
