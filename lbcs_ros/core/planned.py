@@ -54,8 +54,9 @@ lies within the sagitta spacing^2 / (8 R) of the path (R the inflated radius, at
 r_k + r_a). Its direction mixes the pull to the landmark and to the target,
 grad ~ alpha H (x - x_LMp) + alpha V_p (x - U), weights |x - U| and |x - x_LMp|: a spacing that
 is small against the distance to the target keeps it on the chord. Where this fails
-anyway the stall detector fires and the robot replans from where it stands
-(`planning.replan`).
+anyway the stall detector fires (for the path rule: any `stall.dwell` without progress,
+whatever the gradient) and the robot replans from where it stands, the k-th replan's
+landmarks at spacing / k (at most `planning.replan` replans).
 
 Landmark spacing for the car. Landmarks are placed every `spacing` of arc length along the
 path. The car's steering limit (47) gives a minimum turning radius rho = eta / tan(phi_max)
