@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import dataclasses
+import signal
 
 import numpy as np
 import pytest
 from conftest import SCENARIOS, RosHarness
 from goal_world import ENCLOSED, GOAL, INSIDE, write_world
 
+from lbcs_ros.bag.export import bag_to_run, check_controller
 from lbcs_ros.core import load_scenario
 from lbcs_ros.core.scenario import plan_scenario
 from lbcs_ros.nodes.processes import pipeline_params
@@ -20,7 +22,8 @@ from nav_msgs.msg import Path
 
 from lbcs_ros.nodes.common import STREAM_QOS, stamp_ns
 from lbcs_ros.nodes.monitor import RunMonitor
-from lbcs_ros.nodes.plan_messages import PLAN_QOS, plan_inputs
+from lbcs_ros.nodes.plan_messages import PLAN_QOS
+from lbcs_ros.nodes.plans import plan_inputs
 
 DT = 0.1
 
@@ -68,14 +71,26 @@ class Gate:
         self.held.clear()
 
 
-def start_pipeline(ros: RosHarness, world) -> RunMonitor:
+RECORDED = ("/lbcs/plan", "/lbcs/plan_stamp", "/lbcs/scenario", "/action_landmark", "/cmd_vel")
+
+
+def start_pipeline(ros: RosHarness, world, bag=None) -> RunMonitor:
+    """Detector, controller (through the gate), simulator; and a recorder to `bag`."""
     monitor = RunMonitor(context=ros.context)
     ros.executor.add_node(monitor)
-    params = pipeline_params(world, True, {"simulator": {"wait_for_subscribers": 3}})
+    # The simulator waits for the detector, controller, monitor (and recorder) on odom.
+    sim = {"wait_for_subscribers": 3} if bag is None else {"wait_for_subscribers": 4,
+                                                             "wait_for_clock_subscribers": 1}
+    params = pipeline_params(world, True, {"simulator": sim})
+    if bag is not None:
+        recorder = ros.start("recorder", {"output": str(bag)})
     ros.start("landmark_detector", params["landmark_detector"])
     ros.start("controller", params["controller"],
               remaps={"action_landmark": "relay/action_landmark"})
     ros.spin_until(monitor.connected, what="the detector's and controller's publishers")
+    if bag is not None:
+        ros.spin_until(lambda: all(f"recording {t} " in recorder.text() for t in RECORDED),
+                       timeout=60, what="the recorder on the nodes' topics")
     ros.start("simulator", params["simulator"])
     return monitor
 
@@ -89,8 +104,9 @@ def test_goals_mid_run_reached_refused_ones_keep_it_and_a_late_reader_gets_the_p
     goals = ros.node.create_publisher(PoseStamped, "goal_pose", 10)
     gate = Gate(ros)
     gate.close(30)
-    monitor = start_pipeline(ros, world)
-    detector, _, sim = ros.started
+    bag = tmp_path / "bag"
+    monitor = start_pipeline(ros, world, bag)
+    recorder, detector, _, sim = ros.started
     odom = monitor.streams.odom  # (stamp, x, y, yaw); odom sent again comes twice
 
     def ident(msg: Path) -> int:
@@ -146,12 +162,18 @@ def test_goals_mid_run_reached_refused_ones_keep_it_and_a_late_reader_gets_the_p
     ros.spin_until(lambda: any(ident(p) == s for p in late), what="lbcs/plan, joined late")
     assert ident(late[-1]) == s and len(late[-1].poses) >= 2
 
+    # The bag holds both plans, and the bag tools read the run in them: every recorded
+    # command is the controller's on the recorded inputs, and the goal was reached.
+    recorder.popen.send_signal(signal.SIGINT)
+    assert recorder.popen.wait(timeout=30) == 0, recorder.text()
+    check = check_controller(bag)
+    assert check.passed and check.worst_difference == 0.0 and check.steps >= len(odom) - 1
+    assert bag_to_run(bag).status == "reached"
+
 
 def test_a_recorded_planned_run_holds_its_plan(ros: RosHarness, tmp_path) -> None:
     """The recorder on a lockstep run planned at start-up: lbcs/plan is in the bag (the path
     the nodes planned, stamp 0), and lbcs/plan_stamp names it for every odom."""
-    import signal
-
     from lbcs_ros.bag import BagReader
     from lbcs_ros.bag.export import decoded
 

@@ -168,7 +168,8 @@ def test_a_plan_rebuilt_from_its_path_message_is_the_detectors_to_the_bit(world)
     from visualization_msgs.msg import Marker
 
     from lbcs_ros.nodes.markers import plan_markers
-    from lbcs_ros.nodes.plan_messages import path_message, plan_inputs
+    from lbcs_ros.nodes.plan_messages import path_message
+    from lbcs_ros.nodes.plans import plan_inputs
 
     planner = GoalPlanner(world, "odom")
     planner.odom(0, (1.0, -1.5, 2.5))

@@ -2,7 +2,8 @@
 
 Needs no rclpy: messages are decoded from CDR with the message definitions stored in the
 bag (mcap_ros2's decoder). The scenario comes from the bag's `lbcs/scenario` topic (the
-landmark detector publishes it, latched) unless one is given.
+landmark detector publishes it, latched) unless one is given. A run that took goals is read
+in the plans it recorded (`lbcs/plan`, `lbcs/plan_stamp`: `lbcs_ros.nodes.plans`).
 """
 
 from __future__ import annotations
@@ -22,6 +23,8 @@ from lbcs_ros.bag.reader import BagReader
 from lbcs_ros.core import Run, Scenario, ScenarioError, parse_scenario
 from lbcs_ros.core.frames import command_to_body, quaternion_to_yaw
 from lbcs_ros.core.record import Streams, assemble_run
+from lbcs_ros.core.scenario import plan_scenario
+from lbcs_ros.nodes.plans import PlanFollower, plan_inputs
 
 
 @dataclass(frozen=True)
@@ -34,6 +37,8 @@ class Topics:
     subsystem: str = "/lbcs/subsystem"
     lyapunov: str = "/lbcs/lyapunov"
     scenario: str = "/lbcs/scenario"
+    plan: str = "/lbcs/plan"
+    plan_stamp: str = "/lbcs/plan_stamp"
 
 
 def _stamp_ns(header: Any) -> int:
@@ -96,6 +101,24 @@ def read_streams(path: str | Path, topics: Topics = Topics(),
     return scenario, streams, warnings
 
 
+def plan_follower(path: str | Path, scenario: Scenario, topics: Topics = Topics(),
+                  tolerant: bool = False) -> PlanFollower:
+    """The recorded plans as the controller followed them; with none, the scenario's own."""
+    follower = PlanFollower(lambda inputs: scenario.build_system() if inputs is None
+                            else plan_scenario(scenario, *inputs).build_system())
+    with BagReader(path, tolerant=tolerant) as reader:
+        for topic, m in decoded(reader, {topics.plan, topics.plan_stamp}):
+            if topic == topics.plan_stamp:
+                follower.add_stamp(_stamp_ns(m.header), int(m.time_ref.sec) * 1_000_000_000
+                                   + int(m.time_ref.nanosec))
+            elif (inputs := plan_inputs(m)) is not None:
+                try:
+                    follower.add_plan(*inputs)
+                except ScenarioError as exc:
+                    raise BagError(topics.plan, f"plan of {inputs[0]} ns: {exc}") from None
+    return follower
+
+
 def scenario_of(path: str | Path, recorded: dict[str, Any] | None,
                 scenario: Scenario | None, overrides: Mapping[str, Any] | None) -> Scenario:
     """The given scenario, else the recorded one (with `overrides`)."""
@@ -117,8 +140,11 @@ def bag_to_run(path: str | Path, scenario: Scenario | None = None,
     system = sc.build_system()
     if not streams.odom:
         raise BagError(str(path), f"no messages on {topics.odom}")
-    _, x, y, yaw = streams.odom[-1]
-    status = "reached" if system.in_target((x, y, yaw)) else "timeout"
+    stamp, x, y, yaw = streams.odom[-1]
+    # The target is the last goal's, if the run took goals.
+    follower = plan_follower(path, sc, topics, tolerant)
+    last = follower.systems[follower.stamps.get(stamp, max(follower.systems))]
+    status = "reached" if last.in_target((x, y, yaw)) else "timeout"
     run = assemble_run(system, streams, status, "recorded", sc.world())
     run.notes["source"] = str(path)
     return run
@@ -144,24 +170,33 @@ def check_controller(path: str | Path, scenario: Scenario | None = None,
     """Feed every recorded odom and its action landmark to the controller of this code.
 
     Commands pair with the odom they answer as in `assemble_run` (by stamp when stamped,
-    else in order, which is exact for lockstep recordings). The difference of a step is
+    else in order of the odom stamps, which is exact for lockstep recordings). Each action
+    landmark is read in the plan it was selected with (`plan_follower`). The difference of a step is
     the largest absolute difference over linear.x, linear.y and angular.z.
     """
     recorded, streams, _ = read_streams(path, topics)
-    system = scenario_of(path, recorded, scenario, overrides).build_system()
+    follower = plan_follower(path, scenario_of(path, recorded, scenario, overrides), topics)
     landmarks = {s: (x, y) for s, x, y in streams.landmarks}
     by_stamp = {c[0]: c for c in streams.commands if c[0] is not None}
+    read: dict[int, Any] = {}  # stamp -> its landmark read in its plan (odom comes again)
     worst, worst_step, steps = 0.0, -1, 0
-    for i, (stamp, x, y, yaw) in enumerate(streams.odom):
+    # An odom sent again (lockstep_resend) got no second Twist: pair each stamp once.
+    odom = list({o[0]: o for o in streams.odom}.values())
+    for i, (stamp, x, y, yaw) in enumerate(odom):
         cmd = by_stamp.get(stamp) if by_stamp else (
             streams.commands[i] if i < len(streams.commands) else None)
         point = landmarks.get(stamp)
         if cmd is None or point is None:
             continue
-        sub = system.subsystem_at_point(*point)
+        if stamp not in read:
+            ready = follower.add_landmark(stamp, *point)
+            if not ready:
+                continue  # its plan stamp was not recorded (the recorder came late)
+            read[stamp] = ready[0]
+        sub, system = read[stamp].sub, read[stamp].system
         if sub is None:
             raise BagError(topics.action_landmark, f"step {i}: ({point[0]:g}, {point[1]:g}) "
-                           "is no landmark of the scenario")
+                           "is no landmark of the scenario or its plans")
         pose = (x, y, yaw)
         ours = command_to_body(system.controller_output(pose, sub), yaw, system.model)
         diff = max(abs(a - b) for a, b in zip(ours, cmd[1:], strict=True))

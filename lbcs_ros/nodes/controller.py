@@ -53,8 +53,8 @@ from lbcs_ros.nodes.common import (
     run_node,
     stamp_ns,
 )
-from lbcs_ros.nodes.plan_messages import PLAN_QOS, plan_inputs
-from lbcs_ros.nodes.plans import PlanFollower, Ready
+from lbcs_ros.nodes.plan_messages import PLAN_QOS
+from lbcs_ros.nodes.plans import PlanFollower, Ready, plan_inputs
 
 _PAIRING_MEMORY = 1000  # stamps remembered while pairing, and answered
 

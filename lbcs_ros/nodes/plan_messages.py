@@ -10,8 +10,7 @@ from nav_msgs.msg import Path
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import TimeReference
 
-from lbcs_ros.core.frames import quaternion_to_yaw, yaw_to_quaternion
-from lbcs_ros.core.vehicles import State
+from lbcs_ros.core.frames import yaw_to_quaternion
 from lbcs_ros.nodes.plans import PLAN_HISTORY, Plan
 
 # Transient local: RViz, Foxglove or a recorder that starts late still gets the plan; a
@@ -52,18 +51,6 @@ def path_message(plan: Plan, frame: str) -> Path:
         o.x, o.y, o.z, o.w = yaw_to_quaternion(yaw)
         msg.poses.append(pose)
     return msg
-
-
-def plan_inputs(msg: Path) -> tuple[int, State, tuple[float, float]] | None:
-    """(id, start pose, goal) of a Path from `path_message`; None if it has no poses."""
-    if not msg.poses:
-        return None
-    first, last = msg.poses[0].pose, msg.poses[-1].pose
-    q = first.orientation
-    start = (first.position.x, first.position.y, quaternion_to_yaw(q.x, q.y, q.z, q.w))
-    stamp = msg.header.stamp
-    return (stamp.sec * 1_000_000_000 + stamp.nanosec, start,
-            (last.position.x, last.position.y))
 
 
 def plan_stamp(ident: int) -> TimeReference:

@@ -32,9 +32,10 @@ import time
 from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass, replace
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 from lbcs_ros.core import Scenario, ScenarioError, Subsystem, System
+from lbcs_ros.core.frames import quaternion_to_yaw
 from lbcs_ros.core.scenario import plan_scenario
 from lbcs_ros.core.vehicles import State
 
@@ -210,3 +211,16 @@ class PlanFollower:
 def _bound(pending: OrderedDict[int, object]) -> None:
     while len(pending) > _MEMORY:
         pending.popitem(last=False)
+
+
+def plan_inputs(msg: Any) -> tuple[int, State, tuple[float, float]] | None:
+    """(id, start pose, goal) of an lbcs/plan Path (any decoding of nav_msgs/Path: a node's
+    message or a bag's); None if it has no poses."""
+    if not msg.poses:
+        return None
+    first, last = msg.poses[0].pose, msg.poses[-1].pose
+    q = first.orientation
+    start = (first.position.x, first.position.y, quaternion_to_yaw(q.x, q.y, q.z, q.w))
+    stamp = msg.header.stamp
+    return (int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec), start,
+            (last.position.x, last.position.y))

@@ -42,7 +42,8 @@ from lbcs_ros.nodes.common import (
     seconds_to_stamp,
     stamp_ns,
 )
-from lbcs_ros.nodes.plan_messages import PLAN_QOS, plan_inputs
+from lbcs_ros.nodes.plan_messages import PLAN_QOS
+from lbcs_ros.nodes.plans import plan_inputs
 
 _MAX_TRAJECTORY_POINTS = 2000
 
