@@ -160,7 +160,7 @@ def assert_graph_matches_the_table(ros2: Ros2Cli, node: str) -> None:
         table = {(t.name, m) for t in TOPICS if node in getattr(t, column) for m in t.msgtypes}
         assert graph <= table, f"{node} {section} not in the table: {graph - table}"
         present = {t for t, _ in graph}
-        missing = {t.name for t in TOPICS if node in getattr(t, column) and not t.pending
+        missing = {t.name for t in TOPICS if node in getattr(t, column)
                    and t.name not in present}
         assert not missing, f"{node} {section} missing: {missing}"
 

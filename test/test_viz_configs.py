@@ -3,8 +3,9 @@
 nodes create (lbcs_ros.nodes.topics, checked against the running nodes in test_ros2_cli) and
 that a shipped bag holds with that type and durability.
 
-Topics of the table marked `pending` (goal_pose and lbcs/plan, from issue 9) are not in the
-nodes nor the bags of this branch yet: for them the table is required, not the bag.
+Topics that no node publishes (goal_pose comes from the user) are in a bag only when one was
+sent: for them the table is required, not the bag. The plan topics come from the planned
+sample bag.
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ from lbcs_ros.nodes.topics import BY_NAME
 ROOT = Path(__file__).resolve().parents[1]
 RVIZ = ROOT / "rviz" / "lbcs_ros.rviz"
 FOXGLOVE = ROOT / "foxglove" / "lbcs_ros.foxglove.json"
-BAG = ROOT / "bags" / "example_9_4"
+BAGS = (ROOT / "bags" / "example_9_4", ROOT / "bags" / "planned_9_4")
 # RViz display and tool classes -> the message type each subscribes to or publishes.
 RVIZ_TYPES = {
     "rviz_default_plugins/MarkerArray": "visualization_msgs/msg/MarkerArray",
@@ -74,7 +75,10 @@ def foxglove_topics(layout: dict[str, Any]) -> list[tuple[str, str | None]]:
 
 @pytest.fixture(scope="module")
 def bag_topics() -> dict[str, Any]:
-    return BagReader(BAG).open().topics
+    topics: dict[str, Any] = {}
+    for bag in BAGS:
+        topics.update(BagReader(bag).open().topics)
+    return topics
 
 
 def check_topic(topic: str, msgtype: str | None, bag_topics: dict[str, Any],
@@ -82,9 +86,9 @@ def check_topic(topic: str, msgtype: str | None, bag_topics: dict[str, Any],
     assert topic in BY_NAME, f"{where}: {topic} is no topic of the nodes"
     known = BY_NAME[topic]
     assert msgtype in (None, known.msgtype), f"{where}: {topic} is {known.msgtype}"
-    if known.pending:
+    if not known.publishers:
         return
-    assert topic in bag_topics, f"{where}: {topic} is not in {BAG.name}"
+    assert topic in bag_topics, f"{where}: {topic} is in none of {[b.name for b in BAGS]}"
     assert bag_topics[topic].msgtype == known.msgtype
     durabilities = {q["durability"] for q in bag_topics[topic].offered_qos_profiles}
     assert durabilities == {"transient_local" if known.latched else "volatile"}, topic

@@ -14,7 +14,7 @@ import numpy as np
 
 from lbcs_ros.core.frames import body_to_command
 from lbcs_ros.core.potentials import FloatArray, ObstacleTerms, Subsystem
-from lbcs_ros.core.stall import EscapeRule, Stall
+from lbcs_ros.core.stall import Stall, StallResponse
 from lbcs_ros.core.switching import landmark_at
 from lbcs_ros.core.system import System
 from lbcs_ros.core.vehicles import Control, State
@@ -67,13 +67,13 @@ class Run:
         return switching_intervals(self["t"], self["subsystem"])
 
     def summary(self, target: tuple[float, float] | None = None) -> dict[str, Any]:
-        """The figures `lbcs simulate` prints."""
+        """The figures `lbcs simulate` prints (with planned landmarks also `replans`)."""
         x, y = self["x"], self["y"]
         steer = self["steering_angle"]
         subs = self["subsystem"]
         tx, ty = target if target is not None else self.world.get("target", [x[-1], y[-1]])[:2]
         clear = self["clearance"]
-        return {
+        out = {
             "status": self.status,
             "reached": self.reached,
             "final_distance": float(math.hypot(x[-1] - tx, y[-1] - ty)),
@@ -85,6 +85,9 @@ class Run:
             "max_steering_angle": (float(np.nanmax(np.abs(steer)))
                                    if np.any(np.isfinite(steer)) else math.nan),
         }
+        if "replans" in self.notes:  # the path rule's replans after stalls
+            out["replans"] = len(self.notes["replans"])
+        return out
 
     def to_csv(self, out: TextIO) -> None:
         """Write the table, with the world as a JSON comment on the first line."""
@@ -194,15 +197,15 @@ class RunBuilder:
     def collision(self, t: float, state: State, obstacle: int) -> None:
         self.collision_at = Collision(t, state[0], state[1], obstacle)
 
-    def finish(self, status: str, escape: EscapeRule | None = None) -> Run:
+    def finish(self, status: str, responder: StallResponse | None = None) -> Run:
         table = np.array(self.rows, dtype=float).reshape(-1, len(COLUMNS))
         columns = {name: table[:, i] for i, name in enumerate(COLUMNS)}
         for name in INT_COLUMNS:
             columns[name] = columns[name].astype(np.int64)
         run = Run(columns, status, self.mode, self.dt, collision=self.collision_at,
                   stall=self.stall)
-        if escape is not None:
-            run.notes["escapes"] = list(escape.escapes)  # the virtual landmarks, in order
+        if responder is not None:
+            run.notes.update(responder.notes())  # virtual landmarks, replans, in order
         return run
 
 

@@ -18,7 +18,6 @@ class Topic:
     publishers: tuple[str, ...] = ()
     subscribers: tuple[str, ...] = ()
     latched: bool = False  # transient local: a late subscriber gets the last message
-    pending: str = ""  # the issue that brings it: not in the nodes of this branch yet
     other_type: str = ""  # the type under a parameter (cmd_vel: TwistStamped)
 
     @property
@@ -44,9 +43,11 @@ TOPICS: tuple[Topic, ...] = (
     Topic("/lbcs/lyapunov", "std_msgs/msg/Float64", (CONTROLLER,)),
     Topic("/lbcs/subsystem", "std_msgs/msg/Int32", (CONTROLLER,)),
     Topic("/lbcs/stalled", "std_msgs/msg/Bool", (CONTROLLER,), latched=True),
-    Topic("/goal_pose", "geometry_msgs/msg/PoseStamped", (), (DETECTOR,), pending="issue 9"),
-    Topic("/lbcs/plan", "nav_msgs/msg/Path", (DETECTOR,), (CONTROLLER,), latched=True,
-          pending="issue 9"),
+    # Published by the user (RViz's "2D Goal Pose"), so in a bag only when one was sent.
+    Topic("/goal_pose", "geometry_msgs/msg/PoseStamped", (), (DETECTOR,)),
+    Topic("/lbcs/plan", "nav_msgs/msg/Path", (DETECTOR,), (SIMULATOR, CONTROLLER), latched=True),
+    Topic("/lbcs/plan_markers", "visualization_msgs/msg/MarkerArray", (DETECTOR,), latched=True),
+    Topic("/lbcs/plan_stamp", "sensor_msgs/msg/TimeReference", (DETECTOR,), (CONTROLLER,)),
 )
 
 BY_NAME = {t.name: t for t in TOPICS}

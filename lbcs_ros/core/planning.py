@@ -1,0 +1,605 @@
+# SPDX-License-Identifier: Apache-2.0
+"""Shortest collision-free paths for a disk among disks: the tangent (visibility) graph.
+
+The paper leaves the landmarks to the user: its local minima "were avoided through the
+selection of specific initial conditions" by hand (Limitations, Section 10), and its future
+work is "a hybrid methodology combining LbCS with a heuristic method, flushing off the
+drawbacks of LbCS" (Section 11). This module is the planning half of that hybrid: it finds
+the path that the landmarks are then placed along.
+
+The robot is a disk of radius `radius` kept `margin` further from every obstacle disk, so
+the robot's centre must stay outside every inflated disk of radius R_k = r_k + radius +
+margin (`clearance_radii`). The free space F = {p : |p - c_k| >= R_k for all k} is closed
+and unbounded: scenarios have no walls (`lbcs_ros.core.scenario` draws obstacles in an
+`area`, but nothing bounds the robot to it), so nothing else constrains the path.
+
+Method. A shortest path in F between two points is made of straight segments tangent to the
+inflated circles (or ending at the start or the target) and arcs of those circles; it only
+bends at tangent points, never at a corner where two circles cross (the free wedge there is
+narrower than pi, so bending in it can be cut short). The graph therefore has as nodes the
+start, the target and the tangent points of
+- the direct segment start-target,
+- the two tangents from the start (and from the target) to each circle,
+- the four bitangents of each pair of circles (two outer; two inner when disjoint),
+keeping a tangent point only where no other inflated disk covers it and a segment only
+where it enters no inflated disk; and as edges those segments plus the ARCS of each circle
+between consecutive tangent points, where the arc between them is not covered by another
+inflated disk (overlapping disks split a circle into free arcs). A* with the straight-line
+heuristic (consistent, since an arc is longer than its chord) finds the shortest path.
+
+Guarantee: complete and optimal for disks in the plane. Every path in the graph lies in F
+(a segment may graze a disk by 1e-10 m of rounding), and the shortest path of F is one of
+them, so the planner returns it (its length exact up to rounding). If the graph has no
+path from start to target, none exists in F, and the `Unreachable` names the ring of
+overlapping disks that encloses the start or the target (one connected union of the disks
+separates them then, by Janiszewski's theorem).
+
+Where the start or the target lies within `margin` of an obstacle (a robot that stalled
+against it), that obstacle's margin is reduced to what the point has (less 1e-9 m, so that
+the point is never on a circle, nor on the corner where two such circles cross), so it can
+plan away from there; within `radius` (the robot's disk overlaps the obstacle by more than
+1e-9 m) there is no plan.
+
+Cost. q disks give O(q^2) tangent segments. Each is tested first against the disks nearest
+its two ends (most blocked segments are blocked there), then the few left against all, so
+the O(q^3) of the plain test does not show: bench/bench_planning.py measures about 1 ms for
+15 disks, 50 ms for 200 and 1.5 s for 1,000 (CPU; growth exponent about 1.7).
+"""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from lbcs_ros.core.errors import ScenarioError
+from lbcs_ros.core.potentials import FloatArray
+
+TWO_PI = 2.0 * math.pi
+# A segment may graze an inflated disk by this much (rounding of the tangent points).
+_GRAZE = 1e-10
+# Pieces shorter than this are left out of a path (a segment's direction would be rounding).
+_TOUCH = 1e-9
+# A start or target within the margin of an obstacle keeps this much clearance (m) from
+# the circle of the reduced margin (and may touch the obstacle by this much).
+_OFF = 1e-9
+# Segment-disk tests are done in blocks of about this many pairs (memory bound).
+_BLOCK = 1 << 20
+# The disks next to a segment's ends it is tested against first, in tiers: the 4 nearest
+# to each end, then the next 12, then the next 48 (when there are that many).
+_NEAR = (4, 16, 64)
+# Below this many disks one test against all of them is faster (bench_planning.py).
+_TIERED = 20
+
+
+@dataclass(frozen=True)
+class Arc:
+    """The piece vertices[index] -> vertices[index + 1] of a path, along a circle.
+
+    The arc starts at angle `start_angle` around `centre` and turns by `sweep` >= 0 radians,
+    counter-clockwise for `direction` = +1 and clockwise for -1, on the inflated circle of
+    obstacles[`obstacle`].
+    """
+
+    index: int
+    obstacle: int
+    centre: tuple[float, float]
+    radius: float
+    direction: int
+    start_angle: float
+    sweep: float
+
+    @property
+    def length(self) -> float:
+        return self.radius * self.sweep
+
+    def points(self, fractions: FloatArray) -> FloatArray:
+        """Points at these fractions (0 = start, 1 = end) of the arc, shape (k, 2)."""
+        angle = self.start_angle + self.direction * self.sweep * fractions
+        return np.column_stack((self.centre[0] + self.radius * np.cos(angle),
+                                self.centre[1] + self.radius * np.sin(angle)))
+
+
+@dataclass(frozen=True)
+class PlannedPath:
+    """A shortest collision-free path: vertices, the arcs among its pieces, its length.
+
+    Piece i goes from vertices[i] to vertices[i + 1]: along `arcs` where one has index i,
+    straight otherwise. Segments and arcs meet tangentially.
+    """
+
+    vertices: FloatArray  # (m, 2): start, tangent points..., target
+    arcs: tuple[Arc, ...]
+    length: float
+
+    def piece_lengths(self) -> FloatArray:
+        """Length of each of the m - 1 pieces."""
+        lengths = np.hypot(*np.diff(self.vertices, axis=0).T)
+        for arc in self.arcs:
+            lengths[arc.index] = arc.length
+        return lengths
+
+    def sample(self, spacing: float) -> FloatArray:
+        """(k, 2) points every `spacing` of arc length, without the start, the target last."""
+        spacing = _positive(spacing, "spacing")
+        if len(self.vertices) < 2 or self.length <= 0.0:
+            return self.vertices[-1:].copy()
+        count = max(1, math.ceil(self.length / spacing - 1e-9))
+        distance = np.minimum(spacing * np.arange(1, count + 1), self.length)
+        distance[-1] = self.length
+        lengths = self.piece_lengths()
+        ends = np.cumsum(lengths)
+        piece = np.minimum(np.searchsorted(ends, distance, side="left"), len(lengths) - 1)
+        begin = ends[piece] - lengths[piece]
+        fraction = np.divide(distance - begin, lengths[piece], out=np.ones_like(distance),
+                             where=lengths[piece] > 0.0)
+        a, b = self.vertices[piece], self.vertices[piece + 1]
+        out = a + np.clip(fraction, 0.0, 1.0)[:, None] * (b - a)
+        for arc in self.arcs:
+            on = piece == arc.index
+            if on.any():
+                out[on] = arc.points(np.clip(fraction[on], 0.0, 1.0))
+        out[-1] = self.vertices[-1]
+        return out
+
+    def polyline(self, max_chord: float = 0.1) -> FloatArray:
+        """(m', 2) start..target, arcs cut into chords of arc length <= max_chord."""
+        max_chord = _positive(max_chord, "max_chord")
+        arcs = {arc.index: arc for arc in self.arcs}
+        parts = [self.vertices[:1]]
+        for i in range(len(self.vertices) - 1):
+            arc = arcs.get(i)
+            if arc is None:
+                parts.append(self.vertices[i + 1:i + 2])
+                continue
+            n = max(1, math.ceil(arc.length / max_chord))
+            points = arc.points(np.arange(1, n + 1) / n)
+            points[-1] = self.vertices[i + 1]
+            parts.append(points)
+        return np.concatenate(parts)
+
+
+@dataclass(frozen=True)
+class Unreachable:
+    """No collision-free path exists; `reason` says why in one line."""
+
+    reason: str
+
+
+def clearance_radii(start: Sequence[float], target: Sequence[float], obstacles: FloatArray,
+                    radius: float, margin: float = 0.0) -> FloatArray:
+    """The inflated radius R_k = r_k + radius + effective margin that `plan_path` uses.
+
+    The margin of obstacle k is reduced to the clearance the start or the target has from
+    it, less 1e-9 m, where that is less than `margin`.
+    """
+    s, t, obs, radius, margin = _validated(start, target, obstacles, radius, margin)
+    return _inflated(s, t, obs, radius, margin)
+
+
+def plan_path(start: Sequence[float], target: Sequence[float], obstacles: FloatArray,
+              radius: float, margin: float = 0.0) -> PlannedPath | Unreachable:
+    """The shortest path from start to target keeping the disk clear, or why there is none.
+
+    `obstacles` is (q, 3) rows [x, y, r]. Raises ScenarioError on malformed input.
+    """
+    s, t, obs, radius, margin = _validated(start, target, obstacles, radius, margin)
+    for name, point in (("start", s), ("target", t)):
+        clear = np.hypot(*(obs[:, :2] - point).T) - obs[:, 2] - radius
+        if clear.size and clear.min() < -_OFF:  # touching, to rounding, is allowed
+            k = int(np.argmin(clear))
+            return Unreachable(f"the {name} is within obstacles[{k}] "
+                               f"(clearance {clear[k]:.3g} for a disk of radius {radius:g})")
+    inflated = _inflated(s, t, obs, radius, margin)
+    none = np.full(1, -1)
+    if _segments_free(s[None], t[None], none, none, obs[:, :2], inflated)[0]:
+        return PlannedPath(np.vstack((s, t)), (), math.dist(s, t))
+    circles = _active_circles(obs[:, :2], inflated)
+    found = _search(s, t, obs[circles, :2], inflated[circles])
+    if found is None:
+        return Unreachable(_enclosure(s, t, obs[:, :2], inflated, circles, radius, margin))
+    return _path(s, t, found, obs[circles, :2], inflated[circles], circles)
+
+
+# --- input ------------------------------------------------------------------------------
+
+
+def _validated(start: Sequence[float], target: Sequence[float], obstacles: FloatArray,
+               radius: float, margin: float
+               ) -> tuple[FloatArray, FloatArray, FloatArray, float, float]:
+    s, t = _point(start, "start"), _point(target, "target")
+    try:
+        obs = np.asarray(obstacles, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ScenarioError("obstacles", f"must be a (q, 3) array of [x, y, r]: {exc}") from None
+    if obs.size == 0:
+        obs = obs.reshape(0, 3)
+    if obs.ndim != 2 or obs.shape[1] != 3:
+        raise ScenarioError("obstacles", f"must be a (q, 3) array of [x, y, r], got shape "
+                            f"{obs.shape}")
+    for k, row in enumerate(obs):
+        if not np.isfinite(row).all():
+            raise ScenarioError(f"obstacles[{k}]", f"must be finite, got {row.tolist()}")
+        if row[2] <= 0.0:
+            raise ScenarioError(f"obstacles[{k}]", f"radius must be > 0, got {row[2]:g}")
+    return s, t, obs, _nonnegative(radius, "radius"), _nonnegative(margin, "margin")
+
+
+def _point(value: Sequence[float], field: str) -> FloatArray:
+    try:
+        p = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ScenarioError(field, f"must be [x, y], got {value!r}") from None
+    if p.shape != (2,):
+        raise ScenarioError(field, f"must be [x, y], got shape {p.shape}")
+    if not np.isfinite(p).all():
+        raise ScenarioError(field, f"must be finite, got {p.tolist()}")
+    return p
+
+
+def _number(value: float, field: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float | np.number):
+        raise ScenarioError(field, f"must be a number, got {value!r}")
+    x = float(value)
+    if not math.isfinite(x):
+        raise ScenarioError(field, f"must be finite, got {x}")
+    return x
+
+
+def _nonnegative(value: float, field: str) -> float:
+    x = _number(value, field)
+    if x < 0.0:
+        raise ScenarioError(field, f"must be >= 0, got {x:g}")
+    return x
+
+
+def _positive(value: float, field: str) -> float:
+    x = _number(value, field)
+    if x <= 0.0:
+        raise ScenarioError(field, f"must be > 0, got {x:g}")
+    return x
+
+
+def _inflated(s: FloatArray, t: FloatArray, obs: FloatArray, radius: float,
+              margin: float) -> FloatArray:
+    centres = obs[:, :2]
+    reach = obs[:, 2] + radius
+    # The start or the target inside the margin band: R_k is its distance (its margin) less
+    # _OFF, so the point lies just outside that circle, never on it: a point on two circles
+    # would be a corner of the free space that rounding puts on either side.
+    limit = np.minimum(np.hypot(*(centres - s).T), np.hypot(*(centres - t).T))
+    return np.where(limit >= reach - _OFF, np.minimum(reach + margin, limit - _OFF), reach)
+
+
+# --- the tangent graph ------------------------------------------------------------------
+
+
+def _active_circles(centres: FloatArray, R: FloatArray) -> np.ndarray:
+    """Indices of the inflated disks not contained in another one (the same free space)."""
+    d = _distances(centres, centres)
+    index = np.arange(len(R))
+    inside = (d + R[:, None] <= R[None, :]) & ((R[None, :] > R[:, None])
+                                               | (index[None, :] < index[:, None]))
+    inside[index, index] = False
+    return np.flatnonzero(~inside.any(axis=1))
+
+
+def _distances(a: FloatArray, b: FloatArray) -> FloatArray:
+    """|a_i - b_j| for all i, j."""
+    return np.hypot(a[:, None, 0] - b[None, :, 0], a[:, None, 1] - b[None, :, 1])
+
+
+@dataclass(frozen=True)
+class _Covered:
+    """The arcs of the circles that other inflated disks cover, merged, per circle.
+
+    Angles on circle k are taken relative to ref[k], which starts one of its covered
+    arcs (so none wraps past 2 pi); interval m covers (lo[m], hi[m]) of circle[m], stored
+    as keys 8 k + angle so that one sorted array serves all circles.
+    """
+
+    ref: FloatArray
+    circle: np.ndarray
+    lo: FloatArray
+    hi: FloatArray
+
+    @classmethod
+    def of(cls, centres: FloatArray, R: FloatArray, d: FloatArray) -> _Covered:
+        q = len(R)
+        k, j = np.nonzero((d < R[:, None] + R[None, :]) & (d > np.abs(R[:, None] - R[None, :])))
+        dk = d[k, j]
+        half = np.arccos(np.clip((dk**2 + R[k] ** 2 - R[j] ** 2) / (2.0 * dk * R[k]), -1.0,
+                                 1.0))
+        mid = np.arctan2(centres[j, 1] - centres[k, 1], centres[j, 0] - centres[k, 0])
+        lo = np.mod(mid - half, TWO_PI)
+        ref = np.zeros(q)
+        first = np.flatnonzero(np.concatenate(([True], k[1:] != k[:-1]))) if k.size else k
+        ref[k[first]] = lo[first]
+        lo = np.mod(lo - ref[k], TWO_PI)
+        lo[first] = 0.0
+        hi = lo + 2.0 * half
+        wrap = hi > TWO_PI
+        k = np.concatenate((k, k[wrap]))
+        lo = np.concatenate((lo, np.zeros(int(wrap.sum()))))
+        hi = np.concatenate((np.minimum(hi, TWO_PI), hi[wrap] - TWO_PI))
+        key_lo, key_hi = 8.0 * k + lo, 8.0 * k + hi
+        order = np.argsort(key_lo, kind="stable")
+        key_lo, key_hi, k = key_lo[order], np.maximum.accumulate(key_hi[order]), k[order]
+        start = np.concatenate(([True], key_lo[1:] > key_hi[:-1])) if k.size else k
+        end = np.concatenate((start[1:], [True])) if k.size else k
+        return cls(ref, k[start], key_lo[start], key_hi[end])
+
+    def gap(self, circle: np.ndarray, angle: FloatArray) -> tuple[np.ndarray, FloatArray]:
+        """The free arc of its circle each point is on (-1: covered), and its relative angle."""
+        rel = np.mod(angle - self.ref[circle], TWO_PI)
+        # A point where a covered arc begins ends the free arc before it (a start or target
+        # on two circles, where their margins were reduced): angle 0 is 2 pi on a circle
+        # with covered arcs, and "left" puts a point at lo[m] before interval m.
+        rel[(rel == 0.0) & ~self.free_circles(len(self.ref))[circle]] = TWO_PI
+        key = 8.0 * circle + rel
+        m = np.searchsorted(self.lo, key, side="left") - 1
+        mc = np.maximum(m, 0)
+        covered = (m >= 0) & (self.circle[mc] == circle) & (key > self.lo[mc]) & (
+            key < self.hi[mc]) if len(self.lo) else np.zeros(len(circle), dtype=bool)
+        return np.where(covered, -1, m + 1), rel
+
+    def free_circles(self, q: int) -> np.ndarray:
+        """Whether each circle is covered nowhere (its arcs close on themselves)."""
+        free = np.ones(q, dtype=bool)
+        free[self.circle] = False
+        return free
+
+
+def _tangent_candidates(centres: FloatArray, R: FloatArray, d: FloatArray
+                        ) -> tuple[np.ndarray, np.ndarray, FloatArray, FloatArray]:
+    """Every tangent segment of every pair of circles: their circles and end angles.
+
+    Circles with R = 0 are the start and the target: their outer tangents are the tangents
+    from a point (the inner ones coincide with them), and between two points the direct
+    segment.
+    """
+    i, j = np.triu_indices(len(R), 1)
+    dij = d[i, j]
+    phi = np.arctan2(centres[j, 1] - centres[i, 1], centres[j, 0] - centres[i, 0])
+    points = (R[i] == 0.0) & (R[j] == 0.0)
+    outer = (dij >= np.abs(R[i] - R[j])) & (dij > 0.0)
+    inner = (dij > R[i] + R[j]) & (R[i] > 0.0) & (R[j] > 0.0)
+    beta_o = np.arccos(np.clip((R[i] - R[j])[outer] / dij[outer], -1.0, 1.0))
+    beta_i = np.arccos(np.clip((R[i] + R[j])[inner] / dij[inner], -1.0, 1.0))
+    minus = outer & ~points
+    theta = np.concatenate((phi[outer] + beta_o, phi[minus] - beta_o[minus[outer]],
+                            phi[inner] + beta_i, phi[inner] - beta_i))
+    ci = np.concatenate((i[outer], i[minus], i[inner], i[inner]))
+    cj = np.concatenate((j[outer], j[minus], j[inner], j[inner]))
+    n_outer = int(outer.sum() + minus.sum())
+    theta_j = theta.copy()
+    theta_j[n_outer:] += math.pi
+    return ci, cj, theta, theta_j
+
+
+def _segments_free(a: FloatArray, b: FloatArray, own_a: np.ndarray, own_b: np.ndarray,
+                   centres: FloatArray, R: FloatArray, near: np.ndarray | None = None
+                   ) -> np.ndarray:
+    """Whether each segment a[m] -> b[m] enters no inflated disk but its own circles'.
+
+    With `near`, only the disks near[own_a[m]] and near[own_b[m]] are tested.
+    """
+    n = len(a)
+    width = len(R) if near is None else 2 * near.shape[1]
+    free = np.ones(n, dtype=bool)
+    if width == 0 or n == 0:
+        return free
+    block = max(1, _BLOCK // width)
+    every = np.arange(len(R))
+    for lo in range(0, n, block):
+        sl = slice(lo, lo + block)
+        k = (every[None, :] if near is None
+             else np.hstack((near[own_a[sl]], near[own_b[sl]])))
+        ab = b[sl] - a[sl]
+        ac_x = centres[k, 0] - a[sl, 0, None]
+        ac_y = centres[k, 1] - a[sl, 1, None]
+        length2 = np.maximum(ab[:, 0] ** 2 + ab[:, 1] ** 2, 1e-300)[:, None]
+        tau = np.clip((ac_x * ab[:, 0, None] + ac_y * ab[:, 1, None]) / length2, 0.0, 1.0)
+        dx = ac_x - tau * ab[:, 0, None]
+        dy = ac_y - tau * ab[:, 1, None]
+        hit = dx * dx + dy * dy < (R[k] - _GRAZE) ** 2
+        hit &= (k != own_a[sl, None]) & (k != own_b[sl, None])
+        free[sl] = ~hit.any(axis=1)
+    return free
+
+
+@dataclass(frozen=True)
+class _Graph:
+    points: FloatArray     # (N, 2) nodes: 0 start, 1 target, then tangent points
+    circle: np.ndarray     # (N,) circle of each node (-1: start, target)
+    angle: FloatArray      # (N,) angle of each node on its circle, in [0, 2 pi)
+    edges: np.ndarray      # (E, 2) node pairs, both directions listed
+    weight: FloatArray     # (E,)
+    arc: np.ndarray        # (E,) circle of an arc edge, -1 for a segment
+    ccw: np.ndarray        # (E,) an arc edge turns counter-clockwise from edges[:, 0]
+
+
+def _graph(s: FloatArray, t: FloatArray, centres: FloatArray, R: FloatArray) -> _Graph:
+    """The tangent graph: node 0 the start, node 1 the target, then tangent points."""
+    q = len(R)
+    # The start and the target are circles q and q + 1 of radius 0.
+    cx = np.vstack((centres, s, t))
+    rx = np.concatenate((R, [0.0, 0.0]))
+    d = _distances(cx, cx)
+    covered = _Covered.of(centres, R, d[:q, :q])
+    ci, cj, ai, aj = _tangent_candidates(cx, rx, d)
+    # Tangent points covered by another disk are not in the free space.
+    keep = np.ones(len(ci), dtype=bool)
+    for c, a in ((ci, ai), (cj, aj)):
+        real = c < q
+        gap, _ = covered.gap(c[real], a[real])
+        keep[np.flatnonzero(real)[gap < 0]] = False
+    ci, cj, ai, aj = ci[keep], cj[keep], ai[keep], aj[keep]
+    pa = cx[ci] + rx[ci, None] * np.column_stack((np.cos(ai), np.sin(ai)))
+    pb = cx[cj] + rx[cj, None] * np.column_stack((np.cos(aj), np.sin(aj)))
+    # Most blocked segments cross a disk next to one of their ends: test those first,
+    # nearest first, then all disks for the few segments left.
+    if q >= _TIERED:
+        gaps = d[:, :q] - rx[:, None] - R[None, :]
+        gaps[np.arange(q), np.arange(q)] = np.inf
+        width = min(q, _NEAR[-1])
+        near = np.argpartition(gaps, width - 1, axis=1)[:, :width]
+        near = np.take_along_axis(near, np.argsort(np.take_along_axis(gaps, near, 1), 1), 1)
+        for begin, end in itertools.pairwise((0, *_NEAR)):
+            if q <= 2 * end:  # about all of them: the test below
+                break
+            free = _segments_free(pa, pb, ci, cj, centres, R, near[:, begin:end])
+            ci, cj, ai, aj, pa, pb = ci[free], cj[free], ai[free], aj[free], pa[free], pb[free]
+    free = _segments_free(pa, pb, ci, cj, centres, R)
+    ci, cj, ai, aj, pa, pb = ci[free], cj[free], ai[free], aj[free], pa[free], pb[free]
+    # Nodes: the ends of the free segments (the start and the target once each).
+    n_seg = len(ci)
+    circle = np.concatenate(([-1, -1], ci, cj))
+    angle = np.mod(np.concatenate(([0.0, 0.0], ai, aj)), TWO_PI)
+    points = np.vstack((s, t, pa, pb))
+    ends = 2 + np.arange(2 * n_seg)
+    node = np.where(circle[2:] == q, 0, np.where(circle[2:] == q + 1, 1, ends))
+    seg_u, seg_v = node[:n_seg], node[n_seg:]
+    seg_w = np.hypot(*(pb - pa).T)
+    circle[2:][circle[2:] >= q] = -1
+    # Arcs: consecutive tangent points in the same free arc of a circle.
+    on = ends[circle[2:] >= 0]
+    gap, rel = covered.gap(circle[on], angle[on])
+    order = np.lexsort((rel, circle[on]))
+    on, gap, rel, c = on[order], gap[order], rel[order], circle[on][order]
+    same = (c[1:] == c[:-1]) & (gap[1:] == gap[:-1])
+    arc_u, arc_v = on[:-1][same], on[1:][same]
+    arc_w = R[c[:-1][same]] * (rel[1:] - rel[:-1])[same]
+    arc_c = c[:-1][same]
+    # A circle no other disk covers closes on itself: from its last point to its first.
+    if on.size:
+        first = np.flatnonzero(np.concatenate(([True], c[1:] != c[:-1])))
+        last = np.concatenate((first[1:] - 1, [len(c) - 1]))
+        wrap = covered.free_circles(q)[c[first]] & (last > first)
+        first, last = first[wrap], last[wrap]
+        arc_u = np.concatenate((arc_u, on[last]))
+        arc_v = np.concatenate((arc_v, on[first]))
+        arc_w = np.concatenate((arc_w, R[c[first]] * (TWO_PI - rel[last] + rel[first])))
+        arc_c = np.concatenate((arc_c, c[first]))
+    u = np.concatenate((seg_u, arc_u, seg_v, arc_v))
+    v = np.concatenate((seg_v, arc_v, seg_u, arc_u))
+    n_arc = len(arc_u)
+    kind = np.concatenate((np.full(n_seg, -1), arc_c))
+    ccw = np.concatenate((np.zeros(n_seg, dtype=bool), np.ones(n_arc, dtype=bool)))
+    return _Graph(points, circle, angle, np.column_stack((u, v)), np.concatenate(
+        (seg_w, arc_w, seg_w, arc_w)), np.concatenate((kind, kind)), np.concatenate(
+        (ccw, ~ccw)))
+
+
+def _search(s: FloatArray, t: FloatArray, centres: FloatArray, R: FloatArray
+            ) -> tuple[_Graph, list[int]] | None:
+    """A* from node 0 to node 1 of the tangent graph: the graph and the edge sequence."""
+    graph = _graph(s, t, centres, R)
+    n = len(graph.points)
+    order = np.argsort(graph.edges[:, 0], kind="stable")
+    heads = graph.edges[order, 1].tolist()
+    edge_ids = order.tolist()
+    weights = graph.weight[order].tolist()
+    indptr = np.searchsorted(graph.edges[order, 0], np.arange(n + 1)).tolist()
+    h = np.hypot(*(graph.points - t).T).tolist()
+    best = [math.inf] * n
+    via = [-1] * n
+    best[0] = 0.0
+    heap = [(h[0], 0.0, 0)]
+    done = [False] * n
+    while heap:
+        _, g, node = heapq.heappop(heap)
+        if done[node]:
+            continue
+        done[node] = True
+        if node == 1:
+            break
+        for e in range(indptr[node], indptr[node + 1]):
+            nxt = heads[e]
+            cost = g + weights[e]
+            if cost < best[nxt]:
+                best[nxt] = cost
+                via[nxt] = edge_ids[e]
+                heapq.heappush(heap, (cost + h[nxt], cost, nxt))
+    if not done[1]:
+        return None
+    edges = []
+    node = 1
+    while node != 0:
+        e = via[node]
+        edges.append(e)
+        node = int(graph.edges[e, 0])
+    return graph, edges[::-1]
+
+
+# --- results ----------------------------------------------------------------------------
+
+
+def _path(s: FloatArray, t: FloatArray, found: tuple[_Graph, list[int]], centres: FloatArray,
+          R: FloatArray, circles: np.ndarray) -> PlannedPath:
+    graph, edges = found
+    vertices = [s]
+    arcs: list[Arc] = []
+    for e in edges:
+        a, b = graph.edges[e]
+        k = int(graph.arc[e])
+        end = graph.points[b]
+        if k < 0:
+            # A tangent point on top of the point it comes from makes no piece.
+            if math.dist(vertices[-1], end) > _TOUCH:
+                vertices.append(end)
+            continue
+        direction = 1 if graph.ccw[e] else -1
+        sweep = float(np.mod(direction * (graph.angle[b] - graph.angle[a]), TWO_PI))
+        if sweep * R[k] <= _TOUCH:
+            continue
+        last = arcs[-1] if arcs else None
+        if last is not None and last.index == len(vertices) - 2 and last.obstacle == int(
+                circles[k]) and last.direction == direction:
+            arcs[-1] = Arc(last.index, last.obstacle, last.centre, last.radius, direction,
+                           last.start_angle, last.sweep + sweep)
+            vertices[-1] = end
+            continue
+        arcs.append(Arc(len(vertices) - 1, int(circles[k]),
+                        (float(centres[k, 0]), float(centres[k, 1])), float(R[k]), direction,
+                        float(graph.angle[a]), sweep))
+        vertices.append(end)
+    vertices[-1] = t
+    v = np.array(vertices, dtype=float).reshape(-1, 2)
+    path = PlannedPath(v, tuple(arcs), 0.0)
+    return PlannedPath(v, tuple(arcs), float(path.piece_lengths().sum()))
+
+
+def _enclosure(s: FloatArray, t: FloatArray, centres: FloatArray, R: FloatArray,
+               circles: np.ndarray, radius: float, margin: float) -> str:
+    """The reason there is no path: the ring of overlapping disks around start or target."""
+    disk = f"a disk of radius {radius:g}" + (f" (margin {margin:g})" if margin > 0 else "")
+    c, r = centres[circles], R[circles]
+    d = _distances(c, c)
+    parent = list(range(len(r)))
+
+    def root(a: int) -> int:
+        while parent[a] != a:
+            parent[a] = parent[parent[a]]
+            a = parent[a]
+        return a
+
+    for a, b in zip(*np.nonzero(np.triu(d < r[:, None] + r[None, :], 1)), strict=True):
+        parent[root(int(a))] = root(int(b))
+    groups: dict[int, list[int]] = {}
+    for a in range(len(r)):
+        groups.setdefault(root(a), []).append(a)
+    far = c.max(axis=0) + r.max() + 1.0
+    rings = sorted((g for g in groups.values() if len(g) >= 3),
+                   key=lambda g: float(np.min(np.hypot(*(c[g] - t).T) - r[g])))
+    for ring in rings:
+        if _search(s, t, c[ring], r[ring]) is not None:
+            continue
+        names = ", ".join(str(int(circles[k])) for k in sorted(ring))
+        which = "target" if _search(t, far, c[ring], r[ring]) is None else "start"
+        return f"the {which} is enclosed: no way between obstacles {names} for {disk}"
+    return f"no way from the start to the target between the obstacles for {disk}"
