@@ -44,9 +44,9 @@ from lbcs_ros.nodes.common import (
     seconds_to_stamp,
     stamp_ns,
 )
-from lbcs_ros.nodes.tf import TfBroadcaster
 from lbcs_ros.nodes.plan_messages import PLAN_QOS
 from lbcs_ros.nodes.plans import plan_inputs
+from lbcs_ros.nodes.tf import TfBroadcaster
 
 _MAX_TRAJECTORY_POINTS = 2000
 
