@@ -99,6 +99,32 @@ def test_the_follower_reads_each_landmark_in_its_own_plan(world) -> None:
     assert bad.sub is None
 
 
+def test_landmarks_whose_stamps_were_lost_at_start_up_are_answered(world) -> None:
+    """DDS can drop the first plan stamps (the detector's end of the link matched late)
+    although the controller sees the publisher: those landmarks must not wait forever."""
+    point = tuple(world.landmarks[0, :2])
+    follower = follower_for(world)
+    follower.expect_stamps()  # the stamp publisher is matched from this end
+    # Stamps 0..4 lost: the landmarks wait (a stamp may still be on the way) ...
+    for k in range(5):
+        assert follower.add_landmark(k * DT_NS, *point) == []
+    # ... until a later stamp shows that theirs were lost: the scenario's own plan.
+    ready = follower.add_stamp(5 * DT_NS, 0)
+    assert [r.key for r in ready] == [k * DT_NS for k in range(5)]
+    assert {r.ident for r in ready} == {0} and follower.add_landmark(5 * DT_NS, *point)
+    # From then on a landmark waits for its stamp again ...
+    assert follower.add_landmark(7 * DT_NS, *point) == []
+    # ... and one older than every stamp heard is answered at once.
+    assert follower.add_landmark(2 * DT_NS, *point)[0].ident == 0
+    # Not where a goal's plan is known in force at or before it: that waits for its stamp.
+    follower = follower_for(world)
+    follower.expect_stamps()
+    follower.add_plan(3 * DT_NS, (1.0, -1.5, 0.0), GOAL)
+    assert follower.add_landmark(4 * DT_NS, *point) == []
+    assert [r.key for r in follower.add_stamp(6 * DT_NS, 3 * DT_NS)] == []
+    assert follower.add_landmark(2 * DT_NS, *point)[0].ident == 0
+
+
 @pytest.mark.parametrize("delay", [0, 1, 3])
 def test_lockstep_over_any_delivery_order_equals_the_plan_in_force(world, delay: int) -> None:
     """The detector (GoalPlanner and its rule) and the controller (PlanFollower) on one

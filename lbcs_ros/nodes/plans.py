@@ -149,6 +149,11 @@ class PlanFollower:
     that is the plan in force until a goal comes, and a goal's plan only comes into force
     after the detector has sent stamps. From then on a landmark waits for its stamp, and a
     stamp for its plan.
+
+    DDS matches the two ends of a link separately, so the first stamps can be lost although
+    this end sees the detector's publisher. Once a stamp is heard, a landmark older than every
+    stamp heard, with no goal's plan known in force at or before it, is therefore read in the
+    scenario's own plan, instead of waiting for a stamp that will never come.
     """
 
     def __init__(self, build: Callable[[tuple[State, tuple[float, float]] | None], System]
@@ -160,6 +165,7 @@ class PlanFollower:
         self.points: OrderedDict[int, tuple[float, float]] = OrderedDict()
         self.stamps: OrderedDict[int, int] = OrderedDict()
         self.stamped = False
+        self.first_stamp: int | None = None  # the oldest stamp key heard
 
     def expect_stamps(self) -> None:
         self.stamped = True
@@ -182,9 +188,15 @@ class PlanFollower:
 
     def add_stamp(self, key: int, ident: int) -> list[Ready]:
         self.stamped = True
+        earlier: list[Ready] = []
+        if self.first_stamp is None or key < self.first_stamp:
+            self.first_stamp = key
+            # Landmarks that waited for stamps lost before this one.
+            earlier = [r for old in [k for k in self.points if k < key]
+                       for r in self._release(old)]
         self.stamps[key] = ident
         _bound(self.stamps)
-        return self._release(key)
+        return earlier + self._release(key)
 
     def add_landmark(self, key: int, x: float, y: float) -> list[Ready]:
         self.points[key] = (x, y)
@@ -197,7 +209,7 @@ class PlanFollower:
             return []
         if key in self.stamps:
             ident = self.stamps[key]
-        elif self.stamped:
+        elif self.stamped and not self._before_stamps(key):
             return []  # its plan stamp is on the way
         else:
             ident = 0
@@ -207,6 +219,13 @@ class PlanFollower:
         del self.points[key]
         self.stamps.pop(key, None)
         return [Ready(key, system.subsystem_at_point(*point), ident, system, point)]
+
+
+    def _before_stamps(self, key: int) -> bool:
+        """True if `key` precedes every stamp heard and no goal's plan can be in force there."""
+        if self.first_stamp is None or key >= self.first_stamp:
+            return False
+        return not any(0 < ident <= key for ident in self.systems)
 
 
 def _bound(pending: OrderedDict[int, object]) -> None:
