@@ -202,7 +202,10 @@ def test_runtime_parameters_are_validated_and_applied(ros: RosHarness) -> None:
 
     refused = set_parameter(ros, "controller", "gains.gamma", -1.0)
     assert not refused.successful
-    assert refused.reason.startswith("gains.gamma: must be > 0")
+    # rclpy checks the descriptor's range first: "Parameter gains.gamma out of range ..."
+    assert "gains.gamma" in refused.reason and "range" in refused.reason
+    assert set_parameter(ros, "controller", "gains.gamma", 0.0).reason.startswith(
+        "gains.gamma: must be > 0")  # the edge of the range, open
     assert not set_parameter(ros, "controller", "v_max", -0.5).successful
     assert not set_parameter(ros, "controller", "model", "point_mass").successful  # start-up only
 

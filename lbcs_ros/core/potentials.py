@@ -28,12 +28,18 @@ SCALAR_MAX_OBSTACLES = 45
 
 def landmark_attraction(x: float, y: float, xl: float, yl: float) -> float:
     """V_p, eq. (9): attraction to landmark p at (xl, yl)."""
-    return 0.5 * ((x - xl) ** 2 + (y - yl) ** 2)
+    try:
+        return 0.5 * ((x - xl) ** 2 + (y - yl) ** 2)
+    except OverflowError:  # |x - xl| > ~1e154: float ** raises where * would give inf
+        return math.inf
 
 
 def target_attraction(x: float, y: float, a: float, b: float, epsilon: float = 0.0) -> float:
     """R, eq. (10), or H = R + eps^2, eq. (23): attraction to the target centre (a, b)."""
-    return 0.5 * ((x - a) ** 2 + (y - b) ** 2) + epsilon * epsilon
+    try:
+        return 0.5 * ((x - a) ** 2 + (y - b) ** 2) + epsilon * epsilon
+    except OverflowError:
+        return math.inf
 
 
 def obstacle_avoidance(x: float, y: float, centres: FloatArray, reach: FloatArray) -> FloatArray:
@@ -172,7 +178,10 @@ class LyapunovField:
         `terms`, if given, must be `obstacle_terms(x, y)` (a caller that has it saves
         evaluating the W_k again).
         """
-        h = 0.5 * ((x - self.a) ** 2 + (y - self.b) ** 2) + self.eps2
+        try:
+            h = 0.5 * ((x - self.a) ** 2 + (y - self.b) ** 2) + self.eps2
+        except OverflowError:  # far beyond any world: ** raises where * would give inf
+            return math.inf
         total = self.gamma * h
         if sub.alpha:
             total += sub.alpha * landmark_attraction(x, y, sub.xl, sub.yl) * h

@@ -38,6 +38,7 @@ MODELS = ("point_mass", "car")
 RULES = ("hierarchical", "detection")
 STEERING = ("paper", "feasible")
 _MAX_PLACEMENT_TRIES = 10_000
+REQUIRED = None  # a Leaf default: the file must give it (or it follows from other keys)
 
 _KEYS: dict[str, tuple[str, ...]] = {
     "": ("name", "description", "model", "rule", "start", "target", "robot_radius", "car",
@@ -51,6 +52,74 @@ _KEYS: dict[str, tuple[str, ...]] = {
     "stall": ("enabled", "speed", "gradient", "dwell"),
     "escape": ("enabled", "alpha", "margin", "release", "attempts"),
 }
+
+
+@dataclass(frozen=True)
+class Leaf:
+    """One value of the schema that is not a mapping: its default and what it may hold.
+
+    `kind` is number, integer, flag, text, choice, vector (`size` numbers) or gain (a
+    number or one per item); numbers lie in [lo, hi] (lo excluded with `lo_open`).
+    `only` names the model or rule the key belongs to. The validator and the nodes'
+    parameters (`ros2 param describe` shows the range) both read this table.
+    """
+
+    kind: str
+    default: Any = REQUIRED
+    lo: float | None = None
+    hi: float | None = None
+    lo_open: bool = False
+    choices: tuple[str, ...] = ()
+    size: int = 0
+    only: str = ""
+
+
+_POSITIVE = {"lo": 0.0, "lo_open": True}
+_STALL = StallSettings()
+_ESCAPE = EscapeSettings()
+LEAVES: dict[str, Leaf] = {
+    "name": Leaf("text"), "description": Leaf("text", ""),
+    "model": Leaf("choice", choices=MODELS), "rule": Leaf("choice", choices=RULES),
+    "start": Leaf("vector", size=3), "target.position": Leaf("vector", size=2),
+    "target.radius": Leaf("number", **_POSITIVE),
+    "robot_radius": Leaf("number", **_POSITIVE),  # the car's protective radius r_v if unset
+    "car.eta": Leaf("number", **_POSITIVE, only="car"),
+    "car.l": Leaf("number", **_POSITIVE, only="car"),
+    "car.clearance": Leaf("gain", 0.0, lo=0.0, size=2, only="car"),
+    "car.v_max": Leaf("number", **_POSITIVE, only="car"),
+    "car.chi": Leaf("number", **_POSITIVE, only="car"),
+    "car.phi_max": Leaf("number", math.atan(2.0), hi=math.pi / 2 - 1e-9, **_POSITIVE,
+                        only="car"),
+    "car.steering": Leaf("choice", "paper", choices=STEERING, only="car"),
+    "gains.mu": Leaf("number", 1.0, **_POSITIVE),
+    "gains.varphi": Leaf("number", 1.0, **_POSITIVE),
+    "gains.alpha": Leaf("gain", **_POSITIVE, only="hierarchical"),
+    "gains.gamma": Leaf("number", **_POSITIVE),
+    "gains.beta": Leaf("gain", **_POSITIVE),
+    "gains.lambda": Leaf("number", **_POSITIVE, only="detection"),
+    "gains.epsilon": Leaf("number", 0.0, lo=0.0),
+    "detection.range": Leaf("number", **_POSITIVE, only="detection"),
+    "detection.half_angle": Leaf("number", hi=math.pi, **_POSITIVE, only="detection"),
+    "integration.mode": Leaf("choice", "safe", choices=MODES),
+    "integration.dt": Leaf("number", **_POSITIVE),
+    "integration.t_final": Leaf("number", **_POSITIVE),
+    "integration.safe_fraction": Leaf("number", 0.5, hi=1.0, **_POSITIVE),
+    "integration.stop_at_target": Leaf("flag", True),
+    "stall.enabled": Leaf("flag", _STALL.enabled),
+    "stall.speed": Leaf("number", _STALL.speed, **_POSITIVE),
+    "stall.gradient": Leaf("number", _STALL.gradient, **_POSITIVE),
+    "stall.dwell": Leaf("number", _STALL.dwell, **_POSITIVE),
+    "escape.enabled": Leaf("flag", _ESCAPE.enabled),
+    "escape.alpha": Leaf("number", **_POSITIVE),  # lambda, or the largest alpha_p, if unset
+    "escape.margin": Leaf("number", _ESCAPE.margin, lo=0.0),
+    "escape.release": Leaf("number", _ESCAPE.release, **_POSITIVE),
+    "escape.attempts": Leaf("integer", _ESCAPE.attempts, lo=1.0),
+}
+
+
+def scenario_leaves(model: str, rule: str) -> dict[str, Leaf]:
+    """The schema's leaves that a scenario of this model and rule can hold."""
+    return {key: leaf for key, leaf in LEAVES.items() if leaf.only in ("", model, rule)}
 
 
 @dataclass(frozen=True)
@@ -262,19 +331,17 @@ def parse_scenario(data: Any, overrides: Mapping[str, Any] | None = None,
     target_map = _mapping(_require(root, "target", ""), "target")
     _check_keys(target_map, "target", "target")
     target = _vector(_require(target_map, "position", "target"), "target.position", 2)
-    target_radius = _number(_require(target_map, "radius", "target"), "target.radius", lo=0.0,
-                            lo_open=True)
+    target_radius = _leaf(_require(target_map, "radius", "target"), "target.radius")
 
     car = None
     if model == "car":
         car = _car(_mapping(_require(root, "car", ""), "car"))
         robot_radius = (car.protective_radius if "robot_radius" not in root else
-                        _number(root["robot_radius"], "robot_radius", lo=0.0, lo_open=True))
+                        _leaf(root["robot_radius"], "robot_radius"))
     else:
         if "car" in root:
             raise ScenarioError("car", "only for model: car")
-        robot_radius = _number(_require(root, "robot_radius", ""), "robot_radius", lo=0.0,
-                               lo_open=True)
+        robot_radius = _leaf(_require(root, "robot_radius", ""), "robot_radius")
 
     obstacles = _disks(root.get("obstacles", []), "obstacles", robot_radius, start[:2], target,
                        None, positive_radius=True)
@@ -287,9 +354,8 @@ def parse_scenario(data: Any, overrides: Mapping[str, Any] | None = None,
         det = _mapping(_require(root, "detection", ""), "detection")
         _check_keys(det, "detection", "detection")
         detection = DetectionRegion(
-            _number(_require(det, "range", "detection"), "detection.range", lo=0.0, lo_open=True),
-            _number(_require(det, "half_angle", "detection"), "detection.half_angle", lo=0.0,
-                    hi=math.pi, lo_open=True))
+            _leaf(_require(det, "range", "detection"), "detection.range"),
+            _leaf(_require(det, "half_angle", "detection"), "detection.half_angle"))
     elif "detection" in root:
         raise ScenarioError("detection", "only for rule: detection")
 
@@ -372,14 +438,22 @@ def _number(value: Any, where: str, lo: float | None = None, hi: float | None = 
     return x
 
 
+def _leaf(value: Any, key: str) -> float:
+    """A number of the schema, in its leaf's range."""
+    leaf = LEAVES[key]
+    return _number(value, key, lo=leaf.lo, hi=leaf.hi, lo_open=leaf.lo_open)
+
+
 def _vector(value: Any, where: str, size: int) -> list[float]:
     if not isinstance(value, list | tuple) or len(value) != size:
         raise ScenarioError(where, f"must be a list of {size} numbers, got {value!r}")
     return [_number(v, f"{where}[{i}]") for i, v in enumerate(value)]
 
 
-def _per_item(value: Any, where: str, count: int, lo: float, lo_open: bool) -> tuple[float, ...]:
+def _per_item(value: Any, where: str, count: int) -> tuple[float, ...]:
     """A gain given as one number for all, or as a list of `count` numbers."""
+    leaf = LEAVES[where]
+    lo, lo_open = leaf.lo, leaf.lo_open
     if isinstance(value, list | tuple):
         if len(value) != count:
             raise ScenarioError(where, f"needs {count} values, got {len(value)}")
@@ -390,7 +464,7 @@ def _per_item(value: Any, where: str, count: int, lo: float, lo_open: bool) -> t
 
 def _car(car: dict[str, Any]) -> CarParams:
     _check_keys(car, "car", "car")
-    clearance = car.get("clearance", 0.0)
+    clearance = car.get("clearance", LEAVES["car.clearance"].default)
     if isinstance(clearance, list | tuple):
         eps = _vector(clearance, "car.clearance", 2)
     else:
@@ -398,26 +472,25 @@ def _car(car: dict[str, Any]) -> CarParams:
     for i, e in enumerate(eps):
         if e < 0.0:
             raise ScenarioError(f"car.clearance[{i}]", f"must be >= 0, got {e:g}")
-    steering = car.get("steering", "paper")
+    steering = car.get("steering", LEAVES["car.steering"].default)
     if steering not in STEERING:
         raise ScenarioError("car.steering", f"must be one of {', '.join(STEERING)}, got "
                             f"{steering!r}")
     return CarParams(
         steering=str(steering),
-        eta=_number(_require(car, "eta", "car"), "car.eta", lo=0.0, lo_open=True),
-        l=_number(_require(car, "l", "car"), "car.l", lo=0.0, lo_open=True),
+        eta=_leaf(_require(car, "eta", "car"), "car.eta"),
+        l=_leaf(_require(car, "l", "car"), "car.l"),
         clearance=(eps[0], eps[1]),
-        v_max=_number(_require(car, "v_max", "car"), "car.v_max", lo=0.0, lo_open=True),
-        chi=_number(_require(car, "chi", "car"), "car.chi", lo=0.0, lo_open=True),
-        phi_max=_number(car.get("phi_max", math.atan(2.0)), "car.phi_max", lo=0.0,
-                        hi=math.pi / 2 - 1e-9, lo_open=True),
+        v_max=_leaf(_require(car, "v_max", "car"), "car.v_max"),
+        chi=_leaf(_require(car, "chi", "car"), "car.chi"),
+        phi_max=_leaf(car.get("phi_max", LEAVES["car.phi_max"].default), "car.phi_max"),
     )
 
 
 def _gains(g: dict[str, Any], rule: str, n: int, q: int) -> Gains:
     _check_keys(g, "gains", "gains")
     if rule == "hierarchical":
-        alpha = _per_item(_require(g, "alpha", "gains"), "gains.alpha", n + 1, 0.0, True)
+        alpha = _per_item(_require(g, "alpha", "gains"), "gains.alpha", n + 1)
         lam = 0.0
         if "lambda" in g:
             raise ScenarioError("gains.lambda", "only for rule: detection (rule (39))")
@@ -425,18 +498,18 @@ def _gains(g: dict[str, Any], rule: str, n: int, q: int) -> Gains:
         if "alpha" in g:
             raise ScenarioError("gains.alpha", "not used by rule: detection; set gains.lambda")
         alpha = (0.0,) * (n + 1)
-        lam = _number(_require(g, "lambda", "gains"), "gains.lambda", lo=0.0, lo_open=True)
+        lam = _leaf(_require(g, "lambda", "gains"), "gains.lambda")
     beta: tuple[float, ...] = ()
     if q:
-        beta = _per_item(_require(g, "beta", "gains"), "gains.beta", q, 0.0, True)
-    epsilon = _number(g.get("epsilon", 0.0), "gains.epsilon", lo=0.0)
+        beta = _per_item(_require(g, "beta", "gains"), "gains.beta", q)
+    epsilon = _leaf(g.get("epsilon", LEAVES["gains.epsilon"].default), "gains.epsilon")
     if q and epsilon == 0.0:
         raise ScenarioError("gains.epsilon", "must be > 0 with obstacles (H of (23))")
     return Gains(
-        mu=_number(g.get("mu", 1.0), "gains.mu", lo=0.0, lo_open=True),
-        varphi=_number(g.get("varphi", 1.0), "gains.varphi", lo=0.0, lo_open=True),
+        mu=_leaf(g.get("mu", LEAVES["gains.mu"].default), "gains.mu"),
+        varphi=_leaf(g.get("varphi", LEAVES["gains.varphi"].default), "gains.varphi"),
         alpha=alpha,
-        gamma=_number(_require(g, "gamma", "gains"), "gains.gamma", lo=0.0, lo_open=True),
+        gamma=_leaf(_require(g, "gamma", "gains"), "gains.gamma"),
         beta=beta, lam=lam, epsilon=epsilon)
 
 
@@ -453,9 +526,9 @@ def _stall(m: dict[str, Any]) -> StallSettings:
     d = StallSettings()
     return StallSettings(
         enabled=_flag(m, "enabled", "stall", d.enabled),
-        speed=_number(m.get("speed", d.speed), "stall.speed", lo=0.0, lo_open=True),
-        gradient=_number(m.get("gradient", d.gradient), "stall.gradient", lo=0.0, lo_open=True),
-        dwell=_number(m.get("dwell", d.dwell), "stall.dwell", lo=0.0, lo_open=True))
+        speed=_leaf(m.get("speed", d.speed), "stall.speed"),
+        gradient=_leaf(m.get("gradient", d.gradient), "stall.gradient"),
+        dwell=_leaf(m.get("dwell", d.dwell), "stall.dwell"))
 
 
 def _escape(m: dict[str, Any], default_alpha: float) -> EscapeSettings:
@@ -467,29 +540,28 @@ def _escape(m: dict[str, Any], default_alpha: float) -> EscapeSettings:
         raise ScenarioError("escape.attempts", f"must be a whole number >= 1, got {attempts!r}")
     return EscapeSettings(
         enabled=_flag(m, "enabled", "escape", d.enabled),
-        alpha=_number(m.get("alpha", default_alpha), "escape.alpha", lo=0.0, lo_open=True),
-        margin=_number(m.get("margin", d.margin), "escape.margin", lo=0.0),
-        release=_number(m.get("release", d.release), "escape.release", lo=0.0, lo_open=True),
+        alpha=_leaf(m.get("alpha", default_alpha), "escape.alpha"),
+        margin=_leaf(m.get("margin", d.margin), "escape.margin"),
+        release=_leaf(m.get("release", d.release), "escape.release"),
         attempts=attempts)
 
 
 def _integration(i: dict[str, Any]) -> Integration:
     _check_keys(i, "integration", "integration")
-    mode = i.get("mode", "safe")
+    mode = i.get("mode", LEAVES["integration.mode"].default)
     if mode not in MODES:
         raise ScenarioError("integration.mode", f"must be one of {', '.join(MODES)}, got {mode!r}")
-    stop = i.get("stop_at_target", True)
+    stop = i.get("stop_at_target", LEAVES["integration.stop_at_target"].default)
     if not isinstance(stop, bool):
         raise ScenarioError("integration.stop_at_target", f"must be true or false, got {stop!r}")
-    dt = _number(_require(i, "dt", "integration"), "integration.dt", lo=0.0, lo_open=True)
-    t_final = _number(_require(i, "t_final", "integration"), "integration.t_final", lo=0.0,
-                      lo_open=True)
+    dt = _leaf(_require(i, "dt", "integration"), "integration.dt")
+    t_final = _leaf(_require(i, "t_final", "integration"), "integration.t_final")
     if t_final < dt:
         raise ScenarioError("integration.t_final", f"must be >= dt ({dt:g}), got {t_final:g}")
     return Integration(mode=str(mode), dt=dt, t_final=t_final,
-                       safe_fraction=_number(i.get("safe_fraction", 0.5),
-                                             "integration.safe_fraction", lo=0.0, hi=1.0,
-                                             lo_open=True),
+                       safe_fraction=_leaf(i.get("safe_fraction",
+                                                 LEAVES["integration.safe_fraction"].default),
+                                           "integration.safe_fraction"),
                        stop_at_target=stop)
 
 

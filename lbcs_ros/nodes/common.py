@@ -3,25 +3,31 @@
 from __future__ import annotations
 
 import contextlib
-import math
 import sys
 import time
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
 import rclpy
 from builtin_interfaces.msg import Time
 from nav_msgs.msg import Odometry
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+    qos_profile_sensor_data,
+)
 
 from lbcs_ros.core import Scenario, ScenarioError, parse_scenario
-from lbcs_ros.core.frames import control_point, quaternion_to_yaw
-from lbcs_ros.core.scenario import read_yaml
+from lbcs_ros.core.scenario import read_yaml, scenario_leaves
+from lbcs_ros.nodes.params import NodeParameters, StartupError
+from lbcs_ros.nodes.safety import pose_from_odometry
 
 # Reliable and deep enough that lockstep never drops a step; REP 2003 asks sensor data to
 # be best effort, but these are one message per control period and must all arrive.
@@ -33,42 +39,63 @@ LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                          reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
+# Odometry QoS choices (the `odom_qos` parameter of the detector and the controller).
+ODOM_QOS = {
+    "reliable": STREAM_QOS,
+    "best_effort": QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=STREAM_QOS.depth,
+                              reliability=ReliabilityPolicy.BEST_EFFORT,
+                              durability=DurabilityPolicy.VOLATILE),
+    "sensor_data": qos_profile_sensor_data,
+}
+
 # Scenario keys that may change while running (`ros2 param set`); the rest are read-only.
 RUNTIME_KEYS = ("gains.", "detection.range", "detection.half_angle")
 
 
-class StartupError(Exception):
-    """A node cannot start as configured; the message is one line."""
+def declare_odom_qos(params: NodeParameters) -> QoSProfile:
+    name = params.declare(
+        "odom_qos", "reliable", "QoS of the odom subscription: reliable (the simulator, most "
+        "bases), best_effort or sensor_data (for a robot that publishes odometry best effort)",
+        choices=tuple(ODOM_QOS))
+    return ODOM_QOS[name]
 
 
-def flatten(data: dict[str, Any], prefix: str = "") -> Iterator[tuple[str, Any]]:
-    """Scenario leaves as (dotted name, value) that a ROS parameter can hold."""
-    for key, value in data.items():
-        name = f"{prefix}{key}"
-        if isinstance(value, dict):
-            yield from flatten(value, f"{name}.")
-        elif isinstance(value, bool | int | float | str):
-            yield name, value
-        elif (isinstance(value, list) and value
-              and all(isinstance(v, int | float) and not isinstance(v, bool) for v in value)):
-            yield name, [float(v) for v in value]
-        # Lists of disks (landmarks, obstacles) have no ROS parameter type: file only.
+def _parameter_value(value: Any) -> Any:
+    """A scenario value as a ROS parameter holds it: numbers as doubles, lists of doubles."""
+    if isinstance(value, bool | str):
+        return value
+    if isinstance(value, int | float):
+        return float(value)
+    if (isinstance(value, list) and value
+            and all(isinstance(v, int | float) and not isinstance(v, bool) for v in value)):
+        return [float(v) for v in value]
+    return None  # lists of disks (landmarks, obstacles): no ROS parameter type, file only
+
+
+def _lookup(data: dict[str, Any], dotted: str) -> Any:
+    node: Any = data
+    for part in dotted.split("."):
+        if not isinstance(node, dict) or part not in node:
+            return None
+        node = node[part]
+    return node
 
 
 class ScenarioParameters:
-    """The `scenario` file of a node, with every scalar value overridable as a parameter.
+    """The `scenario` file of a node, with every value of the schema a parameter.
 
     ``ros2 run lbcs_ros controller --ros-args -p scenario:=x.yaml -p gains.lambda:=0.1``.
-    Gains and the detection region can also be changed at run time; each change is
-    validated as the whole scenario and refused with the validator's reason.
+    Every key of the schema that the file's model and rule can hold is declared, with the
+    file's value or the schema's default (`core.scenario.LEAVES`), and its range. Gains and
+    the detection region can also be changed at run time; each change is validated as the
+    whole scenario and refused with the validator's reason.
     """
 
-    def __init__(self, node: Node, on_change: Callable[[Scenario], None] | None = None,
+    def __init__(self, params: NodeParameters,
+                 on_change: Callable[[Scenario], None] | None = None,
                  skip: Sequence[str] = ()) -> None:
-        self.node = node
-        path = node.declare_parameter(
-            "scenario", "", ParameterDescriptor(description="scenario YAML file",
-                                                read_only=True)).value
+        node = self.node = params.node
+        path = params.declare("scenario", "", "scenario YAML file")
         if not path:
             raise StartupError("parameter 'scenario' is not set: pass -p scenario:=FILE.yaml")
         self.path = Path(str(path))
@@ -76,15 +103,35 @@ class ScenarioParameters:
             f"scenario: {where}: {why}"))
         if not isinstance(self.data, dict):
             raise StartupError(f"scenario: {self.path}: must be a mapping")
+        overrides = node._parameter_overrides  # rclpy has no public view of them
+        # The model and rule decide which keys exist; a derived default (the car's
+        # protective radius, escape.alpha) comes from the scenario as the file resolves it.
+        kinds = {key: (overrides[key].value if key in overrides else self.data.get(key))
+                 for key in ("model", "rule")}
+        resolved = self._parse({k: v for k, v in kinds.items() if v is not None})
+        derived = {"robot_radius": resolved.robot_radius, "escape.alpha": resolved.escape.alpha}
         self.names: list[str] = []
-        for name, value in flatten(self.data):
+        self.defaults: dict[str, Any] = {}
+        for name, leaf in scenario_leaves(str(kinds["model"]), str(kinds["rule"])).items():
             if name in skip:
                 continue
-            runtime = name.startswith(RUNTIME_KEYS)
-            node.declare_parameter(name, value, ParameterDescriptor(
-                dynamic_typing=True, read_only=not runtime,
-                description="from the scenario file" + ("" if runtime else " (start-up only)")))
+            value = _parameter_value(_lookup(self.data, name))
+            explicit = value is not None
+            if value is None:
+                value = _parameter_value(derived.get(name, leaf.default))
+            if value is None:
+                continue  # required and missing: the validator has named it above
+            if leaf.kind == "integer" and isinstance(value, float) and value.is_integer():
+                value = int(value)
+            numeric = leaf.kind in ("number", "integer")
+            params.declare(name, value, "scenario: " + ("from the file" if explicit else
+                                                        "schema default"),
+                           lo=leaf.lo if numeric else None, hi=leaf.hi if numeric else None,
+                           lo_open=leaf.lo_open, choices=leaf.choices,
+                           read_only=not name.startswith(RUNTIME_KEYS))
             self.names.append(name)
+            if not explicit:
+                self.defaults[name] = value
         self.scenario = self._parse(self._overrides())
         self.on_change = on_change
         node.add_on_set_parameters_callback(self._validate)
@@ -93,7 +140,11 @@ class ScenarioParameters:
     def _overrides(self, pending: Sequence[Parameter] = ()) -> dict[str, Any]:
         values = {name: self.node.get_parameter(name).value for name in self.names}
         values.update({p.name: p.value for p in pending if p.name in self.names})
-        return values
+        # A schema default is passed on only when changed: the file's own resolution of it
+        # (e.g. escape.alpha from the gains) stays in force otherwise.
+        return {name: (v if isinstance(v, bool | int | float | str) else list(v))
+                for name, v in values.items()
+                if name not in self.defaults or v != self.defaults[name]}
 
     def _parse(self, overrides: dict[str, Any]) -> Scenario:
         try:
@@ -121,24 +172,6 @@ class ScenarioParameters:
             self.on_change(self.scenario)
 
 
-def declare(node: Node, name: str, default: Any, description: str,
-            validate: Callable[[Any], str | None] | None = None) -> Any:
-    """Declare a node parameter (not from the scenario) and return its value."""
-    descriptor = ParameterDescriptor(description=description)
-    value = node.declare_parameter(name, default, descriptor).value
-    if validate is not None and (problem := validate(value)) is not None:
-        raise StartupError(f"parameter '{name}': {problem}")
-    return value
-
-
-def non_negative(value: Any) -> str | None:
-    return None if isinstance(value, float | int) and value >= 0 else f"must be >= 0, got {value}"
-
-
-def positive(value: Any) -> str | None:
-    return None if isinstance(value, float | int) and value > 0 else f"must be > 0, got {value}"
-
-
 def seconds_to_stamp(t: float) -> Time:
     """Simulation time t (seconds) as a message stamp."""
     ns = round(t * 1e9)
@@ -150,18 +183,13 @@ def stamp_ns(stamp: Time) -> int:
 
 
 def odometry_pose(msg: Odometry, offset: float = 0.0) -> tuple[float, float, float] | None:
-    """The paper's (x, y, theta) from odometry, or None if any value is not finite.
+    """The paper's (x, y, theta) from odometry, or None if it is no pose (`pose_from_odometry`).
 
     `offset` moves a pose reported at the rear axle forward to the vehicle's centre.
     """
     p = msg.pose.pose.position
     q = msg.pose.pose.orientation
-    values = (p.x, p.y, q.x, q.y, q.z, q.w)
-    if not all(math.isfinite(v) for v in values):
-        return None
-    yaw = quaternion_to_yaw(q.x, q.y, q.z, q.w)
-    x, y = control_point(p.x, p.y, yaw, offset) if offset else (p.x, p.y)
-    return x, y, yaw
+    return pose_from_odometry(p.x, p.y, q.x, q.y, q.z, q.w, offset)
 
 
 class CallbackTimes:
@@ -201,8 +229,8 @@ def checked_pose(node: Node, msg: Odometry, offset: float) -> tuple[float, float
     """
     pose = odometry_pose(msg, offset)
     if pose is None:
-        node.get_logger().warning("odom: ignoring a pose with NaN or inf",
-                                  throttle_duration_sec=5.0)
+        node.get_logger().warning("odom: ignoring a pose with NaN or inf (or a quaternion of "
+                                  "zero norm)", throttle_duration_sec=5.0)
     return pose
 
 

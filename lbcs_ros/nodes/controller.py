@@ -25,14 +25,13 @@ from collections.abc import Sequence
 
 from geometry_msgs.msg import PointStamped, Twist, TwistStamped
 from nav_msgs.msg import Odometry
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.time import Time
 from std_msgs.msg import Bool, Float64, Int32
 
 from lbcs_ros.core import Scenario, Subsystem
-from lbcs_ros.core.frames import command_to_body
 from lbcs_ros.core.stall import StallDetector
 from lbcs_ros.core.vehicles import State
 from lbcs_ros.nodes.common import (
@@ -42,11 +41,12 @@ from lbcs_ros.nodes.common import (
     ScenarioParameters,
     StartupError,
     checked_pose,
-    declare,
-    positive,
+    declare_odom_qos,
     run_node,
     stamp_ns,
 )
+from lbcs_ros.nodes.params import NodeParameters
+from lbcs_ros.nodes.safety import ZERO_TWIST, CommandLaw, Watchdog
 
 _PAIRING_MEMORY = 1000  # stamps remembered while pairing, and answered
 
@@ -54,26 +54,35 @@ _PAIRING_MEMORY = 1000  # stamps remembered while pairing, and answered
 class Controller(Node):
     def __init__(self) -> None:
         super().__init__("controller")
+        params = self.node_params = NodeParameters(self)
         # car.v_max is this node's `v_max`: one name for the one limit.
-        self.params = ScenarioParameters(self, on_change=self.rebuild, skip=("car.v_max",))
+        self.params = ScenarioParameters(params, on_change=self.rebuild, skip=("car.v_max",))
         scenario = self.params.scenario
-        default_v_max = scenario.car.v_max if scenario.car is not None else math.inf
-        self.v_max = float(self.declare_parameter("v_max", default_v_max, ParameterDescriptor(
-            description="speed limit on every command; for the car also v_max of (46)")).value)
-        if not self.v_max > 0:
-            raise StartupError(f"parameter 'v_max': must be > 0, got {self.v_max}")
-        self.add_on_set_parameters_callback(self.validate_v_max)
-        self.add_post_set_parameters_callback(self.apply_v_max)
-        self.offset = float(declare(self, "control_point_offset", 0.0,
-                                    "distance from the odometry frame forward to the vehicle "
-                                    "centre (eta/2 for odometry at the rear axle)"))
-        self.timeout = float(declare(self, "odom_timeout", 0.5,
-                                     "command zero when odometry is older than this (s)",
-                                     positive))
-        self.lockstep = bool(declare(self, "lockstep", False,
-                                     "pair odom and action landmark by stamp, answer each once"))
-        self.stamped = bool(declare(self, "stamped", False, "publish TwistStamped on cmd_vel"))
+        self.v_max = float(params.declare(
+            "v_max", scenario.car.v_max if scenario.car is not None else 0.0,
+            "speed limit on every command (m/s); for the car also v_max of (46); "
+            "0 = none (point mass only)", lo=0.0, on_change=self.set_v_max))
+        if scenario.car is not None and self.v_max == 0.0:
+            raise StartupError("parameter v_max: must be > 0 for the car (the v_max of (46))")
+        self.offset = float(params.declare(
+            "control_point_offset", 0.0, "distance (m) from the odometry frame forward to the "
+            "vehicle centre (eta/2 for odometry at the rear axle)",
+            on_change=lambda v: setattr(self, "offset", v)))
+        self.odom_watch = Watchdog(params.declare(
+            "odom_timeout", 0.5, "command zero when odometry is older than this (s), on the "
+            "node's clock or the wall clock", lo=0.0, hi=3600.0, lo_open=True,
+            on_change=lambda v: setattr(self.odom_watch, "timeout", v)))
+        self.landmark_watch = Watchdog(params.declare(
+            "landmark_timeout", 0.5, "real time: command zero when the action landmark is "
+            "older than this (s; a dead detector)", lo=0.0, hi=3600.0, lo_open=True,
+            on_change=lambda v: setattr(self.landmark_watch, "timeout", v)))
+        self.lockstep = bool(params.declare(
+            "lockstep", False, "pair odom and action landmark by stamp, answer each once"))
+        self.stamped = bool(params.declare("stamped", False, "publish TwistStamped on cmd_vel"))
+        odom_qos = declare_odom_qos(params)
+        params.refuse_unknown_overrides()
         self.rebuild(scenario)
+        self.add_on_set_parameters_callback(self.validate_v_max)
         self.callback_times = CallbackTimes(self, "odom and action_landmark")
 
         self.landmark: Subsystem | None = None  # latest, real time
@@ -81,21 +90,23 @@ class Controller(Node):
         self.landmarks: OrderedDict[int, Subsystem] = OrderedDict()
         # stamp -> (the command sent, cmd_vel subscribers matched just after it went out)
         self.answered: OrderedDict[int, tuple[Twist | TwistStamped, int]] = OrderedDict()
-        self.last_odom: Time | None = None
-        self.stale = False
         self.arrived = False
         self.waiting_logged = False
+        self.wall = Clock(clock_type=ClockType.STEADY_TIME)
 
         self.cmd_pub = self.create_publisher(TwistStamped if self.stamped else Twist, "cmd_vel",
                                              STREAM_QOS)
         self.stalled_pub = self.create_publisher(Bool, "lbcs/stalled", LATCHED_QOS)
         self.stalled = False
+        self.stalled_pub.publish(Bool(data=False))  # latched: "not stalled", not "unknown"
         self.lyapunov_pub = self.create_publisher(Float64, "lbcs/lyapunov", STREAM_QOS)
         self.subsystem_pub = self.create_publisher(Int32, "lbcs/subsystem", STREAM_QOS)
-        self.create_subscription(Odometry, "odom", self.on_odom, STREAM_QOS)
+        self.create_subscription(Odometry, "odom", self.on_odom,
+                                 STREAM_QOS if self.lockstep else odom_qos)
         self.create_subscription(PointStamped, "action_landmark", self.on_landmark, STREAM_QOS)
         if not self.lockstep:
-            self.create_timer(min(self.timeout / 5.0, 0.1), self.watchdog)
+            # On the wall clock: with use_sim_time, a dead /clock stops timers on ROS time.
+            self.create_timer(0.05, self.watchdog, clock=self.wall)
         self.get_logger().info(
             f"{scenario.name}: {scenario.model} laws, v_max {self.v_max:g}, "
             f"{'lockstep' if self.lockstep else 'real time'}, "
@@ -105,26 +116,30 @@ class Controller(Node):
 
     def rebuild(self, scenario: Scenario) -> None:
         self.stall = StallDetector(scenario.stall)
+        v_max = self.v_max if self.v_max > 0.0 else math.inf
         if scenario.car is not None:
             scenario = dataclasses.replace(
-                scenario, car=dataclasses.replace(scenario.car, v_max=self.v_max))
+                scenario, car=dataclasses.replace(scenario.car, v_max=v_max))
         self.scenario = scenario
         self.system = scenario.build_system()
-        self.system.v_max = self.v_max
+        self.system.v_max = v_max
+        self.law = CommandLaw(self.system)
+
+    def set_v_max(self, value: float) -> None:
+        self.v_max = value
+        self.rebuild(self.params.scenario)
 
     def validate_v_max(self, params: list[Parameter]) -> SetParametersResult:
         for p in params:
-            if p.name == "v_max" and not (isinstance(p.value, float | int) and p.value > 0):
-                return SetParametersResult(successful=False,
-                                           reason=f"v_max: must be > 0, got {p.value}")
+            if p.name == "v_max" and self.scenario.car is not None and p.value == 0:
+                return SetParametersResult(successful=False, reason="v_max: must be > 0 for "
+                                           "the car (the v_max of (46))")
         return SetParametersResult(successful=True)
 
-    def apply_v_max(self, params: list[Parameter]) -> None:
-        for p in params:
-            if p.name == "v_max":
-                self.v_max = float(p.value)
-                self.rebuild(self.params.scenario)
-                self.get_logger().info(f"v_max set to {self.v_max:g}")
+    def times(self) -> tuple[float, float]:
+        """(node clock, wall clock) in seconds, for the watchdogs."""
+        return (self.get_clock().now().nanoseconds * 1e-9,
+                self.wall.now().nanoseconds * 1e-9)
 
     # --- inputs -----------------------------------------------------------------------
 
@@ -136,9 +151,7 @@ class Controller(Node):
         pose = checked_pose(self, msg, self.offset)
         if pose is None:
             return
-        self.last_odom = self.get_clock().now()
-        if self.stale:
-            self.stale = False
+        if self.odom_watch.heard(*self.times()):
             self.get_logger().info("odom: receiving again")
         if self.lockstep:
             key = stamp_ns(msg.header.stamp)
@@ -152,7 +165,15 @@ class Controller(Node):
             if not self.waiting_logged:
                 self.get_logger().info("waiting for action_landmark; commanding zero")
                 self.waiting_logged = True
-            self.publish(msg, None, (0.0, 0.0), pose)
+            self.publish(msg, None, None, pose)
+            return
+        age = self.landmark_watch.expired(*self.times())
+        if age is not None:
+            self.get_logger().warning(
+                f"action_landmark: none for {age:.2f} s (landmark_timeout "
+                f"{self.landmark_watch.timeout:g} s); commanding zero")
+        if self.landmark_watch.stale:
+            self.publish(msg, None, None, pose)
             return
         self.command(msg, pose, self.landmark)
 
@@ -165,10 +186,12 @@ class Controller(Node):
         sub = self.system.subsystem_at_point(p.x, p.y)
         if sub is None:
             self.get_logger().warning(f"action_landmark: ({p.x:g}, {p.y:g}) is no landmark of "
-                                   "the scenario; ignored", throttle_duration_sec=5.0)
+                                      "the scenario; ignored", throttle_duration_sec=5.0)
             return
         if not self.lockstep:
             self.landmark = sub
+            if self.landmark_watch.heard(*self.times()):
+                self.get_logger().info("action_landmark: receiving again")
             return
         key = stamp_ns(msg.header.stamp)
         if key not in self.answered:
@@ -198,6 +221,12 @@ class Controller(Node):
 
     def command(self, msg: Odometry, pose: State, sub: Subsystem) -> Twist | TwistStamped:
         system = self.system
+        result = self.law.command(pose, sub)
+        if result is None:
+            self.get_logger().warning(
+                f"odom: no finite command at ({pose[0]:g}, {pose[1]:g}) (far outside the "
+                "world?); commanding zero", throttle_duration_sec=5.0)
+            return self.publish(msg, None, None, pose)
         arrived = system.in_target(pose)
         if arrived and not self.arrived:
             self.get_logger().info(
@@ -205,7 +234,7 @@ class Controller(Node):
                 f"{system.distance_to_target(pose):.3f} from its centre; commanding zero")
         self.arrived = arrived
         self.watch_for_stall(msg, pose, sub, arrived)
-        return self.publish(msg, sub, system.controller_output(pose, sub), pose)
+        return self.publish(msg, sub, result, pose)
 
     def watch_for_stall(self, msg: Odometry, pose: State, sub: Subsystem, arrived: bool) -> None:
         """A local minimum: at rest short of the target with L flat (logged once)."""
@@ -225,8 +254,10 @@ class Controller(Node):
             self.stalled_pub.publish(Bool(data=stalled))
 
     def publish(self, msg: Odometry | None, sub: Subsystem | None,
-                control: tuple[float, float], pose: State) -> Twist | TwistStamped:
-        lx, ly, wz = command_to_body(control, pose[2], self.system.model)
+                result: tuple[tuple[float, float], float] | None,
+                pose: State) -> Twist | TwistStamped:
+        """cmd_vel for `result` (control, L_p), zero for None; never a non-finite value."""
+        lx, ly, wz = ZERO_TWIST if result is None else self.law.body_twist(result[0], pose[2])
         twist = Twist()
         twist.linear.x, twist.linear.y, twist.angular.z = lx, ly, wz
         out: Twist | TwistStamped = twist
@@ -238,21 +269,17 @@ class Controller(Node):
                 out.header.stamp = self.get_clock().now().to_msg()
             out.header.frame_id = "base_link"
         self.cmd_pub.publish(out)
-        if sub is not None:
-            self.lyapunov_pub.publish(
-                Float64(data=self.system.field.value(pose[0], pose[1], sub)))
+        if sub is not None and result is not None:
+            self.lyapunov_pub.publish(Float64(data=result[1]))
             self.subsystem_pub.publish(Int32(data=sub.p))
         return out
 
     def watchdog(self) -> None:
-        if self.last_odom is None or self.stale:
-            return
-        age = (self.get_clock().now() - self.last_odom).nanoseconds * 1e-9
-        if age > self.timeout:
-            self.stale = True
+        age = self.odom_watch.expired(*self.times())
+        if age is not None:
             self.get_logger().warning(f"odom: none for {age:.2f} s (odom_timeout "
-                                   f"{self.timeout:g} s); commanding zero")
-            self.publish(None, None, (0.0, 0.0), (0.0, 0.0, 0.0))
+                                      f"{self.odom_watch.timeout:g} s); commanding zero")
+            self.publish(None, None, None, (0.0, 0.0, 0.0))
 
 
 def main(args: Sequence[str] | None = None) -> None:

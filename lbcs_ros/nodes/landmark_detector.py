@@ -31,10 +31,10 @@ from lbcs_ros.nodes.common import (
     CallbackTimes,
     ScenarioParameters,
     checked_pose,
-    declare,
-    positive,
+    declare_odom_qos,
     run_node,
 )
+from lbcs_ros.nodes.params import NodeParameters
 
 NO_LANDMARK_POINT = (math.nan, math.nan, math.nan)
 
@@ -42,12 +42,17 @@ NO_LANDMARK_POINT = (math.nan, math.nan, math.nan)
 class LandmarkDetector(Node):
     def __init__(self) -> None:
         super().__init__("landmark_detector")
-        self.params = ScenarioParameters(self, on_change=self.rebuild)
-        self.offset = float(declare(self, "control_point_offset", 0.0,
-                                    "distance from the odometry frame forward to the vehicle "
-                                    "centre (eta/2 for odometry at the rear axle)"))
-        self.marker_period = 1.0 / declare(self, "marker_rate", 5.0,
-                                           "detection marker updates per wall s", positive)
+        params = self.node_params = NodeParameters(self)
+        self.params = ScenarioParameters(params, on_change=self.rebuild)
+        self.offset = float(params.declare(
+            "control_point_offset", 0.0, "distance (m) from the odometry frame forward to the "
+            "vehicle centre (eta/2 for odometry at the rear axle)",
+            on_change=lambda v: setattr(self, "offset", v)))
+        self.marker_period = 1.0 / params.declare(
+            "marker_rate", 5.0, "detection marker updates per wall s (Hz)", lo=0.0, hi=1000.0,
+            lo_open=True, on_change=lambda v: setattr(self, "marker_period", 1.0 / v))
+        odom_qos = declare_odom_qos(params)
+        params.refuse_unknown_overrides()
         self.rebuild(self.params.scenario)
         self.callback_times = CallbackTimes(self, "odom")
         self.current = -2  # no message yet
@@ -59,7 +64,7 @@ class LandmarkDetector(Node):
         # The resolved scenario, so a recording can be replayed through the same loop.
         self.scenario_pub = self.create_publisher(String, "lbcs/scenario", LATCHED_QOS)
         self.publish_scenario()
-        self.create_subscription(Odometry, "odom", self.on_odom, STREAM_QOS)
+        self.create_subscription(Odometry, "odom", self.on_odom, odom_qos)
         self.get_logger().info(f"{self.scenario.name}: {self.scenario.rule} rule over "
                                f"{len(self.scenario.landmarks)} landmarks")
 

@@ -18,6 +18,7 @@ from collections.abc import Sequence
 from geometry_msgs.msg import Twist, TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
+from rclpy.timer import Timer
 from rosgraph_msgs.msg import Clock
 from visualization_msgs.msg import MarkerArray
 
@@ -30,13 +31,12 @@ from lbcs_ros.nodes.common import (
     STREAM_QOS,
     CallbackTimes,
     ScenarioParameters,
-    declare,
-    non_negative,
-    positive,
     run_node,
     seconds_to_stamp,
     stamp_ns,
 )
+from lbcs_ros.nodes.params import NodeParameters
+from lbcs_ros.nodes.safety import ZERO_TWIST, CommandHold, finite_twist
 
 _MAX_TRAJECTORY_POINTS = 2000
 
@@ -44,69 +44,106 @@ _MAX_TRAJECTORY_POINTS = 2000
 class Simulator(Node):
     def __init__(self) -> None:
         super().__init__("simulator")
-        self.params = ScenarioParameters(self)
+        params = self.node_params = NodeParameters(self)
+        self.params = ScenarioParameters(params)
         scenario = self.params.scenario
         self.scenario = scenario
         self.system = scenario.build_system()
-        rate = declare(self, "rate", 1.0 / scenario.integration.dt,
-                       "steps per second of simulated time (default 1 / integration.dt)",
-                       positive)
+        rate = params.declare("rate", 1.0 / scenario.integration.dt,
+                              "steps per second of simulated time (default 1 / integration.dt)",
+                              lo=0.0, hi=1e6, lo_open=True)
         self.dt = 1.0 / rate
-        self.lockstep = bool(declare(self, "lockstep", False,
-                                     "integrate step k only after the command for odom k"))
-        time_scale = declare(self, "time_scale", 1.0, "real-time mode: simulated s per wall s",
-                             positive)
-        self.publish_clock = bool(declare(self, "publish_clock", True, "publish /clock"))
-        self.frame_id = declare(self, "frame_id", "odom", "odometry frame (REP 105)")
-        self.child_frame_id = declare(self, "child_frame_id", "base_link", "body frame")
-        stamped = bool(declare(self, "stamped", False, "cmd_vel is TwistStamped"))
-        self.peers = declare(self, "wait_for_subscribers", 2,
-                             "odom subscribers (and a cmd_vel publisher) to wait for before "
-                             "step 0; 0 starts at once", non_negative)
-        self.clock_peers = declare(self, "wait_for_clock_subscribers", 0,
-                                   "/clock subscribers (e.g. a recorder) to wait for too",
-                                   non_negative)
+        self.lockstep = bool(params.declare(
+            "lockstep", False, "integrate step k only after the command for odom k"))
+        self.time_scale = params.declare(
+            "time_scale", 1.0, "real-time mode: simulated s per wall s", lo=0.0, hi=1000.0,
+            lo_open=True, on_change=self.set_time_scale)
+        self.publish_clock = bool(params.declare(
+            "publish_clock", True, "publish /clock",
+            on_change=lambda v: setattr(self, "publish_clock", v)))
+        self.frame_id = params.declare("frame_id", "odom", "odometry frame (REP 105)",
+                                       on_change=self.set_frames)
+        self.child_frame_id = params.declare("child_frame_id", "base_link", "body frame",
+                                             on_change=self.set_frames)
+        stamped = bool(params.declare("stamped", False, "cmd_vel is TwistStamped"))
+        self.peers = params.declare(
+            "wait_for_subscribers", 2, "odom subscribers (and a cmd_vel publisher) to wait for "
+            "before step 0; 0 starts at once", lo=0, hi=1000)
+        self.clock_peers = params.declare(
+            "wait_for_clock_subscribers", 0, "/clock subscribers (e.g. a recorder) to wait "
+            "for too", lo=0, hi=1000)
         # DDS matches the two ends of a topic separately: the far end of a link that looks
         # connected from here can lag, and what is sent before it catches up is lost.
-        self.start_delay = declare(self, "start_delay", 0.5,
-                                   "s from the pipeline looking connected to step 0",
-                                   non_negative)
-        self.resend_after = declare(self, "lockstep_resend", 1.0,
-                                    "lockstep: republish odom k if no command after this (s)",
-                                    positive)
-        self.exit_on_finish = bool(declare(self, "exit_on_finish", False,
-                                           "exit once t_final or the target is reached"))
-        marker_rate = declare(self, "marker_rate", 5.0, "world marker updates per wall s",
-                              positive)
+        self.start_delay = params.declare(
+            "start_delay", 0.5, "s from the pipeline looking connected to step 0", lo=0.0,
+            hi=3600.0)
+        self.resend_after = params.declare(
+            "lockstep_resend", 1.0, "lockstep: republish odom k if no command after this (s)",
+            lo=0.0, hi=3600.0, lo_open=True, on_change=lambda v: setattr(self, "resend_after", v))
+        self.hold = CommandHold(
+            params.declare("cmd_vel_timeout", 0.5, "real time: hold the vehicle still when "
+                           "the newest cmd_vel is older than this (wall s; 0 = never)",
+                           lo=0.0, hi=3600.0,
+                           on_change=lambda v: setattr(self.hold, "timeout", v)),
+            params.declare("command_wait", 0.2, "real time: a step waits up to this long "
+                           "(wall s) for the command answering the odom before it; 0 = a "
+                           "free-running clock", lo=0.0, hi=60.0,
+                           on_change=lambda v: setattr(self.hold, "wait", v)))
+        self.exit_on_finish = bool(params.declare(
+            "exit_on_finish", False, "exit once t_final or the target is reached",
+            on_change=lambda v: setattr(self, "exit_on_finish", v)))
+        marker_rate = params.declare(
+            "marker_rate", 5.0, "world marker updates per wall s (Hz)", lo=0.0, hi=1000.0,
+            lo_open=True, on_change=self.set_marker_rate)
+        params.refuse_unknown_overrides()
 
         self.callback_times = CallbackTimes(self, "cmd_vel")
         self.state: State = scenario.start
         self.k = 0
         self.last_steps = round(scenario.integration.t_final / self.dt)
-        self.twist = (0.0, 0.0, 0.0)  # zero until the first command arrives
+        self.twist = ZERO_TWIST  # what the step being taken applies
         self.trajectory: list[tuple[float, float]] = [scenario.start[:2]]
         self.finished = False
         self.started = False
         self.connected_since: float | None = None
         self.waiting_since = 0.0
-        self.time_scale = time_scale
+        self.waiting_logged = False
+        self.last_standing = -math.inf
+        self.step_timer: Timer | None = None
 
         self.odom_pub = self.create_publisher(Odometry, "odom", STREAM_QOS)
         self.odom_msg = Odometry()
-        self.odom_msg.header.frame_id = self.frame_id
-        self.odom_msg.child_frame_id = self.child_frame_id
+        self.set_frames(None)
         self.clock_pub = self.create_publisher(Clock, "/clock", STREAM_QOS)
         self.marker_pub = self.create_publisher(MarkerArray, "lbcs/world_markers", LATCHED_QOS)
         self.cmd_type = TwistStamped if stamped else Twist
         self.cmd_sub = self.create_subscription(self.cmd_type, "cmd_vel", self.on_cmd_vel,
                                                 STREAM_QOS)
         self.world = markers.world_markers(scenario, seconds_to_stamp(0.0))
-        self.create_timer(1.0 / marker_rate, self.publish_markers)
+        self.marker_timer = self.create_timer(1.0 / marker_rate, self.publish_markers)
         self.create_timer(0.05, self.watch)
         self.get_logger().info(
             f"{scenario.name}: {scenario.model} from ({scenario.start[0]:g}, "
             f"{scenario.start[1]:g}, {scenario.start[2]:g}), dt {self.dt:g} s, "
-            + ("lockstep" if self.lockstep else f"real time x{time_scale:g}"))
+            + ("lockstep" if self.lockstep else f"real time x{self.time_scale:g}"))
+
+    # --- run-time parameters ----------------------------------------------------------
+
+    def set_time_scale(self, value: float) -> None:
+        self.time_scale = value
+        if self.step_timer is not None:
+            self.destroy_timer(self.step_timer)
+            self.step_timer = self.create_timer(self.dt / value, self.tick)
+
+    def set_marker_rate(self, value: float) -> None:
+        self.destroy_timer(self.marker_timer)
+        self.marker_timer = self.create_timer(1.0 / value, self.publish_markers)
+
+    def set_frames(self, _: object) -> None:
+        self.frame_id = self.get_parameter("frame_id").value
+        self.child_frame_id = self.get_parameter("child_frame_id").value
+        self.odom_msg.header.frame_id = self.frame_id
+        self.odom_msg.child_frame_id = self.child_frame_id
 
     # --- stepping ---------------------------------------------------------------------
 
@@ -115,16 +152,27 @@ class Simulator(Node):
         return self.k * self.dt
 
     def tick(self) -> None:
-        """Real time: advance one period with the latest command held."""
-        if not self.finished:
-            self.advance()
+        """Real time: advance one period with the latest command held (once it is in)."""
+        if self.finished:
+            return
+        now = time.monotonic()
+        if not self.hold.ready(now, self.cmd_sub.get_publisher_count() > 0):
+            return  # the answer to the last odom is late: the clock waits for it
+        self.twist, event = self.hold.current(now)
+        if event == "timeout":
+            self.get_logger().warning(
+                f"cmd_vel: none for {self.hold.timeout:g} s (cmd_vel_timeout) at t = "
+                f"{self.t:g} s; holding the vehicle still")
+        elif event == "resumed":
+            self.get_logger().info("cmd_vel: receiving again")
+        self.advance()
 
     def start(self) -> None:
         self.started = True
         self.get_logger().info("pipeline connected, starting")
         self.publish_odom()
         if not self.lockstep:
-            self.create_timer(self.dt / self.time_scale, self.tick)
+            self.step_timer = self.create_timer(self.dt / self.time_scale, self.tick)
 
     def advance(self) -> None:
         before = self.state
@@ -143,6 +191,7 @@ class Simulator(Node):
                             (in_target and self.scenario.integration.stop_at_target)):
             return
         self.finished = True
+        self.twist = ZERO_TWIST
         if hit >= 0:
             what = f"COLLISION with obstacles[{hit}]"
             self.get_logger().error(f"t = {self.t:g} s: the step entered obstacles[{hit}]")
@@ -165,18 +214,20 @@ class Simulator(Node):
     def handle_cmd_vel(self, msg: Twist | TwistStamped) -> None:
         twist = msg.twist if isinstance(msg, TwistStamped) else msg
         values = (twist.linear.x, twist.linear.y, twist.angular.z)
-        if not all(math.isfinite(v) for v in values):
+        if not finite_twist(values):
             self.get_logger().warning("cmd_vel: ignoring a command with NaN or inf",
-                                   throttle_duration_sec=5.0)
+                                      throttle_duration_sec=5.0)
             return
+        for_this_step = not isinstance(msg, TwistStamped) or stamp_ns(
+            msg.header.stamp) == stamp_ns(seconds_to_stamp(self.t))
         if not self.lockstep:
-            self.twist = values
+            if for_this_step:
+                self.hold.command(values, time.monotonic())
+            else:  # an answer to an earlier step: newest command, but not this step's
+                self.hold.twist = values
             return
-        if not self.started or self.finished:
+        if not self.started or self.finished or not for_this_step:
             return
-        if isinstance(msg, TwistStamped) and stamp_ns(msg.header.stamp) != stamp_ns(
-                seconds_to_stamp(self.t)):
-            return  # an answer to another step
         self.twist = values
         self.advance()
 
@@ -186,11 +237,28 @@ class Simulator(Node):
         return self.peers == 0 or (self.odom_pub.get_subscription_count() >= self.peers
                                    and self.cmd_sub.get_publisher_count() > 0)
 
+    def wait_for_pipeline(self) -> None:
+        """Before step 0: say once what is missing; in real time, stand still and say where."""
+        if not self.waiting_logged:
+            self.waiting_logged = True
+            self.get_logger().info(
+                f"waiting for {self.peers} odom subscriber(s) and a cmd_vel publisher"
+                + (f" and {self.clock_peers} /clock subscriber(s)" if self.clock_peers else "")
+                + f" (have {self.odom_pub.get_subscription_count()}, "
+                f"{self.cmd_sub.get_publisher_count()}"
+                + (f", {self.clock_pub.get_subscription_count()}" if self.clock_peers else "")
+                + ")" + ("" if self.lockstep else "; publishing the start pose, standing still"))
+        now = time.monotonic()
+        if not self.lockstep and now - self.last_standing >= 1.0:
+            self.last_standing = now
+            self.publish_odom(awaits_answer=False)
+
     def watch(self) -> None:
         """Start once the pipeline is connected; in lockstep, republish odom k if late."""
         if not self.started:
             if not self.connected():
                 self.connected_since = None
+                self.wait_for_pipeline()
                 return
             now = time.monotonic()
             if self.connected_since is None:
@@ -201,12 +269,12 @@ class Simulator(Node):
         late = time.monotonic() - self.waiting_since > self.resend_after
         if self.lockstep and not self.finished and late:
             self.get_logger().warning(f"lockstep: no command for t = {self.t:g} s yet; "
-                                   "republishing odom", throttle_duration_sec=5.0)
+                                      "republishing odom", throttle_duration_sec=5.0)
             self.publish_odom()
 
     # --- output -------------------------------------------------------------------------
 
-    def publish_odom(self) -> None:
+    def publish_odom(self, awaits_answer: bool = True) -> None:
         x, y, yaw = self.state
         stamp = seconds_to_stamp(self.t)
         msg = self.odom_msg  # one message, refilled: building an Odometry costs ~50 us
@@ -227,6 +295,8 @@ class Simulator(Node):
             self.clock_pub.publish(Clock(clock=stamp))
         self.odom_pub.publish(msg)
         self.waiting_since = time.monotonic()
+        if awaits_answer:
+            self.hold.asked(self.waiting_since)
 
     def publish_markers(self) -> None:
         stamp = seconds_to_stamp(self.t)

@@ -1,0 +1,224 @@
+"""Node parameters with a type, a range and a read-only flag, checked at start-up and run time.
+
+One declaration path for every parameter of the nodes (`NodeParameters.declare`):
+- the descriptor carries the range (FloatingPointRange / IntegerRange) and `read_only`, so
+  `ros2 param describe` shows what a refusal enforces; a parameter whose change the node
+  does not apply is read-only, so `ros2 param set` is refused;
+- an integer is a valid double (`-p time_scale:=10`, `ros2 param set /controller v_max 1`):
+  start-up overrides are converted before the declaration, run-time sets in rclpy's
+  pre-set callback (rclpy checks the type against the descriptor before any other hook);
+- every number must be finite and in range; a refusal is one line naming the parameter;
+- `refuse_unknown_overrides`: an override that names no parameter stops the start-up.
+"""
+
+from __future__ import annotations
+
+import math
+from array import array as _Array  # rclpy hands double arrays over as array.array
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from lbcs_ros.core.scenario import unknown_key_hint
+
+_INT64_MAX = 2**63 - 1
+
+
+class StartupError(Exception):
+    """A node cannot start as configured; the message is one line."""
+
+
+@dataclass(frozen=True)
+class Spec:
+    """What one parameter may hold: its default's type, and for numbers [lo, hi]."""
+
+    default: Any
+    lo: float | None = None
+    hi: float | None = None
+    lo_open: bool = False
+    choices: tuple[str, ...] = ()
+
+    @property
+    def kind(self) -> str:
+        d = self.default
+        if isinstance(d, bool):
+            return "flag"
+        if isinstance(d, int):
+            return "integer"
+        if isinstance(d, float):
+            return "number"
+        if isinstance(d, str):
+            return "text"
+        return "numbers"
+
+    def bounds(self) -> str:
+        low = "" if self.lo is None else f"{'>' if self.lo_open else '>='} {self.lo:g}"
+        high = "" if self.hi is None else f"<= {self.hi:g}"
+        return " and ".join(b for b in (low, high) if b)
+
+    def check(self, value: Any) -> Any:
+        """`value` as this parameter's type, or ValueError with the reason (one line)."""
+        kind = self.kind
+        if kind == "flag":
+            if not isinstance(value, bool):
+                raise ValueError(f"must be true or false, got {_shown(value)}")
+            return value
+        if kind == "text":
+            if not isinstance(value, str):
+                raise ValueError(f"must be a string, got {_shown(value)}")
+            if self.choices and value not in self.choices:
+                raise ValueError(f"must be one of {', '.join(self.choices)}, got {value!r}")
+            return value
+        if kind == "numbers":
+            if isinstance(value, str | bytes) or not isinstance(value, Sequence | _Array):
+                raise ValueError(f"must be a list of numbers, got {_shown(value)}")
+            return [self._number(v) for v in value]
+        if kind == "integer":
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise ValueError(f"must be a whole number, got {_shown(value)}")
+            self._in_range(value)
+            return value
+        return self._number(value)
+
+    def _number(self, value: Any) -> float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise ValueError(f"must be a number, got {_shown(value)}")
+        x = float(value)
+        if not math.isfinite(x):
+            raise ValueError(f"must be finite, got {x}")
+        self._in_range(x)
+        return x
+
+    def _in_range(self, x: float) -> None:
+        if self.lo is not None and (x <= self.lo if self.lo_open else x < self.lo):
+            raise ValueError(f"must be {self.bounds()}, got {x:g}")
+        if self.hi is not None and x > self.hi:
+            raise ValueError(f"must be {self.bounds()}, got {x:g}")
+
+    def descriptor(self, description: str, read_only: bool) -> ParameterDescriptor:
+        text = description
+        if self.bounds():
+            text += f" ({self.bounds()})"
+        if read_only:
+            text += " [start-up only]"
+        out = ParameterDescriptor(description=text, read_only=read_only)
+        if self.kind == "number":
+            out.floating_point_range = [FloatingPointRange(
+                from_value=-math.inf if self.lo is None else float(self.lo),
+                to_value=math.inf if self.hi is None else float(self.hi), step=0.0)]
+        elif self.kind == "integer":
+            out.integer_range = [IntegerRange(
+                from_value=-_INT64_MAX if self.lo is None else math.ceil(self.lo),
+                to_value=_INT64_MAX if self.hi is None else math.floor(self.hi), step=1)]
+        if self.choices:
+            out.additional_constraints = "one of: " + ", ".join(self.choices)
+        return out
+
+
+def _shown(value: Any) -> str:
+    kind = {bool: "boolean", int: "integer", float: "double", str: "string"}.get(
+        type(value), type(value).__name__)
+    return f"{kind} {value!r}"
+
+
+class NodeParameters:
+    """The declared parameters of one node: specs, the one set of callbacks, the changes.
+
+    `declare(..., on_change=f)` makes a parameter settable at run time (f gets the new,
+    checked value after the set); without `on_change` it is read-only unless
+    `read_only=False` is passed by a caller that applies changes itself (the scenario).
+    """
+
+    def __init__(self, node: Node) -> None:
+        self.node = node
+        self.specs: dict[str, Spec] = {}
+        self.handlers: dict[str, Callable[[Any], None]] = {}
+        self.declaring = False
+        node.add_pre_set_parameters_callback(self._coerce)
+        node.add_on_set_parameters_callback(self._validate)
+        node.add_post_set_parameters_callback(self._apply)
+
+    def declare(self, name: str, default: Any, description: str, *, lo: float | None = None,
+                hi: float | None = None, lo_open: bool = False, choices: Sequence[str] = (),
+                on_change: Callable[[Any], None] | None = None,
+                read_only: bool | None = None) -> Any:
+        spec = Spec(default, lo, hi, lo_open, tuple(choices))
+        overrides = self.node._parameter_overrides  # rclpy has no public view of them
+        if name in overrides:
+            try:
+                value = spec.check(overrides[name].value)
+            except ValueError as exc:
+                raise StartupError(f"parameter {name}: {exc}") from None
+            overrides[name] = Parameter(name, value=value)
+        else:
+            try:
+                spec.check(default)
+            except ValueError as exc:  # a default of the scenario file, out of range
+                raise StartupError(f"parameter {name}: {exc}") from None
+        if read_only is None:
+            read_only = on_change is None
+        self.specs[name] = spec
+        if on_change is not None:
+            self.handlers[name] = on_change
+        self.declaring = True  # rclpy runs the post-set callbacks for a declaration too
+        try:
+            value = self.node.declare_parameter(name, default,
+                                                spec.descriptor(description, read_only)).value
+        finally:
+            self.declaring = False
+        return list(value) if spec.kind == "numbers" else value
+
+    def _coerce(self, params: list[Parameter]) -> list[Parameter]:
+        out = []
+        for p in params:
+            spec = self.specs.get(p.name)
+            if (spec is not None and p.type_ == Parameter.Type.INTEGER
+                    and spec.kind == "number"):
+                p = Parameter(p.name, Parameter.Type.DOUBLE, float(p.value))
+            elif (spec is not None and p.type_ == Parameter.Type.INTEGER_ARRAY
+                  and spec.kind == "numbers"):
+                p = Parameter(p.name, Parameter.Type.DOUBLE_ARRAY, [float(v) for v in p.value])
+            out.append(p)
+        return out
+
+    def _validate(self, params: list[Parameter]) -> SetParametersResult:
+        for p in params:
+            spec = self.specs.get(p.name)
+            if spec is None:
+                continue
+            try:
+                spec.check(p.value)
+            except ValueError as exc:
+                return SetParametersResult(successful=False, reason=f"{p.name}: {exc}")
+        return SetParametersResult(successful=True)
+
+    def _apply(self, params: list[Parameter]) -> None:
+        if self.declaring:
+            return
+        for p in params:
+            handler = self.handlers.get(p.name)
+            if handler is not None:
+                value = self.specs[p.name].check(p.value)
+                handler(value)
+                self.node.get_logger().info(f"parameter {p.name} set to {value}")
+
+    def refuse_unknown_overrides(self) -> None:
+        """At the end of start-up: an override that no declaration took is an error."""
+        declared = set(self.node._parameters)
+        unknown = sorted(set(self.node._parameter_overrides) - declared)
+        if unknown:
+            names = sorted(declared)
+            hint = unknown_key_hint(unknown[0], names)
+            if "allowed" not in hint:
+                hint += f"; valid: {', '.join(names)}"
+            raise StartupError(f"parameter '{unknown[0]}': no such parameter of "
+                               f"{self.node.get_name()}{hint}")
