@@ -68,3 +68,16 @@ def test_real_time_x10_reaches_the_target_of_example_9_4(ros: RosHarness) -> Non
     assert min(clearance) > 0.0
     assert all(math.isfinite(c[1]) and abs(c[1]) <= scenario.car.v_max + 1e-12
                for c in streams.commands)
+
+
+def test_real_time_x10_of_example_8_2_does_not_collide(ros: RosHarness) -> None:
+    """dt 0.01 at x10 is a step per wall ms: the commands lagged the steps by several, and
+    held at up to 260 m/s they drove into obstacles[3] within 1.1 s (issue 11, item 5). The
+    simulator now waits (command_wait) for the answer to each odom; 3 s cover the spot."""
+    scenario = load_scenario(SCENARIOS / "example_8_2.yaml")
+    system = scenario.build_system()
+    streams, sim = run_pipeline(ros, "example_8_2", lockstep=False,
+                                overrides={"integration.t_final": 3.0},
+                                simulator={"time_scale": 10.0})
+    assert "COLLISION" not in sim.text() and "finished at t = 3 s" in sim.text(), sim.text()
+    assert min(system.field.clearance(o[1], o[2]) for o in streams.odom) > 0.0

@@ -7,12 +7,14 @@ loopback; the summary is read back from the bag the recorder wrote.
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 import tempfile
 import time
 from pathlib import Path
 
 from lbcs_ros.core import ScenarioError, load_scenario
+from lbcs_ros.core.record import Collision, Run
 
 DEFAULT = Path(__file__).resolve().parents[2] / "config" / "scenarios" / "example_9_4.yaml"
 
@@ -36,6 +38,30 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="bag folder to write (default: a new folder under the logs folder)")
     p.add_argument("--logs", type=Path, help="keep the nodes' logs in this folder")
     p.set_defaults(func=run)
+
+
+_VERDICT = re.compile(r"finished at t = (\S+) s: ([^;]+); pose \((\S+), (\S+), ")
+_OBSTACLE = re.compile(r"COLLISION with obstacles\[(\d+)\]")
+
+
+def simulator_verdict(log: str) -> tuple[float, str, float, float] | None:
+    """(t, verdict, x, y) of the simulator's "finished at" line: its own account of the run.
+
+    The bag alone cannot tell a collision from a run that stopped short: the simulator
+    saw the step that entered the obstacle.
+    """
+    found = _VERDICT.findall(log)
+    if not found:
+        return None
+    t, what, x, y = found[-1]
+    return float(t), what, float(x), float(y)
+
+
+def apply_verdict(result: Run, t: float, what: str, x: float, y: float) -> None:
+    hit = _OBSTACLE.search(what)
+    if hit is not None:
+        result.status = "collision"
+        result.collision = Collision(t, x, y, int(hit.group(1)))
 
 
 def run(args: argparse.Namespace) -> int:
@@ -92,7 +118,12 @@ def run(args: argparse.Namespace) -> int:
         print(f"lbcs demo: {exc}", file=sys.stderr)
         return 1
     result.mode = "realtime" if args.realtime else "lockstep"
+    verdict = simulator_verdict(simulator.text())
+    if verdict is not None:
+        apply_verdict(result, *verdict)
     print(report(scenario, result))
+    if verdict is not None:
+        print(f"simulator        {verdict[1]} at t = {verdict[0]:g} s")
     print(f"wall time        {elapsed:.1f} s for {len(result)} odometry messages")
     print(f"bag              {bag}")
     return 0 if result.reached else 1

@@ -91,6 +91,7 @@ class Controller(Node):
         # stamp -> (the command sent, cmd_vel subscribers matched just after it went out)
         self.answered: OrderedDict[int, tuple[Twist | TwistStamped, int]] = OrderedDict()
         self.arrived = False
+        self.awaiting_landmark = False
         self.waiting_logged = False
         self.wall = Clock(clock_type=ClockType.STEADY_TIME)
 
@@ -167,6 +168,11 @@ class Controller(Node):
                 self.waiting_logged = True
             self.publish(msg, None, None, pose)
             return
+        # Timed from the first odom the detector has not answered yet: slow odometry is not
+        # a dead detector.
+        if not self.awaiting_landmark:
+            self.awaiting_landmark = True
+            self.landmark_watch.last = self.times()
         age = self.landmark_watch.expired(*self.times())
         if age is not None:
             self.get_logger().warning(
@@ -190,6 +196,7 @@ class Controller(Node):
             return
         if not self.lockstep:
             self.landmark = sub
+            self.awaiting_landmark = False
             if self.landmark_watch.heard(*self.times()):
                 self.get_logger().info("action_landmark: receiving again")
             return
