@@ -1,6 +1,7 @@
 # Node parameters for `--params-file` (ros2 run ... --ros-args --params-file) and the launch
 # file. The scenario itself (world, gains, integration) is the `scenario` parameter, a path;
-# any of its scalar values can also be set here, e.g. `gains.lambda: 0.05`.
+# every value of its schema can also be set here, e.g. `gains.lambda: 0.05` or
+# `car.steering: feasible` (a key that names no parameter stops the node with the valid names).
 simulator:
   ros__parameters:
     lockstep: false          # true: step k waits for the command computed from odom k
@@ -13,6 +14,8 @@ simulator:
     wait_for_clock_subscribers: 0  # /clock subscribers (1 with a recorder)
     start_delay: 0.5         # s from looking connected to step 0 (lets DDS match both ends)
     lockstep_resend: 1.0     # s without a command before odom k is sent again
+    cmd_vel_timeout: 0.5     # real time: wall s without cmd_vel before the vehicle is held still
+    command_wait: 0.2        # real time: wall s a step waits for the answer to the odom before it
     exit_on_finish: false
     marker_rate: 5.0         # Hz (wall) of lbcs/world_markers
 
@@ -20,6 +23,7 @@ landmark_detector:
   ros__parameters:
     control_point_offset: 0.0  # m from the odometry frame forward to the vehicle centre
     marker_rate: 5.0
+    odom_qos: reliable         # reliable | best_effort | sensor_data (start-up only)
 
 recorder:
   ros__parameters:
@@ -31,4 +35,6 @@ controller:
     lockstep: false
     stamped: false             # true for Nav2-style TwistStamped (Jazzy)
     odom_timeout: 0.5          # s: older odometry makes the controller command zero
+    landmark_timeout: 0.5      # s: real time, an older action landmark (dead detector) too
     control_point_offset: 0.0
+    odom_qos: reliable         # reliable | best_effort | sensor_data (start-up only)

@@ -7,12 +7,15 @@
 landmark_detector:
   ros__parameters:
     control_point_offset: 2.0  # eta / 2 for eta = 4 m
+    odom_qos: sensor_data      # the base publishes odometry best effort (REP 2003)
     use_sim_time: false
 
 controller:
   ros__parameters:
     control_point_offset: 2.0
     stamped: true
-    odom_timeout: 0.3
+    odom_timeout: 0.3          # s without odometry: command zero once
+    landmark_timeout: 0.3      # s without the detector's answer: command zero
+    odom_qos: sensor_data
     v_max: 0.8                 # m/s, below the scenario's car.v_max
     use_sim_time: false
