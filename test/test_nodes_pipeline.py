@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -9,6 +10,7 @@ import pytest
 from conftest import SCENARIOS, RosHarness
 
 from lbcs_ros.core import load_scenario
+from lbcs_ros.nodes.common import stamp_ns
 from lbcs_ros.nodes.processes import NODES, pipeline_params
 
 pytest.importorskip("rclpy")
@@ -70,14 +72,43 @@ def test_real_time_x10_reaches_the_target_of_example_9_4(ros: RosHarness) -> Non
                for c in streams.commands)
 
 
-def test_real_time_x10_of_example_8_2_does_not_collide(ros: RosHarness) -> None:
-    """dt 0.01 at x10 is a step per wall ms: the commands lagged the steps by several, and
-    held at up to 260 m/s they drove into obstacles[3] within 1.1 s (issue 11, item 5). The
-    simulator now waits (command_wait) for the answer to each odom; 3 s cover the spot."""
-    scenario = load_scenario(SCENARIOS / "example_8_2.yaml")
-    system = scenario.build_system()
-    streams, sim = run_pipeline(ros, "example_8_2", lockstep=False,
-                                overrides={"integration.t_final": 3.0},
-                                simulator={"time_scale": 10.0})
+
+def test_real_time_x10_applies_each_steps_own_command(ros: RosHarness) -> None:
+    """dt 0.01 at x10 is a step per wall ms, shorter than the odom -> cmd_vel round trip:
+    each command was held over several steps after the one it was computed for, and at the
+    up to 260 m/s of Example 8.2 that drove into an obstacle within 1.1 s (issue 11, item
+    5). Now step k waits (command_wait) for the answer to odom k. Stamped commands tell
+    which step each answers; the odom after step k carries the command the step applied."""
+    from geometry_msgs.msg import TwistStamped
+    from nav_msgs.msg import Odometry
+
+    from lbcs_ros.nodes.common import STREAM_QOS
+
+    path = SCENARIOS / "example_8_2.yaml"
+    system = load_scenario(path).build_system()
+    params = pipeline_params(path, False, {
+        "simulator": {"time_scale": 10.0, "stamped": True, "wait_for_subscribers": 3,
+                      "integration.t_final": 3.0},
+        "controller": {"stamped": True}})
+    odoms: list[Odometry] = []
+    commands: dict[int, tuple[float, float]] = {}
+
+    def on_cmd(msg: TwistStamped) -> None:
+        commands[stamp_ns(msg.header.stamp)] = (msg.twist.linear.x, msg.twist.linear.y)
+
+    ros.node.create_subscription(Odometry, "odom", odoms.append, STREAM_QOS)
+    cmd_sub = ros.node.create_subscription(TwistStamped, "cmd_vel", on_cmd, STREAM_QOS)
+    for node in ("landmark_detector", "controller"):
+        ros.start(node, params[node])
+    ros.spin_until(lambda: cmd_sub.get_publisher_count() > 0, what="the controller")
+    sim = ros.start("simulator", params["simulator"])
+    ros.spin_until(lambda: sim.popen.poll() is not None, timeout=150, what="the simulator")
+    ros.spin_for(0.3)
     assert "COLLISION" not in sim.text() and "finished at t = 3 s" in sim.text(), sim.text()
-    assert min(system.field.clearance(o[1], o[2]) for o in streams.odom) > 0.0
+    steps = [(stamp_ns(a.header.stamp), b) for a, b in itertools.pairwise(odoms)
+             if stamp_ns(b.header.stamp) > stamp_ns(a.header.stamp)]
+    own = sum(commands.get(k) == (b.twist.twist.linear.x, b.twist.twist.linear.y)
+              for k, b in steps)
+    assert own >= 0.9 * len(steps), f"{own} of {len(steps)} steps applied their own command"
+    assert min(system.field.clearance(o.pose.pose.position.x, o.pose.pose.position.y)
+               for o in odoms) > 0.0

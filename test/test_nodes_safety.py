@@ -68,11 +68,11 @@ def finite(c: Twist) -> bool:
 
 @pytest.mark.parametrize(("params", "message"), [
     ({"v_max": math.inf}, "parameter v_max: must be finite, got inf"),       # item 1
-    ({"odom_timeout": -1.0}, "parameter odom_timeout: must be > 0"),
+    ({"control_point_offset": math.nan}, "parameter control_point_offset: must be finite"),
     ({"v_max": "fast"}, "parameter v_max: must be a number, got string 'fast'"),  # item 8
     ({"car.steerin": "feasible"}, "parameter 'car.steerin': no such parameter of "
      "controller (did you mean 'car.steering'?)"),                          # item 7
-], ids=["inf", "negative", "string", "unknown"])
+], ids=["inf", "nan", "string", "unknown"])
 def test_bad_start_up_parameter_is_one_line(ros: RosHarness, params: dict,
                                             message: str) -> None:
     proc = ros.start("controller", {"scenario": str(SCENARIO_9_4), **params})
@@ -242,8 +242,10 @@ def test_sigkill_mid_run_leaves_the_vehicle_at_rest(ros: RosHarness, victim: str
     system = load_scenario(SCENARIO_9_4).build_system()
     monitor = RunMonitor(context=ros.context)
     ros.executor.add_node(monitor)
+    # On /clock: a killed simulator also stops the clock of the others (item 4).
     params = pipeline_params(SCENARIO_9_4, False, {
-        "simulator": {"time_scale": 5.0, "wait_for_subscribers": 3, "exit_on_finish": False}})
+        "simulator": {"time_scale": 5.0, "wait_for_subscribers": 3, "exit_on_finish": False},
+        "landmark_detector": {"use_sim_time": True}, "controller": {"use_sim_time": True}})
     procs = {name: ros.start(name, params[name]) for name in ("landmark_detector", "controller")}
     ros.spin_until(monitor.connected, what="the detector's and controller's publishers")
     procs["simulator"] = ros.start("simulator", params["simulator"])

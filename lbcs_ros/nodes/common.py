@@ -123,7 +123,7 @@ class ScenarioParameters:
                 continue  # required and missing: the validator has named it above
             if leaf.kind == "integer" and isinstance(value, float) and value.is_integer():
                 value = int(value)
-            numeric = leaf.kind in ("number", "integer")
+            numeric = leaf.kind in ("number", "integer") or isinstance(value, float)
             params.declare(name, value, "scenario: " + ("from the file" if explicit else
                                                         "schema default"),
                            lo=leaf.lo if numeric else None, hi=leaf.hi if numeric else None,

@@ -172,7 +172,7 @@ class Controller(Node):
         # a dead detector.
         if not self.awaiting_landmark:
             self.awaiting_landmark = True
-            self.landmark_watch.last = self.times()
+            self.landmark_watch.arm(*self.times())
         age = self.landmark_watch.expired(*self.times())
         if age is not None:
             self.get_logger().warning(

@@ -56,6 +56,11 @@ class Watchdog:
         came_back, self.stale = self.stale, False
         return came_back
 
+    def arm(self, now: float, wall: float) -> None:
+        """Start timing from now without counting it as a message (and without un-staling)."""
+        self._tick(now, wall)
+        self.last = (now, wall)
+
     def age(self, now: float, wall: float) -> float:
         """Age of the last message: on the node's clock, or on the wall if that clock stopped."""
         self._tick(now, wall)
