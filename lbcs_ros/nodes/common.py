@@ -261,8 +261,13 @@ def run_node(name: str, factory: Callable[[], Node], args: Sequence[str] | None 
     except Exception:
         # A signal in the last moments of start-up shuts rclpy down under the executor
         # being built ("context is invalid"): that is a clean stop too. Anything else is
-        # a real error.
-        if rclpy.ok():
+        # a real error. rclpy's SIGINT handler also raises KeyboardInterrupt after the
+        # shutdown, which can land here, inside this handler.
+        try:
+            running = rclpy.ok()
+        except KeyboardInterrupt:
+            running = False
+        if running:
             raise
     finally:
         # A second Ctrl-C (or a SIGTERM after SIGINT) while tearing down is not an error.
