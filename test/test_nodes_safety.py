@@ -70,7 +70,7 @@ def finite(c: Twist) -> bool:
     ({"v_max": math.inf}, "parameter v_max: must be finite, got inf"),       # item 1
     ({"control_point_offset": math.nan}, "parameter control_point_offset: must be finite"),
     ({"v_max": "fast"}, "parameter v_max: must be a number, got string 'fast'"),  # item 8
-    ({"car.steerin": "feasible"}, "parameter 'car.steerin': no such parameter of "
+    ({"car.steerin": "feasible"}, "parameter car.steerin: no such parameter of "
      "controller (did you mean 'car.steering'?)"),                          # item 7
 ], ids=["inf", "nan", "string", "unknown"])
 def test_bad_start_up_parameter_is_one_line(ros: RosHarness, params: dict,

@@ -220,5 +220,5 @@ class NodeParameters:
             hint = unknown_key_hint(unknown[0], names)
             if "allowed" not in hint:
                 hint += f"; valid: {', '.join(names)}"
-            raise StartupError(f"parameter '{unknown[0]}': no such parameter of "
+            raise StartupError(f"parameter {unknown[0]}: no such parameter of "
                                f"{self.node.get_name()}{hint}")
