@@ -118,6 +118,10 @@ def test_runtime_sets_are_applied_or_refused_as_read_only(ros: RosHarness) -> No
         assert not result.successful and "read-only" in result.reason, (name, result.reason)
     for value in (-1.0, math.nan):
         assert not set_param(ros, "controller", "odom_timeout", value).successful
+    # `ros2 param set /controller odom_timeout nan` sends a string (YAML spells NaN .nan).
+    words = set_param(ros, "controller", "odom_timeout", "nan")
+    assert not words.successful and "odom_timeout" in words.reason, words.reason
+    assert "Wrong parameter type" not in words.reason
     assert set_param(ros, "controller", "odom_timeout", 0.2).successful
     assert set_param(ros, "controller", "control_point_offset", 2.0).successful
     robot.ask(ros, 0.0, (0.0, 0.0, 0.0), (8.0, 3.0))

@@ -184,6 +184,14 @@ class NodeParameters:
             if (spec is not None and p.type_ == Parameter.Type.INTEGER
                     and spec.kind == "number"):
                 p = Parameter(p.name, Parameter.Type.DOUBLE, float(p.value))
+            elif (spec is not None and p.type_ == Parameter.Type.STRING
+                  and spec.kind == "number"):
+                # `ros2 param set NODE x nan` sends the string 'nan' (YAML has only .nan),
+                # and '1e3' too: a number in words is a number, checked as one below.
+                try:
+                    p = Parameter(p.name, Parameter.Type.DOUBLE, float(p.value))
+                except ValueError:
+                    pass  # rclpy refuses it: wrong type
             elif (spec is not None and p.type_ == Parameter.Type.INTEGER_ARRAY
                   and spec.kind == "numbers"):
                 p = Parameter(p.name, Parameter.Type.DOUBLE_ARRAY, [float(v) for v in p.value])
