@@ -40,11 +40,11 @@ from lbcs_ros.nodes.common import (
     CallbackTimes,
     ScenarioParameters,
     checked_pose,
-    declare,
-    positive,
+    declare_odom_qos,
     run_node,
     stamp_ns,
 )
+from lbcs_ros.nodes.params import NodeParameters
 from lbcs_ros.nodes.plan_messages import PLAN_QOS, path_message, plan_stamp
 from lbcs_ros.nodes.plans import GoalPlanner, Plan
 
@@ -54,14 +54,19 @@ NO_LANDMARK_POINT = (math.nan, math.nan, math.nan)
 class LandmarkDetector(Node):
     def __init__(self) -> None:
         super().__init__("landmark_detector")
-        self.params = ScenarioParameters(self, on_change=self.rebuild)
-        self.offset = float(declare(self, "control_point_offset", 0.0,
-                                    "distance from the odometry frame forward to the vehicle "
-                                    "centre (eta/2 for odometry at the rear axle)"))
-        self.marker_period = 1.0 / declare(self, "marker_rate", 5.0,
-                                           "detection marker updates per wall s", positive)
-        self.frame = str(declare(self, "frame_id", "odom",
-                                 "odom frame (REP 105): goals must be in it, or have no frame"))
+        params = self.node_params = NodeParameters(self)
+        self.params = ScenarioParameters(params, on_change=self.rebuild)
+        self.offset = float(params.declare(
+            "control_point_offset", 0.0, "distance (m) from the odometry frame forward to the "
+            "vehicle centre (eta/2 for odometry at the rear axle)",
+            on_change=lambda v: setattr(self, "offset", v)))
+        self.marker_period = 1.0 / params.declare(
+            "marker_rate", 5.0, "detection marker updates per wall s (Hz)", lo=0.0, hi=1000.0,
+            lo_open=True, on_change=lambda v: setattr(self, "marker_period", 1.0 / v))
+        self.frame = str(params.declare(
+            "frame_id", "odom", "odom frame (REP 105): goals must be in it, or have no frame"))
+        odom_qos = declare_odom_qos(params)
+        params.refuse_unknown_overrides()
         self.planner = GoalPlanner(self.params.scenario, self.frame)
         self.rebuild(self.params.scenario)
         self.callback_times = CallbackTimes(self, "odom")
@@ -81,7 +86,7 @@ class LandmarkDetector(Node):
         self.stamp_out = plan_stamp(self.planner.current.ident)  # refilled per odom
         if self.scenario.plan is not None:
             self.publish_plan(self.planner.current)
-        self.create_subscription(Odometry, "odom", self.on_odom, STREAM_QOS)
+        self.create_subscription(Odometry, "odom", self.on_odom, odom_qos)
         self.create_subscription(PoseStamped, "goal_pose", self.on_goal, 10)
         self.get_logger().info(f"{self.scenario.name}: {self.scenario.rule} rule over "
                                f"{len(self.scenario.landmarks)} landmarks")
