@@ -14,4 +14,8 @@ for name in example_8_2 example_9_2 example_9_3 example_9_4; do
     rm -rf "bags/$name"
     lbcs demo "config/scenarios/$name.yaml" --record "bags/$name" | tail -n 3
 done
+# 9.4 again with planned landmarks: the plan on lbcs/plan, lbcs/plan_markers and
+# lbcs/plan_stamp (the RViz and Foxglove files are checked against this bag too).
+rm -rf bags/planned_9_4
+lbcs demo config/scenarios/example_9_4.yaml --plan --record bags/planned_9_4 | tail -n 3
 du -sh bags/*/

@@ -22,6 +22,14 @@ from lbcs_ros.core import load_scenario
 
 BAGS = sorted(p for p in (ROOT / "bags").iterdir() if p.is_dir())
 NAMES = [p.name for p in BAGS]
+# Bags recorded with `lbcs demo --plan` (scripts/record_bags.sh): scenario file, overrides.
+RECORDED_FROM = {"planned_9_4": ("example_9_4", {"planning.enabled": True})}
+
+
+def scenario_of(bag: Path):
+    """The scenario a shipped bag was recorded from."""
+    name, overrides = RECORDED_FROM.get(bag.name, (bag.name, {}))
+    return load_scenario(SCENARIOS / f"{name}.yaml", overrides)
 
 
 def test_the_shipped_bags_are_the_paper_examples_and_small() -> None:
@@ -69,7 +77,7 @@ def compare(a: object, b: object, path: str) -> None:
 @pytest.mark.parametrize("bag", BAGS, ids=NAMES)
 def test_shipped_bag_lasts_its_simulated_run(bag: Path, capsys: pytest.CaptureFixture[str]) -> None:
     """Recorded on the simulator's /clock: the bag spans the motion, in every reader."""
-    scenario = load_scenario(SCENARIOS / f"{bag.name}.yaml")
+    scenario = scenario_of(bag)
     dt = scenario.integration.dt
     t_end = float(scenario.run(mode="sampled")["t"][-1])
     info = read_info(bag)
@@ -90,7 +98,7 @@ def test_shipped_bag_lasts_its_simulated_run(bag: Path, capsys: pytest.CaptureFi
 def test_shipped_bag_is_the_core_sampled_run(bag: Path) -> None:
     """What was published is what the core computes: poses to 1e-9, same subsystems."""
     run = bag_to_run(bag)
-    expected = load_scenario(SCENARIOS / f"{bag.name}.yaml").run(mode="sampled")
+    expected = scenario_of(bag).run(mode="sampled")
     assert run.status == expected.status == "reached"
     assert len(run) == len(expected)
     assert np.max(np.abs(run["x"] - expected["x"])) <= 1e-9

@@ -40,6 +40,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--record", type=Path, metavar="BAG",
                    help="bag folder to write (default: a new folder under the logs folder)")
     p.add_argument("--logs", type=Path, help="keep the nodes' logs in this folder")
+    p.add_argument("--plan", action="store_true",
+                   help="plan the landmarks (the scenario's planning section, enabled), as "
+                   "lbcs simulate --plan: the detector publishes the plan on lbcs/plan")
     p.set_defaults(func=run)
 
 
@@ -67,9 +70,14 @@ def apply_verdict(result: Run, t: float, what: str, x: float, y: float) -> None:
         result.collision = Collision(t, x, y, int(hit.group(1)))
 
 
+def plan_overrides(plan: bool) -> dict[str, bool]:
+    """--plan as a scenario override (and so as a parameter of every node)."""
+    return {"planning.enabled": True} if plan else {}
+
+
 def run(args: argparse.Namespace) -> int:
     try:
-        scenario = load_scenario(args.scenario)
+        scenario = load_scenario(args.scenario, plan_overrides(args.plan))
     except ScenarioError as exc:
         print(f"lbcs demo: {args.scenario}: {exc}", file=sys.stderr)
         return 2
@@ -91,6 +99,8 @@ def run(args: argparse.Namespace) -> int:
     extra = {"simulator": {"time_scale": args.time_scale, "wait_for_subscribers": 3,
                            "wait_for_clock_subscribers": 1}}
     params = processes.pipeline_params(args.scenario.resolve(), not args.realtime, extra)
+    for name in ("simulator", "landmark_detector", "controller"):
+        params[name].update(plan_overrides(args.plan))
     clock = f"real time x{args.time_scale:g}" if args.realtime else "lockstep"
     print(f"lbcs demo: {scenario.name} through 3 node processes and a recorder ({clock}), "
           f"ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}, logs in {log_dir}", flush=True)
