@@ -123,7 +123,8 @@ class Simulator(Node):
 
         self.odom_pub = self.create_publisher(Odometry, "odom", STREAM_QOS)
         self.odom_msg = Odometry()
-        self.set_frames(None)
+        self.odom_msg.header.frame_id = self.frame_id
+        self.odom_msg.child_frame_id = self.child_frame_id
         self.clock_pub = self.create_publisher(Clock, "/clock", STREAM_QOS)
         self.marker_pub = self.create_publisher(MarkerArray, "lbcs/world_markers", LATCHED_QOS)
         self.cmd_type = TwistStamped if stamped else Twist
