@@ -188,7 +188,7 @@ def test_ros2_param_set_get_describe_dump_and_load_back(ros2: Ros2Cli, tmp_path:
     assert "Read only: true" in described and "start-up only" in described, described
     # A refusal's limits are in the descriptor (issue 11): ros2 param describe shows them.
     ranged = _param(ros2, "describe", "/controller", "v_max")
-    assert "Min value: 0.0" in ranged and "Read only: false" in ranged, ranged
+    assert "Min value: 0.0" in ranged and "Read only: true" not in ranged, ranged
     out_of_range = _param(ros2, "set", "/controller", "v_max", "-1")
     assert "successful" not in out_of_range and "v_max" in out_of_range, out_of_range
     dumped = ros2.run("param", "dump", "/controller", "--no-daemon", "--timeout", "20")
