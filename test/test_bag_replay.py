@@ -116,7 +116,9 @@ def test_controller_on_sim_time_fed_by_the_player_computes_the_recorded_commands
     ros.start("landmark_detector", {"scenario": scenario, "use_sim_time": True})
     # lockstep: pair odom and action landmark by stamp (in real time the latest landmark
     # is used, one step behind at a switch).
-    ros.start("controller", {"scenario": scenario, "use_sim_time": True, "lockstep": True},
+    # The bag's commands are plain Twist (recorded on Jazzy); Kilted defaults to TwistStamped.
+    ros.start("controller", {"scenario": scenario, "use_sim_time": True, "lockstep": True,
+                             "stamped": False},
               remaps={"cmd_vel": "/cmd_vel_live"})
     ros.spin_until(lambda: ros.node.count_publishers("/cmd_vel_live") >= 1
                    and ros.node.count_subscribers("/odom") >= 2

@@ -206,8 +206,11 @@ def test_a_recorded_planned_run_holds_its_plan(ros: RosHarness, tmp_path) -> Non
     assert np.array_equal(points, planned.polyline(0.1))
     assert stamp_ns(plan.header.stamp) == 0 and plan.header.frame_id == "odom"
     stamps = got["/lbcs/plan_stamp"]
-    assert {stamp_ns(m.header.stamp) for m in stamps} == {
-        stamp_ns(m.header.stamp) for m in got["/odom"]}
+    # Every recorded odom has its plan stamp (the recorder may miss the last odoms when the
+    # simulator ends; the detector answered each odom it got).
+    assert {stamp_ns(m.header.stamp) for m in got["/odom"]} <= {
+        stamp_ns(m.header.stamp) for m in stamps}
+    assert len(got["/odom"]) >= 100
     assert {stamp_ns(m.time_ref) for m in stamps} == {0}
 
 

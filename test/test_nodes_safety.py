@@ -28,6 +28,9 @@ from lbcs_ros.nodes.common import LATCHED_QOS, STREAM_QOS, seconds_to_stamp
 SCENARIO_9_4 = SCENARIOS / "example_9_4.yaml"
 
 
+# The test's robot speaks plain Twist; the nodes default to TwistStamped from Kilted on.
+TWIST = {"stamped": False}
+
 def set_param(ros: RosHarness, node: str, name: str, value: Any):
     client = ros.node.create_client(SetParameters, f"/{node}/set_parameters")
     request = SetParameters.Request(parameters=[Parameter(name, value=value).to_parameter_msg()])
@@ -110,7 +113,7 @@ def test_integers_are_doubles_and_every_schema_key_is_a_parameter(ros: RosHarnes
 def test_runtime_sets_are_applied_or_refused_as_read_only(ros: RosHarness) -> None:
     """Item 6: odom_timeout is applied (the watchdog then says 0.2 s); lockstep, stamped are
     read-only; -1 and nan are refused."""
-    ctl = ros.start("controller", {"scenario": str(SCENARIO_9_3)})
+    ctl = ros.start("controller", {"scenario": str(SCENARIO_9_3), **TWIST})
     robot = Robot(ros)
     ros.spin_until(robot.connected_to_controller, what="the controller")
     for name, value in (("lockstep", True), ("stamped", True), ("odom_qos", "best_effort"),
@@ -133,8 +136,8 @@ def test_runtime_sets_are_applied_or_refused_as_read_only(ros: RosHarness) -> No
 
 def test_huge_and_odd_odometry_never_kills_the_controller(ros: RosHarness) -> None:
     """Item 2: (1e200, 1e200) gets a zero command and a warning; the nodes live on."""
-    ctl = ros.start("controller", {"scenario": str(SCENARIO_9_3)})
-    det = ros.start("landmark_detector", {"scenario": str(SCENARIO_9_3)})
+    ctl = ros.start("controller", {"scenario": str(SCENARIO_9_3), **TWIST})
+    det = ros.start("landmark_detector", {"scenario": str(SCENARIO_9_3), **TWIST})
     robot = Robot(ros)
     ros.spin_until(lambda: robot.connected_to_controller()
                    and robot.odom.get_subscription_count() >= 2, what="the nodes")
@@ -161,7 +164,7 @@ def test_huge_and_odd_odometry_never_kills_the_controller(ros: RosHarness) -> No
 
 def test_dead_clock_still_trips_the_watchdog(ros: RosHarness) -> None:
     """Item 4: use_sim_time and /clock stops with the odometry: zero, on the wall clock."""
-    ros.start("controller", {"scenario": str(SCENARIO_9_3), "use_sim_time": True,
+    ros.start("controller", {"scenario": str(SCENARIO_9_3), **TWIST, "use_sim_time": True,
                              "odom_timeout": 0.3})
     robot = Robot(ros)
     clock = ros.node.create_publisher(Clock, "/clock", STREAM_QOS)
@@ -178,7 +181,7 @@ def test_dead_clock_still_trips_the_watchdog(ros: RosHarness) -> None:
 
 def test_best_effort_odometry_is_heard_with_odom_qos(ros: RosHarness) -> None:
     """Item 10: a robot that publishes odometry best effort."""
-    ros.start("controller", {"scenario": str(SCENARIO_9_3), "odom_qos": "best_effort"})
+    ros.start("controller", {"scenario": str(SCENARIO_9_3), **TWIST, "odom_qos": "best_effort"})
     robot = Robot(ros)
     qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
     robot.odom = ros.node.create_publisher(Odometry, "odom", qos)
@@ -189,7 +192,7 @@ def test_best_effort_odometry_is_heard_with_odom_qos(ros: RosHarness) -> None:
 
 def test_stalled_is_false_from_the_start(ros: RosHarness) -> None:
     """Item 12: a late subscriber can tell "not stalled" from "no controller"."""
-    ctl = ros.start("controller", {"scenario": str(SCENARIO_9_3)})
+    ctl = ros.start("controller", {"scenario": str(SCENARIO_9_3), **TWIST})
     wait_line(ros, ctl, "car laws")
     heard: list[Bool] = []
     ros.node.create_subscription(Bool, "lbcs/stalled", heard.append, LATCHED_QOS)
@@ -213,7 +216,7 @@ def test_lone_simulator_publishes_its_start_standing_still(ros: RosHarness) -> N
 
 def test_simulator_holds_still_when_commands_stop(ros: RosHarness) -> None:
     """Item 3: the last command is applied only until cmd_vel_timeout; then at rest."""
-    sim = ros.start("simulator", {"scenario": str(SCENARIO_9_4), "wait_for_subscribers": 0,
+    sim = ros.start("simulator", {"scenario": str(SCENARIO_9_4), **TWIST, "wait_for_subscribers": 0,
                                   "time_scale": 5.0, "cmd_vel_timeout": 0.3})
     heard: list[Odometry] = []
     ros.node.create_subscription(Odometry, "odom", heard.append, STREAM_QOS)
