@@ -39,6 +39,8 @@ def run_pipeline(ros: RosHarness, name: str, lockstep: bool,
 @pytest.mark.parametrize(("name", "overrides"), [
     ("example_6_1", {"integration.t_final": 400.0}),  # point mass, hierarchical, 1 switch
     ("example_9_4", {}),                              # car, detection rule, to the target
+    ("example_9_4", {"limits.max_accel": 0.5, "limits.max_decel": 1.0,  # rate-limited
+                     "integration.t_final": 30.0}),
 ])
 def test_lockstep_pipeline_equals_core_sampled_mode(ros: RosHarness, name: str,
                                                     overrides: dict) -> None:

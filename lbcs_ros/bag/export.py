@@ -22,10 +22,11 @@ from mcap_ros2.decoder import DecoderFactory
 from lbcs_ros.bag.errors import BagError
 from lbcs_ros.bag.reader import BagReader
 from lbcs_ros.core import Run, Scenario, ScenarioError, parse_scenario
-from lbcs_ros.core.frames import command_to_body, quaternion_to_yaw
+from lbcs_ros.core.frames import body_to_command, command_to_body, quaternion_to_yaw
 from lbcs_ros.core.record import Streams, assemble_run
 from lbcs_ros.core.scenario import plan_scenario
 from lbcs_ros.nodes.plans import PlanFollower, plan_inputs
+from lbcs_ros.nodes.safety import CommandRamp
 
 
 @dataclass(frozen=True)
@@ -175,10 +176,15 @@ def check_controller(path: str | Path, scenario: Scenario | None = None,
     Commands pair with the odom they answer as in `assemble_run` (by stamp when stamped,
     else in order of the odom stamps, which is exact for lockstep recordings). Each action
     landmark is read in the plan it was selected with (`plan_follower`). The difference of a step is
-    the largest absolute difference over linear.x, linear.y and angular.z.
+    the largest absolute difference over linear.x, linear.y and angular.z. With the scenario's
+    acceleration `limits`, each command is limited from the recorded command before it over
+    the difference of their odom stamps (the controller's lockstep timing; the first from
+    rest), as the controller does (`CommandRamp`).
     """
     recorded, streams, _ = read_streams(path, topics)
-    follower = plan_follower(path, scenario_of(path, recorded, scenario, overrides), topics)
+    sc = scenario_of(path, recorded, scenario, overrides)
+    follower = plan_follower(path, sc, topics)
+    ramp = CommandRamp()
     landmarks = {s: (x, y) for s, x, y in streams.landmarks}
     by_stamp = {c[0]: c for c in streams.commands if c[0] is not None}
     read: dict[int, Any] = {}  # stamp -> its landmark read in its plan (odom comes again)
@@ -201,7 +207,12 @@ def check_controller(path: str | Path, scenario: Scenario | None = None,
             raise BagError(topics.action_landmark, f"step {i}: ({point[0]:g}, {point[1]:g}) "
                            "is no landmark of the scenario or its plans")
         pose = (x, y, yaw)
-        ours = command_to_body(system.controller_output(pose, sub), yaw, system.model)
+        t = stamp * 1e-9
+        control = system.controller_output(pose, sub)
+        if not system.in_target(pose):  # the target's zero is not limited
+            control = ramp.limited(control, t, sc.limits, system.model, sc.integration.dt)
+        ours = command_to_body(control, yaw, system.model)
+        ramp.previous, ramp.time = body_to_command(*cmd[1:], yaw, system.model), t
         diff = max(abs(a - b) for a, b in zip(ours, cmd[1:], strict=True))
         if math.isnan(diff) or diff > worst:
             worst, worst_step = (math.inf if math.isnan(diff) else diff), i

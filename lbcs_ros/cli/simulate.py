@@ -34,6 +34,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="plan the landmarks (the scenario's planning section, enabled): keep "
                    "its obstacles, start and target, replace its landmarks and rule by a "
                    "planned path's, followed in path order")
+    for name in ("accel", "decel"):
+        p.add_argument(f"--max-{name}", type=float, metavar="A",
+                       help=f"limits.max_{name} (m/s^2, 0 = none; sampled mode only)")
     p.add_argument("--out", type=Path, help="write the per-step table to this CSV")
     p.add_argument("--plot", type=Path, metavar="FIGURE",
                    help="also draw the run's figures to this PNG or SVG (see lbcs plot)")
@@ -52,6 +55,9 @@ def overrides_from(args: argparse.Namespace) -> dict[str, Any]:
         out["integration.t_final"] = args.t_final
     if getattr(args, "plan", False):
         out["planning.enabled"] = True
+    for name in ("accel", "decel"):
+        if getattr(args, f"max_{name}", None) is not None:
+            out[f"limits.max_{name}"] = getattr(args, f"max_{name}")
     return out
 
 
@@ -64,7 +70,11 @@ def run(args: argparse.Namespace) -> int:
     except ScenarioError as exc:
         print(f"lbcs simulate: {args.scenario}: {exc}", file=sys.stderr)
         return 2
-    result = scenario.run()
+    try:
+        result = scenario.run()
+    except ScenarioError as exc:  # e.g. limits with a mode other than sampled
+        print(f"lbcs simulate: {args.scenario}: {exc}", file=sys.stderr)
+        return 2
     if args.out is not None:
         try:
             with args.out.open("w", encoding="utf-8") as out:

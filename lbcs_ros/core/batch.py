@@ -39,8 +39,9 @@ provably cannot change (`_detect`); in safe mode each world keeps its own clock,
 that a world halving its step delays no other (`_run_safe`); finished worlds are dropped
 from the arrays.
 
-Not in the batch: the escape strategy (`escape.enabled`) and the path rule of planned
-landmarks (rule "planned", stateful, with replans); `simulate_many` runs such scenarios
+Not in the batch: the escape strategy (`escape.enabled`), the path rule of planned
+landmarks (rule "planned", stateful, with replans) and acceleration limits (`limits`, one
+limiter in the core: `controllers.limit_acceleration`); `simulate_many` runs such scenarios
 with `Scenario.run`. The record's lyapunov, clearance and steering_angle columns are computed
 with x * x, sqrt and np.arctan where the core uses ** 2, math.hypot and math.atan, so they
 may differ from the core's by a few ulps (they feed no decision).
@@ -199,9 +200,9 @@ def simulate_many(scenarios: Sequence[Scenario], mode: str | None = None,
 
     Scenarios are grouped by `batch_key` into homogeneous batches of at most `batch_size`
     worlds, each run by `BatchSimulator`; the results come back in the order given.
-    Scenarios with ``escape.enabled`` or planned landmarks are not batched (`batchable`:
-    their switching is stateful per world): they run with `Scenario.run` (and, with
-    `summaries`, are summarised from that run).
+    Scenarios with ``escape.enabled``, planned landmarks or acceleration `limits` are not
+    batched (`batchable`: their switching or command is stateful per world): they run with
+    `Scenario.run` (and, with `summaries`, are summarised from that run).
     """
     if mode is not None and mode not in MODES:
         raise ValueError(f"mode: must be one of {', '.join(MODES)}, got {mode!r}")
@@ -224,8 +225,10 @@ def simulate_many(scenarios: Sequence[Scenario], mode: str | None = None,
 
 def batchable(scenario: Scenario) -> bool:
     """Whether `BatchSimulator` implements this scenario's closed loop (no escape, no
-    planned landmarks: both switch per world, statefully)."""
-    return not scenario.escape.enabled and scenario.rule != "planned"
+    planned landmarks: both switch per world, statefully; no acceleration limits, which
+    only the single-world core implements)."""
+    return (not scenario.escape.enabled and scenario.rule != "planned"
+            and not scenario.limits.enabled)
 
 
 def summarize_run(run: Run) -> RunSummary:
@@ -403,9 +406,9 @@ class BatchSimulator:
                              "simulate_many)")
         for sc in scenarios:
             if not batchable(sc):
-                raise ValueError(f"BatchSimulator: {sc.name} has escape.enabled or planned "
-                                 "landmarks; the batch implements neither (simulate_many runs "
-                                 "it alone)")
+                raise ValueError(f"BatchSimulator: {sc.name} has escape.enabled, planned "
+                                 "landmarks or limits; the batch implements none of them "
+                                 "(simulate_many runs it alone)")
         self.model, self.steering, self.rule, self.mode, self.dt = next(iter(keys))
         if self.mode not in MODES:
             raise ValueError(f"mode: must be one of {', '.join(MODES)}, got {self.mode!r}")

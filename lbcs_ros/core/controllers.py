@@ -125,3 +125,59 @@ class FeasibleSteeringController:
     def command(self, f: float, g: float, theta: float) -> Control:
         """Speed v and yaw rate w with |w| <= |v| / rho and dL/dt <= 0."""
         return feasible_steering_law(f, g, theta, self.eta, self.v_max, self.chi, self.rho)
+
+
+def limit_acceleration(previous: Control, wanted: Control, dt: float, model: str,
+                       max_accel: float, max_decel: float) -> Control:
+    """The command nearest `wanted` that changes from `previous` within the rate limits.
+
+    `max_accel` bounds how fast the speed may rise and `max_decel` how fast it may fall (m/s^2
+    over the `dt` between the two commands; inf = no limit, and both inf return `wanted`
+    itself). For the car, v moves toward the wanted v by at most max_decel dt while it slows
+    (toward zero: through a reversal too) and max_accel dt while it speeds up; w is scaled by
+    the same factor as v, clipped to [0, 1], so a held-back v keeps the command's curvature
+    and the steering limit (47) holds if it held for `wanted`, and w is never amplified. For
+    the point mass the change of the velocity vector is clipped in norm to max_accel dt, or
+    to max_decel dt when the wanted speed is below the previous one.
+    """
+    if math.isinf(max_accel) and math.isinf(max_decel):
+        return wanted
+    if model == "car":
+        p, v = previous[0], wanted[0]
+        change = v - p
+        slowing = (change < 0.0) if p > 0.0 else (change > 0.0) if p < 0.0 else False
+        step = (max_decel if slowing else max_accel) * dt
+        if abs(change) <= step:
+            return wanted
+        limited = p + math.copysign(step, change)
+        scale = min(max(limited / v, 0.0), 1.0) if v != 0.0 else 1.0
+        return limited, wanted[1] * scale
+    dx, dy = wanted[0] - previous[0], wanted[1] - previous[1]
+    slowing = math.hypot(*wanted) < math.hypot(*previous)
+    step = (max_decel if slowing else max_accel) * dt
+    change = math.hypot(dx, dy)
+    if change <= step:
+        return wanted
+    scale = step / change
+    return previous[0] + dx * scale, previous[1] + dy * scale
+
+
+@dataclass(frozen=True)
+class AccelerationLimits:
+    """The scenario's `limits`: max_accel and max_decel in m/s^2, 0 = no limit.
+
+    0 rather than inf stands for "none" so that each is a finite ROS parameter.
+    """
+
+    max_accel: float = 0.0
+    max_decel: float = 0.0
+
+    @property
+    def enabled(self) -> bool:
+        return self.max_accel > 0.0 or self.max_decel > 0.0
+
+    def apply(self, previous: Control, wanted: Control, dt: float, model: str) -> Control:
+        """`limit_acceleration` with these limits."""
+        return limit_acceleration(previous, wanted, dt, model,
+                                  self.max_accel if self.max_accel > 0.0 else math.inf,
+                                  self.max_decel if self.max_decel > 0.0 else math.inf)

@@ -12,7 +12,8 @@
 - ``sampled``: the nodes' pipeline. Each period the measured pose (yaw through a
   quaternion, as in Odometry) selects the subsystem and the command (zero inside the
   target), which is sent as a body-frame twist and held (zero-order hold) while RK4
-  integrates the vehicle.
+  integrates the vehicle. Acceleration limits (`AccelerationLimits`) act here only, on the
+  change from the command of the step before (the vehicle starts at rest).
 """
 
 from __future__ import annotations
@@ -24,6 +25,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from lbcs_ros.core.controllers import AccelerationLimits
+from lbcs_ros.core.errors import ScenarioError
 from lbcs_ros.core.frames import body_to_command, command_to_body, measured_yaw
 from lbcs_ros.core.potentials import LyapunovField, ObstacleTerms, Subsystem
 from lbcs_ros.core.record import Run, RunBuilder
@@ -116,16 +119,23 @@ def sensed_state(state: State) -> State:
     return state[0], state[1], measured_yaw(state[2])
 
 
-def sampled_command(system: System, state: State) -> tuple[Subsystem, Control]:
+def sampled_command(system: System, state: State, previous: Control = (0.0, 0.0),
+                    dt: float = 0.0, limits: AccelerationLimits | None = None,
+                    ) -> tuple[Subsystem, Control]:
     """Detector and controller of the node pipeline on the pose that odometry carries.
 
-    Like the controller node, it commands zero once the vehicle is in the target.
+    Like the controller node, it commands zero once the vehicle is in the target (not rate
+    limited: stopping comes first), and otherwise limits the change from `previous`, the
+    command held over the `dt` before, to `limits`.
     """
     seen = sensed_state(state)
     sub = system.select(seen)
     if system.in_target(seen):
         return sub, (0.0, 0.0)
-    return sub, system.command(seen, sub)
+    control = system.command(seen, sub)
+    if limits is not None and limits.enabled:
+        control = limits.apply(previous, control, dt, system.model)
+    return sub, control
 
 
 def plant_step(system: System, state: State, twist: tuple[float, float, float], dt: float) -> State:
@@ -142,9 +152,17 @@ def plant_step(system: System, state: State, twist: tuple[float, float, float], 
 class Integrator:
     """Advances a `System` one output step at a time in one of the three modes."""
 
-    def __init__(self, system: System, mode: str, dt: float, safe_fraction: float = 0.5) -> None:
+    def __init__(self, system: System, mode: str, dt: float, safe_fraction: float = 0.5,
+                 limits: AccelerationLimits | None = None) -> None:
         if mode not in MODES:
             raise ValueError(f"mode: must be one of {', '.join(MODES)}, got {mode!r}")
+        if limits is not None and limits.enabled and mode != "sampled":
+            key = "limits.max_accel" if limits.max_accel > 0.0 else "limits.max_decel"
+            raise ScenarioError(key, f"only with integration.mode: sampled, not {mode} (a rate "
+                                "limit acts between the commands of a sampled loop)")
+        self.limits = limits
+        # The command held over the last sampled step (the vehicle starts at rest).
+        self.previous: Control = (0.0, 0.0)
         self.system = system
         self.mode = mode
         self.dt = dt
@@ -158,7 +176,7 @@ class Integrator:
     def control(self, state: State) -> tuple[Subsystem, Control]:
         """Subsystem and command in force over the step that starts at `state`."""
         if self.mode == "sampled":
-            return sampled_command(self.system, state)
+            return sampled_command(self.system, state, self.previous, self.dt, self.limits)
         sub = self.system.select(state)
         control = self.system.command(state, sub)
         self._last = (state, sub, control)
@@ -189,6 +207,7 @@ class Integrator:
         """Advance by dt with `sub` (and, when sampled, `control`) held."""
         system = self.system
         if self.mode == "sampled":
+            self.previous = control
             twist = command_to_body(control, measured_yaw(state[2]), system.model)
             new = plant_step(system, state, twist, self.dt)
         elif self.mode == "paper":
@@ -250,6 +269,7 @@ def simulate(
     stop_at_target: bool = True,
     stall: StallSettings | None = None,
     escape: EscapeSettings | None = None,
+    limits: AccelerationLimits | None = None,
 ) -> Run:
     """Integrate from `start` until t_final, the target (if `stop_at_target`), or a failure.
 
@@ -258,7 +278,7 @@ def simulate(
     see `lbcs_ros.core.stall`; the path rule of planned landmarks replans). A rule with
     `stall_without_progress` counts as a stall any `dwell` without progress (mean speed
     below `stall.speed`), whatever the gradient. A stateful rule (`reset`) starts from its
-    first state.
+    first state. `limits` (sampled mode only, else `ScenarioError`) rate-limit the commands.
     """
     reset = getattr(system.rule, "reset", None)
     if reset is not None:
@@ -268,7 +288,7 @@ def simulate(
     if escape is not None and escape.enabled:
         rule = EscapeRule(system.rule, system.field, system.target, escape)
         system = dataclasses.replace(system, rule=rule)
-    integrator = Integrator(system, mode, dt, safe_fraction)
+    integrator = Integrator(system, mode, dt, safe_fraction, limits)
     builder = RunBuilder(system, mode, dt)
     if stall is not None and getattr(system.rule, "stall_without_progress", False):
         stall = dataclasses.replace(stall, gradient=math.inf)  # no progress is a stall

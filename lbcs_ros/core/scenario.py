@@ -22,6 +22,7 @@ import numpy as np
 import yaml
 
 from lbcs_ros.core.controllers import (
+    AccelerationLimits,
     FeasibleSteeringController,
     PointMassController,
     SteeringController,
@@ -52,7 +53,7 @@ REQUIRED = None  # a Leaf default: the file must give it (or it follows from oth
 _KEYS: dict[str, tuple[str, ...]] = {
     "": ("name", "description", "model", "rule", "start", "target", "robot_radius", "car",
          "landmarks", "obstacles", "gains", "detection", "integration", "stall", "escape",
-         "planning"),
+         "planning", "limits"),
     "target": ("position", "radius"),
     "car": ("eta", "l", "clearance", "v_max", "chi", "phi_max", "steering"),
     "gains": ("mu", "varphi", "alpha", "gamma", "beta", "lambda", "epsilon"),
@@ -62,6 +63,7 @@ _KEYS: dict[str, tuple[str, ...]] = {
     "stall": ("enabled", "speed", "gradient", "dwell"),
     "escape": ("enabled", "alpha", "margin", "release", "attempts"),
     "planning": ("enabled", "margin", "spacing", "capture", "alpha", "replan"),
+    "limits": ("max_accel", "max_decel"),
 }
 # Planned runs replan with a smaller spacing each time, and plan with less margin when
 # no path keeps the full margin (a narrow passage): these fractions of it, in order.
@@ -135,6 +137,8 @@ LEAVES: dict[str, Leaf] = {
     "planning.capture": Leaf("number", _PLANNING.capture, **_POSITIVE),
     "planning.alpha": Leaf("number", **_POSITIVE),  # lambda, or the largest alpha_p, if unset
     "planning.replan": Leaf("integer", _PLANNING.replan, lo=0.0),
+    "limits.max_accel": Leaf("number", 0.0, lo=0.0),  # m/s^2; 0 = no limit
+    "limits.max_decel": Leaf("number", 0.0, lo=0.0),
 }
 
 
@@ -215,6 +219,7 @@ class Scenario:
     source: str = "<scenario>"
     planning: PlanningSettings = dataclasses.field(default_factory=PlanningSettings)
     landmark_plan: LandmarkPlan | None = None
+    limits: AccelerationLimits = dataclasses.field(default_factory=AccelerationLimits)
 
     @property
     def plan(self) -> PlannedPath | None:
@@ -292,7 +297,7 @@ class Scenario:
         integ = self.integration
         run = simulate(self.build_system(), self.start, dt or integ.dt, t_final or integ.t_final,
                        mode or integ.mode, integ.safe_fraction, integ.stop_at_target,
-                       self.stall, self.escape)
+                       self.stall, self.escape, self.limits)
         run.world = self.world()
         replans = run.notes.get("replans")
         if replans is not None:
@@ -329,6 +334,8 @@ class Scenario:
         out["stall"] = dataclasses.asdict(self.stall)
         out["escape"] = dataclasses.asdict(self.escape)
         out["planning"] = dataclasses.asdict(self.planning)
+        if self.limits.enabled:  # only then: recordings of runs without them stay as they were
+            out["limits"] = dataclasses.asdict(self.limits)
         if self.car is not None:
             c = self.car
             out["car"] = {"eta": c.eta, "l": c.l, "clearance": list(c.clearance),
@@ -499,6 +506,7 @@ def parse_scenario(data: Any, overrides: Mapping[str, Any] | None = None,
     default_alpha = _base_alpha(rule, gains)
     escape = _escape(_mapping(root.get("escape", {}), "escape"), default_alpha)
     planning = _planning(_mapping(root.get("planning", {}), "planning"), default_alpha)
+    limits = _limits(_mapping(root.get("limits", {}), "limits"))
     if planning.enabled and escape.enabled:
         raise ScenarioError("escape.enabled", "not with planning.enabled (a planned run "
                             "replans on a stall: planning.replan)")
@@ -509,7 +517,8 @@ def parse_scenario(data: Any, overrides: Mapping[str, Any] | None = None,
         model=model, rule=rule, start=(start[0], start[1], start[2]),
         target=(target[0], target[1]), target_radius=target_radius, robot_radius=robot_radius,
         car=car, landmarks=landmarks, obstacles=obstacles, gains=gains, detection=detection,
-        integration=integ, stall=stall, escape=escape, source=source, planning=planning)
+        integration=integ, stall=stall, escape=escape, source=source, planning=planning,
+        limits=limits)
     if planning.enabled:
         return plan_scenario(scenario)
     scenario.build_system()  # the rules' own checks (e.g. a landmark beyond the target)
@@ -692,6 +701,14 @@ def _planning(m: dict[str, Any], default_alpha: float) -> PlanningSettings:
         capture=_leaf(m.get("capture", d.capture), "planning.capture"),
         alpha=_leaf(m.get("alpha", default_alpha), "planning.alpha"),
         replan=replan)
+
+
+def _limits(m: dict[str, Any]) -> AccelerationLimits:
+    """Acceleration limits of the sampled loop and the controller node (off by default)."""
+    _check_keys(m, "limits", "limits")
+    return AccelerationLimits(
+        **{key: _leaf(m.get(key, LEAVES[f"limits.{key}"].default), f"limits.{key}")
+           for key in _KEYS["limits"]})
 
 
 def _integration(i: dict[str, Any]) -> Integration:

@@ -14,7 +14,10 @@ them can have missed it: DDS matches the two ends of a topic separately, so the 
 can hear the controller before the controller's writer has matched the simulator). In real
 time it uses the latest action landmark. For real robots: `v_max` bounds every command, a
 watchdog commands zero once when odometry is older than `odom_timeout`, the target commands
-zero, and NaN or inf odometry is ignored (never reaches cmd_vel).
+zero, and NaN or inf odometry is ignored (never reaches cmd_vel). The scenario's
+`limits.max_accel` / `limits.max_decel` rate-limit the commands as `--mode sampled` does, over
+the time between the odom stamps (lockstep) or since the previous command (real time); the
+zero commands are not limited.
 
 Goals at run time are planned by the landmark detector; the controller follows its plans
 (`lbcs/plan`) and reads each action landmark in the plan its `lbcs/plan_stamp` names, so in
@@ -57,7 +60,7 @@ from lbcs_ros.nodes.common import (
 from lbcs_ros.nodes.params import NodeParameters
 from lbcs_ros.nodes.plan_messages import PLAN_QOS
 from lbcs_ros.nodes.plans import PlanFollower, Ready, plan_inputs
-from lbcs_ros.nodes.safety import ZERO_TWIST, CommandLaw, Watchdog
+from lbcs_ros.nodes.safety import ZERO_TWIST, CommandLaw, CommandRamp, Watchdog
 
 _PAIRING_MEMORY = 1000  # stamps remembered while pairing, and answered
 
@@ -108,6 +111,7 @@ class Controller(Node):
         self.awaiting_landmark = False
         self.waiting_logged = False
         self.wall = Clock(clock_type=ClockType.STEADY_TIME)
+        self.ramp = CommandRamp()
 
         self.cmd_pub = self.create_publisher(TwistStamped if self.stamped else Twist, "cmd_vel",
                                              STREAM_QOS)
@@ -339,10 +343,28 @@ class Controller(Node):
             self.stalled = stalled
             self.stalled_pub.publish(Bool(data=stalled))
 
+    def command_time(self, msg: Odometry | None) -> float:
+        """When a command goes out, for the acceleration limits: its odom's stamp in
+        lockstep (the simulator's steps), the node's clock in real time."""
+        if self.lockstep and msg is not None:
+            return stamp_ns(msg.header.stamp) * 1e-9
+        return self.get_clock().now().nanoseconds * 1e-9
+
     def publish(self, msg: Odometry | None, sub: Subsystem | None,
                 result: tuple[tuple[float, float], float] | None,
                 pose: State) -> Twist | TwistStamped:
-        """cmd_vel for `result` (control, L_p), zero for None; never a non-finite value."""
+        """cmd_vel for `result` (control, L_p), zero for None; never a non-finite value.
+
+        A command other than the target's zero keeps to the acceleration limits; a zero
+        command is not limited.
+        """
+        now = self.command_time(msg)
+        if result is None or self.arrived:
+            self.ramp.stopped(now)
+        else:
+            control = self.ramp.limited(result[0], now, self.scenario.limits, self.system.model,
+                                        self.scenario.integration.dt)
+            result = (control, result[1])
         lx, ly, wz = ZERO_TWIST if result is None else self.law.body_twist(result[0], pose[2])
         twist = Twist()
         twist.linear.x, twist.linear.y, twist.angular.z = lx, ly, wz

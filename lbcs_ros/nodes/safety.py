@@ -7,6 +7,8 @@
   not a pose (NaN, inf, a quaternion of zero or non-finite norm).
 - `CommandLaw`: the controller's command for a pose, zero when it cannot be computed finitely,
   within `v_max` always; `finite_twist` is the last check where a message is built.
+- `CommandRamp`: the controller's last command and its time, so the next one keeps to the
+  scenario's acceleration limits (`limits`); zero commands (watchdog, target) go out unlimited.
 - `CommandHold`: the simulator's real-time command: held until older than the command
   timeout, and the clock paced so that a step waits (a bounded time) for the answer to the
   odometry before it.
@@ -17,6 +19,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
+from lbcs_ros.core.controllers import AccelerationLimits
 from lbcs_ros.core.frames import command_to_body, control_point, quaternion_to_yaw
 from lbcs_ros.core.potentials import Subsystem
 from lbcs_ros.core.system import System
@@ -142,6 +145,31 @@ class CommandLaw:
             scale = v_max / speed
             twist = (twist[0] * scale, twist[1] * scale, twist[2] * scale)
         return twist
+
+
+class CommandRamp:
+    """The last command the controller sent and when, for the acceleration limits.
+
+    `limited` rate-limits a command from the previous one (`AccelerationLimits.apply`, the
+    same function as the core's sampled loop) over the time since it; the first one is
+    limited from rest over `period` (the scenario's dt, as the core's first step). `stopped`
+    notes a zero command, which is never limited (safety first) and is the next one's start.
+    """
+
+    def __init__(self) -> None:
+        self.previous: Control = (0.0, 0.0)
+        self.time: float | None = None
+
+    def limited(self, control: Control, now: float, limits: AccelerationLimits, model: str,
+                period: float) -> Control:
+        if limits.enabled:
+            dt = period if self.time is None else max(now - self.time, 0.0)
+            control = limits.apply(self.previous, control, dt, model)
+        self.previous, self.time = control, now
+        return control
+
+    def stopped(self, now: float) -> None:
+        self.previous, self.time = (0.0, 0.0), now
 
 
 class CommandHold:
