@@ -4,6 +4,7 @@ sampled loop and `lbcs simulate`, the refusals."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -12,10 +13,13 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from lbcs_ros.bag.export import check_controller
 from lbcs_ros.cli.main import main
-from lbcs_ros.core import ScenarioError, load_scenario
+from lbcs_ros.core import Scenario, ScenarioError, load_scenario
 from lbcs_ros.core.batch import batchable, simulate_many
 from lbcs_ros.core.controllers import AccelerationLimits, limit_acceleration
+from lbcs_ros.core.frames import command_to_body, measured_yaw
+from lbcs_ros.core.integration import sensed_state
 from lbcs_ros.core.record import read_csv
 from lbcs_ros.nodes.safety import CommandRamp
 
@@ -141,3 +145,50 @@ def test_batch_hands_limited_scenarios_to_the_core() -> None:
     assert not batchable(scenario)
     run = simulate_many([scenario], mode="sampled")[0]
     assert np.array_equal(run["v"], scenario.run(mode="sampled")["v"])
+
+
+def _write_run_bag(path: Path, scenario: Scenario) -> None:
+    """A lockstep recording of the core's sampled run: odom k, its action landmark (as the
+    detector publishes it) and the command that answered it."""
+    pytest.importorskip("rclpy")
+    from geometry_msgs.msg import PointStamped, Twist
+    from nav_msgs.msg import Odometry
+    from rclpy.serialization import serialize_message
+
+    from lbcs_ros.bag import BagWriter
+
+    run = scenario.run(mode="sampled")
+    system = scenario.build_system()
+    with BagWriter(path) as writer:
+        for topic, kind in (("/odom", "nav_msgs/msg/Odometry"),
+                            ("/action_landmark", "geometry_msgs/msg/PointStamped"),
+                            ("/cmd_vel", "geometry_msgs/msg/Twist")):
+            writer.add_topic(topic, kind)
+        for k in range(len(run)):
+            ns = k * 100_000_000
+            state = (run["x"][k], run["y"][k], run["theta"][k])
+            odom = Odometry()
+            odom.header.stamp.sec, odom.header.stamp.nanosec = divmod(ns, 1_000_000_000)
+            odom.pose.pose.position.x, odom.pose.pose.position.y = state[0], state[1]
+            odom.pose.pose.orientation.z = math.sin(state[2] / 2)
+            odom.pose.pose.orientation.w = math.cos(state[2] / 2)
+            sub = system.select(sensed_state(state))
+            point = PointStamped(header=odom.header)
+            point.point.x, point.point.y = ((sub.xl, sub.yl) if sub.landmark >= 0
+                                            else (math.nan, math.nan))
+            twist = Twist()
+            twist.linear.x, twist.linear.y, twist.angular.z = command_to_body(
+                (run["v"][k], run["w"][k]), measured_yaw(state[2]), system.model)
+            for topic, msg in (("/odom", odom), ("/action_landmark", point), ("/cmd_vel", twist)):
+                writer.write(topic, serialize_message(msg), ns)
+
+
+def test_check_controller_replays_the_limit(tmp_path: Path) -> None:
+    limited = load_scenario(SCENARIOS / "example_9_4.yaml", {
+        "limits.max_accel": 0.5, "limits.max_decel": 1.0, "integration.t_final": 10.0,
+        "integration.mode": "sampled"})
+    _write_run_bag(tmp_path / "limited", limited)
+    check = check_controller(tmp_path / "limited", scenario=limited)
+    assert check.passed and check.steps == 101, check
+    free = dataclasses.replace(limited, limits=AccelerationLimits())
+    assert not check_controller(tmp_path / "limited", scenario=free).passed
