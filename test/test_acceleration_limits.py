@@ -76,9 +76,10 @@ def test_ramp_times_commands_and_starts_from_rest() -> None:
     ramp, limits = CommandRamp(), AccelerationLimits(1.0, 1.0)
     assert ramp.limited((1.0, 0.0), 5.0, limits, "car", 0.1) == (0.1, 0.0)  # first: dt 0.1
     assert ramp.limited((1.0, 0.0), 5.3, limits, "car", 0.1) == pytest.approx((0.4, 0.0))
-    ramp.stopped(5.4)  # a zero command (watchdog, target) is not limited
+    ramp.stopped()  # a zero command (watchdog, target) is not limited
     assert ramp.previous == (0.0, 0.0)
-    assert ramp.limited((1.0, 0.0), 5.6, limits, "car", 0.1) == pytest.approx((0.2, 0.0))
+    # From rest over one period, however long it stood.
+    assert ramp.limited((1.0, 0.0), 9.0, limits, "car", 0.1) == pytest.approx((0.1, 0.0))
 
 
 def _commands(tmp_path: Path, name: str, *args: str) -> tuple[int, np.ndarray, float]:

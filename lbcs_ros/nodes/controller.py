@@ -358,12 +358,11 @@ class Controller(Node):
         A command other than the target's zero keeps to the acceleration limits; a zero
         command is not limited.
         """
-        now = self.command_time(msg)
         if result is None or self.arrived:
-            self.ramp.stopped(now)
+            self.ramp.stopped()
         else:
-            control = self.ramp.limited(result[0], now, self.scenario.limits, self.system.model,
-                                        self.scenario.integration.dt)
+            control = self.ramp.limited(result[0], self.command_time(msg), self.scenario.limits,
+                                        self.system.model, self.scenario.integration.dt)
             result = (control, result[1])
         lx, ly, wz = ZERO_TWIST if result is None else self.law.body_twist(result[0], pose[2])
         twist = Twist()

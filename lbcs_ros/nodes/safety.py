@@ -153,7 +153,8 @@ class CommandRamp:
     `limited` rate-limits a command from the previous one (`AccelerationLimits.apply`, the
     same function as the core's sampled loop) over the time since it; the first one is
     limited from rest over `period` (the scenario's dt, as the core's first step). `stopped`
-    notes a zero command, which is never limited (safety first) and is the next one's start.
+    notes a zero command, which is never limited (safety first): the next one starts from
+    rest over `period` again, however long the robot stood (a watchdog's silence).
     """
 
     def __init__(self) -> None:
@@ -168,8 +169,8 @@ class CommandRamp:
         self.previous, self.time = control, now
         return control
 
-    def stopped(self, now: float) -> None:
-        self.previous, self.time = (0.0, 0.0), now
+    def stopped(self) -> None:
+        self.previous, self.time = (0.0, 0.0), None
 
 
 class CommandHold:
