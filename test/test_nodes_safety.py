@@ -137,7 +137,7 @@ def test_runtime_sets_are_applied_or_refused_as_read_only(ros: RosHarness) -> No
 def test_huge_and_odd_odometry_never_kills_the_controller(ros: RosHarness) -> None:
     """Item 2: (1e200, 1e200) gets a zero command and a warning; the nodes live on."""
     ctl = ros.start("controller", {"scenario": str(SCENARIO_9_3), **TWIST})
-    det = ros.start("landmark_detector", {"scenario": str(SCENARIO_9_3), **TWIST})
+    det = ros.start("landmark_detector", {"scenario": str(SCENARIO_9_3)})
     robot = Robot(ros)
     ros.spin_until(lambda: robot.connected_to_controller()
                    and robot.odom.get_subscription_count() >= 2, what="the nodes")
