@@ -68,6 +68,7 @@ import scipy
 from core_before import integration as before_integration
 from core_before import potentials as before_potentials
 from core_before import switching as before_switching
+from machine_info import cpu_model
 from scipy.integrate import solve_ivp
 from scipy.spatial import cKDTree
 
@@ -925,14 +926,7 @@ def rule_in_rhs_ivp_timed(sc: Scenario, system: System) -> Any:
 
 
 def machine() -> dict[str, Any]:
-    cpu = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
+    cpu = cpu_model()
     try:
         commit = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "HEAD"], check=True,
                                 capture_output=True, text=True).stdout.strip()
