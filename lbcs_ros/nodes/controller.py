@@ -291,9 +291,12 @@ class Controller(Node):
         if key in self.odoms and key in self.landmarks:
             msg, pose = self.odoms.pop(key)
             self.follow(*self.plan_of.pop(key, (self.plan_ident, self.system)))
+            # Counted before publishing: a reader matched while it went out may have missed it
+            # (volatile), and is then answered when odom k comes again. Counted after, such a
+            # reader was taken as served, and a lockstep simulator waited for odom k forever.
+            matched = self.cmd_pub.get_subscription_count()
             sent = self.command(msg, pose, self.landmarks.pop(key))
-            # Counted after publishing: a reader matched later never got it (volatile).
-            self.answered[key] = (sent, self.cmd_pub.get_subscription_count())
+            self.answered[key] = (sent, matched)
             while len(self.answered) > _PAIRING_MEMORY:
                 self.answered.popitem(last=False)
         for pending in (self.odoms, self.landmarks):
