@@ -65,8 +65,11 @@ def recorded() -> tuple[list[int], float, int]:
 
 
 def play(ros: RosHarness, rate: float, timeout: float) -> Any:
+    # The player starts once every topic has a subscriber; the delay lets the others (the
+    # detector beside the controller on /odom) and the far end of each match catch up: a
+    # full CI run once lost the detector's first 58 odoms with 0.5 s.
     proc = ros.start("player", {"bag": str(BAG), "rate": rate, "topics": ["/odom", "/clock"],
-                                "wait_for_subscribers": 30.0, "delay": 0.5})
+                                "wait_for_subscribers": 30.0, "delay": 3.0})
     ros.spin_until(lambda: proc.popen.poll() is not None, timeout=timeout, what="the player")
     assert proc.popen.returncode == 0, ros.logs()
     return proc
