@@ -13,17 +13,13 @@ from typing import Any
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import TransformStamped
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from lbcs_ros.nodes.common import stamp_ns
+from lbcs_ros.nodes.common import LATCHED_QOS, STREAM_QOS, stamp_ns
 
-# tf2_ros' DynamicBroadcasterQoS and StaticBroadcasterQoS.
-TF_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
-                    reliability=ReliabilityPolicy.RELIABLE,
-                    durability=DurabilityPolicy.VOLATILE)
-TF_STATIC_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                           reliability=ReliabilityPolicy.RELIABLE,
-                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# tf2_ros' DynamicBroadcasterQoS (keep last 100, reliable, volatile) and StaticBroadcasterQoS
+# (keep last 1, reliable, transient local) are the nodes' stream and latched profiles.
+TF_QOS = STREAM_QOS
+TF_STATIC_QOS = LATCHED_QOS
 
 
 def tf_message_class() -> tuple[Any, str]:
