@@ -209,7 +209,12 @@ def test_stamped_takes_nav2s_parameter_name(ros: RosHarness, node: str) -> None:
             else ros.node.get_subscriber_names_and_types_by_node)
 
     def cmd_vel_type() -> list[str]:
-        return dict(ends(f"{node}_nav2", "/")).get("/cmd_vel", [])
+        from rclpy.node import NodeNameNonExistentError
+
+        try:
+            return dict(ends(f"{node}_nav2", "/")).get("/cmd_vel", [])
+        except NodeNameNonExistentError:  # its log line came before its discovery did
+            return []
 
     ros.spin_until(lambda: bool(cmd_vel_type()), what=f"{node}_nav2 in the graph")
     assert cmd_vel_type() == ["geometry_msgs/msg/TwistStamped"]

@@ -152,17 +152,27 @@ def node_endpoints(ros2: Ros2Cli, node: str) -> dict[str, set[tuple[str, str]]]:
 
 def assert_graph_matches_the_table(ros2: Ros2Cli, node: str) -> None:
     """The running node's topics are the table's (lbcs_ros.nodes.topics), and no others."""
-    endpoints = node_endpoints(ros2, node)
-    assert endpoints.get("Publishers"), f"ros2 node info /{node}: {endpoints}"
-    for section, column in (("Publishers", "publishers"), ("Subscribers", "subscribers")):
-        graph = {(t, m) for t, m in endpoints[section]
-                 if t not in ("/rosout", "/parameter_events")}
-        table = {(t.name, m) for t in TOPICS if node in getattr(t, column) for m in t.msgtypes}
-        assert graph <= table, f"{node} {section} not in the table: {graph - table}"
-        present = {t for t, _ in graph}
-        missing = {t.name for t in TOPICS if node in getattr(t, column)
-                   and t.name not in present}
-        assert not missing, f"{node} {section} missing: {missing}"
+    for attempt in range(20):
+        # A fresh CLI node can list a node before it has discovered all of its endpoints
+        # (CI saw the controller's four publishers missing once): a missing topic is asked
+        # again, a topic that is not in the table fails at once.
+        endpoints = node_endpoints(ros2, node)
+        missing_any = False
+        for section, column in (("Publishers", "publishers"), ("Subscribers", "subscribers")):
+            graph = {(t, m) for t, m in endpoints.get(section, set())
+                     if t not in ("/rosout", "/parameter_events")}
+            table = {(t.name, m) for t in TOPICS if node in getattr(t, column)
+                     for m in t.msgtypes}
+            assert graph <= table, f"{node} {section} not in the table: {graph - table}"
+            present = {t for t, _ in graph}
+            missing = {t.name for t in TOPICS if node in getattr(t, column)
+                       and t.name not in present}
+            if missing and attempt == 19:
+                raise AssertionError(f"{node} {section} missing: {missing}")
+            missing_any = missing_any or bool(missing)
+        if not missing_any:
+            return
+        time.sleep(0.5)
 
 
 def _param(ros2: Ros2Cli, *args: str) -> str:
