@@ -24,6 +24,20 @@ PACKAGE = "lbcs_ros"
 # The official ros2cli/launch sources that CI copies beside the clone (scripts/ros2_tools.sh).
 ROS2_TOOLS = Path(os.environ.get("LBCS_ROS2_TOOLS", ROOT.parent / "shared" / "ros2-tools"))
 
+# `ros_free` marks a test that needs no ROS: no rclpy, no messages, no node process. Both venvs
+# install the same requirements/base.txt, so .ci/run runs these once, on Jazzy, and runs the
+# rest on Kilted too (`-m "not ros_free"`). Unmarked tests run on both: forgetting the mark
+# costs time, never coverage.
+def pytest_configure(config: pytest.Config) -> None:
+    config.addinivalue_line("markers", "ros_free: needs no ROS (CI runs it on one distro only)")
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    for item in items:
+        if item.get_closest_marker("ros_free") and "ros_env" in getattr(item, "fixturenames", ()):
+            raise pytest.UsageError(f"{item.nodeid}: marked ros_free but starts ROS (ros_env)")
+
+
 # A run's base domain comes from the environment (.ci/run picks one); each test that asks
 # for `ros_env` gets the next id, so a straggler process of one test never hears the next.
 _BASE = int(os.environ.get("ROS_DOMAIN_ID", str(1 + os.getpid() % 50)))

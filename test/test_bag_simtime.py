@@ -3,7 +3,12 @@
 
 from __future__ import annotations
 
+import pytest
+
 from lbcs_ros.bag.simtime import SimClock
+
+# Needs no ROS: CI runs it once, in the Jazzy venv (test/conftest.py: ros_free).
+pytestmark = pytest.mark.ros_free
 
 S = 1_000_000_000
 

@@ -12,6 +12,9 @@ import pytest
 from lbcs_ros.cli.main import main
 from lbcs_ros.core.record import COLUMNS, WORLD_PREFIX
 
+# Needs no ROS: CI runs it once, in the Jazzy venv (test/conftest.py: ros_free).
+pytestmark = pytest.mark.ros_free
+
 SCENARIOS = Path(__file__).resolve().parents[1] / "config" / "scenarios"
 
 

@@ -10,6 +10,9 @@ import pytest
 
 from lbcs_ros.core import Run, load_scenario
 
+# Needs no ROS: CI runs it once, in the Jazzy venv (test/conftest.py: ros_free).
+pytestmark = pytest.mark.ros_free
+
 SCENARIOS = Path(__file__).resolve().parents[1] / "config" / "scenarios"
 EXAMPLES = ["example_6_1", "example_7_2", "example_8_2", "example_9_2", "example_9_3",
             "example_9_4"]

@@ -13,6 +13,9 @@ from lbcs_ros.core import load_scenario, parse_scenario, simulate
 from lbcs_ros.core.controllers import kappa
 from lbcs_ros.core.integration import Integrator, rk4_step, segment_hits_obstacle
 
+# Needs no ROS: CI runs it once, in the Jazzy venv (test/conftest.py: ros_free).
+pytestmark = pytest.mark.ros_free
+
 SCENARIOS = Path(__file__).resolve().parents[1] / "config" / "scenarios"
 
 

@@ -12,6 +12,9 @@ from pathlib import Path
 
 import pytest
 
+# Needs no ROS: CI runs it once, in the Jazzy venv (test/conftest.py: ros_free).
+pytestmark = pytest.mark.ros_free
+
 ROOT = Path(__file__).resolve().parents[1]
 
 

@@ -27,6 +27,9 @@ from lbcs_ros.core.scenario import plan_scenario
 from lbcs_ros.core.switching import PathRule
 from lbcs_ros.sweep import load_spec
 
+# Needs no ROS: CI runs it once, in the Jazzy venv (test/conftest.py: ros_free).
+pytestmark = pytest.mark.ros_free
+
 SCENARIOS = Path(__file__).resolve().parents[1] / "config" / "scenarios"
 SWEEPS = SCENARIOS.parent / "sweeps"
 EXAMPLES = ("example_6_1", "example_7_2", "example_8_2", "example_9_2", "example_9_3",

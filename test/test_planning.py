@@ -30,6 +30,9 @@ from lbcs_ros.core.planning import (
 from lbcs_ros.core.scenario import read_yaml
 from lbcs_ros.sweep.worlds import world_mapping, world_seeds
 
+# Needs no ROS: CI runs it once, in the Jazzy venv (test/conftest.py: ros_free).
+pytestmark = pytest.mark.ros_free
+
 ROOT = Path(__file__).resolve().parents[1]
 CAR_RADIUS = 2.51  # the protective disk of the paper's car (Section 9)
 H = 0.05  # grid spacing of the checks (m)

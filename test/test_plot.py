@@ -35,6 +35,9 @@ from lbcs_ros.viz import (
     render,
 )
 
+# Needs no ROS: CI runs it once, in the Jazzy venv (test/conftest.py: ros_free).
+pytestmark = pytest.mark.ros_free
+
 SCENARIOS = Path(__file__).resolve().parents[1] / "config" / "scenarios"
 SMALL = (6.0, 5.0)  # inches; with dpi 50 a 300 x 250 PNG, quick to draw
 DPI = 50

@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
@@ -18,6 +19,9 @@ from lbcs_ros.core.potentials import (
     target_attraction,
 )
 from lbcs_ros.core.vehicles import CarLike
+
+# Needs no ROS: CI runs it once, in the Jazzy venv (test/conftest.py: ros_free).
+pytestmark = pytest.mark.ros_free
 
 OBSTACLES = np.array([[4.0, 3.0, 1.0], [-2.0, 5.0, 0.7], [1.0, -3.0, 1.5]])
 coord = st.floats(-8.0, 8.0, allow_nan=False)

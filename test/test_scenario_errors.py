@@ -14,6 +14,9 @@ import yaml
 from lbcs_ros.cli.main import main
 from lbcs_ros.core import ScenarioError, load_scenario
 
+# Needs no ROS: CI runs it once, in the Jazzy venv (test/conftest.py: ros_free).
+pytestmark = pytest.mark.ros_free
+
 SCENARIOS = Path(__file__).resolve().parents[1] / "config" / "scenarios"
 
 

@@ -14,6 +14,9 @@ from hypothesis import strategies as st
 from lbcs_ros.core import load_scenario
 from lbcs_ros.core.controllers import feasible_steering_law, steering_law
 
+# Needs no ROS: CI runs it once, in the Jazzy venv (test/conftest.py: ros_free).
+pytestmark = pytest.mark.ros_free
+
 ETA, V_MAX, CHI = 4.0, 1.0, 1.0
 RHO = ETA / 2.0  # phi_max = atan 2, (47)
 gradient = st.floats(-1e3, 1e3, allow_nan=False).filter(lambda v: abs(v) > 1e-9 or v == 0)

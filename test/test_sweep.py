@@ -41,6 +41,9 @@ from lbcs_ros.sweep import (
 )
 from lbcs_ros.sweep.summary import summarise
 
+# Needs no ROS: CI runs it once, in the Jazzy venv (test/conftest.py: ros_free).
+pytestmark = pytest.mark.ros_free
+
 ROOT = Path(__file__).resolve().parents[1]
 BASE_8_2 = ROOT / "config" / "scenarios" / "example_8_2.yaml"
 SWEEPS = ROOT / "config" / "sweeps"

@@ -11,6 +11,9 @@ import pytest
 from lbcs_ros.core import ScenarioError
 from lbcs_ros.core.switching import DetectionRegion, DetectionRule, HierarchicalRule, wrap_angle
 
+# Needs no ROS: CI runs it once, in the Jazzy venv (test/conftest.py: ros_free).
+pytestmark = pytest.mark.ros_free
+
 PSI = math.pi / 4
 
 
