@@ -5,10 +5,10 @@ from __future__ import annotations
 
 import contextlib
 import functools
-import itertools
 import os
 import shutil
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -24,28 +24,52 @@ PACKAGE = "lbcs_ros"
 # The official ros2cli/launch sources that CI copies beside the clone (scripts/ros2_tools.sh).
 ROS2_TOOLS = Path(os.environ.get("LBCS_ROS2_TOOLS", ROOT.parent / "shared" / "ros2-tools"))
 
-# A run's base domain comes from the environment (.ci/run picks one); each test that asks
-# for `ros_env` gets the next id, so a straggler process of one test never hears the next.
+# A run's base domain comes from the environment (scripts/ros_env.sh picks a free one, or the
+# caller chose it); each test that asks for `ros_env` gets the next domain from there that no
+# participant on this machine uses (another pipeline, another developer's suite: their bound
+# ports in /proc/net/udp), so neither a straggler of the last test nor a stranger hears it.
+# An explicit ROS_DOMAIN_ID is where the search starts, not a promise: busy ones are skipped.
 _BASE = int(os.environ.get("ROS_DOMAIN_ID", str(1 + os.getpid() % 50)))
-_IDS = itertools.count()
+_NEXT = [_BASE]
 
 
-def _next_domain_id() -> int:
-    return 1 + (_BASE + next(_IDS)) % 100
+def _next_domain_id() -> tuple[int, socket.socket]:
+    """A free domain (wrapping in 1..100) and its claim, held while the test runs."""
+    from lbcs_ros.nodes import dds
+
+    skip: set[int] = set()
+    while True:
+        domain = dds.pick_domain(_NEXT[0], skip)
+        _NEXT[0] = domain + 1
+        held = dds.claim(domain)
+        if held is not None:
+            return domain, held
+        skip.add(domain)  # another picker claimed it between the look and the bind
 
 
 @pytest.fixture
 def ros_env(monkeypatch: pytest.MonkeyPatch) -> Iterator[dict[str, str]]:
-    """An environment for rclpy processes: loopback discovery and a fresh ROS_DOMAIN_ID.
+    """An environment for rclpy processes: loopback-only DDS and a free ROS_DOMAIN_ID.
 
     The same variables are set in this process (for in-process rclpy) and returned as a
-    dict for subprocesses.
+    dict for subprocesses: those of `lbcs_ros.nodes.dds.localhost_env` (the Fast DDS
+    profile config/fastdds_localhost.xml), as scripts/ros_env.sh sets them.
     """
-    domain = str(_next_domain_id())
-    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    monkeypatch.setenv("ROS_DOMAIN_ID", domain)
+    from lbcs_ros.nodes import dds
+
+    domain, held = _next_domain_id()
+    wanted = dds.localhost_env()
+    for name in dds.FOREIGN_DISCOVERY:
+        monkeypatch.delenv(name, raising=False)
+    for name in (*dds.PROFILE_VARIABLES, "ROS_AUTOMATIC_DISCOVERY_RANGE"):
+        if name in wanted:
+            monkeypatch.setenv(name, wanted[name])
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
     monkeypatch.setenv("PYTHONUNBUFFERED", "1")
-    yield dict(os.environ)
+    try:
+        yield dict(os.environ)
+    finally:
+        held.close()
 
 
 class RosHarness:
@@ -301,8 +325,11 @@ def ros2(ros2_tools: dict[str, str], ros_env: dict[str, str], colcon_ws: Path,
          tmp_path: Path) -> Iterator[Ros2Cli]:
     """The real ros2 CLI; skips with the reason where neither ROS 2 nor ../shared is here."""
     tools = ros2_tools
+    from lbcs_ros.nodes import dds
+
     domain = {k: ros_env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE",
-                                      "PYTHONUNBUFFERED")}
+                                      "PYTHONUNBUFFERED", *dds.PROFILE_VARIABLES)
+              if k in ros_env}
     cli = Ros2Cli(workspace_env(dict(tools, **domain), colcon_ws), tmp_path)
     try:
         yield cli

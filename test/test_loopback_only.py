@@ -1,20 +1,21 @@
 # SPDX-License-Identifier: Apache-2.0
-"""DDS traffic stays on loopback: a publisher and a subscriber process run under strace and
-every network destination they send to (or connect to) must be 127.0.0.0/8 or ::1.
+"""DDS stays on loopback: every network destination the processes send to (strace), and
+every UDP socket they bind (/proc/net/udp, udp6), is 127.0.0.0/8 or ::1.
 
 What this guards (observed with rmw_fastrtps on Jazzy and Kilted): with
-ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, discovery goes by unicast to 127.0.0.1 ports and
-user data by shared memory or UDP to 127.0.0.1; nothing is sent to multicast or to eth0.
-The participants do bind a send socket to eth0 and list eth0's address among the locators
-they announce (inside datagrams sent to 127.0.0.1); peers on this host map those to
-loopback. A Fast DDS XML profile cannot change that: in LOCALHOST mode rmw_fastrtps appends
-its own unrestricted UDPv4 transport to whatever the profile configures.
+ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST alone, discovery goes by unicast to 127.0.0.1 and
+user data by shared memory or UDP to 127.0.0.1, but the rmw appends an unrestricted UDPv4
+transport: each participant binds its discovery ports on 0.0.0.0 and send sockets on
+0.0.0.0 and on eth0's address. The Fast DDS profile config/fastdds_localhost.xml (set by
+`lbcs_ros.nodes.dds.localhost_env`, scripts/ros_env.sh and the `ros_env` fixture, with the
+range SYSTEM_DEFAULT so that the rmw keeps the profile's transports) binds 127.0.0.1 only.
 """
 
 from __future__ import annotations
 
 import importlib.util
 import ipaddress
+import os
 import re
 import shutil
 import subprocess
@@ -23,6 +24,9 @@ import textwrap
 from pathlib import Path
 
 import pytest
+from conftest import SCENARIOS, RosHarness
+
+from lbcs_ros.nodes.processes import NODES
 
 STRACE = shutil.which("strace")
 HAVE_RCLPY = importlib.util.find_spec("rclpy") is not None
@@ -108,7 +112,7 @@ def _strace_works() -> bool:
 def test_pub_sub_sends_only_to_loopback(tmp_path: Path, ros_env: dict[str, str]) -> None:
     if not _strace_works():
         pytest.skip("strace cannot trace processes here (ptrace not permitted)")
-    assert ros_env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
+    assert ros_env["ROS_AUTOMATIC_DISCOVERY_RANGE"] in ("LOCALHOST", "SYSTEM_DEFAULT")
     script = tmp_path / "pubsub.py"
     script.write_text(PUBSUB)
     trace_file = tmp_path / "strace.txt"
@@ -122,8 +126,48 @@ def test_pub_sub_sends_only_to_loopback(tmp_path: Path, ros_env: dict[str, str])
     assert "sub received" in done.stdout
 
     seen = destinations(trace_file.read_text())
-    # Discovery with LOCALHOST is unicast UDP to 127.0.0.1; seeing none means the trace or
+    # Discovery on loopback is unicast UDP to 127.0.0.1; seeing none means the trace or
     # its parsing is broken, not that the traffic is clean.
     assert seen, "no IP destinations in the strace output"
     foreign = sorted({a for a in seen if not is_loopback(a)})
     assert not foreign, f"DDS sent to non-loopback addresses: {foreign}"
+
+
+@pytest.mark.skipif(not HAVE_RCLPY, reason="rclpy is not installed (run scripts/setup_env.sh)")
+def test_a_running_pipeline_binds_loopback_addresses_only(ros: RosHarness) -> None:
+    """Issue 12, item 11: the three nodes and this test's participant, mid-run, hold UDP
+    sockets on 127.0.0.1 only (was: 0.0.0.0 and eth0 too), and still talk (odom comes)."""
+    from nav_msgs.msg import Odometry
+
+    from lbcs_ros.nodes import dds
+    from lbcs_ros.nodes.common import STREAM_QOS
+    from lbcs_ros.nodes.processes import pipeline_params
+
+    assert ros.env["FASTRTPS_DEFAULT_PROFILES_FILE"] == str(dds.profile_path())
+    params = pipeline_params(SCENARIOS / "example_9_4.yaml", False,
+                             {"simulator": {"wait_for_subscribers": 3}})
+    odoms: list[Odometry] = []
+    ros.node.create_subscription(Odometry, "odom", odoms.append, STREAM_QOS)
+    nodes = [ros.start(name, params[name]) for name in NODES]
+    ros.spin_until(lambda: len(odoms) >= 20, what="odom from a running pipeline")
+    pids = [os.getpid(), *(n.popen.pid for n in nodes)]
+    bound = dds.udp_sockets(pids)
+    assert all(n.popen.poll() is None for n in nodes), ros.logs()
+    # Each process has its discovery and user-data ports at least: none would mean the
+    # inode lookup is broken, not that the sockets are clean.
+    assert len(bound) >= 2 * len(pids), bound
+    foreign = sorted({f"{s.address}:{s.port}" for s in bound if not s.loopback})
+    assert not foreign, f"DDS bound non-loopback addresses: {foreign}"
+
+
+def test_socket_table_parser(tmp_path: Path) -> None:
+    """/proc/net/udp{,6} hold addresses as host-order hex words."""
+    from lbcs_ros.nodes.dds import UdpSocket, _address
+
+    assert _address("0100007F") == "127.0.0.1" and _address("00000000") == "0.0.0.0"
+    assert _address("0200A8C0") == "192.168.0.2"
+    assert _address("00000000000000000000000001000000") == "::1"
+    assert UdpSocket(_address("0000000000000000FFFF00000100007F"), 1, 1).loopback
+    assert UdpSocket("::ffff:127.0.0.1", 1, 1).loopback and UdpSocket("::1", 1, 1).loopback
+    assert not UdpSocket("0.0.0.0", 1, 1).loopback
+    assert not UdpSocket("192.0.2.2", 1, 1).loopback

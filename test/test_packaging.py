@@ -43,7 +43,8 @@ def test_colcon_build_installs_executables_and_index(colcon_ws: Path) -> None:
     assert (install / "share" / "ament_index" / "resource_index" / "packages" / PACKAGE).is_file()
     assert (install / "share" / PACKAGE / "package.xml").is_file()
     for shipped in ("launch/sim.launch.py", "rviz/lbcs_ros.rviz",
-                    "foxglove/lbcs_ros.foxglove.json", "config/lbcs_ros.yaml"):
+                    "foxglove/lbcs_ros.foxglove.json", "config/lbcs_ros.yaml",
+                    "config/fastdds_localhost.xml"):
         assert (install / "share" / PACKAGE / shipped).is_file(), f"{shipped} not installed"
 
 

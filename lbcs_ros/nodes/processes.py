@@ -17,16 +17,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any
 
+from lbcs_ros.nodes import dds
+
 NODES = ("simulator", "landmark_detector", "controller")
 
 
 def loopback_env(base: Mapping[str, str] | None = None) -> dict[str, str]:
-    """The environment with DDS kept on this machine, and a domain of its own if unset."""
-    env = dict(os.environ if base is None else base)
-    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    env.setdefault("ROS_DOMAIN_ID", str(1 + (os.getpid() + int(time.time())) % 100))
-    for name in ("ROS_STATIC_PEERS", "ROS_DISCOVERY_SERVER", "ROS_LOCALHOST_ONLY"):
-        env.pop(name, None)
+    """The environment with DDS kept on this machine, and a free domain of its own if unset."""
+    env = dds.localhost_env(base)
+    if not env.get("ROS_DOMAIN_ID"):
+        env["ROS_DOMAIN_ID"] = str(dds.pick_domain((os.getpid() + int(time.time())) % 100))
     env["PYTHONUNBUFFERED"] = "1"
     return env
 

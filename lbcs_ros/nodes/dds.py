@@ -1,0 +1,204 @@
+# SPDX-License-Identifier: Apache-2.0
+"""DDS on this machine only, in a domain nobody else uses (ROS-free: no rclpy import).
+
+Loopback only. `rmw_fastrtps` with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST sends discovery to
+127.0.0.1 only, but it appends an unrestricted UDPv4 transport to the participant, which
+binds send sockets on 0.0.0.0 and on every interface's address (eth0). The Fast DDS profile
+`config/fastdds_localhost.xml` does what LOCALHOST does (initial peer 127.0.0.1, no multicast
+locators) with its own transports: UDPv4 allowed on 127.0.0.1 only, and shared memory. The
+rmw takes a profile's transports as they are only with the range SYSTEM_DEFAULT, so
+`localhost_env` sets that, and falls back to LOCALHOST where the profile is missing. Fast DDS
+2.x (Jazzy) reads FASTRTPS_DEFAULT_PROFILES_FILE, 3.x (Kilted) FASTDDS_DEFAULT_PROFILES_FILE.
+
+Free domains. A Fast DDS (or any RTPS) participant of domain d binds UDP ports in
+[7400 + 250 d, 7400 + 250 d + 250) (RTPS 9.6.1.1: PB 7400, DG 250, PG 2, offsets 0, 1, 10,
+11), so the bound ports in /proc/net/udp and udp6 tell which domains are in use on this
+machine (this network namespace). `pick_domain` takes the first free one from a start.
+`claim` binds a port of the band no participant uses (offset 9), so that a second picker
+skips the domain before the first one's nodes are up.
+
+    python -m lbcs_ros.nodes.dds env [--from N]   export lines for a shell (scripts/ros_env.sh)
+    python -m lbcs_ros.nodes.dds in-use           the domains in use, one a line
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import ipaddress
+import os
+import shlex
+import socket
+import sys
+import time
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+from lbcs_ros.paths import share_file
+
+PROFILE = ("config", "fastdds_localhost.xml")
+PROFILE_VARIABLES = ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")
+# Peers or a discovery server named here would be contacted even in LOCALHOST mode.
+FOREIGN_DISCOVERY = ("ROS_STATIC_PEERS", "ROS_DISCOVERY_SERVER", "ROS_LOCALHOST_ONLY")
+
+PORT_BASE, DOMAIN_GAIN = 7400, 250
+CLAIM_OFFSET = 9  # offsets 2..9 of a domain's band are unused by RTPS
+# ROS 2's safe domains on Linux start at 0, but 0 is everyone's default; up to 100 every port
+# of the band is below the ephemeral range (32768), so no random socket looks like a domain.
+FIRST_DOMAIN, LAST_DOMAIN = 1, 100
+
+
+class DomainError(Exception):
+    """No free domain, or a domain id that is not one; the message is one line."""
+
+
+@dataclass(frozen=True)
+class UdpSocket:
+    address: str  # the local address, e.g. 127.0.0.1, 0.0.0.0, ::
+    port: int
+    inode: int
+
+    @property
+    def loopback(self) -> bool:
+        ip = ipaddress.ip_address(self.address)
+        if isinstance(ip, ipaddress.IPv6Address) and ip.ipv4_mapped is not None:
+            ip = ip.ipv4_mapped
+        return ip.is_loopback
+
+
+def profile_path() -> Path:
+    return share_file(*PROFILE)
+
+
+def localhost_env(base: Mapping[str, str] | None = None) -> dict[str, str]:
+    """`base` (default os.environ) with DDS bound to and talking on loopback only."""
+    env = dict(os.environ if base is None else base)
+    for name in FOREIGN_DISCOVERY:
+        env.pop(name, None)
+    profile = profile_path()
+    if profile.is_file():
+        for name in PROFILE_VARIABLES:
+            env[name] = str(profile)
+        env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SYSTEM_DEFAULT"
+    else:  # an install without the profile: still loopback-only discovery
+        env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    return env
+
+
+def _address(hex_address: str) -> str:
+    raw = bytes.fromhex(hex_address)  # /proc prints each 32-bit word in host (little) order
+    words = b"".join(raw[i:i + 4][::-1] for i in range(0, len(raw), 4))
+    return str(ipaddress.ip_address(words))
+
+
+def udp_sockets(pids: list[int] | None = None) -> list[UdpSocket]:
+    """The bound UDP sockets of this machine (IPv4 and IPv6), or of the processes `pids`."""
+    inodes = None if pids is None else socket_inodes(pids)
+    out = []
+    for table in ("/proc/net/udp", "/proc/net/udp6"):
+        with contextlib.suppress(FileNotFoundError):
+            for line in Path(table).read_text().splitlines()[1:]:
+                fields = line.split()
+                address, port = fields[1].split(":")
+                found = UdpSocket(_address(address), int(port, 16), int(fields[9]))
+                if inodes is None or found.inode in inodes:
+                    out.append(found)
+    return out
+
+
+def socket_inodes(pids: list[int]) -> set[int]:
+    """The inodes of the sockets the processes hold open (their /proc/PID/fd links)."""
+    out = set()
+    for pid in pids:
+        with contextlib.suppress(FileNotFoundError, ProcessLookupError, PermissionError):
+            for fd in os.scandir(f"/proc/{pid}/fd"):
+                with contextlib.suppress(OSError):
+                    target = os.readlink(fd.path)
+                    if target.startswith("socket:["):
+                        out.add(int(target[8:-1]))
+    return out
+
+
+def domain_of_port(port: int) -> int | None:
+    if port < PORT_BASE:
+        return None
+    return (port - PORT_BASE) // DOMAIN_GAIN
+
+
+def domains_in_use() -> set[int]:
+    """The domains of which a participant (or a claim) holds a port on this machine."""
+    found = {domain_of_port(s.port) for s in udp_sockets()}
+    return {d for d in found if d is not None and d <= LAST_DOMAIN}
+
+
+def check_domain(domain: int) -> int:
+    if not FIRST_DOMAIN <= domain <= LAST_DOMAIN:
+        raise DomainError(f"ROS_DOMAIN_ID {domain}: must be in {FIRST_DOMAIN}..{LAST_DOMAIN}")
+    return domain
+
+
+def candidates(start: int) -> Iterator[int]:
+    """Every domain once, from `start` up, wrapping within FIRST_DOMAIN..LAST_DOMAIN."""
+    span = LAST_DOMAIN - FIRST_DOMAIN + 1
+    for i in range(span):
+        yield FIRST_DOMAIN + (start - FIRST_DOMAIN + i) % span
+
+
+def pick_domain(start: int, skip: set[int] | frozenset[int] = frozenset()) -> int:
+    """The first domain from `start` that no participant on this machine uses, nor `skip`."""
+    busy = domains_in_use() | set(skip)
+    for domain in candidates(start):
+        if domain not in busy:
+            return domain
+    raise DomainError(f"no free ROS domain in {FIRST_DOMAIN}..{LAST_DOMAIN}: "
+                      f"all {len(busy)} are in use on this machine")
+
+
+def claim(domain: int) -> socket.socket | None:
+    """Mark `domain` as in use for other pickers until the socket is closed (None: taken)."""
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        sock.bind(("127.0.0.1", PORT_BASE + DOMAIN_GAIN * domain + CLAIM_OFFSET))
+    except OSError:
+        sock.close()
+        return None
+    return sock
+
+
+def _warn(message: str) -> str:
+    return f"echo {shlex.quote('ros_env: ' + message)} >&2"
+
+
+def _main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m lbcs_ros.nodes.dds",
+                                     description=__doc__.split("\n\n")[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    env = sub.add_parser("env", help="export lines: loopback-only DDS and a free domain "
+                         "(an explicit ROS_DOMAIN_ID is kept)")
+    env.add_argument("--from", dest="start", type=int, default=None,
+                     help="first domain to try (default: from the process id and the time)")
+    sub.add_parser("in-use", help="the domains in use on this machine")
+    args = parser.parse_args(argv)
+    if args.command == "in-use":
+        print("\n".join(str(d) for d in sorted(domains_in_use())))
+        return 0
+    out = localhost_env({})
+    lines = [f"unset {' '.join(FOREIGN_DISCOVERY)}"]
+    lines += [f"export {name}={shlex.quote(value)}" for name, value in sorted(out.items())]
+    if not os.environ.get("ROS_DOMAIN_ID"):
+        start = args.start if args.start is not None else (os.getppid() + int(time.time())) % 100
+        try:
+            lines.append(f"export ROS_DOMAIN_ID={pick_domain(start)}")
+        except DomainError as exc:
+            lines.append(_warn(str(exc)))
+    elif os.environ["ROS_DOMAIN_ID"].isdigit() and (
+            int(os.environ["ROS_DOMAIN_ID"]) in domains_in_use()):
+        lines.append(_warn(f"ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']} (yours) is in use "
+                           "by another participant on this machine; unset it for a free one"))
+    print("\n".join(lines))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(_main())
