@@ -5,6 +5,11 @@ from __future__ import annotations
 
 import itertools
 import math
+import os
+import re
+import subprocess
+import sys
+from collections.abc import Iterator
 
 import numpy as np
 import pytest
@@ -32,8 +37,20 @@ def run_pipeline(ros: RosHarness, name: str, lockstep: bool,
     ros.spin_until(monitor.connected, what="the detector's and controller's publishers")
     sim = ros.start("simulator", params["simulator"])
     ros.spin_until(lambda: sim.popen.poll() is not None, timeout=150, what="the simulator")
-    ros.spin_for(0.3)
+    # The simulator exits once its final odom is acknowledged: in this process's reader
+    # cache, not yet taken (a busy machine falls behind); spin until it is.
+    t_final = final_time(sim.text())
+    ros.spin_until(lambda: bool(monitor.streams.odom) and math.isclose(
+        monitor.streams.odom[-1][0] * 1e-9, t_final, rel_tol=1e-5, abs_tol=1e-9),
+        timeout=30, what=f"the simulator's final odom (t = {t_final:g} s)")
     return monitor.streams, sim
+
+
+def final_time(log: str) -> float:
+    """t of the simulator's "finished at t = T s" line."""
+    found = re.search(r"finished at t = (\S+) s", log)
+    assert found, log
+    return float(found.group(1))
 
 
 @pytest.mark.parametrize(("name", "overrides"), [
@@ -60,7 +77,20 @@ def test_lockstep_pipeline_equals_core_sampled_mode(ros: RosHarness, name: str,
     assert len(set(subs)) >= 2  # the sequence has switches to compare
 
 
-def test_real_time_x10_reaches_the_target_of_example_9_4(ros: RosHarness) -> None:
+@pytest.fixture
+def every_core_busy() -> Iterator[int]:
+    """A `stress`-like load: one pure-Python busy loop per core, at the nodes' priority."""
+    busy = [subprocess.Popen([sys.executable, "-c", "while True: pass"])
+            for _ in range(os.cpu_count() or 2)]
+    try:
+        yield len(busy)
+    finally:
+        for proc in busy:
+            proc.kill()
+            proc.wait()
+
+
+def check_real_time_x10_reaches_the_target_of_example_9_4(ros: RosHarness) -> None:
     scenario = load_scenario(SCENARIOS / "example_9_4.yaml")
     system = scenario.build_system()
     streams, sim = run_pipeline(ros, "example_9_4", lockstep=False,
@@ -68,12 +98,23 @@ def test_real_time_x10_reaches_the_target_of_example_9_4(ros: RosHarness) -> Non
     assert sim.popen.returncode == 0, sim.text()
     assert "reached the target" in sim.text()
     _, x, y, yaw = streams.odom[-1]
-    assert system.in_target((x, y, yaw))
+    assert system.in_target((x, y, yaw)), (x, y, yaw, sim.text())
     clearance = [system.field.clearance(o[1], o[2]) for o in streams.odom]
     assert min(clearance) > 0.0
     assert all(math.isfinite(c[1]) and abs(c[1]) <= scenario.car.v_max + 1e-12
                for c in streams.commands)
 
+
+def test_real_time_x10_reaches_the_target_of_example_9_4(ros: RosHarness) -> None:
+    check_real_time_x10_reaches_the_target_of_example_9_4(ros)
+
+
+def test_real_time_x10_reaches_the_target_with_every_core_busy(
+        ros: RosHarness, every_core_busy: int) -> None:
+    """Issue 12, item 13: on a busy Kilted machine the simulator said "reached the target"
+    and exited while the last odom the test had was 0.501 from the centre (radius 0.5): the
+    final odom was lost with the exiting writer. It now waits for the acknowledgements."""
+    check_real_time_x10_reaches_the_target_of_example_9_4(ros)
 
 
 def test_real_time_x10_applies_each_steps_own_command(ros: RosHarness) -> None:

@@ -14,10 +14,12 @@ import rclpy
 from builtin_interfaces.msg import Time
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rclpy.duration import Duration
 from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.publisher import Publisher
 from rclpy.qos import (
     DurabilityPolicy,
     HistoryPolicy,
@@ -278,6 +280,25 @@ def checked_pose(node: Node, msg: Odometry, offset: float) -> tuple[float, float
         node.get_logger().warning("odom: ignoring a pose with NaN or inf (or a quaternion of "
                                   "zero norm)", throttle_duration_sec=5.0)
     return pose
+
+
+def wait_for_acknowledgements(publishers: Sequence[Publisher | None],
+                              timeout: float) -> list[str]:
+    """Until every reliable subscriber has acknowledged what the publishers sent, for at most
+    `timeout` s in all; the topics still unacknowledged.
+
+    A node that exits right after its last message can lose it: a reader that had not taken
+    it in yet (a busy machine) asks for it again, and the writer is gone.
+    """
+    deadline = time.monotonic() + timeout
+    late = []
+    for pub in publishers:
+        if pub is None or pub.qos_profile.reliability != ReliabilityPolicy.RELIABLE:
+            continue
+        left = Duration(nanoseconds=int(max(0.0, deadline - time.monotonic()) * 1e9))
+        if not pub.wait_for_all_acked(left):
+            late.append(pub.topic_name)
+    return late
 
 
 def run_node(name: str, factory: Callable[[], Node], args: Sequence[str] | None = None) -> int:

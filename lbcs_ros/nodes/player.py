@@ -34,16 +34,16 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
-from rclpy.duration import Duration
 from rclpy.exceptions import ParameterUninitializedException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.publisher import Publisher
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import QoSProfile
 
 from lbcs_ros.bag import BagError, BagReader
 from lbcs_ros.bag._nodeutil import StopFlag, run_stoppable
 from lbcs_ros.bag.qos import offer_for_recorded
+from lbcs_ros.nodes.common import wait_for_acknowledgements
 from lbcs_ros.nodes.recorder import message_class
 
 CLOCK_TOPIC = "/clock"
@@ -221,10 +221,7 @@ class Player(Node):
 
     def linger(self, timeout: float = 5.0) -> None:
         """Wait until reliable subscribers acknowledged everything (bounded)."""
-        limit = Duration(nanoseconds=int(timeout * 1e9))
-        for out in self.outputs.values():
-            if out.publisher.qos_profile.reliability == ReliabilityPolicy.RELIABLE:
-                out.publisher.wait_for_all_acked(limit)
+        wait_for_acknowledgements([out.publisher for out in self.outputs.values()], timeout)
 
 
 def main(args: list[str] | None = None) -> int:

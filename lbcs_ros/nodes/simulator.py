@@ -41,6 +41,7 @@ from lbcs_ros.nodes.common import (
     run_node,
     seconds_to_stamp,
     stamp_ns,
+    wait_for_acknowledgements,
 )
 from lbcs_ros.nodes.params import NodeParameters
 from lbcs_ros.nodes.plan_messages import PLAN_QOS
@@ -49,6 +50,8 @@ from lbcs_ros.nodes.safety import ZERO_TWIST, CommandHold, finite_twist
 from lbcs_ros.nodes.tf import TfBroadcaster
 
 _MAX_TRAJECTORY_POINTS = 2000
+# exit_on_finish: wall s to wait for the subscribers to acknowledge the final state.
+_EXIT_ACK_TIMEOUT = 5.0
 
 
 class Simulator(Node):
@@ -223,6 +226,15 @@ class Simulator(Node):
             f"distance {self.system.distance_to_target(self.state):.4f}")
         self.publish_markers()
         if self.exit_on_finish:
+            # The final odom is the run's result: it must reach every subscriber before the
+            # process, and with it the writer that would resend it, is gone.
+            late = wait_for_acknowledgements(
+                [self.odom_pub, self.clock_pub, self.marker_pub,
+                 None if self.tf is None else self.tf.pub], _EXIT_ACK_TIMEOUT)
+            if late:
+                self.get_logger().warning(
+                    f"exiting with the last {', '.join(late)} not acknowledged by every "
+                    f"subscriber within {_EXIT_ACK_TIMEOUT:g} s")
             raise SystemExit(0 if in_target and hit < 0 else 1)
 
     def on_cmd_vel(self, msg: Twist | TwistStamped) -> None:
