@@ -112,7 +112,7 @@ def test_integers_are_doubles_and_every_schema_key_is_a_parameter(ros: RosHarnes
 
 def test_runtime_sets_are_applied_or_refused_as_read_only(ros: RosHarness) -> None:
     """Item 6: odom_timeout is applied (the watchdog then says 0.2 s); lockstep, stamped are
-    read-only; -1 and nan are refused."""
+    read-only; -1, nan and an unknown name are refused."""
     ctl = ros.start("controller", {"scenario": str(SCENARIO_9_3), **TWIST})
     robot = Robot(ros)
     ros.spin_until(robot.connected_to_controller, what="the controller")
@@ -122,6 +122,12 @@ def test_runtime_sets_are_applied_or_refused_as_read_only(ros: RosHarness) -> No
         assert not result.successful and "read-only" in result.reason, (name, result.reason)
     for value in (-1.0, math.nan):
         assert not set_param(ros, "controller", "odom_timeout", value).successful
+    # Issue 12, item 10: an unknown name was answered "Invalid access to undeclared
+    # parameter(s): []"; now as at start-up, with the name and the nearest valid one.
+    unknown = set_param(ros, "controller", "odom_timout", 0.2)
+    assert not unknown.successful
+    assert unknown.reason.startswith("parameter odom_timout: no such parameter of controller "
+                                     "(did you mean 'odom_timeout'?)"), unknown.reason
     # `ros2 param set /controller odom_timeout nan` sends a string (YAML spells NaN .nan).
     words = set_param(ros, "controller", "odom_timeout", "nan")
     assert not words.successful and "odom_timeout" in words.reason, words.reason

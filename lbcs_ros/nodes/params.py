@@ -9,7 +9,8 @@ One declaration path for every parameter of the nodes (`NodeParameters.declare`)
   start-up overrides are converted before the declaration, run-time sets in rclpy's
   pre-set callback (rclpy checks the type against the descriptor before any other hook);
 - every number must be finite and in range; a refusal is one line naming the parameter;
-- `refuse_unknown_overrides`: an override that names no parameter stops the start-up.
+- `refuse_unknown_overrides`: an override that names no parameter stops the start-up; a
+  run-time set of one is refused with the same line (the name, the nearest valid one).
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from rcl_interfaces.msg import (
     ParameterDescriptor,
     SetParametersResult,
 )
+from rclpy.exceptions import ParameterNotDeclaredException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
@@ -36,6 +38,18 @@ _INT64_MAX = 2**63 - 1
 
 class StartupError(Exception):
     """A node cannot start as configured; the message is one line."""
+
+
+class UnknownParameterError(ParameterNotDeclaredException):
+    """A run-time set of a parameter the node does not have; the message is one line.
+
+    A ParameterNotDeclaredException, so that rclpy's parameter services answer with this
+    message (theirs reads "Invalid access to undeclared parameter(s): []": rclpy lists the
+    names from a generator that its own any() has used up).
+    """
+
+    def __init__(self, message: str) -> None:
+        Exception.__init__(self, message)
 
 
 @dataclass(frozen=True)
@@ -179,6 +193,11 @@ class NodeParameters:
         return list(value) if spec.kind == "numbers" else value
 
     def _coerce(self, params: list[Parameter]) -> list[Parameter]:
+        # rclpy runs this before its own check for undeclared names: refuse them here, by name.
+        if not self.node._allow_undeclared_parameters:  # rclpy has no public view of it
+            unknown = [p.name for p in params if not self.node.has_parameter(p.name)]
+            if unknown:
+                raise UnknownParameterError(self.unknown(unknown[0]))
         out = []
         for p in params:
             spec = self.specs.get(p.name)
@@ -222,12 +241,14 @@ class NodeParameters:
 
     def refuse_unknown_overrides(self) -> None:
         """At the end of start-up: an override that no declaration took is an error."""
-        declared = set(self.node._parameters)
-        unknown = sorted(set(self.node._parameter_overrides) - declared)
+        unknown = sorted(set(self.node._parameter_overrides) - set(self.node._parameters))
         if unknown:
-            names = sorted(declared)
-            hint = unknown_key_hint(unknown[0], names)
-            if "allowed" not in hint:
-                hint += f"; valid: {', '.join(names)}"
-            raise StartupError(f"parameter {unknown[0]}: no such parameter of "
-                               f"{self.node.get_name()}{hint}")
+            raise StartupError(self.unknown(unknown[0]))
+
+    def unknown(self, name: str) -> str:
+        """The one line for `name`, which this node does not have: the nearest name, or all."""
+        names = sorted(self.node._parameters)
+        hint = unknown_key_hint(name, names)
+        if "allowed" not in hint:
+            hint += f"; valid: {', '.join(names)}"
+        return f"parameter {name}: no such parameter of {self.node.get_name()}{hint}"
