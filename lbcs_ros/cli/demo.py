@@ -26,7 +26,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "demo", help="run a scenario through simulator, landmark_detector and controller",
         description="Start the simulator, landmark_detector, controller and recorder nodes "
-        "as separate processes on loopback (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST), run "
+        "as separate processes on loopback (lbcs_ros.nodes.dds: a free domain, DDS bound to "
+        "127.0.0.1 only), run "
         "the scenario to the end, record it to an MCAP bag, and print its switching record "
         "and summary from the bag. Exit 0 when the target was reached.")
     p.add_argument("scenario", type=Path, nargs="?", default=DEFAULT,
