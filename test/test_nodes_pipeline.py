@@ -7,9 +7,11 @@ import itertools
 import math
 import os
 import re
+import signal
 import subprocess
 import sys
 from collections.abc import Iterator
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -115,6 +117,66 @@ def test_real_time_x10_reaches_the_target_with_every_core_busy(
     and exited while the last odom the test had was 0.501 from the centre (radius 0.5): the
     final odom was lost with the exiting writer. It now waits for the acknowledgements."""
     check_real_time_x10_reaches_the_target_of_example_9_4(ros)
+
+
+# A reliable odom reader in a process of its own, which the test can stop (SIGSTOP).
+LISTENER = """
+import rclpy
+from nav_msgs.msg import Odometry
+from rclpy.executors import ExternalShutdownException
+from lbcs_ros.nodes.common import stamp_ns
+from lbcs_ros.nodes.monitor import MONITOR_QOS
+
+rclpy.init()
+node = rclpy.create_node("slow_listener")
+last = [None]
+node.create_subscription(Odometry, "odom", lambda m: last.__setitem__(0, m.header.stamp),
+                         MONITOR_QOS)
+print("listening", flush=True)
+try:
+    rclpy.spin(node)
+except (KeyboardInterrupt, ExternalShutdownException):
+    pass
+print("last odom", stamp_ns(last[0]) if last[0] is not None else None, flush=True)
+"""
+
+
+def test_a_subscriber_that_fell_behind_gets_the_final_odom(ros: RosHarness,
+                                                             tmp_path: Path) -> None:
+    """Item 13, made certain: a reader stopped mid-run (its shared-memory queue overflows)
+    misses the last odoms; after it resumes, the simulator (still waiting for its
+    acknowledgement) sends them again. Before, the simulator was gone and so was the run's
+    final state."""
+    path = SCENARIOS / "example_8_2.yaml"
+    params = pipeline_params(path, False, {"simulator": {
+        "time_scale": 10.0, "wait_for_subscribers": 3, "integration.t_final": 3.0}})
+    log = tmp_path / "listener.log"
+    with log.open("wb") as out:
+        listener = subprocess.Popen([sys.executable, "-c", LISTENER], env=ros.env,
+                                    stdout=out, stderr=subprocess.STDOUT)
+    try:
+        for node in ("landmark_detector", "controller"):
+            ros.start(node, params[node])
+        ros.spin_until(lambda: "listening" in log.read_text(), what="the listener")
+        sim = ros.start("simulator", params["simulator"])
+        ros.spin_until(lambda: "pipeline connected, starting" in sim.text(),
+                       what="the simulator's start")
+        ros.spin_for(0.2)
+        listener.send_signal(signal.SIGSTOP)
+        try:
+            ros.spin_until(lambda: "finished at t" in sim.text() or sim.popen.poll() is not None,
+                           timeout=60, what="the simulator's finish")
+            ros.spin_for(0.5)  # an exiting simulator is gone by then; a waiting one is not
+        finally:
+            listener.send_signal(signal.SIGCONT)
+        ros.spin_until(lambda: sim.popen.poll() is not None, what="the simulator's exit")
+    finally:
+        listener.send_signal(signal.SIGINT)
+        listener.wait(timeout=20)
+    last = re.search(r"last odom (\S+)", log.read_text())
+    assert last and last.group(1) != "None", log.read_text()
+    assert math.isclose(int(last.group(1)) * 1e-9, final_time(sim.text()), rel_tol=1e-5), (
+        log.read_text(), sim.text())
 
 
 def test_real_time_x10_applies_each_steps_own_command(ros: RosHarness) -> None:
