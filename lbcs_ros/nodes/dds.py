@@ -3,7 +3,7 @@
 
 Loopback only. `rmw_fastrtps` with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST sends discovery to
 127.0.0.1 only, but it appends an unrestricted UDPv4 transport to the participant, which
-binds send sockets on 0.0.0.0 and on every interface's address (eth0). The Fast DDS profile
+binds sockets on 0.0.0.0 and on every interface's address (eth0). The Fast DDS profile
 `config/fastdds_localhost.xml` does what LOCALHOST does (initial peer 127.0.0.1, no multicast
 locators) with its own transports: UDPv4 allowed on 127.0.0.1 only, and shared memory. The
 rmw takes a profile's transports as they are only with the range SYSTEM_DEFAULT, so
@@ -50,7 +50,7 @@ FIRST_DOMAIN, LAST_DOMAIN = 1, 100
 
 
 class DomainError(Exception):
-    """No free domain, or a domain id that is not one; the message is one line."""
+    """No free domain on this machine; the message is one line."""
 
 
 @dataclass(frozen=True)
@@ -130,12 +130,6 @@ def domains_in_use() -> set[int]:
     """The domains of which a participant (or a claim) holds a port on this machine."""
     found = {domain_of_port(s.port) for s in udp_sockets()}
     return {d for d in found if d is not None and d <= LAST_DOMAIN}
-
-
-def check_domain(domain: int) -> int:
-    if not FIRST_DOMAIN <= domain <= LAST_DOMAIN:
-        raise DomainError(f"ROS_DOMAIN_ID {domain}: must be in {FIRST_DOMAIN}..{LAST_DOMAIN}")
-    return domain
 
 
 def candidates(start: int) -> Iterator[int]:
