@@ -8,8 +8,8 @@
     export FASTRTPS_DEFAULT_PROFILES_FILE=$PWD/config/fastdds_localhost.xml  # Jazzy, Fast DDS 2.x
     export FASTDDS_DEFAULT_PROFILES_FILE=$PWD/config/fastdds_localhost.xml   # Kilted, Fast DDS 3.x
     export ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT
-  (scripts/ros_env.sh does this). One file for both: Fast DDS 2.14 and 3.x both read this
-  namespace and interfaceWhiteList.
+  (one of the first two, for your distro; scripts/ros_env.sh does this). One file for both:
+  Fast DDS 2.14 and 3.x both read this namespace and interfaceWhiteList.
 -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
     <transport_descriptors>

@@ -59,11 +59,12 @@ def ros_env(monkeypatch: pytest.MonkeyPatch) -> Iterator[dict[str, str]]:
 
     domain, held = _next_domain_id()
     wanted = dds.localhost_env()
-    for name in dds.FOREIGN_DISCOVERY:
-        monkeypatch.delenv(name, raising=False)
-    for name in (*dds.PROFILE_VARIABLES, "ROS_AUTOMATIC_DISCOVERY_RANGE"):
+    for name in (*dds.FOREIGN_DISCOVERY, *dds.PROFILE_VARIABLES,
+                 "ROS_AUTOMATIC_DISCOVERY_RANGE"):
         if name in wanted:
             monkeypatch.setenv(name, wanted[name])
+        else:
+            monkeypatch.delenv(name, raising=False)
     monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
     monkeypatch.setenv("PYTHONUNBUFFERED", "1")
     try:

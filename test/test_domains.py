@@ -57,12 +57,15 @@ def test_the_pickers_skip_a_domain_in_use(stranger: int) -> None:
 
 
 def test_ros_env_sh_keeps_an_explicit_domain_and_warns_when_in_use(stranger: int) -> None:
-    script = (f'source "{ROOT}/scripts/ros_env.sh" && '
-              'echo "$ROS_DOMAIN_ID $FASTDDS_DEFAULT_PROFILES_FILE"')
+    script = (f'source "{ROOT}/scripts/ros_env.sh" && echo "$ROS_DOMAIN_ID '
+              '$ROS_AUTOMATIC_DISCOVERY_RANGE ${FASTRTPS_DEFAULT_PROFILES_FILE:-none} '
+              '${FASTDDS_DEFAULT_PROFILES_FILE:-none}"')
     done = subprocess.run(["bash", "-c", script], capture_output=True, text=True, check=True,
                           env=dict(os.environ, ROS_DOMAIN_ID=str(stranger),
                                    PATH=f"{Path(sys.executable).parent}:{os.environ['PATH']}"))
-    assert done.stdout.split() == [str(stranger), str(dds.profile_path())], done
+    profiles = [str(dds.profile_path()) if name in dds.profile_variables() else "none"
+                for name in dds.PROFILE_VARIABLES]  # the one this Fast DDS reads, only
+    assert done.stdout.split() == [str(stranger), "SYSTEM_DEFAULT", *profiles], done
     assert f"ROS_DOMAIN_ID={stranger} (yours) is in use" in done.stderr, done.stderr
 
 

@@ -143,7 +143,7 @@ def test_a_running_pipeline_binds_loopback_addresses_only(ros: RosHarness) -> No
     from lbcs_ros.nodes.common import STREAM_QOS
     from lbcs_ros.nodes.processes import pipeline_params
 
-    assert ros.env["FASTRTPS_DEFAULT_PROFILES_FILE"] == str(dds.profile_path())
+    assert [ros.env.get(name) for name in dds.profile_variables()] == [str(dds.profile_path())]
     params = pipeline_params(SCENARIOS / "example_9_4.yaml", False,
                              {"simulator": {"wait_for_subscribers": 3}})
     odoms: list[Odometry] = []

@@ -8,7 +8,9 @@ binds sockets on 0.0.0.0 and on every interface's address (eth0). The Fast DDS p
 locators) with its own transports: UDPv4 allowed on 127.0.0.1 only, and shared memory. The
 rmw takes a profile's transports as they are only with the range SYSTEM_DEFAULT, so
 `localhost_env` sets that, and falls back to LOCALHOST where the profile is missing. Fast DDS
-2.x (Jazzy) reads FASTRTPS_DEFAULT_PROFILES_FILE, 3.x (Kilted) FASTDDS_DEFAULT_PROFILES_FILE.
+2.x (Jazzy) reads FASTRTPS_DEFAULT_PROFILES_FILE, 3.x (Kilted) FASTDDS_DEFAULT_PROFILES_FILE,
+and rmw_fastrtps on 3.x warns at every start when the old name is set: only the one that the
+installed Fast DDS reads is set.
 
 Free domains. A Fast DDS (or any RTPS) participant of domain d binds UDP ports in
 [7400 + 250 d, 7400 + 250 d + 250) (RTPS 9.6.1.1: PB 7400, DG 250, PG 2, offsets 0, 1, 10,
@@ -25,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import importlib.metadata
 import ipaddress
 import os
 import shlex
@@ -39,6 +42,7 @@ from lbcs_ros.paths import share_file
 
 PROFILE = ("config", "fastdds_localhost.xml")
 PROFILE_VARIABLES = ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")
+_FAST_DDS_2_DISTROS = ("humble", "iron", "jazzy")
 # Peers or a discovery server named here would be contacted even in LOCALHOST mode.
 FOREIGN_DISCOVERY = ("ROS_STATIC_PEERS", "ROS_DISCOVERY_SERVER", "ROS_LOCALHOST_ONLY")
 
@@ -71,14 +75,28 @@ def profile_path() -> Path:
     return share_file(*PROFILE)
 
 
+def profile_variables(env: Mapping[str, str] | None = None) -> tuple[str, ...]:
+    """The profile variable(s) the installed Fast DDS reads: the PyPI wheels' version, else
+    ROS_DISTRO's (a sourced ROS 2 install), else both."""
+    for wheel, name in (("ros-fastdds", PROFILE_VARIABLES[1]),
+                        ("ros-fastrtps", PROFILE_VARIABLES[0])):
+        with contextlib.suppress(importlib.metadata.PackageNotFoundError):
+            importlib.metadata.version(wheel)
+            return (name,)
+    distro = (os.environ if env is None else env).get("ROS_DISTRO", "")
+    if distro:
+        return PROFILE_VARIABLES[:1] if distro in _FAST_DDS_2_DISTROS else PROFILE_VARIABLES[1:]
+    return PROFILE_VARIABLES
+
+
 def localhost_env(base: Mapping[str, str] | None = None) -> dict[str, str]:
     """`base` (default os.environ) with DDS bound to and talking on loopback only."""
     env = dict(os.environ if base is None else base)
-    for name in FOREIGN_DISCOVERY:
+    for name in (*FOREIGN_DISCOVERY, *PROFILE_VARIABLES):
         env.pop(name, None)
     profile = profile_path()
     if profile.is_file():
-        for name in PROFILE_VARIABLES:
+        for name in profile_variables(env):
             env[name] = str(profile)
         env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SYSTEM_DEFAULT"
     else:  # an install without the profile: still loopback-only discovery
@@ -177,8 +195,9 @@ def _main(argv: list[str] | None = None) -> int:
     if args.command == "in-use":
         print("\n".join(str(d) for d in sorted(domains_in_use())))
         return 0
-    out = localhost_env({})
-    lines = [f"unset {' '.join(FOREIGN_DISCOVERY)}"]
+    out = localhost_env({"ROS_DISTRO": os.environ.get("ROS_DISTRO", "")})
+    out.pop("ROS_DISTRO")
+    lines = [f"unset {' '.join((*FOREIGN_DISCOVERY, *PROFILE_VARIABLES))}"]
     lines += [f"export {name}={shlex.quote(value)}" for name, value in sorted(out.items())]
     if not os.environ.get("ROS_DOMAIN_ID"):
         start = args.start if args.start is not None else (os.getppid() + int(time.time())) % 100
