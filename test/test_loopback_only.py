@@ -26,6 +26,7 @@ from pathlib import Path
 import pytest
 from conftest import SCENARIOS, RosHarness
 
+from lbcs_ros.nodes import dds
 from lbcs_ros.nodes.processes import NODES
 
 STRACE = shutil.which("strace")
@@ -139,7 +140,6 @@ def test_a_running_pipeline_binds_loopback_addresses_only(ros: RosHarness) -> No
     sockets on 127.0.0.1 only (was: 0.0.0.0 and eth0 too), and still talk (odom comes)."""
     from nav_msgs.msg import Odometry
 
-    from lbcs_ros.nodes import dds
     from lbcs_ros.nodes.common import STREAM_QOS
     from lbcs_ros.nodes.processes import pipeline_params
 
@@ -171,3 +171,27 @@ def test_socket_table_parser(tmp_path: Path) -> None:
     assert UdpSocket("::ffff:127.0.0.1", 1, 1).loopback and UdpSocket("::1", 1, 1).loopback
     assert not UdpSocket("0.0.0.0", 1, 1).loopback
     assert not UdpSocket("192.0.2.2", 1, 1).loopback
+
+
+@pytest.mark.parametrize("edit", [
+    ("<address>127.0.0.1</address>\n            </interfaceWhiteList>",
+     "<address>10.0.0.1</address></interfaceWhiteList>"),
+    ("<useBuiltinTransports>false", "<useBuiltinTransports>true"),
+    ("<initialPeersList>", "<metatrafficMulticastLocatorList><locator><udpv4><address>"
+     "239.255.0.1</address></udpv4></locator></metatrafficMulticastLocatorList>"
+     "<initialPeersList>"),
+    ("</profiles>", ""),
+])
+def test_a_profile_that_is_not_loopback_only_keeps_localhost(tmp_path: Path, monkeypatch,
+                                                              edit: tuple[str, str]) -> None:
+    """SYSTEM_DEFAULT would be multicast on every interface: only the loopback profile gets it."""
+    shipped = dds.profile_path().read_text()
+    assert dds.loopback_only(dds.profile_path())
+    assert dds.localhost_env({})["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SYSTEM_DEFAULT"
+    assert edit[0] in shipped
+    edited = tmp_path / "fastdds.xml"
+    edited.write_text(shipped.replace(*edit))
+    monkeypatch.setattr(dds, "profile_path", lambda: edited)
+    env = dds.localhost_env({})
+    assert env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
+    assert not set(dds.PROFILE_VARIABLES) & set(env)

@@ -37,6 +37,7 @@ import time
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from xml.etree import ElementTree
 
 from lbcs_ros.paths import share_file
 
@@ -95,13 +96,40 @@ def localhost_env(base: Mapping[str, str] | None = None) -> dict[str, str]:
     for name in (*FOREIGN_DISCOVERY, *PROFILE_VARIABLES):
         env.pop(name, None)
     profile = profile_path()
-    if profile.is_file():
+    if loopback_only(profile):
         for name in profile_variables(env):
             env[name] = str(profile)
         env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SYSTEM_DEFAULT"
     else:  # an install without the profile: still loopback-only discovery
         env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     return env
+
+
+def loopback_only(profile: Path) -> bool:
+    """Whether `profile` is a Fast DDS profile that keeps a participant on 127.0.0.1.
+
+    SYSTEM_DEFAULT without such a profile would be multicast on every interface, so the
+    range is switched only for a file that parses and says: no builtin transports, every
+    UDP transport allowed on 127.0.0.1 alone, initial peers on 127.0.0.1, no multicast.
+    """
+    try:
+        root = ElementTree.parse(profile).getroot()
+    except (OSError, ElementTree.ParseError):
+        return False
+    for element in root.iter():  # the schema's namespace is optional in Fast DDS profiles
+        element.tag = element.tag.rpartition("}")[2]
+
+    def texts(element: ElementTree.Element, path: str) -> list[str]:
+        return [(e.text or "").strip() for e in element.iterfind(path)]
+
+    udp = [d for d in root.iterfind(".//transport_descriptor")
+           if texts(d, "type") and texts(d, "type")[0].startswith("UDP")]
+    peers = texts(root, ".//initialPeersList//address")
+    return (texts(root, ".//useBuiltinTransports") == ["false"] and bool(udp)
+            and all(texts(d, "interfaceWhiteList/address") == ["127.0.0.1"] for d in udp)
+            and bool(peers) and set(peers) == {"127.0.0.1"}
+            and not root.findall(".//metatrafficMulticastLocatorList/locator")
+            and not root.findall(".//defaultMulticastLocatorList/locator"))
 
 
 def _address(hex_address: str) -> str:
