@@ -10,6 +10,8 @@ from typing import Any
 
 import yaml
 
+from lbcs_ros.files import read_yaml
+
 from .errors import BagError
 from .qos import QosDict, load_profiles
 
@@ -169,16 +171,7 @@ def parse_metadata(data: Any, where: str) -> BagMetadata:
 
 def read_metadata(path: Path) -> BagMetadata:
     """Load and validate the ``metadata.yaml`` at `path`."""
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise BagError(str(path), exc.strerror or str(exc)) from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        first = str(exc).splitlines()[0] if str(exc) else "bad YAML"
-        raise BagError(str(path), f"not valid YAML: {first}") from None
-    return parse_metadata(data, str(path))
+    return parse_metadata(read_yaml(path, BagError), str(path))
 
 
 def write_metadata(path: Path, meta: BagMetadata) -> None:

@@ -30,6 +30,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--mode", choices=MODES, help="integration mode (default: the file's)")
     p.add_argument("--dt", type=float, help="step size in seconds (default: the file's)")
     p.add_argument("--t-final", type=float, help="end time in seconds (default: the file's)")
+    p.add_argument("--max-steps", type=int, metavar="N",
+                   help="integration.max_steps: refuse a run of more than N steps (t_final "
+                   "/ dt) up front (default: the file's, else 1,000,000)")
     p.add_argument("--plan", action="store_true",
                    help="plan the landmarks (the scenario's planning section, enabled): keep "
                    "its obstacles, start and target, replace its landmarks and rule by a "
@@ -53,6 +56,8 @@ def overrides_from(args: argparse.Namespace) -> dict[str, Any]:
         out["integration.dt"] = args.dt
     if args.t_final is not None:
         out["integration.t_final"] = args.t_final
+    if getattr(args, "max_steps", None) is not None:
+        out["integration.max_steps"] = args.max_steps
     if getattr(args, "plan", False):
         out["planning.enabled"] = True
     for name in ("accel", "decel"):

@@ -13,13 +13,12 @@ import copy
 import dataclasses
 import difflib
 import math
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from lbcs_ros.core.controllers import (
     AccelerationLimits,
@@ -43,6 +42,8 @@ from lbcs_ros.core.switching import (
 )
 from lbcs_ros.core.system import System
 from lbcs_ros.core.vehicles import CarLike, PointMass, protective_radius
+from lbcs_ros.files import read_yaml
+from lbcs_ros.limits import MAX_STEPS_PER_RUN
 
 MODELS = ("point_mass", "car")
 RULES = ("hierarchical", "detection", "planned")
@@ -58,7 +59,7 @@ _KEYS: dict[str, tuple[str, ...]] = {
     "car": ("eta", "l", "clearance", "v_max", "chi", "phi_max", "steering"),
     "gains": ("mu", "varphi", "alpha", "gamma", "beta", "lambda", "epsilon"),
     "detection": ("range", "half_angle"),
-    "integration": ("mode", "dt", "t_final", "safe_fraction", "stop_at_target"),
+    "integration": ("mode", "dt", "t_final", "safe_fraction", "stop_at_target", "max_steps"),
     "random": ("count", "seed", "area", "radius", "min_gap"),
     "stall": ("enabled", "speed", "gradient", "dwell"),
     "escape": ("enabled", "alpha", "margin", "release", "attempts"),
@@ -122,6 +123,7 @@ LEAVES: dict[str, Leaf] = {
     "integration.t_final": Leaf("number", **_POSITIVE),
     "integration.safe_fraction": Leaf("number", 0.5, hi=1.0, **_POSITIVE),
     "integration.stop_at_target": Leaf("flag", True),
+    "integration.max_steps": Leaf("integer", MAX_STEPS_PER_RUN, lo=1.0),  # t_final / dt
     "stall.enabled": Leaf("flag", _STALL.enabled),
     "stall.speed": Leaf("number", _STALL.speed, **_POSITIVE),
     "stall.gradient": Leaf("number", _STALL.gradient, **_POSITIVE),
@@ -189,6 +191,7 @@ class Integration:
     t_final: float
     safe_fraction: float
     stop_at_target: bool
+    max_steps: int = MAX_STEPS_PER_RUN
 
 
 @dataclass(frozen=True)
@@ -331,6 +334,8 @@ class Scenario:
             "integration": {"mode": i.mode, "dt": i.dt, "t_final": i.t_final,
                             "safe_fraction": i.safe_fraction, "stop_at_target": i.stop_at_target},
         }
+        if i.max_steps != MAX_STEPS_PER_RUN:  # only then: recordings stay as they were
+            out["integration"]["max_steps"] = i.max_steps
         out["stall"] = dataclasses.asdict(self.stall)
         out["escape"] = dataclasses.asdict(self.escape)
         out["planning"] = dataclasses.asdict(self.planning)
@@ -420,27 +425,10 @@ def _check_outside(point: Sequence[float], what: str, obstacles: FloatArray,
                             "counting the robot radius)")
 
 
-def read_yaml(path: Path, error: Callable[[str, str], Exception] = ScenarioError) -> Any:
-    """A YAML file's content; `error(where, reason)` is raised, one line, if it cannot be read.
-
-    Scenario files, sweep specs and the nodes' `scenario` parameter all read through here.
-    """
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise error(str(path), f"cannot read: {exc.strerror or exc}") from None
-    try:
-        return yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark is not None else ""
-        raise error(str(path), f"not valid YAML{where}") from None
-
-
 def load_scenario(path: str | Path, overrides: Mapping[str, Any] | None = None) -> Scenario:
     """Read, override and validate a scenario file. Raises `ScenarioError`."""
     path = Path(path)
-    return parse_scenario(read_yaml(path), overrides, source=str(path))
+    return parse_scenario(read_yaml(path, ScenarioError), overrides, source=str(path))
 
 
 def apply_overrides(data: dict[str, Any], overrides: Mapping[str, Any]) -> dict[str, Any]:
@@ -723,11 +711,26 @@ def _integration(i: dict[str, Any]) -> Integration:
     t_final = _leaf(_require(i, "t_final", "integration"), "integration.t_final")
     if t_final < dt:
         raise ScenarioError("integration.t_final", f"must be >= dt ({dt:g}), got {t_final:g}")
-    return Integration(mode=str(mode), dt=dt, t_final=t_final,
+    max_steps = _check_steps(dt, t_final, i.get("max_steps", MAX_STEPS_PER_RUN))
+    return Integration(mode=str(mode), dt=dt, t_final=t_final, max_steps=max_steps,
                        safe_fraction=_leaf(i.get("safe_fraction",
                                                  LEAVES["integration.safe_fraction"].default),
                                            "integration.safe_fraction"),
                        stop_at_target=stop)
+
+
+def _check_steps(dt: float, t_final: float, max_steps: Any) -> int:
+    """`integration.max_steps`, once t_final / dt is within it: a run is bounded before it
+    starts (one recorded state per step; `lbcs_ros.limits.MAX_STEPS_PER_RUN`)."""
+    if isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps < 1:
+        raise ScenarioError("integration.max_steps",
+                            f"must be a whole number >= 1, got {max_steps!r}")
+    steps = t_final / dt
+    if steps > max_steps:
+        raise ScenarioError("integration.t_final", f"{t_final:g} s at dt {dt:g} s is {steps:.3g} "
+                            f"steps per run, over the limit of {max_steps:,} (raise "
+                            "integration.max_steps, or lbcs simulate --max-steps N)")
+    return max_steps
 
 
 def _disks(value: Any, where: str, robot_radius: float, start: list[float], target: list[float],

@@ -27,7 +27,8 @@ from rclpy.qos import (
 )
 
 from lbcs_ros.core import Scenario, ScenarioError, parse_scenario
-from lbcs_ros.core.scenario import read_yaml, scenario_leaves
+from lbcs_ros.core.scenario import scenario_leaves
+from lbcs_ros.files import read_yaml
 from lbcs_ros.nodes.params import NodeParameters, StartupError
 from lbcs_ros.nodes.safety import pose_from_odometry
 

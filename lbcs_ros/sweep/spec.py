@@ -61,10 +61,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from lbcs_ros.core.errors import ScenarioError, UnreachableError
-from lbcs_ros.core.scenario import apply_overrides, parse_scenario, read_yaml, unknown_key_hint
+from lbcs_ros.core.scenario import apply_overrides, parse_scenario, unknown_key_hint
+from lbcs_ros.files import read_yaml
 from lbcs_ros.sweep.chunk import Task, row_columns
 from lbcs_ros.sweep.errors import SweepError
 from lbcs_ros.sweep.worlds import (
@@ -179,12 +178,7 @@ def parse_spec(data: Any, directory: str | Path = ".", source: str = "<spec>") -
     root = _mapping(data, "spec")
     _check_keys(root, "", "")
     base_path = Path(directory) / _string(_require(root, "base", ""), "base")
-    try:
-        base = yaml.safe_load(base_path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise SweepError("base", f"cannot read {base_path}: {exc.strerror or exc}") from None
-    except yaml.YAMLError:
-        raise SweepError("base", f"{base_path} is not valid YAML") from None
+    base = read_yaml(base_path, lambda where, why: SweepError("base", f"{where}: {why}"))
     if not isinstance(base, dict):
         raise SweepError("base", f"{base_path} is not a scenario mapping")
 

@@ -1,0 +1,24 @@
+# SPDX-License-Identifier: Apache-2.0
+"""The documented limits on what one input may ask for, in one place (README: "Limits").
+
+Each is checked up front, before any work, and a refusal names the numbers. A user who
+means it raises the limit: `integration.max_steps` in a scenario (``lbcs simulate
+--max-steps N``), the sweep's own option for runs per sweep. Files have fixed bounds: no
+scenario, spec or bag metadata of ours comes near them.
+"""
+
+from __future__ import annotations
+
+MAX_FILE_BYTES = 1 << 20
+"""Bytes read from one text or YAML file (scenario, sweep spec, its base, metadata.yaml).
+The largest shipped file is a few kB; a bag's metadata.yaml of 1,000 files is ~300 kB."""
+
+MAX_YAML_DEPTH = 64
+"""Nesting of mappings and lists in a YAML file (ours need 4)."""
+
+MAX_STEPS_PER_RUN = 1_000_000
+"""Steps of one offline run, t_final / dt (the default of `integration.max_steps`): 20x the
+longest shipped example (6.1: 5,000 s at 0.1 s), and about 0.5 GB of recorded state."""
+
+MAX_RUNS_PER_SWEEP = 1_000_000
+"""(world, gain set) runs of one sweep (worlds.count x gain sets): used by lbcs_ros.sweep."""
