@@ -166,7 +166,10 @@ def parse_yaml(text: str, where: str = "<yaml>", error: ErrorFactory = InputErro
     except _Refused as exc:
         raise error(where, exc.reason) from None
     except yaml.YAMLError as exc:
-        raise error(where, f"not valid YAML{_yaml_problem(exc)}") from None
+        # The field the composer was in names where, in the document, it broke (libyaml
+        # itself refuses 1,000 levels of flow brackets before our depth check sees them).
+        field = f"{loader._field()}: " if loader is not None and loader._path else ""
+        raise error(where, f"{field}not valid YAML{_yaml_problem(exc)}") from None
     except (ValueError, TypeError, AttributeError, OverflowError, RecursionError) as exc:
         # The safe constructor's own conversions (`!!float abc`, a bad `!!timestamp`);
         # the tags and numbers were checked while composing, so this is a last guard.
@@ -184,7 +187,7 @@ def _yaml_problem(exc: yaml.YAMLError) -> str:
     problem = getattr(exc, "problem", None) or getattr(exc, "context", None)
     if problem is None and not at:
         problem = str(exc)
-    return " ".join((at + (f": {problem}" if problem else "")).split())
+    return at + (": " + " ".join(str(problem).split()) if problem else "")
 
 
 class _Refused(yaml.YAMLError):
@@ -204,7 +207,10 @@ class _PyParser(yaml.reader.Reader, yaml.scanner.Scanner, yaml.parser.Parser):
         yaml.parser.Parser.__init__(self)
 
 
-_Parser: type = getattr(yaml, "CParser", None) or _PyParser
+try:  # libyaml's parser, ~10x faster; the composer and the checks stay ours
+    from yaml.cyaml import CParser as _Parser
+except ImportError:  # PyYAML built without libyaml
+    _Parser = _PyParser  # type: ignore[misc,assignment]
 
 
 class _Resolver(yaml.resolver.Resolver):
@@ -236,7 +242,7 @@ class _BoundedLoader(yaml.composer.Composer, _Parser, yaml.constructor.SafeConst
             path = [*path[:4], "...", *path[-3:]]
         out = ""
         for part in path:
-            out += part if part.startswith("[") or not out else f".{part}"
+            out += part if part.startswith("[") or part == "..." or not out else f".{part}"
         return out or "the document"
 
     def _at(self, node_or_event: Any) -> str:

@@ -16,6 +16,10 @@ The largest shipped file is a few kB; a bag's metadata.yaml of 1,000 files is ~3
 MAX_YAML_DEPTH = 64
 """Nesting of mappings and lists in a YAML file (ours need 4)."""
 
+MAX_NUMBER = 1e12
+"""Magnitude of any number in a scenario (metres, seconds, gains): the potentials square
+and multiply them, and 1e12 keeps every product of (11)/(25) far from overflow."""
+
 MAX_STEPS_PER_RUN = 1_000_000
 """Steps of one offline run, t_final / dt (the default of `integration.max_steps`): 20x the
 longest shipped example (6.1: 5,000 s at 0.1 s), and about 0.5 GB of recorded state."""

@@ -11,6 +11,9 @@ when the command raises (a traceback), exits with a code outside the target's, p
 line), runs out of memory or time. Hypothesis shrinks the first failure; `run_fuzz`
 returns a `FuzzReport` with the number of cases, the time, and that failure.
 
+`run_bounded(commands)` runs a few given `lbcs` commands in such a child (a FIFO, an alias
+bomb: inputs that hung or ate memory before), returning each `CliResult`.
+
 Strategies (`yaml_mutations`, `byte_mutations`, `mutated_file`) mutate a seed file's keys,
 types, values, YAML structure and bytes; a target combines them per file.
 """
@@ -23,6 +26,7 @@ import importlib.util
 import io
 import json
 import os
+import pickle
 import resource
 import shutil
 import signal
@@ -44,6 +48,7 @@ REPO = HERE.parent
 MEMORY_BYTES = 1 << 30
 CASE_SECONDS = 10.0
 _Dumper = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
+_Loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -82,6 +87,10 @@ _TRICKY_TEXT = ["", " ", "~", "null", "yes", "\u00e9", "../../../../etc/passwd",
 
 def values() -> st.SearchStrategy[Any]:
     """Any value a YAML file may hold, with the edge cases most likely to break a reader."""
+    return _VALUES
+
+
+def _values() -> st.SearchStrategy[Any]:
     leaf = st.one_of(
         st.sampled_from(_TRICKY_NUMBERS), st.sampled_from(_TRICKY_TEXT), st.none(),
         st.booleans(), st.integers(-(10**6), 10**6),
@@ -89,6 +98,9 @@ def values() -> st.SearchStrategy[Any]:
     return st.recursive(leaf, lambda inner: st.one_of(
         st.lists(inner, max_size=4), st.dictionaries(st.text(max_size=6), inner, max_size=3)),
         max_leaves=8)
+
+
+_VALUES = _values()  # built once: a strategy is costly to build, cheap to draw from
 
 
 def _paths(data: Any, prefix: tuple[Any, ...] = ()) -> list[tuple[Any, ...]]:
@@ -112,6 +124,10 @@ def _keys(data: Any) -> list[Any]:
         for v in data:
             out += _keys(v)
     return out
+
+
+def _copy(data: Any) -> Any:
+    return pickle.loads(pickle.dumps(data))
 
 
 def _mutate_tree(draw: st.DrawFn, data: Any) -> Any:
@@ -139,7 +155,8 @@ def _mutate_tree(draw: st.DrawFn, data: Any) -> Any:
         parent[last] = draw(st.sampled_from([current * 10**6, -current, current / 10**6,
                                              current * 10**300, 0, current + 1e-9]))
     elif what == "grow" and isinstance(current, list):
-        parent[last] = current * draw(st.integers(2, 40))
+        parent[last] = _copy(current * draw(st.integers(2, 40)))  # no shared items: no
+        # aliases in the dump (alias mutations are made in the text)
     elif what == "nest":
         parent[last] = draw(st.sampled_from(([current], {"random": current}, [[current]])))
     elif what == "add" and isinstance(current, dict):
@@ -147,11 +164,11 @@ def _mutate_tree(draw: st.DrawFn, data: Any) -> Any:
                                st.text(max_size=8)))] = draw(values())
     elif what == "swap":
         other = draw(st.sampled_from(paths))
-        if other and other != path:
+        if other[:len(path)] != path and path[:len(other)] != other:  # not a cycle
             node = data
             for part in other:
                 node = node[part]
-            parent[last] = node
+            parent[last] = _copy(node)
     else:
         parent[last] = draw(values())
     return data
@@ -214,10 +231,20 @@ def _mutate_bytes(draw: st.DrawFn, data: bytes) -> bytes:
     return b""
 
 
+_SEEDS: dict[bytes, bytes] = {}
+
+
+def _parsed(seed: bytes) -> Any:
+    """A fresh copy of the parsed seed (parsed once; a pickle copy is cheaper than YAML)."""
+    if seed not in _SEEDS:
+        _SEEDS[seed] = pickle.dumps(yaml.load(seed.decode("utf-8"), Loader=_Loader))
+    return pickle.loads(_SEEDS[seed])
+
+
 @st.composite
 def yaml_mutations(draw: st.DrawFn, seed: bytes, max_changes: int = 3) -> bytes:
     """`seed` (a YAML document) with 1..`max_changes` changes to its tree, text or bytes."""
-    data = yaml.safe_load(seed.decode("utf-8"))
+    data = _parsed(seed)
     kind = draw(st.sampled_from(("tree", "tree", "tree", "text", "text", "bytes")))
     n = draw(st.integers(1, max_changes))
     if kind == "tree":
@@ -265,11 +292,9 @@ def run_fuzz(target: str, examples: int, timeout: float = 600.0) -> FuzzReport:
     """Run `examples` cases of `target` ("path/to/file.py:function") in one bounded child."""
     with tempfile.TemporaryDirectory(prefix="lbcs-fuzz-") as tmp:
         out = Path(tmp) / "report.json"
-        env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1",
-                   MKL_NUM_THREADS="1", NUMBA_NUM_THREADS="1", MPLBACKEND="Agg")
         proc = subprocess.run([sys.executable, str(Path(__file__)), target, str(examples),
-                               str(out)], env=env, cwd=REPO, capture_output=True, text=True,
-                              timeout=timeout)
+                               str(out)], env=_child_env(), cwd=REPO, capture_output=True,
+                              text=True, timeout=timeout)
         if not out.exists():
             return FuzzReport(0, 0.0, f"the fuzz child died (exit {proc.returncode}):\n"
                               f"{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}")
@@ -303,23 +328,31 @@ def _load_target(spec: str) -> FuzzTarget:
     return target()
 
 
-def run_case(target: FuzzTarget, files: dict[str, bytes], workdir: Path) -> str:
-    """Run one case in this process; '' if it behaved, else what went wrong."""
+@dataclasses.dataclass
+class CliResult:
+    """One `lbcs` call: its exit code (None if it did not return), output, and `problem`
+    ('' if it behaved: an allowed exit, no traceback, one stderr line on exit 2)."""
+
+    code: int | None
+    stdout: str
+    stderr: str
+    problem: str
+
+
+def run_cli(argv: Sequence[str], exits: frozenset[int] = frozenset({0, 1, 2}),
+            one_line: bool = True) -> CliResult:
+    """`lbcs argv` in this process, under the per-case alarm (the child's memory limit
+    applies when called there)."""
     from lbcs_ros.cli.main import main
 
-    shutil.rmtree(workdir, ignore_errors=True)
-    workdir.mkdir(parents=True)
-    for rel, data in files.items():
-        (workdir / rel).parent.mkdir(parents=True, exist_ok=True)
-        (workdir / rel).write_bytes(data)
-    argv = [a.replace("{dir}", str(workdir)) for a in target.argv]
     out, err = io.StringIO(), io.StringIO()
     problem = ""
+    code: int | None = None
     signal.setitimer(signal.ITIMER_REAL, CASE_SECONDS)
     try:
         with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
             try:
-                code = main(argv)
+                code = main(list(argv))
             except SystemExit as exc:  # argparse
                 code = exc.code if isinstance(exc.code, int) else 2
     except _CaseTimeout:
@@ -333,26 +366,68 @@ def run_case(target: FuzzTarget, files: dict[str, bytes], workdir: Path) -> str:
     stderr = err.getvalue()
     if not problem:
         lines = [ln for ln in stderr.split("\n") if ln.strip()]  # a terminal's lines
-        if code not in target.exits:
-            problem = f"exit {code} (allowed: {sorted(target.exits)})"
+        if code not in exits:
+            problem = f"exit {code} (allowed: {sorted(exits)})"
         elif "Traceback" in stderr or "Traceback" in out.getvalue():
             problem = "printed a traceback"
-        elif code == 2 and target.one_line and len(lines) != 1:
+        elif code == 2 and one_line and len(lines) != 1:
             problem = f"exit 2 with {len(lines)} stderr lines, not one"
-    if problem:
-        shown = {k: v[:2000] for k, v in files.items()}
-        problem += (f"\nargv: {argv}\nfiles: {shown!r}\nstderr: {stderr[-2000:]}"
-                    f"\nstdout: {out.getvalue()[-1000:]}")
-    return problem
+    return CliResult(code, out.getvalue(), stderr, problem)
 
 
-def _child(spec: str, examples: int, report: Path) -> None:
-    target = _load_target(spec)
+def run_case(target: FuzzTarget, files: dict[str, bytes], workdir: Path) -> str:
+    """Run one case in this process; '' if it behaved, else what went wrong."""
+    shutil.rmtree(workdir, ignore_errors=True)
+    workdir.mkdir(parents=True)
+    for rel, data in files.items():
+        (workdir / rel).parent.mkdir(parents=True, exist_ok=True)
+        (workdir / rel).write_bytes(data)
+    argv = [a.replace("{dir}", str(workdir)) for a in target.argv]
+    result = run_cli(argv, target.exits, target.one_line)
+    if not result.problem:
+        return ""
+    shown = {k: v[:2000] for k, v in files.items()}
+    return (f"{result.problem}\nargv: {argv}\nfiles: {shown!r}\nstderr: "
+            f"{result.stderr[-2000:]}\nstdout: {result.stdout[-1000:]}")
+
+
+def run_bounded(commands: Sequence[Sequence[str]], timeout: float = 300.0) -> list[CliResult]:
+    """Each `lbcs` command of `commands`, in turn, in one child bounded like the fuzz cases
+    (1 GiB over its start, 10 s each): for the inputs that hung or ate memory before."""
+    with tempfile.TemporaryDirectory(prefix="lbcs-bounded-") as tmp:
+        request, report = Path(tmp) / "commands.json", Path(tmp) / "results.json"
+        request.write_text(json.dumps([list(c) for c in commands]), encoding="utf-8")
+        proc = subprocess.run([sys.executable, str(Path(__file__)), "--commands", str(request),
+                               str(report)], env=_child_env(), cwd=REPO, capture_output=True,
+                              text=True, timeout=timeout)
+        if not report.exists():
+            raise AssertionError(f"the bounded child died (exit {proc.returncode}):\n"
+                                 f"{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}")
+        return [CliResult(**r) for r in json.loads(report.read_text(encoding="utf-8"))]
+
+
+def _child_env() -> dict[str, str]:
+    return dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1",
+                NUMBA_NUM_THREADS="1", MPLBACKEND="Agg")
+
+
+def _bound_this_process() -> None:
     import lbcs_ros.cli.main  # noqa: F401 - imported before the memory limit is set
 
     limit = _vm_bytes() + MEMORY_BYTES
     resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
     signal.signal(signal.SIGALRM, _on_alarm)
+
+
+def _commands_child(request: Path, report: Path) -> None:
+    _bound_this_process()
+    results = [dataclasses.asdict(run_cli(c)) for c in json.loads(request.read_text("utf-8"))]
+    report.write_text(json.dumps(results), encoding="utf-8")
+
+
+def _child(spec: str, examples: int, report: Path) -> None:
+    target = _load_target(spec)
+    _bound_this_process()
     workdir = Path(tempfile.mkdtemp(prefix="lbcs-fuzz-case-"))
     count = 0
     first: list[str] = []
@@ -384,4 +459,7 @@ def _child(spec: str, examples: int, report: Path) -> None:
 
 if __name__ == "__main__":
     sys.path.insert(0, str(HERE))
-    _child(sys.argv[1], int(sys.argv[2]), Path(sys.argv[3]))
+    if sys.argv[1] == "--commands":
+        _commands_child(Path(sys.argv[2]), Path(sys.argv[3]))
+    else:
+        _child(sys.argv[1], int(sys.argv[2]), Path(sys.argv[3]))

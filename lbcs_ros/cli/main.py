@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import argparse
+import functools
 import os
 import sys
 from collections.abc import Sequence
@@ -11,6 +12,7 @@ from collections.abc import Sequence
 from lbcs_ros.cli import bag, demo, plot, simulate, sweep
 
 
+@functools.cache  # built once: parse_args leaves it as it was (in-process callers, the fuzz)
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="lbcs", description="Lyapunov-based switched "
                                      "landmark navigation (lbcs_ros), without ROS.")

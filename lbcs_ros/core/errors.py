@@ -20,3 +20,17 @@ class ScenarioError(ValueError):
 class UnreachableError(ScenarioError):
     """The planner found no collision-free way (`planning.Unreachable`): ``target:
     unreachable: <reason>``. Raised before any motion; `lbcs simulate` exits 1 on it."""
+
+
+class ScenarioFileError(ScenarioError):
+    """A scenario file that cannot be read as a YAML mapping at all (`lbcs_ros.files`:
+    not a regular file, too large, not UTF-8, a YAML alias, a duplicate key).
+
+    `field` is the file; the message is the reason alone (which names the YAML field and
+    line where there is one), since every caller prints the file's name before it.
+    """
+
+    def __init__(self, path: str, reason: str) -> None:
+        ValueError.__init__(self, reason)
+        self.field = path
+        self.reason = reason

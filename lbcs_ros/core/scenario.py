@@ -26,7 +26,7 @@ from lbcs_ros.core.controllers import (
     PointMassController,
     SteeringController,
 )
-from lbcs_ros.core.errors import ScenarioError, UnreachableError
+from lbcs_ros.core.errors import ScenarioError, ScenarioFileError, UnreachableError
 from lbcs_ros.core.integration import MODES, simulate
 from lbcs_ros.core.planned import LandmarkPlan, PlanningSettings, place_landmarks
 from lbcs_ros.core.planning import PlannedPath, plan_path
@@ -43,7 +43,7 @@ from lbcs_ros.core.switching import (
 from lbcs_ros.core.system import System
 from lbcs_ros.core.vehicles import CarLike, PointMass, protective_radius
 from lbcs_ros.files import read_yaml
-from lbcs_ros.limits import MAX_STEPS_PER_RUN
+from lbcs_ros.limits import MAX_NUMBER, MAX_STEPS_PER_RUN
 
 MODELS = ("point_mass", "car")
 RULES = ("hierarchical", "detection", "planned")
@@ -425,10 +425,26 @@ def _check_outside(point: Sequence[float], what: str, obstacles: FloatArray,
                             "counting the robot radius)")
 
 
+def _check_start_is_not_target(start: Sequence[float], target: Sequence[float]) -> None:
+    """The robot must have somewhere to go (else the rules' own checks, e.g. (12)'s
+    d_LM1 < d_target = 0, would blame the first landmark)."""
+    if start[0] == target[0] and start[1] == target[1]:
+        raise ScenarioError("start", f"is the target position ({target[0]:g}, {target[1]:g}): "
+                            "the robot is already there; move the start or the target")
+
+
+def _check_landmarks_reachable(landmarks: FloatArray, obstacles: FloatArray,
+                               robot_radius: float) -> None:
+    """A landmark whose centre lies within an obstacle's reach r_o + r_a can never be
+    reached: the robot would stall at the barrier of (25) (random ones are placed outside)."""
+    for i, landmark in enumerate(landmarks):
+        _check_outside(landmark[:2], f"landmarks[{i}]", obstacles, robot_radius)
+
+
 def load_scenario(path: str | Path, overrides: Mapping[str, Any] | None = None) -> Scenario:
     """Read, override and validate a scenario file. Raises `ScenarioError`."""
     path = Path(path)
-    return parse_scenario(read_yaml(path, ScenarioError), overrides, source=str(path))
+    return parse_scenario(read_yaml(path, ScenarioFileError), overrides, source=str(path))
 
 
 def apply_overrides(data: dict[str, Any], overrides: Mapping[str, Any]) -> dict[str, Any]:
@@ -500,6 +516,9 @@ def parse_scenario(data: Any, overrides: Mapping[str, Any] | None = None,
                             "replans on a stall: planning.replan)")
     for what, point in (("start", start[:2]), ("target.position", target)):
         _check_outside(point, what, obstacles, robot_radius)
+    _check_start_is_not_target(start, target)
+    if not planning.enabled:  # planned runs replace the landmarks
+        _check_landmarks_reachable(landmarks, obstacles, robot_radius)
     scenario = Scenario(
         name=str(root.get("name", Path(source).stem)), description=str(root.get("description", "")),
         model=model, rule=rule, start=(start[0], start[1], start[2]),
@@ -507,10 +526,10 @@ def parse_scenario(data: Any, overrides: Mapping[str, Any] | None = None,
         car=car, landmarks=landmarks, obstacles=obstacles, gains=gains, detection=detection,
         integration=integ, stall=stall, escape=escape, source=source, planning=planning,
         limits=limits)
-    if planning.enabled:
-        return plan_scenario(scenario)
-    scenario.build_system()  # the rules' own checks (e.g. a landmark beyond the target)
-    return scenario
+    if not planning.enabled:
+        scenario.build_system()  # the rules' own checks (e.g. a landmark beyond the target)
+    _check_steps(integ)  # last of the checks, before any work (planning is work)
+    return plan_scenario(scenario) if planning.enabled else scenario
 
 
 # --- field checks -------------------------------------------------------------------------
@@ -537,7 +556,8 @@ def _check_keys(mapping: dict[str, Any], schema: str, where: str) -> None:
     for key in mapping:
         if key not in allowed:
             hint = unknown_key_hint(key, allowed)
-            raise ScenarioError(f"{where}.{key}" if where else str(key), f"unknown key{hint}")
+            name = str(key) if str(key).isprintable() else repr(str(key))  # one line
+            raise ScenarioError(f"{where}.{name}" if where else name, f"unknown key{hint}")
 
 
 def _require(mapping: dict[str, Any], key: str, where: str) -> Any:
@@ -560,6 +580,8 @@ def _number(value: Any, where: str, lo: float | None = None, hi: float | None = 
     x = float(value)
     if not math.isfinite(x):
         raise ScenarioError(where, f"must be finite, got {x}")
+    if abs(x) > MAX_NUMBER:  # squares and products of the potentials stay finite
+        raise ScenarioError(where, f"must be within +-{MAX_NUMBER:g}, got {x:g}")
     if lo is not None and (x <= lo if lo_open else x < lo):
         raise ScenarioError(where, f"must be {'>' if lo_open else '>='} {lo:g}, got {x:g}")
     if hi is not None and x > hi:
@@ -711,7 +733,10 @@ def _integration(i: dict[str, Any]) -> Integration:
     t_final = _leaf(_require(i, "t_final", "integration"), "integration.t_final")
     if t_final < dt:
         raise ScenarioError("integration.t_final", f"must be >= dt ({dt:g}), got {t_final:g}")
-    max_steps = _check_steps(dt, t_final, i.get("max_steps", MAX_STEPS_PER_RUN))
+    max_steps = i.get("max_steps", LEAVES["integration.max_steps"].default)
+    if isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps < 1:
+        raise ScenarioError("integration.max_steps",
+                            f"must be a whole number >= 1, got {max_steps!r}")
     return Integration(mode=str(mode), dt=dt, t_final=t_final, max_steps=max_steps,
                        safe_fraction=_leaf(i.get("safe_fraction",
                                                  LEAVES["integration.safe_fraction"].default),
@@ -719,18 +744,15 @@ def _integration(i: dict[str, Any]) -> Integration:
                        stop_at_target=stop)
 
 
-def _check_steps(dt: float, t_final: float, max_steps: Any) -> int:
-    """`integration.max_steps`, once t_final / dt is within it: a run is bounded before it
-    starts (one recorded state per step; `lbcs_ros.limits.MAX_STEPS_PER_RUN`)."""
-    if isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps < 1:
-        raise ScenarioError("integration.max_steps",
-                            f"must be a whole number >= 1, got {max_steps!r}")
-    steps = t_final / dt
-    if steps > max_steps:
-        raise ScenarioError("integration.t_final", f"{t_final:g} s at dt {dt:g} s is {steps:.3g} "
-                            f"steps per run, over the limit of {max_steps:,} (raise "
-                            "integration.max_steps, or lbcs simulate --max-steps N)")
-    return max_steps
+def _check_steps(integ: Integration) -> None:
+    """A run bounded before it starts: t_final / dt steps (one recorded state each) within
+    `integration.max_steps` (default `lbcs_ros.limits.MAX_STEPS_PER_RUN`)."""
+    steps = integ.t_final / integ.dt
+    if steps > integ.max_steps:
+        raise ScenarioError("integration.t_final", f"{integ.t_final:g} s at dt {integ.dt:g} s "
+                            f"is {steps:.3g} steps per run, over the limit of "
+                            f"{integ.max_steps:,} (raise integration.max_steps, or lbcs "
+                            "simulate --max-steps N)")
 
 
 def _disks(value: Any, where: str, robot_radius: float, start: list[float], target: list[float],
