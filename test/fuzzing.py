@@ -75,6 +75,7 @@ class FuzzReport:
     cases: int
     seconds: float
     failure: str = ""
+    exits: dict[str, int] = dataclasses.field(default_factory=dict)  # exit code -> cases
 
 
 # --- strategies ------------------------------------------------------------------------------
@@ -95,9 +96,9 @@ def _values() -> st.SearchStrategy[Any]:
         st.sampled_from(_TRICKY_NUMBERS), st.sampled_from(_TRICKY_TEXT), st.none(),
         st.booleans(), st.integers(-(10**6), 10**6),
         st.floats(allow_nan=True, allow_infinity=True), st.text(max_size=12))
-    return st.recursive(leaf, lambda inner: st.one_of(
-        st.lists(inner, max_size=4), st.dictionaries(st.text(max_size=6), inner, max_size=3)),
-        max_leaves=8)
+    # Flat containers: st.recursive costs more to draw than a case costs to run.
+    return st.one_of(leaf, st.lists(leaf, max_size=4),
+                     st.dictionaries(st.text(max_size=6), leaf, max_size=3))
 
 
 _VALUES = _values()  # built once: a strategy is costly to build, cheap to draw from
@@ -275,14 +276,11 @@ def byte_mutations(draw: st.DrawFn, seed: bytes, max_changes: int = 3) -> bytes:
     return out
 
 
-def mutated_file(name: str, seeds: Sequence[Path]) -> st.SearchStrategy[dict[str, bytes]]:
-    """One file `name`, a YAML mutation of one of `seeds` (or the seed unchanged, rarely)."""
-    blobs = [Path(s).read_bytes() for s in seeds]
-    return st.sampled_from(blobs).flatmap(
-        lambda b: st.one_of(yaml_mutations(b), yaml_mutations(b), yaml_mutations(b),
-                            yaml_mutations(b), yaml_mutations(b), yaml_mutations(b),
-                            yaml_mutations(b), yaml_mutations(b), yaml_mutations(b),
-                            st.just(b))).map(lambda data: {name: data})
+def mutated_file(name: str,
+                 seeds: Sequence[Path | bytes]) -> st.SearchStrategy[dict[str, bytes]]:
+    """One file `name`, a YAML mutation of one of `seeds` (files, or their bytes)."""
+    blobs = [s if isinstance(s, bytes) else Path(s).read_bytes() for s in seeds]
+    return st.sampled_from(blobs).flatmap(yaml_mutations).map(lambda data: {name: data})
 
 
 # --- the runner (parent side) ----------------------------------------------------------------
@@ -375,15 +373,32 @@ def run_cli(argv: Sequence[str], exits: frozenset[int] = frozenset({0, 1, 2}),
     return CliResult(code, out.getvalue(), stderr, problem)
 
 
-def run_case(target: FuzzTarget, files: dict[str, bytes], workdir: Path) -> str:
-    """Run one case in this process; '' if it behaved, else what went wrong."""
-    shutil.rmtree(workdir, ignore_errors=True)
-    workdir.mkdir(parents=True)
+def _clear(workdir: Path, keep: dict[str, bytes]) -> None:
+    """An empty case folder but for the files about to be overwritten (a fresh folder per
+    case costs more than a case)."""
+    workdir.mkdir(parents=True, exist_ok=True)
+    tops = {Path(rel).parts[0] for rel in keep}
+    for entry in os.scandir(workdir):
+        if entry.name in tops and entry.is_file(follow_symlinks=False):
+            continue
+        if entry.is_dir(follow_symlinks=False):
+            shutil.rmtree(entry.path, ignore_errors=True)
+        else:
+            os.unlink(entry.path)
+
+
+def run_case(target: FuzzTarget, files: dict[str, bytes], workdir: Path,
+             exits: dict[str, int] | None = None) -> str:
+    """Run one case in this process; '' if it behaved, else what went wrong. `exits`
+    counts the exit codes seen."""
+    _clear(workdir, keep=files)
     for rel, data in files.items():
         (workdir / rel).parent.mkdir(parents=True, exist_ok=True)
         (workdir / rel).write_bytes(data)
     argv = [a.replace("{dir}", str(workdir)) for a in target.argv]
     result = run_cli(argv, target.exits, target.one_line)
+    if exits is not None:
+        exits[str(result.code)] = exits.get(str(result.code), 0) + 1
     if not result.problem:
         return ""
     shown = {k: v[:2000] for k, v in files.items()}
@@ -431,6 +446,7 @@ def _child(spec: str, examples: int, report: Path) -> None:
     workdir = Path(tempfile.mkdtemp(prefix="lbcs-fuzz-case-"))
     count = 0
     first: list[str] = []
+    exits: dict[str, int] = {}
 
     @settings(max_examples=examples, database=None, derandomize=True, deadline=None,
               phases=(Phase.generate, Phase.shrink), suppress_health_check=list(HealthCheck),
@@ -439,7 +455,7 @@ def _child(spec: str, examples: int, report: Path) -> None:
     def case(files: dict[str, bytes]) -> None:
         nonlocal count
         count += 1
-        problem = run_case(target, files, workdir / "case")
+        problem = run_case(target, files, workdir / "case", exits)
         if problem:
             if not first:
                 first.append(problem)
@@ -454,7 +470,7 @@ def _child(spec: str, examples: int, report: Path) -> None:
     seconds = time.perf_counter() - start
     shutil.rmtree(workdir, ignore_errors=True)
     report.write_text(json.dumps(dataclasses.asdict(FuzzReport(
-        count, seconds, first[-1] if first else ""))), encoding="utf-8")
+        count, seconds, first[-1] if first else "", exits))), encoding="utf-8")
 
 
 if __name__ == "__main__":
