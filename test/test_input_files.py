@@ -27,10 +27,11 @@ FUZZ_CASES = 5000
 
 
 def alias_bomb(key: str) -> str:
-    """9 levels of 9 aliases each under `key`: 9^9 = 387 million strings when expanded."""
-    lines = ['a0: &a0 "lol"']
-    lines += [f"a{i}: &a{i} [{', '.join([f'*a{i - 1}'] * 9)}]" for i in range(1, 10)]
-    return "\n".join(lines) + f"\n{key}: *a9\n"
+    """`key:` holding 9 levels of 9 aliases each: 9^9 = 387 million strings when expanded
+    (by the validator's repr of a bad model, or str() of a description)."""
+    lines = [f"{key}:", '  - &a0 "lol"']
+    lines += [f"  - &a{i} [{', '.join([f'*a{i - 1}'] * 9)}]" for i in range(1, 10)]
+    return "\n".join(lines) + "\n"
 
 
 def scenario_with(tmp_path: Path, name: str, text: str) -> Path:
@@ -63,9 +64,10 @@ def test_alias_bombs_devices_fifos_and_big_files_are_refused_in_one_line(tmp_pat
     big = scenario_with(tmp_path, "big.yaml", "#" + "x" * MAX_FILE_BYTES + "\n")
     model_bomb = tmp_path / "model_bomb.yaml"
     model_bomb.write_text(alias_bomb("model"))
-    description_bomb = scenario_with(tmp_path, "description_bomb.yaml", "")
-    description_bomb.write_text(alias_bomb("x").replace("\nx: ", "\ndescription: ") +
-                                EXAMPLE_9_3.read_text().replace("description:", "z_:"))
+    description_bomb = tmp_path / "description_bomb.yaml"
+    description_bomb.write_text(alias_bomb("description") + "".join(
+        line for line in EXAMPLE_9_3.read_text().splitlines(keepends=True)
+        if not line.startswith("description:")))
     bag = tmp_path / "bag"
     bag.mkdir()
     (bag / "metadata.yaml").write_text(alias_bomb("rosbag2_bagfile_information"))

@@ -90,6 +90,28 @@ def test_bad_scenario_is_one_line_and_nonzero_exit(ros: RosHarness, tmp_path: Pa
     assert "Traceback" not in proc.text()
 
 
+FILE_CASES = [  # issue 12, items 6 and 7: the `scenario` parameter read like any input file
+    ("controller", "name: caf\u00e9\n".encode("latin-1"), "not UTF-8 text: byte 0xe9 at offset 9"),
+    ("simulator", "name: x\n".encode("utf-16"), "not UTF-8 text: byte 0xff at offset 0"),
+    # rclpy took the integer and failed with SystemError in the detector
+    ("landmark_detector", b"integration: {dt: 1" + b"0" * 400 + b"}\n",
+     "integration.dt: integer of 401 characters at line 1 is out of range"),
+]
+
+
+@pytest.mark.parametrize(("node", "content", "message"), FILE_CASES,
+                         ids=[f"{c[0]}-{c[2][:20]}" for c in FILE_CASES])
+def test_scenario_file_not_utf8_or_with_a_huge_number_is_one_line(
+        ros: RosHarness, tmp_path: Path, node: str, content: bytes, message: str) -> None:
+    bad = tmp_path / "bad.yaml"
+    bad.write_bytes(content)
+    proc = ros.start(node, {"scenario": str(bad)})
+    assert proc.popen.wait(timeout=30) == 2
+    lines = [line for line in proc.text().splitlines() if line.strip()]
+    assert len(lines) == 1, proc.text()
+    assert message in lines[0] and str(bad) in lines[0] and node in lines[0], lines[0]
+
+
 def declared_parameters(ros: RosHarness, node: str) -> dict[str, object]:
     lister = ros.node.create_client(ListParameters, f"/{node}/list_parameters")
     getter = ros.node.create_client(GetParameters, f"/{node}/get_parameters")
