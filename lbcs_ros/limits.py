@@ -22,7 +22,8 @@ and multiply them, and 1e12 keeps every product of (11)/(25) far from overflow."
 
 MAX_STEPS_PER_RUN = 1_000_000
 """Steps of one offline run, t_final / dt (the default of `integration.max_steps`): 20x the
-longest shipped example (6.1: 5,000 s at 0.1 s), and about 0.5 GB of recorded state."""
+longest shipped example (6.1: 5,000 s at 0.1 s), and about 0.4 GB of recorded state
+(430 bytes a step, measured on 6.1)."""
 
 MAX_RUNS_PER_SWEEP = 1_000_000
 """(world, gain set) runs of one sweep (worlds.count x gain sets): used by lbcs_ros.sweep."""
