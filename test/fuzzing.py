@@ -58,13 +58,15 @@ class FuzzTarget:
     `files` draws one case: relative path -> bytes, written into a fresh folder. `argv` is
     the `lbcs` command; ``{dir}`` in an argument is replaced by that folder. `exits` are
     the allowed exit codes; `one_line` asks for at most one stderr line on exit 2.
-    `prepare` (optional) runs once in the child before the cases, e.g. to build a seed bag.
+    `prepare` (optional) runs once in the child before the bounds are set: a warm-up (JIT
+    compilation, caches) that must not count against the first case's 10 s and 1 GiB.
     """
 
     files: st.SearchStrategy[dict[str, bytes]]
     argv: Sequence[str]
     exits: frozenset[int] = frozenset({0, 1, 2})
     one_line: bool = True
+    prepare: Callable[[], object] | None = None
 
 
 @dataclasses.dataclass
@@ -442,6 +444,8 @@ def _commands_child(request: Path, report: Path) -> None:
 
 def _child(spec: str, examples: int, report: Path) -> None:
     target = _load_target(spec)
+    if target.prepare is not None:
+        target.prepare()
     _bound_this_process()
     workdir = Path(tempfile.mkdtemp(prefix="lbcs-fuzz-case-"))
     count = 0

@@ -225,7 +225,17 @@ def scenario_target() -> FuzzTarget:
     milliseconds."""
     seeds = [p.read_bytes() for p in SCENARIOS] + [short_seed(p) for p in SCENARIOS]
     return FuzzTarget(mutated_file("scenario.yaml", seeds),
-                      ["simulate", "{dir}/scenario.yaml", "--quiet", "--max-steps", "300"])
+                      ["simulate", "{dir}/scenario.yaml", "--quiet", "--max-steps", "300"],
+                      prepare=warm_up)
+
+
+def warm_up() -> None:
+    """One short run of each model and rule, before the fuzz child's bounds (a JIT compiles
+    its kernels on the first run)."""
+    for name in ("example_7_2", "example_8_2", "example_9_3", "example_9_4"):
+        path = share_file("config", "scenarios", f"{name}.yaml")
+        load_scenario(path, {"integration.t_final": 5 * yaml.safe_load(
+            path.read_text(encoding="utf-8"))["integration"]["dt"]}).run()
 
 
 def test_fuzz_scenario_files_exit_0_1_or_2_with_one_line() -> None:
