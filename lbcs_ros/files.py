@@ -11,8 +11,10 @@ Scenario files, sweep specs and their `base`, bags' ``metadata.yaml`` and the no
   size check does not trust stat (``/proc`` files say 0, a file may grow);
 - the bytes must be UTF-8 (a UTF-8 byte-order mark is allowed); the error names the byte
   offset and what the bytes look like (UTF-16, binary);
-- YAML aliases (``*name``) are refused: their expansion is what makes an alias bomb (an
-  anchor alone is harmless and allowed);
+- YAML aliases (``*name``) are bounded: all of them together may add at most
+  `MAX_YAML_ALIASED` values when expanded (an alias bomb's 9 x 9 add 387 million), none
+  may sit inside its own anchor's value (a cycle), and the depth bound holds expanded
+  (PyYAML's own dumper writes aliases for shared values: our bags' metadata has them);
 - a duplicate key is refused naming the key and both lines (YAML keeps the last silently);
 - nesting is at most `MAX_DEPTH` deep (deeper would raise RecursionError in the composer);
 - an integer beyond 64 bits (what a ROS parameter holds) or a float literal that overflows
@@ -44,10 +46,11 @@ from yaml.events import (
 )
 from yaml.nodes import MappingNode, Node, ScalarNode, SequenceNode
 
-from lbcs_ros.limits import MAX_FILE_BYTES, MAX_YAML_DEPTH
+from lbcs_ros.limits import MAX_FILE_BYTES, MAX_YAML_ALIASED, MAX_YAML_DEPTH
 
 __all__ = [
     "MAX_FILE_BYTES",
+    "MAX_YAML_ALIASED",
     "MAX_YAML_DEPTH",
     "ErrorFactory",
     "InputError",
@@ -233,6 +236,9 @@ class _BoundedLoader(yaml.composer.Composer, _Parser, yaml.constructor.SafeConst
         yaml.constructor.SafeConstructor.__init__(self)
         _Resolver.__init__(self)
         self._path: list[str] = []
+        self._open: set[str] = set()
+        self._sizes: dict[int, tuple[int, int]] = {}  # id(node) -> expanded (size, depth)
+        self._aliased = 0
 
     # The composer's walk, with the path of keys kept for the messages.
 
@@ -251,9 +257,7 @@ class _BoundedLoader(yaml.composer.Composer, _Parser, yaml.constructor.SafeConst
 
     def compose_node(self, parent: Node | None, index: Any) -> Node:
         if self.check_event(AliasEvent):
-            event = self.get_event()
-            raise _Refused(f"{self._field()}: YAML alias *{event.anchor} at "
-                           f"{self._at(event)}: aliases are not allowed (write the value out)")
+            return self._alias(self.get_event())
         if len(self._path) >= MAX_YAML_DEPTH:
             event = self.peek_event()
             raise _Refused(f"{self._field()}: nested deeper than {MAX_YAML_DEPTH} levels at "
@@ -271,11 +275,45 @@ class _BoundedLoader(yaml.composer.Composer, _Parser, yaml.constructor.SafeConst
         else:
             node = self.compose_mapping_node(anchor)
         self.ascend_resolver()
+        self._measure(node)
+        if anchor is not None:
+            self._open.discard(anchor)
         if node.tag not in _TAGS:
             tag = node.tag.replace("tag:yaml.org,2002:", "!!")
             raise _Refused(f"{self._field()}: tag {tag[:60]} at {self._at(node)} is not "
                            "allowed in a data file")
         return node
+
+    def _alias(self, event: Any) -> Node:
+        """The anchored node, if what it adds is bounded: no cycle, at most
+        MAX_YAML_ALIASED values added by all aliases, no deeper than MAX_YAML_DEPTH."""
+        anchor, field, at = event.anchor, self._field(), self._at(event)
+        if anchor not in self.anchors:
+            raise _Refused(f"{field}: alias *{anchor[:40]} at {at} has no anchor before it")
+        if anchor in self._open:
+            raise _Refused(f"{field}: alias *{anchor[:40]} at {at} is inside its own anchor's "
+                           "value (a cycle)")
+        node = self.anchors[anchor]
+        size, depth = self._sizes[id(node)]
+        self._aliased += size
+        if self._aliased > MAX_YAML_ALIASED:
+            raise _Refused(f"{field}: aliases up to *{anchor[:40]} at {at} expand to more than "
+                           f"{MAX_YAML_ALIASED:,} values (an alias bomb?)")
+        if len(self._path) + depth > MAX_YAML_DEPTH:
+            raise _Refused(f"{field}: alias *{anchor[:40]} at {at} nests deeper than "
+                           f"{MAX_YAML_DEPTH} levels")
+        return node
+
+    def _measure(self, node: Node) -> None:
+        """Record the node's size and depth with its aliases expanded (for `_alias`)."""
+        if isinstance(node, ScalarNode):
+            self._sizes[id(node)] = (1, 1)
+            return
+        children = (node.value if isinstance(node, SequenceNode)
+                    else [n for pair in node.value for n in pair])
+        measures = [self._sizes[id(c)] for c in children]
+        self._sizes[id(node)] = (1 + sum(m[0] for m in measures),
+                                 1 + max((m[1] for m in measures), default=0))
 
     def compose_scalar_node(self, anchor: str | None) -> ScalarNode:
         node = super().compose_scalar_node(anchor)
@@ -318,6 +356,7 @@ class _BoundedLoader(yaml.composer.Composer, _Parser, yaml.constructor.SafeConst
         node = SequenceNode(tag, [], start.start_mark, None, flow_style=start.flow_style)
         if anchor is not None:
             self.anchors[anchor] = node
+            self._open.add(anchor)  # an alias to it inside its own value is a cycle
         index = 0
         while not self.check_event(SequenceEndEvent):
             self._path.append(f"[{index}]")
@@ -335,6 +374,7 @@ class _BoundedLoader(yaml.composer.Composer, _Parser, yaml.constructor.SafeConst
         node = MappingNode(tag, [], start.start_mark, None, flow_style=start.flow_style)
         if anchor is not None:
             self.anchors[anchor] = node
+            self._open.add(anchor)  # an alias to it inside its own value is a cycle
         seen: dict[tuple[str, str], int] = {}
         while not self.check_event(MappingEndEvent):
             self._path.append("?")  # a key is composed at the mapping's own field

@@ -14,7 +14,11 @@ MAX_FILE_BYTES = 1 << 20
 The largest shipped file is a few kB; a bag's metadata.yaml of 1,000 files is ~300 kB."""
 
 MAX_YAML_DEPTH = 64
-"""Nesting of mappings and lists in a YAML file (ours need 4)."""
+"""Nesting of mappings and lists in a YAML file, aliases expanded (ours need 6)."""
+
+MAX_YAML_ALIASED = 100_000
+"""Values that the aliases (``*name``) of one YAML file add when expanded, together. Our
+writers alias shared values (a bag's QoS profiles: tens); an alias bomb adds millions."""
 
 MAX_NUMBER = 1e12
 """Magnitude of any number in a scenario (metres, seconds, gains): the potentials square

@@ -24,6 +24,7 @@ SCENARIOS = sorted(share_file("config", "scenarios").glob("*.yaml"))
 EXAMPLE_6_1 = share_file("config", "scenarios", "example_6_1.yaml")
 EXAMPLE_9_3 = share_file("config", "scenarios", "example_9_3.yaml")
 FUZZ_CASES = 5000
+BOMB = "expand to more than 100,000 values (an alias bomb?)"
 
 
 def alias_bomb(key: str) -> str:
@@ -73,25 +74,42 @@ def test_alias_bombs_devices_fifos_and_big_files_are_refused_in_one_line(tmp_pat
     (bag / "metadata.yaml").write_text(alias_bomb("rosbag2_bagfile_information"))
     (bag / "bag_0.mcap").write_bytes(b"")
     cases = [
-        (["simulate", str(model_bomb)], "aliases are not allowed"),
-        (["simulate", str(description_bomb)], "aliases are not allowed"),
+        (["simulate", str(model_bomb)], BOMB),
+        (["simulate", str(description_bomb)], BOMB),
         (["simulate", "/dev/zero"], "not a regular file (a character device)"),
         (["simulate", str(fifo)], "not a regular file (a FIFO)"),
         (["simulate", str(tmp_path)], "not a regular file (a folder)"),
         (["simulate", str(big)], f"larger than the limit of {MAX_FILE_BYTES} bytes"),
         (["sweep", str(fifo), "--out", str(tmp_path / "a.csv")], "not a regular file (a FIFO)"),
         (["sweep", str(spec(tmp_path, "s1.yaml", model_bomb)), "--out", str(tmp_path / "b.csv")],
-         "aliases are not allowed"),
+         BOMB),
         (["sweep", str(spec(tmp_path, "s2.yaml", Path("/dev/zero"))), "--out",
           str(tmp_path / "c.csv")], "not a regular file"),
         (["sweep", str(spec(tmp_path, "s3.yaml", fifo)), "--out", str(tmp_path / "d.csv")],
          "not a regular file (a FIFO)"),
-        (["bag", "info", str(bag)], "aliases are not allowed"),
+        (["bag", "info", str(bag)], BOMB),
     ]
     results = run_bounded([argv for argv, _ in cases])
     for (argv, message), result in zip(cases, results, strict=True):
         assert not result.problem and result.code == 2, (argv, result)
         assert message in one_line(result.stderr), (argv, result.stderr)
+
+
+@pytest.mark.parametrize(("text", "message"), [
+    ("description: &a [x, *a]\n", "description[1]: alias *a at line 1 is inside its own "
+                                   "anchor's value (a cycle)"),
+    ("description: &a " + "[" * 40 + "x" + "]" * 40 + "\nname: " + "[" * 40 + "*a" + "]" * 40,
+     "nests deeper than 64 levels"),
+    ("name: *nothing\n", "name: alias *nothing at line 1 has no anchor before it"),
+])
+def test_alias_cycles_and_deep_aliases_are_one_line(tmp_path: Path, text: str,
+                                                    message: str) -> None:
+    """Aliases are allowed (PyYAML's dumper writes them for shared values), bounded."""
+    path = tmp_path / "alias.yaml"
+    path.write_text(text)
+    result = run_cli(["simulate", str(path)])
+    assert not result.problem and result.code == 2, result
+    assert message in one_line(result.stderr)
 
 
 # --- item 4: unbounded runs ------------------------------------------------------------------
