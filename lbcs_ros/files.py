@@ -16,7 +16,8 @@ Scenario files, sweep specs and their `base`, bags' ``metadata.yaml`` and the no
   may sit inside its own anchor's value (a cycle), and the depth bound holds expanded
   (PyYAML's own dumper writes aliases for shared values: our bags' metadata has them);
 - a duplicate key is refused naming the key and both lines (YAML keeps the last silently);
-- nesting is at most `MAX_DEPTH` deep (deeper would raise RecursionError in the composer);
+- nesting is at most `MAX_YAML_DEPTH` deep (deeper would raise RecursionError in the
+  composer, or in whatever walks the data);
 - an integer beyond 64 bits (what a ROS parameter holds) or a float literal that overflows
   to infinity is refused naming the field and line;
 - only the plain tags are allowed (``!!python/...``, ``!!binary``, or ``!!timestamp x``
@@ -154,8 +155,8 @@ def read_yaml(path: str | Path, error: ErrorFactory = InputError,
               limit: int = MAX_FILE_BYTES) -> Any:
     """The YAML document in the regular file at `path`, read with every bound above.
 
-    Returns plain data (dict, list, str, int, float, bool, None, and the YAML 1.1 dates
-    and binary of the safe loader); raises `error(str(path), reason)`, one line.
+    Returns plain data (dict, list, str, int, float, bool, None; an aliased value is
+    shared, as with yaml.safe_load); raises `error(str(path), reason)`, one line.
     """
     return parse_yaml(read_text(path, limit, error), str(path), error)
 
