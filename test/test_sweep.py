@@ -100,7 +100,7 @@ class Counting:
 
 BAD_SPECS = [
     ({"base": None}, "base: missing"),
-    ({"base": "/nonexistent/scenario.yaml"}, "base: cannot read"),
+    ({"base": "/nonexistent/scenario.yaml"}, "base: /nonexistent/scenario.yaml: cannot read"),
     ({"worlds": {"count": 0}}, "worlds.count: must be a whole number >= 1"),
     ({"worlds": {"cont": 5}}, "worlds.cont: unknown key (did you mean 'count'?)"),
     ({"worlds": {"count": 5, "seed": -1}}, "worlds.seed: must be a whole number >= 0"),
