@@ -19,6 +19,9 @@ from lbcs_ros.core import ScenarioError, load_scenario
 from lbcs_ros.limits import MAX_FILE_BYTES, MAX_STEPS_PER_RUN
 from lbcs_ros.paths import share_file
 
+# Needs no ROS: CI runs it once, in the Jazzy venv (test/conftest.py: ros_free).
+pytestmark = pytest.mark.ros_free
+
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = sorted(share_file("config", "scenarios").glob("*.yaml"))
 EXAMPLE_6_1 = share_file("config", "scenarios", "example_6_1.yaml")
