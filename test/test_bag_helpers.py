@@ -232,3 +232,83 @@ def reliable_qos(depth: int | None = None, latched: bool = False) -> Any:
         reliability=ReliabilityPolicy.RELIABLE,
         durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
     )
+
+
+# -- a full disk ----------------------------------------------------------------------------
+
+# Runs inside a private mount namespace (`unshare`): mounts a tmpfs, fills it to the last
+# block, then runs the steps; "free" deletes the filler. Prints one JSON list of results.
+_DISK_DRIVER = r"""
+import errno, json, os, subprocess, sys
+spec = json.loads(sys.argv[1])
+mount = spec["mount"]
+filler = os.path.join(mount, ".filler")
+if spec["tmpfs"]:
+    subprocess.run(["mount", "-t", "tmpfs", "-o", "size=" + spec["size"], "tmpfs", mount],
+                   check=True)
+    if spec["full"]:
+        fd = os.open(filler, os.O_WRONLY | os.O_CREAT)
+        try:
+            while os.write(fd, bytes(1 << 16)):
+                pass
+        except OSError as exc:
+            assert exc.errno == errno.ENOSPC, exc
+        os.close(fd)
+limit = []
+if not spec["tmpfs"] and spec["full"]:  # no namespace here: every file may hold 0 bytes
+    import resource
+    limit = [lambda: resource.setrlimit(resource.RLIMIT_FSIZE, (0, resource.RLIM_INFINITY))]
+out = []
+for step in spec["steps"]:
+    if step == "free":
+        if os.path.exists(filler):
+            os.unlink(filler)
+        limit = []
+        continue
+    done = subprocess.run(step, capture_output=True, text=True, timeout=120,
+                          preexec_fn=limit[0] if limit else None)
+    files = sorted(os.path.relpath(os.path.join(d, n), mount)
+                   for d, dirs, names in os.walk(mount) for n in dirs + names)
+    out.append({"returncode": done.returncode, "stdout": done.stdout, "stderr": done.stderr,
+                "files": [f for f in files if f != ".filler"]})
+print(json.dumps(out))
+"""
+
+
+def _unshare(mount: Path) -> list[str] | None:
+    """The `unshare` command whose private mount namespace can mount a tmpfs at `mount`."""
+    import os
+    import shutil
+
+    if shutil.which("unshare") is None or shutil.which("mount") is None:
+        return None
+    for cmd in (["unshare", "--mount"], ["unshare", "--map-root-user", "--mount"]):
+        if os.geteuid() != 0 and "--map-root-user" not in cmd:
+            continue
+        probe = [*cmd, "mount", "-t", "tmpfs", "-o", "size=4k", "tmpfs", str(mount)]
+        if subprocess.run(probe, capture_output=True, timeout=30).returncode == 0:
+            return cmd
+    return None
+
+
+def on_full_disk(mount: Path, steps: Sequence[Sequence[str] | str], size: str = "1m",
+                 full: bool = True) -> tuple[str, list[dict[str, Any]]]:
+    """Run each step (a command, or "free") with a `size` tmpfs at `mount`, filled first
+    when `full`; "free" deletes the filler. Returns (how, results): per command its
+    returncode, stdout, stderr and the files then under `mount`.
+
+    The tmpfs lives in a private mount namespace (`unshare`, root or a user namespace), so
+    the writes meet a real ENOSPC and nothing outside sees the mount. Where no namespace can
+    be had, `how` is "rlimit": RLIMIT_FSIZE 0 instead (EFBIG, "File too large"), a kernel
+    refusal of every write by the same code path, and `size` is ignored.
+    """
+    import json
+
+    mount.mkdir(parents=True, exist_ok=True)
+    unshare = _unshare(mount)
+    spec = {"mount": str(mount), "size": size, "full": full, "tmpfs": unshare is not None,
+            "steps": [s if isinstance(s, str) else list(s) for s in steps]}
+    cmd = [*(unshare or []), sys.executable, "-c", _DISK_DRIVER, json.dumps(spec)]
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    return ("tmpfs" if unshare else "rlimit"), json.loads(done.stdout)

@@ -261,7 +261,7 @@ def test_reads_a_rosbag2_style_bag_with_older_metadata(tmp_path):
 def test_writer_refuses_existing_output_and_bad_options(tmp_path):
     (tmp_path / "full").mkdir()
     (tmp_path / "full" / "x").write_text("x")
-    with pytest.raises(BagError, match="not an empty folder"):
+    with pytest.raises(BagError, match="the folder exists and is not empty"):
         BagWriter(tmp_path / "full").open()
     with pytest.raises(BagError, match="compression"):
         BagWriter(tmp_path / "new", compression="gzip")

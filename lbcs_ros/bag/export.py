@@ -136,10 +136,29 @@ def scenario_of(path: str | Path, recorded: dict[str, Any] | None,
         raise BagError(f"{path} (lbcs/scenario)", str(exc)) from None
 
 
+def run_status(reached: bool, t_end: float, t_final: float, dt: float, damaged: bool) -> str:
+    """What the recorded run came to, as far as the bag shows.
+
+    ``reached`` (the last odometry is in the target), ``timeout`` (the run went on to
+    ``t_final`` without reaching it), ``truncated`` (a damaged bag read with ``tolerant``
+    stops before either: the rest of the run is lost) or ``incomplete`` (an intact bag whose
+    recording stopped before the run ended). Odom stamps are the simulator's run time.
+    """
+    if reached:
+        return "reached"
+    if t_end >= t_final - 0.5 * dt:
+        return "timeout"
+    return "truncated" if damaged else "incomplete"
+
+
 def bag_to_run(path: str | Path, scenario: Scenario | None = None,
                topics: Topics = Topics(), tolerant: bool = False) -> Run:
-    """The recorded run as a `Run`: the same table `lbcs simulate` writes."""
-    recorded, streams, _ = read_streams(path, topics, tolerant)
+    """The recorded run as a `Run`: the same table `lbcs simulate` writes.
+
+    Its status is `run_status`'s: a cut-short bag read with `tolerant` is ``truncated``, not
+    a ``timeout``.
+    """
+    recorded, streams, damage = read_streams(path, topics, tolerant)
     sc = scenario_of(path, recorded, scenario, None)
     system = sc.build_system()
     if not streams.odom:
@@ -148,7 +167,8 @@ def bag_to_run(path: str | Path, scenario: Scenario | None = None,
     # The target is the last goal's, if the run took goals.
     follower = plan_follower(path, sc, topics, tolerant)
     last = follower.systems[follower.stamps.get(stamp, max(follower.systems))]
-    status = "reached" if last.in_target((x, y, yaw)) else "timeout"
+    status = run_status(last.in_target((x, y, yaw)), stamp * 1e-9, sc.integration.t_final,
+                        sc.integration.dt, bool(damage))
     run = assemble_run(system, streams, status, "recorded", sc.world())
     run.notes["source"] = str(path)
     return run

@@ -16,7 +16,7 @@ import time
 import zlib
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field, replace
-from pathlib import Path
+from pathlib import Path, PurePosixPath
 from types import TracebackType
 from typing import Any, NamedTuple
 
@@ -122,17 +122,58 @@ class BagInfo:
         return "\n".join(lines)
 
 
+def bag_file(folder: Path, name: str, where: str) -> Path:
+    """The file `name` of the bag `folder`: a name in the folder, never a path out of it.
+
+    rosbag2 lists its files by name relative to the bag folder (up to metadata version 4
+    with the folder's own name in front, which is taken off). Anything else that holds a
+    separator or ``..``, an absolute path, or a symlink that leaves the folder is refused
+    with a BagError at `where` (the field that named it): a crafted ``metadata.yaml`` must
+    not make ``lbcs bag`` or the player open ``/etc/passwd``. Only regular files are read.
+    """
+    parts = PurePosixPath(name).parts if name and "\0" not in name else ()
+    if len(parts) == 2 and parts[0] == folder.name:
+        parts = parts[1:]
+    if len(parts) != 1 or parts[0] in ("/", ".", ".."):
+        raise BagError(where, f"{name!r} is not a file name in the bag folder "
+                       "(only files inside it are read)")
+    path = folder / parts[0]
+    try:
+        real = path.resolve(strict=True)
+        inside = real.parent == folder.resolve(strict=True)
+        regular = real.is_file()
+    except FileNotFoundError:
+        raise BagError(str(path), f"missing (named by {where})") from None
+    except (OSError, RuntimeError) as exc:  # RuntimeError: a symlink loop
+        raise BagError(str(path), getattr(exc, "strerror", None) or str(exc)) from None
+    if not inside:
+        raise BagError(where, f"{name!r} links out of the bag folder (to {real}); "
+                       "only files inside it are read")
+    if not regular:
+        raise BagError(str(path), "not a regular file")
+    return path
+
+
 def resolve_bag(path: str | Path) -> tuple[Path, Path | None, list[Path]]:
-    """(bag path, metadata.yaml or None, MCAP files) for a folder or ``.mcap`` file."""
+    """(bag path, metadata.yaml or None, MCAP files) for a folder or ``.mcap`` file.
+
+    In a folder every file is checked by `bag_file`: none is read through a link out of it.
+    """
     bag = Path(path)
     if not bag.exists():
         raise BagError(str(bag), "no such file or directory")
     if bag.is_dir():
-        meta = bag / METADATA_FILE
-        mcaps = sorted(bag.glob("*.mcap"))
-        if not meta.is_file() and not mcaps:
+        meta: Path | None = bag / METADATA_FILE
+        if not (meta.exists() or meta.is_symlink()):
+            meta = None
+        else:
+            meta = bag_file(bag, METADATA_FILE, str(meta))
+        mcaps = [bag_file(bag, p.name, str(p)) for p in sorted(bag.glob("*.mcap"))]
+        if meta is None and not mcaps:
             raise BagError(str(bag), "not a bag: no metadata.yaml and no .mcap files")
-        return bag, (meta if meta.is_file() else None), mcaps
+        return bag, meta, mcaps
+    if not bag.is_file():
+        raise BagError(str(bag), "not a bag folder or a regular .mcap file")
     try:
         with bag.open("rb") as fh:
             magic = fh.read(len(mcapscan.MAGIC))
@@ -383,7 +424,10 @@ class BagReader:
                         f"storage {self.metadata.storage_identifier!r} is not supported "
                         "(only mcap)",
                     )
-                files = [self._locate(bag, rel) for rel in self.metadata.relative_file_paths]
+                files = [
+                    bag_file(bag, rel, f"{meta_path}: relative_file_paths[{i}]")
+                    for i, rel in enumerate(self.metadata.relative_file_paths)
+                ]
         if not files:
             raise BagError(str(bag), "bag lists no storage files")
         self.files = files
@@ -393,12 +437,6 @@ class BagReader:
             raise BagError(str(exc.filename or bag), exc.strerror or str(exc)) from None
         self._merge_topics()
         return self
-
-    def _locate(self, bag: Path, rel: str) -> Path:
-        for candidate in (bag / rel, bag.parent / rel, bag / Path(rel).name):
-            if candidate.is_file():
-                return candidate
-        raise BagError(str(bag / rel), "listed in metadata.yaml but missing")
 
     def _merge_topics(self) -> None:
         recorded = {t.name: t for t in self.metadata.topics} if self.metadata else {}

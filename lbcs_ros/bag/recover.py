@@ -71,13 +71,31 @@ def recover(
     target = Path(dst) if dst is not None else default_destination(bag)
     report = RecoverReport(src=bag, dst=target)
     writer = BagWriter(target, compression=compression)
+    writer.open()  # a taken target or a full disk: BagError, nothing made
+    try:
+        _copy(files, writer, report)
+        writer.close()
+    except BaseException as exc:
+        # Half a copy is worth nothing and would block the retry: remove it.
+        writer.discard()
+        if isinstance(exc, BagError):
+            ours = exc.where.startswith(str(target))
+            raise BagError(str(target), f"{exc.reason if ours else exc}; "
+                           "removed the unfinished copy") from None
+        raise
+    if not report.kept and report.bytes_kept <= len(mcapscan.MAGIC):
+        report.problems.append("nothing readable")
+    return report
+
+
+def _copy(files: list[Path], writer: BagWriter, report: RecoverReport) -> None:
+    """Scan each of `files` and write every complete message to `writer`."""
     schemas: dict[tuple[int, int], mcapscan.Schema] = {}
     channels: dict[tuple[int, int], mcapscan.Channel] = {}
     distro = ""
-    writer.open()
-    try:
-        for index, path in enumerate(files):
-            result, records = mcapscan.scan(path)
+    for index, path in enumerate(files):
+        result, records = mcapscan.scan(path)
+        try:
             for record in records:
                 if isinstance(record, mcapscan.Message):
                     channel = channels.get((index, record.channel_id))
@@ -98,17 +116,14 @@ def recover(
                     _add_channel(writer, record, schemas.get((index, record.schema_id)))
                 elif isinstance(record, mcapscan.Metadata) and record.name == "rosbag2":
                     distro = distro or record.metadata.get("ROS_DISTRO", "")
-            report.bytes_total += result.size
-            report.bytes_kept += result.good_until
-            if result.problem:
-                report.problems.append(f"{path.name}: {result.problem}")
-        if distro:
-            writer.ros_distro = distro
-    finally:
-        writer.close()
-    if not report.kept and report.bytes_kept <= len(mcapscan.MAGIC):
-        report.problems.append("nothing readable")
-    return report
+        except OSError as exc:  # reading the source (the writer raises BagError)
+            raise BagError(str(path), exc.strerror or str(exc)) from None
+        report.bytes_total += result.size
+        report.bytes_kept += result.good_until
+        if result.problem:
+            report.problems.append(f"{path.name}: {result.problem}")
+    if distro:
+        writer.ros_distro = distro
 
 
 def _add_channel(

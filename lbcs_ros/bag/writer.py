@@ -10,9 +10,11 @@ much; `recover` rebuilds an indexed bag from what was flushed.
 
 from __future__ import annotations
 
+import contextlib
 import os
+import stat
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from types import TracebackType
@@ -90,6 +92,9 @@ class BagWriter:
         self._schemas: dict[str, int] = {}
         self._chunk_since: float | None = None
         self._closed = False
+        self._failed = False
+        self._made: list[Path] = []  # folders open() created
+        self._made_file = False
         self.message_count = 0
         self.start_ns: int | None = None
         self.end_ns: int | None = None
@@ -97,33 +102,68 @@ class BagWriter:
     # -- lifecycle -------------------------------------------------------------------------
 
     def open(self) -> BagWriter:
-        """Create the folder and MCAP file and write the MCAP header."""
+        """Create the folder and MCAP file and write the MCAP header.
+
+        Raises BagError, with nothing left behind, when the target is taken or the header
+        cannot be written (a full disk): a retry finds the place as it was.
+        """
         if self._mcap is not None or self._closed:
             raise BagError(str(self.mcap_path), "writer was already opened")
         where = str(self.folder or self.mcap_path)
+        target = self.folder or self.mcap_path
+        if target.exists() or target.is_symlink():
+            problem = _taken(target, self.folder is not None)
+            if problem:
+                raise BagError(where, problem)
+        # Folders made here are removed again if the bag cannot be started.
+        self._made = [p for p in ([target] if self.folder else []) + list(target.parents)
+                      if not p.exists()][::-1]
         try:
+            target.parent.mkdir(parents=True, exist_ok=True)
             if self.folder is not None:
-                if self.folder.exists() and (
-                    not self.folder.is_dir() or any(self.folder.iterdir())
-                ):
-                    raise BagError(where, "output exists and is not an empty folder")
-                self.folder.mkdir(parents=True, exist_ok=True)
-            else:
-                if self.mcap_path.exists():
-                    raise BagError(where, "output file exists")
-                self.mcap_path.parent.mkdir(parents=True, exist_ok=True)
+                self.folder.mkdir(exist_ok=True)
             self._fh = self.mcap_path.open("xb")
+            self._made_file = True
+            self._mcap = McapWriter(
+                self._fh,
+                chunk_size=self.chunk_size,
+                compression=COMPRESSIONS[self.compression],
+                enable_crcs=True,
+            )
+            self._mcap.start(profile="ros2", library=_library())
+            self._fh.flush()
         except OSError as exc:
-            raise BagError(where, exc.strerror or str(exc)) from None
-        self._mcap = McapWriter(
-            self._fh,
-            chunk_size=self.chunk_size,
-            compression=COMPRESSIONS[self.compression],
-            enable_crcs=True,
-        )
-        self._mcap.start(profile="ros2", library=_library())
-        self._fh.flush()
+            self.discard()
+            raise BagError(where, f"cannot write: {_reason(exc)}") from None
         return self
+
+    def discard(self) -> None:
+        """Close without finishing and remove what this writer made: the MCAP file,
+        ``metadata.yaml`` and the folders it created. For output that is worth nothing
+        unfinished (`recover`'s copy, a bag that could not start)."""
+        fh, self._fh, self._mcap, self._closed = self._fh, None, None, True
+        if fh is not None:
+            with contextlib.suppress(OSError):
+                fh.close()  # a full disk fails the last flush again; the fd closes anyway
+        made = self._made
+        leftovers = [self.mcap_path] if self._made_file else []
+        if self.folder is not None and self._made_file:  # the folder was empty: all ours
+            leftovers += [self.folder / METADATA_FILE, self.folder / f"{METADATA_FILE}.tmp"]
+        for path in leftovers:
+            with contextlib.suppress(OSError):
+                path.unlink(missing_ok=True)
+        for folder in reversed(made):
+            with contextlib.suppress(OSError):
+                folder.rmdir()
+
+    @contextlib.contextmanager
+    def _disk(self) -> Iterator[None]:
+        """OSError of the file (a full disk, mostly) as a one-line BagError."""
+        try:
+            yield
+        except OSError as exc:
+            self._failed = True
+            raise BagError(str(self.mcap_path), f"cannot write: {_reason(exc)}") from None
 
     def __enter__(self) -> BagWriter:
         return self.open()
@@ -213,13 +253,14 @@ class BagWriter:
         elif now - self._chunk_since >= self.flush_interval:
             self.flush()
             self._chunk_since = now
-        writer.add_message(
-            entry.channel_id,
-            log_time_ns,
-            data,
-            log_time_ns if publish_time_ns is None else publish_time_ns,
-            sequence & 0xFFFFFFFF,
-        )
+        with self._disk():  # a full chunk goes to the file here
+            writer.add_message(
+                entry.channel_id,
+                log_time_ns,
+                data,
+                log_time_ns if publish_time_ns is None else publish_time_ns,
+                sequence & 0xFFFFFFFF,
+            )
         entry.meta.message_count += 1
         self.message_count += 1
         if self.start_ns is None or log_time_ns < self.start_ns:
@@ -229,7 +270,11 @@ class BagWriter:
 
     def flush(self) -> None:
         """Close the open chunk and push everything written so far to the OS."""
-        self._writer().flush()
+        writer = self._writer()
+        with self._disk():
+            writer.flush()
+            if self._fh is not None:
+                self._fh.flush()
         self._chunk_since = None
 
     def maybe_flush(self) -> bool:
@@ -265,22 +310,67 @@ class BagWriter:
         )
 
     def close(self) -> None:
-        """Write the summary, index and metadata; safe to call twice."""
+        """Write the summary, index and metadata; safe to call twice.
+
+        After a write failed (BagError from `write` or `flush`) the file is only closed:
+        what was flushed before stays, for `recover`.
+        """
         if self._mcap is None:
             self._closed = True
             return
         writer, fh = self._mcap, self._fh
         self._mcap, self._fh, self._closed = None, None, True
+        if self._failed:
+            if fh is not None:
+                with contextlib.suppress(OSError):
+                    fh.close()
+            return
         meta = self.metadata()
         try:
-            writer.flush()
-            writer.add_metadata("rosbag2", {"serialized_metadata": meta.dump(top_key=False)})
-            writer.finish()
+            with self._disk():
+                try:
+                    writer.flush()
+                    writer.add_metadata("rosbag2",
+                                        {"serialized_metadata": meta.dump(top_key=False)})
+                    writer.finish()
+                finally:
+                    if fh is not None:
+                        fh.close()
         finally:
-            if fh is not None:
-                fh.close()
+            if fh is not None and not fh.closed:
+                with contextlib.suppress(OSError):
+                    fh.close()
         if self.folder is not None:
             try:
                 write_metadata(self.folder / METADATA_FILE, meta)
             except OSError as exc:
-                raise BagError(str(self.folder / METADATA_FILE), exc.strerror or str(exc)) from None
+                with contextlib.suppress(OSError):
+                    (self.folder / f"{METADATA_FILE}.tmp").unlink(missing_ok=True)
+                raise BagError(str(self.folder / METADATA_FILE),
+                               f"cannot write: {_reason(exc)}") from None
+
+
+def _reason(exc: OSError) -> str:
+    return exc.strerror or str(exc) or type(exc).__name__
+
+
+def _taken(target: Path, folder: bool) -> str:
+    """Why an existing `target` cannot take a new bag (a folder one, or a .mcap file);
+    "" for an empty folder, which can."""
+    try:
+        mode = target.stat().st_mode
+    except OSError:
+        mode = 0
+    kind = ("a broken symlink" if not mode else "a folder" if stat.S_ISDIR(mode)
+            else "a file" if stat.S_ISREG(mode) else "a character device" if stat.S_ISCHR(mode)
+            else "a block device" if stat.S_ISBLK(mode) else "a FIFO" if stat.S_ISFIFO(mode)
+            else "a socket")
+    if folder and stat.S_ISDIR(mode):
+        with contextlib.suppress(OSError):
+            if not any(target.iterdir()):
+                return ""
+        return "the folder exists and is not empty: name a new folder"
+    if folder:
+        return (f"exists and is {kind}, not a folder: name a new folder, or a new file "
+                "ending in .mcap")
+    return f"exists ({kind}): name a new .mcap file"

@@ -1,0 +1,174 @@
+# SPDX-License-Identifier: Apache-2.0
+"""Bad bags and bad places to write them (issue 12): one line, never a traceback, no debris.
+
+A full disk is a real one where the machine allows (a tmpfs in a private mount namespace:
+`test_bag_helpers.on_full_disk`). Byte positions in the shipped bags are derived, never
+written down: the bags may be recorded again.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+from test_bag_helpers import on_full_disk
+
+from lbcs_ros.bag import read_info, recover
+from lbcs_ros.cli.main import main
+
+ROOT = Path(__file__).resolve().parents[1]
+SHIPPED = ROOT / "bags" / "example_9_2"  # the shortest of the lockstep sample bags
+LBCS = [sys.executable, "-m", "lbcs_ros.cli.main"]
+DISK_FULL = ("No space left on device", "File too large")  # tmpfs, or the rlimit fallback
+
+
+def lbcs(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
+    """`lbcs ARGV` in this process: (exit code, stdout, stderr)."""
+    capsys.readouterr()
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def one_line(err: str, prefix: str) -> str:
+    assert err.startswith(prefix) and err.count("\n") == 1, err
+    assert "Traceback" not in err
+    return err
+
+
+def mcap_of(bag: Path) -> Path:
+    (mcap,) = bag.glob("*.mcap")
+    return mcap
+
+
+# -- item 2: a full disk --------------------------------------------------------------------
+
+def test_recover_on_a_full_disk_is_one_line_leaves_nothing_and_the_retry_works(tmp_path):
+    disk = tmp_path / "disk"
+    rec = [*LBCS, "bag", "recover", str(SHIPPED), "-o", str(disk / "rec")]
+    how, (full, again) = on_full_disk(disk, [rec, "free", rec], size="2m")
+    assert full["returncode"] == 2, (how, full)
+    line = one_line(full["stderr"], f"lbcs bag: {disk / 'rec'}: cannot write: ")
+    assert any(reason in line for reason in DISK_FULL), line
+    assert full["stdout"] == "" and full["files"] == []  # no empty rec_0.mcap to block a retry
+    assert again["returncode"] == 0, (how, again)
+    assert again["stdout"].startswith("recovered ")
+    assert sorted(again["files"]) == ["rec", "rec/metadata.yaml", "rec/rec_0.mcap"]
+
+
+def test_recover_that_fills_the_disk_midway_removes_its_unfinished_copy(tmp_path):
+    disk = tmp_path / "disk"
+    size = mcap_of(SHIPPED).stat().st_size
+    # Room for the folder and the header, not for the copy.
+    how, (done,) = on_full_disk(disk, [[*LBCS, "bag", "recover", str(SHIPPED), "-o",
+                                        str(disk / "rec")]], size=f"{size // 4096 // 4 * 4}k",
+                                full=False)
+    if how == "rlimit":
+        pytest.skip("no tmpfs in a mount namespace here: the rlimit refuses the first byte")
+    assert done["returncode"] == 2, done
+    line = one_line(done["stderr"], f"lbcs bag: {disk / 'rec'}: cannot write: ")
+    assert "No space left on device" in line and "removed the unfinished copy" in line
+    assert done["files"] == []
+
+
+def test_recorder_started_on_a_full_disk_says_so_in_one_line_and_leaves_nothing(
+        tmp_path, ros_env):
+    disk = tmp_path / "disk"
+    node = [sys.executable, "-m", "lbcs_ros.nodes.recorder", "--ros-args", "-p",
+            f"output:={disk / 'rec'}"]
+    how, (done,) = on_full_disk(disk, [node])
+    assert done["returncode"] == 2, (how, done)
+    line = one_line(done["stderr"], f"recorder: {disk / 'rec'}: cannot write: ")
+    assert any(reason in line for reason in DISK_FULL), line
+    assert done["files"] == []
+
+
+def test_recover_to_a_device_or_a_taken_place_says_what_is_wrong(tmp_path, capsys):
+    code, out, err = lbcs(capsys, "bag", "recover", str(SHIPPED), "-o", os.devnull)
+    assert code == 2 and out == ""
+    one_line(err, f"lbcs bag: {os.devnull}: exists and is a character device, not a folder")
+    taken = tmp_path / "taken"
+    taken.write_text("mine")
+    code, _, err = lbcs(capsys, "bag", "recover", str(SHIPPED), "-o", str(taken))
+    one_line(err, f"lbcs bag: {taken}: exists and is a file, not a folder")
+    full = tmp_path / "full"
+    (full / "other").mkdir(parents=True)
+    code, _, err = lbcs(capsys, "bag", "recover", str(SHIPPED), "-o", str(full))
+    one_line(err, f"lbcs bag: {full}: the folder exists and is not empty")
+    assert taken.read_text() == "mine" and [p.name for p in full.iterdir()] == ["other"]
+
+
+# -- item 5: a bag names only files in its own folder ---------------------------------------
+
+def _bag_naming(tmp_path: Path, how: str) -> tuple[Path, str]:
+    """A copy of the shipped bag whose metadata (or .mcap) points out of its folder, at a
+    readable bag outside it (today's code reads that one and succeeds)."""
+    outside = tmp_path / "outside"
+    shutil.copytree(SHIPPED, outside)
+    bag = tmp_path / "bag"
+    bag.mkdir()
+    if how == "symlink, no metadata":
+        (bag / "bag_0.mcap").symlink_to(mcap_of(outside))
+        return bag, "links out of the bag folder"
+    meta = yaml.safe_load((SHIPPED / "metadata.yaml").read_text())
+    info = meta["rosbag2_bagfile_information"]
+    if how == "symlink":
+        (bag / "bag_0.mcap").symlink_to(mcap_of(outside))
+        name = "bag_0.mcap"
+    else:
+        relative = os.path.relpath(mcap_of(outside), bag)  # ../outside/example_9_2_0.mcap
+        name = {"relative": relative, "absolute": str(mcap_of(outside))}[how]
+    info["relative_file_paths"] = [name]
+    (bag / "metadata.yaml").write_text(yaml.safe_dump(meta))
+    return bag, ("links out of the bag folder" if how == "symlink"
+                 else f"relative_file_paths[0]: {name!r} is not a file name in the bag folder")
+
+
+@pytest.mark.parametrize("how", ["relative", "absolute", "symlink", "symlink, no metadata"])
+def test_bag_commands_read_no_file_outside_the_bag_folder(tmp_path, capsys, how):
+    bag, reason = _bag_naming(tmp_path, how)
+    for argv, prefix in ((["bag", "info", str(bag)], "lbcs bag: "),
+                         (["bag", "export", str(bag), "-o", str(tmp_path / "r.csv")],
+                          "lbcs bag: "),
+                         (["bag", "check-controller", str(bag)], "lbcs bag: "),
+                         (["plot", str(bag), "-o", str(tmp_path / "r.png")], "lbcs plot: ")):
+        code, out, err = lbcs(capsys, *argv)
+        assert code == 2 and out == "", (argv, out, err)
+        assert reason in one_line(err, prefix), (argv, err)
+    assert not (tmp_path / "r.csv").exists() and not (tmp_path / "r.png").exists()
+
+
+def test_a_file_name_under_the_folders_own_name_still_reads(tmp_path):
+    """rosbag2 up to metadata version 4 listed ``<bag>/<bag>_0.mcap``."""
+    bag = tmp_path / "old"
+    shutil.copytree(SHIPPED, bag)
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())
+    info = meta["rosbag2_bagfile_information"]
+    info["relative_file_paths"] = [f"old/{mcap_of(bag).name}"]
+    (bag / "metadata.yaml").write_text(yaml.safe_dump(meta))
+    assert read_info(bag).message_count == read_info(SHIPPED).message_count
+
+
+# -- item 10: a cut-short bag is "truncated", not a "timeout" -------------------------------
+
+def test_export_tolerant_of_a_cut_bag_labels_the_run_truncated(tmp_path, capsys):
+    cut = tmp_path / "cut"
+    shutil.copytree(SHIPPED, cut)
+    mcap = mcap_of(cut)
+    mcap.write_bytes(mcap.read_bytes()[: mcap.stat().st_size // 2])
+    code, out, err = lbcs(capsys, "bag", "export", str(cut), "-o", str(tmp_path / "cut.csv"),
+                          "--tolerant")
+    assert code == 0, err
+    assert out.endswith(" steps, truncated\n"), out
+    assert '"status": "truncated"' in (tmp_path / "cut.csv").read_text()
+
+    # The readable half as an intact bag: the recording stopped before the run ended.
+    recover(cut, tmp_path / "half")
+    code, out, err = lbcs(capsys, "bag", "export", str(tmp_path / "half"), "-o",
+                          str(tmp_path / "half.csv"))
+    assert code == 0, err
+    assert out.endswith(" steps, incomplete\n"), out
