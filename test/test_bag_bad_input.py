@@ -172,3 +172,58 @@ def test_export_tolerant_of_a_cut_bag_labels_the_run_truncated(tmp_path, capsys)
                           str(tmp_path / "half.csv"))
     assert code == 0, err
     assert out.endswith(" steps, incomplete\n"), out
+
+
+# -- item 6: metadata.yaml that is not UTF-8 -------------------------------------------------
+
+def _encoded(text: str, how: str) -> bytes:
+    if how == "binary":
+        return bytes(range(256)) * 4
+    return (text + "# \u00e9t\u00e9\n").encode(how)
+
+
+@pytest.mark.parametrize("how", ["latin-1", "utf-16", "binary"])
+def test_metadata_that_is_not_utf8_is_one_line_in_every_bag_command(tmp_path, capsys, how):
+    bag = tmp_path / "bag"
+    shutil.copytree(SHIPPED, bag)
+    meta = bag / "metadata.yaml"
+    meta.write_bytes(_encoded(meta.read_text(encoding="utf-8"), how))
+    for argv, prefix in ((["bag", "info", str(bag)], "lbcs bag: "),
+                         (["bag", "export", str(bag), "-o", str(tmp_path / "r.csv")],
+                          "lbcs bag: "),
+                         (["bag", "check-controller", str(bag)], "lbcs bag: "),
+                         (["plot", str(bag), "-o", str(tmp_path / "r.png")], "lbcs plot: ")):
+        code, out, err = lbcs(capsys, *argv)
+        assert code == 2 and out == "", (argv, out, err)
+        assert f"{meta}: not UTF-8" in one_line(err, prefix), (argv, err)
+    # --tolerant reads the .mcap files instead and says why, in one line.
+    code, out, err = lbcs(capsys, "bag", "info", "--tolerant", str(bag))
+    assert code == 0 and err == "", err
+    (warning,) = [line for line in out.splitlines() if line.startswith("Warning:")]
+    assert f"{meta}: not UTF-8" in warning and "using the .mcap files" in warning
+    assert f"Messages:          {read_info(SHIPPED).message_count}" in out
+
+
+# -- YAML inside the .mcap is bounded like metadata.yaml ------------------------------------
+
+def test_yaml_in_the_mcap_records_is_read_without_aliases(tmp_path, capsys):
+    """The channel's QoS string and the rosbag2 metadata record are YAML from the file: an
+    alias there could be a bomb (issue 12 item 3), so aliases are refused there too."""
+    from mcap.writer import Writer
+
+    bomb = "- &a {history: keep_last, depth: 10}\n- *a\n"
+    path = tmp_path / "alias.mcap"
+    with path.open("wb") as fh:
+        writer = Writer(fh)
+        writer.start(profile="ros2", library="test")
+        schema = writer.register_schema("std_msgs/msg/String", "ros2msg", b"string data")
+        channel = writer.register_channel("/a", "cdr", schema, {"offered_qos_profiles": bomb})
+        writer.add_message(channel, 1, b"\x00\x01\x00\x00\x01\x00\x00\x00\x00", 1)
+        writer.add_metadata("rosbag2", {"serialized_metadata": "d: &d humble\nros_distro: *d"})
+        writer.finish()
+    code, out, err = lbcs(capsys, "bag", "info", str(path))
+    assert code == 2 and out == ""
+    assert "topic /a offered_qos_profiles" in one_line(err, "lbcs bag: ")
+    assert "alias" in err
+    info = read_info(path, tolerant=True)  # the QoS is dropped, the message kept
+    assert info.message_count == 1 and info.ros_distro == ""  # the record was refused

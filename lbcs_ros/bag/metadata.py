@@ -8,12 +8,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from lbcs_ros.files import read_yaml
 
 from .errors import BagError
-from .qos import QosDict, load_profiles
+from .qos import QosDict, dump_yaml, load_profiles
 
 METADATA_FILE = "metadata.yaml"
 VERSION = 9
@@ -99,8 +97,7 @@ class BagMetadata:
     def dump(self, *, top_key: bool = True) -> str:
         """YAML text: the whole ``metadata.yaml``, or without the top key (for MCAP)."""
         data: Any = {TOP_KEY: self.to_dict()} if top_key else self.to_dict()
-        text: str = yaml.safe_dump(data, sort_keys=False, default_flow_style=False)
-        return text
+        return dump_yaml(data)
 
 
 def _get(node: Mapping[str, Any], key: str, where: str, kind: type | tuple[type, ...]) -> Any:

@@ -17,6 +17,8 @@ from typing import TYPE_CHECKING, Any, TypedDict
 
 import yaml
 
+from lbcs_ros.files import parse_yaml
+
 from .errors import BagError
 
 if TYPE_CHECKING:
@@ -137,11 +139,8 @@ def load_profiles(value: Any, where: str = "offered_qos_profiles") -> list[QosDi
     if value is None or value == "":
         return []
     if isinstance(value, str):
-        try:
-            value = yaml.safe_load(value)
-        except yaml.YAMLError as exc:
-            first = str(exc).splitlines()[0] if str(exc) else "bad YAML"
-            raise BagError(where, f"not valid YAML: {first}") from None
+        # Text from the bag's file: bounded like any YAML we are handed (no alias bombs).
+        value = parse_yaml(value, where, BagError)
         if value is None:
             return []
     if not isinstance(value, list):
@@ -149,14 +148,26 @@ def load_profiles(value: Any, where: str = "offered_qos_profiles") -> list[QosDi
     return [normalize_profile(item, where) for item in value]
 
 
+class _PlainDumper(yaml.SafeDumper):
+    """Writes a value shared by two fields (one duration for deadline and lifespan) out
+    twice: our readers refuse YAML aliases (`lbcs_ros.files`), and so may others."""
+
+    def ignore_aliases(self, data: Any) -> bool:
+        return True
+
+
+def dump_yaml(data: Any) -> str:
+    """Block-style YAML text without anchors or aliases, keys in the given order."""
+    text: str = yaml.dump(data, Dumper=_PlainDumper, sort_keys=False,
+                          default_flow_style=False)
+    return text
+
+
 def dump_profiles(profiles: Sequence[QosDict]) -> str:
     """The YAML string rosbag2 puts in an MCAP channel's ``offered_qos_profiles``."""
     if not profiles:
         return ""
-    text: str = yaml.safe_dump(
-        [dict(p) for p in profiles], sort_keys=False, default_flow_style=False
-    )
-    return text.rstrip("\n")
+    return dump_yaml([dict(p) for p in profiles]).rstrip("\n")
 
 
 def qos_from_dict(item: Mapping[str, Any], *, depth: int | None = None) -> QoSProfile:

@@ -20,9 +20,10 @@ from pathlib import Path, PurePosixPath
 from types import TracebackType
 from typing import Any, NamedTuple
 
-import yaml
 from mcap.exceptions import McapError
 from mcap.reader import SeekingReader
+
+from lbcs_ros.files import parse_yaml
 
 from . import mcapscan
 from .errors import BagError
@@ -353,9 +354,10 @@ class _File:
             return
         if data.get("ROS_DISTRO"):
             self.ros_distro = data["ROS_DISTRO"]
-        try:
-            serialized = yaml.safe_load(data.get("serialized_metadata", "") or "null")
-        except yaml.YAMLError:
+        try:  # bounded: the text comes from the file (an alias bomb would eat the memory)
+            serialized = parse_yaml(data.get("serialized_metadata", "") or "null",
+                                    f"{self.path}: rosbag2 metadata record", BagError)
+        except BagError:
             return
         if isinstance(serialized, dict) and serialized.get("ros_distro"):
             self.ros_distro = str(serialized["ros_distro"])
