@@ -227,3 +227,30 @@ def test_yaml_in_the_mcap_records_is_read_without_aliases(tmp_path, capsys):
     assert "alias" in err
     info = read_info(path, tolerant=True)  # the QoS is dropped, the message kept
     assert info.message_count == 1 and info.ros_distro == ""  # the record was refused
+
+
+@pytest.mark.parametrize("field, value, named", [
+    ("message_count", {"a": 1}, "message_count: expected int, got dict"),
+    ("files", 3, "files: expected list, got int"),
+    ("custom_data", [1], "custom_data: expected dict, got list"),
+    ("relative_file_paths", [{"a": 1}], "relative_file_paths[0]: expected a file name"),
+    ("topic message_count", -1, "topics_with_message_count[0].message_count: must be >= 0"),
+    ("topic deadline", float("inf"), "offered_qos_profiles: bad QoS profile"),
+])
+def test_metadata_fields_of_the_wrong_type_are_one_line_naming_the_field(
+        tmp_path, capsys, field, value, named):
+    bag = tmp_path / "bag"
+    shutil.copytree(SHIPPED, bag)
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())
+    info = meta["rosbag2_bagfile_information"]
+    topic = info["topics_with_message_count"][0]
+    if field == "topic message_count":
+        topic["message_count"] = value
+    elif field == "topic deadline":
+        topic["topic_metadata"]["offered_qos_profiles"][0]["deadline"]["sec"] = value
+    else:
+        info[field] = value
+    (bag / "metadata.yaml").write_text(yaml.safe_dump(meta))
+    code, out, err = lbcs(capsys, "bag", "info", str(bag))
+    assert code == 2 and out == "", err
+    assert f"{bag / 'metadata.yaml'}: " in one_line(err, "lbcs bag: ") and named in err, err

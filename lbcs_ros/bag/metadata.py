@@ -100,36 +100,70 @@ class BagMetadata:
         return dump_yaml(data)
 
 
+def _field(where: str, key: str) -> str:
+    """``<file>: a.b`` for field `key` under `where` (a file, or a file and a field)."""
+    return f"{where}.{key}" if ": " in where else f"{where}: {key}"
+
+
 def _get(node: Mapping[str, Any], key: str, where: str, kind: type | tuple[type, ...]) -> Any:
     if key not in node:
         raise BagError(where, f"missing field {key!r}")
     value = node[key]
     if not isinstance(value, kind):
-        raise BagError(f"{where}.{key}", f"expected {getattr(kind, '__name__', kind)}")
+        raise BagError(_field(where, key), f"expected {getattr(kind, '__name__', kind)}, "
+                       f"got {type(value).__name__}")
+    return value
+
+
+def _optional(node: Mapping[str, Any], key: str, where: str, kind: type, default: Any) -> Any:
+    """`node[key]` if it is there and not null (it must be a `kind`), else `default`."""
+    if node.get(key) is None:
+        return default
+    return _get(node, key, where, kind)
+
+
+def _count(node: Mapping[str, Any], key: str, where: str) -> int:
+    value = int(_optional(node, key, where, int, 0))
+    if value < 0:
+        raise BagError(_field(where, key), f"must be >= 0, got {value}")
     return value
 
 
 def _ns(node: Mapping[str, Any], key: str, sub: str, where: str) -> int:
     value = _get(node, key, where, dict)
-    return int(_get(value, sub, f"{where}.{key}", int))
+    return int(_get(value, sub, _field(where, key), int))
+
+
+def _strings(node: Mapping[str, Any], key: str, where: str) -> list[str]:
+    items = _get(node, key, where, list)
+    for i, item in enumerate(items):
+        if not isinstance(item, str):
+            raise BagError(f"{_field(where, key)}[{i}]", f"expected a file name, got "
+                           f"{type(item).__name__}")
+    return list(items)
 
 
 def parse_metadata(data: Any, where: str) -> BagMetadata:
-    """Validate and convert a loaded ``metadata.yaml`` (any version 1-9)."""
+    """Validate and convert a loaded ``metadata.yaml`` (any version 1-9).
+
+    Every field is checked for its type: a bad one is a BagError naming the file and the
+    field, never a TypeError.
+    """
     if not isinstance(data, Mapping) or not isinstance(data.get(TOP_KEY), Mapping):
         raise BagError(where, f"no {TOP_KEY!r} mapping")
     node = data[TOP_KEY]
     version = int(_get(node, "version", where, int))
+    custom = _optional(node, "custom_data", where, dict, {})
     meta = BagMetadata(
         version=version,
         storage_identifier=str(_get(node, "storage_identifier", where, str)),
         duration_ns=_ns(node, "duration", "nanoseconds", where),
         starting_time_ns=_ns(node, "starting_time", "nanoseconds_since_epoch", where),
-        message_count=int(_get(node, "message_count", where, int)),
-        relative_file_paths=[str(p) for p in _get(node, "relative_file_paths", where, list)],
+        message_count=_count(node, "message_count", where),
+        relative_file_paths=_strings(node, "relative_file_paths", where),
         compression_format=str(node.get("compression_format") or ""),
         compression_mode=str(node.get("compression_mode") or ""),
-        custom_data={str(k): str(v) for k, v in (node.get("custom_data") or {}).items()},
+        custom_data={str(k): str(v) for k, v in custom.items()},
         ros_distro=str(node.get("ros_distro") or ""),
     )
     topics = _get(node, "topics_with_message_count", where, list)
@@ -148,10 +182,10 @@ def parse_metadata(data: Any, where: str) -> BagMetadata:
                     tm.get("offered_qos_profiles"), f"{where}: topic {name} offered_qos_profiles"
                 ),
                 type_description_hash=str(tm.get("type_description_hash") or ""),
-                message_count=int(item.get("message_count") or 0),
+                message_count=_count(item, "message_count", twhere),
             )
         )
-    for i, item in enumerate(node.get("files") or []):
+    for i, item in enumerate(_optional(node, "files", where, list, [])):
         fwhere = f"{where}: files[{i}]"
         if not isinstance(item, Mapping):
             raise BagError(fwhere, "expected a mapping")
@@ -160,7 +194,7 @@ def parse_metadata(data: Any, where: str) -> BagMetadata:
                 path=str(_get(item, "path", fwhere, str)),
                 starting_time_ns=_ns(item, "starting_time", "nanoseconds_since_epoch", fwhere),
                 duration_ns=_ns(item, "duration", "nanoseconds", fwhere),
-                message_count=int(item.get("message_count") or 0),
+                message_count=_count(item, "message_count", fwhere),
             )
         )
     return meta

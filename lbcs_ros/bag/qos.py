@@ -130,7 +130,7 @@ def normalize_profile(item: Mapping[str, Any], where: str = "offered_qos_profile
                 item.get("avoid_ros_namespace_conventions", False)
             ),
         }
-    except (TypeError, ValueError, AttributeError) as exc:
+    except (TypeError, ValueError, AttributeError, OverflowError) as exc:  # inf: Overflow
         raise BagError(where, f"bad QoS profile: {exc}") from None
 
 
