@@ -17,7 +17,7 @@ import pytest
 import yaml
 from test_bag_helpers import on_full_disk
 
-from lbcs_ros.bag import read_info, recover
+from lbcs_ros.bag import BagWriter, read_info, recover
 from lbcs_ros.cli.main import main
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -254,3 +254,17 @@ def test_metadata_fields_of_the_wrong_type_are_one_line_naming_the_field(
     code, out, err = lbcs(capsys, "bag", "info", str(bag))
     assert code == 2 and out == "", err
     assert f"{bag / 'metadata.yaml'}: " in one_line(err, "lbcs bag: ") and named in err, err
+
+
+def test_a_run_topic_of_another_type_is_one_line(tmp_path, capsys):
+    from rclpy.serialization import serialize_message
+    from std_msgs.msg import String
+
+    bag = tmp_path / "odd"
+    with BagWriter(bag) as writer:
+        writer.add_topic("/odom", "std_msgs/msg/String")
+        writer.write("/odom", serialize_message(String(data="not odometry")), 1)
+    code, out, err = lbcs(capsys, "bag", "export", str(bag), "-o", str(tmp_path / "r.csv"))
+    assert code == 2 and out == ""
+    assert "/odom: std_msgs/msg/String is not what a run records here" in one_line(
+        err, "lbcs bag: ")

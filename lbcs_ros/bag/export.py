@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Callable, Iterator, Mapping
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -56,7 +57,11 @@ def decoded(reader: BagReader, topics: set[str]) -> Iterator[tuple[str, Any]]:
         # The factory caches decoders by schema id: one id per topic.
         schema = Schema(id=ident, name=info.msgtype, encoding=info.msgdef_encoding or "ros2msg",
                         data=info.msgdef.encode())
-        decoder = factory.decoder_for(info.serialization_format or "cdr", schema)
+        try:
+            decoder = factory.decoder_for(info.serialization_format or "cdr", schema)
+        except Exception as exc:  # a damaged definition: mcap_ros2's parser raises anything
+            raise BagError(name, f"cannot decode {info.msgtype}: its definition is not valid "
+                           f"({type(exc).__name__})") from None
         if decoder is None:
             raise BagError(name, f"cannot decode {info.msgtype} ({info.msgdef_encoding})")
         decoders[name] = decoder
@@ -68,54 +73,86 @@ def decoded(reader: BagReader, topics: set[str]) -> Iterator[tuple[str, Any]]:
                            f"{type(exc).__name__}") from None
 
 
-def read_streams(path: str | Path, topics: Topics = Topics(),
+Source = str | Path | BagReader  # a bag, or a reader of it already open
+
+
+@contextmanager
+def _opened(source: Source, tolerant: bool) -> Iterator[BagReader]:
+    """`source` itself if it is an open reader (a bag is read, or scanned, once), else a
+    reader of it for the `with` block."""
+    if isinstance(source, BagReader):
+        yield source
+        return
+    with BagReader(source, tolerant=tolerant) as reader:
+        yield reader
+
+
+def read_streams(path: Source, topics: Topics = Topics(),
                  tolerant: bool = False) -> tuple[dict[str, Any] | None, Streams, list[str]]:
     """The scenario mapping (or None), the run's messages as `Streams`, and warnings."""
     streams = Streams()
     scenario: dict[str, Any] | None = None
     wanted = {topics.odom, topics.cmd_vel, topics.action_landmark, topics.subsystem,
               topics.lyapunov, topics.scenario}
-    with BagReader(path, tolerant=tolerant) as reader:
+    with _opened(path, tolerant) as reader:
         if topics.odom not in reader.topics:
             raise BagError(str(path), f"no {topics.odom} topic (a run records nav_msgs/Odometry)")
         for topic, m in decoded(reader, wanted):
-            if topic == topics.odom:
-                stamp = _stamp_ns(m.header)
-                if streams.odom and streams.odom[-1][0] == stamp:
-                    continue  # sent again (the simulator's lockstep_resend): the same step
-                p, q = m.pose.pose.position, m.pose.pose.orientation
-                streams.odom.append((stamp, p.x, p.y, quaternion_to_yaw(q.x, q.y, q.z, q.w)))
-            elif topic == topics.cmd_vel:
-                twist = m.twist if hasattr(m, "header") else m
-                stamp = _stamp_ns(m.header) if hasattr(m, "header") else None
-                streams.commands.append((stamp, twist.linear.x, twist.linear.y,
-                                         twist.angular.z))
-            elif topic == topics.action_landmark:
-                streams.landmarks.append((_stamp_ns(m.header), m.point.x, m.point.y))
-            elif topic == topics.subsystem:
-                streams.subsystems.append(int(m.data))
-            elif topic == topics.lyapunov:
-                streams.lyapunov.append(float(m.data))
-            elif scenario is None:
-                try:
-                    scenario = json.loads(m.data)
-                except json.JSONDecodeError:
-                    raise BagError(topics.scenario, "not JSON") from None
+            try:
+                found = _take(streams, topics, topic, m)
+            except (AttributeError, TypeError, ValueError, OverflowError, RecursionError) as exc:
+                # A topic of another type than a run records, or a scenario that is no JSON.
+                what = ("not JSON" if topic == topics.scenario else
+                        f"{reader.topics[topic].msgtype} is not what a run records here")
+                raise BagError(topic, f"{what} ({type(exc).__name__}: {exc})") from None
+            if scenario is None and found is not None:
+                scenario = found
         warnings = list(reader.warnings)
     return scenario, streams, warnings
 
 
-def plan_follower(path: str | Path, scenario: Scenario, topics: Topics = Topics(),
+def _take(streams: Streams, topics: Topics, topic: str, m: Any) -> Any:
+    """Add message `m` of `topic` to `streams`; the scenario mapping for its topic."""
+    if topic == topics.odom:
+        stamp = _stamp_ns(m.header)
+        if streams.odom and streams.odom[-1][0] == stamp:
+            return None  # sent again (the simulator's lockstep_resend): the same step
+        p, q = m.pose.pose.position, m.pose.pose.orientation
+        streams.odom.append((stamp, float(p.x), float(p.y),
+                             quaternion_to_yaw(q.x, q.y, q.z, q.w)))
+    elif topic == topics.cmd_vel:
+        twist = m.twist if hasattr(m, "header") else m
+        stamp = _stamp_ns(m.header) if hasattr(m, "header") else None
+        streams.commands.append((stamp, float(twist.linear.x), float(twist.linear.y),
+                                 float(twist.angular.z)))
+    elif topic == topics.action_landmark:
+        streams.landmarks.append((_stamp_ns(m.header), float(m.point.x), float(m.point.y)))
+    elif topic == topics.subsystem:
+        streams.subsystems.append(int(m.data))
+    elif topic == topics.lyapunov:
+        streams.lyapunov.append(float(m.data))
+    elif topic == topics.scenario:
+        return json.loads(m.data)  # ValueError (not JSON) and RecursionError: the caller
+    return None
+
+
+def plan_follower(path: Source, scenario: Scenario, topics: Topics = Topics(),
                   tolerant: bool = False) -> PlanFollower:
     """The recorded plans as the controller followed them; with none, the scenario's own."""
     follower = PlanFollower(lambda inputs: scenario.build_system() if inputs is None
                             else plan_scenario(scenario, *inputs).build_system())
-    with BagReader(path, tolerant=tolerant) as reader:
+    with _opened(path, tolerant) as reader:
         for topic, m in decoded(reader, {topics.plan, topics.plan_stamp}):
-            if topic == topics.plan_stamp:
-                follower.add_stamp(_stamp_ns(m.header), int(m.time_ref.sec) * 1_000_000_000
-                                   + int(m.time_ref.nanosec))
-            elif (inputs := plan_inputs(m)) is not None:
+            try:
+                if topic == topics.plan_stamp:
+                    follower.add_stamp(_stamp_ns(m.header), int(m.time_ref.sec)
+                                       * 1_000_000_000 + int(m.time_ref.nanosec))
+                    continue
+                inputs = plan_inputs(m)
+            except (AttributeError, TypeError, ValueError, OverflowError) as exc:
+                raise BagError(topic, f"{reader.topics[topic].msgtype} is not what a run "
+                               f"records here ({type(exc).__name__}: {exc})") from None
+            if inputs is not None:
                 try:
                     follower.add_plan(*inputs)
                 except ScenarioError as exc:
@@ -158,14 +195,15 @@ def bag_to_run(path: str | Path, scenario: Scenario | None = None,
     Its status is `run_status`'s: a cut-short bag read with `tolerant` is ``truncated``, not
     a ``timeout``.
     """
-    recorded, streams, damage = read_streams(path, topics, tolerant)
-    sc = scenario_of(path, recorded, scenario, None)
-    system = sc.build_system()
-    if not streams.odom:
-        raise BagError(str(path), f"no messages on {topics.odom}")
+    with BagReader(path, tolerant=tolerant) as reader:
+        recorded, streams, damage = read_streams(reader, topics)
+        sc = scenario_of(path, recorded, scenario, None)
+        system = sc.build_system()
+        if not streams.odom:
+            raise BagError(str(path), f"no messages on {topics.odom}")
+        # The target is the last goal's, if the run took goals.
+        follower = plan_follower(reader, sc, topics)
     stamp, x, y, yaw = streams.odom[-1]
-    # The target is the last goal's, if the run took goals.
-    follower = plan_follower(path, sc, topics, tolerant)
     last = follower.systems[follower.stamps.get(stamp, max(follower.systems))]
     status = run_status(last.in_target((x, y, yaw)), stamp * 1e-9, sc.integration.t_final,
                         sc.integration.dt, bool(damage))
@@ -201,9 +239,10 @@ def check_controller(path: str | Path, scenario: Scenario | None = None,
     the difference of their odom stamps (the controller's lockstep timing; the first from
     rest), as the controller does (`CommandRamp`).
     """
-    recorded, streams, _ = read_streams(path, topics)
-    sc = scenario_of(path, recorded, scenario, overrides)
-    follower = plan_follower(path, sc, topics)
+    with BagReader(path) as reader:
+        recorded, streams, _ = read_streams(reader, topics)
+        sc = scenario_of(path, recorded, scenario, overrides)
+        follower = plan_follower(reader, sc, topics)
     ramp = CommandRamp()
     landmarks = {s: (x, y) for s, x, y in streams.landmarks}
     by_stamp = {c[0]: c for c in streams.commands if c[0] is not None}

@@ -12,6 +12,7 @@ Only the functions that build or take an rclpy ``QoSProfile`` import rclpy.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING, Any, TypedDict
 
@@ -134,13 +135,25 @@ def normalize_profile(item: Mapping[str, Any], where: str = "offered_qos_profile
         raise BagError(where, f"bad QoS profile: {exc}") from None
 
 
+@functools.lru_cache(maxsize=64)
+def _parsed(text: str) -> Any:
+    """The YAML of a QoS string, bounded like any YAML we are handed (no alias bombs).
+
+    Cached: a bag's channels share a few strings, and the pure-Python parser is slow. The
+    result is only read (`normalize_profile` builds new dicts).
+    """
+    return parse_yaml(text, "offered_qos_profiles", BagError)
+
+
 def load_profiles(value: Any, where: str = "offered_qos_profiles") -> list[QosDict]:
     """Parse stored profiles: a YAML string (channel metadata, metadata v4-8) or a list."""
     if value is None or value == "":
         return []
     if isinstance(value, str):
-        # Text from the bag's file: bounded like any YAML we are handed (no alias bombs).
-        value = parse_yaml(value, where, BagError)
+        try:
+            value = _parsed(value)
+        except BagError as exc:
+            raise BagError(where, exc.reason) from None
         if value is None:
             return []
     if not isinstance(value, list):

@@ -354,6 +354,7 @@ class _File:
             return
         if data.get("ROS_DISTRO"):
             self.ros_distro = data["ROS_DISTRO"]
+            return  # the same as in the serialized metadata, which costs a YAML parse
         try:  # bounded: the text comes from the file (an alias bomb would eat the memory)
             serialized = parse_yaml(data.get("serialized_metadata", "") or "null",
                                     f"{self.path}: rosbag2 metadata record", BagError)
