@@ -11,6 +11,9 @@ when the command raises (a traceback), exits with a code outside the target's, p
 line), runs out of memory or time. Hypothesis shrinks the first failure; `run_fuzz`
 returns a `FuzzReport` with the number of cases, the time, and that failure.
 
+`run_bounded(commands)` runs a few given `lbcs` commands in such a child (a FIFO, an alias
+bomb: inputs that hung or ate memory before), returning each `CliResult`.
+
 Strategies (`yaml_mutations`, `byte_mutations`, `mutated_file`) mutate a seed file's keys,
 types, values, YAML structure and bytes; a target combines them per file.
 """
@@ -23,6 +26,7 @@ import importlib.util
 import io
 import json
 import os
+import pickle
 import resource
 import shutil
 import signal
@@ -44,6 +48,7 @@ REPO = HERE.parent
 MEMORY_BYTES = 1 << 30
 CASE_SECONDS = 10.0
 _Dumper = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
+_Loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -53,13 +58,15 @@ class FuzzTarget:
     `files` draws one case: relative path -> bytes, written into a fresh folder. `argv` is
     the `lbcs` command; ``{dir}`` in an argument is replaced by that folder. `exits` are
     the allowed exit codes; `one_line` asks for at most one stderr line on exit 2.
-    `prepare` (optional) runs once in the child before the cases, e.g. to build a seed bag.
+    `prepare` (optional) runs once in the child before the bounds are set: a warm-up (JIT
+    compilation, caches) that must not count against the first case's 10 s and 1 GiB.
     """
 
     files: st.SearchStrategy[dict[str, bytes]]
     argv: Sequence[str]
     exits: frozenset[int] = frozenset({0, 1, 2})
     one_line: bool = True
+    prepare: Callable[[], object] | None = None
 
 
 @dataclasses.dataclass
@@ -70,6 +77,7 @@ class FuzzReport:
     cases: int
     seconds: float
     failure: str = ""
+    exits: dict[str, int] = dataclasses.field(default_factory=dict)  # exit code -> cases
 
 
 # --- strategies ------------------------------------------------------------------------------
@@ -82,13 +90,20 @@ _TRICKY_TEXT = ["", " ", "~", "null", "yes", "\u00e9", "../../../../etc/passwd",
 
 def values() -> st.SearchStrategy[Any]:
     """Any value a YAML file may hold, with the edge cases most likely to break a reader."""
+    return _VALUES
+
+
+def _values() -> st.SearchStrategy[Any]:
     leaf = st.one_of(
         st.sampled_from(_TRICKY_NUMBERS), st.sampled_from(_TRICKY_TEXT), st.none(),
         st.booleans(), st.integers(-(10**6), 10**6),
         st.floats(allow_nan=True, allow_infinity=True), st.text(max_size=12))
-    return st.recursive(leaf, lambda inner: st.one_of(
-        st.lists(inner, max_size=4), st.dictionaries(st.text(max_size=6), inner, max_size=3)),
-        max_leaves=8)
+    # Flat containers: st.recursive costs more to draw than a case costs to run.
+    return st.one_of(leaf, st.lists(leaf, max_size=4),
+                     st.dictionaries(st.text(max_size=6), leaf, max_size=3))
+
+
+_VALUES = _values()  # built once: a strategy is costly to build, cheap to draw from
 
 
 def _paths(data: Any, prefix: tuple[Any, ...] = ()) -> list[tuple[Any, ...]]:
@@ -112,6 +127,10 @@ def _keys(data: Any) -> list[Any]:
         for v in data:
             out += _keys(v)
     return out
+
+
+def _copy(data: Any) -> Any:
+    return pickle.loads(pickle.dumps(data))
 
 
 def _mutate_tree(draw: st.DrawFn, data: Any) -> Any:
@@ -139,7 +158,8 @@ def _mutate_tree(draw: st.DrawFn, data: Any) -> Any:
         parent[last] = draw(st.sampled_from([current * 10**6, -current, current / 10**6,
                                              current * 10**300, 0, current + 1e-9]))
     elif what == "grow" and isinstance(current, list):
-        parent[last] = current * draw(st.integers(2, 40))
+        parent[last] = _copy(current * draw(st.integers(2, 40)))  # no shared items: no
+        # aliases in the dump (alias mutations are made in the text)
     elif what == "nest":
         parent[last] = draw(st.sampled_from(([current], {"random": current}, [[current]])))
     elif what == "add" and isinstance(current, dict):
@@ -147,11 +167,11 @@ def _mutate_tree(draw: st.DrawFn, data: Any) -> Any:
                                st.text(max_size=8)))] = draw(values())
     elif what == "swap":
         other = draw(st.sampled_from(paths))
-        if other and other != path:
+        if other[:len(path)] != path and path[:len(other)] != other:  # not a cycle
             node = data
             for part in other:
                 node = node[part]
-            parent[last] = node
+            parent[last] = _copy(node)
     else:
         parent[last] = draw(values())
     return data
@@ -214,10 +234,20 @@ def _mutate_bytes(draw: st.DrawFn, data: bytes) -> bytes:
     return b""
 
 
+_SEEDS: dict[bytes, bytes] = {}
+
+
+def _parsed(seed: bytes) -> Any:
+    """A fresh copy of the parsed seed (parsed once; a pickle copy is cheaper than YAML)."""
+    if seed not in _SEEDS:
+        _SEEDS[seed] = pickle.dumps(yaml.load(seed.decode("utf-8"), Loader=_Loader))
+    return pickle.loads(_SEEDS[seed])
+
+
 @st.composite
 def yaml_mutations(draw: st.DrawFn, seed: bytes, max_changes: int = 3) -> bytes:
     """`seed` (a YAML document) with 1..`max_changes` changes to its tree, text or bytes."""
-    data = yaml.safe_load(seed.decode("utf-8"))
+    data = _parsed(seed)
     kind = draw(st.sampled_from(("tree", "tree", "tree", "text", "text", "bytes")))
     n = draw(st.integers(1, max_changes))
     if kind == "tree":
@@ -248,14 +278,11 @@ def byte_mutations(draw: st.DrawFn, seed: bytes, max_changes: int = 3) -> bytes:
     return out
 
 
-def mutated_file(name: str, seeds: Sequence[Path]) -> st.SearchStrategy[dict[str, bytes]]:
-    """One file `name`, a YAML mutation of one of `seeds` (or the seed unchanged, rarely)."""
-    blobs = [Path(s).read_bytes() for s in seeds]
-    return st.sampled_from(blobs).flatmap(
-        lambda b: st.one_of(yaml_mutations(b), yaml_mutations(b), yaml_mutations(b),
-                            yaml_mutations(b), yaml_mutations(b), yaml_mutations(b),
-                            yaml_mutations(b), yaml_mutations(b), yaml_mutations(b),
-                            st.just(b))).map(lambda data: {name: data})
+def mutated_file(name: str,
+                 seeds: Sequence[Path | bytes]) -> st.SearchStrategy[dict[str, bytes]]:
+    """One file `name`, a YAML mutation of one of `seeds` (files, or their bytes)."""
+    blobs = [s if isinstance(s, bytes) else Path(s).read_bytes() for s in seeds]
+    return st.sampled_from(blobs).flatmap(yaml_mutations).map(lambda data: {name: data})
 
 
 # --- the runner (parent side) ----------------------------------------------------------------
@@ -265,11 +292,9 @@ def run_fuzz(target: str, examples: int, timeout: float = 600.0) -> FuzzReport:
     """Run `examples` cases of `target` ("path/to/file.py:function") in one bounded child."""
     with tempfile.TemporaryDirectory(prefix="lbcs-fuzz-") as tmp:
         out = Path(tmp) / "report.json"
-        env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1",
-                   MKL_NUM_THREADS="1", NUMBA_NUM_THREADS="1", MPLBACKEND="Agg")
         proc = subprocess.run([sys.executable, str(Path(__file__)), target, str(examples),
-                               str(out)], env=env, cwd=REPO, capture_output=True, text=True,
-                              timeout=timeout)
+                               str(out)], env=_child_env(), cwd=REPO, capture_output=True,
+                              text=True, timeout=timeout)
         if not out.exists():
             return FuzzReport(0, 0.0, f"the fuzz child died (exit {proc.returncode}):\n"
                               f"{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}")
@@ -303,23 +328,31 @@ def _load_target(spec: str) -> FuzzTarget:
     return target()
 
 
-def run_case(target: FuzzTarget, files: dict[str, bytes], workdir: Path) -> str:
-    """Run one case in this process; '' if it behaved, else what went wrong."""
+@dataclasses.dataclass
+class CliResult:
+    """One `lbcs` call: its exit code (None if it did not return), output, and `problem`
+    ('' if it behaved: an allowed exit, no traceback, one stderr line on exit 2)."""
+
+    code: int | None
+    stdout: str
+    stderr: str
+    problem: str
+
+
+def run_cli(argv: Sequence[str], exits: frozenset[int] = frozenset({0, 1, 2}),
+            one_line: bool = True) -> CliResult:
+    """`lbcs argv` in this process, under the per-case alarm (the child's memory limit
+    applies when called there)."""
     from lbcs_ros.cli.main import main
 
-    shutil.rmtree(workdir, ignore_errors=True)
-    workdir.mkdir(parents=True)
-    for rel, data in files.items():
-        (workdir / rel).parent.mkdir(parents=True, exist_ok=True)
-        (workdir / rel).write_bytes(data)
-    argv = [a.replace("{dir}", str(workdir)) for a in target.argv]
     out, err = io.StringIO(), io.StringIO()
     problem = ""
+    code: int | None = None
     signal.setitimer(signal.ITIMER_REAL, CASE_SECONDS)
     try:
         with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
             try:
-                code = main(argv)
+                code = main(list(argv))
             except SystemExit as exc:  # argparse
                 code = exc.code if isinstance(exc.code, int) else 2
     except _CaseTimeout:
@@ -333,29 +366,91 @@ def run_case(target: FuzzTarget, files: dict[str, bytes], workdir: Path) -> str:
     stderr = err.getvalue()
     if not problem:
         lines = [ln for ln in stderr.split("\n") if ln.strip()]  # a terminal's lines
-        if code not in target.exits:
-            problem = f"exit {code} (allowed: {sorted(target.exits)})"
+        if code not in exits:
+            problem = f"exit {code} (allowed: {sorted(exits)})"
         elif "Traceback" in stderr or "Traceback" in out.getvalue():
             problem = "printed a traceback"
-        elif code == 2 and target.one_line and len(lines) != 1:
+        elif code == 2 and one_line and len(lines) != 1:
             problem = f"exit 2 with {len(lines)} stderr lines, not one"
-    if problem:
-        shown = {k: v[:2000] for k, v in files.items()}
-        problem += (f"\nargv: {argv}\nfiles: {shown!r}\nstderr: {stderr[-2000:]}"
-                    f"\nstdout: {out.getvalue()[-1000:]}")
-    return problem
+    return CliResult(code, out.getvalue(), stderr, problem)
 
 
-def _child(spec: str, examples: int, report: Path) -> None:
-    target = _load_target(spec)
+def _clear(workdir: Path, keep: dict[str, bytes]) -> None:
+    """An empty case folder but for the files about to be overwritten (a fresh folder per
+    case costs more than a case)."""
+    workdir.mkdir(parents=True, exist_ok=True)
+    tops = {Path(rel).parts[0] for rel in keep}
+    for entry in os.scandir(workdir):
+        if entry.name in tops and entry.is_file(follow_symlinks=False):
+            continue
+        if entry.is_dir(follow_symlinks=False):
+            shutil.rmtree(entry.path, ignore_errors=True)
+        else:
+            os.unlink(entry.path)
+
+
+def run_case(target: FuzzTarget, files: dict[str, bytes], workdir: Path,
+             exits: dict[str, int] | None = None) -> str:
+    """Run one case in this process; '' if it behaved, else what went wrong. `exits`
+    counts the exit codes seen."""
+    _clear(workdir, keep=files)
+    for rel, data in files.items():
+        (workdir / rel).parent.mkdir(parents=True, exist_ok=True)
+        (workdir / rel).write_bytes(data)
+    argv = [a.replace("{dir}", str(workdir)) for a in target.argv]
+    result = run_cli(argv, target.exits, target.one_line)
+    if exits is not None:
+        exits[str(result.code)] = exits.get(str(result.code), 0) + 1
+    if not result.problem:
+        return ""
+    shown = {k: v[:2000] for k, v in files.items()}
+    return (f"{result.problem}\nargv: {argv}\nfiles: {shown!r}\nstderr: "
+            f"{result.stderr[-2000:]}\nstdout: {result.stdout[-1000:]}")
+
+
+def run_bounded(commands: Sequence[Sequence[str]], timeout: float = 300.0) -> list[CliResult]:
+    """Each `lbcs` command of `commands`, in turn, in one child bounded like the fuzz cases
+    (1 GiB over its start, 10 s each): for the inputs that hung or ate memory before."""
+    with tempfile.TemporaryDirectory(prefix="lbcs-bounded-") as tmp:
+        request, report = Path(tmp) / "commands.json", Path(tmp) / "results.json"
+        request.write_text(json.dumps([list(c) for c in commands]), encoding="utf-8")
+        proc = subprocess.run([sys.executable, str(Path(__file__)), "--commands", str(request),
+                               str(report)], env=_child_env(), cwd=REPO, capture_output=True,
+                              text=True, timeout=timeout)
+        if not report.exists():
+            raise AssertionError(f"the bounded child died (exit {proc.returncode}):\n"
+                                 f"{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}")
+        return [CliResult(**r) for r in json.loads(report.read_text(encoding="utf-8"))]
+
+
+def _child_env() -> dict[str, str]:
+    return dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1",
+                NUMBA_NUM_THREADS="1", MPLBACKEND="Agg")
+
+
+def _bound_this_process() -> None:
     import lbcs_ros.cli.main  # noqa: F401 - imported before the memory limit is set
 
     limit = _vm_bytes() + MEMORY_BYTES
     resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
     signal.signal(signal.SIGALRM, _on_alarm)
+
+
+def _commands_child(request: Path, report: Path) -> None:
+    _bound_this_process()
+    results = [dataclasses.asdict(run_cli(c)) for c in json.loads(request.read_text("utf-8"))]
+    report.write_text(json.dumps(results), encoding="utf-8")
+
+
+def _child(spec: str, examples: int, report: Path) -> None:
+    target = _load_target(spec)
+    if target.prepare is not None:
+        target.prepare()
+    _bound_this_process()
     workdir = Path(tempfile.mkdtemp(prefix="lbcs-fuzz-case-"))
     count = 0
     first: list[str] = []
+    exits: dict[str, int] = {}
 
     @settings(max_examples=examples, database=None, derandomize=True, deadline=None,
               phases=(Phase.generate, Phase.shrink), suppress_health_check=list(HealthCheck),
@@ -364,7 +459,7 @@ def _child(spec: str, examples: int, report: Path) -> None:
     def case(files: dict[str, bytes]) -> None:
         nonlocal count
         count += 1
-        problem = run_case(target, files, workdir / "case")
+        problem = run_case(target, files, workdir / "case", exits)
         if problem:
             if not first:
                 first.append(problem)
@@ -379,9 +474,12 @@ def _child(spec: str, examples: int, report: Path) -> None:
     seconds = time.perf_counter() - start
     shutil.rmtree(workdir, ignore_errors=True)
     report.write_text(json.dumps(dataclasses.asdict(FuzzReport(
-        count, seconds, first[-1] if first else ""))), encoding="utf-8")
+        count, seconds, first[-1] if first else "", exits))), encoding="utf-8")
 
 
 if __name__ == "__main__":
     sys.path.insert(0, str(HERE))
-    _child(sys.argv[1], int(sys.argv[2]), Path(sys.argv[3]))
+    if sys.argv[1] == "--commands":
+        _commands_child(Path(sys.argv[2]), Path(sys.argv[3]))
+    else:
+        _child(sys.argv[1], int(sys.argv[2]), Path(sys.argv[3]))
