@@ -268,3 +268,22 @@ def test_a_run_topic_of_another_type_is_one_line(tmp_path, capsys):
     assert code == 2 and out == ""
     assert "/odom: std_msgs/msg/String is not what a run records here" in one_line(
         err, "lbcs bag: ")
+
+
+def test_a_fifo_or_a_device_as_a_bag_is_refused_without_blocking(tmp_path):
+    """Only regular files are read: a FIFO named like a bag blocked `open` forever."""
+    from fuzzing import run_bounded
+
+    fifo = tmp_path / "run.mcap"
+    os.mkfifo(fifo)
+    folder = tmp_path / "bag"
+    folder.mkdir()
+    os.mkfifo(folder / "metadata.yaml")
+    (folder / "bag_0.mcap").symlink_to("/dev/zero")
+    results = run_bounded([["bag", "info", str(fifo)], ["bag", "info", str(folder)],
+                           ["bag", "recover", str(fifo), "-o", str(tmp_path / "out")]])
+    for result in results:
+        assert result.code == 2 and not result.problem, result
+    assert results[0].stderr == f"lbcs bag: {fifo}: not a bag folder or a regular .mcap file\n"
+    assert "not a regular file" in results[1].stderr
+    assert not (tmp_path / "out").exists()
