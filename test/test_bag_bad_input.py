@@ -206,27 +206,41 @@ def test_metadata_that_is_not_utf8_is_one_line_in_every_bag_command(tmp_path, ca
 
 # -- YAML inside the .mcap is bounded like metadata.yaml ------------------------------------
 
-def test_yaml_in_the_mcap_records_is_read_without_aliases(tmp_path, capsys):
+def _bomb(levels: int = 9) -> str:
+    """YAML whose last alias expands to 9**levels strings (issue 12 item 3)."""
+    lines = ['a0: &a0 "lol"']
+    lines += [f"a{i}: &a{i} [{', '.join([f'*a{i - 1}'] * 9)}]" for i in range(1, levels)]
+    return "\n".join([*lines, f"ros_distro: *a{levels - 1}"])
+
+
+def test_yaml_in_the_mcap_records_is_bounded_like_metadata_yaml(tmp_path):
     """The channel's QoS string and the rosbag2 metadata record are YAML from the file: an
-    alias there could be a bomb (issue 12 item 3), so aliases are refused there too."""
+    alias bomb there is refused as in metadata.yaml (`lbcs_ros.files`), in the bounded
+    child: before, its expansion took gigabytes."""
+    from fuzzing import run_bounded
     from mcap.writer import Writer
 
-    bomb = "- &a {history: keep_last, depth: 10}\n- *a\n"
-    path = tmp_path / "alias.mcap"
+    path = tmp_path / "bomb.mcap"
     with path.open("wb") as fh:
         writer = Writer(fh)
         writer.start(profile="ros2", library="test")
         schema = writer.register_schema("std_msgs/msg/String", "ros2msg", b"string data")
-        channel = writer.register_channel("/a", "cdr", schema, {"offered_qos_profiles": bomb})
+        channel = writer.register_channel("/a", "cdr", schema,
+                                          {"offered_qos_profiles": f"{_bomb()}\n"})
+        quiet = writer.register_channel("/b", "cdr", schema, {})
         writer.add_message(channel, 1, b"\x00\x01\x00\x00\x01\x00\x00\x00\x00", 1)
-        writer.add_metadata("rosbag2", {"serialized_metadata": "d: &d humble\nros_distro: *d"})
+        writer.add_message(quiet, 2, b"\x00\x01\x00\x00\x01\x00\x00\x00\x00", 2)
+        writer.add_metadata("rosbag2", {"serialized_metadata": _bomb()})
         writer.finish()
-    code, out, err = lbcs(capsys, "bag", "info", str(path))
-    assert code == 2 and out == ""
-    assert "topic /a offered_qos_profiles" in one_line(err, "lbcs bag: ")
-    assert "alias" in err
-    info = read_info(path, tolerant=True)  # the QoS is dropped, the message kept
-    assert info.message_count == 1 and info.ros_distro == ""  # the record was refused
+    strict, tolerant = run_bounded([["bag", "info", str(path)],
+                                    ["bag", "info", "--tolerant", str(path)]])
+    assert strict.code == 2 and not strict.problem, strict
+    assert "topic /a offered_qos_profiles" in one_line(strict.stderr, "lbcs bag: ")
+    assert "alias" in strict.stderr
+    # --tolerant drops the QoS and the record (no distro), and keeps the messages.
+    assert tolerant.code == 0 and not tolerant.problem, tolerant
+    assert "Messages:          2" in tolerant.stdout
+    assert "ROS Distro:        unknown" in tolerant.stdout
 
 
 @pytest.mark.parametrize("field, value, named", [
