@@ -5,7 +5,8 @@ A fuzz test names a target, ``"test/test_foo.py:my_target"`` (a function returni
 `FuzzTarget`: a strategy drawing the files of one case, and the `lbcs` arguments), and
 calls `run_fuzz`. That starts ONE child process (this file as a script), which sets an
 address-space limit (1 GiB over what it holds after the imports) and runs every case
-in-process, through `lbcs_ros.cli.main.main`, under a per-case alarm (10 s). A case fails
+in-process, through `lbcs_ros.cli.main.main`, under a per-case limit of 10 s of CPU time (a
+busy machine must not fail a case) and 60 s of wall time (a read that blocks). A case fails
 when the command raises (a traceback), exits with a code outside the target's, prints
 "Traceback", prints more than one line on stderr when it exits 2 (bad input gets one
 line), runs out of memory or time. Hypothesis shrinks the first failure; `run_fuzz`
@@ -46,7 +47,8 @@ from hypothesis import strategies as st
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parent
 MEMORY_BYTES = 1 << 30
-CASE_SECONDS = 10.0
+CASE_SECONDS = 10.0  # CPU time: the limit the issue sets per bad input
+BLOCKED_SECONDS = 60.0  # wall time: a case that waits (a FIFO) uses no CPU
 _Dumper = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
 _Loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
@@ -305,11 +307,11 @@ def run_fuzz(target: str, examples: int, timeout: float = 600.0) -> FuzzReport:
 
 
 class _CaseTimeout(BaseException):
-    """Raised by the alarm in a case that runs longer than CASE_SECONDS."""
+    """Raised in a case that used CASE_SECONDS of CPU, or waited BLOCKED_SECONDS."""
 
 
 def _on_alarm(signum: int, frame: Any) -> None:
-    raise _CaseTimeout
+    raise _CaseTimeout(signum)
 
 
 def _vm_bytes() -> int:
@@ -348,20 +350,23 @@ def run_cli(argv: Sequence[str], exits: frozenset[int] = frozenset({0, 1, 2}),
     out, err = io.StringIO(), io.StringIO()
     problem = ""
     code: int | None = None
-    signal.setitimer(signal.ITIMER_REAL, CASE_SECONDS)
+    signal.setitimer(signal.ITIMER_PROF, CASE_SECONDS)
+    signal.setitimer(signal.ITIMER_REAL, BLOCKED_SECONDS)
     try:
         with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
             try:
                 code = main(list(argv))
             except SystemExit as exc:  # argparse
                 code = exc.code if isinstance(exc.code, int) else 2
-    except _CaseTimeout:
-        problem = f"ran longer than {CASE_SECONDS:g} s"
+    except _CaseTimeout as exc:
+        problem = (f"used more than {CASE_SECONDS:g} s of CPU" if exc.args[0] == signal.SIGPROF
+                   else f"blocked for {BLOCKED_SECONDS:g} s")
     except MemoryError:
         problem = f"needed more than {MEMORY_BYTES >> 20} MiB"
     except BaseException:  # any escape is the failure we look for
         problem = "traceback:\n" + traceback.format_exc(limit=-8)
     finally:
+        signal.setitimer(signal.ITIMER_PROF, 0)
         signal.setitimer(signal.ITIMER_REAL, 0)
     stderr = err.getvalue()
     if not problem:
@@ -434,6 +439,7 @@ def _bound_this_process() -> None:
     limit = _vm_bytes() + MEMORY_BYTES
     resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
     signal.signal(signal.SIGALRM, _on_alarm)
+    signal.signal(signal.SIGPROF, _on_alarm)
 
 
 def _commands_child(request: Path, report: Path) -> None:
@@ -471,6 +477,8 @@ def _child(spec: str, examples: int, report: Path) -> None:
         case()
     except AssertionError:
         pass
+    except Exception as exc:  # hypothesis' own (Flaky: a failure that did not repeat)
+        first.append(first[-1] if first else f"{type(exc).__name__}: {exc}")
     seconds = time.perf_counter() - start
     shutil.rmtree(workdir, ignore_errors=True)
     report.write_text(json.dumps(dataclasses.asdict(FuzzReport(
