@@ -15,6 +15,9 @@ import pytest
 from fuzzing import FuzzTarget, byte_mutations, run_fuzz, yaml_mutations
 from hypothesis import strategies as st
 
+# Needs no ROS: CI runs it once, in the Jazzy venv (test/conftest.py: ros_free).
+pytestmark = pytest.mark.ros_free
+
 ROOT = Path(__file__).resolve().parents[1]
 BAGS = sorted(p for p in (ROOT / "bags").iterdir() if (p / "metadata.yaml").is_file())
 HERE = "test/test_bag_fuzz.py"
