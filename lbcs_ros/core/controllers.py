@@ -1,27 +1,54 @@
 # SPDX-License-Identifier: Apache-2.0
-"""Control laws: the point-mass velocity controllers (16)/(27) and the steering laws (43)/(46)."""
+"""Control laws: the point-mass velocity controllers (16)/(27) and the steering laws (43)/(46).
+
+The laws are compiled functions over floats (`lbcs_ros.core.jit`); `control_law` applies the
+one a world uses (`LawData`), with the speed limit, for the integrator and the nodes alike.
+"""
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
+from lbcs_ros.core.jit import jit
 from lbcs_ros.core.vehicles import Control
 
+# LawData.kind: the point-mass law (27), the steering law (43)/(46), the feasible law.
+POINT_MASS_LAW, STEERING_LAW, FEASIBLE_LAW = 0, 1, 2
 
-def point_mass_law(f: float, g: float, mu: float, varphi: float) -> Control:
+
+class LawData(NamedTuple):
+    """One world's control law as the kernels take it (`kind`: POINT_MASS_LAW, ...).
+
+    `v_max` is the law's own (46); `speed_limit` the limit on top of it (inf for none).
+    """
+
+    kind: int
+    mu: float
+    varphi: float
+    eta: float
+    v_max: float
+    chi: float
+    rho: float
+    speed_limit: float
+
+
+@jit
+def point_mass_law(f: float, g: float, mu: float, varphi: float) -> tuple[float, float]:
     """Eq. (16)/(27): v = -mu f, w = -varphi g, so dL/dt = -(mu f^2 + varphi g^2) (17)/(30)."""
     return -mu * f, -varphi * g
 
 
+@jit
 def kappa(f: float, g: float, v_max: float, chi: float) -> float:
     """Eq. (46): kappa = v_max / (chi + |f| + |g|), which bounds |v| by v_max."""
     return v_max / (chi + abs(f) + abs(g))
 
 
-def steering_law(
-    f: float, g: float, theta: float, eta: float, v_max: float, chi: float
-) -> Control:
+@jit
+def steering_law(f: float, g: float, theta: float, eta: float, v_max: float,
+                 chi: float) -> tuple[float, float]:
     """Eq. (43) with kappa (46).
 
     v = -kappa (f cos th + g sin th), w = (2 kappa / eta)(f sin th - g cos th); along (41)
@@ -33,56 +60,9 @@ def steering_law(
     return -k * (f * c + g * s), (2.0 * k / eta) * (f * s - g * c)
 
 
-def steering_angle(v: float, w: float, eta: float) -> float:
-    """phi with tan(phi) = eta w / v (Section 9.2.3); +-pi/2 when turning on the spot."""
-    if v == 0.0:
-        return 0.0 if w == 0.0 else math.copysign(math.pi / 2.0, w)
-    return math.atan(eta * w / v)
-
-
-@dataclass(frozen=True)
-class PointMassController:
-    """The point-mass law (16)/(27) with its gains."""
-
-    mu: float
-    varphi: float
-
-    def command(self, f: float, g: float, theta: float) -> Control:
-        """World-frame velocity (v, w) for gradient (f, g)."""
-        return point_mass_law(f, g, self.mu, self.varphi)
-
-
-@dataclass(frozen=True)
-class SteeringController:
-    """The car's steering law (43) with kappa (46)."""
-
-    eta: float
-    v_max: float
-    chi: float
-
-    def command(self, f: float, g: float, theta: float) -> Control:
-        """Speed v and yaw rate w for gradient (f, g) at heading theta."""
-        return steering_law(f, g, theta, self.eta, self.v_max, self.chi)
-
-
-def limit_speed(control: Control, model: str, v_max: float) -> Control:
-    """Enforce a speed limit on a command, keeping its direction.
-
-    For the car |v| <= v_max (both v and w scale, so the path does not change); for the
-    point mass the velocity's norm. Scaling by a factor in [0, 1] keeps dL/dt <= 0.
-    """
-    if not math.isfinite(v_max):
-        return control
-    speed = abs(control[0]) if model == "car" else math.hypot(control[0], control[1])
-    if speed <= v_max:
-        return control
-    scale = v_max / speed
-    return control[0] * scale, control[1] * scale
-
-
-def feasible_steering_law(
-    f: float, g: float, theta: float, eta: float, v_max: float, chi: float, rho: float
-) -> Control:
+@jit
+def feasible_steering_law(f: float, g: float, theta: float, eta: float, v_max: float,
+                          chi: float, rho: float) -> tuple[float, float]:
     """Steering laws (43)/(46) made to satisfy the steering limit (47), |w| <= |v| / rho.
 
     With A = f cos th + g sin th and B = f sin th - g cos th, (43) is v = -kappa A,
@@ -113,6 +93,102 @@ def feasible_steering_law(
     return v, w_wanted * scale
 
 
+@jit
+def steering_angle(v: float, w: float, eta: float) -> float:
+    """phi with tan(phi) = eta w / v (Section 9.2.3); +-pi/2 when turning on the spot."""
+    if v == 0.0:
+        return 0.0 if w == 0.0 else math.copysign(math.pi / 2.0, w)
+    return math.atan(eta * w / v)
+
+
+@jit
+def limit_speed(v: float, w: float, car: bool, v_max: float) -> tuple[float, float]:
+    """Enforce a speed limit on a command, keeping its direction.
+
+    For the car |v| <= v_max (both v and w scale, so the path does not change); for the
+    point mass the velocity's norm. Scaling by a factor in [0, 1] keeps dL/dt <= 0.
+    """
+    if not math.isfinite(v_max):
+        return v, w
+    speed = abs(v) if car else math.hypot(v, w)
+    if speed <= v_max:
+        return v, w
+    scale = v_max / speed
+    return v * scale, w * scale
+
+
+@jit
+def control_law(law: LawData, f: float, g: float, theta: float) -> tuple[float, float]:
+    """The command of `law` for gradient (f, g) at heading theta, speed limit enforced."""
+    if law.kind == POINT_MASS_LAW:
+        v, w = point_mass_law(f, g, law.mu, law.varphi)
+    elif law.kind == STEERING_LAW:
+        v, w = steering_law(f, g, theta, law.eta, law.v_max, law.chi)
+    else:
+        v, w = feasible_steering_law(f, g, theta, law.eta, law.v_max, law.chi, law.rho)
+    return limit_speed(v, w, law.kind != POINT_MASS_LAW, law.speed_limit)
+
+
+@jit
+def limit_acceleration(pv: float, pw: float, v: float, w: float, dt: float, car: bool,
+                       max_accel: float, max_decel: float) -> tuple[float, float]:
+    """The command nearest (v, w) that changes from (pv, pw) within the rate limits.
+
+    `max_accel` bounds how fast the speed may rise and `max_decel` how fast it may fall (m/s^2
+    over the `dt` between the two commands; inf = no limit, and both inf return (v, w)
+    itself). For the car, v moves toward the wanted v by at most max_decel dt while it slows
+    (toward zero: through a reversal too) and max_accel dt while it speeds up; w is scaled by
+    the same factor as v, clipped to [0, 1], so a held-back v keeps the command's curvature
+    and the steering limit (47) holds if it held for the wanted command, and w is never
+    amplified. For the point mass the change of the velocity vector is clipped in norm to
+    max_accel dt, or to max_decel dt when the wanted speed is below the previous one.
+    """
+    if math.isinf(max_accel) and math.isinf(max_decel):
+        return v, w
+    if car:
+        change = v - pv
+        slowing = (change < 0.0) if pv > 0.0 else (change > 0.0) if pv < 0.0 else False
+        step = (max_decel if slowing else max_accel) * dt
+        if abs(change) <= step:
+            return v, w
+        limited = pv + math.copysign(step, change)
+        scale = min(max(limited / v, 0.0), 1.0) if v != 0.0 else 1.0
+        return limited, w * scale
+    dx, dy = v - pv, w - pw
+    slowing = math.hypot(v, w) < math.hypot(pv, pw)
+    step = (max_decel if slowing else max_accel) * dt
+    change = math.hypot(dx, dy)
+    if change <= step:
+        return v, w
+    scale = step / change
+    return pv + dx * scale, pw + dy * scale
+
+
+@dataclass(frozen=True)
+class PointMassController:
+    """The point-mass law (16)/(27) with its gains."""
+
+    mu: float
+    varphi: float
+
+    def law(self, speed_limit: float = math.inf) -> LawData:
+        return LawData(POINT_MASS_LAW, float(self.mu), float(self.varphi), 1.0, math.inf, 1.0,
+                       1.0, float(speed_limit))
+
+
+@dataclass(frozen=True)
+class SteeringController:
+    """The car's steering law (43) with kappa (46)."""
+
+    eta: float
+    v_max: float
+    chi: float
+
+    def law(self, speed_limit: float = math.inf) -> LawData:
+        return LawData(STEERING_LAW, 1.0, 1.0, float(self.eta), float(self.v_max),
+                       float(self.chi), 1.0, float(speed_limit))
+
+
 @dataclass(frozen=True)
 class FeasibleSteeringController:
     """`feasible_steering_law`: (43)/(46) with the steering limit (47) enforced."""
@@ -122,44 +198,9 @@ class FeasibleSteeringController:
     chi: float
     rho: float
 
-    def command(self, f: float, g: float, theta: float) -> Control:
-        """Speed v and yaw rate w with |w| <= |v| / rho and dL/dt <= 0."""
-        return feasible_steering_law(f, g, theta, self.eta, self.v_max, self.chi, self.rho)
-
-
-def limit_acceleration(previous: Control, wanted: Control, dt: float, model: str,
-                       max_accel: float, max_decel: float) -> Control:
-    """The command nearest `wanted` that changes from `previous` within the rate limits.
-
-    `max_accel` bounds how fast the speed may rise and `max_decel` how fast it may fall (m/s^2
-    over the `dt` between the two commands; inf = no limit, and both inf return `wanted`
-    itself). For the car, v moves toward the wanted v by at most max_decel dt while it slows
-    (toward zero: through a reversal too) and max_accel dt while it speeds up; w is scaled by
-    the same factor as v, clipped to [0, 1], so a held-back v keeps the command's curvature
-    and the steering limit (47) holds if it held for `wanted`, and w is never amplified. For
-    the point mass the change of the velocity vector is clipped in norm to max_accel dt, or
-    to max_decel dt when the wanted speed is below the previous one.
-    """
-    if math.isinf(max_accel) and math.isinf(max_decel):
-        return wanted
-    if model == "car":
-        p, v = previous[0], wanted[0]
-        change = v - p
-        slowing = (change < 0.0) if p > 0.0 else (change > 0.0) if p < 0.0 else False
-        step = (max_decel if slowing else max_accel) * dt
-        if abs(change) <= step:
-            return wanted
-        limited = p + math.copysign(step, change)
-        scale = min(max(limited / v, 0.0), 1.0) if v != 0.0 else 1.0
-        return limited, wanted[1] * scale
-    dx, dy = wanted[0] - previous[0], wanted[1] - previous[1]
-    slowing = math.hypot(*wanted) < math.hypot(*previous)
-    step = (max_decel if slowing else max_accel) * dt
-    change = math.hypot(dx, dy)
-    if change <= step:
-        return wanted
-    scale = step / change
-    return previous[0] + dx * scale, previous[1] + dy * scale
+    def law(self, speed_limit: float = math.inf) -> LawData:
+        return LawData(FEASIBLE_LAW, 1.0, 1.0, float(self.eta), float(self.v_max),
+                       float(self.chi), float(self.rho), float(speed_limit))
 
 
 @dataclass(frozen=True)
@@ -176,8 +217,13 @@ class AccelerationLimits:
     def enabled(self) -> bool:
         return self.max_accel > 0.0 or self.max_decel > 0.0
 
+    @property
+    def bounds(self) -> tuple[float, float]:
+        """(max_accel, max_decel) with inf for "no limit", as `limit_acceleration` takes them."""
+        return (float(self.max_accel) if self.max_accel > 0.0 else math.inf,
+                float(self.max_decel) if self.max_decel > 0.0 else math.inf)
+
     def apply(self, previous: Control, wanted: Control, dt: float, model: str) -> Control:
         """`limit_acceleration` with these limits."""
-        return limit_acceleration(previous, wanted, dt, model,
-                                  self.max_accel if self.max_accel > 0.0 else math.inf,
-                                  self.max_decel if self.max_decel > 0.0 else math.inf)
+        return limit_acceleration(float(previous[0]), float(previous[1]), float(wanted[0]),
+                                  float(wanted[1]), float(dt), model == "car", *self.bounds)

@@ -9,46 +9,65 @@ from __future__ import annotations
 
 import math
 
+from lbcs_ros.core.jit import jit
 from lbcs_ros.core.vehicles import Control
 
 Quaternion = tuple[float, float, float, float]
 
 
+@jit
 def yaw_to_quaternion(yaw: float) -> Quaternion:
     """(x, y, z, w) of a rotation by `yaw` about z."""
     return 0.0, 0.0, math.sin(0.5 * yaw), math.cos(0.5 * yaw)
 
 
+@jit
 def quaternion_to_yaw(x: float, y: float, z: float, w: float) -> float:
     """Yaw (rotation about z) of a quaternion, in (-pi, pi]."""
     return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
+@jit
 def measured_yaw(yaw: float) -> float:
     """The yaw a subscriber reads back from an Odometry carrying `yaw`."""
-    return quaternion_to_yaw(*yaw_to_quaternion(yaw))
+    qx, qy, qz, qw = yaw_to_quaternion(yaw)
+    return quaternion_to_yaw(qx, qy, qz, qw)
 
 
-def command_to_body(control: Control, yaw: float, model: str) -> tuple[float, float, float]:
-    """A control as a body-frame twist (linear.x, linear.y, angular.z).
+@jit
+def body_twist(v: float, w: float, yaw: float, car: bool) -> tuple[float, float, float]:
+    """A control (v, w) as a body-frame twist (linear.x, linear.y, angular.z).
 
     Car: (v, 0, w). Point mass: its world-frame velocity rotated into base_link.
     """
-    if model == "car":
-        return control[0], 0.0, control[1]
+    if car:
+        return v, 0.0, w
     c = math.cos(yaw)
     s = math.sin(yaw)
-    return c * control[0] + s * control[1], -s * control[0] + c * control[1], 0.0
+    return c * v + s * w, -s * v + c * w, 0.0
 
 
-def body_to_command(linear_x: float, linear_y: float, angular_z: float, yaw: float,
-                    model: str) -> Control:
-    """Inverse of `command_to_body`, at the vehicle's own yaw."""
-    if model == "car":
+@jit
+def twist_command(linear_x: float, linear_y: float, angular_z: float, yaw: float,
+                  car: bool) -> tuple[float, float]:
+    """Inverse of `body_twist`, at the vehicle's own yaw."""
+    if car:
         return linear_x, angular_z
     c = math.cos(yaw)
     s = math.sin(yaw)
     return c * linear_x - s * linear_y, s * linear_x + c * linear_y
+
+
+def command_to_body(control: Control, yaw: float, model: str) -> tuple[float, float, float]:
+    """`body_twist` of a control, for a model named "car" or "point_mass"."""
+    return body_twist(float(control[0]), float(control[1]), float(yaw), model == "car")
+
+
+def body_to_command(linear_x: float, linear_y: float, angular_z: float, yaw: float,
+                    model: str) -> Control:
+    """`twist_command`: inverse of `command_to_body`, at the vehicle's own yaw."""
+    return twist_command(float(linear_x), float(linear_y), float(angular_z), float(yaw),
+                         model == "car")
 
 
 def control_point(x: float, y: float, yaw: float, offset: float) -> tuple[float, float]:

@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: Apache-2.0
-"""Fixed-step RK4 integration of the switched system, in three modes.
+"""Fixed-step RK4 integration of the switched system, in three modes: one compiled loop.
 
 - ``paper``: closed-loop RK4 as in the paper; the switching rule is evaluated at the
   start of each step and held through it. A step that enters an obstacle ends the run
@@ -7,256 +7,300 @@
 - ``safe``: the same, but a step that would make any W_k <= 0, move farther than
   `safe_fraction` of the current clearance, or raise the active L_p (which the ODE
   cannot do) is rejected and retried with half the step; so no run enters an obstacle.
-  The obstacle terms of each state (W_k > 0, clearance, sum beta_k / W_k of (25)) are
-  evaluated once and shared by the acceptance test and the record row.
 - ``sampled``: the nodes' pipeline. Each period the measured pose (yaw through a
   quaternion, as in Odometry) selects the subsystem and the command (zero inside the
   target), which is sent as a body-frame twist and held (zero-order hold) while RK4
   integrates the vehicle. Acceleration limits (`AccelerationLimits`) act here only, on the
   change from the command of the step before (the vehicle starts at rest).
+
+`integrate` runs a world from a step until it ends or stalls, writing one record row per
+step; `simulate` calls it, and answers a stall through the rule (the escape's virtual
+landmark, the path rule's replan) between two calls. Everything in the loop is a compiled
+function of the core (`lbcs_ros.core.jit`); the nodes call the same functions one at a time.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Callable
-from dataclasses import dataclass
 
 import numpy as np
 
-from lbcs_ros.core.controllers import AccelerationLimits
+from lbcs_ros.core.controllers import (
+    POINT_MASS_LAW,
+    AccelerationLimits,
+    LawData,
+    limit_acceleration,
+)
 from lbcs_ros.core.errors import ScenarioError
-from lbcs_ros.core.frames import body_to_command, command_to_body, measured_yaw
-from lbcs_ros.core.potentials import LyapunovField, ObstacleTerms, Subsystem
-from lbcs_ros.core.record import Run, RunBuilder
+from lbcs_ros.core.frames import body_twist, measured_yaw
+from lbcs_ros.core.jit import jit
+from lbcs_ros.core.potentials import (
+    OX,
+    OY,
+    REACH,
+    FieldData,
+    lyapunov,
+    lyapunov_gradient,
+    obstacle_terms,
+)
+from lbcs_ros.core.record import COLUMNS, Collision, Run, run_from_table
 from lbcs_ros.core.stall import (
     EscapeRule,
     EscapeSettings,
     Stall,
-    StallDetector,
     StallResponse,
     StallSettings,
+    at_rest,
 )
-from lbcs_ros.core.system import System
-from lbcs_ros.core.vehicles import Control, State
+from lbcs_ros.core.switching import RuleData, select, subsystem
+from lbcs_ros.core.system import (
+    System,
+    closed_loop,
+    command,
+    held_twist_rates,
+    row_steering_angle,
+    target_reached,
+    vehicle_rates,
+)
+from lbcs_ros.core.vehicles import State
 
 MODES = ("paper", "safe", "sampled")
+PAPER, SAFE, SAMPLED = 0, 1, 2
+STATUSES = ("reached", "timeout", "collision", "stalled", "step_underflow")
+REACHED, TIMEOUT, COLLISION, STALLED, STEP_UNDERFLOW = range(5)
 _MAX_HALVINGS = 40
+T, X, Y, THETA, V, W, STEER, SUBSYSTEM, LANDMARK, LYAPUNOV, CLEARANCE = range(len(COLUMNS))
 
 
-def rk4_step(rates: Callable[[State], State], s: State, h: float,
-             k1: State | None = None) -> State:
-    """One classical Runge-Kutta step of size h.
+@jit
+def stage_rates(field: FieldData, law: LawData, alpha: float, xl: float, yl: float,
+                twist_x: float, twist_y: float, twist_z: float, held: bool, x: float, y: float,
+                theta: float) -> tuple[float, float, float]:
+    """The right-hand side RK4 steps: the closed loop, or the vehicle under a held twist."""
+    if held:
+        return held_twist_rates(law, twist_x, twist_y, twist_z, theta)
+    return closed_loop(field, law, alpha, xl, yl, x, y, theta)
 
-    `k1`, if given, must be `rates(s)`: a caller that already has the rates at the start of
-    the step (the command in force there) saves one evaluation of the field.
-    """
-    if k1 is None:
-        k1 = rates(s)
-    k2 = rates((s[0] + 0.5 * h * k1[0], s[1] + 0.5 * h * k1[1], s[2] + 0.5 * h * k1[2]))
-    k3 = rates((s[0] + 0.5 * h * k2[0], s[1] + 0.5 * h * k2[1], s[2] + 0.5 * h * k2[2]))
-    k4 = rates((s[0] + h * k3[0], s[1] + h * k3[1], s[2] + h * k3[2]))
+
+@jit
+def rk4_step(field: FieldData, law: LawData, alpha: float, xl: float, yl: float,
+             twist_x: float, twist_y: float, twist_z: float, held: bool, x: float, y: float,
+             theta: float, h: float, k1x: float, k1y: float,
+             k1t: float) -> tuple[float, float, float]:
+    """One classical Runge-Kutta step of size h of `stage_rates`; k1 is its value at the start."""
+    k2x, k2y, k2t = stage_rates(field, law, alpha, xl, yl, twist_x, twist_y, twist_z, held,
+                                x + 0.5 * h * k1x, y + 0.5 * h * k1y, theta + 0.5 * h * k1t)
+    k3x, k3y, k3t = stage_rates(field, law, alpha, xl, yl, twist_x, twist_y, twist_z, held,
+                                x + 0.5 * h * k2x, y + 0.5 * h * k2y, theta + 0.5 * h * k2t)
+    k4x, k4y, k4t = stage_rates(field, law, alpha, xl, yl, twist_x, twist_y, twist_z, held,
+                                x + h * k3x, y + h * k3y, theta + h * k3t)
     h6 = h / 6.0
-    return (
-        s[0] + h6 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]),
-        s[1] + h6 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]),
-        s[2] + h6 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]),
-    )
+    return (x + h6 * (k1x + 2.0 * k2x + 2.0 * k3x + k4x),
+            y + h6 * (k1y + 2.0 * k2y + 2.0 * k3y + k4y),
+            theta + h6 * (k1t + 2.0 * k2t + 2.0 * k3t + k4t))
 
 
-def segment_hits_obstacle(system: System, a: State, b: State) -> int:
+@jit
+def plant_rk4(field: FieldData, law: LawData, x: float, y: float, theta: float,
+              twist_x: float, twist_y: float, twist_z: float,
+              dt: float) -> tuple[float, float, float]:
+    """The simulator node's step: the twist held while RK4 integrates the vehicle."""
+    k1x, k1y, k1t = held_twist_rates(law, twist_x, twist_y, twist_z, theta)
+    return rk4_step(field, law, 0.0, 0.0, 0.0, twist_x, twist_y, twist_z, True, x, y, theta, dt,
+                    k1x, k1y, k1t)
+
+
+@jit
+def segment_hits(field: FieldData, ax: float, ay: float, bx: float, by: float) -> int:
     """Index of an obstacle the straight move a -> b enters (W_k <= 0 on it), else -1.
 
     The point of the segment nearest o_k is a + u (b - a), u clipped to [0, 1]; the move
     enters obstacle k when that point is within r_ok + r_a of o_k, i.e. W_k (24) <= 0 there.
     """
-    field = system.field
-    if not field.has_obstacles:
-        return -1
-    if field.scalar:  # few obstacles: a loop beats numpy's per-call cost (potentials.py)
-        return segment_hits_loop(field, a, b)
-    return segment_hits_numpy(field, a, b)
-
-
-def segment_hits_loop(field: LyapunovField, a: State, b: State) -> int:
-    """`segment_hits_obstacle` as a scalar loop; the same arithmetic as the numpy one."""
-    ex, ey = b[0] - a[0], b[1] - a[1]
+    obs = field.obstacles
+    ex = bx - ax
+    ey = by - ay
     length2 = ex * ex + ey * ey
-    for k, (ox, oy, reach2) in enumerate(field.discs):
-        cx = ox - a[0]
-        cy = oy - a[1]
+    for k in range(obs.shape[0]):
+        cx = obs[k, OX] - ax
+        cy = obs[k, OY] - ay
         u = min(max((cx * ex + cy * ey) / length2, 0.0), 1.0) if length2 > 0.0 else 0.0
         gx = cx - u * ex
         gy = cy - u * ey
-        if gx * gx + gy * gy - reach2 <= 0.0:
+        if gx * gx + gy * gy - obs[k, REACH] * obs[k, REACH] <= 0.0:
             return k
     return -1
 
 
-def segment_hits_numpy(field: LyapunovField, a: State, b: State) -> int:
-    """`segment_hits_obstacle` with numpy over the obstacle arrays."""
-    ex, ey = b[0] - a[0], b[1] - a[1]
-    cx, cy = field.ox - a[0], field.oy - a[1]
-    length2 = ex * ex + ey * ey
-    u = np.clip((cx * ex + cy * ey) / length2, 0.0, 1.0) if length2 > 0.0 else 0.0
-    gap2 = (cx - u * ex) ** 2 + (cy - u * ey) ** 2 - field.reach**2
-    hit = np.flatnonzero(gap2 <= 0.0)
-    return int(hit[0]) if hit.size else -1
+@jit
+def safe_acceptable(field: FieldData, alpha: float, xl: float, yl: float, sx: float,
+                    sy: float, cx: float, cy: float, safe_fraction: float) -> bool:
+    """A safe step s -> c stays outside every obstacle, moves less than `safe_fraction` of
+    the clearance at s, and does not raise the active L_p (11)/(25) (the ODE cannot)."""
+    inv_s = 0.0
+    inv_c = 0.0
+    if field.obstacles.shape[0]:
+        _, clear_s, inv_s = obstacle_terms(field, sx, sy)
+        outside_c, _, inv_c = obstacle_terms(field, cx, cy)
+        if not outside_c:
+            return False
+        if math.hypot(cx - sx, cy - sy) > safe_fraction * clear_s:
+            return False
+    before = lyapunov(field, alpha, xl, yl, sx, sy, inv_s)
+    after = lyapunov(field, alpha, xl, yl, cx, cy, inv_c)
+    return after <= before + 1e-12 * abs(before)
 
 
-@dataclass(frozen=True)
-class Step:
-    """What happened over one output step of size dt."""
+@jit
+def safe_step(field: FieldData, law: LawData, alpha: float, xl: float, yl: float, x: float,
+              y: float, theta: float, dt: float,
+              safe_fraction: float) -> tuple[bool, float, float, float]:
+    """Advance by dt in RK4 steps halved until `safe_acceptable`; False: step underflow.
 
-    state: State
-    collided_with: int = -1
-    underflow: bool = False
-
-
-def sensed_state(state: State) -> State:
-    """The pose as a node reads it from Odometry (yaw through a quaternion)."""
-    return state[0], state[1], measured_yaw(state[2])
-
-
-def sampled_command(system: System, state: State, previous: Control = (0.0, 0.0),
-                    dt: float = 0.0, limits: AccelerationLimits | None = None,
-                    ) -> tuple[Subsystem, Control]:
-    """Detector and controller of the node pipeline on the pose that odometry carries.
-
-    Like the controller node, it commands zero once the vehicle is in the target (not rate
-    limited: stopping comes first), and otherwise limits the change from `previous`, the
-    command held over the `dt` before, to `limits`.
+    The position along the step counts units of dt / 2**40, so the sum is exact.
     """
-    seen = sensed_state(state)
-    sub = system.select(seen)
-    if system.in_target(seen):
-        return sub, (0.0, 0.0)
-    control = system.command(seen, sub)
-    if limits is not None and limits.enabled:
-        control = limits.apply(previous, control, dt, system.model)
-    return sub, control
-
-
-def plant_step(system: System, state: State, twist: tuple[float, float, float], dt: float) -> State:
-    """The simulator node's step: the received twist held while RK4 integrates the vehicle."""
-    vehicle = system.vehicle
-    model = system.model
-
-    def rates(s: State) -> State:
-        return vehicle.rates(s, body_to_command(twist[0], twist[1], twist[2], s[2], model))
-
-    return rk4_step(rates, state, dt)
-
-
-class Integrator:
-    """Advances a `System` one output step at a time in one of the three modes."""
-
-    def __init__(self, system: System, mode: str, dt: float, safe_fraction: float = 0.5,
-                 limits: AccelerationLimits | None = None) -> None:
-        if mode not in MODES:
-            raise ValueError(f"mode: must be one of {', '.join(MODES)}, got {mode!r}")
-        if limits is not None and limits.enabled and mode != "sampled":
-            key = "limits.max_accel" if limits.max_accel > 0.0 else "limits.max_decel"
-            raise ScenarioError(key, f"only with integration.mode: sampled, not {mode} (a rate "
-                                "limit acts between the commands of a sampled loop)")
-        self.limits = limits
-        # The command held over the last sampled step (the vehicle starts at rest).
-        self.previous: Control = (0.0, 0.0)
-        self.system = system
-        self.mode = mode
-        self.dt = dt
-        self.safe_fraction = safe_fraction
-        # The last (state, sub, control) that `control` returned: its command is the first
-        # RK4 stage of the step from that state, reused when `step` gets the same objects.
-        self._last: tuple[State, Subsystem, Control] | None = None
-        # Obstacle terms of the last two states (a safe step's start and candidate).
-        self._terms: list[tuple[float, float, ObstacleTerms]] = []
-
-    def control(self, state: State) -> tuple[Subsystem, Control]:
-        """Subsystem and command in force over the step that starts at `state`."""
-        if self.mode == "sampled":
-            return sampled_command(self.system, state, self.previous, self.dt, self.limits)
-        sub = self.system.select(state)
-        control = self.system.command(state, sub)
-        self._last = (state, sub, control)
-        return sub, control
-
-    def obstacle_terms(self, state: State) -> ObstacleTerms:
-        """`field.obstacle_terms` of `state`, evaluated once per state (24)-(25)."""
-        x, y = state[0], state[1]
-        for cx, cy, terms in self._terms:
-            if cx == x and cy == y:
-                return terms
-        terms = self.system.field.obstacle_terms(x, y)
-        self._terms = [self._terms[-1], (x, y, terms)] if self._terms else [(x, y, terms)]
-        return terms
-
-    def _first_stage(self, state: State, sub: Subsystem, control: Control) -> State | None:
-        """k1 = closed_loop(state, sub) from the command `control` returned, else None.
-
-        Only for the very objects `control` returned, so a caller passing another command
-        gets the step it got before.
-        """
-        last = self._last
-        if last is not None and last[0] is state and last[1] is sub and last[2] is control:
-            return self.system.vehicle.rates(state, control)
-        return None
-
-    def step(self, state: State, sub: Subsystem, control: Control) -> Step:
-        """Advance by dt with `sub` (and, when sampled, `control`) held."""
-        system = self.system
-        if self.mode == "sampled":
-            self.previous = control
-            twist = command_to_body(control, measured_yaw(state[2]), system.model)
-            new = plant_step(system, state, twist, self.dt)
-        elif self.mode == "paper":
-            new = rk4_step(lambda s: system.closed_loop(s, sub), state, self.dt,
-                           k1=self._first_stage(state, sub, control))
+    full = 1 << _MAX_HALVINGS
+    done = 0
+    level = 0
+    k1x = k1y = k1t = 0.0
+    have_k1 = False
+    while done < full:
+        h = dt / (1 << level)
+        if not have_k1:  # kept for the retries from s: the rates at s do not depend on h
+            k1x, k1y, k1t = closed_loop(field, law, alpha, xl, yl, x, y, theta)
+            have_k1 = True
+        cx, cy, ct = rk4_step(field, law, alpha, xl, yl, 0.0, 0.0, 0.0, False, x, y, theta, h,
+                              k1x, k1y, k1t)
+        if safe_acceptable(field, alpha, xl, yl, x, y, cx, cy, safe_fraction):
+            x, y, theta = cx, cy, ct
+            have_k1 = False
+            done += full >> level
+            if level and done % (full >> (level - 1)) == 0:
+                level -= 1
+        elif level < _MAX_HALVINGS:
+            level += 1
         else:
-            return self._safe_step(state, sub, self._first_stage(state, sub, control))
-        return Step(new, collided_with=segment_hits_obstacle(system, state, new))
+            return False, x, y, theta
+    return True, x, y, theta
 
-    def _safe_step(self, state: State, sub: Subsystem, k1: State | None = None) -> Step:
-        system = self.system
 
-        def rates(s: State) -> State:
-            return system.closed_loop(s, sub)
+@jit
+def sampled_control(field: FieldData, law: LawData, rule: RuleData, target_radius: float,
+                    x: float, y: float, theta: float, pv: float, pw: float, dt: float,
+                    max_accel: float, max_decel: float) -> tuple[int, float, float, float]:
+    """Detector and controller of the node pipeline on the pose odometry carries.
 
-        # Position along the step in units of dt / 2**_MAX_HALVINGS keeps the sum exact.
-        full = 1 << _MAX_HALVINGS
-        done, level, s = 0, 0, state
-        while done < full:
-            h = self.dt / (1 << level)
-            if k1 is None:
-                k1 = rates(s)  # kept for the retries from s: rates(s) does not depend on h
-            cand = rk4_step(rates, s, h, k1=k1)
-            if self._acceptable(s, cand, sub):
-                s = cand
-                k1 = None
-                done += full >> level
-                if level and done % (full >> (level - 1)) == 0:
-                    level -= 1
-            elif level < _MAX_HALVINGS:
-                level += 1
-            else:
-                return Step(s, underflow=True)
-        return Step(s)
+    Returns (rule row, v, w, measured yaw). Like the controller node it commands zero in
+    the target (not rate limited: stopping comes first), and otherwise limits the change
+    from (pv, pw), the command held over the dt before.
+    """
+    yaw = measured_yaw(theta)
+    row = select(rule, x, y)
+    if target_reached(x, y, field.a, field.b, target_radius):
+        return row, 0.0, 0.0, yaw
+    _, _, alpha, xl, yl = subsystem(rule, row)
+    v, w = command(field, law, alpha, xl, yl, x, y, yaw)
+    v, w = limit_acceleration(pv, pw, v, w, dt, law.kind != POINT_MASS_LAW, max_accel,
+                              max_decel)
+    return row, v, w, yaw
 
-    def _acceptable(self, s: State, cand: State, sub: Subsystem) -> bool:
-        field = self.system.field
-        start = end = None
-        if field.has_obstacles:
-            start = self.obstacle_terms(s)
-            end = self.obstacle_terms(cand)
-            if not end.outside:
-                return False
-            moved = math.hypot(cand[0] - s[0], cand[1] - s[1])
-            if moved > self.safe_fraction * start.clearance:
-                return False
-        before = field.value(s[0], s[1], sub, start)
-        after = field.value(cand[0], cand[1], sub, end)
-        return after <= before + 1e-12 * abs(before)
+
+@jit
+def integrate(field: FieldData, law: LawData, rule: RuleData, target_radius: float,
+              mode: int, dt: float, steps: int, k_start: int, resume: bool, x: float, y: float,
+              theta: float, pv: float, pw: float, safe_fraction: float, stop_at_target: bool,
+              stall: np.ndarray, max_accel: float, max_decel: float, out: np.ndarray,
+              gradients: np.ndarray) -> tuple[int, int, float, float, float, float, float, int,
+                                              float, float]:
+    """Integrate one world from step `k_start` at (x, y, theta); row k of `out` is step k.
+
+    Returns (status, k, x, y, theta, pv, pw, obstacle, cx, cy): the status code, the last
+    step k and its state, the command held before it (sampled mode), and for a collision the
+    obstacle and where the step ended. STALLED hands a stall at step k to the caller; with
+    `resume` it calls again from k, which re-selects the subsystem and steps on (the stall
+    window starts afresh). `stall` is [on, speed, gradient, dwell]; `gradients` holds
+    (f, g) per step for its window.
+    """
+    stall_on = stall[0] != 0.0
+    head = k_start + 1 if resume else k_start  # the stall window is rows head..k
+    sum_f = 0.0
+    sum_g = 0.0
+    car = law.kind != POINT_MASS_LAW
+    for k in range(k_start, steps + 1):
+        t = k * dt
+        yaw = theta
+        f = g = math.nan
+        if mode == SAMPLED:
+            row, v, w, yaw = sampled_control(field, law, rule, target_radius, x, y, theta, pv,
+                                             pw, dt, max_accel, max_decel)
+            p, landmark, alpha, xl, yl = subsystem(rule, row)
+        else:
+            row = select(rule, x, y)
+            p, landmark, alpha, xl, yl = subsystem(rule, row)
+            f, g = lyapunov_gradient(field, alpha, xl, yl, x, y)
+            v, w = command(field, law, alpha, xl, yl, x, y, theta)
+        if not (resume and k == k_start):
+            _, clearance, inverse_sum = obstacle_terms(field, x, y)
+            r = out[k]
+            r[T], r[X], r[Y], r[THETA], r[V], r[W] = t, x, y, theta, v, w
+            r[STEER] = row_steering_angle(law, v, w)
+            r[SUBSYSTEM], r[LANDMARK] = p, landmark
+            r[LYAPUNOV] = lyapunov(field, alpha, xl, yl, x, y, inverse_sum)
+            r[CLEARANCE] = clearance
+            reached = target_reached(x, y, field.a, field.b, target_radius)
+            if k == steps or (stop_at_target and reached):
+                return (REACHED if reached else TIMEOUT), k, x, y, theta, pv, pw, -1, x, y
+            if stall_on:
+                if reached:
+                    head = k + 1
+                    sum_f = sum_g = 0.0
+                else:
+                    if mode == SAMPLED:
+                        f, g = lyapunov_gradient(field, alpha, xl, yl, x, y)
+                    gradients[k, 0], gradients[k, 1] = f, g
+                    sum_f += f
+                    sum_g += g
+                    while k - head >= 1 and t - out[head + 1, T] >= stall[3]:
+                        sum_f -= gradients[head, 0]
+                        sum_g -= gradients[head, 1]
+                        head += 1
+                    if at_rest(math.hypot(x - out[head, X], y - out[head, Y]),
+                               t - out[head, T], sum_f, sum_g, k - head + 1, stall[1],
+                               stall[2], stall[3]):
+                        return STALLED, k, x, y, theta, pv, pw, -1, x, y
+        if mode == SAMPLED:
+            pv, pw = v, w
+            tx, ty, tz = body_twist(v, w, yaw, car)
+            nx, ny, nt = plant_rk4(field, law, x, y, theta, tx, ty, tz, dt)
+        elif mode == PAPER:
+            k1x, k1y, k1t = vehicle_rates(law, theta, v, w)  # the rates of the command in force
+            nx, ny, nt = rk4_step(field, law, alpha, xl, yl, 0.0, 0.0, 0.0, False, x, y,
+                                  theta, dt, k1x, k1y, k1t)
+        else:
+            ok, nx, ny, nt = safe_step(field, law, alpha, xl, yl, x, y, theta, dt,
+                                       safe_fraction)
+            if not ok:
+                return STEP_UNDERFLOW, k, x, y, theta, pv, pw, -1, x, y
+        if mode != SAFE:
+            hit = segment_hits(field, x, y, nx, ny)
+            if hit >= 0:
+                return COLLISION, k, x, y, theta, pv, pw, hit, nx, ny
+        x, y, theta = nx, ny, nt
+    return TIMEOUT, steps, x, y, theta, pv, pw, -1, x, y
+
+
+def plant_step(system: System, state: State, twist: tuple[float, float, float],
+               dt: float) -> State:
+    """The simulator node's step (`plant_rk4`): the received twist held over dt."""
+    return plant_rk4(system.field.data, system.law, float(state[0]), float(state[1]),
+                     float(state[2]), float(twist[0]), float(twist[1]), float(twist[2]),
+                     float(dt))
+
+
+def segment_hits_obstacle(system: System, a: State, b: State) -> int:
+    """`segment_hits` for a `System`: the obstacle the move a -> b enters, else -1."""
+    return segment_hits(system.field.data, float(a[0]), float(a[1]), float(b[0]), float(b[1]))
 
 
 def simulate(
@@ -280,6 +324,12 @@ def simulate(
     below `stall.speed`), whatever the gradient. A stateful rule (`reset`) starts from its
     first state. `limits` (sampled mode only, else `ScenarioError`) rate-limit the commands.
     """
+    if mode not in MODES:
+        raise ValueError(f"mode: must be one of {', '.join(MODES)}, got {mode!r}")
+    if limits is not None and limits.enabled and mode != "sampled":
+        key = "limits.max_accel" if limits.max_accel > 0.0 else "limits.max_decel"
+        raise ScenarioError(key, f"only with integration.mode: sampled, not {mode} (a rate "
+                            "limit acts between the commands of a sampled loop)")
     reset = getattr(system.rule, "reset", None)
     if reset is not None:
         reset()
@@ -288,33 +338,33 @@ def simulate(
     if escape is not None and escape.enabled:
         rule = EscapeRule(system.rule, system.field, system.target, escape)
         system = dataclasses.replace(system, rule=rule)
-    integrator = Integrator(system, mode, dt, safe_fraction, limits)
-    builder = RunBuilder(system, mode, dt)
     if stall is not None and getattr(system.rule, "stall_without_progress", False):
         stall = dataclasses.replace(stall, gradient=math.inf)  # no progress is a stall
-    detector = StallDetector(stall) if stall is not None else None
+    window = np.array([1.0, stall.speed, stall.gradient, stall.dwell]
+                      if stall is not None and stall.enabled else [0.0, 0.0, 0.0, 1.0])
+    bounds = limits.bounds if limits is not None else (math.inf, math.inf)
     steps = round(t_final / dt)
+    out = np.empty((steps + 1, len(COLUMNS)))
+    gradients = np.empty((steps + 1, 2))
     state = (float(start[0]), float(start[1]), float(start[2]))
-    for k in range(steps + 1):
-        t = k * dt
-        sub, control = integrator.control(state)
-        builder.add(t, state, sub, control, integrator.obstacle_terms(state))
-        in_target = system.in_target(state)
-        if k == steps or (stop_at_target and in_target):
-            return builder.finish("reached" if in_target else "timeout", rule)
-        if detector is not None and detector.update(
-                t, in_target, state[0], state[1], *system.field.gradient(state[0], state[1], sub)):
-            if rule is None or not rule.on_stall(state[0], state[1]):
-                builder.stall = Stall(t, state[0], state[1], sub.p, sub.landmark)
-                return builder.finish("stalled", rule)
-            detector.reset()
-            sub, control = integrator.control(state)  # the new landmark, from now on
-        result = integrator.step(state, sub, control)
-        if result.underflow:
-            return builder.finish("step_underflow", rule)
-        if result.collided_with >= 0:
-            new = result.state
-            builder.collision(t + dt, new, result.collided_with)
-            return builder.finish("collision", rule)
-        state = result.state
-    raise AssertionError("unreachable")
+    previous = (0.0, 0.0)
+    k, resume = 0, False
+    while True:
+        status, k, *rest = integrate(
+            system.field.data, system.law, system.rule.data, float(system.target_radius),
+            MODES.index(mode), float(dt), steps, k, resume, *state, *previous,
+            float(safe_fraction), bool(stop_at_target), window, *bounds, out, gradients)
+        state, previous = (rest[0], rest[1], rest[2]), (rest[3], rest[4])
+        if status == STALLED and rule is not None and rule.on_stall(state[0], state[1]):
+            resume = True  # the new landmark (or plan), from this step on
+            continue
+        break
+    run = run_from_table(out[:k + 1], STATUSES[status], mode, dt)
+    if status == COLLISION:
+        run.collision = Collision(k * dt + dt, rest[6], rest[7], rest[5])
+    elif status == STALLED:
+        run.stall = Stall(k * dt, state[0], state[1], int(out[k, SUBSYSTEM]),
+                          int(out[k, LANDMARK]))
+    if rule is not None:
+        run.notes.update(rule.notes())  # virtual landmarks, replans, in order
+    return run

@@ -13,11 +13,10 @@ from typing import Any, TextIO
 import numpy as np
 
 from lbcs_ros.core.frames import body_to_command
-from lbcs_ros.core.potentials import FloatArray, ObstacleTerms, Subsystem
-from lbcs_ros.core.stall import Stall, StallResponse
+from lbcs_ros.core.potentials import FloatArray
+from lbcs_ros.core.stall import Stall
 from lbcs_ros.core.switching import landmark_at
 from lbcs_ros.core.system import System
-from lbcs_ros.core.vehicles import Control, State
 
 COLUMNS = ("t", "x", "y", "theta", "v", "w", "steering_angle", "subsystem", "landmark",
            "lyapunov", "clearance")
@@ -170,43 +169,13 @@ def format_switching_record(record: Intervals, dt: float) -> str:
     return "\n".join(lines)
 
 
-class RunBuilder:
-    """Collects rows during integration; computes L_p and the clearance per row."""
-
-    def __init__(self, system: System, mode: str, dt: float) -> None:
-        self.system = system
-        self.mode = mode
-        self.dt = dt
-        self.rows: list[tuple[float, ...]] = []
-        self.collision_at: Collision | None = None
-        self.stall: Stall | None = None
-
-    def add(self, t: float, state: State, sub: Subsystem, control: Control,
-            terms: ObstacleTerms | None = None) -> None:
-        """One row at `state`: L_p (11)/(25) and the clearance from `terms`, which, if
-        given, must be `field.obstacle_terms(x, y)` (the integrator has them already)."""
-        field_ = self.system.field
-        x, y, theta = state
-        if terms is None:
-            terms = field_.obstacle_terms(x, y)
-        self.rows.append((
-            t, x, y, theta, control[0], control[1], self.system.steering_angle(control),
-            sub.p, sub.landmark, field_.value(x, y, sub, terms), terms.clearance,
-        ))
-
-    def collision(self, t: float, state: State, obstacle: int) -> None:
-        self.collision_at = Collision(t, state[0], state[1], obstacle)
-
-    def finish(self, status: str, responder: StallResponse | None = None) -> Run:
-        table = np.array(self.rows, dtype=float).reshape(-1, len(COLUMNS))
-        columns = {name: table[:, i] for i, name in enumerate(COLUMNS)}
-        for name in INT_COLUMNS:
-            columns[name] = columns[name].astype(np.int64)
-        run = Run(columns, status, self.mode, self.dt, collision=self.collision_at,
-                  stall=self.stall)
-        if responder is not None:
-            run.notes.update(responder.notes())  # virtual landmarks, replans, in order
-        return run
+def run_from_table(table: FloatArray, status: str, mode: str, dt: float) -> Run:
+    """A `Run` over the rows of `table` (columns in `COLUMNS` order), ids as integers."""
+    table = np.asarray(table, dtype=float).reshape(-1, len(COLUMNS))
+    columns = {name: table[:, i] for i, name in enumerate(COLUMNS)}
+    for name in INT_COLUMNS:
+        columns[name] = columns[name].astype(np.int64)
+    return Run(columns, status, mode, dt)
 
 
 @dataclass
@@ -255,9 +224,8 @@ def assemble_run(system: System, streams: Streams, status: str, mode: str,
         steer = system.steering_angle(control) if cmd is not None else math.nan
         rows.append((stamp * 1e-9, x, y, yaw, control[0], control[1], steer, p, landmark, lyap,
                      system.field.clearance(x, y)))
-    table = np.array(rows, dtype=float).reshape(-1, len(COLUMNS))
-    columns = {name: table[:, i] for i, name in enumerate(COLUMNS)}
-    for name in INT_COLUMNS:
-        columns[name] = columns[name].astype(np.int64)
-    dt = float(np.median(np.diff(columns["t"]))) if len(table) > 1 else 0.0
-    return Run(columns, status, mode, dt, world=world)
+    run = run_from_table(np.array(rows, dtype=float), status, mode, 0.0)
+    t = run["t"]
+    run.dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
+    run.world = world
+    return run

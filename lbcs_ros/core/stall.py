@@ -31,8 +31,20 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from lbcs_ros.core.potentials import LyapunovField, Subsystem
-from lbcs_ros.core.switching import SwitchingRule
+from lbcs_ros.core.jit import jit
+from lbcs_ros.core.potentials import NO_LANDMARK, LyapunovField, Subsystem
+from lbcs_ros.core.switching import (
+    V_ACTIVE,
+    V_ALPHA,
+    V_P,
+    V_RELEASE,
+    V_RELEASE_DISTANCE,
+    V_X,
+    V_Y,
+    VIRTUAL_ROW,
+    SwitchingRule,
+    select,
+)
 
 VIRTUAL_P = -1          # subsystem of the first escape; the k-th is -k (CSV `subsystem`)
 VIRTUAL_LANDMARK = -2   # landmark id of the virtual landmark
@@ -57,6 +69,16 @@ class Stall:
     y: float
     p: int
     landmark: int
+
+
+@jit
+def at_rest(moved: float, span: float, sum_f: float, sum_g: float, count: int, speed: float,
+            gradient: float, dwell: float) -> bool:
+    """The stall test over a window of `count` samples spanning `span` seconds: at least
+    `dwell` long, the centre moved less than speed * span, and |mean grad L| < gradient."""
+    if span < dwell:
+        return False
+    return moved < speed * span and math.hypot(sum_f, sum_g) / count < gradient
 
 
 class StallDetector:
@@ -93,12 +115,8 @@ class StallDetector:
             _, _, _, f0, g0 = w.popleft()
             self.sums[0] -= f0
             self.sums[1] -= g0
-        span = t - w[0][0]
-        if span < s.dwell:
-            return False
-        moved = math.hypot(x - w[0][1], y - w[0][2])
-        mean_gradient = math.hypot(*self.sums) / len(w)
-        return moved < s.speed * span and mean_gradient < s.gradient
+        return at_rest(math.hypot(x - w[0][1], y - w[0][2]), t - w[0][0], self.sums[0],
+                       self.sums[1], len(w), s.speed, s.gradient, s.dwell)
 
 
 @runtime_checkable
@@ -131,10 +149,22 @@ class EscapeRule:
         self.target = target
         self.settings = settings
         self.positions = base.positions
-        self.virtual: Subsystem | None = None
-        self.release_distance = math.inf
+        state = base.data.state.copy()
+        state[V_ACTIVE:] = 0.0
+        # The kernels read the virtual landmark from this copy of the base rule's data.
+        self.data = base.data._replace(state=state)
+        self._virtual = NO_LANDMARK
         self.attempts = 0
         self.escapes: list[tuple[float, float]] = []
+
+    @property
+    def virtual(self) -> Subsystem | None:
+        """The virtual landmark in force, if any (the kernels' `select` releases it)."""
+        return self._virtual if self.data.state[V_ACTIVE] else None
+
+    @property
+    def release_distance(self) -> float:
+        return float(self.data.state[V_RELEASE_DISTANCE]) if self.virtual else math.inf
 
     def subsystem_of(self, landmark: int) -> Subsystem:
         if landmark == VIRTUAL_LANDMARK and self.virtual is not None:
@@ -142,14 +172,10 @@ class EscapeRule:
         return self.base.subsystem_of(landmark)
 
     def select(self, x: float, y: float) -> Subsystem:
-        v = self.virtual
-        if v is not None:
-            done = (math.hypot(x - v.xl, y - v.yl) <= self.settings.release
-                    or math.hypot(x - self.target[0], y - self.target[1]) < self.release_distance)
-            if not done:
-                return v
-            self.virtual = None
-        return self.base.select(x, y)
+        row = select(self.data, float(x), float(y))
+        if row == VIRTUAL_ROW:
+            return self._virtual
+        return self.base.rows[row] if row >= 0 else NO_LANDMARK  # type: ignore[attr-defined]
 
     def on_stall(self, x: float, y: float) -> bool:
         """Put a virtual landmark in force; False when the attempts are used up."""
@@ -161,11 +187,15 @@ class EscapeRule:
         self.attempts += 1
         self.escapes.append(point)
         # Each virtual landmark is a subsystem of its own: -1, -2, ... in the record.
-        self.virtual = Subsystem(p=VIRTUAL_P - (self.attempts - 1), landmark=VIRTUAL_LANDMARK,
-                                 alpha=self.settings.alpha, xl=point[0], yl=point[1])
+        self._virtual = Subsystem(p=VIRTUAL_P - (self.attempts - 1), landmark=VIRTUAL_LANDMARK,
+                                  alpha=self.settings.alpha, xl=point[0], yl=point[1])
         k = self.blocker(x, y)
         reach = float(self.field.reach[k]) if k >= 0 else self.settings.release
-        self.release_distance = math.hypot(x - self.target[0], y - self.target[1]) - reach
+        s = self.data.state
+        s[V_ACTIVE], s[V_X], s[V_Y] = 1.0, point[0], point[1]
+        s[V_ALPHA], s[V_P] = self.settings.alpha, self._virtual.p
+        s[V_RELEASE] = self.settings.release
+        s[V_RELEASE_DISTANCE] = math.hypot(x - self.target[0], y - self.target[1]) - reach
         return True
 
     def notes(self) -> dict[str, Any]:

@@ -6,20 +6,64 @@ x(t0)), so a process that restarts mid-run selects the same subsystem it had. Th
 rule (`PathRule`, for planned landmarks) is stateful: it remembers which landmark is
 active, as the escape of `lbcs_ros.core.stall` remembers its virtual landmark; see its
 docstring for how a restarted process resumes it.
+
+Each rule hands the kernels a `RuleData`: a table of its subsystems, one row
+[p, landmark, alpha, xl, yl] each, in the order the rule walks them, and a small state
+array (the path rule's active landmark, the escape's virtual landmark). `select` (compiled)
+returns a row of that table: -1 for no landmark, -2 for the virtual landmark.
 """
 
 from __future__ import annotations
 
 import math
-from bisect import bisect_right
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 
 from lbcs_ros.core.errors import ScenarioError
+from lbcs_ros.core.jit import jit
 from lbcs_ros.core.potentials import NO_LANDMARK, FloatArray, Subsystem
+
+HIERARCHICAL, DETECTION, PATH = 0, 1, 2
+# Columns of RuleData.table.
+P, LANDMARK, ALPHA, XL, YL = 0, 1, 2, 3, 4
+NONE_ROW, VIRTUAL_ROW = -1, -2
+# RuleData.state: the path rule's index; the escape's virtual landmark (active flag, position,
+# alpha, p, release radius, release distance to the target).
+INDEX, V_ACTIVE, V_X, V_Y, V_ALPHA, V_P, V_RELEASE, V_RELEASE_DISTANCE = range(8)
+
+
+class RuleData(NamedTuple):
+    """A switching rule as the kernels take it (see the module docstring)."""
+
+    kind: int
+    x0: float
+    y0: float
+    keys: FloatArray  # hierarchical: sorted d_LMp (8); detection: sorted d_p of (39)
+    table: FloatArray
+    range_: float
+    half_angle: float
+    tx: float
+    ty: float
+    capture: float
+    state: FloatArray
+
+
+def rule_data(kind: int, table: FloatArray, keys: FloatArray | None = None,
+              start: tuple[float, float] = (0.0, 0.0), target: tuple[float, float] = (0.0, 0.0),
+              range_: float = 0.0, half_angle: float = 0.0, capture: float = 0.0) -> RuleData:
+    """A `RuleData` with every field of the kernels' types (one compiled specialization)."""
+    return RuleData(kind, float(start[0]), float(start[1]),
+                    np.ascontiguousarray(keys if keys is not None else np.zeros(0), dtype=float),
+                    np.ascontiguousarray(table, dtype=float).reshape(-1, 5), float(range_),
+                    float(half_angle), float(target[0]), float(target[1]), float(capture),
+                    np.zeros(8))
+
+
+def subsystem_table(subs: Sequence[Subsystem]) -> FloatArray:
+    return np.array([[s.p, s.landmark, s.alpha, s.xl, s.yl] for s in subs], dtype=float)
 
 
 class SwitchingRule(Protocol):
@@ -27,6 +71,7 @@ class SwitchingRule(Protocol):
 
     # Landmark ids 0..n-1 in scenario order, then the target as id n: shape (n + 1, 2).
     positions: FloatArray
+    data: RuleData
 
     def select(self, x: float, y: float) -> Subsystem: ...
 
@@ -43,13 +88,161 @@ def landmark_at(rule: SwitchingRule, x: float, y: float, tolerance: float = 1e-9
     return best if gap[best] <= tolerance * max(1.0, abs(x), abs(y)) else -1
 
 
+@jit
+def wrap(angle: float) -> float:
+    """`angle` wrapped into (-pi, pi]."""
+    return math.pi - (math.pi - angle) % (2.0 * math.pi)
+
+
 def wrap_angle(angle: float | FloatArray) -> FloatArray | float:
-    """Wrap into (-pi, pi]."""
-    wrapped = np.pi - np.mod(np.pi - np.asarray(angle, dtype=float), 2.0 * np.pi)
-    return float(wrapped) if np.ndim(wrapped) == 0 else wrapped
+    """`wrap` for a float or an array."""
+    if np.ndim(angle) == 0:
+        return float(wrap(float(angle)))  # type: ignore[arg-type]
+    return np.array([wrap(float(a)) for a in np.asarray(angle, dtype=float).ravel()]).reshape(
+        np.shape(angle))
 
 
-class HierarchicalRule:
+@jit
+def bisect_right(keys: FloatArray, d: float) -> int:
+    """How many of the sorted `keys` are <= d (NaN: all of them, as `bisect.bisect_right`)."""
+    lo = 0
+    hi = keys.shape[0]
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if d < keys[mid]:
+            hi = mid
+        else:
+            lo = mid + 1
+    return lo
+
+
+@jit
+def hierarchical_subsystem(rule: RuleData, x: float, y: float) -> int:
+    """Rule (12)/(26): subsystem p while d_LM(p-1) <= d < d_LMp, d = |x - x(t0)|."""
+    return bisect_right(rule.keys, math.hypot(x - rule.x0, y - rule.y0))
+
+
+@jit
+def detected(lx: float, ly: float, d_p: float, x: float, y: float, d_robot: float, phi: float,
+             range_: float, half_angle: float) -> bool:
+    """Def. 8.1: the landmark at (lx, ly), d_p from the target, is in the detection region.
+
+    `d_robot` = |x - x_target|, `phi` the bearing from the robot to the target. The bearing
+    difference is wrapped into (-pi, pi] (a literal |Psi_p - Phi| fails across the +-pi cut),
+    and a landmark at the robot's own position counts as inside the sector.
+    """
+    if not d_p <= d_robot:  # 3: no farther from the target than the robot
+        return False
+    dx = lx - x
+    dy = ly - y
+    if not (-range_ <= dx <= range_ and -range_ <= dy <= range_):  # 2, cheapest first
+        return False
+    dist = math.hypot(dx, dy)
+    if not dist <= range_:  # 2: in range (NaN fails)
+        return False
+    if dist == 0.0:
+        return True
+    return abs(wrap(math.atan2(dy, dx) - phi)) <= half_angle  # 1: within psi of the target
+
+
+@jit
+def action_landmark(rule: RuleData, x: float, y: float) -> int:
+    """Rule (39): the detected candidate nearest the target (its table row), or -1.
+
+    The table is sorted by d_p = |U - x_LMp| (stable: the lowest id first on ties), so the
+    first detected row is the action landmark, and the walk ends at the first d_p beyond
+    the robot's own distance to the target (condition 3 of Def. 8.1).
+    """
+    d_robot = math.hypot(x - rule.tx, y - rule.ty)
+    phi = math.atan2(rule.ty - y, rule.tx - x)
+    t = rule.table
+    for k in range(t.shape[0]):
+        if rule.keys[k] > d_robot:
+            break
+        if detected(t[k, XL], t[k, YL], rule.keys[k], x, y, d_robot, phi, rule.range_,
+                    rule.half_angle):
+            return k
+    return NONE_ROW
+
+
+@jit
+def detected_rows(rule: RuleData, x: float, y: float) -> np.ndarray:
+    """Def. 8.1 for every row of a detection rule's table."""
+    d_robot = math.hypot(x - rule.tx, y - rule.ty)
+    phi = math.atan2(rule.ty - y, rule.tx - x)
+    t = rule.table
+    out = np.zeros(t.shape[0], dtype=np.bool_)
+    for k in range(t.shape[0]):
+        out[k] = detected(t[k, XL], t[k, YL], rule.keys[k], x, y, d_robot, phi, rule.range_,
+                          rule.half_angle)
+    return out
+
+
+@jit
+def path_landmark(rule: RuleData, x: float, y: float) -> int:
+    """Path order: the active landmark, after advancing past those within `capture`."""
+    t = rule.table
+    n = t.shape[0] - 1
+    index = int(rule.state[INDEX])
+    while index < n and math.hypot(x - t[index, XL], y - t[index, YL]) <= rule.capture:
+        index += 1
+    rule.state[INDEX] = index
+    return index
+
+
+@jit
+def select(rule: RuleData, x: float, y: float) -> int:
+    """The table row of the subsystem in force at (x, y) (-1: none, -2: virtual landmark).
+
+    A virtual landmark (the escape, `lbcs_ros.core.stall`) holds until the robot is within
+    its release radius, or nearer the target than the release distance; then the rule.
+    """
+    s = rule.state
+    if s[V_ACTIVE] != 0.0:
+        if not (math.hypot(x - s[V_X], y - s[V_Y]) <= s[V_RELEASE]
+                or math.hypot(x - rule.tx, y - rule.ty) < s[V_RELEASE_DISTANCE]):
+            return VIRTUAL_ROW
+        s[V_ACTIVE] = 0.0
+    if rule.kind == HIERARCHICAL:
+        return hierarchical_subsystem(rule, x, y)
+    if rule.kind == DETECTION:
+        return action_landmark(rule, x, y)
+    return path_landmark(rule, x, y)
+
+
+@jit
+def subsystem(rule: RuleData, row: int) -> tuple[int, int, float, float, float]:
+    """(p, landmark, alpha, xl, yl) of a row `select` returned."""
+    if row == NONE_ROW:
+        return 0, -1, 0.0, 0.0, 0.0
+    if row == VIRTUAL_ROW:
+        s = rule.state
+        return int(s[V_P]), -2, s[V_ALPHA], s[V_X], s[V_Y]
+    t = rule.table
+    return int(t[row, P]), int(t[row, LANDMARK]), t[row, ALPHA], t[row, XL], t[row, YL]
+
+
+class TableRule:
+    """What the three rules share: the table, its `Subsystem`s, and `select`."""
+
+    data: RuleData
+    positions: FloatArray
+
+    def _set_table(self, subs: Sequence[Subsystem]) -> None:
+        self.rows = list(subs)
+        self._by_landmark = {sub.landmark: sub for sub in subs}
+
+    def select(self, x: float, y: float) -> Subsystem:
+        """The subsystem in force at (x, y) (compiled `select`)."""
+        row = select(self.data, float(x), float(y))
+        return self.rows[row] if row >= 0 else NO_LANDMARK
+
+    def subsystem_of(self, landmark: int) -> Subsystem:
+        """The subsystem whose attracting landmark is `landmark`."""
+        return self._by_landmark.get(landmark, NO_LANDMARK) if landmark >= 0 else NO_LANDMARK
+
+
+class HierarchicalRule(TableRule):
     """Rule (12)/(26): subsystem p is active while d_LM(p-1) <= d < d_LMp.
 
     d is the distance of the robot from its start x(t0); landmarks are ranked by their
@@ -87,19 +280,10 @@ class HierarchicalRule:
             for k, i in enumerate(order)
         ] + [Subsystem(p=n + 1, landmark=n, alpha=float(alpha[n]),
                        xl=float(target[0]), yl=float(target[1]))]
-        self._by_landmark = {sub.landmark: sub for sub in self.subsystems}
-
-    def distance_from_start(self, x: float, y: float) -> float:
-        """d of (12)."""
-        return math.hypot(x - self.x0, y - self.y0)
-
-    def select(self, x: float, y: float) -> Subsystem:
-        """The subsystem of (12)/(26) at (x, y)."""
-        return self.subsystems[bisect_right(self.thresholds, self.distance_from_start(x, y))]
-
-    def subsystem_of(self, landmark: int) -> Subsystem:
-        """The subsystem whose attracting landmark is `landmark` (its rank by (8))."""
-        return self._by_landmark[landmark] if landmark >= 0 else NO_LANDMARK
+        self._set_table(self.subsystems)
+        self.data = rule_data(HIERARCHICAL, subsystem_table(self.subsystems),
+                              np.asarray(self.thresholds, dtype=float), start=(self.x0, self.y0),
+                              target=target)
 
 
 @dataclass(frozen=True)
@@ -112,41 +296,22 @@ class DetectionRegion:
     def detected(
         self, x: float, y: float, landmarks: FloatArray, target: tuple[float, float]
     ) -> np.ndarray:
-        """Mask of the landmarks (rows of `landmarks`) in the detection region at (x, y).
-
-        The three conditions of Def. 8.1; the bearing difference is wrapped into (-pi, pi]
-        (a literal |Psi_p - Phi| fails across the +-pi cut), and a landmark at the robot's
-        own position counts as inside the sector.
-        """
-        dx = landmarks[:, 0] - x
-        dy = landmarks[:, 1] - y
-        dist = np.hypot(dx, dy)
-        phi = math.atan2(target[1] - y, target[0] - x)
-        bearing = np.abs(wrap_angle(np.arctan2(dy, dx) - phi))
-        in_sector = (bearing <= self.half_angle) | (dist == 0.0)
-        in_range = dist <= self.range_
-        to_target = np.hypot(landmarks[:, 0] - target[0], landmarks[:, 1] - target[1])
-        ahead = to_target <= math.hypot(x - target[0], y - target[1])
-        return in_sector & in_range & ahead
+        """Mask of the landmarks (rows of `landmarks`) in the detection region at (x, y)."""
+        pts = np.asarray(landmarks, dtype=float).reshape(-1, 2)
+        rows = np.zeros((len(pts), 5))
+        rows[:, XL], rows[:, YL] = pts[:, 0], pts[:, 1]
+        d_p = np.array([math.hypot(px - target[0], py - target[1]) for px, py in pts])
+        data = rule_data(DETECTION, rows, d_p, target=target, range_=self.range_,
+                         half_angle=self.half_angle)
+        return detected_rows(data, float(x), float(y))
 
 
-class DetectionRule:
+class DetectionRule(TableRule):
     """Rule (39): alpha = lambda for the detected landmark nearest the target, 0 otherwise.
 
     Candidates are the n landmarks and the target itself (landmark n+1, id n). With none
     detected, no landmark attracts (`NO_LANDMARK`, p = 0).
-
-    `select` is the hot path of every step, so it does not build the mask of `detected`:
-    the candidates are sorted once by d_p = |U - x_LMp| (stable, so equal distances keep
-    the lowest id first, the tie rule of argmin over the mask), condition 3 of Def. 8.1
-    becomes a bisection on that order, and the walk stops at the first candidate that
-    also meets conditions 1 and 2: by the sort it is the detected one nearest the target.
     """
-
-    # Decisions within this margin of the range or half angle are recomputed with numpy
-    # (math.hypot and math.atan2 can differ from np.hypot and np.arctan2 by an ulp), so
-    # `select` agrees bit for bit with `detected`.
-    _MARGIN = 1e-12
 
     def __init__(
         self,
@@ -160,70 +325,22 @@ class DetectionRule:
                                     np.asarray([self.target])])
         self.region = region
         self.lam = float(lam)
-        # d_p of (39), computed as `DetectionRegion.detected` computes it (np.hypot).
-        self.to_target = np.hypot(self.positions[:, 0] - self.target[0],
-                                  self.positions[:, 1] - self.target[1])
-        order = sorted(range(len(self.positions)), key=lambda i: float(self.to_target[i]))
-        self._sorted_d = [float(self.to_target[i]) for i in order]
-        self._sorted_x = [float(self.positions[i, 0]) for i in order]
-        self._sorted_y = [float(self.positions[i, 1]) for i in order]
-        self._sorted_sub = [self.subsystem_of(i) for i in order]  # built once, not per call
-        r, psi = float(region.range_), float(region.half_angle)
-        self._range = (r, r * (1.0 - self._MARGIN), r * (1.0 + self._MARGIN))
-        self._psi = (psi, psi - self._MARGIN, psi + self._MARGIN)
+        # d_p of (39) for every candidate, and the candidates sorted by it (stable).
+        self.to_target = np.array([math.hypot(px - self.target[0], py - self.target[1])
+                                   for px, py in self.positions])
+        self.order = sorted(range(len(self.positions)), key=lambda i: float(self.to_target[i]))
+        subs = [Subsystem(p=i + 1, landmark=i, alpha=self.lam, xl=float(self.positions[i, 0]),
+                          yl=float(self.positions[i, 1])) for i in range(len(self.positions))]
+        self._set_table([subs[i] for i in self.order])
+        self.data = rule_data(DETECTION, subsystem_table(self.rows), self.to_target[self.order],
+                              target=self.target, range_=region.range_,
+                              half_angle=region.half_angle)
 
     def detected(self, x: float, y: float) -> np.ndarray:
         """Mask over landmark ids 0..n (n is the target) of the detected set M."""
-        return self.region.detected(x, y, self.positions, self.target)
-
-    def select(self, x: float, y: float) -> Subsystem:
-        """The action landmark of (39) at (x, y), as a subsystem (p = id + 1).
-
-        Same result as the detected landmark of least d_p in `detected(x, y)`, lowest id
-        on ties; NO_LANDMARK when none is detected (also when x or y is NaN).
-        """
-        tx, ty = self.target
-        r, r_lo, r_hi = self._range
-        psi, psi_lo, psi_hi = self._psi
-        # Condition 3: d_p <= |x - U|, i.e. a prefix of the sorted candidates.
-        ahead = bisect_right(self._sorted_d, math.hypot(x - tx, y - ty))
-        phi = math.atan2(ty - y, tx - x)  # bearing to the target
-        xs, ys = self._sorted_x, self._sorted_y
-        for k in range(ahead):
-            dx = xs[k] - x
-            dy = ys[k] - y
-            # Condition 2 (range), cheapest first; written so that NaN fails it.
-            if not (-r <= dx <= r and -r <= dy <= r):
-                continue
-            dist = math.hypot(dx, dy)
-            if not dist <= r_lo and not (dist <= r_hi and float(np.hypot(dx, dy)) <= r):
-                continue
-            if dist == 0.0:  # a landmark at the robot counts as inside the sector
-                return self._sorted_sub[k]
-            # Condition 1: |Psi_p - Phi| <= psi, the difference wrapped into (-pi, pi].
-            bearing = abs(_wrap(math.atan2(dy, dx) - phi))
-            if bearing > psi_lo and (
-                    bearing > psi_hi or abs(_wrap(float(np.arctan2(dy, dx)) - phi)) > psi):
-                continue
-            return self._sorted_sub[k]
-        return NO_LANDMARK
-
-    def subsystem_of(self, landmark: int) -> Subsystem:
-        """Landmark `landmark` as the action landmark: alpha = lambda, p = id + 1."""
-        if landmark < 0:
-            return NO_LANDMARK
-        xl, yl = self.positions[landmark]
-        return Subsystem(p=landmark + 1, landmark=landmark, alpha=self.lam, xl=float(xl),
-                         yl=float(yl))
-
-
-_PI = math.pi
-_TWO_PI = 2.0 * math.pi
-
-
-def _wrap(angle: float) -> float:
-    """`wrap_angle` for one float, into (-pi, pi], with the same operations (bit-identical)."""
-    return _PI - (_PI - angle) % _TWO_PI
+        mask = np.zeros(len(self.positions), dtype=bool)
+        mask[self.order] = detected_rows(self.data, float(x), float(y))
+        return mask
 
 
 class PathPlan(Protocol):
@@ -231,9 +348,7 @@ class PathPlan(Protocol):
 
     landmarks: FloatArray
     alpha: tuple[float, ...]
-
-
-class PathRule:
+class PathRule(TableRule):
     """Path order (planned landmarks): landmark p is active until the robot comes within
     `capture` of it, then p + 1; the target (id n) last. Each piece is L2p (25) with that
     landmark's alpha_p. `lbcs_ros.core.planned` explains why every switch happens.
@@ -299,22 +414,23 @@ class PathRule:
             Subsystem(p=first_p + i, landmark=i, alpha=float(alpha[i]),
                       xl=float(self.positions[i, 0]), yl=float(self.positions[i, 1]))
             for i in range(len(self.positions))]
-        self.index = 0
+        self._set_table(self.subsystems)
+        self.data = rule_data(PATH, subsystem_table(self.subsystems), target=self.target,
+                              capture=self.capture)
+
+    @property
+    def index(self) -> int:
+        """The active landmark's id (it only moves forward)."""
+        return int(self.data.state[INDEX])
+
+    @index.setter
+    def index(self, value: int) -> None:
+        self.data.state[INDEX] = value
 
     @property
     def n(self) -> int:
         """Landmarks of the plan in force (the target is id n)."""
         return len(self.positions) - 1
-
-    def select(self, x: float, y: float) -> Subsystem:
-        """The active landmark's subsystem, after advancing past the captured ones."""
-        n = self.n
-        pos = self.positions
-        c = self.capture
-        while self.index < n and math.hypot(x - pos[self.index, 0],
-                                            y - pos[self.index, 1]) <= c:
-            self.index += 1
-        return self.subsystems[self.index]
 
     def subsystem_of(self, landmark: int) -> Subsystem:
         return self.subsystems[landmark] if 0 <= landmark <= self.n else NO_LANDMARK

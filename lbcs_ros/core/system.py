@@ -1,21 +1,76 @@
 # SPDX-License-Identifier: Apache-2.0
-"""One world's closed loop: field, switching rule, vehicle and control law together."""
+"""One world's closed loop: field, switching rule, vehicle and control law together.
+
+`closed_loop` and `held_twist_rates` are the two right-hand sides the integrator's RK4
+(`lbcs_ros.core.integration`) steps; `System` holds one world's data for them and for the
+nodes, which call the same compiled functions.
+"""
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from lbcs_ros.core.controllers import (
+    POINT_MASS_LAW,
     FeasibleSteeringController,
+    LawData,
     PointMassController,
     SteeringController,
-    limit_speed,
+    control_law,
     steering_angle,
 )
-from lbcs_ros.core.potentials import LyapunovField, Subsystem
+from lbcs_ros.core.frames import twist_command
+from lbcs_ros.core.jit import jit
+from lbcs_ros.core.potentials import FieldData, LyapunovField, Subsystem, lyapunov_gradient
 from lbcs_ros.core.switching import SwitchingRule, landmark_at
-from lbcs_ros.core.vehicles import CarLike, Control, PointMass, State
+from lbcs_ros.core.vehicles import CarLike, Control, PointMass, State, car_rates, point_mass_rates
+
+
+@jit
+def vehicle_rates(law: LawData, theta: float, v: float, w: float) -> tuple[float, float, float]:
+    """The state derivative of the law's vehicle under (v, w): (5) or (41)."""
+    if law.kind == POINT_MASS_LAW:
+        return point_mass_rates(v, w)
+    return car_rates(theta, v, w, law.eta)
+
+
+@jit
+def command(field: FieldData, law: LawData, alpha: float, xl: float, yl: float, x: float,
+            y: float, theta: float) -> tuple[float, float]:
+    """The law of the subsystem (alpha, xl, yl) at (x, y, theta): (27) or (43)/(46)."""
+    f, g = lyapunov_gradient(field, alpha, xl, yl, x, y)
+    return control_law(law, f, g, theta)
+
+
+@jit
+def closed_loop(field: FieldData, law: LawData, alpha: float, xl: float, yl: float, x: float,
+                y: float, theta: float) -> tuple[float, float, float]:
+    """State derivative under the subsystem's law: (27) in (5), or (43)/(46) in (41)."""
+    v, w = command(field, law, alpha, xl, yl, x, y, theta)
+    return vehicle_rates(law, theta, v, w)
+
+
+@jit
+def held_twist_rates(law: LawData, twist_x: float, twist_y: float, twist_z: float,
+                     theta: float) -> tuple[float, float, float]:
+    """State derivative under a body-frame twist held over the step (the simulator node)."""
+    v, w = twist_command(twist_x, twist_y, twist_z, theta, law.kind != POINT_MASS_LAW)
+    return vehicle_rates(law, theta, v, w)
+
+
+@jit
+def row_steering_angle(law: LawData, v: float, w: float) -> float:
+    """The car's steering angle for (v, w); NaN for the point mass (it does not steer)."""
+    if law.kind == POINT_MASS_LAW:
+        return math.nan
+    return steering_angle(v, w, law.eta)
+
+
+@jit
+def target_reached(x: float, y: float, a: float, b: float, radius: float) -> bool:
+    """The centre is in the target disk of `radius` about (a, b)."""
+    return math.hypot(x - a, y - b) <= radius
 
 
 @dataclass
@@ -29,10 +84,18 @@ class System:
     target: tuple[float, float]
     target_radius: float
     v_max: float = math.inf
+    _law: LawData | None = field(default=None, repr=False, compare=False)
 
     @property
     def model(self) -> str:
         return self.vehicle.model
+
+    @property
+    def law(self) -> LawData:
+        """The control law's numbers for the kernels (follows changes of `v_max`)."""
+        if self._law is None or self._law.speed_limit != self.v_max:
+            self._law = self.controller.law(self.v_max)
+        return self._law
 
     def select(self, state: State) -> Subsystem:
         """The subsystem the switching rule puts in force at `state`."""
@@ -40,8 +103,8 @@ class System:
 
     def command(self, state: State, sub: Subsystem) -> Control:
         """The control law of subsystem `sub` at `state`, with the speed limit enforced."""
-        f, g = self.field.gradient(state[0], state[1], sub)
-        return limit_speed(self.controller.command(f, g, state[2]), self.model, self.v_max)
+        return command(self.field.data, self.law, sub.alpha, sub.xl, sub.yl, float(state[0]),
+                       float(state[1]), float(state[2]))
 
     def subsystem_at_point(self, x: float, y: float) -> Subsystem | None:
         """The subsystem of an action landmark given as a point (NaN: none in force).
@@ -62,16 +125,16 @@ class System:
 
     def closed_loop(self, state: State, sub: Subsystem) -> State:
         """State derivative with the law of `sub` applied continuously."""
-        return self.vehicle.rates(state, self.command(state, sub))
+        return closed_loop(self.field.data, self.law, sub.alpha, sub.xl, sub.yl,
+                           float(state[0]), float(state[1]), float(state[2]))
 
     def steering_angle(self, control: Control) -> float:
         """The car's steering angle for a command; nan for the point mass (it does not steer)."""
-        if isinstance(self.vehicle, CarLike):
-            return steering_angle(control[0], control[1], self.vehicle.eta)
-        return math.nan
+        return row_steering_angle(self.law, float(control[0]), float(control[1]))
 
     def distance_to_target(self, state: State) -> float:
         return math.hypot(state[0] - self.target[0], state[1] - self.target[1])
 
     def in_target(self, state: State) -> bool:
-        return self.distance_to_target(state) <= self.target_radius
+        return target_reached(float(state[0]), float(state[1]), float(self.target[0]),
+                              float(self.target[1]), float(self.target_radius))

@@ -12,6 +12,8 @@ import math
 from dataclasses import dataclass
 from typing import Protocol
 
+from lbcs_ros.core.jit import jit
+
 State = tuple[float, float, float]
 Control = tuple[float, float]
 
@@ -25,6 +27,21 @@ class Vehicle(Protocol):
     def rates(self, state: State, control: Control) -> State: ...
 
 
+@jit
+def point_mass_rates(v: float, w: float) -> tuple[float, float, float]:
+    """Eq. (4)/(5): x' = v, y' = w; the heading does not change."""
+    return v, w, 0.0
+
+
+@jit
+def car_rates(theta: float, v: float, w: float, eta: float) -> tuple[float, float, float]:
+    """Eq. (41): x' = v cos th - (eta/2) w sin th, y' = v sin th + (eta/2) w cos th, th' = w."""
+    c = math.cos(theta)
+    s = math.sin(theta)
+    half = 0.5 * eta * w
+    return v * c - half * s, v * s + half * c, w
+
+
 @dataclass(frozen=True)
 class PointMass:
     """Def. 5.1: a disk of radius r_a moving with x' = v, y' = w, eq. (4)/(5)."""
@@ -34,7 +51,7 @@ class PointMass:
 
     def rates(self, state: State, control: Control) -> State:
         """(x', y', theta') under control (v, w) = (x', y')."""
-        return control[0], control[1], 0.0
+        return point_mass_rates(float(control[0]), float(control[1]))
 
 
 def protective_radius(eta: float, axle_length: float, eps1: float, eps2: float) -> float:
@@ -55,9 +72,5 @@ class CarLike:
     model: str = "car"
 
     def rates(self, state: State, control: Control) -> State:
-        """Eq. (41): x' = v cos th - (eta/2) w sin th, y' = v sin th + (eta/2) w cos th, th' = w."""
-        v, w = control
-        c = math.cos(state[2])
-        s = math.sin(state[2])
-        half = 0.5 * self.eta * w
-        return v * c - half * s, v * s + half * c, w
+        """`car_rates` (41) at the state's heading."""
+        return car_rates(float(state[2]), float(control[0]), float(control[1]), float(self.eta))

@@ -1,0 +1,57 @@
+# SPDX-License-Identifier: Apache-2.0
+"""The one switch between compiled and interpreted equations.
+
+Every equation of the core is a plain function over floats and float arrays, decorated
+with `jit`: numba compiles it (nopython, cached in ``__pycache__`` beside the source), or,
+with ``LBCS_JIT=0`` in the environment, the very same function runs as Python, for a
+debugger or a profiler. Both give the same numbers (test/test_jit.py runs a sample both
+ways): numba is asked for IEEE arithmetic (no fastmath, so no reassociation or fused
+multiply-add) and numpy's error model (x / 0 is inf, as it was in the numpy code).
+
+The first import in a fresh install compiles every kernel once (tens of seconds); later
+processes load the cache. `python -m lbcs_ros.core.jit` (or `lbcs warm`) does that once,
+e.g. right after installing.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+from collections.abc import Callable
+from typing import Any, TypeVar
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+ENABLED = os.environ.get("LBCS_JIT", "1").strip().lower() not in ("0", "false", "no", "off")
+
+if ENABLED:
+    import numba
+
+    def jit(fn: F) -> F:
+        """Compile `fn` with numba (nopython, cached, IEEE arithmetic, inf on x / 0)."""
+        return numba.njit(cache=True, error_model="numpy")(fn)  # type: ignore[no-any-return]
+else:
+    def jit(fn: F) -> F:
+        """LBCS_JIT=0: `fn` itself, interpreted."""
+        return fn
+
+
+def warm() -> float:
+    """Compile (or load from the cache) every kernel the package runs; returns seconds."""
+    start = time.perf_counter()
+    from lbcs_ros.core.integration import warm_kernels
+
+    warm_kernels()
+    return time.perf_counter() - start
+
+
+def main() -> int:
+    seconds = warm()
+    state = "compiled or loaded" if ENABLED else "interpreted (LBCS_JIT=0): nothing to compile"
+    print(f"lbcs_ros kernels {state} in {seconds:.1f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
