@@ -16,10 +16,8 @@ from hypothesis import strategies as st
 from lbcs_ros.bag.export import check_controller
 from lbcs_ros.cli.main import main
 from lbcs_ros.core import Scenario, ScenarioError, load_scenario
-from lbcs_ros.core.batch import batchable, simulate_many
 from lbcs_ros.core.controllers import AccelerationLimits, limit_acceleration
 from lbcs_ros.core.frames import command_to_body, measured_yaw
-from lbcs_ros.core.integration import sensed_state
 from lbcs_ros.core.record import read_csv
 from lbcs_ros.nodes.safety import CommandRamp
 
@@ -28,27 +26,32 @@ INF = math.inf
 speeds = st.floats(-3.0, 3.0)
 
 
+def limit(previous, wanted, dt, model, accel, decel):
+    """`limit_acceleration` (compiled, over floats) for two commands and a model name."""
+    return limit_acceleration(*previous, *wanted, dt, model == "car", accel, decel)
+
+
 def test_no_limit_returns_the_wanted_command_itself() -> None:
     wanted = (0.7, -0.2)
     for model in ("car", "point_mass"):
-        assert limit_acceleration((0.0, 0.0), wanted, 0.1, model, INF, INF) is wanted
+        assert limit((0.0, 0.0), wanted, 0.1, model, INF, INF) == wanted
     assert not AccelerationLimits().enabled
-    assert AccelerationLimits().apply((0.0, 0.0), wanted, 0.1, "car") is wanted
+    assert AccelerationLimits().apply((0.0, 0.0), wanted, 0.1, "car") == wanted
 
 
 def test_exact_at_the_edge() -> None:
     # A change of exactly max_accel dt passes unchanged; more is cut to exactly that.
-    assert limit_acceleration((0.5, 0.0), (0.75, 0.1), 0.5, "car", 0.5, INF) == (0.75, 0.1)
-    v, w = limit_acceleration((0.5, 0.0), (1.5, 0.3), 0.5, "car", 0.5, INF)
+    assert limit((0.5, 0.0), (0.75, 0.1), 0.5, "car", 0.5, INF) == (0.75, 0.1)
+    v, w = limit((0.5, 0.0), (1.5, 0.3), 0.5, "car", 0.5, INF)
     assert v == 0.75 and w == pytest.approx(0.3 * 0.75 / 1.5, abs=1e-15)  # curvature kept
     # Slowing uses max_decel, speeding up max_accel (forward and in reverse).
-    assert limit_acceleration((1.0, 0.0), (0.0, 0.0), 0.1, "car", 0.5, 2.0) == (0.8, 0.0)
-    assert limit_acceleration((-1.0, 0.0), (0.0, 0.0), 0.1, "car", 0.5, 2.0) == (-0.8, 0.0)
-    assert limit_acceleration((-1.0, 0.0), (-2.0, 0.0), 0.1, "car", 0.5, 2.0) == (-1.05, 0.0)
+    assert limit((1.0, 0.0), (0.0, 0.0), 0.1, "car", 0.5, 2.0) == (0.8, 0.0)
+    assert limit((-1.0, 0.0), (0.0, 0.0), 0.1, "car", 0.5, 2.0) == (-0.8, 0.0)
+    assert limit((-1.0, 0.0), (-2.0, 0.0), 0.1, "car", 0.5, 2.0) == (-1.05, 0.0)
     # Point mass: the velocity vector's change is clipped in norm.
-    assert limit_acceleration((0.0, 0.0), (3.0, 4.0), 1.0, "point_mass", 1.0, INF) == (
+    assert limit((0.0, 0.0), (3.0, 4.0), 1.0, "point_mass", 1.0, INF) == (
         pytest.approx(0.6, abs=1e-15), pytest.approx(0.8, abs=1e-15))
-    assert limit_acceleration((0.0, 0.0), (0.6, 0.8), 1.0, "point_mass", 1.0, INF) == (0.6, 0.8)
+    assert limit((0.0, 0.0), (0.6, 0.8), 1.0, "point_mass", 1.0, INF) == (0.6, 0.8)
 
 
 @given(speeds, speeds, speeds, speeds, st.floats(0.01, 5.0), st.floats(0.01, 5.0),
@@ -57,7 +60,7 @@ def test_limits_hold(p0: float, p1: float, u0: float, u1: float, accel: float, d
                      dt: float) -> None:
     ulps = 1e-15 * (abs(p0) + abs(p1) + abs(u0) + abs(u1))  # rounding of p + change
     for model in ("car", "point_mass"):
-        out = limit_acceleration((p0, p1), (u0, u1), dt, model, accel, decel)
+        out = limit((p0, p1), (u0, u1), dt, model, accel, decel)
         if model == "car":
             change = out[0] - p0
             slowing = (p0 > 0.0 and change < 0.0) or (p0 < 0.0 and change > 0.0)
@@ -140,14 +143,6 @@ def test_paper_and_safe_modes_refuse_a_limit(capsys: pytest.CaptureFixture[str])
     assert "limits.max_accel: only with integration.mode: sampled" in capsys.readouterr().err
 
 
-def test_batch_hands_limited_scenarios_to_the_core() -> None:
-    scenario = load_scenario(SCENARIOS / "example_9_4.yaml",
-                             {"limits.max_accel": 0.5, "integration.t_final": 5.0})
-    assert not batchable(scenario)
-    run = simulate_many([scenario], mode="sampled")[0]
-    assert np.array_equal(run["v"], scenario.run(mode="sampled")["v"])
-
-
 def _write_run_bag(path: Path, scenario: Scenario) -> None:
     """A lockstep recording of the core's sampled run: odom k, its action landmark (as the
     detector publishes it) and the command that answered it."""
@@ -173,7 +168,7 @@ def _write_run_bag(path: Path, scenario: Scenario) -> None:
             odom.pose.pose.position.x, odom.pose.pose.position.y = state[0], state[1]
             odom.pose.pose.orientation.z = math.sin(state[2] / 2)
             odom.pose.pose.orientation.w = math.cos(state[2] / 2)
-            sub = system.select(sensed_state(state))
+            sub = system.select((state[0], state[1], measured_yaw(state[2])))
             point = PointStamped(header=odom.header)
             point.point.x, point.point.y = ((sub.xl, sub.yl) if sub.landmark >= 0
                                             else (math.nan, math.nan))

@@ -11,7 +11,7 @@ import pytest
 
 from lbcs_ros.core import load_scenario, parse_scenario, simulate
 from lbcs_ros.core.controllers import kappa
-from lbcs_ros.core.integration import Integrator, rk4_step, segment_hits_obstacle
+from lbcs_ros.core.integration import plant_step, segment_hits_obstacle, system_step
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "config" / "scenarios"
 
@@ -112,20 +112,17 @@ def test_car_centre_path_is_the_point_mass_path_retimed_by_kappa() -> None:
     sub = car.select((0.0, 0.0, 0.0))  # no landmarks: one subsystem throughout
     chi, v_max = 1.0, 1.0
 
-    def car_rates(s):
-        return car.closed_loop(s, sub)
-
     def kappa_at(s):
         return kappa(*car.field.gradient(s[0], s[1], sub), v_max, chi)
 
     state = pm_state = (0.0, 0.0, 2.5)
     tau, dt, worst = 0.0, 0.005, 0.0
     for _ in range(2000):
-        new = rk4_step(car_rates, state, dt)
+        new = system_step(car, state, sub, dt)
         # d tau = kappa dt along the car's step (Simpson's rule on the RK4 path).
-        mid = rk4_step(car_rates, state, dt / 2)
+        mid = system_step(car, state, sub, dt / 2)
         dtau = dt / 6 * (kappa_at(state) + 4 * kappa_at(mid) + kappa_at(new))
-        pm_state = rk4_step(lambda s: pm.closed_loop(s, sub), pm_state, dtau)
+        pm_state = system_step(pm, pm_state, sub, dtau)
         state, tau = new, tau + dtau
         worst = max(worst, math.dist(state[:2], pm_state[:2]))
     assert tau > 2.0
@@ -136,11 +133,12 @@ def test_car_centre_path_is_the_point_mass_path_retimed_by_kappa() -> None:
 def test_sampled_mode_holds_the_command_through_the_step() -> None:
     scenario = load_scenario(SCENARIOS / "example_9_4.yaml")
     system = scenario.build_system()
-    integ = Integrator(system, "sampled", 0.1)
-    sub, control = integ.control(scenario.start)
-    step = integ.step(scenario.start, sub, control)
-    # With v, w held, theta advances by exactly w dt.
-    assert step.state[2] == pytest.approx(scenario.start[2] + control[1] * 0.1, abs=1e-12)
+    run = scenario.run(mode="sampled", t_final=0.1)
+    v, w = run["v"][0], run["w"][0]
+    # With v, w held, theta advances by exactly w dt, as the simulator node's step does.
+    assert run["theta"][1] == pytest.approx(scenario.start[2] + w * 0.1, abs=1e-12)
+    assert plant_step(system, scenario.start, (v, 0.0, w), 0.1) == (
+        run["x"][1], run["y"][1], run["theta"][1])
 
 
 def test_simulate_stops_at_t_final_and_at_target() -> None:

@@ -10,8 +10,9 @@ import pytest
 from conftest import SCENARIOS, RosHarness
 
 from lbcs_ros.core import load_scenario
+from lbcs_ros.core.controllers import STEERING_LAW, LawData
 from lbcs_ros.core.frames import command_to_body, yaw_to_quaternion
-from lbcs_ros.core.integration import rk4_step
+from lbcs_ros.core.integration import plant_rk4
 
 pytest.importorskip("rclpy")
 
@@ -24,6 +25,9 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
 
 from lbcs_ros.nodes.common import STREAM_QOS, seconds_to_stamp, stamp_ns
+
+# (41) with eta = 0 is the rear axle of the bicycle: it moves at v with yaw rate w.
+REAR_AXLE = LawData(STEERING_LAW, 1.0, 1.0, 0.0, 1.0, 1.0, 1.0, math.inf)
 
 SCENARIO_9_3 = SCENARIOS / "example_9_3.yaml"
 
@@ -118,10 +122,7 @@ def test_controller_alone_drives_a_rear_axle_robot_to_the_target(ros: RosHarness
         cmd = robot.ask(ros, t, rear, (sub.xl, sub.yl))
         v, w = cmd.linear.x, cmd.angular.z
 
-        def bicycle(s, v=v, w=w):  # rear axle moves at v with yaw rate w
-            return v * math.cos(s[2]), v * math.sin(s[2]), w
-
-        rear = rk4_step(bicycle, rear, dt)
+        rear = plant_rk4(system.field.data, REAR_AXLE, *rear, v, 0.0, w, dt)
         assert system.field.clearance(*centre(rear)[:2]) > 0.0
     assert system.in_target(centre(rear)), f"centre {centre(rear)} after {k * dt:g} s"
     assert k * dt < 100.0  # about the 55.6 s of the simulated example

@@ -55,10 +55,9 @@ def close(a: float, b: float, scale: float, rel: float = 1e-5) -> bool:
 def test_potential_formulas() -> None:
     """(9), (10), (23), (24) at a hand-computed point."""
     assert landmark_attraction(1.0, 2.0, 4.0, 6.0) == 12.5
-    assert target_attraction(1.0, 2.0, 4.0, 6.0) == 12.5
-    assert target_attraction(1.0, 2.0, 4.0, 6.0, epsilon=0.5) == 12.75
-    w = obstacle_avoidance(1.0, 2.0, np.array([[4.0, 6.0]]), np.array([3.0]))
-    assert w.tolist() == [0.5 * (25.0 - 9.0)]
+    assert target_attraction(1.0, 2.0, 4.0, 6.0, 0.0) == 12.5
+    assert target_attraction(1.0, 2.0, 4.0, 6.0, 0.5**2) == 12.75
+    assert obstacle_avoidance(1.0, 2.0, 4.0, 6.0, 0.5 * 3.0**2) == 0.5 * (25.0 - 9.0)
 
 
 @settings(max_examples=300, deadline=None)

@@ -8,7 +8,7 @@ import os
 import sys
 from collections.abc import Sequence
 
-from lbcs_ros.cli import bag, demo, plot, simulate, sweep
+from lbcs_ros.cli import bag, demo, plot, simulate, sweep, warm
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -20,6 +20,7 @@ def build_parser() -> argparse.ArgumentParser:
     plot.register(sub)
     bag.register(sub)
     sweep.register(sub)
+    warm.register(sub)
     return parser
 
 

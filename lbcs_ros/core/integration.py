@@ -40,6 +40,7 @@ from lbcs_ros.core.potentials import (
     OY,
     REACH,
     FieldData,
+    Subsystem,
     lyapunov,
     lyapunov_gradient,
     obstacle_terms,
@@ -207,6 +208,17 @@ def sampled_control(field: FieldData, law: LawData, rule: RuleData, target_radiu
 
 
 @jit
+def step_closed_loop(field: FieldData, law: LawData, rule: RuleData, x: float, y: float,
+                     theta: float, dt: float) -> tuple[float, float, float]:
+    """One paper-mode step: the rule selects at the start, its law is held through RK4."""
+    _, _, alpha, xl, yl = subsystem(rule, select(rule, x, y))
+    v, w = command(field, law, alpha, xl, yl, x, y, theta)
+    k1x, k1y, k1t = vehicle_rates(law, theta, v, w)
+    return rk4_step(field, law, alpha, xl, yl, 0.0, 0.0, 0.0, False, x, y, theta, dt, k1x, k1y,
+                    k1t)
+
+
+@jit
 def integrate(field: FieldData, law: LawData, rule: RuleData, target_radius: float,
               mode: int, dt: float, steps: int, k_start: int, resume: bool, x: float, y: float,
               theta: float, pv: float, pw: float, safe_fraction: float, stop_at_target: bool,
@@ -298,6 +310,13 @@ def plant_step(system: System, state: State, twist: tuple[float, float, float],
                      float(dt))
 
 
+def system_step(system: System, state: State, sub: Subsystem, h: float) -> State:
+    """One RK4 step of size h of the system's closed loop with `sub` held (paper mode)."""
+    k1 = system.closed_loop(state, sub)
+    return rk4_step(system.field.data, system.law, sub.alpha, sub.xl, sub.yl, 0.0, 0.0, 0.0,
+                    False, float(state[0]), float(state[1]), float(state[2]), float(h), *k1)
+
+
 def segment_hits_obstacle(system: System, a: State, b: State) -> int:
     """`segment_hits` for a `System`: the obstacle the move a -> b enters, else -1."""
     return segment_hits(system.field.data, float(a[0]), float(a[1]), float(b[0]), float(b[1]))
@@ -368,3 +387,49 @@ def simulate(
     if rule is not None:
         run.notes.update(rule.notes())  # virtual landmarks, replans, in order
     return run
+
+
+def warm_kernels() -> None:
+    """Run every kernel once on a small world per model, so numba compiles (or loads) them.
+
+    The nodes' entry points too (`System`, the rules, frames, `plant_step`), with the
+    argument types they are called with.
+    """
+    from lbcs_ros.core.frames import quaternion_to_yaw, yaw_to_quaternion
+    from lbcs_ros.core.scenario import parse_scenario
+
+    base = {"start": [0.0, 0.0, 0.3], "target": {"position": [10.0, 10.0], "radius": 0.5},
+            "robot_radius": 0.5, "obstacles": [[5.0, 4.0, 1.0]],
+            "gains": {"gamma": 0.05, "beta": 0.001, "epsilon": 0.1},
+            "integration": {"dt": 0.1, "t_final": 1.0}}
+    car = {"eta": 4.0, "l": 2.0, "v_max": 1.0, "chi": 1.0}
+    worlds = [
+        {"model": "point_mass", "rule": "hierarchical", "landmarks": [[3.0, 3.0, 0.5]],
+         "gains": {**base["gains"], "alpha": 0.1}},
+        {"model": "car", "car": car, "rule": "detection", "landmarks": [[3.0, 3.0, 0.5]],
+         "detection": {"range": 5.0, "half_angle": 0.8}, "gains": {**base["gains"], "lambda": 0.1}},
+        {"model": "car", "car": {**car, "steering": "feasible"}, "rule": "hierarchical",
+         "landmarks": [], "gains": {**base["gains"], "alpha": 0.1},
+         "escape": {"enabled": True}, "limits": {"max_accel": 1.0}},
+    ]
+    for world in worlds:
+        scenario = parse_scenario({**base, "name": "warm", **world}, source="<warm>")
+        for mode in MODES:
+            if mode == "sampled" or not scenario.limits.enabled:
+                scenario.run(mode=mode)
+        system = scenario.build_system()
+        pose = scenario.start
+        sub = system.select(pose)
+        system.controller_output(pose, sub)
+        system.steering_angle((0.5, 0.1))
+        system.field.value(1.0, 1.0, sub)
+        system.field.barriers(1.0, 1.0)
+        system.subsystem_at_point(3.0, 3.0)
+        detected = getattr(system.rule, "detected", None)
+        if detected is not None:
+            detected(1.0, 1.0)
+        new = plant_step(system, pose, (0.5, 0.0, 0.1), 0.1)
+        segment_hits_obstacle(system, pose, new)
+        step_closed_loop(system.field.data, system.law, system.rule.data, *pose, 0.1)
+        scenario.limits.apply((0.0, 0.0), (0.5, 0.1), 0.1, scenario.model)
+    quaternion_to_yaw(*yaw_to_quaternion(0.5))

@@ -9,14 +9,13 @@ ways): numba is asked for IEEE arithmetic (no fastmath, so no reassociation or f
 multiply-add) and numpy's error model (x / 0 is inf, as it was in the numpy code).
 
 The first import in a fresh install compiles every kernel once (tens of seconds); later
-processes load the cache. `python -m lbcs_ros.core.jit` (or `lbcs warm`) does that once,
-e.g. right after installing.
+processes load the cache. `lbcs warm` (or `python -m lbcs_ros.core`) does that once, e.g.
+right after installing.
 """
 
 from __future__ import annotations
 
 import os
-import sys
 import time
 from collections.abc import Callable
 from typing import Any, TypeVar
@@ -44,14 +43,3 @@ def warm() -> float:
 
     warm_kernels()
     return time.perf_counter() - start
-
-
-def main() -> int:
-    seconds = warm()
-    state = "compiled or loaded" if ENABLED else "interpreted (LBCS_JIT=0): nothing to compile"
-    print(f"lbcs_ros kernels {state} in {seconds:.1f} s")
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
