@@ -17,7 +17,7 @@ from lbcs_ros.core.potentials import (
     obstacle_avoidance,
     target_attraction,
 )
-from lbcs_ros.core.vehicles import CarLike
+from lbcs_ros.core.vehicles import car_rates
 
 OBSTACLES = np.array([[4.0, 3.0, 1.0], [-2.0, 5.0, 0.7], [1.0, -3.0, 1.5]])
 coord = st.floats(-8.0, 8.0, allow_nan=False)
@@ -104,7 +104,7 @@ def test_car_lyapunov_derivative(x, y, theta, lx, ly, alpha, gamma, v_max, chi) 
     sub = Subsystem(p=1, landmark=0, alpha=alpha, xl=lx, yl=ly)
     f, g = field.gradient(x, y, sub)
     v, w = steering_law(f, g, theta, eta, v_max, chi)
-    xd, yd, _ = CarLike(eta, 2.0, 2.5).rates((x, y, theta), (v, w))
+    xd, yd, _ = car_rates(theta, v, w, eta)
     h = 1e-6
     dl = derivative_along(field, sub, x, y, xd, yd, h)
     k = kappa(f, g, v_max, chi)
@@ -122,7 +122,7 @@ def test_car_centre_follows_retimed_gradient_flow(x, y, theta, alpha, gamma) -> 
     sub = Subsystem(p=1, landmark=0, alpha=alpha, xl=1.0, yl=2.0)
     f, g = field.gradient(x, y, sub)
     control = steering_law(f, g, theta, 4.0, 1.0, 1.0)
-    xd, yd, _ = CarLike(4.0, 2.0, 2.5).rates((x, y, theta), control)
+    xd, yd, _ = car_rates(theta, *control, 4.0)
     k = kappa(f, g, 1.0, 1.0)
     assert math.isclose(xd, -k * f, rel_tol=1e-9, abs_tol=1e-12)
     assert math.isclose(yd, -k * g, rel_tol=1e-9, abs_tol=1e-12)

@@ -21,9 +21,9 @@ from mcap_ros2.decoder import DecoderFactory
 
 from lbcs_ros.bag.errors import BagError
 from lbcs_ros.bag.reader import BagReader
+from lbcs_ros.bag.streams import Streams, assemble_run
 from lbcs_ros.core import Run, Scenario, ScenarioError, parse_scenario
 from lbcs_ros.core.frames import body_to_command, command_to_body, quaternion_to_yaw
-from lbcs_ros.core.record import Streams, assemble_run
 from lbcs_ros.core.scenario import plan_scenario
 from lbcs_ros.nodes.plans import PlanFollower, plan_inputs
 from lbcs_ros.nodes.safety import CommandRamp

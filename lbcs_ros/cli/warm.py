@@ -1,11 +1,25 @@
 # SPDX-License-Identifier: Apache-2.0
-"""`lbcs warm`: compile the core's kernels into numba's cache, once per install."""
+"""`lbcs warm`: compile the core's kernels into numba's cache, once per install.
+
+numba caches each kernel in ``__pycache__`` beside the core's sources (or under
+NUMBA_CACHE_DIR when that is not writable); later processes, the nodes among them, load
+it instead of compiling. With LBCS_JIT=0 the kernels run interpreted: nothing to compile.
+"""
 
 from __future__ import annotations
 
 import argparse
+import time
 
 from lbcs_ros.core import jit
+from lbcs_ros.core.frames import quaternion_to_yaw, yaw_to_quaternion
+from lbcs_ros.core.integration import (
+    MODES,
+    plant_step,
+    segment_hits_obstacle,
+    step_closed_loop,
+)
+from lbcs_ros.core.scenario import parse_scenario
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -18,7 +32,51 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def main() -> int:
-    seconds = jit.warm()
+    start = time.perf_counter()
+    warm_kernels()
     what = "compiled or loaded" if jit.ENABLED else "interpreted (LBCS_JIT=0): nothing to compile"
-    print(f"lbcs warm: kernels {what} in {seconds:.1f} s")
+    print(f"lbcs warm: kernels {what} in {time.perf_counter() - start:.1f} s")
     return 0
+
+
+def warm_kernels() -> None:
+    """Run every kernel once on a small world per model, so numba compiles (or loads) them.
+
+    The nodes' entry points too (`System`, the rules, frames, `plant_step`), with the
+    argument types they are called with.
+    """
+    base = {"start": [0.0, 0.0, 0.3], "target": {"position": [10.0, 10.0], "radius": 0.5},
+            "robot_radius": 0.5, "obstacles": [[5.0, 4.0, 1.0]],
+            "gains": {"gamma": 0.05, "beta": 0.001, "epsilon": 0.1},
+            "integration": {"dt": 0.1, "t_final": 1.0}}
+    car = {"eta": 4.0, "l": 2.0, "v_max": 1.0, "chi": 1.0}
+    worlds = [
+        {"model": "point_mass", "rule": "hierarchical", "landmarks": [[3.0, 3.0, 0.5]],
+         "gains": {**base["gains"], "alpha": 0.1}},
+        {"model": "car", "car": car, "rule": "detection", "landmarks": [[3.0, 3.0, 0.5]],
+         "detection": {"range": 5.0, "half_angle": 0.8}, "gains": {**base["gains"], "lambda": 0.1}},
+        {"model": "car", "car": {**car, "steering": "feasible"}, "rule": "hierarchical",
+         "landmarks": [], "gains": {**base["gains"], "alpha": 0.1},
+         "escape": {"enabled": True}, "limits": {"max_accel": 1.0}},
+    ]
+    for world in worlds:
+        scenario = parse_scenario({**base, "name": "warm", **world}, source="<warm>")
+        for mode in MODES:
+            if mode == "sampled" or not scenario.limits.enabled:
+                scenario.run(mode=mode)
+        system = scenario.build_system()
+        pose = scenario.start
+        sub = system.select(pose)
+        system.controller_output(pose, sub)
+        system.steering_angle((0.5, 0.1))
+        system.field.value(1.0, 1.0, sub)
+        system.field.barriers(1.0, 1.0)
+        system.subsystem_at_point(3.0, 3.0)
+        detected = getattr(system.rule, "detected", None)
+        if detected is not None:
+            detected(1.0, 1.0)
+        new = plant_step(system, pose, (0.5, 0.0, 0.1), 0.1)
+        segment_hits_obstacle(system, pose, new)
+        step_closed_loop(system.field.data, system.law, system.rule.data, *pose, 0.1)
+        scenario.limits.apply((0.0, 0.0), (0.5, 0.1), 0.1, scenario.model)
+    quaternion_to_yaw(*yaw_to_quaternion(0.5))

@@ -25,13 +25,17 @@ class LawData(NamedTuple):
     """
 
     kind: int
-    mu: float
-    varphi: float
-    eta: float
-    v_max: float
-    chi: float
-    rho: float
-    speed_limit: float
+    mu: float = 1.0
+    varphi: float = 1.0
+    eta: float = 1.0
+    v_max: float = math.inf
+    chi: float = 1.0
+    rho: float = 1.0
+    speed_limit: float = math.inf
+
+    @property
+    def model(self) -> str:
+        return "point_mass" if self.kind == POINT_MASS_LAW else "car"
 
 
 @jit
@@ -162,45 +166,6 @@ def limit_acceleration(pv: float, pw: float, v: float, w: float, dt: float, car:
         return v, w
     scale = step / change
     return pv + dx * scale, pw + dy * scale
-
-
-@dataclass(frozen=True)
-class PointMassController:
-    """The point-mass law (16)/(27) with its gains."""
-
-    mu: float
-    varphi: float
-
-    def law(self, speed_limit: float = math.inf) -> LawData:
-        return LawData(POINT_MASS_LAW, float(self.mu), float(self.varphi), 1.0, math.inf, 1.0,
-                       1.0, float(speed_limit))
-
-
-@dataclass(frozen=True)
-class SteeringController:
-    """The car's steering law (43) with kappa (46)."""
-
-    eta: float
-    v_max: float
-    chi: float
-
-    def law(self, speed_limit: float = math.inf) -> LawData:
-        return LawData(STEERING_LAW, 1.0, 1.0, float(self.eta), float(self.v_max),
-                       float(self.chi), 1.0, float(speed_limit))
-
-
-@dataclass(frozen=True)
-class FeasibleSteeringController:
-    """`feasible_steering_law`: (43)/(46) with the steering limit (47) enforced."""
-
-    eta: float
-    v_max: float
-    chi: float
-    rho: float
-
-    def law(self, speed_limit: float = math.inf) -> LawData:
-        return LawData(FEASIBLE_LAW, 1.0, 1.0, float(self.eta), float(self.v_max),
-                       float(self.chi), float(self.rho), float(speed_limit))
 
 
 @dataclass(frozen=True)

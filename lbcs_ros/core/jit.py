@@ -9,14 +9,13 @@ ways): numba is asked for IEEE arithmetic (no fastmath, so no reassociation or f
 multiply-add) and numpy's error model (x / 0 is inf, as it was in the numpy code).
 
 The first import in a fresh install compiles every kernel once (tens of seconds); later
-processes load the cache. `lbcs warm` (or `python -m lbcs_ros.core`) does that once, e.g.
-right after installing.
+processes load the cache. `lbcs warm` (`lbcs_ros.cli.warm`) does that once, e.g. right
+after installing.
 """
 
 from __future__ import annotations
 
 import os
-import time
 from collections.abc import Callable
 from typing import Any, TypeVar
 
@@ -34,12 +33,3 @@ else:
     def jit(fn: F) -> F:
         """LBCS_JIT=0: `fn` itself, interpreted."""
         return fn
-
-
-def warm() -> float:
-    """Compile (or load from the cache) every kernel the package runs; returns seconds."""
-    start = time.perf_counter()
-    from lbcs_ros.core.integration import warm_kernels
-
-    warm_kernels()
-    return time.perf_counter() - start

@@ -22,10 +22,11 @@ import numpy as np
 import yaml
 
 from lbcs_ros.core.controllers import (
+    FEASIBLE_LAW,
+    POINT_MASS_LAW,
+    STEERING_LAW,
     AccelerationLimits,
-    FeasibleSteeringController,
-    PointMassController,
-    SteeringController,
+    LawData,
 )
 from lbcs_ros.core.errors import ScenarioError, UnreachableError
 from lbcs_ros.core.integration import MODES, simulate
@@ -42,7 +43,7 @@ from lbcs_ros.core.switching import (
     SwitchingRule,
 )
 from lbcs_ros.core.system import System
-from lbcs_ros.core.vehicles import CarLike, PointMass, protective_radius
+from lbcs_ros.core.vehicles import protective_radius
 
 MODELS = ("point_mass", "car")
 RULES = ("hierarchical", "detection", "planned")
@@ -281,15 +282,14 @@ class Scenario:
             rule = DetectionRule(self.landmarks[:, :2], self.target, self.detection,
                                  self.gains.lam)
         if self.car is None:
-            return System(field, rule, PointMass(self.robot_radius),
-                          PointMassController(self.gains.mu, self.gains.varphi),
-                          self.target, self.target_radius)
-        car = self.car
-        law: SteeringController | FeasibleSteeringController = (
-            FeasibleSteeringController(car.eta, car.v_max, car.chi, car.rho)
-            if car.steering == "feasible" else SteeringController(car.eta, car.v_max, car.chi))
-        return System(field, rule, CarLike(car.eta, car.l, self.robot_radius), law,
-                      self.target, self.target_radius, v_max=car.v_max)
+            law = LawData(POINT_MASS_LAW, mu=float(self.gains.mu),
+                          varphi=float(self.gains.varphi))
+        else:
+            car = self.car
+            law = LawData(FEASIBLE_LAW if car.steering == "feasible" else STEERING_LAW,
+                          eta=float(car.eta), v_max=float(car.v_max), chi=float(car.chi),
+                          rho=float(car.rho), speed_limit=float(car.v_max))
+        return System(field, rule, law, self.target, self.target_radius)
 
     def run(self, mode: str | None = None, dt: float | None = None,
             t_final: float | None = None) -> Run:

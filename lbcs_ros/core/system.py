@@ -9,22 +9,14 @@ nodes, which call the same compiled functions.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
-from lbcs_ros.core.controllers import (
-    POINT_MASS_LAW,
-    FeasibleSteeringController,
-    LawData,
-    PointMassController,
-    SteeringController,
-    control_law,
-    steering_angle,
-)
+from lbcs_ros.core.controllers import POINT_MASS_LAW, LawData, control_law, steering_angle
 from lbcs_ros.core.frames import twist_command
 from lbcs_ros.core.jit import jit
 from lbcs_ros.core.potentials import FieldData, LyapunovField, Subsystem, lyapunov_gradient
 from lbcs_ros.core.switching import SwitchingRule, landmark_at
-from lbcs_ros.core.vehicles import CarLike, Control, PointMass, State, car_rates, point_mass_rates
+from lbcs_ros.core.vehicles import Control, State, car_rates, point_mass_rates
 
 
 @jit
@@ -79,23 +71,22 @@ class System:
 
     field: LyapunovField
     rule: SwitchingRule
-    vehicle: PointMass | CarLike
-    controller: PointMassController | SteeringController | FeasibleSteeringController
+    law: LawData  # the vehicle and its control law (LawData.kind)
     target: tuple[float, float]
     target_radius: float
-    v_max: float = math.inf
-    _law: LawData | None = field(default=None, repr=False, compare=False)
 
     @property
     def model(self) -> str:
-        return self.vehicle.model
+        return self.law.model
 
     @property
-    def law(self) -> LawData:
-        """The control law's numbers for the kernels (follows changes of `v_max`)."""
-        if self._law is None or self._law.speed_limit != self.v_max:
-            self._law = self.controller.law(self.v_max)
-        return self._law
+    def v_max(self) -> float:
+        """The speed limit on the law's commands (inf: none; the controller node sets it)."""
+        return self.law.speed_limit
+
+    @v_max.setter
+    def v_max(self, value: float) -> None:
+        self.law = self.law._replace(speed_limit=float(value))
 
     def select(self, state: State) -> Subsystem:
         """The subsystem the switching rule puts in force at `state`."""

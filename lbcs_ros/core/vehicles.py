@@ -9,22 +9,11 @@ of Section 5 (the paper's v and w there are velocities, not speed and yaw rate).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import Protocol
 
 from lbcs_ros.core.jit import jit
 
 State = tuple[float, float, float]
 Control = tuple[float, float]
-
-
-class Vehicle(Protocol):
-    """Kinematics of one model."""
-
-    model: str
-    radius: float
-
-    def rates(self, state: State, control: Control) -> State: ...
 
 
 @jit
@@ -42,35 +31,6 @@ def car_rates(theta: float, v: float, w: float, eta: float) -> tuple[float, floa
     return v * c - half * s, v * s + half * c, w
 
 
-@dataclass(frozen=True)
-class PointMass:
-    """Def. 5.1: a disk of radius r_a moving with x' = v, y' = w, eq. (4)/(5)."""
-
-    radius: float
-    model: str = "point_mass"
-
-    def rates(self, state: State, control: Control) -> State:
-        """(x', y', theta') under control (v, w) = (x', y')."""
-        return point_mass_rates(float(control[0]), float(control[1]))
-
-
 def protective_radius(eta: float, axle_length: float, eps1: float, eps2: float) -> float:
     """r_v of Section 9.1: the smallest circle about the centre enclosing the car and clearances."""
     return 0.5 * math.hypot(2.0 * eps1 + eta, 2.0 * eps2 + axle_length)
-
-
-@dataclass(frozen=True)
-class CarLike:
-    """Def. 9.1: rear-wheel driven, front-wheel steered car; state is its centre and heading.
-
-    `eta` is the distance between the axles, `axle_length` the length l of each axle.
-    """
-
-    eta: float
-    axle_length: float
-    radius: float
-    model: str = "car"
-
-    def rates(self, state: State, control: Control) -> State:
-        """`car_rates` (41) at the state's heading."""
-        return car_rates(float(state[2]), float(control[0]), float(control[1]), float(self.eta))

@@ -11,8 +11,8 @@ from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile
 from std_msgs.msg import Float64, Int32
 
+from lbcs_ros.bag.streams import Streams
 from lbcs_ros.core.frames import quaternion_to_yaw
-from lbcs_ros.core.record import Streams
 from lbcs_ros.nodes.common import STREAM_QOS, stamp_ns, stamped_by_default
 
 # A whole run deep: the monitor is no part of the lockstep loop, so on a loaded machine its
