@@ -15,6 +15,7 @@ import pytest
 from lbcs_ros.cli.main import main
 from lbcs_ros.core import ScenarioError, UnreachableError, load_scenario, parse_scenario
 from lbcs_ros.core.planned import (
+    PathRule,
     locate_minimiser,
     minimiser_offset_estimate,
     place_landmarks,
@@ -24,7 +25,6 @@ from lbcs_ros.core.planning import PlannedPath
 from lbcs_ros.core.potentials import LyapunovField, Subsystem
 from lbcs_ros.core.record import read_csv
 from lbcs_ros.core.scenario import plan_scenario
-from lbcs_ros.core.switching import PathRule
 from lbcs_ros.sweep import load_spec
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "config" / "scenarios"

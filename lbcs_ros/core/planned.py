@@ -4,7 +4,7 @@
 `lbcs_ros.core.planning` finds a shortest collision-free path for the robot's disk (plus a
 margin); this module places the landmarks along it and checks, at plan time, the
 conditions under which the switched system of the paper (one subsystem L2p (25) per
-landmark, `switching.PathRule` choosing them in path order) really passes through every
+landmark, `PathRule` choosing them in path order) really passes through every
 one of them. A condition that does not hold is reported in `LandmarkPlan.violations`
 (and by `lbcs simulate`), never silently accepted.
 
@@ -73,13 +73,21 @@ first landmark lies behind the car (`controllers.feasible_steering_law`).
 
 from __future__ import annotations
 
+import dataclasses
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
-from lbcs_ros.core.planning import PlannedPath
-from lbcs_ros.core.potentials import FloatArray, LyapunovField, Subsystem
+from lbcs_ros.core.errors import ScenarioError, UnreachableError
+from lbcs_ros.core.planning import PlannedPath, plan_path
+from lbcs_ros.core.potentials import NO_LANDMARK, FloatArray, LyapunovField, Subsystem
+from lbcs_ros.core.switching import INDEX, PATH, TableRule, rule_data, subsystem_table
+
+if TYPE_CHECKING:
+    from lbcs_ros.core.scenario import Scenario
 
 _NEWTON_STEPS = 60
 _ALPHA_CAP = 1.0e3  # at most this many times the base alpha (a landmark against a barrier)
@@ -238,3 +246,206 @@ def place_landmarks(path: PlannedPath, field: LyapunovField, spacing: float, cap
     return LandmarkPlan(path=path, landmarks=np.asarray(points, dtype=float).reshape(-1, 2),
                         alpha=tuple(alphas), capture=capture, spacing=spacing, margin=margin,
                         offsets=tuple(offsets), violations=tuple(violations))
+
+
+class PathPlan(Protocol):
+    """What a replan gives `PathRule`: landmarks (n, 2) in path order, n + 1 alphas."""
+
+    landmarks: FloatArray
+    alpha: tuple[float, ...]
+class PathRule(TableRule):
+    """Path order: landmark p is active until the robot comes within `capture` of it, then
+    p + 1; the target (id n) last (`switching.path_landmark`). Each piece is L2p (25) with
+    that landmark's alpha_p; the module docstring explains why every switch happens.
+
+    Unlike (12), which ranks landmarks by their distance from the start, this follows a path
+    that may turn back. The rule is stateful: `index` is the active landmark id, and it only
+    moves forward; `select` is idempotent at a position.
+
+    Resuming after a restart (the same plan): a process that kept `index` restores it with
+    `resume(index=...)`; one that did not calls `resume(x, y)`, which takes the landmark
+    after the piece of the chain start, landmarks..., target nearest the robot (the piece it
+    is driving along), then skips landmarks already within capture. A process that lost a
+    replanned plan plans again from where the robot stands instead
+    (`scenario.plan_scenario(scenario, start=pose)`), which starts at index 0.
+
+    A stall (the detector of `lbcs_ros.core.stall`) calls `on_stall`: with a `replanner`
+    and attempts left, the rule loads a new plan from where the robot stands. For this rule
+    a stall is no progress for `stall.dwell`, whatever the gradient
+    (`stall_without_progress`): a replan helps a robot held away from any minimum too, e.g.
+    a car whose steering-feasible law chatters on its gear change (A = 0 in
+    `controllers.feasible_steering_law`) against an obstacle. Subsystem
+    numbers continue across replans (the first plan is p = 1..n+1, the next starts at
+    n + 2), so the run's table never gives two pieces the same p.
+    """
+
+    stall_without_progress = True
+
+    def __init__(
+        self,
+        start: tuple[float, float],
+        landmarks: FloatArray,
+        target: tuple[float, float],
+        alpha: Sequence[float],
+        capture: float,
+        replanner: Callable[[float, float, int], PathPlan | None] | None = None,
+        attempts: int = 0,
+    ) -> None:
+        n = len(landmarks)
+        if len(alpha) != n + 1:
+            raise ScenarioError("gains.alpha", f"needs {n + 1} values (landmarks, then target)")
+        if not capture > 0.0:
+            raise ScenarioError("planning.capture", f"must be > 0, got {capture!r}")
+        self.target = (float(target[0]), float(target[1]))
+        self.capture = float(capture)
+        self.replanner = replanner
+        self.attempts = attempts
+        self._initial = (float(start[0]), float(start[1]),
+                         np.asarray(landmarks, dtype=float).reshape(-1, 2), tuple(alpha))
+        self.reset()
+
+    def reset(self) -> None:
+        """Back to the first plan, its first landmark (`integration.simulate` starts here)."""
+        x0, y0, landmarks, alpha = self._initial
+        self.replans: list[dict[str, Any]] = []
+        self._load((x0, y0), landmarks, alpha, first_p=1)
+
+    def _load(self, start: tuple[float, float], landmarks: FloatArray,
+              alpha: Sequence[float], first_p: int) -> None:
+        self.start = start
+        self.positions = np.vstack([landmarks.reshape(-1, 2), np.asarray([self.target])])
+        self.subsystems = [
+            Subsystem(p=first_p + i, landmark=i, alpha=float(alpha[i]),
+                      xl=float(self.positions[i, 0]), yl=float(self.positions[i, 1]))
+            for i in range(len(self.positions))]
+        self._set_table(self.subsystems)
+        self.data = rule_data(PATH, subsystem_table(self.subsystems), target=self.target,
+                              capture=self.capture)
+
+    @property
+    def index(self) -> int:
+        """The active landmark's id (it only moves forward)."""
+        return int(self.data.state[INDEX])
+
+    @index.setter
+    def index(self, value: int) -> None:
+        self.data.state[INDEX] = value
+
+    @property
+    def n(self) -> int:
+        """Landmarks of the plan in force (the target is id n)."""
+        return len(self.positions) - 1
+
+    def subsystem_of(self, landmark: int) -> Subsystem:
+        return self.subsystems[landmark] if 0 <= landmark <= self.n else NO_LANDMARK
+
+    def resume(self, x: float | None = None, y: float | None = None,
+               index: int | None = None) -> int:
+        """Set the active landmark after a restart (class doc); returns it."""
+        if index is not None:
+            if not 0 <= index <= self.n:
+                raise ValueError(f"index: must be in 0..{self.n}, got {index}")
+            self.index = index
+            return index
+        if x is None or y is None:
+            raise ValueError("resume: give the position (x, y) or the index")
+        chain = np.vstack([np.asarray([self.start]), self.positions])
+        a, b = chain[:-1], chain[1:]
+        d = b - a
+        length2 = np.einsum("ij,ij->i", d, d)
+        u = np.clip(np.einsum("ij,ij->i", np.array([x, y]) - a, d)
+                    / np.where(length2 > 0.0, length2, 1.0), 0.0, 1.0)
+        gap = np.hypot(a[:, 0] + u * d[:, 0] - x, a[:, 1] + u * d[:, 1] - y)
+        self.index = int(np.argmin(gap))  # piece i leads to landmark i
+        self.select(x, y)
+        return self.index
+
+    def on_stall(self, x: float, y: float) -> bool:
+        """Replan from (x, y); False when there is no replanner, no attempt left, or no way."""
+        if self.replanner is None or len(self.replans) >= self.attempts:
+            return False
+        plan = self.replanner(x, y, len(self.replans))
+        if plan is None:
+            return False
+        next_p = self.subsystems[-1].p + 1
+        self.replans.append({"at": [float(x), float(y)], "first_p": next_p, "plan": plan})
+        self._load((float(x), float(y)), np.asarray(plan.landmarks, dtype=float),
+                   plan.alpha, first_p=next_p)
+        return True
+
+    def notes(self) -> dict[str, Any]:
+        """For the run's record: the replans, in order."""
+        return {"replans": list(self.replans)}
+
+
+# Planned runs replan with a smaller spacing each time, and plan with less margin when
+# no path keeps the full margin (a narrow passage): these fractions of it, in order.
+_MARGIN_FRACTIONS = (1.0, 0.5, 0.0)
+
+
+def plan_landmarks(scenario: Scenario, start: tuple[float, float], target: tuple[float, float],
+                   attempt: int = 0) -> LandmarkPlan | str:
+    """Landmarks along a shortest path from `start` to `target`, or why there is none.
+
+    The path keeps `planning.margin` (for the car at least rho - r_v - min r_k, so that
+    its arcs can be steered, `lbcs_ros.core.planned`); where no path keeps it, half of
+    it, then none. Replan `attempt` k places the landmarks at spacing / (k + 1).
+    """
+    settings = scenario.planning
+    margin = settings.margin
+    rho = scenario.car.rho if scenario.car is not None else None
+    if rho is not None and len(scenario.obstacles):
+        margin = max(margin, rho - scenario.robot_radius - float(scenario.obstacles[:, 2].min()))
+    reason = ""
+    for fraction in _MARGIN_FRACTIONS:
+        path = plan_path(start, target, scenario.obstacles, scenario.robot_radius,
+                         margin * fraction)
+        if isinstance(path, PlannedPath):
+            assert settings.alpha is not None  # resolved by parse_scenario
+            return place_landmarks(path, scenario.field(target), settings.spacing / (attempt + 1),
+                                   settings.capture, settings.alpha, margin * fraction,
+                                   scenario.target_radius, rho)
+        reason = path.reason
+        if margin == 0.0:
+            break
+    return reason
+
+
+def plan_record(plan: LandmarkPlan) -> dict[str, Any]:
+    """A landmark plan as plain data (JSON) for the world of a run: the path as a polyline."""
+    return {"path": plan.path.polyline(0.25).tolist(), "length": plan.path.length,
+            "landmarks": plan.landmarks.tolist(), "alpha": list(plan.alpha),
+            "capture": plan.capture, "spacing": plan.spacing, "margin": plan.margin,
+            "violations": list(plan.violations)}
+
+
+def plan_scenario(scenario: Scenario, start: tuple[float, float, float] | None = None,
+                  target: tuple[float, float] | None = None) -> Scenario:
+    """A copy of `scenario` with landmarks planned from `start` to `target` and the path rule.
+
+    Start and target default to the scenario's; obstacles, gains, model and integration are
+    kept, the landmarks and the rule replaced (`lbcs_ros.core.planned`). Raises
+    `ScenarioError` for a start or target inside an obstacle and `UnreachableError`
+    (``target: unreachable: <reason>``) when no collision-free path exists, before any motion.
+    """
+    s = scenario.start if start is None else (float(start[0]), float(start[1]), float(start[2]))
+    t = scenario.target if target is None else (float(target[0]), float(target[1]))
+    from lbcs_ros.core.scenario import _base_alpha, _check_outside
+
+    for what, point in (("start", s[:2]), ("target", t)):
+        _check_outside(point, what, scenario.obstacles, scenario.robot_radius)
+    planning = scenario.planning
+    if planning.alpha is None:
+        planning = dataclasses.replace(planning, alpha=_base_alpha(scenario.rule,
+                                                                   scenario.gains))
+    scenario = dataclasses.replace(scenario, planning=dataclasses.replace(planning,
+                                                                          enabled=True))
+    plan = scenario.plan_landmarks(s[:2], t)
+    if isinstance(plan, str):  # the planner's reason names what is enclosed
+        raise UnreachableError("start" if plan.startswith("the start") else "target",
+                               f"unreachable: {plan}")
+    n = len(plan.landmarks)
+    landmarks = np.column_stack([plan.landmarks, np.full(n, plan.capture)]).reshape(-1, 3)
+    return dataclasses.replace(
+        scenario, rule="planned", start=s, target=t, landmarks=landmarks, detection=None,
+        gains=dataclasses.replace(scenario.gains, alpha=plan.alpha), landmark_plan=plan)

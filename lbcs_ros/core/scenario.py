@@ -28,10 +28,17 @@ from lbcs_ros.core.controllers import (
     AccelerationLimits,
     LawData,
 )
-from lbcs_ros.core.errors import ScenarioError, UnreachableError
+from lbcs_ros.core.errors import ScenarioError
 from lbcs_ros.core.integration import MODES, simulate
-from lbcs_ros.core.planned import LandmarkPlan, PlanningSettings, place_landmarks
-from lbcs_ros.core.planning import PlannedPath, plan_path
+from lbcs_ros.core.planned import (
+    LandmarkPlan,
+    PathRule,
+    PlanningSettings,
+    plan_landmarks,
+    plan_record,
+    plan_scenario,
+)
+from lbcs_ros.core.planning import PlannedPath
 from lbcs_ros.core.potentials import FloatArray, LyapunovField
 from lbcs_ros.core.record import Run
 from lbcs_ros.core.stall import EscapeSettings, StallSettings
@@ -39,7 +46,6 @@ from lbcs_ros.core.switching import (
     DetectionRegion,
     DetectionRule,
     HierarchicalRule,
-    PathRule,
     SwitchingRule,
 )
 from lbcs_ros.core.system import System
@@ -66,9 +72,6 @@ _KEYS: dict[str, tuple[str, ...]] = {
     "planning": ("enabled", "margin", "spacing", "capture", "alpha", "replan"),
     "limits": ("max_accel", "max_decel"),
 }
-# Planned runs replan with a smaller spacing each time, and plan with less margin when
-# no path keeps the full margin (a narrow passage): these fractions of it, in order.
-_MARGIN_FRACTIONS = (1.0, 0.5, 0.0)
 
 
 @dataclass(frozen=True)
@@ -236,30 +239,9 @@ class Scenario:
 
     def plan_landmarks(self, start: tuple[float, float], target: tuple[float, float],
                        attempt: int = 0) -> LandmarkPlan | str:
-        """Landmarks along a shortest path from `start` to `target`, or why there is none.
-
-        The path keeps `planning.margin` (for the car at least rho - r_v - min r_k, so that
-        its arcs can be steered, `lbcs_ros.core.planned`); where no path keeps it, half of
-        it, then none. Replan `attempt` k places the landmarks at spacing / (k + 1).
-        """
-        settings = self.planning
-        margin = settings.margin
-        rho = self.car.rho if self.car is not None else None
-        if rho is not None and len(self.obstacles):
-            margin = max(margin, rho - self.robot_radius - float(self.obstacles[:, 2].min()))
-        reason = ""
-        for fraction in _MARGIN_FRACTIONS:
-            path = plan_path(start, target, self.obstacles, self.robot_radius,
-                             margin * fraction)
-            if isinstance(path, PlannedPath):
-                assert settings.alpha is not None  # resolved by parse_scenario
-                return place_landmarks(path, self.field(target), settings.spacing / (attempt + 1),
-                                       settings.capture, settings.alpha, margin * fraction,
-                                       self.target_radius, rho)
-            reason = path.reason
-            if margin == 0.0:
-                break
-        return reason
+        """Landmarks along a shortest path from `start` to `target`, or why there is none
+        (`planned.plan_landmarks`)."""
+        return plan_landmarks(self, start, target, attempt)
 
     def build_system(self) -> System:
         """The closed loop of this scenario."""
@@ -363,44 +345,6 @@ class Scenario:
         if self.landmark_plan is not None:
             out["plan"] = plan_record(self.landmark_plan)
         return out
-
-
-def plan_record(plan: LandmarkPlan) -> dict[str, Any]:
-    """A landmark plan as plain data (JSON) for the world of a run: the path as a polyline."""
-    return {"path": plan.path.polyline(0.25).tolist(), "length": plan.path.length,
-            "landmarks": plan.landmarks.tolist(), "alpha": list(plan.alpha),
-            "capture": plan.capture, "spacing": plan.spacing, "margin": plan.margin,
-            "violations": list(plan.violations)}
-
-
-def plan_scenario(scenario: Scenario, start: tuple[float, float, float] | None = None,
-                  target: tuple[float, float] | None = None) -> Scenario:
-    """A copy of `scenario` with landmarks planned from `start` to `target` and the path rule.
-
-    Start and target default to the scenario's; obstacles, gains, model and integration are
-    kept, the landmarks and the rule replaced (`lbcs_ros.core.planned`). Raises
-    `ScenarioError` for a start or target inside an obstacle and `UnreachableError`
-    (``target: unreachable: <reason>``) when no collision-free path exists, before any motion.
-    """
-    s = scenario.start if start is None else (float(start[0]), float(start[1]), float(start[2]))
-    t = scenario.target if target is None else (float(target[0]), float(target[1]))
-    for what, point in (("start", s[:2]), ("target", t)):
-        _check_outside(point, what, scenario.obstacles, scenario.robot_radius)
-    planning = scenario.planning
-    if planning.alpha is None:
-        planning = dataclasses.replace(planning, alpha=_base_alpha(scenario.rule,
-                                                                   scenario.gains))
-    scenario = dataclasses.replace(scenario, planning=dataclasses.replace(planning,
-                                                                          enabled=True))
-    plan = scenario.plan_landmarks(s[:2], t)
-    if isinstance(plan, str):  # the planner's reason names what is enclosed
-        raise UnreachableError("start" if plan.startswith("the start") else "target",
-                               f"unreachable: {plan}")
-    n = len(plan.landmarks)
-    landmarks = np.column_stack([plan.landmarks, np.full(n, plan.capture)]).reshape(-1, 3)
-    return dataclasses.replace(
-        scenario, rule="planned", start=s, target=t, landmarks=landmarks, detection=None,
-        gains=dataclasses.replace(scenario.gains, alpha=plan.alpha), landmark_plan=plan)
 
 
 def _base_alpha(rule: str, gains: Gains) -> float:

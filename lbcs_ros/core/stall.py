@@ -1,25 +1,17 @@
 # SPDX-License-Identifier: Apache-2.0
 """Local minima: detecting a stall, and the opt-in escape through a virtual landmark.
 
-LbCS has local minima (the paper's Limitations): the robot can come to rest short of the
-target where the gradient of L vanishes. A *stall* is reported when, away from the target,
-the centre's mean speed and mean gradient of L stay below thresholds for a dwell time.
+LbCS has local minima (the paper's Limitations). A *stall* is reported when, away from the
+target, the centre's mean speed and mean gradient of L stay below thresholds for a dwell.
 
-The escape (off by default) answers a stall with a temporary *virtual landmark* beside
-the obstacle that holds the robot, across the line to the target, clear of every obstacle
-and in plain view from where the robot rests. While it is in force the robot
-runs the subsystem gamma H + alpha V_v H + sum beta H / W (eq. (25) with V_v the virtual
-landmark's attraction (9)); once the robot is within `release` of it, or nearer the target
-than where it stalled by the blocking obstacle's reach, the paper's rule takes over again.
-Each piece is an LbCS subsystem of the paper's form, so between switches dL/dt =
--(mu f^2 + varphi g^2) <= 0 (point mass, (30)) or -(1/kappa)(v^2 + eta^2 w^2 / 4) <= 0
-(car), exactly as for a real landmark; the escape adds switches, not a new kind of law.
-Successive attempts try the other side, then farther out; after `attempts` the stall stands.
-The k-th virtual landmark's subsystem has p = -k in the run's table.
-
-A rule that answers stalls itself (`StallResponse`: the path rule of planned landmarks
-replans, `switching.PathRule`) is asked the same way: `integration.simulate` calls its
-`on_stall` when the detector fires, and records its `notes()` in the run.
+The escape (off by default) answers it with a temporary *virtual landmark* beside the
+obstacle that holds the robot, across the line to the target, clear of every obstacle and
+in plain view. Its subsystem is (25) with V_v the virtual landmark's (9), so dL/dt <= 0
+between switches as for a real landmark; once the robot is within `release` of it, or
+nearer the target than where it stalled by the blocker's reach, the rule takes over again.
+Later attempts try the other side, then farther out; the k-th has p = -k in the run's table.
+A rule that answers stalls itself (`StallResponse`, e.g. `planned.PathRule`, which replans)
+is asked the same way by `integration.simulate`, which records its `notes()` in the run.
 """
 
 from __future__ import annotations

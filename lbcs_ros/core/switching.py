@@ -16,9 +16,9 @@ returns a row of that table: -1 for no landmark, -2 for the virtual landmark.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, NamedTuple, Protocol
+from typing import NamedTuple, Protocol
 
 import numpy as np
 
@@ -94,12 +94,7 @@ def wrap(angle: float) -> float:
     return math.pi - (math.pi - angle) % (2.0 * math.pi)
 
 
-def wrap_angle(angle: float | FloatArray) -> FloatArray | float:
-    """`wrap` for a float or an array."""
-    if np.ndim(angle) == 0:
-        return float(wrap(float(angle)))  # type: ignore[arg-type]
-    return np.array([wrap(float(a)) for a in np.asarray(angle, dtype=float).ravel()]).reshape(
-        np.shape(angle))
+wrap_angle = wrap
 
 
 @jit
@@ -341,134 +336,3 @@ class DetectionRule(TableRule):
         mask = np.zeros(len(self.positions), dtype=bool)
         mask[self.order] = detected_rows(self.data, float(x), float(y))
         return mask
-
-
-class PathPlan(Protocol):
-    """What a replan gives `PathRule`: landmarks (n, 2) in path order, n + 1 alphas."""
-
-    landmarks: FloatArray
-    alpha: tuple[float, ...]
-class PathRule(TableRule):
-    """Path order (planned landmarks): landmark p is active until the robot comes within
-    `capture` of it, then p + 1; the target (id n) last. Each piece is L2p (25) with that
-    landmark's alpha_p. `lbcs_ros.core.planned` explains why every switch happens.
-
-    Unlike (12), which ranks landmarks by their distance from the start, this follows a path
-    that may turn back. The rule is stateful: `index` is the active landmark id, and it only
-    moves forward. `select` is idempotent at a position (it advances past every landmark
-    already captured), so calling it twice per step changes nothing.
-
-    Resuming after a restart (the same plan): a process that kept `index` restores it with
-    `resume(index=...)`; one that did not calls `resume(x, y)`, which takes the landmark
-    after the piece of the chain start, landmarks..., target nearest the robot (the piece it
-    is driving along), then skips landmarks already within capture. A process that lost a
-    replanned plan plans again from where the robot stands instead
-    (`scenario.plan_scenario(scenario, start=pose)`), which starts at index 0.
-
-    A stall (the detector of `lbcs_ros.core.stall`) calls `on_stall`: with a `replanner`
-    and attempts left, the rule loads a new plan from where the robot stands. For this rule
-    a stall is no progress for `stall.dwell`, whatever the gradient
-    (`stall_without_progress`): a replan helps a robot held away from any minimum too, e.g.
-    a car whose steering-feasible law chatters on its gear change (A = 0 in
-    `controllers.feasible_steering_law`) against an obstacle. Subsystem
-    numbers continue across replans (the first plan is p = 1..n+1, the next starts at
-    n + 2), so the run's table never gives two pieces the same p.
-    """
-
-    stall_without_progress = True
-
-    def __init__(
-        self,
-        start: tuple[float, float],
-        landmarks: FloatArray,
-        target: tuple[float, float],
-        alpha: Sequence[float],
-        capture: float,
-        replanner: Callable[[float, float, int], PathPlan | None] | None = None,
-        attempts: int = 0,
-    ) -> None:
-        n = len(landmarks)
-        if len(alpha) != n + 1:
-            raise ScenarioError("gains.alpha", f"needs {n + 1} values (landmarks, then target)")
-        if not capture > 0.0:
-            raise ScenarioError("planning.capture", f"must be > 0, got {capture!r}")
-        self.target = (float(target[0]), float(target[1]))
-        self.capture = float(capture)
-        self.replanner = replanner
-        self.attempts = attempts
-        self._initial = (float(start[0]), float(start[1]),
-                         np.asarray(landmarks, dtype=float).reshape(-1, 2), tuple(alpha))
-        self.reset()
-
-    def reset(self) -> None:
-        """Back to the first plan, its first landmark (`integration.simulate` starts here)."""
-        x0, y0, landmarks, alpha = self._initial
-        self.replans: list[dict[str, Any]] = []
-        self._load((x0, y0), landmarks, alpha, first_p=1)
-
-    def _load(self, start: tuple[float, float], landmarks: FloatArray,
-              alpha: Sequence[float], first_p: int) -> None:
-        self.start = start
-        self.positions = np.vstack([landmarks.reshape(-1, 2), np.asarray([self.target])])
-        self.subsystems = [
-            Subsystem(p=first_p + i, landmark=i, alpha=float(alpha[i]),
-                      xl=float(self.positions[i, 0]), yl=float(self.positions[i, 1]))
-            for i in range(len(self.positions))]
-        self._set_table(self.subsystems)
-        self.data = rule_data(PATH, subsystem_table(self.subsystems), target=self.target,
-                              capture=self.capture)
-
-    @property
-    def index(self) -> int:
-        """The active landmark's id (it only moves forward)."""
-        return int(self.data.state[INDEX])
-
-    @index.setter
-    def index(self, value: int) -> None:
-        self.data.state[INDEX] = value
-
-    @property
-    def n(self) -> int:
-        """Landmarks of the plan in force (the target is id n)."""
-        return len(self.positions) - 1
-
-    def subsystem_of(self, landmark: int) -> Subsystem:
-        return self.subsystems[landmark] if 0 <= landmark <= self.n else NO_LANDMARK
-
-    def resume(self, x: float | None = None, y: float | None = None,
-               index: int | None = None) -> int:
-        """Set the active landmark after a restart (class doc); returns it."""
-        if index is not None:
-            if not 0 <= index <= self.n:
-                raise ValueError(f"index: must be in 0..{self.n}, got {index}")
-            self.index = index
-            return index
-        if x is None or y is None:
-            raise ValueError("resume: give the position (x, y) or the index")
-        chain = np.vstack([np.asarray([self.start]), self.positions])
-        a, b = chain[:-1], chain[1:]
-        d = b - a
-        length2 = np.einsum("ij,ij->i", d, d)
-        u = np.clip(np.einsum("ij,ij->i", np.array([x, y]) - a, d)
-                    / np.where(length2 > 0.0, length2, 1.0), 0.0, 1.0)
-        gap = np.hypot(a[:, 0] + u * d[:, 0] - x, a[:, 1] + u * d[:, 1] - y)
-        self.index = int(np.argmin(gap))  # piece i leads to landmark i
-        self.select(x, y)
-        return self.index
-
-    def on_stall(self, x: float, y: float) -> bool:
-        """Replan from (x, y); False when there is no replanner, no attempt left, or no way."""
-        if self.replanner is None or len(self.replans) >= self.attempts:
-            return False
-        plan = self.replanner(x, y, len(self.replans))
-        if plan is None:
-            return False
-        next_p = self.subsystems[-1].p + 1
-        self.replans.append({"at": [float(x), float(y)], "first_p": next_p, "plan": plan})
-        self._load((float(x), float(y)), np.asarray(plan.landmarks, dtype=float),
-                   plan.alpha, first_p=next_p)
-        return True
-
-    def notes(self) -> dict[str, Any]:
-        """For the run's record: the replans, in order."""
-        return {"replans": list(self.replans)}
