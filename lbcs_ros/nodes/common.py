@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import contextlib
 import sys
+import threading
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -26,7 +27,7 @@ from rclpy.qos import (
     qos_profile_sensor_data,
 )
 
-from lbcs_ros.core import Scenario, ScenarioError, parse_scenario
+from lbcs_ros.core import Scenario, ScenarioError, jit, parse_scenario
 from lbcs_ros.core.scenario import read_yaml, scenario_leaves
 from lbcs_ros.nodes.params import NodeParameters, StartupError
 from lbcs_ros.nodes.safety import pose_from_odometry
@@ -285,6 +286,8 @@ def run_node(name: str, factory: Callable[[], Node], args: Sequence[str] | None 
 
     A `StartupError` is printed as one line naming the node and gives exit status 2.
     """
+    # numba's compiler set-up overlaps rclpy's and the node's start-up and discovery.
+    threading.Thread(target=jit.prepare, name="jit-prepare", daemon=True).start()
     rclpy.init(args=args)
     node: Node | None = None
     status = 0
