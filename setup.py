@@ -20,10 +20,12 @@ setup(
         (f"share/{PACKAGE}/config", glob("config/*.yaml")),
         (f"share/{PACKAGE}/config/scenarios", glob("config/scenarios/*.yaml")),
     ],
-    install_requires=["setuptools", "numpy", "pyyaml", "matplotlib", "mcap", "mcap-ros2-support"],
+    install_requires=["setuptools", "numpy", "numba", "pyyaml", "matplotlib", "mcap",
+                      "mcap-ros2-support"],
     # colcon test runs pytest (test/, lint included) for a package with this test extra.
     extras_require={"test": ["pytest"]},
-    zip_safe=True,
+    # numba caches the compiled kernels beside the sources: they must be files, not a zip.
+    zip_safe=False,
     maintainer="lbcs_ros maintainers",
     maintainer_email="maintainers@lbcs-ros.org",
     description="Lyapunov-based switched landmark navigation for ROS 2",

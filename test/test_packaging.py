@@ -24,6 +24,7 @@ EXEC_DEPENDS = {
     "std_msgs",
     "rosgraph_msgs",
     "python3-numpy",
+    "python3-numba",
     "python3-yaml",
     "tf2_msgs",
     "launch_ros",
