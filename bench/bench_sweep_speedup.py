@@ -25,6 +25,7 @@ import argparse
 import csv
 import json
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -49,14 +50,19 @@ def sweep(tree: Path, spec: str, out: Path, workers: int, limit: int | None) -> 
     if limit is not None:
         cmd += ["--limit-worlds", str(limit)]
     env = {**os.environ, "PYTHONPATH": str(tree)}
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     proc = subprocess.run(cmd, cwd=tree, env=env, capture_output=True, text=True)
     wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    # CPU of the CLI and its (reaped) workers: steadier than wall time on a shared machine.
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     if proc.returncode != 0:
         raise SystemExit(f"{' '.join(cmd)} failed ({proc.returncode}):\n{proc.stderr[-2000:]}")
     rows = read_rows(out)
     return {"command": " ".join(cmd[1:]), "pythonpath": str(tree), "wall_s": wall,
-            "runs": len(rows), "s_per_run": wall / len(rows),
+            "runs": len(rows), "s_per_run": wall / len(rows), "cpu_s": cpu,
+            "cpu_s_per_run": cpu / len(rows), "load_average_after": os.getloadavg(),
             "cli_report": proc.stderr.strip().splitlines()[-1], "rows": rows}
 
 
@@ -85,6 +91,8 @@ def main() -> int:
     ap.add_argument("--old-worlds", type=int, default=50)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--no-full", action="store_true", help="skip the full sweep (a dry run)")
+    ap.add_argument("--new-tree", type=Path, default=ROOT,
+                    help="the new code's tree (lbcs_ros/ and config/); default this checkout")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory(prefix="lbcs_sweep_speedup_") as tmp:
         old_tree = Path(tmp) / "old"
@@ -95,40 +103,46 @@ def main() -> int:
         print(f"old: {args.base_commit[:10]} ({args.old_worlds} worlds) ...", flush=True)
         old = sweep(old_tree, args.spec, Path(tmp) / "old.csv", args.workers, args.old_worlds)
         print(f"  {old['runs']} runs in {old['wall_s']:.1f} s", flush=True)
-        print(f"new: {git_commit(ROOT)[:10]} ({args.old_worlds} worlds) ...", flush=True)
-        subset = sweep(ROOT, args.spec, Path(tmp) / "new_subset.csv", args.workers,
+        new_tree = args.new_tree.resolve()
+        print(f"new: {new_tree} ({args.old_worlds} worlds) ...", flush=True)
+        subset = sweep(new_tree, args.spec, Path(tmp) / "new_subset.csv", args.workers,
                        args.old_worlds)
         print(f"  {subset['runs']} runs in {subset['wall_s']:.1f} s", flush=True)
         full = None
         if not args.no_full:
             print("new: the full sweep ...", flush=True)
-            full = sweep(ROOT, args.spec, Path(tmp) / "new_full.csv", args.workers, None)
+            full = sweep(new_tree, args.spec, Path(tmp) / "new_full.csv", args.workers, None)
             print(f"  {full['runs']} runs in {full['wall_s']:.1f} s", flush=True)
     agreement = compare_rows(old.pop("rows"), subset.pop("rows"))
     if full is not None:
         full.pop("rows")
     speedup_subset = old["s_per_run"] / subset["s_per_run"]
     speedup = old["s_per_run"] / full["s_per_run"] if full is not None else None
+    cpu_speedup = old["cpu_s_per_run"] / full["cpu_s_per_run"] if full is not None else None
     result = {
-        "spec": args.spec, "base_commit": args.base_commit, "commit": git_commit(ROOT),
+        "spec": args.spec, "base_commit": args.base_commit,
+        "commit": git_commit(args.new_tree), "new_tree": str(args.new_tree),
         "workers": args.workers,
         "old_subset": old, "new_subset": subset, "new_full": full,
         "rows_old_vs_new_subset": agreement,
         "speedup_per_run_old_subset_vs_new_full": speedup,
-        "speedup_per_run_same_subset": speedup_subset, "target": TARGET,
+        "speedup_per_run_same_subset": speedup_subset,
+        "cpu_speedup_per_run_old_subset_vs_new_full": cpu_speedup, "target": TARGET,
         "machine": {"cpu": cpu_model(), "cores": os.cpu_count(),
                     "load_average_at_end": os.getloadavg()},
     }
     RESULTS.write_text(json.dumps(result, indent=1) + "\n")
-    print(f"old code, {old['runs']} runs:        {old['wall_s']:8.1f} s  "
-          f"({1e3 * old['s_per_run']:.1f} ms/run)")
-    print(f"new code, same {subset['runs']} runs:   {subset['wall_s']:8.1f} s  "
-          f"({1e3 * subset['s_per_run']:.1f} ms/run)  x{speedup_subset:.1f}")
+    def line(what: str, r: dict[str, Any]) -> str:
+        return (f"{what:32s} {r['wall_s']:8.1f} s wall ({1e3 * r['s_per_run']:7.1f} ms/run), "
+                f"{r['cpu_s']:8.1f} s CPU ({1e3 * r['cpu_s_per_run']:7.1f} ms/run)")
+
+    print(line(f"old code, {old['runs']} runs:", old))
+    print(line(f"new code, the same {subset['runs']} runs:", subset) + f"  x{speedup_subset:.1f}")
     if full is not None:
         verdict = "PASS" if speedup >= TARGET else "MISS"
-        print(f"new code, full sweep {full['runs']} runs: {full['wall_s']:8.1f} s  "
-              f"({1e3 * full['s_per_run']:.1f} ms/run)  x{speedup:.1f} per run "
-              f"(target >= {TARGET:g}: {verdict})")
+        print(line(f"new code, full sweep, {full['runs']} runs:", full))
+        print(f"per run, old subset / new full sweep: x{speedup:.1f} wall (target >= "
+              f"{TARGET:g}: {verdict}), x{cpu_speedup:.1f} CPU")
     print(f"rows old vs new on the subset: {agreement['differing']} of {agreement['runs']} "
           "differ in status, steps or time")
     for line in agreement["first_differences"]:
