@@ -440,7 +440,7 @@ def plan_scenario(scenario: Scenario, start: tuple[float, float, float] | None =
                                                                    scenario.gains))
     scenario = dataclasses.replace(scenario, planning=dataclasses.replace(planning,
                                                                           enabled=True))
-    plan = scenario.plan_landmarks(s[:2], t)
+    plan = plan_landmarks(scenario, s[:2], t)
     if isinstance(plan, str):  # the planner's reason names what is enclosed
         raise UnreachableError("start" if plan.startswith("the start") else "target",
                                f"unreachable: {plan}")

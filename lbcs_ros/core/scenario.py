@@ -237,12 +237,6 @@ class Scenario:
                              self.gains.epsilon, o[:, :2], o[:, 2], np.asarray(self.gains.beta),
                              self.robot_radius)
 
-    def plan_landmarks(self, start: tuple[float, float], target: tuple[float, float],
-                       attempt: int = 0) -> LandmarkPlan | str:
-        """Landmarks along a shortest path from `start` to `target`, or why there is none
-        (`planned.plan_landmarks`)."""
-        return plan_landmarks(self, start, target, attempt)
-
     def build_system(self) -> System:
         """The closed loop of this scenario."""
         field = self.field()
@@ -254,7 +248,7 @@ class Scenario:
             target = self.target
 
             def replan(x: float, y: float, attempt: int) -> LandmarkPlan | None:
-                plan = self.plan_landmarks((x, y), target, attempt)
+                plan = plan_landmarks(self, (x, y), target, attempt)
                 return plan if isinstance(plan, LandmarkPlan) else None
 
             rule = PathRule(self.start[:2], self.landmarks[:, :2], self.target, self.gains.alpha,

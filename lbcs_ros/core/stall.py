@@ -24,7 +24,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 from lbcs_ros.core.jit import jit
-from lbcs_ros.core.potentials import NO_LANDMARK, LyapunovField, Subsystem
+from lbcs_ros.core.potentials import LyapunovField
 from lbcs_ros.core.switching import (
     V_ACTIVE,
     V_ALPHA,
@@ -33,9 +33,7 @@ from lbcs_ros.core.switching import (
     V_RELEASE_DISTANCE,
     V_X,
     V_Y,
-    VIRTUAL_ROW,
     SwitchingRule,
-    select,
 )
 
 VIRTUAL_P = -1          # subsystem of the first escape; the k-th is -k (CSV `subsystem`)
@@ -132,7 +130,10 @@ class EscapeSettings:
 
 
 class EscapeRule:
-    """A switching rule that defers to `base` except while a virtual landmark is in force."""
+    """A switching rule that defers to `base` except while a virtual landmark is in force.
+
+    The kernels' `switching.select` reads the virtual landmark from `data.state`.
+    """
 
     def __init__(self, base: SwitchingRule, field: LyapunovField, target: tuple[float, float],
                  settings: EscapeSettings) -> None:
@@ -145,29 +146,8 @@ class EscapeRule:
         state[V_ACTIVE:] = 0.0
         # The kernels read the virtual landmark from this copy of the base rule's data.
         self.data = base.data._replace(state=state)
-        self._virtual = NO_LANDMARK
         self.attempts = 0
         self.escapes: list[tuple[float, float]] = []
-
-    @property
-    def virtual(self) -> Subsystem | None:
-        """The virtual landmark in force, if any (the kernels' `select` releases it)."""
-        return self._virtual if self.data.state[V_ACTIVE] else None
-
-    @property
-    def release_distance(self) -> float:
-        return float(self.data.state[V_RELEASE_DISTANCE]) if self.virtual else math.inf
-
-    def subsystem_of(self, landmark: int) -> Subsystem:
-        if landmark == VIRTUAL_LANDMARK and self.virtual is not None:
-            return self.virtual
-        return self.base.subsystem_of(landmark)
-
-    def select(self, x: float, y: float) -> Subsystem:
-        row = select(self.data, float(x), float(y))
-        if row == VIRTUAL_ROW:
-            return self._virtual
-        return self.base.rows[row] if row >= 0 else NO_LANDMARK  # type: ignore[attr-defined]
 
     def on_stall(self, x: float, y: float) -> bool:
         """Put a virtual landmark in force; False when the attempts are used up."""
@@ -178,14 +158,12 @@ class EscapeRule:
             return False
         self.attempts += 1
         self.escapes.append(point)
-        # Each virtual landmark is a subsystem of its own: -1, -2, ... in the record.
-        self._virtual = Subsystem(p=VIRTUAL_P - (self.attempts - 1), landmark=VIRTUAL_LANDMARK,
-                                  alpha=self.settings.alpha, xl=point[0], yl=point[1])
         k = self.blocker(x, y)
         reach = float(self.field.reach[k]) if k >= 0 else self.settings.release
         s = self.data.state
         s[V_ACTIVE], s[V_X], s[V_Y] = 1.0, point[0], point[1]
-        s[V_ALPHA], s[V_P] = self.settings.alpha, self._virtual.p
+        # Each virtual landmark is a subsystem of its own: -1, -2, ... in the record.
+        s[V_ALPHA], s[V_P] = self.settings.alpha, VIRTUAL_P - (self.attempts - 1)
         s[V_RELEASE] = self.settings.release
         s[V_RELEASE_DISTANCE] = math.hypot(x - self.target[0], y - self.target[1]) - reach
         return True

@@ -292,13 +292,7 @@ class DetectionRegion:
         self, x: float, y: float, landmarks: FloatArray, target: tuple[float, float]
     ) -> np.ndarray:
         """Mask of the landmarks (rows of `landmarks`) in the detection region at (x, y)."""
-        pts = np.asarray(landmarks, dtype=float).reshape(-1, 2)
-        rows = np.zeros((len(pts), 5))
-        rows[:, XL], rows[:, YL] = pts[:, 0], pts[:, 1]
-        d_p = np.array([math.hypot(px - target[0], py - target[1]) for px, py in pts])
-        data = rule_data(DETECTION, rows, d_p, target=target, range_=self.range_,
-                         half_angle=self.half_angle)
-        return detected_rows(data, float(x), float(y))
+        return DetectionRule(landmarks, target, self, 0.0).detected(x, y)[:-1]
 
 
 class DetectionRule(TableRule):
