@@ -11,7 +11,8 @@ from conftest import SCENARIOS
 
 from lbcs_ros.cli.main import main
 from lbcs_ros.core import load_scenario
-from lbcs_ros.core.stall import VIRTUAL_P, StallDetector, StallSettings
+from lbcs_ros.core.stall import VIRTUAL_P, StallSettings
+from lbcs_ros.nodes.stall_watch import StallDetector
 
 WORLD = SCENARIOS / "local_minimum.yaml"
 

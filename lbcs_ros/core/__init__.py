@@ -1,7 +1,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """The ROS-free core: the paper's potentials, switching rules, vehicles, laws and integrators.
 
-Nothing under this package imports rclpy; it needs numpy and PyYAML only.
+Nothing under this package imports rclpy; it needs numpy, numba and PyYAML only.
 """
 
 from lbcs_ros.core.errors import ScenarioError, UnreachableError
@@ -12,19 +12,7 @@ from lbcs_ros.core.scenario import Scenario, load_scenario, parse_scenario, plan
 from lbcs_ros.core.system import System
 
 __all__ = [
-    "MODES",
-    "NO_LANDMARK",
-    "LyapunovField",
-    "Run",
-    "Scenario",
-    "ScenarioError",
-    "Subsystem",
-    "System",
-    "UnreachableError",
-    "format_switching_record",
-    "load_scenario",
-    "parse_scenario",
-    "plan_scenario",
-    "simulate",
+    "MODES", "NO_LANDMARK", "LyapunovField", "Run", "Scenario", "ScenarioError", "Subsystem",
+    "System", "UnreachableError", "format_switching_record", "load_scenario", "parse_scenario",
+    "plan_scenario", "simulate",
 ]
-

@@ -1,8 +1,5 @@
 # SPDX-License-Identifier: Apache-2.0
 """Control laws: the point-mass velocity controllers (16)/(27) and the steering laws (43)/(46).
-
-The laws are compiled functions over floats (`lbcs_ros.core.jit`); `control_law` applies the
-one a world uses (`LawData`), with the speed limit, for the integrator and the nodes alike.
 """
 
 from __future__ import annotations
@@ -59,8 +56,7 @@ def steering_law(f: float, g: float, theta: float, eta: float, v_max: float,
     this gives dL/dt = -(1/kappa)(v^2 + eta^2 w^2 / 4).
     """
     k = kappa(f, g, v_max, chi)
-    c = math.cos(theta)
-    s = math.sin(theta)
+    c, s = math.cos(theta), math.sin(theta)
     return -k * (f * c + g * s), (2.0 * k / eta) * (f * s - g * c)
 
 
@@ -69,23 +65,16 @@ def feasible_steering_law(f: float, g: float, theta: float, eta: float, v_max: f
                           chi: float, rho: float) -> tuple[float, float]:
     """Steering laws (43)/(46) made to satisfy the steering limit (47), |w| <= |v| / rho.
 
-    With A = f cos th + g sin th and B = f sin th - g cos th, (43) is v = -kappa A,
-    w = (2 kappa / eta) B, and along (41) dL/dt = v A - (eta / 2) w B. This law keeps w
-    = s (2 kappa / eta) B with s in [0, 1], and adds speed only *along descent*:
-
-        v = -kappa A - sgn(A) delta,  delta >= 0   (sgn(0) = -1: forward when A = 0)
-
-    so that dL/dt = -kappa A^2 - delta |A| - s kappa B^2 <= 0 everywhere. delta is the
-    least extra speed that lets the wanted turn (s = 1) be made within (47), capped so
-    |v| <= v_max; s is then the largest fraction of the turn (47) allows. Clipping w alone
-    (delta = 0) stalls where A = 0, because turning then needs v = 0 (NOTES); here v = 0
-    only where A = B = 0, i.e. where the gradient vanishes (the target or a local minimum),
-    so dL/dt < 0 at every other point. When the car faces away from descent (A > 0) it
-    reverses while it turns: the reversing manoeuvre needs no mode of its own.
+    With A = f cos th + g sin th, B = f sin th - g cos th, (43) is v = -kappa A, w = (2 kappa
+    / eta) B, and along (41) dL/dt = v A - (eta / 2) w B. This law keeps w = s (2 kappa /
+    eta) B, s in [0, 1], and adds speed along descent only, v = -kappa A - sgn(A) delta
+    (sgn(0) = -1), so dL/dt = -kappa A^2 - delta |A| - s kappa B^2 <= 0: delta is the least
+    extra speed (|v| <= v_max) that lets the turn be made within (47), s the largest part of
+    it (47) then allows. v = 0 only where the gradient vanishes (clipping w alone stalls at
+    A = 0, NOTES); facing away from descent (A > 0) the car reverses while it turns.
     """
     k = kappa(f, g, v_max, chi)
-    c = math.cos(theta)
-    s_ = math.sin(theta)
+    c, s_ = math.cos(theta), math.sin(theta)
     a = f * c + g * s_
     b = f * s_ - g * c
     w_wanted = (2.0 * k / eta) * b
@@ -138,14 +127,10 @@ def limit_acceleration(pv: float, pw: float, v: float, w: float, dt: float, car:
                        max_accel: float, max_decel: float) -> tuple[float, float]:
     """The command nearest (v, w) that changes from (pv, pw) within the rate limits.
 
-    `max_accel` bounds how fast the speed may rise and `max_decel` how fast it may fall (m/s^2
-    over the `dt` between the two commands; inf = no limit, and both inf return (v, w)
-    itself). For the car, v moves toward the wanted v by at most max_decel dt while it slows
-    (toward zero: through a reversal too) and max_accel dt while it speeds up; w is scaled by
-    the same factor as v, clipped to [0, 1], so a held-back v keeps the command's curvature
-    and the steering limit (47) holds if it held for the wanted command, and w is never
-    amplified. For the point mass the change of the velocity vector is clipped in norm to
-    max_accel dt, or to max_decel dt when the wanted speed is below the previous one.
+    m/s^2 over `dt` (inf: no limit). The car's v moves toward the wanted v by at most
+    max_decel dt while it slows (through a reversal too), max_accel dt while it speeds up, and
+    w scales with v (factor in [0, 1]: the curvature and (47) are kept). The point mass's
+    velocity change is clipped in norm to max_accel dt (max_decel dt when slowing).
     """
     if math.isinf(max_accel) and math.isinf(max_decel):
         return v, w

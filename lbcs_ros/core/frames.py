@@ -36,14 +36,11 @@ def measured_yaw(yaw: float) -> float:
 
 @jit
 def body_twist(v: float, w: float, yaw: float, car: bool) -> tuple[float, float, float]:
-    """A control (v, w) as a body-frame twist (linear.x, linear.y, angular.z).
-
-    Car: (v, 0, w). Point mass: its world-frame velocity rotated into base_link.
-    """
+    """A control as a body-frame twist (linear.x, linear.y, angular.z): the car's (v, 0, w),
+    the point mass's world-frame velocity rotated into base_link."""
     if car:
         return v, 0.0, w
-    c = math.cos(yaw)
-    s = math.sin(yaw)
+    c, s = math.cos(yaw), math.sin(yaw)
     return c * v + s * w, -s * v + c * w, 0.0
 
 
@@ -53,8 +50,7 @@ def twist_command(linear_x: float, linear_y: float, angular_z: float, yaw: float
     """Inverse of `body_twist`, at the vehicle's own yaw."""
     if car:
         return linear_x, angular_z
-    c = math.cos(yaw)
-    s = math.sin(yaw)
+    c, s = math.cos(yaw), math.sin(yaw)
     return c * linear_x - s * linear_y, s * linear_x + c * linear_y
 
 

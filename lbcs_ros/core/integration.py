@@ -1,22 +1,17 @@
 # SPDX-License-Identifier: Apache-2.0
 """Fixed-step RK4 integration of the switched system, in three modes: one compiled loop.
 
-- ``paper``: closed-loop RK4 as in the paper; the switching rule is evaluated at the
-  start of each step and held through it. A step that enters an obstacle ends the run
-  as a collision (NOTES: fixed-step RK4 can jump into or through a disk).
-- ``safe``: the same, but a step that would make any W_k <= 0, move farther than
-  `safe_fraction` of the current clearance, or raise the active L_p (which the ODE
-  cannot do) is rejected and retried with half the step; so no run enters an obstacle.
-- ``sampled``: the nodes' pipeline. Each period the measured pose (yaw through a
-  quaternion, as in Odometry) selects the subsystem and the command (zero inside the
-  target), which is sent as a body-frame twist and held (zero-order hold) while RK4
-  integrates the vehicle. Acceleration limits (`AccelerationLimits`) act here only, on the
-  change from the command of the step before (the vehicle starts at rest).
+- ``paper``: RK4 as in the paper; the rule selects at the start of each step, held through
+  it. A step that enters an obstacle ends the run as a collision (NOTES: RK4 can jump in).
+- ``safe``: a step that would make any W_k <= 0, move farther than `safe_fraction` of the
+  clearance, or raise the active L_p (the ODE cannot) is retried with half the step.
+- ``sampled``: the nodes' pipeline. Each period the pose as Odometry carries it selects the
+  subsystem and the command (zero in the target), held as a body-frame twist while RK4
+  moves the vehicle; acceleration limits act on the change from the command before.
 
-`integrate` runs a world from a step until it ends or stalls, writing one record row per
-step; `simulate` calls it, and answers a stall through the rule (the escape's virtual
-landmark, the path rule's replan) between two calls. Everything in the loop is a compiled
-function of the core (`lbcs_ros.core.jit`); the nodes call the same functions one at a time.
+`integrate` runs a world until it ends or stalls, one record row per step; `simulate` calls
+it and answers a stall through the rule (escape, replan) between two calls. The nodes call
+the same compiled functions one at a time.
 """
 
 from __future__ import annotations
@@ -45,7 +40,7 @@ from lbcs_ros.core.potentials import (
     lyapunov_gradient,
     obstacle_terms,
 )
-from lbcs_ros.core.record import COLUMNS, Collision, Run, run_from_table
+from lbcs_ros.core.record import COLUMNS, STATUSES, Collision, Run, run_from_table
 from lbcs_ros.core.stall import (
     EscapeRule,
     EscapeSettings,
@@ -68,7 +63,6 @@ from lbcs_ros.core.vehicles import State
 
 MODES = ("paper", "safe", "sampled")
 PAPER, SAFE, SAMPLED = 0, 1, 2
-STATUSES = ("reached", "timeout", "collision", "stalled", "step_underflow")
 REACHED, TIMEOUT, COLLISION, STALLED, STEP_UNDERFLOW = range(5)
 _MAX_HALVINGS = 40
 T, X, Y, THETA, V, W, STEER, SUBSYSTEM, LANDMARK, LYAPUNOV, CLEARANCE = range(len(COLUMNS))
@@ -227,12 +221,10 @@ def integrate(field: FieldData, law: LawData, rule: RuleData, target_radius: flo
                                               float, float]:
     """Integrate one world from step `k_start` at (x, y, theta); row k of `out` is step k.
 
-    Returns (status, k, x, y, theta, pv, pw, obstacle, cx, cy): the status code, the last
-    step k and its state, the command held before it (sampled mode), and for a collision the
-    obstacle and where the step ended. STALLED hands a stall at step k to the caller; with
-    `resume` it calls again from k, which re-selects the subsystem and steps on (the stall
-    window starts afresh). `stall` is [on, speed, gradient, dwell]; `gradients` holds
-    (f, g) per step for its window.
+    Returns (status, k, x, y, theta, pv, pw, obstacle, cx, cy): the last step, its state and
+    the command held before it, and for a collision the obstacle and where the step ended.
+    STALLED hands a stall at k to the caller, which may call again from k with `resume` (the
+    rule selects anew, the stall window restarts). `stall` is [on, speed, gradient, dwell].
     """
     stall_on = stall[0] != 0.0
     head = k_start + 1 if resume else k_start  # the stall window is rows head..k
@@ -322,26 +314,16 @@ def segment_hits_obstacle(system: System, a: State, b: State) -> int:
     return segment_hits(system.field.data, float(a[0]), float(a[1]), float(b[0]), float(b[1]))
 
 
-def simulate(
-    system: System,
-    start: State,
-    dt: float,
-    t_final: float,
-    mode: str = "safe",
-    safe_fraction: float = 0.5,
-    stop_at_target: bool = True,
-    stall: StallSettings | None = None,
-    escape: EscapeSettings | None = None,
-    limits: AccelerationLimits | None = None,
-) -> Run:
+def simulate(system: System, start: State, dt: float, t_final: float, mode: str = "safe",
+             safe_fraction: float = 0.5, stop_at_target: bool = True,
+             stall: StallSettings | None = None, escape: EscapeSettings | None = None,
+             limits: AccelerationLimits | None = None) -> Run:
     """Integrate from `start` until t_final, the target (if `stop_at_target`), or a failure.
 
-    With `stall` settings, a local minimum ends the run as "stalled", unless the rule
-    answers it (`StallResponse`: with `escape` enabled a virtual landmark is put in force,
-    see `lbcs_ros.core.stall`; the path rule of planned landmarks replans). A rule with
-    `stall_without_progress` counts as a stall any `dwell` without progress (mean speed
-    below `stall.speed`), whatever the gradient. A stateful rule (`reset`) starts from its
-    first state. `limits` (sampled mode only, else `ScenarioError`) rate-limit the commands.
+    With `stall` settings a local minimum ends the run as "stalled" unless the rule answers
+    it (`StallResponse`: the escape's virtual landmark, `stall`; the path rule's replan), for
+    which (`stall_without_progress`) any `dwell` without progress is a stall. A stateful rule
+    (`reset`) starts afresh. `limits` (sampled mode only) rate-limit the commands.
     """
     if mode not in MODES:
         raise ValueError(f"mode: must be one of {', '.join(MODES)}, got {mode!r}")
@@ -368,16 +350,15 @@ def simulate(
     state = (float(start[0]), float(start[1]), float(start[2]))
     previous = (0.0, 0.0)
     k, resume = 0, False
-    while True:
+    while True:  # resumed from a stall with the rule's new landmark (or plan) in force
         status, k, *rest = integrate(
             system.field.data, system.law, system.rule.data, float(system.target_radius),
             MODES.index(mode), float(dt), steps, k, resume, *state, *previous,
             float(safe_fraction), bool(stop_at_target), window, *bounds, out, gradients)
         state, previous = (rest[0], rest[1], rest[2]), (rest[3], rest[4])
-        if status == STALLED and rule is not None and rule.on_stall(state[0], state[1]):
-            resume = True  # the new landmark (or plan), from this step on
-            continue
-        break
+        resume = status == STALLED and rule is not None and rule.on_stall(state[0], state[1])
+        if not resume:
+            break
     run = run_from_table(out[:k + 1], STATUSES[status], mode, dt)
     if status == COLLISION:
         run.collision = Collision(k * dt + dt, rest[6], rest[7], rest[5])

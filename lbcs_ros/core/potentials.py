@@ -1,14 +1,10 @@
 # SPDX-License-Identifier: Apache-2.0
-"""Potential and Lyapunov-like functions of the LbCS, and their gradients.
+"""Potential and Lyapunov-like functions of the LbCS, and their gradients, compiled.
 
-Each formula is one compiled function over floats (`lbcs_ros.core.jit`), the code every run,
-node and test executes. One implementation serves both scenarios of the paper: with no
-obstacles and ``epsilon = 0`` the target attraction H (23) is R (10) and L2p (25) is L1p
-(11), so (28)-(29) reduce to (14)-(15).
-
-A world's field reaches the kernels as `FieldData`: the target, gamma, eps^2 and one row per
-obstacle [o_k1, o_k2, (r_ok + r_a)^2 / 2, r_ok + r_a, beta_k]. A subsystem reaches them as
-its alpha_p and landmark position (alpha = 0: no landmark attracts).
+One implementation serves both scenarios of the paper: with no obstacles and eps = 0, H
+(23) is R (10), L2p (25) is L1p (11) and (28)-(29) reduce to (14)-(15). The kernels take a
+world's field as `FieldData`: target, gamma, eps^2 and a row per obstacle [o_k1, o_k2,
+(r_ok + r_a)^2 / 2, r_ok + r_a, beta_k]; a subsystem as alpha_p and its landmark (xl, yl).
 """
 
 from __future__ import annotations
@@ -41,16 +37,14 @@ class FieldData(NamedTuple):
 @jit
 def landmark_attraction(x: float, y: float, xl: float, yl: float) -> float:
     """V_p, eq. (9): attraction to landmark p at (xl, yl)."""
-    dx = x - xl
-    dy = y - yl
+    dx, dy = x - xl, y - yl
     return 0.5 * (dx * dx + dy * dy)
 
 
 @jit
 def target_attraction(x: float, y: float, a: float, b: float, eps2: float) -> float:
     """R, eq. (10), or H = R + eps^2, eq. (23): attraction to the target centre (a, b)."""
-    dx = x - a
-    dy = y - b
+    dx, dy = x - a, y - b
     return 0.5 * (dx * dx + dy * dy) + eps2
 
 
@@ -60,19 +54,14 @@ def obstacle_avoidance(x: float, y: float, ox: float, oy: float, half_reach2: fl
 
     `half_reach2` is (r_ok + r_a)^2 / 2.
     """
-    dx = x - ox
-    dy = y - oy
+    dx, dy = x - ox, y - oy
     return 0.5 * (dx * dx + dy * dy) - half_reach2
 
 
 @jit
 def obstacle_terms(field: FieldData, x: float, y: float) -> tuple[bool, float, float]:
-    """(all W_k > 0, clearance, sum_k beta_k / W_k) at (x, y), from one pass over the W_k.
-
-    The clearance is the gap between the robot's disk and the nearest obstacle,
-    min_k |x - o_k| - (r_ok + r_a) (inf without obstacles, NaN at a NaN position);
-    sum_k beta_k / W_k is the obstacle part of L2p (25) divided by H.
-    """
+    """(all W_k > 0, clearance, sum_k beta_k / W_k of (25)) at (x, y), in one pass: the
+    clearance min_k |x - o_k| - (r_ok + r_a) is inf without obstacles, NaN at a NaN x."""
     obs = field.obstacles
     outside = True
     clearance = math.inf
@@ -186,16 +175,9 @@ class LyapunovField:
     planning, records); every method is one compiled function above.
     """
 
-    def __init__(
-        self,
-        target: tuple[float, float],
-        gamma: float,
-        epsilon: float,
-        obstacle_centres: FloatArray,
-        obstacle_radii: FloatArray,
-        beta: FloatArray,
-        robot_radius: float,
-    ) -> None:
+    def __init__(self, target: tuple[float, float], gamma: float, epsilon: float,
+                 obstacle_centres: FloatArray, obstacle_radii: FloatArray, beta: FloatArray,
+                 robot_radius: float) -> None:
         self.a, self.b = float(target[0]), float(target[1])
         self.gamma = float(gamma)
         self.eps2 = float(epsilon) ** 2

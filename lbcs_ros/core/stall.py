@@ -17,7 +17,6 @@ is asked the same way by `integration.simulate`, which records its `notes()` in 
 from __future__ import annotations
 
 import math
-from collections import deque
 from dataclasses import dataclass
 from typing import Any, Protocol, runtime_checkable
 
@@ -69,44 +68,6 @@ def at_rest(moved: float, span: float, sum_f: float, sum_g: float, count: int, s
     if span < dwell:
         return False
     return moved < speed * span and math.hypot(sum_f, sum_g) / count < gradient
-
-
-class StallDetector:
-    """Watches the last `dwell` seconds: stalled when, all that time away from the target,
-    the mean velocity (net displacement / dwell) and the mean gradient of L are both below
-    their thresholds.
-
-    Means over the window, not instantaneous values: at rest against a stiff barrier a
-    fixed-step integrator jitters about the equilibrium, and the jitter alone can keep the
-    instantaneous speed and gradient above any fixed threshold.
-    """
-
-    def __init__(self, settings: StallSettings) -> None:
-        self.settings = settings
-        self.window: deque[tuple[float, float, float, float, float]] = deque()
-        self.sums = [0.0, 0.0]
-
-    def reset(self) -> None:
-        self.window.clear()
-        self.sums = [0.0, 0.0]
-
-    def update(self, t: float, in_target: bool, x: float, y: float, f: float,
-               g: float) -> bool:
-        """Add the sample at time t; True once the robot has been at rest for `dwell`."""
-        s = self.settings
-        if not s.enabled or in_target:
-            self.reset()
-            return False
-        w = self.window
-        w.append((t, x, y, f, g))
-        self.sums[0] += f
-        self.sums[1] += g
-        while len(w) > 1 and t - w[1][0] >= s.dwell:
-            _, _, _, f0, g0 = w.popleft()
-            self.sums[0] -= f0
-            self.sums[1] -= g0
-        return at_rest(math.hypot(x - w[0][1], y - w[0][2]), t - w[0][0], self.sums[0],
-                       self.sums[1], len(w), s.speed, s.gradient, s.dwell)
 
 
 @runtime_checkable
@@ -182,13 +143,10 @@ class EscapeRule:
     def virtual_landmark(self, x: float, y: float, attempt: int) -> tuple[float, float] | None:
         """Off to one side of the robot, across the line to the target, in plain view.
 
-        A candidate is the robot's position moved `out` (at least the blocker's reach plus
-        `margin`, so it clears the blocker) across the line to the target and
-        `ahead` along it, for growing `out` and, first, `ahead` of two and one reach of
-        the blocking obstacle (past it) and then none. It must be `margin` clear of every
-        obstacle, with a clear straight way to it from the robot, so that its own pull
-        does not press the robot into the obstacles again. Attempts alternate sides, the
-        nearer first; later attempts go farther out.
+        Candidates: the position moved `out` (from the blocker's reach plus `margin` on)
+        across the line to the target and `ahead` (two, one, no reach) along it, `margin`
+        clear of every obstacle with a clear way to it, so its pull does not press the robot
+        into them again. Attempts alternate sides, nearer first, then go farther out.
         """
         f = self.field
         tx, ty = self.target

@@ -1,16 +1,11 @@
 # SPDX-License-Identifier: Apache-2.0
-"""Switching rules: the hierarchical rule (12)/(26), detection with rule (39), and path order.
+"""Switching rules: the hierarchical rule (12)/(26) and detection with rule (39).
 
-The first two are pure functions of the position (and, for (12), of the fixed start
-x(t0)), so a process that restarts mid-run selects the same subsystem it had. The path
-rule (`PathRule`, for planned landmarks) is stateful: it remembers which landmark is
-active, as the escape of `lbcs_ros.core.stall` remembers its virtual landmark; see its
-docstring for how a restarted process resumes it.
-
-Each rule hands the kernels a `RuleData`: a table of its subsystems, one row
-[p, landmark, alpha, xl, yl] each, in the order the rule walks them, and a small state
-array (the path rule's active landmark, the escape's virtual landmark). `select` (compiled)
-returns a row of that table: -1 for no landmark, -2 for the virtual landmark.
+Both are pure functions of the position (and, for (12), of the fixed start x(t0)), so a
+process that restarts mid-run selects the same subsystem. Each rule hands the kernels a
+`RuleData`: its subsystems as table rows [p, landmark, alpha, xl, yl] in the order the rule
+walks them, and a small state (the path rule's landmark, the escape's virtual landmark);
+the compiled `select` returns a row: -1 for no landmark, -2 for the virtual landmark.
 """
 
 from __future__ import annotations
@@ -244,13 +239,8 @@ class HierarchicalRule(TableRule):
     distance d_LMp from the start (8), and the target is landmark n+1.
     """
 
-    def __init__(
-        self,
-        start: tuple[float, float],
-        landmarks: FloatArray,
-        target: tuple[float, float],
-        alpha: Sequence[float],
-    ) -> None:
+    def __init__(self, start: tuple[float, float], landmarks: FloatArray,
+                 target: tuple[float, float], alpha: Sequence[float]) -> None:
         n = len(landmarks)
         if len(alpha) != n + 1:
             raise ScenarioError("gains.alpha", f"needs {n + 1} values (landmarks, then target)")
@@ -302,13 +292,8 @@ class DetectionRule(TableRule):
     detected, no landmark attracts (`NO_LANDMARK`, p = 0).
     """
 
-    def __init__(
-        self,
-        landmarks: FloatArray,
-        target: tuple[float, float],
-        region: DetectionRegion,
-        lam: float,
-    ) -> None:
+    def __init__(self, landmarks: FloatArray, target: tuple[float, float],
+                 region: DetectionRegion, lam: float) -> None:
         self.target = (float(target[0]), float(target[1]))
         self.positions = np.vstack([np.asarray(landmarks, dtype=float).reshape(-1, 2),
                                     np.asarray([self.target])])

@@ -1,9 +1,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """One world's closed loop: field, switching rule, vehicle and control law together.
 
-`closed_loop` and `held_twist_rates` are the two right-hand sides the integrator's RK4
-(`lbcs_ros.core.integration`) steps; `System` holds one world's data for them and for the
-nodes, which call the same compiled functions.
+`closed_loop` and `held_twist_rates` are the right-hand sides RK4 steps (`integration`).
 """
 
 from __future__ import annotations
@@ -98,11 +96,8 @@ class System:
                        float(state[1]), float(state[2]))
 
     def subsystem_at_point(self, x: float, y: float) -> Subsystem | None:
-        """The subsystem of an action landmark given as a point (NaN: none in force).
-
-        None when the point is no landmark of this world. This is how the controller
-        node reads the detector's `action_landmark`.
-        """
+        """The subsystem of the detector's `action_landmark` point (NaN: none in force), or
+        None when the point is no landmark of this world."""
         if math.isnan(x) and math.isnan(y):
             return self.rule.subsystem_of(-1)
         ident = landmark_at(self.rule, x, y)

@@ -1,9 +1,8 @@
 # SPDX-License-Identifier: Apache-2.0
 """Vehicle models: the point mass (5) and the car-like vehicle (41).
 
-A state is (x, y, theta): the position of the vehicle's centre and its heading. The
-point mass keeps its heading; its control is the world-frame velocity (v, w) = (x', y')
-of Section 5 (the paper's v and w there are velocities, not speed and yaw rate).
+A state is (x, y, theta), the vehicle's centre and heading; the point mass keeps its heading
+and is driven by its world-frame velocity (v, w) = (x', y') (Section 5's v and w).
 """
 
 from __future__ import annotations
@@ -25,8 +24,7 @@ def point_mass_rates(v: float, w: float) -> tuple[float, float, float]:
 @jit
 def car_rates(theta: float, v: float, w: float, eta: float) -> tuple[float, float, float]:
     """Eq. (41): x' = v cos th - (eta/2) w sin th, y' = v sin th + (eta/2) w cos th, th' = w."""
-    c = math.cos(theta)
-    s = math.sin(theta)
+    c, s = math.cos(theta), math.sin(theta)
     half = 0.5 * eta * w
     return v * c - half * s, v * s + half * c, w
 

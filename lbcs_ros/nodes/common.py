@@ -281,13 +281,38 @@ def checked_pose(node: Node, msg: Odometry, offset: float) -> tuple[float, float
     return pose
 
 
+def prepare_jit() -> None:
+    """Do numba's one-time set-up of its compiler now, e.g. in a thread while a node starts.
+
+    The first kernel call of a process would do it (about half a second). numba's probe for
+    BLAS in it imports scipy.linalg (another third of a second); the kernels use no linear
+    algebra, so the probe is told there is none.
+    """
+    if not jit.ENABLED:
+        return
+    from numba.core.compiler_lock import global_compiler_lock
+    from numba.core.registry import cpu_target
+
+    probe = "scipy.linalg.cython_blas"
+    hide = probe not in sys.modules
+    with global_compiler_lock:
+        if hide:
+            sys.modules[probe] = None  # type: ignore[assignment]  # import -> ImportError
+        try:
+            cpu_target.typing_context.refresh()
+            cpu_target.target_context.refresh()
+        finally:
+            if hide and sys.modules.get(probe, "") is None:
+                del sys.modules[probe]
+
+
 def run_node(name: str, factory: Callable[[], Node], args: Sequence[str] | None = None) -> int:
     """Init rclpy, spin the node, and end cleanly on SIGINT/SIGTERM (no traceback).
 
     A `StartupError` is printed as one line naming the node and gives exit status 2.
     """
     # numba's compiler set-up overlaps rclpy's and the node's start-up and discovery.
-    threading.Thread(target=jit.prepare, name="jit-prepare", daemon=True).start()
+    threading.Thread(target=prepare_jit, name="jit-prepare", daemon=True).start()
     rclpy.init(args=args)
     node: Node | None = None
     status = 0

@@ -43,7 +43,6 @@ from std_msgs.msg import Bool, Float64, Int32
 
 from lbcs_ros.core import Scenario, ScenarioError, Subsystem, System
 from lbcs_ros.core.scenario import plan_scenario
-from lbcs_ros.core.stall import StallDetector
 from lbcs_ros.core.vehicles import State
 from lbcs_ros.nodes.common import (
     LATCHED_QOS,
@@ -61,6 +60,7 @@ from lbcs_ros.nodes.params import NodeParameters
 from lbcs_ros.nodes.plan_messages import PLAN_QOS
 from lbcs_ros.nodes.plans import PlanFollower, Ready, plan_inputs
 from lbcs_ros.nodes.safety import ZERO_TWIST, CommandLaw, CommandRamp, Watchdog
+from lbcs_ros.nodes.stall_watch import StallDetector
 
 _PAIRING_MEMORY = 1000  # stamps remembered while pairing, and answered
 
