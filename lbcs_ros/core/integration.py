@@ -25,6 +25,7 @@ from lbcs_ros.core.controllers import (
     POINT_MASS_LAW,
     AccelerationLimits,
     LawData,
+    control_law,
     limit_acceleration,
 )
 from lbcs_ros.core.errors import ScenarioError
@@ -129,46 +130,32 @@ def segment_hits(field: FieldData, ax: float, ay: float, bx: float, by: float) -
 
 
 @jit
-def safe_acceptable(field: FieldData, alpha: float, xl: float, yl: float, sx: float,
-                    sy: float, cx: float, cy: float, safe_fraction: float) -> bool:
-    """A safe step s -> c stays outside every obstacle, moves less than `safe_fraction` of
-    the clearance at s, and does not raise the active L_p (11)/(25) (the ODE cannot)."""
-    inv_s = 0.0
-    inv_c = 0.0
-    if field.obstacles.shape[0]:
-        _, clear_s, inv_s = obstacle_terms(field, sx, sy)
-        outside_c, _, inv_c = obstacle_terms(field, cx, cy)
-        if not outside_c:
-            return False
-        if math.hypot(cx - sx, cy - sy) > safe_fraction * clear_s:
-            return False
-    before = lyapunov(field, alpha, xl, yl, sx, sy, inv_s)
-    after = lyapunov(field, alpha, xl, yl, cx, cy, inv_c)
-    return after <= before + 1e-12 * abs(before)
-
-
-@jit
 def safe_step(field: FieldData, law: LawData, alpha: float, xl: float, yl: float, x: float,
-              y: float, theta: float, dt: float,
-              safe_fraction: float) -> tuple[bool, float, float, float]:
-    """Advance by dt in RK4 steps halved until `safe_acceptable`; False: step underflow.
-
-    The position along the step counts units of dt / 2**40, so the sum is exact.
+              y: float, theta: float, dt: float, safe_fraction: float, k1x: float, k1y: float,
+              k1t: float, clear: float, inv: float) -> tuple[bool, float, float, float]:
+    """Advance by dt in RK4 steps, each halved until it stays outside every obstacle, moves
+    less than `safe_fraction` of the clearance where it starts, and does not raise the
+    active L_p (11)/(25) (the ODE cannot); False: step underflow. k1, `clear` and `inv` are
+    the rates and `obstacle_terms` at the start. The position along the step counts units
+    of dt / 2**40, so the sum is exact.
     """
+    before = lyapunov(field, alpha, xl, yl, x, y, inv)
     full = 1 << _MAX_HALVINGS
     done = 0
     level = 0
-    k1x = k1y = k1t = 0.0
-    have_k1 = False
+    have_k1 = True  # kept for the retries from s: the rates at s do not depend on h
     while done < full:
-        h = dt / (1 << level)
-        if not have_k1:  # kept for the retries from s: the rates at s do not depend on h
+        if not have_k1:
             k1x, k1y, k1t = closed_loop(field, law, alpha, xl, yl, x, y, theta)
             have_k1 = True
-        cx, cy, ct = rk4_step(field, law, alpha, xl, yl, 0.0, 0.0, 0.0, False, x, y, theta, h,
-                              k1x, k1y, k1t)
-        if safe_acceptable(field, alpha, xl, yl, x, y, cx, cy, safe_fraction):
-            x, y, theta = cx, cy, ct
+        cx, cy, ct = rk4_step(field, law, alpha, xl, yl, 0.0, 0.0, 0.0, False, x, y, theta,
+                              dt / (1 << level), k1x, k1y, k1t)
+        outside, clear_c, inv_c = obstacle_terms(field, cx, cy)
+        after = lyapunov(field, alpha, xl, yl, cx, cy, inv_c)
+        if ((field.obstacles.shape[0] == 0 or (
+                outside and not math.hypot(cx - x, cy - y) > safe_fraction * clear))
+                and after <= before + 1e-12 * abs(before)):
+            x, y, theta, clear, before = cx, cy, ct, clear_c, after
             have_k1 = False
             done += full >> level
             if level and done % (full >> (level - 1)) == 0:
@@ -243,9 +230,9 @@ def integrate(field: FieldData, law: LawData, rule: RuleData, target_radius: flo
             row = select(rule, x, y)
             p, landmark, alpha, xl, yl = subsystem(rule, row)
             f, g = lyapunov_gradient(field, alpha, xl, yl, x, y)
-            v, w = command(field, law, alpha, xl, yl, x, y, theta)
+            v, w = control_law(law, f, g, theta)
+        _, clearance, inverse_sum = obstacle_terms(field, x, y)
         if not (resume and k == k_start):
-            _, clearance, inverse_sum = obstacle_terms(field, x, y)
             r = out[k]
             r[T], r[X], r[Y], r[THETA], r[V], r[W] = t, x, y, theta, v, w
             r[STEER] = row_steering_angle(law, v, w)
@@ -269,9 +256,8 @@ def integrate(field: FieldData, law: LawData, rule: RuleData, target_radius: flo
                         sum_f -= gradients[head, 0]
                         sum_g -= gradients[head, 1]
                         head += 1
-                    if at_rest(math.hypot(x - out[head, X], y - out[head, Y]),
-                               t - out[head, T], sum_f, sum_g, k - head + 1, stall[1],
-                               stall[2], stall[3]):
+                    if at_rest(x - out[head, X], y - out[head, Y], t - out[head, T], sum_f,
+                               sum_g, k - head + 1, stall[1], stall[2], stall[3]):
                         return STALLED, k, x, y, theta, pv, pw, -1, x, y
         if mode == SAMPLED:
             pv, pw = v, w
@@ -282,8 +268,9 @@ def integrate(field: FieldData, law: LawData, rule: RuleData, target_radius: flo
             nx, ny, nt = rk4_step(field, law, alpha, xl, yl, 0.0, 0.0, 0.0, False, x, y,
                                   theta, dt, k1x, k1y, k1t)
         else:
+            k1x, k1y, k1t = vehicle_rates(law, theta, v, w)
             ok, nx, ny, nt = safe_step(field, law, alpha, xl, yl, x, y, theta, dt,
-                                       safe_fraction)
+                                       safe_fraction, k1x, k1y, k1t, clearance, inverse_sum)
             if not ok:
                 return STEP_UNDERFLOW, k, x, y, theta, pv, pw, -1, x, y
         if mode != SAFE:

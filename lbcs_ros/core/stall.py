@@ -61,13 +61,13 @@ class Stall:
 
 
 @jit
-def at_rest(moved: float, span: float, sum_f: float, sum_g: float, count: int, speed: float,
-            gradient: float, dwell: float) -> bool:
+def at_rest(dx: float, dy: float, span: float, sum_f: float, sum_g: float, count: int,
+            speed: float, gradient: float, dwell: float) -> bool:
     """The stall test over a window of `count` samples spanning `span` seconds: at least
-    `dwell` long, the centre moved less than speed * span, and |mean grad L| < gradient."""
+    `dwell` long, the centre moved (dx, dy) less than speed * span, |mean grad L| < gradient."""
     if span < dwell:
         return False
-    return moved < speed * span and math.hypot(sum_f, sum_g) / count < gradient
+    return math.hypot(dx, dy) < speed * span and math.hypot(sum_f, sum_g) / count < gradient
 
 
 @runtime_checkable

@@ -7,7 +7,6 @@ this keeps the window over a stream of samples of any spacing.
 
 from __future__ import annotations
 
-import math
 from collections import deque
 
 from lbcs_ros.core.stall import StallSettings, at_rest
@@ -47,5 +46,5 @@ class StallDetector:
             _, _, _, f0, g0 = w.popleft()
             self.sums[0] -= f0
             self.sums[1] -= g0
-        return at_rest(math.hypot(x - w[0][1], y - w[0][2]), t - w[0][0], self.sums[0],
-                       self.sums[1], len(w), s.speed, s.gradient, s.dwell)
+        return at_rest(x - w[0][1], y - w[0][2], t - w[0][0], self.sums[0], self.sums[1],
+                       len(w), s.speed, s.gradient, s.dwell)
