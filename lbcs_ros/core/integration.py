@@ -132,12 +132,13 @@ def segment_hits(field: FieldData, ax: float, ay: float, bx: float, by: float) -
 @jit
 def safe_step(field: FieldData, law: LawData, alpha: float, xl: float, yl: float, x: float,
               y: float, theta: float, dt: float, safe_fraction: float, k1x: float, k1y: float,
-              k1t: float, clear: float, inv: float) -> tuple[bool, float, float, float]:
+              k1t: float, clear: float,
+              inv: float) -> tuple[bool, float, float, float, float, float]:
     """Advance by dt in RK4 steps, each halved until it stays outside every obstacle, moves
     less than `safe_fraction` of the clearance where it starts, and does not raise the
     active L_p (11)/(25) (the ODE cannot); False: step underflow. k1, `clear` and `inv` are
-    the rates and `obstacle_terms` at the start. The position along the step counts units
-    of dt / 2**40, so the sum is exact.
+    the rates and `obstacle_terms` at the start; those at the end are returned with it. The
+    position along the step counts units of dt / 2**40, so the sum is exact.
     """
     before = lyapunov(field, alpha, xl, yl, x, y, inv)
     full = 1 << _MAX_HALVINGS
@@ -155,7 +156,7 @@ def safe_step(field: FieldData, law: LawData, alpha: float, xl: float, yl: float
         if ((field.obstacles.shape[0] == 0 or (
                 outside and not math.hypot(cx - x, cy - y) > safe_fraction * clear))
                 and after <= before + 1e-12 * abs(before)):
-            x, y, theta, clear, before = cx, cy, ct, clear_c, after
+            x, y, theta, clear, inv, before = cx, cy, ct, clear_c, inv_c, after
             have_k1 = False
             done += full >> level
             if level and done % (full >> (level - 1)) == 0:
@@ -163,8 +164,8 @@ def safe_step(field: FieldData, law: LawData, alpha: float, xl: float, yl: float
         elif level < _MAX_HALVINGS:
             level += 1
         else:
-            return False, x, y, theta
-    return True, x, y, theta
+            return False, x, y, theta, clear, inv
+    return True, x, y, theta, clear, inv
 
 
 @jit
@@ -218,6 +219,8 @@ def integrate(field: FieldData, law: LawData, rule: RuleData, target_radius: flo
     sum_f = 0.0
     sum_g = 0.0
     car = law.kind != POINT_MASS_LAW
+    carried = False
+    clearance = inverse_sum = 0.0
     for k in range(k_start, steps + 1):
         t = k * dt
         yaw = theta
@@ -231,7 +234,9 @@ def integrate(field: FieldData, law: LawData, rule: RuleData, target_radius: flo
             p, landmark, alpha, xl, yl = subsystem(rule, row)
             f, g = lyapunov_gradient(field, alpha, xl, yl, x, y)
             v, w = control_law(law, f, g, theta)
-        _, clearance, inverse_sum = obstacle_terms(field, x, y)
+        if not carried:  # else the safe step's last candidate had them, at this very state
+            _, clearance, inverse_sum = obstacle_terms(field, x, y)
+        carried = False
         if not (resume and k == k_start):
             r = out[k]
             r[T], r[X], r[Y], r[THETA], r[V], r[W] = t, x, y, theta, v, w
@@ -269,8 +274,10 @@ def integrate(field: FieldData, law: LawData, rule: RuleData, target_radius: flo
                                   theta, dt, k1x, k1y, k1t)
         else:
             k1x, k1y, k1t = vehicle_rates(law, theta, v, w)
-            ok, nx, ny, nt = safe_step(field, law, alpha, xl, yl, x, y, theta, dt,
-                                       safe_fraction, k1x, k1y, k1t, clearance, inverse_sum)
+            ok, nx, ny, nt, clearance, inverse_sum = safe_step(
+                field, law, alpha, xl, yl, x, y, theta, dt, safe_fraction, k1x, k1y, k1t,
+                clearance, inverse_sum)
+            carried = True
             if not ok:
                 return STEP_UNDERFLOW, k, x, y, theta, pv, pw, -1, x, y
         if mode != SAFE:
