@@ -312,7 +312,8 @@ def run_node(name: str, factory: Callable[[], Node], args: Sequence[str] | None 
     A `StartupError` is printed as one line naming the node and gives exit status 2.
     """
     # numba's compiler set-up overlaps rclpy's and the node's start-up and discovery.
-    threading.Thread(target=prepare_jit, name="jit-prepare", daemon=True).start()
+    prepare = threading.Thread(target=prepare_jit, name="jit-prepare", daemon=True)
+    prepare.start()
     rclpy.init(args=args)
     node: Node | None = None
     status = 0
@@ -356,4 +357,9 @@ def run_node(name: str, factory: Callable[[], Node], args: Sequence[str] | None 
             except Exception:
                 if rclpy.ok():
                     raise  # else the signal handler shut it down between check and call
+        # numba's set-up must end before the interpreter does: cut off by the exit, it
+        # leaves LLVM objects whose finalizers print tracebacks.
+        while prepare.is_alive():
+            with contextlib.suppress(KeyboardInterrupt):
+                prepare.join()
     return status
