@@ -9,7 +9,7 @@ import os
 import sys
 from collections.abc import Sequence
 
-from lbcs_ros.cli import bag, demo, plot, simulate, sweep
+from lbcs_ros.cli import bag, demo, plot, simulate, sweep, warm
 
 
 @functools.cache  # built once: parse_args leaves it as it was (in-process callers, the fuzz)
@@ -22,6 +22,7 @@ def build_parser() -> argparse.ArgumentParser:
     plot.register(sub)
     bag.register(sub)
     sweep.register(sub)
+    warm.register(sub)
     return parser
 
 

@@ -21,15 +21,23 @@ from typing import Any
 import numpy as np
 
 from lbcs_ros.core.controllers import (
+    FEASIBLE_LAW,
+    POINT_MASS_LAW,
+    STEERING_LAW,
     AccelerationLimits,
-    FeasibleSteeringController,
-    PointMassController,
-    SteeringController,
+    LawData,
 )
-from lbcs_ros.core.errors import ScenarioError, ScenarioFileError, UnreachableError
+from lbcs_ros.core.errors import ScenarioError, ScenarioFileError
 from lbcs_ros.core.integration import MODES, simulate
-from lbcs_ros.core.planned import LandmarkPlan, PlanningSettings, place_landmarks
-from lbcs_ros.core.planning import PlannedPath, plan_path
+from lbcs_ros.core.planned import (
+    LandmarkPlan,
+    PathRule,
+    PlanningSettings,
+    plan_landmarks,
+    plan_record,
+    plan_scenario,
+)
+from lbcs_ros.core.planning import PlannedPath
 from lbcs_ros.core.potentials import FloatArray, LyapunovField
 from lbcs_ros.core.record import Run
 from lbcs_ros.core.stall import EscapeSettings, StallSettings
@@ -37,11 +45,10 @@ from lbcs_ros.core.switching import (
     DetectionRegion,
     DetectionRule,
     HierarchicalRule,
-    PathRule,
     SwitchingRule,
 )
 from lbcs_ros.core.system import System
-from lbcs_ros.core.vehicles import CarLike, PointMass, protective_radius
+from lbcs_ros.core.vehicles import protective_radius
 from lbcs_ros.files import read_yaml
 from lbcs_ros.limits import MAX_NUMBER, MAX_STEPS_PER_RUN
 
@@ -66,9 +73,6 @@ _KEYS: dict[str, tuple[str, ...]] = {
     "planning": ("enabled", "margin", "spacing", "capture", "alpha", "replan"),
     "limits": ("max_accel", "max_decel"),
 }
-# Planned runs replan with a smaller spacing each time, and plan with less margin when
-# no path keeps the full margin (a narrow passage): these fractions of it, in order.
-_MARGIN_FRACTIONS = (1.0, 0.5, 0.0)
 
 
 @dataclass(frozen=True)
@@ -236,33 +240,6 @@ class Scenario:
                              self.gains.epsilon, o[:, :2], o[:, 2], np.asarray(self.gains.beta),
                              self.robot_radius)
 
-    def plan_landmarks(self, start: tuple[float, float], target: tuple[float, float],
-                       attempt: int = 0) -> LandmarkPlan | str:
-        """Landmarks along a shortest path from `start` to `target`, or why there is none.
-
-        The path keeps `planning.margin` (for the car at least rho - r_v - min r_k, so that
-        its arcs can be steered, `lbcs_ros.core.planned`); where no path keeps it, half of
-        it, then none. Replan `attempt` k places the landmarks at spacing / (k + 1).
-        """
-        settings = self.planning
-        margin = settings.margin
-        rho = self.car.rho if self.car is not None else None
-        if rho is not None and len(self.obstacles):
-            margin = max(margin, rho - self.robot_radius - float(self.obstacles[:, 2].min()))
-        reason = ""
-        for fraction in _MARGIN_FRACTIONS:
-            path = plan_path(start, target, self.obstacles, self.robot_radius,
-                             margin * fraction)
-            if isinstance(path, PlannedPath):
-                assert settings.alpha is not None  # resolved by parse_scenario
-                return place_landmarks(path, self.field(target), settings.spacing / (attempt + 1),
-                                       settings.capture, settings.alpha, margin * fraction,
-                                       self.target_radius, rho)
-            reason = path.reason
-            if margin == 0.0:
-                break
-        return reason
-
     def build_system(self) -> System:
         """The closed loop of this scenario."""
         field = self.field()
@@ -274,7 +251,7 @@ class Scenario:
             target = self.target
 
             def replan(x: float, y: float, attempt: int) -> LandmarkPlan | None:
-                plan = self.plan_landmarks((x, y), target, attempt)
+                plan = plan_landmarks(self, (x, y), target, attempt)
                 return plan if isinstance(plan, LandmarkPlan) else None
 
             rule = PathRule(self.start[:2], self.landmarks[:, :2], self.target, self.gains.alpha,
@@ -284,15 +261,14 @@ class Scenario:
             rule = DetectionRule(self.landmarks[:, :2], self.target, self.detection,
                                  self.gains.lam)
         if self.car is None:
-            return System(field, rule, PointMass(self.robot_radius),
-                          PointMassController(self.gains.mu, self.gains.varphi),
-                          self.target, self.target_radius)
-        car = self.car
-        law: SteeringController | FeasibleSteeringController = (
-            FeasibleSteeringController(car.eta, car.v_max, car.chi, car.rho)
-            if car.steering == "feasible" else SteeringController(car.eta, car.v_max, car.chi))
-        return System(field, rule, CarLike(car.eta, car.l, self.robot_radius), law,
-                      self.target, self.target_radius, v_max=car.v_max)
+            law = LawData(POINT_MASS_LAW, mu=float(self.gains.mu),
+                          varphi=float(self.gains.varphi))
+        else:
+            car = self.car
+            law = LawData(FEASIBLE_LAW if car.steering == "feasible" else STEERING_LAW,
+                          eta=float(car.eta), v_max=float(car.v_max), chi=float(car.chi),
+                          rho=float(car.rho), speed_limit=float(car.v_max))
+        return System(field, rule, law, self.target, self.target_radius)
 
     def run(self, mode: str | None = None, dt: float | None = None,
             t_final: float | None = None) -> Run:
@@ -370,44 +346,6 @@ class Scenario:
         return out
 
 
-def plan_record(plan: LandmarkPlan) -> dict[str, Any]:
-    """A landmark plan as plain data (JSON) for the world of a run: the path as a polyline."""
-    return {"path": plan.path.polyline(0.25).tolist(), "length": plan.path.length,
-            "landmarks": plan.landmarks.tolist(), "alpha": list(plan.alpha),
-            "capture": plan.capture, "spacing": plan.spacing, "margin": plan.margin,
-            "violations": list(plan.violations)}
-
-
-def plan_scenario(scenario: Scenario, start: tuple[float, float, float] | None = None,
-                  target: tuple[float, float] | None = None) -> Scenario:
-    """A copy of `scenario` with landmarks planned from `start` to `target` and the path rule.
-
-    Start and target default to the scenario's; obstacles, gains, model and integration are
-    kept, the landmarks and the rule replaced (`lbcs_ros.core.planned`). Raises
-    `ScenarioError` for a start or target inside an obstacle and `UnreachableError`
-    (``target: unreachable: <reason>``) when no collision-free path exists, before any motion.
-    """
-    s = scenario.start if start is None else (float(start[0]), float(start[1]), float(start[2]))
-    t = scenario.target if target is None else (float(target[0]), float(target[1]))
-    for what, point in (("start", s[:2]), ("target", t)):
-        _check_outside(point, what, scenario.obstacles, scenario.robot_radius)
-    planning = scenario.planning
-    if planning.alpha is None:
-        planning = dataclasses.replace(planning, alpha=_base_alpha(scenario.rule,
-                                                                   scenario.gains))
-    scenario = dataclasses.replace(scenario, planning=dataclasses.replace(planning,
-                                                                          enabled=True))
-    plan = scenario.plan_landmarks(s[:2], t)
-    if isinstance(plan, str):  # the planner's reason names what is enclosed
-        raise UnreachableError("start" if plan.startswith("the start") else "target",
-                               f"unreachable: {plan}")
-    n = len(plan.landmarks)
-    landmarks = np.column_stack([plan.landmarks, np.full(n, plan.capture)]).reshape(-1, 3)
-    return dataclasses.replace(
-        scenario, rule="planned", start=s, target=t, landmarks=landmarks, detection=None,
-        gains=dataclasses.replace(scenario.gains, alpha=plan.alpha), landmark_plan=plan)
-
-
 def _base_alpha(rule: str, gains: Gains) -> float:
     """alpha of planned landmarks by default: lambda (detection) or the largest alpha."""
     return gains.lam if rule == "detection" else max(gains.alpha)
@@ -423,22 +361,6 @@ def _check_outside(point: Sequence[float], what: str, obstacles: FloatArray,
         k = int(inside[0])
         raise ScenarioError(what, f"inside obstacles[{k}] (W_{k + 1} = {w[k]:.6g} <= 0, "
                             "counting the robot radius)")
-
-
-def _check_start_is_not_target(start: Sequence[float], target: Sequence[float]) -> None:
-    """The robot must have somewhere to go (else the rules' own checks, e.g. (12)'s
-    d_LM1 < d_target = 0, would blame the first landmark)."""
-    if start[0] == target[0] and start[1] == target[1]:
-        raise ScenarioError("start", f"is the target position ({target[0]:g}, {target[1]:g}): "
-                            "the robot is already there; move the start or the target")
-
-
-def _check_landmarks_reachable(landmarks: FloatArray, obstacles: FloatArray,
-                               robot_radius: float) -> None:
-    """A landmark whose centre lies within an obstacle's reach r_o + r_a can never be
-    reached: the robot would stall at the barrier of (25) (random ones are placed outside)."""
-    for i, landmark in enumerate(landmarks):
-        _check_outside(landmark[:2], f"landmarks[{i}]", obstacles, robot_radius)
 
 
 def load_scenario(path: str | Path, overrides: Mapping[str, Any] | None = None) -> Scenario:
@@ -514,11 +436,15 @@ def parse_scenario(data: Any, overrides: Mapping[str, Any] | None = None,
     if planning.enabled and escape.enabled:
         raise ScenarioError("escape.enabled", "not with planning.enabled (a planned run "
                             "replans on a stall: planning.replan)")
-    for what, point in (("start", start[:2]), ("target.position", target)):
+    # A landmark in an obstacle's reach is never reached (the barrier of (25)); planned runs
+    # replace the landmarks.
+    hand_placed = () if planning.enabled else enumerate(landmarks)
+    for what, point in (("start", start[:2]), ("target.position", target),
+                        *((f"landmarks[{i}]", lm[:2]) for i, lm in hand_placed)):
         _check_outside(point, what, obstacles, robot_radius)
-    _check_start_is_not_target(start, target)
-    if not planning.enabled:  # planned runs replace the landmarks
-        _check_landmarks_reachable(landmarks, obstacles, robot_radius)
+    if start[0] == target[0] and start[1] == target[1]:  # else (12) blames landmarks[0]
+        raise ScenarioError("start", f"is the target position ({target[0]:g}, {target[1]:g}): "
+                            "the robot is already there; move the start or the target")
     scenario = Scenario(
         name=str(root.get("name", Path(source).stem)), description=str(root.get("description", "")),
         model=model, rule=rule, start=(start[0], start[1], start[2]),
@@ -593,6 +519,12 @@ def _leaf(value: Any, key: str) -> float:
     """A number of the schema, in its leaf's range."""
     leaf = LEAVES[key]
     return _number(value, key, lo=leaf.lo, hi=leaf.hi, lo_open=leaf.lo_open)
+
+
+def _whole(value: Any, where: str, lo: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < lo:
+        raise ScenarioError(where, f"must be a whole number >= {lo}, got {value!r}")
+    return value
 
 
 def _vector(value: Any, where: str, size: int) -> list[float]:
@@ -686,9 +618,7 @@ def _escape(m: dict[str, Any], default_alpha: float) -> EscapeSettings:
     """The escape from a local minimum through a virtual landmark (off by default)."""
     _check_keys(m, "escape", "escape")
     d = EscapeSettings()
-    attempts = m.get("attempts", d.attempts)
-    if isinstance(attempts, bool) or not isinstance(attempts, int) or attempts < 1:
-        raise ScenarioError("escape.attempts", f"must be a whole number >= 1, got {attempts!r}")
+    attempts = _whole(m.get("attempts", d.attempts), "escape.attempts", 1)
     return EscapeSettings(
         enabled=_flag(m, "enabled", "escape", d.enabled),
         alpha=_leaf(m.get("alpha", default_alpha), "escape.alpha"),
@@ -701,9 +631,7 @@ def _planning(m: dict[str, Any], default_alpha: float) -> PlanningSettings:
     """Planned landmarks (off by default): `lbcs_ros.core.planned`."""
     _check_keys(m, "planning", "planning")
     d = PlanningSettings()
-    replan = m.get("replan", d.replan)
-    if isinstance(replan, bool) or not isinstance(replan, int) or replan < 0:
-        raise ScenarioError("planning.replan", f"must be a whole number >= 0, got {replan!r}")
+    replan = _whole(m.get("replan", d.replan), "planning.replan", 0)
     return PlanningSettings(
         enabled=_flag(m, "enabled", "planning", d.enabled),
         margin=_leaf(m.get("margin", d.margin), "planning.margin"),
@@ -733,10 +661,8 @@ def _integration(i: dict[str, Any]) -> Integration:
     t_final = _leaf(_require(i, "t_final", "integration"), "integration.t_final")
     if t_final < dt:
         raise ScenarioError("integration.t_final", f"must be >= dt ({dt:g}), got {t_final:g}")
-    max_steps = i.get("max_steps", LEAVES["integration.max_steps"].default)
-    if isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps < 1:
-        raise ScenarioError("integration.max_steps",
-                            f"must be a whole number >= 1, got {max_steps!r}")
+    max_steps = _whole(i.get("max_steps", LEAVES["integration.max_steps"].default),
+                       "integration.max_steps", 1)
     return Integration(mode=str(mode), dt=dt, t_final=t_final, max_steps=max_steps,
                        safe_fraction=_leaf(i.get("safe_fraction",
                                                  LEAVES["integration.safe_fraction"].default),
@@ -787,11 +713,8 @@ def _random_disks(spec: dict[str, Any], where: str, robot_radius: float, start: 
     (default 0), so each one can be reached.
     """
     _check_keys(spec, "random", where)
-    count = _require(spec, "count", where)
-    seed = _require(spec, "seed", where)
-    for key, v in (("count", count), ("seed", seed)):
-        if isinstance(v, bool) or not isinstance(v, int) or v < 0:
-            raise ScenarioError(f"{where}.{key}", f"must be a whole number >= 0, got {v!r}")
+    count = _whole(_require(spec, "count", where), f"{where}.count", 0)
+    seed = _whole(_require(spec, "seed", where), f"{where}.seed", 0)
     xmin, xmax, ymin, ymax = _vector(_require(spec, "area", where), f"{where}.area", 4)
     if not (xmin < xmax and ymin < ymax):
         raise ScenarioError(f"{where}.area", "must be [xmin, xmax, ymin, ymax] with min < max")

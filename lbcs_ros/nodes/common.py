@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import contextlib
 import sys
+import threading
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -28,7 +29,7 @@ from rclpy.qos import (
     qos_profile_sensor_data,
 )
 
-from lbcs_ros.core import Scenario, ScenarioError, parse_scenario
+from lbcs_ros.core import Scenario, ScenarioError, jit, parse_scenario
 from lbcs_ros.core.scenario import scenario_leaves
 from lbcs_ros.files import read_yaml
 from lbcs_ros.nodes.params import NodeParameters, StartupError
@@ -302,11 +303,39 @@ def wait_for_acknowledgements(publishers: Sequence[Publisher | None],
     return late
 
 
+def prepare_jit() -> None:
+    """Do numba's one-time set-up of its compiler now, e.g. in a thread while a node starts.
+
+    The first kernel call of a process would do it (about half a second). numba's probe for
+    BLAS in it imports scipy.linalg (another third of a second); the kernels use no linear
+    algebra, so the probe is told there is none.
+    """
+    if not jit.ENABLED:
+        return
+    from numba.core.compiler_lock import global_compiler_lock
+    from numba.core.registry import cpu_target
+
+    probe = "scipy.linalg.cython_blas"
+    hide = probe not in sys.modules
+    with global_compiler_lock:
+        if hide:
+            sys.modules[probe] = None  # type: ignore[assignment]  # import -> ImportError
+        try:
+            cpu_target.typing_context.refresh()
+            cpu_target.target_context.refresh()
+        finally:
+            if hide and sys.modules.get(probe, "") is None:
+                del sys.modules[probe]
+
+
 def run_node(name: str, factory: Callable[[], Node], args: Sequence[str] | None = None) -> int:
     """Init rclpy, spin the node, and end cleanly on SIGINT/SIGTERM (no traceback).
 
     A `StartupError` is printed as one line naming the node and gives exit status 2.
     """
+    # numba's compiler set-up overlaps rclpy's and the node's start-up and discovery.
+    prepare = threading.Thread(target=prepare_jit, name="jit-prepare", daemon=True)
+    prepare.start()
     rclpy.init(args=args)
     node: Node | None = None
     status = 0
@@ -350,4 +379,9 @@ def run_node(name: str, factory: Callable[[], Node], args: Sequence[str] | None 
             except Exception:
                 if rclpy.ok():
                     raise  # else the signal handler shut it down between check and call
+        # numba's set-up must end before the interpreter does: cut off by the exit, it
+        # leaves LLVM objects whose finalizers print tracebacks.
+        while prepare.is_alive():
+            with contextlib.suppress(KeyboardInterrupt):
+                prepare.join()
     return status
