@@ -4,8 +4,9 @@
 
     python bench/bench_startup.py [--repeats 3] [--scenario config/scenarios/example_8_2.yaml]
 
-The simulator and the landmark detector of the scenario run in real time (odometry and
-action landmarks flowing) before the controller starts; this process listens on cmd_vel.
+For each measurement a simulator (stepping at once, in real time) and the landmark detector
+of the scenario are started, and once odometry flows here the controller is started; this
+process listens on cmd_vel.
 The time is from just before the controller's process is started to the first cmd_vel
 message heard here (DDS discovery included), for three caches of the compiled kernels:
 
@@ -14,8 +15,10 @@ message heard here (DDS discovery included), for three caches of the compiled ke
 - warm: the same folder again, now holding what the cold start compiled;
 - interpreted: LBCS_JIT=0 (numba not imported; the floor of rclpy, imports and discovery).
 
-The target is warm < 2 s. Each repeat runs the three in that order; the medians, every
-time, and the first non-zero command's time go to bench/results/startup.json. DDS stays on
+The target is warm < 2 s, on the first non-zero command (the first the law computed: the
+controller commands zero until it has odometry and an action landmark); the first message
+of any kind is recorded too. Each repeat runs the three in that order; the medians and
+every time go to bench/results/startup.json. DDS stays on
 loopback (ROS_DOMAIN_ID from the environment, else one of this process's own).
 """
 
@@ -85,16 +88,23 @@ class Listener:
         self.rclpy.shutdown()
 
 
-def start_controller(listener: Listener, params: dict[str, Any], env: dict[str, str],
-                     log_dir: Path, name: str) -> dict[str, float]:
-    """Start the controller, wait for its first (and first non-zero) command, stop it."""
-    listener.first_cmd = listener.first_moving_cmd = None
-    t0 = time.perf_counter()
-    node = processes.start_node("controller", params, log_dir, env, name=name)
+def start_controller(listener: Listener, params: dict[str, dict[str, Any]],
+                     env: dict[str, str], log_dir: Path, name: str) -> dict[str, float]:
+    """A fresh simulator and detector (robot at the start, odometry flowing), then the
+    controller: the time to its first (and first non-zero) command. All three stopped."""
+    others = [processes.start_node(n, params[n], log_dir, processes.loopback_env(),
+                                   name=f"{n}_{name}") for n in ("simulator", "landmark_detector")]
+    node = None
     try:
+        listener.odoms = 0
+        listener.spin_until(lambda: listener.odoms >= 10, TIMEOUT_S)
+        listener.first_cmd = listener.first_moving_cmd = None
+        t0 = time.perf_counter()
+        node = processes.start_node("controller", params["controller"], log_dir, env,
+                                    name=f"controller_{name}")
         listener.spin_until(lambda: listener.first_moving_cmd is not None, TIMEOUT_S)
     finally:
-        processes.stop([node])
+        processes.stop([*others, *([node] if node is not None else [])])
     assert listener.first_cmd is not None and listener.first_moving_cmd is not None
     return {"first_cmd_s": listener.first_cmd - t0,
             "first_moving_cmd_s": listener.first_moving_cmd - t0}
@@ -108,35 +118,38 @@ def main() -> int:
     args = ap.parse_args()
     env = processes.loopback_env()
     os.environ.update(env)
-    params = processes.pipeline_params(args.scenario.resolve(), lockstep=False)
+    # The simulator starts stepping at once (the robot held still until commands come).
+    params = processes.pipeline_params(args.scenario.resolve(), lockstep=False,
+                                       extra={"simulator": {"wait_for_subscribers": 0,
+                                                      "exit_on_finish": False}})
     times: dict[str, list[dict[str, float]]] = {"cold": [], "warm": [], "interpreted": []}
     with tempfile.TemporaryDirectory(prefix="lbcs_bench_startup_") as tmp:
         log_dir = Path(tmp)
         listener = Listener()
-        others = [processes.start_node(n, params[n], log_dir, env)
-                  for n in ("simulator", "landmark_detector")]
         try:
-            listener.spin_until(lambda: listener.odoms >= 10, TIMEOUT_S)
             for i in range(args.repeats):
                 cache = log_dir / f"numba_cache_{i}"
                 cache.mkdir()
                 cached = {**env, "NUMBA_CACHE_DIR": str(cache)}
                 for kind, kind_env in (("cold", cached), ("warm", cached),
                                        ("interpreted", {**env, "LBCS_JIT": "0"})):
-                    t = start_controller(listener, params["controller"], kind_env, log_dir,
-                                         f"controller_{kind}_{i}")
+                    t = start_controller(listener, params, kind_env, log_dir, f"{kind}_{i}")
                     times[kind].append(t)
                     print(f"repeat {i + 1}: {kind:12s} first cmd_vel {t['first_cmd_s']:6.2f} s"
                           f" (first non-zero {t['first_moving_cmd_s']:6.2f} s)", flush=True)
         finally:
-            processes.stop(others)
             listener.close()
-    medians = {k: statistics.median(t["first_cmd_s"] for t in v) for k, v in times.items()}
+    # The headline is the first non-zero command: the first the law computed (a controller
+    # that has not heard odometry and an action landmark yet says zero).
+    medians = {k: statistics.median(t["first_moving_cmd_s"] for t in v)
+               for k, v in times.items()}
+    medians_any = {k: statistics.median(t["first_cmd_s"] for t in v) for k, v in times.items()}
     result = {
         "scenario": str(args.scenario.relative_to(ROOT)) if args.scenario.is_relative_to(ROOT)
         else str(args.scenario),
         "commit": git_commit(ROOT), "repeats": args.repeats, "times": times,
-        "median_first_cmd_s": medians, "target_warm_s": TARGET_WARM_S,
+        "median_first_moving_cmd_s": medians, "median_first_cmd_s": medians_any,
+        "target_warm_s": TARGET_WARM_S,
         "warm_within_target": medians["warm"] < TARGET_WARM_S,
         "machine": {"cpu": cpu_model(), "cores": os.cpu_count(),
                     "load_average_at_end": os.getloadavg(),
@@ -144,7 +157,8 @@ def main() -> int:
     }
     RESULTS.write_text(json.dumps(result, indent=1) + "\n")
     for kind, value in medians.items():
-        print(f"{kind:12s} median {value:6.2f} s to the first cmd_vel")
+        print(f"{kind:12s} median {value:6.2f} s to the first non-zero cmd_vel "
+              f"({medians_any[kind]:.2f} s to the first of any)")
     verdict = "PASS" if medians["warm"] < TARGET_WARM_S else "MISS"
     print(f"warm < {TARGET_WARM_S:g} s: {verdict}")
     print(f"written to {RESULTS}")
