@@ -12,12 +12,8 @@ from typing import Any, TextIO
 
 import numpy as np
 
-from lbcs_ros.core.frames import body_to_command
-from lbcs_ros.core.potentials import FloatArray, ObstacleTerms, Subsystem
-from lbcs_ros.core.stall import Stall, StallResponse
-from lbcs_ros.core.switching import landmark_at
-from lbcs_ros.core.system import System
-from lbcs_ros.core.vehicles import Control, State
+from lbcs_ros.core.potentials import FloatArray
+from lbcs_ros.core.stall import Stall
 
 COLUMNS = ("t", "x", "y", "theta", "v", "w", "steering_angle", "subsystem", "landmark",
            "lyapunov", "clearance")
@@ -170,94 +166,10 @@ def format_switching_record(record: Intervals, dt: float) -> str:
     return "\n".join(lines)
 
 
-class RunBuilder:
-    """Collects rows during integration; computes L_p and the clearance per row."""
-
-    def __init__(self, system: System, mode: str, dt: float) -> None:
-        self.system = system
-        self.mode = mode
-        self.dt = dt
-        self.rows: list[tuple[float, ...]] = []
-        self.collision_at: Collision | None = None
-        self.stall: Stall | None = None
-
-    def add(self, t: float, state: State, sub: Subsystem, control: Control,
-            terms: ObstacleTerms | None = None) -> None:
-        """One row at `state`: L_p (11)/(25) and the clearance from `terms`, which, if
-        given, must be `field.obstacle_terms(x, y)` (the integrator has them already)."""
-        field_ = self.system.field
-        x, y, theta = state
-        if terms is None:
-            terms = field_.obstacle_terms(x, y)
-        self.rows.append((
-            t, x, y, theta, control[0], control[1], self.system.steering_angle(control),
-            sub.p, sub.landmark, field_.value(x, y, sub, terms), terms.clearance,
-        ))
-
-    def collision(self, t: float, state: State, obstacle: int) -> None:
-        self.collision_at = Collision(t, state[0], state[1], obstacle)
-
-    def finish(self, status: str, responder: StallResponse | None = None) -> Run:
-        table = np.array(self.rows, dtype=float).reshape(-1, len(COLUMNS))
-        columns = {name: table[:, i] for i, name in enumerate(COLUMNS)}
-        for name in INT_COLUMNS:
-            columns[name] = columns[name].astype(np.int64)
-        run = Run(columns, status, self.mode, self.dt, collision=self.collision_at,
-                  stall=self.stall)
-        if responder is not None:
-            run.notes.update(responder.notes())  # virtual landmarks, replans, in order
-        return run
-
-
-@dataclass
-class Streams:
-    """The nodes' messages as plain numbers, in arrival order, ready to become a `Run`.
-
-    odom: (stamp_ns, x, y, yaw); commands: (stamp_ns or None, linear.x, linear.y,
-    angular.z); landmarks: (stamp_ns, x, y) with NaN for none; subsystems and lyapunov:
-    one value per command.
-    """
-
-    odom: list[tuple[int, float, float, float]] = field(default_factory=list)
-    commands: list[tuple[int | None, float, float, float]] = field(default_factory=list)
-    landmarks: list[tuple[int, float, float]] = field(default_factory=list)
-    subsystems: list[int] = field(default_factory=list)
-    lyapunov: list[float] = field(default_factory=list)
-
-
-def assemble_run(system: System, streams: Streams, status: str, mode: str,
-                 world: dict[str, Any]) -> Run:
-    """One row per odometry message, paired with the command that answered it.
-
-    Stamped commands pair by stamp; plain Twist commands (and the subsystem and Lyapunov
-    values, which carry no stamp) pair by order, which is exact in lockstep, where every
-    odom is answered once and in order. The action landmark pairs by stamp.
-    """
-    by_stamp = {c[0]: c for c in streams.commands if c[0] is not None}
-    landmark_by_stamp = {s: (x, y) for s, x, y in streams.landmarks}
-    rows = []
-    order = 0
-    for i, (stamp, x, y, yaw) in enumerate(streams.odom):
-        cmd = by_stamp.get(stamp) if by_stamp else (
-            streams.commands[i] if i < len(streams.commands) else None)
-        if cmd is None:
-            control = (math.nan, math.nan)
-        else:
-            control = body_to_command(cmd[1], cmd[2], cmd[3], yaw, system.model)
-            order += 1
-        k = order - 1 if cmd is not None else -1
-        p = streams.subsystems[k] if 0 <= k < len(streams.subsystems) else -1
-        lyap = streams.lyapunov[k] if 0 <= k < len(streams.lyapunov) else math.nan
-        point = landmark_by_stamp.get(stamp)
-        landmark = -1
-        if point is not None and not math.isnan(point[0]):
-            landmark = landmark_at(system.rule, point[0], point[1])
-        steer = system.steering_angle(control) if cmd is not None else math.nan
-        rows.append((stamp * 1e-9, x, y, yaw, control[0], control[1], steer, p, landmark, lyap,
-                     system.field.clearance(x, y)))
-    table = np.array(rows, dtype=float).reshape(-1, len(COLUMNS))
+def run_from_table(table: FloatArray, status: str, mode: str, dt: float) -> Run:
+    """A `Run` over the rows of `table` (columns in `COLUMNS` order), ids as integers."""
+    table = np.asarray(table, dtype=float).reshape(-1, len(COLUMNS))
     columns = {name: table[:, i] for i, name in enumerate(COLUMNS)}
     for name in INT_COLUMNS:
         columns[name] = columns[name].astype(np.int64)
-    dt = float(np.median(np.diff(columns["t"]))) if len(table) > 1 else 0.0
-    return Run(columns, status, mode, dt, world=world)
+    return Run(columns, status, mode, dt)

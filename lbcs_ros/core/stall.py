@@ -1,25 +1,17 @@
 # SPDX-License-Identifier: Apache-2.0
 """Local minima: detecting a stall, and the opt-in escape through a virtual landmark.
 
-LbCS has local minima (the paper's Limitations): the robot can come to rest short of the
-target where the gradient of L vanishes. A *stall* is reported when, away from the target,
-the centre's mean speed and mean gradient of L stay below thresholds for a dwell time.
+LbCS has local minima (the paper's Limitations). A *stall* is reported when, away from the
+target, the centre's mean speed and mean gradient of L stay below thresholds for a dwell.
 
-The escape (off by default) answers a stall with a temporary *virtual landmark* beside
-the obstacle that holds the robot, across the line to the target, clear of every obstacle
-and in plain view from where the robot rests. While it is in force the robot
-runs the subsystem gamma H + alpha V_v H + sum beta H / W (eq. (25) with V_v the virtual
-landmark's attraction (9)); once the robot is within `release` of it, or nearer the target
-than where it stalled by the blocking obstacle's reach, the paper's rule takes over again.
-Each piece is an LbCS subsystem of the paper's form, so between switches dL/dt =
--(mu f^2 + varphi g^2) <= 0 (point mass, (30)) or -(1/kappa)(v^2 + eta^2 w^2 / 4) <= 0
-(car), exactly as for a real landmark; the escape adds switches, not a new kind of law.
-Successive attempts try the other side, then farther out; after `attempts` the stall stands.
-The k-th virtual landmark's subsystem has p = -k in the run's table.
-
-A rule that answers stalls itself (`StallResponse`: the path rule of planned landmarks
-replans, `switching.PathRule`) is asked the same way: `integration.simulate` calls its
-`on_stall` when the detector fires, and records its `notes()` in the run.
+The escape (off by default) answers it with a temporary *virtual landmark* beside the
+obstacle that holds the robot, across the line to the target, clear of every obstacle and
+in plain view. Its subsystem is (25) with V_v the virtual landmark's (9), so dL/dt <= 0
+between switches as for a real landmark; once the robot is within `release` of it, or
+nearer the target than where it stalled by the blocker's reach, the rule takes over again.
+Later attempts try the other side, then farther out; the k-th has p = -k in the run's table.
+A rule that answers stalls itself (`StallResponse`, e.g. `planned.PathRule`, which replans)
+is asked the same way by `integration.simulate`, which records its `notes()` in the run.
 """
 
 from __future__ import annotations
@@ -31,8 +23,18 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from lbcs_ros.core.potentials import LyapunovField, Subsystem
-from lbcs_ros.core.switching import SwitchingRule
+from lbcs_ros.core.jit import jit
+from lbcs_ros.core.potentials import LyapunovField
+from lbcs_ros.core.switching import (
+    V_ACTIVE,
+    V_ALPHA,
+    V_P,
+    V_RELEASE,
+    V_RELEASE_DISTANCE,
+    V_X,
+    V_Y,
+    SwitchingRule,
+)
 
 VIRTUAL_P = -1          # subsystem of the first escape; the k-th is -k (CSV `subsystem`)
 VIRTUAL_LANDMARK = -2   # landmark id of the virtual landmark
@@ -57,6 +59,16 @@ class Stall:
     y: float
     p: int
     landmark: int
+
+
+@jit
+def at_rest(moved: float, span: float, sum_f: float, sum_g: float, count: int, speed: float,
+            gradient: float, dwell: float) -> bool:
+    """The stall test over a window of `count` samples spanning `span` seconds: at least
+    `dwell` long, the centre moved less than speed * span, and |mean grad L| < gradient."""
+    if span < dwell:
+        return False
+    return moved < speed * span and math.hypot(sum_f, sum_g) / count < gradient
 
 
 class StallDetector:
@@ -93,12 +105,8 @@ class StallDetector:
             _, _, _, f0, g0 = w.popleft()
             self.sums[0] -= f0
             self.sums[1] -= g0
-        span = t - w[0][0]
-        if span < s.dwell:
-            return False
-        moved = math.hypot(x - w[0][1], y - w[0][2])
-        mean_gradient = math.hypot(*self.sums) / len(w)
-        return moved < s.speed * span and mean_gradient < s.gradient
+        return at_rest(math.hypot(x - w[0][1], y - w[0][2]), t - w[0][0], self.sums[0],
+                       self.sums[1], len(w), s.speed, s.gradient, s.dwell)
 
 
 @runtime_checkable
@@ -122,7 +130,10 @@ class EscapeSettings:
 
 
 class EscapeRule:
-    """A switching rule that defers to `base` except while a virtual landmark is in force."""
+    """A switching rule that defers to `base` except while a virtual landmark is in force.
+
+    The kernels' `switching.select` reads the virtual landmark from `data.state`.
+    """
 
     def __init__(self, base: SwitchingRule, field: LyapunovField, target: tuple[float, float],
                  settings: EscapeSettings) -> None:
@@ -131,25 +142,12 @@ class EscapeRule:
         self.target = target
         self.settings = settings
         self.positions = base.positions
-        self.virtual: Subsystem | None = None
-        self.release_distance = math.inf
+        state = base.data.state.copy()
+        state[V_ACTIVE:] = 0.0
+        # The kernels read the virtual landmark from this copy of the base rule's data.
+        self.data = base.data._replace(state=state)
         self.attempts = 0
         self.escapes: list[tuple[float, float]] = []
-
-    def subsystem_of(self, landmark: int) -> Subsystem:
-        if landmark == VIRTUAL_LANDMARK and self.virtual is not None:
-            return self.virtual
-        return self.base.subsystem_of(landmark)
-
-    def select(self, x: float, y: float) -> Subsystem:
-        v = self.virtual
-        if v is not None:
-            done = (math.hypot(x - v.xl, y - v.yl) <= self.settings.release
-                    or math.hypot(x - self.target[0], y - self.target[1]) < self.release_distance)
-            if not done:
-                return v
-            self.virtual = None
-        return self.base.select(x, y)
 
     def on_stall(self, x: float, y: float) -> bool:
         """Put a virtual landmark in force; False when the attempts are used up."""
@@ -160,12 +158,14 @@ class EscapeRule:
             return False
         self.attempts += 1
         self.escapes.append(point)
-        # Each virtual landmark is a subsystem of its own: -1, -2, ... in the record.
-        self.virtual = Subsystem(p=VIRTUAL_P - (self.attempts - 1), landmark=VIRTUAL_LANDMARK,
-                                 alpha=self.settings.alpha, xl=point[0], yl=point[1])
         k = self.blocker(x, y)
         reach = float(self.field.reach[k]) if k >= 0 else self.settings.release
-        self.release_distance = math.hypot(x - self.target[0], y - self.target[1]) - reach
+        s = self.data.state
+        s[V_ACTIVE], s[V_X], s[V_Y] = 1.0, point[0], point[1]
+        # Each virtual landmark is a subsystem of its own: -1, -2, ... in the record.
+        s[V_ALPHA], s[V_P] = self.settings.alpha, VIRTUAL_P - (self.attempts - 1)
+        s[V_RELEASE] = self.settings.release
+        s[V_RELEASE_DISTANCE] = math.hypot(x - self.target[0], y - self.target[1]) - reach
         return True
 
     def notes(self) -> dict[str, Any]:
