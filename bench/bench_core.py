@@ -12,11 +12,12 @@ subprocess started with LBCS_JIT=0 (the switch is read at import), on the same i
 checks that both give the same numbers before it reports a ratio:
 
 1. One closed-loop RK4 step in the 8.2 world (40 landmarks plus the target as candidates of
-   rule (39), 15 obstacles), the rule included: `select` and `subsystem` (Def. 8.1, (39)),
-   then RK4 of `closed_loop` ((27) in (5), with (28)-(29)), from each of 200 states taken
-   along the safe 8.2 run. `closed_loop_steps` below chains the core's kernels in a loop
-   (compiled, that loop is compiled too; interpreted, it is a Python loop over the same
-   Python functions). Target: compiled >= 100x interpreted, per step.
+   rule (39), 15 obstacles), the rule included: the core's `step_closed_loop` (`select`
+   and `subsystem`, Def. 8.1 and (39), the command (27) from (28)-(29), RK4 of
+   `closed_loop` with the subsystem held) from each of 200 states taken along the safe 8.2
+   run, called by `closed_loop_steps` below (compiled, that loop is compiled too;
+   interpreted, it is a Python loop over the same Python functions). Target: compiled
+   >= 100x interpreted, per step.
 2. Whole runs, `Scenario.run(mode)` of 8.2 and 9.4 (the scenario loaded once, untimed),
    compiled against interpreted (for information).
 3. A safe 8.2 run (`Scenario.run(mode="safe")`, compiled) against
@@ -53,7 +54,8 @@ from machine_info import cpu_model, git_commit
 from scipy.integrate import solve_ivp
 
 from lbcs_ros.core import load_scenario
-from lbcs_ros.core.integration import rk4_step
+from lbcs_ros.core.controllers import LawData
+from lbcs_ros.core.integration import step_closed_loop
 from lbcs_ros.core.jit import ENABLED, jit
 from lbcs_ros.core.potentials import FieldData
 from lbcs_ros.core.scenario import Scenario
@@ -70,20 +72,17 @@ TARGETS = {"rk4_step_compiled_vs_interpreted": 100.0, "safe_8_2_vs_solve_ivp": 1
 
 
 @jit
-def closed_loop_steps(field: FieldData, law: Any, rule: RuleData, states: np.ndarray,
+def closed_loop_steps(field: FieldData, law: LawData, rule: RuleData, states: np.ndarray,
                       dt: float, reps: int, out: np.ndarray) -> None:
-    """From each state: the rule's subsystem, then one RK4 step of its closed loop held."""
+    """`step_closed_loop` from each state (`reps` times over, for the timer's resolution)."""
     for _ in range(reps):
         for i in range(states.shape[0]):
-            x, y, theta = states[i, 0], states[i, 1], states[i, 2]
-            _, _, alpha, xl, yl = subsystem(rule, select(rule, x, y))
-            k1x, k1y, k1t = closed_loop(field, law, alpha, xl, yl, x, y, theta)
-            out[i, 0], out[i, 1], out[i, 2] = rk4_step(
-                field, law, alpha, xl, yl, 0.0, 0.0, 0.0, False, x, y, theta, dt, k1x, k1y, k1t)
+            out[i, 0], out[i, 1], out[i, 2] = step_closed_loop(
+                field, law, rule, states[i, 0], states[i, 1], states[i, 2], dt)
 
 
 @jit
-def switched_rates(field: FieldData, law: Any, rule: RuleData, x: float, y: float,
+def switched_rates(field: FieldData, law: LawData, rule: RuleData, x: float, y: float,
                    theta: float) -> tuple[float, float, float]:
     """The closed loop with the rule evaluated at the point itself (solve_ivp's RHS)."""
     _, _, alpha, xl, yl = subsystem(rule, select(rule, x, y))

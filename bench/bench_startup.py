@@ -11,7 +11,7 @@ The time is from just before the controller's process is started to the first cm
 message heard here (DDS discovery included), for three caches of the compiled kernels:
 
 - cold: NUMBA_CACHE_DIR an empty folder, so every kernel the node runs is compiled (what
-  the first start after installing costs, unless `python -m lbcs_ros.core.jit` ran);
+  the first start after installing costs, unless `lbcs warm` ran);
 - warm: the same folder again, now holding what the cold start compiled;
 - interpreted: LBCS_JIT=0 (numba not imported; the floor of rclpy, imports and discovery).
 
