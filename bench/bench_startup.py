@@ -18,7 +18,9 @@ message heard here (DDS discovery included), for three caches of the compiled ke
 The target is warm < 2 s, on the first non-zero command (the first the law computed: the
 controller commands zero until it has odometry and an action landmark); the first message
 of any kind is recorded too. Each repeat runs the three in that order; the medians and
-every time go to bench/results/startup.json. DDS stays on
+every time go to bench/results/startup.json, with the controller's CPU time (user + system,
+all threads, /proc) at its first non-zero command: on a shared machine the wall time also
+counts the waits for a core, the CPU time does not. DDS stays on
 loopback (ROS_DOMAIN_ID from the environment, else one of this process's own).
 """
 
@@ -103,11 +105,18 @@ def start_controller(listener: Listener, params: dict[str, dict[str, Any]],
         node = processes.start_node("controller", params["controller"], log_dir, env,
                                     name=f"controller_{name}")
         listener.spin_until(lambda: listener.first_moving_cmd is not None, TIMEOUT_S)
+        cpu = cpu_seconds(node.popen.pid)
     finally:
         processes.stop([*others, *([node] if node is not None else [])])
     assert listener.first_cmd is not None and listener.first_moving_cmd is not None
     return {"first_cmd_s": listener.first_cmd - t0,
-            "first_moving_cmd_s": listener.first_moving_cmd - t0}
+            "first_moving_cmd_s": listener.first_moving_cmd - t0, "cpu_s": cpu}
+
+
+def cpu_seconds(pid: int) -> float:
+    """User + system CPU time of a running process so far (/proc/PID/stat, all threads)."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 def main() -> int:
@@ -136,7 +145,8 @@ def main() -> int:
                     t = start_controller(listener, params, kind_env, log_dir, f"{kind}_{i}")
                     times[kind].append(t)
                     print(f"repeat {i + 1}: {kind:12s} first cmd_vel {t['first_cmd_s']:6.2f} s"
-                          f" (first non-zero {t['first_moving_cmd_s']:6.2f} s)", flush=True)
+                          f" (first non-zero {t['first_moving_cmd_s']:6.2f} s, CPU "
+                          f"{t['cpu_s']:.2f} s)", flush=True)
         finally:
             listener.close()
     # The headline is the first non-zero command: the first the law computed (a controller
@@ -144,11 +154,13 @@ def main() -> int:
     medians = {k: statistics.median(t["first_moving_cmd_s"] for t in v)
                for k, v in times.items()}
     medians_any = {k: statistics.median(t["first_cmd_s"] for t in v) for k, v in times.items()}
+    medians_cpu = {k: statistics.median(t["cpu_s"] for t in v) for k, v in times.items()}
     result = {
         "scenario": str(args.scenario.relative_to(ROOT)) if args.scenario.is_relative_to(ROOT)
         else str(args.scenario),
         "commit": git_commit(ROOT), "repeats": args.repeats, "times": times,
         "median_first_moving_cmd_s": medians, "median_first_cmd_s": medians_any,
+        "median_cpu_s_at_first_moving_cmd": medians_cpu,
         "target_warm_s": TARGET_WARM_S,
         "warm_within_target": medians["warm"] < TARGET_WARM_S,
         "machine": {"cpu": cpu_model(), "cores": os.cpu_count(),
@@ -158,7 +170,8 @@ def main() -> int:
     RESULTS.write_text(json.dumps(result, indent=1) + "\n")
     for kind, value in medians.items():
         print(f"{kind:12s} median {value:6.2f} s to the first non-zero cmd_vel "
-              f"({medians_any[kind]:.2f} s to the first of any)")
+              f"({medians_any[kind]:.2f} s to the first of any), the controller's CPU by then "
+              f"{medians_cpu[kind]:.2f} s")
     verdict = "PASS" if medians["warm"] < TARGET_WARM_S else "MISS"
     print(f"warm < {TARGET_WARM_S:g} s: {verdict}")
     print(f"written to {RESULTS}")

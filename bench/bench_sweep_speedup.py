@@ -26,7 +26,6 @@ import argparse
 import csv
 import json
 import os
-import resource
 import subprocess
 import sys
 import tempfile
@@ -51,19 +50,15 @@ def sweep(tree: Path, spec: str, out: Path, workers: int, limit: int | None) -> 
     if limit is not None:
         cmd += ["--limit-worlds", str(limit)]
     env = {**os.environ, "PYTHONPATH": str(tree)}
-    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     proc = subprocess.run(cmd, cwd=tree, env=env, capture_output=True, text=True)
     wall = time.perf_counter() - t0
-    after = resource.getrusage(resource.RUSAGE_CHILDREN)
-    # CPU of the CLI and its (reaped) workers: steadier than wall time on a shared machine.
-    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     if proc.returncode != 0:
         raise SystemExit(f"{' '.join(cmd)} failed ({proc.returncode}):\n{proc.stderr[-2000:]}")
     rows = read_rows(out)
     return {"command": " ".join(cmd[1:]), "pythonpath": str(tree), "wall_s": wall,
-            "runs": len(rows), "s_per_run": wall / len(rows), "cpu_s": cpu,
-            "cpu_s_per_run": cpu / len(rows), "load_average_after": os.getloadavg(),
+            "runs": len(rows), "s_per_run": wall / len(rows),
+            "load_average_after": os.getloadavg(),
             "cli_report": proc.stderr.strip().splitlines()[-1], "rows": rows}
 
 
@@ -126,7 +121,6 @@ def main() -> int:
         full.pop("rows")
     speedup_subset = old["s_per_run"] / subset["s_per_run"]
     speedup = old["s_per_run"] / full["s_per_run"] if full is not None else None
-    cpu_speedup = old["cpu_s_per_run"] / full["cpu_s_per_run"] if full is not None else None
     result = {
         "spec": args.spec, "base_commit": args.base_commit,
         "commit": git_commit(args.new_tree), "new_tree": str(args.new_tree),
@@ -134,23 +128,22 @@ def main() -> int:
         "old_subset": old, "new_subset": subset, "new_full": full,
         "rows_old_vs_new_subset": agreement,
         "speedup_per_run_old_subset_vs_new_full": speedup,
-        "speedup_per_run_same_subset": speedup_subset,
-        "cpu_speedup_per_run_old_subset_vs_new_full": cpu_speedup, "target": TARGET,
+        "speedup_per_run_same_subset": speedup_subset, "target": TARGET,
         "machine": {"cpu": cpu_model(), "cores": os.cpu_count(),
                     "load_average_at_end": os.getloadavg()},
     }
     RESULTS.write_text(json.dumps(result, indent=1) + "\n")
     def line(what: str, r: dict[str, Any]) -> str:
         return (f"{what:32s} {r['wall_s']:8.1f} s wall ({1e3 * r['s_per_run']:7.1f} ms/run), "
-                f"{r['cpu_s']:8.1f} s CPU ({1e3 * r['cpu_s_per_run']:7.1f} ms/run)")
+                f"load average {r['load_average_after'][0]:.1f} at its end")
 
     print(line(f"old code, {old['runs']} runs:", old))
     print(line(f"new code, the same {subset['runs']} runs:", subset) + f"  x{speedup_subset:.1f}")
     if full is not None:
         verdict = "PASS" if speedup >= TARGET else "MISS"
         print(line(f"new code, full sweep, {full['runs']} runs:", full))
-        print(f"per run, old subset / new full sweep: x{speedup:.1f} wall (target >= "
-              f"{TARGET:g}: {verdict}), x{cpu_speedup:.1f} CPU")
+        print(f"per run, old subset / new full sweep: x{speedup:.1f} (target >= "
+              f"{TARGET:g}: {verdict})")
     print(f"rows old vs new on the subset: {agreement['differing']} of {agreement['runs']} "
           "differ in status, steps or time")
     for line in agreement["first_differences"]:
