@@ -41,9 +41,16 @@ ros2_tools() {
     fi
 }
 
+# The core's numba kernels compiled once here (or loaded: about a second), not by the first
+# node or test process that needs them, with a deadline of its own.
+warm() {
+    "$venv/bin/lbcs" warm >&2
+}
+
 if [[ ${SETUP_ENV_FRESH:-0} != 1 && -x $venv/bin/python && -f $stamp && $(<"$stamp") == "$hash" ]]; then
     echo "setup_env: $venv is up to date" >&2
     ros2_tools
+    warm
     echo "$venv"
     exit 0
 fi
@@ -65,6 +72,7 @@ export PIP_NO_INPUT=1
 "${pip[@]}" install -q --no-build-isolation -e "$repo" >&2
 
 ros2_tools
+warm
 echo "$hash" >"$stamp"
 echo "setup_env: $venv ready for ROS 2 $distro" >&2
 echo "$venv"

@@ -15,6 +15,9 @@ from typing import Any
 import pytest
 from core_reference import DATA, FORMAT, cases, differences, summarise
 
+# Needs no ROS: CI runs it once, in the Jazzy venv (test/conftest.py: ros_free).
+pytestmark = pytest.mark.ros_free
+
 CASES = list(cases())
 
 

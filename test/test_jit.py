@@ -24,6 +24,9 @@ import pytest
 
 from lbcs_ros.core import jit, load_scenario
 
+# Needs no ROS: CI runs it once, in the Jazzy venv (test/conftest.py: ros_free).
+pytestmark = pytest.mark.ros_free
+
 REPO = Path(__file__).resolve().parents[1]
 SCENARIOS = REPO / "config" / "scenarios"
 # Both models, all three rules, both steering laws, the three modes, a stall answered by the
