@@ -15,6 +15,7 @@ from pathlib import Path
 from types import FrameType
 
 from lbcs_ros.sweep import SweepError, format_table, load_spec, run_sweep, summary_path
+from lbcs_ros.sweep.spec import MAX_RUNS_PER_SWEEP
 
 EPILOG = """\
 Rows are appended as chunks finish; Ctrl-C or SIGTERM keeps every finished run, and the
@@ -47,6 +48,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--restart", action="store_true",
                    help="discard existing results for OUT and start over")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    p.add_argument("--no-limits", action="store_true",
+                   help=f"run a spec of more than {MAX_RUNS_PER_SWEEP:,} runs (worlds x gain "
+                   "sets); the runner holds every task in memory, 3-4 KB each")
 
 
 def _positive(text: str) -> int:
@@ -60,25 +64,39 @@ def _positive(text: str) -> int:
 
 
 @contextmanager
-def sigterm_as_interrupt() -> Iterator[None]:
-    """SIGTERM stops the sweep as Ctrl-C does: finished chunks are kept."""
+def interrupt_once() -> Iterator[None]:
+    """Ctrl-C or SIGTERM stops the sweep once: finished chunks are kept.
+
+    The first SIGINT or SIGTERM raises KeyboardInterrupt; later ones are ignored, so a
+    second Ctrl-C cannot cut the runner's cleanup (a traceback from a lock half released
+    in concurrent.futures, or from the pool's exit hook) or the "interrupted" line. Once
+    a signal came, they stay ignored until the process exits: the pool's exit hook still
+    runs after this block.
+    """
+    signals = (signal.SIGINT, signal.SIGTERM)
+    seen = False
+
     def handler(signum: int, frame: FrameType | None) -> None:
-        raise KeyboardInterrupt
+        nonlocal seen
+        if not seen:
+            seen = True
+            raise KeyboardInterrupt
 
     try:
-        previous = signal.signal(signal.SIGTERM, handler)
+        previous = {s: signal.signal(s, handler) for s in signals}
     except ValueError:  # not the main thread: leave signals alone
         yield
         return
     try:
         yield
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for s in signals:
+            signal.signal(s, signal.SIG_IGN if seen else previous[s])
 
 
 def run(args: argparse.Namespace) -> int:
     try:
-        spec = load_spec(args.spec)
+        spec = load_spec(args.spec, limits=not args.no_limits)
     except SweepError as exc:
         print(f"lbcs sweep: {exc}", file=sys.stderr)
         return 2
@@ -87,7 +105,7 @@ def run(args: argparse.Namespace) -> int:
         print("lbcs sweep: --workers is ignored with --scheduler (the cluster's threads "
               "run the chunks)", file=sys.stderr)
     try:
-        with sigterm_as_interrupt():
+        with interrupt_once():
             result = run_sweep(spec, out, workers=args.workers, scheduler=args.scheduler,
                                chunk=args.chunk, limit_worlds=args.limit_worlds,
                                restart=args.restart, progress=not args.no_progress)

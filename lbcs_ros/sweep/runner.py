@@ -23,9 +23,10 @@ from typing import TextIO
 from lbcs_ros.sweep.backends import Backend, make_backend
 from lbcs_ros.sweep.chunk import ERROR, ChunkFn, Row, Task, run_chunk
 from lbcs_ros.sweep.errors import SweepError
+from lbcs_ros.sweep.lock import results_lock
 from lbcs_ros.sweep.progress import Progress
 from lbcs_ros.sweep.spec import SweepSpec
-from lbcs_ros.sweep.store import Store, open_store
+from lbcs_ros.sweep.store import Store, open_store, unique_rows
 from lbcs_ros.sweep.summary import GainSummary, summarise, write_summary_csv
 
 MAX_AUTO_CHUNK = 16  # runs per chunk at most by default: progress and Ctrl-C stay fine-grained
@@ -72,13 +73,29 @@ def chunked(tasks: Sequence[Task], size: int) -> list[list[Task]]:
     return [list(tasks[i:i + size]) for i in range(0, len(tasks), size)]
 
 
+def check_out(out: Path, name: str) -> None:
+    """`out` must be a results file to create or resume, not a folder or a device."""
+    for path in (out, spec_record_path(out)):
+        if path.is_dir():
+            raise SweepError("--out", f"{path} is a folder, not a results file; name a file "
+                             f"in it, e.g. --out {path / name}.csv")
+        if path.exists() and not path.is_file():
+            # --restart deletes OUT: never offer that for /dev/null or a FIFO.
+            raise SweepError("--out", f"{path} is not a regular file; name a results file "
+                             "(.csv or .parquet)")
+
+
 def prepare(spec: SweepSpec, store: Store, restart: bool) -> list[Row]:
-    """Check that `store` may be resumed with `spec` (or clear it); its finished rows."""
+    """Check that `store` may be resumed with `spec`; its finished rows ([] for `restart`).
+
+    Nothing is written here: a sweep that fails before its first run (a scheduler that
+    does not answer) leaves the files as they were.
+    """
+    check_out(store.path, spec.name)
     record = spec_record_path(store.path)
     if restart:
-        store.remove()
-        summary_path(store.path).unlink(missing_ok=True)
-    elif store.exists():
+        return []
+    if store.exists():
         if not record.exists():
             raise SweepError("--out", f"{store.path} exists but {record.name} does not, so "
                              "it cannot be resumed; pass --restart to overwrite it")
@@ -93,13 +110,20 @@ def prepare(spec: SweepSpec, store: Store, restart: bool) -> list[Row]:
             raise SweepError("--out", f"{store.path} was written by a different spec "
                              f"(changed: {', '.join(changed) or 'format'}); pass --restart "
                              "to start over, or choose another --out")
-    rows = store.read() if store.exists() else []
+    return store.read() if store.exists() else []
+
+
+def commit(spec: SweepSpec, store: Store, restart: bool) -> None:
+    """Start writing: drop old results for `restart`, then record the spec beside `out`."""
+    record = spec_record_path(store.path)
+    if restart:
+        store.remove()
+        summary_path(store.path).unlink(missing_ok=True)
     record.parent.mkdir(parents=True, exist_ok=True)
     record.write_text(json.dumps({
         "spec_hash": spec.spec_hash, "sections": spec.section_hashes(), "name": spec.name,
         "source": spec.source, "worlds.count": spec.world_count, "spec": spec.hashed(),
     }, indent=1, default=str) + "\n", encoding="utf-8")
-    return rows
 
 
 def run_sweep(spec: SweepSpec, out: Path, *, workers: int | None = None,
@@ -117,8 +141,22 @@ def run_sweep(spec: SweepSpec, out: Path, *, workers: int | None = None,
     store, warning = open_store(Path(out), spec.columns)
     if warning:
         print(f"lbcs sweep: warning: {warning}", file=log)
+    check_out(store.path, spec.name)
+    with results_lock(store.path):
+        return _run_locked(spec, store, workers, scheduler, chunk, limit_worlds, restart,
+                           chunk_fn, progress, log, backend)
+
+
+def _run_locked(spec: SweepSpec, store: Store, workers: int | None, scheduler: str | None,
+                chunk: int | None, limit_worlds: int | None, restart: bool,
+                chunk_fn: ChunkFn, progress: bool, log: TextIO,
+                backend: Backend | None) -> SweepResult:
     previous = prepare(spec, store, restart)
     done = {(r["world"], r["gains"]) for r in previous}
+    if len(done) < len(previous):
+        print(f"lbcs sweep: warning: {store.path} holds {len(previous) - len(done)} rows of "
+              "pairs it already has (two sweeps wrote it at once); each pair counts once",
+              file=log)
     all_tasks = list(spec.tasks(limit_worlds))
     todo = [t for t in all_tasks if t.key not in done]
     total = len(all_tasks)
@@ -133,6 +171,11 @@ def run_sweep(spec: SweepSpec, out: Path, *, workers: int | None = None,
     new_rows: list[Row] = []
     if todo:
         backend = backend or make_backend(workers, scheduler)
+        try:
+            commit(spec, store, restart)  # only now: a backend that fails leaves no debris
+        except BaseException:
+            backend.close()
+            raise
         workers_used = backend.workers
         size = chunk or auto_chunk(len(todo), backend.workers)
         print(f"lbcs sweep: {spec.name}: {total} runs ({n_worlds} worlds x {n_sets} gain "
@@ -158,13 +201,14 @@ def run_sweep(spec: SweepSpec, out: Path, *, workers: int | None = None,
             store.close(complete=not interrupted and before + ran >= total)
     else:
         print(f"lbcs sweep: {spec.name}: all {total} runs are in {store.path}", file=log)
+        commit(spec, store, restart)
         store.close(complete=True)
     elapsed = time.monotonic() - t0
 
     result = SweepResult(store.path, total, before, ran, elapsed, workers_used, interrupted)
     if interrupted:
         return result
-    result.rows = store.read()
+    result.rows = unique_rows(store.read())
     result.summary = summarise(result.rows, [spec.gain_label(j) for j in range(n_sets)])
     write_summary_csv(summary_path(store.path), result.summary)
     errors = [r for r in new_rows if r["status"] == ERROR]

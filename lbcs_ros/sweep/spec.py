@@ -86,6 +86,10 @@ _KEYS: dict[str, tuple[str, ...]] = {
     "gains": ("grid", "list"),
 }
 _CHECK_WORLDS = 10  # worlds tried when looking for one that places, to check the gain sets
+# Runs (worlds x gain sets) a spec may ask for without --no-limits. The runner holds every
+# task (a scenario mapping, 3-4 KB) in memory before the first run: 100,000 is ~0.4 GB;
+# the shipped specs ask for at most 3,000.
+MAX_RUNS_PER_SWEEP = 100_000
 
 
 @dataclass(frozen=True)
@@ -168,14 +172,20 @@ class SweepSpec:
                     f"{self.source}: world {t.world}, gain set {j}")
 
 
-def load_spec(path: str | Path) -> SweepSpec:
+def load_spec(path: str | Path, *, limits: bool = True) -> SweepSpec:
     """Read and validate a spec file. Raises `SweepError`, one line naming the field."""
     path = Path(path)
-    return parse_spec(read_yaml(path, SweepError), path.parent, source=str(path))
+    return parse_spec(read_yaml(path, SweepError), path.parent, source=str(path),
+                      limits=limits)
 
 
-def parse_spec(data: Any, directory: str | Path = ".", source: str = "<spec>") -> SweepSpec:
-    """Validate a spec mapping; `base` is resolved against `directory`."""
+def parse_spec(data: Any, directory: str | Path = ".", source: str = "<spec>", *,
+               limits: bool = True) -> SweepSpec:
+    """Validate a spec mapping; `base` is resolved against `directory`.
+
+    With `limits`, a spec of more than MAX_RUNS_PER_SWEEP runs is refused before any
+    world or gain set is built (``lbcs sweep --no-limits`` lifts it).
+    """
     root = _mapping(data, "spec")
     _check_keys(root, "", "")
     base_path = Path(directory) / _string(_require(root, "base", ""), "base")
@@ -194,11 +204,12 @@ def parse_spec(data: Any, directory: str | Path = ".", source: str = "<spec>") -
     seed = _whole(worlds.get("seed", 0), "worlds.seed", 0)
     overrides = _overrides(root.get("overrides", {}))
     vary = _vary(root.get("vary", {}), apply_overrides(base, overrides))
+    _check_runs(count, root.get("gains"), limits)
     keys, sets = _gain_sets(root.get("gains"))
     planning = _mapping(root.get("planning") or {}, "planning")
     spec = SweepSpec(
         planning={str(k): v for k, v in planning.items()},
-        name=_string(root.get("name", Path(source).stem), "name"),
+        name=_name(root.get("name", Path(source).stem)),
         description=str(root.get("description", "")), source=source, base_path=base_path,
         base=base, world_count=count, world_seed=seed, vary=vary, gain_keys=keys,
         gain_sets=sets, overrides=overrides)
@@ -207,6 +218,35 @@ def parse_spec(data: Any, directory: str | Path = ".", source: str = "<spec>") -
 
 
 # --- sections -----------------------------------------------------------------------------
+
+
+def _name(value: Any) -> str:
+    """A spec's name is the default results file's stem: a name, never a path."""
+    name = _string(value, "name")
+    if "/" in name or "\\" in name or ".." in name or not name.strip("."):
+        raise SweepError("name", f"must be a name, not a path, got {name!r} (the results go "
+                         "to NAME.csv in the current folder; use --out to write elsewhere)")
+    if not name.isprintable():  # a newline or NUL would break the one-line messages
+        raise SweepError("name", f"must be printable text, got {name!r}")
+    return name
+
+
+def _check_runs(count: int, gains: Any, limits: bool) -> None:
+    """Refuse a spec of more runs than MAX_RUNS_PER_SWEEP before building its gain sets."""
+    if not limits:
+        return
+    where, sets = "worlds.count", 1
+    if isinstance(gains, dict) and isinstance(gains.get("grid"), dict):
+        where = "gains.grid"
+        sets = math.prod(len(v) if isinstance(v, list) else 1 for v in gains["grid"].values())
+    elif isinstance(gains, dict) and isinstance(gains.get("list"), list):
+        where, sets = "gains.list", len(gains["list"])
+    runs = count * sets
+    if runs > MAX_RUNS_PER_SWEEP:
+        where = "worlds.count" if count >= sets else where  # name the bigger factor
+        raise SweepError(where, f"{count} worlds x {sets} gain sets = {runs} runs, more "
+                         f"than the limit of {MAX_RUNS_PER_SWEEP} runs per sweep (pass "
+                         "--no-limits to run it anyway)")
 
 
 def _vary(value: Any, base: dict[str, Any]) -> dict[str, Any]:

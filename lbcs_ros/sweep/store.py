@@ -108,28 +108,43 @@ class CsvStore:
         self.path.unlink(missing_ok=True)
 
     def read(self) -> list[Row]:
-        """The rows so far; drops a last line cut off mid-write."""
+        """The rows so far; drops a last line cut off mid-write.
+
+        Raises `SweepError` (one line naming the file and line) for a file that is not
+        this spec's results: other columns, not UTF-8, not CSV, a bad cell.
+        """
         if not self.path.exists():
             return []
         self._drop_partial_line()
         with self.path.open(newline="", encoding="utf-8") as f:
             reader = csv.reader(f)
-            header = next(reader, None)
-            if header is None:
-                return []
-            if tuple(header) != self.columns:
-                raise SweepError("--out", f"{self.path}: its columns are not this spec's "
-                                 "(pass --restart to overwrite it)")
-            rows = []
-            for line, cells in enumerate(reader, start=2):
-                if len(cells) != len(self.columns):
-                    raise SweepError("--out", f"{self.path}: line {line} has {len(cells)} "
-                                     f"cells, not {len(self.columns)}")
-                try:
-                    rows.append({c: parse_value(c, v)
-                                 for c, v in zip(self.columns, cells, strict=True)})
-                except ValueError as exc:
-                    raise SweepError("--out", f"{self.path}: line {line}: {exc}") from None
+            try:
+                return self._rows(reader)
+            except UnicodeDecodeError:
+                raise SweepError("--out", f"{self.path}: {_undecodable(self.path)}; pass "
+                                 "--restart to overwrite it") from None
+            except csv.Error as exc:
+                raise SweepError("--out", f"{self.path}: line {reader.line_num}: not CSV "
+                                 f"({exc}); pass --restart to overwrite it") from None
+
+    def _rows(self, reader: Any) -> list[Row]:
+        header = next(reader, None)
+        if header is None:
+            return []
+        if tuple(header) != self.columns:
+            raise SweepError("--out", f"{self.path}: its columns are not this spec's "
+                             "(pass --restart to overwrite it)")
+        rows = []
+        for cells in reader:
+            line = reader.line_num
+            if len(cells) != len(self.columns):
+                raise SweepError("--out", f"{self.path}: line {line} has {len(cells)} "
+                                 f"cells, not {len(self.columns)}")
+            try:
+                rows.append({c: parse_value(c, v)
+                             for c, v in zip(self.columns, cells, strict=True)})
+            except ValueError as exc:
+                raise SweepError("--out", f"{self.path}: line {line}: {exc}") from None
         return rows
 
     def _drop_partial_line(self) -> None:
@@ -167,6 +182,17 @@ class CsvStore:
             writer.writerow(self.columns)
             writer.writerows([format_value(r[c]) for c in self.columns] for r in rows)
         os.replace(tmp, self.path)
+
+
+def _undecodable(path: Path) -> str:
+    """Where a file stops being UTF-8: ``line 3: not UTF-8 text (byte 0xe9)``."""
+    data = path.read_bytes()
+    try:
+        data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data.count(b"\n", 0, exc.start) + 1
+        return f"line {line}: not UTF-8 text (byte 0x{data[exc.start]:02x})"
+    return "not UTF-8 text"
 
 
 class ParquetStore:
@@ -234,5 +260,22 @@ def _schema(columns: tuple[str, ...], rows: Sequence[Row]) -> Any:
     return pa.schema([(c, kind(c)) for c in columns])
 
 
+def unique_rows(rows: Iterable[Row]) -> list[Row]:
+    """The first row of each (world, gain set) pair, in the order given.
+
+    Runs are deterministic, so a pair written twice (two sweeps on one file, before the
+    lock) is the same run twice: it must count once in the summary and the resume.
+    """
+    seen: set[tuple[Any, Any]] = set()
+    out = []
+    for r in rows:
+        key = (r.get("world"), r.get("gains"))
+        if key[0] is None or key not in seen:  # a row without a world is no sweep's: keep
+            seen.add(key)
+            out.append(r)
+    return out
+
+
 def sorted_rows(rows: Iterable[Row]) -> list[Row]:
-    return sorted(rows, key=lambda r: (r["world"], r["gains"]))
+    """Unique rows sorted by (world, gain set): a finished file's order."""
+    return sorted(unique_rows(rows), key=lambda r: (r["world"], r["gains"]))

@@ -18,6 +18,7 @@ from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
 from lbcs_ros.sweep.chunk import ERROR, INVALID, UNREACHABLE, Row
+from lbcs_ros.sweep.store import unique_rows
 
 Z95 = 1.959963984540054  # the 97.5% quantile of the standard normal
 
@@ -68,9 +69,12 @@ class GainSummary:
 
 
 def summarise(rows: Iterable[Row], labels: Sequence[str]) -> list[GainSummary]:
-    """One `GainSummary` per gain set (index into `labels`), best one flagged."""
+    """One `GainSummary` per gain set (index into `labels`), best one flagged.
+
+    A (world, gain set) pair found more than once counts once (its first row).
+    """
     by_set: dict[int, list[Row]] = {j: [] for j in range(len(labels))}
-    for r in rows:
+    for r in unique_rows(rows):
         by_set.setdefault(int(r["gains"]), []).append(r)
     out = [_one(j, labels[j] if j < len(labels) else f"set {j}", rs)
            for j, rs in sorted(by_set.items())]
