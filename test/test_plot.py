@@ -440,6 +440,35 @@ def test_cli_bad_input_is_exit_2_with_one_line(runs: dict[str, Run], tmp_path: P
     assert not Path(png).exists()
 
 
+def test_cli_malformed_run_csv_names_the_file_line_and_field(
+        runs: dict[str, Run], tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """Issue 12 item 8: these were an AttributeError and an IndexError."""
+    lines = runs["pm_hierarchical"].csv_text().splitlines(keepends=True)
+    row = lines[2].split(",")
+    cases = {
+        "list world": (['# lbcs_ros world: [1, 2]\n', *lines[1:]],
+                       "line 1: the world comment must be a JSON object {...}, got list"),
+        "3 of 11 cells": ([*lines[:2], *(",".join(r.split(",")[:3]) + "\n" for r in lines[2:]
+                                         )], "line 3: 3 cells, not 11 (no theta)"),
+        "one short row": ([*lines[:4], "1,2,3\n", *lines[5:]], "line 5: 3 cells, not 11"),
+        "a word": ([*lines[:3], ",".join([*row[:4], "fast", *row[5:]]), *lines[4:]],
+                   "line 4: v: not a number: 'fast'"),
+        "dt a list": (['# lbcs_ros world: {"dt": [0.1]}\n', *lines[1:]],
+                      "line 1: world comment: dt: must be a number, got [0.1]"),
+        "huge subsystem": ([*lines[:3], ",".join([*row[:7], "1e300", *row[8:]]), *lines[4:]],
+                           "line 4: subsystem: must be a whole number"),
+        "target a word": ([lines[0].replace('"target": [', '"target": ["x", '), *lines[1:]],
+                          "run world: target: must be a list of 3 numbers"),
+    }
+    for name, (text, message) in cases.items():
+        path = tmp_path / f"{name.replace(' ', '_')}.csv"
+        path.write_text("".join(text), encoding="utf-8")
+        assert _cli(["plot", str(path), "--out", str(tmp_path / "f.png")]) == 2, name
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "Traceback" not in err, err
+        assert err.startswith(f"lbcs plot: {path}: ") and message in err, (name, err)
+
+
 def test_plot_after_simulate(tmp_path: Path) -> None:
     run = load_scenario(SCENARIOS / "example_9_2.yaml").run(t_final=10.0)
     cli_plot.plot_after_simulate(run, tmp_path / "sim.png")

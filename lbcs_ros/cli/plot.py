@@ -117,10 +117,15 @@ def run(args: argparse.Namespace) -> int:
         return _fail(f"plotting needs matplotlib ({exc})")
     try:
         result = load_run(args.run)
+    except PlotError as exc:
+        return _fail(str(exc))
+    try:
         out = plot_run(result, args.out, panels=args.panel, at=at, title=args.title,
                        size=size, dpi=dpi or DPI, zoom=zoom)
     except PlotError as exc:
-        return _fail(str(exc))
+        # "run world: target: ..." is about the input file: say which.
+        message = str(exc)
+        return _fail(f"{args.run}: {message}" if message.startswith("run ") else message)
     print(f"wrote {out}")
     return 0
 

@@ -116,26 +116,56 @@ def read_csv(path: str | Path) -> Run:
     except (OSError, UnicodeDecodeError) as exc:
         raise ValueError(f"{path}: cannot read: {getattr(exc, 'strerror', None) or exc}") from None
     world: dict[str, Any] = {}
+    first = 1  # the file's line number of lines[0]
     if lines and lines[0].startswith(WORLD_PREFIX):
         try:
             world = json.loads(lines[0][len(WORLD_PREFIX):])
-        except json.JSONDecodeError:
+        except (json.JSONDecodeError, RecursionError):
             raise ValueError(f"{path}: line 1: the world comment is not valid JSON") from None
-        lines = lines[1:]
+        if not isinstance(world, dict):
+            raise ValueError(f"{path}: line 1: the world comment must be a JSON object "
+                             f"{{...}}, got {type(world).__name__}")
+        lines, first = lines[1:], 2
     if not lines or tuple(lines[0].split(",")) != COLUMNS:
         raise ValueError(f"{path}: not an lbcs run: the header must be {','.join(COLUMNS)}")
     try:
         table = np.loadtxt(lines[1:], delimiter=",", dtype=float, ndmin=2)
-    except ValueError as exc:
-        raise ValueError(f"{path}: bad row: {exc}") from None
+    except ValueError:
+        table = None
+    if table is None or (table.size and table.shape[1] != len(COLUMNS)):
+        raise ValueError(f"{path}: {_bad_row(lines[1:], first + 1)}")
     if table.size == 0:
         raise ValueError(f"{path}: no rows")
     columns = {name: table[:, i] for i, name in enumerate(COLUMNS)}
     for name in INT_COLUMNS:
+        whole = np.abs(columns[name]) < 2.0**53  # beyond, a cast to int64 is garbage
+        if not np.all(whole):
+            bad = int(np.flatnonzero(~whole)[0])
+            raise ValueError(f"{path}: line {first + 1 + bad}: {name}: must be a whole number")
         columns[name] = columns[name].astype(np.int64)
-    dt = float(world.get("dt", columns["t"][1] - columns["t"][0] if len(table) > 1 else 0.0))
-    return Run(columns, str(world.get("status", "timeout")), str(world.get("mode", "")), dt,
-               world={k: v for k, v in world.items() if k not in ("status", "mode", "dt")})
+    dt = world.get("dt", columns["t"][1] - columns["t"][0] if len(table) > 1 else 0.0)
+    if isinstance(dt, bool) or not isinstance(dt, int | float):
+        raise ValueError(f"{path}: line 1: world comment: dt: must be a number, got {dt!r}")
+    return Run(columns, str(world.get("status", "timeout")), str(world.get("mode", "")),
+               float(dt), world={k: v for k, v in world.items()
+                                 if k not in ("status", "mode", "dt")})
+
+
+def _bad_row(rows: list[str], line: int) -> str:
+    """The first row that is not 11 numbers: ``line 3: 3 cells, not 11 (no theta)``."""
+    for n, text in enumerate(rows, start=line):
+        if not text.strip() or text.lstrip().startswith("#"):  # np.loadtxt skips these
+            continue
+        cells = text.split(",")
+        if len(cells) != len(COLUMNS):
+            missing = f" (no {COLUMNS[len(cells)]})" if len(cells) < len(COLUMNS) else ""
+            return f"line {n}: {len(cells)} cells, not {len(COLUMNS)}{missing}"
+        for name, cell in zip(COLUMNS, cells, strict=True):
+            try:
+                float(cell)
+            except ValueError:
+                return f"line {n}: {name}: not a number: {cell[:40]!r}"
+    return f"line {line}: bad rows"
 
 
 def switching_intervals(t: FloatArray, subsystem: np.ndarray) -> Intervals:
