@@ -20,5 +20,11 @@ MAX_STEPS_PER_RUN = 1_000_000
 """Steps of one offline run, t_final / dt (the default of `integration.max_steps`): 20x the
 longest shipped example (6.1: 5,000 s at 0.1 s), and about 0.5 GB of recorded state."""
 
-MAX_RUNS_PER_SWEEP = 1_000_000
-"""(world, gain set) runs of one sweep (worlds.count x gain sets): used by lbcs_ros.sweep."""
+MAX_RUN_CSV_BYTES = 256 << 20
+"""Bytes of one run CSV read back (`lbcs plot`): a run of MAX_STEPS_PER_RUN steps, 11
+columns at 17 digits, is about 210 MB."""
+
+MAX_RUNS_PER_SWEEP = 100_000
+"""(world, gain set) runs of one sweep, worlds.count x gain sets (``lbcs sweep --max-runs N``
+raises it). The runner holds every run's task, a scenario mapping of 3-4 kB, before the
+first one starts: 100,000 is about 0.4 GB. The shipped specs ask for at most 3,000."""

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import re
 import struct
 import sys
@@ -467,6 +468,14 @@ def test_cli_malformed_run_csv_names_the_file_line_and_field(
         err = capsys.readouterr().err
         assert err.count("\n") == 1 and "Traceback" not in err, err
         assert err.startswith(f"lbcs plot: {path}: ") and message in err, (name, err)
+    latin = tmp_path / "latin1.csv"
+    latin.write_bytes("".join(lines).replace("# lbcs_ros", "# lbcs_r\xf6s").encode("latin-1"))
+    fifo = tmp_path / "fifo.csv"
+    os.mkfifo(fifo)  # no writer: reading it would block forever
+    for path, message in ((latin, "not UTF-8 text: byte 0xf6"), (fifo, "not a regular file")):
+        assert _cli(["plot", str(path), "--out", str(tmp_path / "f.png")]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith(f"lbcs plot: {path}: ") and message in err, err
 
 
 def test_plot_after_simulate(tmp_path: Path) -> None:

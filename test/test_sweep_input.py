@@ -25,9 +25,9 @@ import pytest
 import yaml
 
 from lbcs_ros.cli import sweep as cli
+from lbcs_ros.limits import MAX_RUNS_PER_SWEEP
 from lbcs_ros.sweep import spec_record_path, summary_path
 from lbcs_ros.sweep.lock import lock_path
-from lbcs_ros.sweep.spec import MAX_RUNS_PER_SWEEP
 
 ROOT = Path(__file__).resolve().parents[1]
 BASE_8_2 = ROOT / "config" / "scenarios" / "example_8_2.yaml"
@@ -147,17 +147,19 @@ def test_a_sweep_of_too_many_runs_is_refused_up_front(tmp_path: Path, changes: d
                           text=True, timeout=120, preexec_fn=at_most_2_gib)
     assert done.returncode == 2, done.stderr[-2000:]
     line = one_error_line(done.stderr)
+    runs = numbers.rsplit(" = ", 1)[1].split()[0]
     assert line == (f"lbcs sweep: {field}: {numbers}, more than the limit of "
-                    f"{MAX_RUNS_PER_SWEEP} runs per sweep (pass --no-limits to run it anyway)")
+                    f"{MAX_RUNS_PER_SWEEP} runs per sweep (pass --max-runs {runs} to run them "
+                    "all)")
     assert sorted(os.listdir(tmp_path)) == ["spec.yaml"]
 
 
-def test_no_limits_lets_a_huge_spec_run_part_of_it(tmp_path: Path,
-                                                    capsys: pytest.CaptureFixture[str]) -> None:
+def test_max_runs_lets_a_huge_spec_run_part_of_it(tmp_path: Path,
+                                                   capsys: pytest.CaptureFixture[str]) -> None:
     spec = write_spec(tmp_path, spec_data(worlds={"count": 10**12},
                                           gains={"list": [{"lambda": 0.1}]}))
     out = tmp_path / "r.csv"
-    assert sweep(spec, "--out", out, "--no-limits", "--limit-worlds", "1") == 0
+    assert sweep(spec, "--out", out, "--max-runs", str(10**12), "--limit-worlds", "1") == 0
     assert "1000000000000" not in capsys.readouterr().err and keys(out) == [(0, 0)]
 
 
@@ -182,28 +184,45 @@ def test_a_spec_name_that_is_a_path_is_refused(tmp_path: Path, name: str,
 # --- item 6: results files that are not UTF-8 ---------------------------------------------
 
 
-@pytest.mark.parametrize(("encode", "line"), [
-    (lambda text: text.replace(",timeout,", ",timeout\xe9,").encode("latin-1"), 2),
-    (lambda text: text.encode("utf-16"), 1),
-    (lambda text: text.encode() + b"\x00\xff\xfe\x80garbage\n", 4),
+@pytest.mark.parametrize(("encode", "where"), [
+    (lambda text: text.replace(",timeout,", ",timeout\xe9,").encode("latin-1"),
+     "byte 0xe9 at offset"),
+    (lambda text: text.encode("utf-16"), "byte 0xff at offset 0 (it looks like UTF-16"),
+    (lambda text: text.encode() + b"\x00\xff\xfe\x80garbage\n", "byte 0xff at offset"),
 ], ids=["latin-1 cell", "utf-16", "binary tail"])
-def test_a_results_file_that_is_not_utf8_is_one_line(tmp_path: Path, encode: Any, line: int,
+def test_a_results_file_that_is_not_utf8_is_one_line(tmp_path: Path, encode: Any, where: str,
                                                      capsys: pytest.CaptureFixture[str]) -> None:
     spec = write_spec(tmp_path, spec_data(worlds={"count": 1},
                                           overrides={"integration.dt": 0.02,
                                                      "integration.t_final": 1.0}))
     out = tmp_path / "r.csv"
-    assert sweep(spec, "--out", out, "--limit-worlds", "1") == 0
+    assert sweep(spec, "--out", out) == 0
     text = out.read_text()
     assert text.count(",timeout,") == 2  # 1 s runs end by timeout
     out.write_bytes(encode(text))
     capsys.readouterr()
     assert sweep(spec, "--out", out) == 2
     message = one_error_line(capsys.readouterr().err)
-    assert message.startswith(f"lbcs sweep: {spec}: --out: {out}: line {line}: not UTF-8 "
-                              "text (byte 0x"), message
-    assert "--restart" in message
+    assert message.startswith(f"lbcs sweep: {spec}: --out: {out}: not UTF-8 text: "), message
+    assert where in message and "--restart" in message, message
     assert sweep(spec, "--out", out, "--restart") == 0  # the advice works
+
+
+@pytest.mark.parametrize("which", ["spec", "base"])
+@pytest.mark.parametrize("encoding", ["latin-1", "utf-16"])
+def test_a_spec_or_base_that_is_not_utf8_is_one_line(tmp_path: Path, which: str,
+                                                     encoding: str,
+                                                     capsys: pytest.CaptureFixture[str]) -> None:
+    base = tmp_path / "base.yaml"
+    base.write_bytes(BASE_8_2.read_bytes())
+    spec = write_spec(tmp_path, spec_data(base="base.yaml"))
+    bad = spec if which == "spec" else base
+    # A comment only: the file is valid but for its encoding.
+    bad.write_text("# caf\xe9\n" + bad.read_text(encoding="utf-8"), encoding=encoding)
+    assert sweep(spec, "--out", tmp_path / "r.csv") == 2
+    message = one_error_line(capsys.readouterr().err)
+    assert f"{bad}: not UTF-8 text: byte 0x" in message, message
+    assert not (tmp_path / "r.csv").exists()
 
 
 # --- item 9: Ctrl-C twice -----------------------------------------------------------------

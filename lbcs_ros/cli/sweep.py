@@ -14,8 +14,8 @@ from contextlib import contextmanager
 from pathlib import Path
 from types import FrameType
 
+from lbcs_ros.limits import MAX_RUNS_PER_SWEEP
 from lbcs_ros.sweep import SweepError, format_table, load_spec, run_sweep, summary_path
-from lbcs_ros.sweep.spec import MAX_RUNS_PER_SWEEP
 
 EPILOG = """\
 Rows are appended as chunks finish; Ctrl-C or SIGTERM keeps every finished run, and the
@@ -48,9 +48,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--restart", action="store_true",
                    help="discard existing results for OUT and start over")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
-    p.add_argument("--no-limits", action="store_true",
-                   help=f"run a spec of more than {MAX_RUNS_PER_SWEEP:,} runs (worlds x gain "
-                   "sets); the runner holds every task in memory, 3-4 KB each")
+    p.add_argument("--max-runs", type=_positive, metavar="N", default=MAX_RUNS_PER_SWEEP,
+                   help="refuse a spec of more than N runs (worlds x gain sets) up front; "
+                   f"the runner holds every run's task in memory, 3-4 kB each (default "
+                   f"{MAX_RUNS_PER_SWEEP:,})")
 
 
 def _positive(text: str) -> int:
@@ -96,7 +97,7 @@ def interrupt_once() -> Iterator[None]:
 
 def run(args: argparse.Namespace) -> int:
     try:
-        spec = load_spec(args.spec, limits=not args.no_limits)
+        spec = load_spec(args.spec, max_runs=args.max_runs)
     except SweepError as exc:
         print(f"lbcs sweep: {exc}", file=sys.stderr)
         return 2

@@ -18,6 +18,8 @@ from lbcs_ros.core.stall import Stall, StallResponse
 from lbcs_ros.core.switching import landmark_at
 from lbcs_ros.core.system import System
 from lbcs_ros.core.vehicles import Control, State
+from lbcs_ros.files import read_text
+from lbcs_ros.limits import MAX_RUN_CSV_BYTES
 
 COLUMNS = ("t", "x", "y", "theta", "v", "w", "steering_angle", "subsystem", "landmark",
            "lyapunov", "clearance")
@@ -111,10 +113,9 @@ def read_csv(path: str | Path) -> Run:
     Raises ValueError with one line naming the file and what is wrong.
     """
     path = Path(path)
-    try:
-        lines = path.read_text(encoding="utf-8").splitlines()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ValueError(f"{path}: cannot read: {getattr(exc, 'strerror', None) or exc}") from None
+    # A regular file of bounded size: /dev/zero or a FIFO as a run is refused, not read.
+    lines = read_text(path, MAX_RUN_CSV_BYTES,
+                      lambda where, why: ValueError(f"{where}: {why}")).splitlines()
     world: dict[str, Any] = {}
     first = 1  # the file's line number of lines[0]
     if lines and lines[0].startswith(WORLD_PREFIX):

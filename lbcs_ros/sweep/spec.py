@@ -64,6 +64,7 @@ from typing import Any
 from lbcs_ros.core.errors import ScenarioError, UnreachableError
 from lbcs_ros.core.scenario import apply_overrides, parse_scenario, unknown_key_hint
 from lbcs_ros.files import read_yaml
+from lbcs_ros.limits import MAX_RUNS_PER_SWEEP
 from lbcs_ros.sweep.chunk import Task, row_columns
 from lbcs_ros.sweep.errors import SweepError
 from lbcs_ros.sweep.worlds import (
@@ -85,10 +86,6 @@ _KEYS: dict[str, tuple[str, ...]] = {
     "gains": ("grid", "list"),
 }
 _CHECK_WORLDS = 10  # worlds tried when looking for one that places, to check the gain sets
-# Runs (worlds x gain sets) a spec may ask for without --no-limits. The runner holds every
-# task (a scenario mapping, 3-4 KB) in memory before the first run: 100,000 is ~0.4 GB;
-# the shipped specs ask for at most 3,000.
-MAX_RUNS_PER_SWEEP = 100_000
 
 
 @dataclass(frozen=True)
@@ -171,19 +168,19 @@ class SweepSpec:
                     f"{self.source}: world {t.world}, gain set {j}")
 
 
-def load_spec(path: str | Path, *, limits: bool = True) -> SweepSpec:
+def load_spec(path: str | Path, *, max_runs: int = MAX_RUNS_PER_SWEEP) -> SweepSpec:
     """Read and validate a spec file. Raises `SweepError`, one line naming the field."""
     path = Path(path)
     return parse_spec(read_yaml(path, SweepError), path.parent, source=str(path),
-                      limits=limits)
+                      max_runs=max_runs)
 
 
 def parse_spec(data: Any, directory: str | Path = ".", source: str = "<spec>", *,
-               limits: bool = True) -> SweepSpec:
+               max_runs: int = MAX_RUNS_PER_SWEEP) -> SweepSpec:
     """Validate a spec mapping; `base` is resolved against `directory`.
 
-    With `limits`, a spec of more than MAX_RUNS_PER_SWEEP runs is refused before any
-    world or gain set is built (``lbcs sweep --no-limits`` lifts it).
+    A spec of more than `max_runs` runs (worlds x gain sets) is refused before any world
+    or gain set is built (``lbcs sweep --max-runs N`` raises it).
     """
     root = _mapping(data, "spec")
     _check_keys(root, "", "")
@@ -198,7 +195,7 @@ def parse_spec(data: Any, directory: str | Path = ".", source: str = "<spec>", *
     seed = _whole(worlds.get("seed", 0), "worlds.seed", 0)
     overrides = _overrides(root.get("overrides", {}))
     vary = _vary(root.get("vary", {}), apply_overrides(base, overrides))
-    _check_runs(count, root.get("gains"), limits)
+    _check_runs(count, root.get("gains"), max_runs)
     keys, sets = _gain_sets(root.get("gains"))
     planning = _mapping(root.get("planning") or {}, "planning")
     spec = SweepSpec(
@@ -225,10 +222,8 @@ def _name(value: Any) -> str:
     return name
 
 
-def _check_runs(count: int, gains: Any, limits: bool) -> None:
-    """Refuse a spec of more runs than MAX_RUNS_PER_SWEEP before building its gain sets."""
-    if not limits:
-        return
+def _check_runs(count: int, gains: Any, max_runs: int) -> None:
+    """Refuse a spec of more than `max_runs` runs before building its gain sets."""
     where, sets = "worlds.count", 1
     if isinstance(gains, dict) and isinstance(gains.get("grid"), dict):
         where = "gains.grid"
@@ -236,11 +231,11 @@ def _check_runs(count: int, gains: Any, limits: bool) -> None:
     elif isinstance(gains, dict) and isinstance(gains.get("list"), list):
         where, sets = "gains.list", len(gains["list"])
     runs = count * sets
-    if runs > MAX_RUNS_PER_SWEEP:
+    if runs > max_runs:
         where = "worlds.count" if count >= sets else where  # name the bigger factor
         raise SweepError(where, f"{count} worlds x {sets} gain sets = {runs} runs, more "
-                         f"than the limit of {MAX_RUNS_PER_SWEEP} runs per sweep (pass "
-                         "--no-limits to run it anyway)")
+                         f"than the limit of {max_runs} runs per sweep (pass --max-runs "
+                         f"{runs} to run them all)")
 
 
 def _vary(value: Any, base: dict[str, Any]) -> dict[str, Any]:

@@ -23,6 +23,7 @@ from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
 from typing import IO, Any, Protocol
 
+from lbcs_ros.files import decode_text
 from lbcs_ros.sweep.chunk import BOOL_COLUMNS, FLOAT_COLUMNS, GAIN_PREFIX, INT_COLUMNS, Row
 from lbcs_ros.sweep.errors import SweepError
 
@@ -116,16 +117,15 @@ class CsvStore:
         if not self.path.exists():
             return []
         self._drop_partial_line()
-        with self.path.open(newline="", encoding="utf-8") as f:
-            reader = csv.reader(f)
-            try:
-                return self._rows(reader)
-            except UnicodeDecodeError:
-                raise SweepError("--out", f"{self.path}: {_undecodable(self.path)}; pass "
-                                 "--restart to overwrite it") from None
-            except csv.Error as exc:
-                raise SweepError("--out", f"{self.path}: line {reader.line_num}: not CSV "
-                                 f"({exc}); pass --restart to overwrite it") from None
+        text = decode_text(self.path.read_bytes(), str(self.path), lambda where, why:
+                           SweepError("--out", f"{where}: {why}; pass --restart to overwrite "
+                                      "it"))
+        reader = csv.reader(io.StringIO(text, newline=""))
+        try:
+            return self._rows(reader)
+        except csv.Error as exc:
+            raise SweepError("--out", f"{self.path}: line {reader.line_num}: not CSV "
+                             f"({exc}); pass --restart to overwrite it") from None
 
     def _rows(self, reader: Any) -> list[Row]:
         header = next(reader, None)
@@ -182,17 +182,6 @@ class CsvStore:
             writer.writerow(self.columns)
             writer.writerows([format_value(r[c]) for c in self.columns] for r in rows)
         os.replace(tmp, self.path)
-
-
-def _undecodable(path: Path) -> str:
-    """Where a file stops being UTF-8: ``line 3: not UTF-8 text (byte 0xe9)``."""
-    data = path.read_bytes()
-    try:
-        data.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        line = data.count(b"\n", 0, exc.start) + 1
-        return f"line {line}: not UTF-8 text (byte 0x{data[exc.start]:02x})"
-    return "not UTF-8 text"
 
 
 class ParquetStore:
