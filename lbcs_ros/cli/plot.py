@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+import warnings
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -115,17 +116,21 @@ def run(args: argparse.Namespace) -> int:
         from lbcs_ros.viz.plot import DPI
     except ImportError as exc:
         return _fail(f"plotting needs matplotlib ({exc})")
-    try:
-        result = load_run(args.run)
-    except PlotError as exc:
-        return _fail(str(exc))
-    try:
-        out = plot_run(result, args.out, panels=args.panel, at=at, title=args.title,
-                       size=size, dpi=dpi or DPI, zoom=zoom)
-    except PlotError as exc:
-        # "run world: target: ..." is about the input file: say which.
-        message = str(exc)
-        return _fail(f"{args.run}: {message}" if message.startswith("run ") else message)
+    # The figure is the output: matplotlib's layout warnings ("axes sizes collapsed") and
+    # numpy's are nothing a user can act on, and bad input gets one line, not three.
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        try:
+            result = load_run(args.run)
+        except PlotError as exc:
+            return _fail(str(exc))
+        try:
+            out = plot_run(result, args.out, panels=args.panel, at=at, title=args.title,
+                           size=size, dpi=dpi or DPI, zoom=zoom)
+        except PlotError as exc:
+            # "run world: target: ..." is about the input file: say which.
+            message = str(exc)
+            return _fail(f"{args.run}: {message}" if message.startswith("run ") else message)
     print(f"wrote {out}")
     return 0
 

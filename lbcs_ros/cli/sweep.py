@@ -15,7 +15,15 @@ from pathlib import Path
 from types import FrameType
 
 from lbcs_ros.limits import MAX_RUNS_PER_SWEEP
-from lbcs_ros.sweep import SweepError, format_table, load_spec, run_sweep, summary_path
+from lbcs_ros.sweep import (
+    SweepError,
+    SweepSpec,
+    format_table,
+    load_spec,
+    plan_sweep,
+    run_sweep,
+    summary_path,
+)
 
 EPILOG = """\
 Rows are appended as chunks finish; Ctrl-C or SIGTERM keeps every finished run, and the
@@ -48,6 +56,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--restart", action="store_true",
                    help="discard existing results for OUT and start over")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    p.add_argument("--dry-run", action="store_true",
+                   help="check the spec and OUT (can it be resumed?) and say what would run; "
+                   "run and write nothing")
     p.add_argument("--max-runs", type=_positive, metavar="N", default=MAX_RUNS_PER_SWEEP,
                    help="refuse a spec of more than N runs (worlds x gain sets) up front; "
                    f"the runner holds every run's task in memory, 3-4 kB each (default "
@@ -105,6 +116,8 @@ def run(args: argparse.Namespace) -> int:
     if args.scheduler is not None and args.workers is not None:
         print("lbcs sweep: --workers is ignored with --scheduler (the cluster's threads "
               "run the chunks)", file=sys.stderr)
+    if args.dry_run:
+        return _dry_run(args, spec, out)
     try:
         with interrupt_once():
             result = run_sweep(spec, out, workers=args.workers, scheduler=args.scheduler,
@@ -127,6 +140,22 @@ def run(args: argparse.Namespace) -> int:
     print(f"{spec.name}: {result.total} runs, results in {result.out}")
     print(format_table(result.summary))
     print(f"summary in {summary_path(result.out)}")
+    return 0
+
+
+def _dry_run(args: argparse.Namespace, spec: SweepSpec, out: Path) -> int:
+    try:
+        path, total, done = plan_sweep(spec, out, limit_worlds=args.limit_worlds,
+                                       restart=args.restart)
+    except SweepError as exc:
+        print(f"lbcs sweep: {args.spec}: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        print(f"lbcs sweep: {exc.filename or out}: {exc.strerror or exc}", file=sys.stderr)
+        return 2
+    print(f"{spec.name}: {total} runs ({spec.n_worlds(args.limit_worlds)} worlds x "
+          f"{len(spec.gain_sets)} gain sets), {done} already in {path}, {total - done} to "
+          "run (dry run: nothing ran)")
     return 0
 
 

@@ -129,6 +129,8 @@ def read_csv(path: str | Path) -> Run:
         lines, first = lines[1:], 2
     if not lines or tuple(lines[0].split(",")) != COLUMNS:
         raise ValueError(f"{path}: not an lbcs run: the header must be {','.join(COLUMNS)}")
+    if not any(line.strip() and not line.lstrip().startswith("#") for line in lines[1:]):
+        raise ValueError(f"{path}: no rows")  # (np.loadtxt would warn, then return none)
     try:
         table = np.loadtxt(lines[1:], delimiter=",", dtype=float, ndmin=2)
     except ValueError:

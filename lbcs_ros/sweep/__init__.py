@@ -12,7 +12,13 @@
 
 from lbcs_ros.sweep.chunk import Task, row_columns, run_chunk, run_task
 from lbcs_ros.sweep.errors import SweepError
-from lbcs_ros.sweep.runner import SweepResult, run_sweep, spec_record_path, summary_path
+from lbcs_ros.sweep.runner import (
+    SweepResult,
+    plan_sweep,
+    run_sweep,
+    spec_record_path,
+    summary_path,
+)
 from lbcs_ros.sweep.spec import SweepSpec, load_spec, parse_spec
 from lbcs_ros.sweep.summary import GainSummary, format_table, summarise, wilson_interval
 
@@ -25,6 +31,7 @@ __all__ = [
     "format_table",
     "load_spec",
     "parse_spec",
+    "plan_sweep",
     "row_columns",
     "run_chunk",
     "run_sweep",

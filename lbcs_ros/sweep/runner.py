@@ -126,6 +126,21 @@ def commit(spec: SweepSpec, store: Store, restart: bool) -> None:
     }, indent=1, default=str) + "\n", encoding="utf-8")
 
 
+def plan_sweep(spec: SweepSpec, out: Path, *, limit_worlds: int | None = None,
+               restart: bool = False) -> tuple[Path, int, int]:
+    """Check `spec` against `out` as `run_sweep` would, running and writing nothing.
+
+    Returns the results path, the number of runs of the sweep and how many of them are
+    in `out` already. Raises `SweepError` where `run_sweep` would refuse to start.
+    """
+    store, _ = open_store(Path(out), spec.columns)
+    previous = prepare(spec, store, restart)
+    n_worlds, n_sets = spec.n_worlds(limit_worlds), len(spec.gain_sets)
+    done = {(r["world"], r["gains"]) for r in previous
+            if r["world"] < n_worlds and r["gains"] < n_sets}
+    return store.path, n_worlds * n_sets, len(done)
+
+
 def run_sweep(spec: SweepSpec, out: Path, *, workers: int | None = None,
               scheduler: str | None = None, chunk: int | None = None,
               limit_worlds: int | None = None, restart: bool = False,

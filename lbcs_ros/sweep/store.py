@@ -116,8 +116,10 @@ class CsvStore:
         """
         if not self.path.exists():
             return []
-        self._drop_partial_line()
-        text = decode_text(self.path.read_bytes(), str(self.path), lambda where, why:
+        data = self.path.read_bytes()
+        if data and not data.endswith(b"\n"):  # cut mid-write: `append` drops it on disk
+            data = data[:data.rfind(b"\n") + 1]
+        text = decode_text(data, str(self.path), lambda where, why:
                            SweepError("--out", f"{where}: {why}; pass --restart to overwrite "
                                       "it"))
         reader = csv.reader(io.StringIO(text, newline=""))
@@ -157,6 +159,8 @@ class CsvStore:
         buf = io.StringIO()
         writer = csv.writer(buf, lineterminator="\n")
         if self._file is None:
+            if self.path.exists():
+                self._drop_partial_line()  # the new rows must not continue a cut line
             new = not self.path.exists() or self.path.stat().st_size == 0
             self.path.parent.mkdir(parents=True, exist_ok=True)
             self._file = self.path.open("a", newline="", encoding="utf-8")

@@ -264,12 +264,19 @@ def plot_run(run: Run, out: Path, panels: Sequence[str] | None = None,
     inches (default: fitted to the panels); a PNG is `size` x `dpi` pixels. `zoom`
     (xmin, xmax, ymin, ymax, metres) narrows the trajectory and detection panels.
     Raises PlotError (one line) for an unknown panel, a bad extension, an unwritable
-    path or an empty run.
+    path, an empty run or one whose values matplotlib cannot lay out.
     """
     out = Path(out)
     _check_out(out)  # before the work of drawing
-    fig = render(run, panels, at, title, size, dpi, zoom)
-    return save(fig, out)
+    try:
+        return save(render(run, panels, at, title, size, dpi, zoom), out)
+    except PlotError:
+        raise
+    except (ArithmeticError, ValueError) as exc:
+        # Finite values near the float range (1e300 in a recorded run) overflow in
+        # matplotlib's limits, ticks and transforms: bad input, not a crash.
+        raise PlotError(f"run cannot be drawn: {type(exc).__name__}: {exc} (a value too "
+                        "large to draw?)") from None
 
 
 def points_drawn(fig: Figure) -> tuple[int, int]:
