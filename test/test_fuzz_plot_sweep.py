@@ -30,11 +30,14 @@ _CELLS = ["nan", "inf", "-inf", "1e308", "1.7e308", "-1e300", "-0", "", " ", "x"
 
 
 def _run_csvs() -> list[bytes]:
-    """Short runs: point mass, hierarchical rule (7.2) and car, detection rule (9.4)."""
+    """Short runs of the three kinds of figure: point mass with the hierarchical rule (7.2,
+    three times: the cheapest to draw), car with the hierarchical rule (9.3) and car with
+    the detection rule (9.4: detection snapshots and velocity panels)."""
     from lbcs_ros.core import load_scenario
 
-    return [load_scenario(SCENARIOS / f"{name}.yaml").run(t_final=3.0).csv_text().encode()
-            for name in ("example_7_2", "example_9_4")]
+    runs = {name: load_scenario(SCENARIOS / f"{name}.yaml").run(t_final=3.0).csv_text()
+            for name in ("example_7_2", "example_9_3", "example_9_4")}
+    return [runs[n].encode() for n in ("example_7_2",) * 3 + ("example_9_3", "example_9_4")]
 
 
 @st.composite
@@ -129,13 +132,19 @@ def sweep_target() -> FuzzTarget:
                             "--dry-run", "--no-progress"])
 
 
+# Cases per CI run: a drawn plot costs 0.1-0.5 s, a checked spec about 10 ms (bench/
+# fuzz_plot_sweep.py runs more).
+PLOT_CASES = 60
+SWEEP_CASES = 800
+
+
 def test_fuzz_plot_run_csvs() -> None:
-    report = run_fuzz(f"{HERE}:plot_target", 150)
+    report = run_fuzz(f"{HERE}:plot_target", PLOT_CASES)
     assert not report.failure, report.failure
-    assert report.cases >= 150
+    assert report.cases >= PLOT_CASES and report.exits.get("0", 0) > PLOT_CASES // 5
 
 
 def test_fuzz_sweep_specs() -> None:
-    report = run_fuzz(f"{HERE}:sweep_target", 600)
+    report = run_fuzz(f"{HERE}:sweep_target", SWEEP_CASES)
     assert not report.failure, report.failure
-    assert report.cases >= 600
+    assert report.cases >= SWEEP_CASES and report.exits.get("0", 0) > SWEEP_CASES // 5
