@@ -12,10 +12,13 @@ Only the functions that build or take an rclpy ``QoSProfile`` import rclpy.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING, Any, TypedDict
 
 import yaml
+
+from lbcs_ros.files import parse_yaml
 
 from .errors import BagError
 
@@ -128,8 +131,18 @@ def normalize_profile(item: Mapping[str, Any], where: str = "offered_qos_profile
                 item.get("avoid_ros_namespace_conventions", False)
             ),
         }
-    except (TypeError, ValueError, AttributeError) as exc:
+    except (TypeError, ValueError, AttributeError, OverflowError) as exc:  # inf: Overflow
         raise BagError(where, f"bad QoS profile: {exc}") from None
+
+
+@functools.lru_cache(maxsize=64)
+def _parsed(text: str) -> Any:
+    """The YAML of a QoS string, bounded like any YAML we are handed (no alias bombs).
+
+    Cached: a bag's channels share a few strings, and the pure-Python parser is slow. The
+    result is only read (`normalize_profile` builds new dicts).
+    """
+    return parse_yaml(text, "offered_qos_profiles", BagError)
 
 
 def load_profiles(value: Any, where: str = "offered_qos_profiles") -> list[QosDict]:
@@ -138,10 +151,9 @@ def load_profiles(value: Any, where: str = "offered_qos_profiles") -> list[QosDi
         return []
     if isinstance(value, str):
         try:
-            value = yaml.safe_load(value)
-        except yaml.YAMLError as exc:
-            first = str(exc).splitlines()[0] if str(exc) else "bad YAML"
-            raise BagError(where, f"not valid YAML: {first}") from None
+            value = _parsed(value)
+        except BagError as exc:
+            raise BagError(where, exc.reason) from None
         if value is None:
             return []
     if not isinstance(value, list):
@@ -149,14 +161,26 @@ def load_profiles(value: Any, where: str = "offered_qos_profiles") -> list[QosDi
     return [normalize_profile(item, where) for item in value]
 
 
+class _PlainDumper(yaml.SafeDumper):
+    """Writes a value shared by two fields (one duration for deadline and lifespan) out
+    twice: our readers refuse YAML aliases (`lbcs_ros.files`), and so may others."""
+
+    def ignore_aliases(self, data: Any) -> bool:
+        return True
+
+
+def dump_yaml(data: Any) -> str:
+    """Block-style YAML text without anchors or aliases, keys in the given order."""
+    text: str = yaml.dump(data, Dumper=_PlainDumper, sort_keys=False,
+                          default_flow_style=False)
+    return text
+
+
 def dump_profiles(profiles: Sequence[QosDict]) -> str:
     """The YAML string rosbag2 puts in an MCAP channel's ``offered_qos_profiles``."""
     if not profiles:
         return ""
-    text: str = yaml.safe_dump(
-        [dict(p) for p in profiles], sort_keys=False, default_flow_style=False
-    )
-    return text.rstrip("\n")
+    return dump_yaml([dict(p) for p in profiles]).rstrip("\n")
 
 
 def qos_from_dict(item: Mapping[str, Any], *, depth: int | None = None) -> QoSProfile:
