@@ -5,7 +5,8 @@ bounded child, < 1 GiB, < 10 s a case). Every case exits 0, 1 or 2, with one std
 on 2, never a traceback.
 
 A plot case that still reads as a run is drawn (a small SVG: drawing is most of a case's
-time). A sweep spec that validates is not run: ``--dry-run`` checks it and its --out.
+time); the bag cases are those of the bag commands' fuzz (`test_bag_fuzz.bag_cases`). A
+sweep spec that validates is not run: ``--dry-run`` checks it and its --out.
 """
 
 from __future__ import annotations
@@ -100,6 +101,14 @@ def plot_target() -> FuzzTarget:
                       argv=["plot", "{dir}/run.csv", "-o", "{dir}/run.svg", "--size", "3x2"])
 
 
+def plot_bag_target() -> FuzzTarget:
+    """`lbcs plot` on the shipped bags, mutated as the bag commands' fuzz mutates them."""
+    from test_bag_fuzz import bag_cases
+
+    return FuzzTarget(files=bag_cases(),
+                      argv=["plot", "{dir}/b", "-o", "{dir}/run.svg", "--size", "3x2"])
+
+
 # --- lbcs sweep ----------------------------------------------------------------------------
 
 
@@ -132,16 +141,23 @@ def sweep_target() -> FuzzTarget:
                             "--dry-run", "--no-progress"])
 
 
-# Cases per CI run: a drawn plot costs 0.1-0.5 s, a checked spec about 10 ms (bench/
-# fuzz_plot_sweep.py runs more).
+# Cases per CI run: a drawn plot costs 0.1-0.5 s, a bag plot 0.5-1 s (read and decoded), a
+# checked spec about 10 ms. bench/fuzz_plot_sweep.py runs many more.
 PLOT_CASES = 60
-SWEEP_CASES = 800
+PLOT_BAG_CASES = 12
+SWEEP_CASES = 600
 
 
 def test_fuzz_plot_run_csvs() -> None:
     report = run_fuzz(f"{HERE}:plot_target", PLOT_CASES)
     assert not report.failure, report.failure
     assert report.cases >= PLOT_CASES and report.exits.get("0", 0) > PLOT_CASES // 5
+
+
+def test_fuzz_plot_bags() -> None:
+    report = run_fuzz(f"{HERE}:plot_bag_target", PLOT_BAG_CASES)
+    assert not report.failure, report.failure
+    assert report.cases >= PLOT_BAG_CASES
 
 
 def test_fuzz_sweep_specs() -> None:
