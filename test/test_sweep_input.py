@@ -106,6 +106,14 @@ def test_a_second_sweep_on_a_running_sweeps_out_is_refused(
     assert not lock_path(out).exists()  # the holder removed its lock on the way out
 
 
+def test_a_lock_file_left_by_a_killed_sweep_does_not_block(tmp_path: Path) -> None:
+    spec = write_spec(tmp_path, spec_data(worlds={"count": 1}, gains={"list": [{"lambda": 0.1}]}))
+    out = tmp_path / "r.csv"
+    lock_path(out).write_text("999999\n")  # SIGKILL leaves the file; the kernel, no lock
+    assert sweep(spec, "--out", out) == 0
+    assert keys(out) == [(0, 0)] and not lock_path(out).exists()
+
+
 def test_rows_written_twice_count_once_and_resume_adds_none(
         tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     spec = write_spec(tmp_path, spec_data())
@@ -117,7 +125,7 @@ def test_rows_written_twice_count_once_and_resume_adds_none(
     capsys.readouterr()
     assert sweep(spec, "--out", out) == 0  # resume: world 1 only
     captured = capsys.readouterr()
-    assert "2 rows of pairs it already has" in captured.err
+    assert f"{out}: 2 rows repeat a (world, gain set) pair" in captured.err
     assert "2 already in" in captured.err and "2 to run" in captured.err
     assert keys(out) == [(0, 0), (0, 1), (1, 0), (1, 1)]
     with summary_path(out).open(newline="", encoding="utf-8") as f:

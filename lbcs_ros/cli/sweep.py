@@ -123,12 +123,8 @@ def run(args: argparse.Namespace) -> int:
             result = run_sweep(spec, out, workers=args.workers, scheduler=args.scheduler,
                                chunk=args.chunk, limit_worlds=args.limit_worlds,
                                restart=args.restart, progress=not args.no_progress)
-    except SweepError as exc:
-        print(f"lbcs sweep: {args.spec}: {exc}", file=sys.stderr)
-        return 2
-    except OSError as exc:
-        print(f"lbcs sweep: {exc.filename or out}: {exc.strerror or exc}", file=sys.stderr)
-        return 2
+    except (SweepError, OSError) as exc:
+        return _refused(args, out, exc)
     if result.ran:
         print(f"lbcs sweep: ran {result.ran} runs in {result.elapsed:.1f} s "
               f"({result.rate:.2f} runs/s on {result.workers} workers)", file=sys.stderr)
@@ -147,16 +143,21 @@ def _dry_run(args: argparse.Namespace, spec: SweepSpec, out: Path) -> int:
     try:
         path, total, done = plan_sweep(spec, out, limit_worlds=args.limit_worlds,
                                        restart=args.restart)
-    except SweepError as exc:
-        print(f"lbcs sweep: {args.spec}: {exc}", file=sys.stderr)
-        return 2
-    except OSError as exc:
-        print(f"lbcs sweep: {exc.filename or out}: {exc.strerror or exc}", file=sys.stderr)
-        return 2
+    except (SweepError, OSError) as exc:
+        return _refused(args, out, exc)
     print(f"{spec.name}: {total} runs ({spec.n_worlds(args.limit_worlds)} worlds x "
           f"{len(spec.gain_sets)} gain sets), {done} already in {path}, {total - done} to "
           "run (dry run: nothing ran)")
     return 0
+
+
+def _refused(args: argparse.Namespace, out: Path, exc: SweepError | OSError) -> int:
+    """Exit 2 with one line: a spec or results problem, or a file that cannot be written."""
+    if isinstance(exc, SweepError):
+        print(f"lbcs sweep: {args.spec}: {exc}", file=sys.stderr)
+    else:
+        print(f"lbcs sweep: {exc.filename or out}: {exc.strerror or exc}", file=sys.stderr)
+    return 2
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -169,8 +169,8 @@ def _run_locked(spec: SweepSpec, store: Store, workers: int | None, scheduler: s
     previous = prepare(spec, store, restart)
     done = {(r["world"], r["gains"]) for r in previous}
     if len(done) < len(previous):
-        print(f"lbcs sweep: warning: {store.path} holds {len(previous) - len(done)} rows of "
-              "pairs it already has (two sweeps wrote it at once); each pair counts once",
+        print(f"lbcs sweep: warning: {store.path}: {len(previous) - len(done)} rows repeat a "
+              "(world, gain set) pair (two sweeps wrote it at once?); each pair counts once",
               file=log)
     all_tasks = list(spec.tasks(limit_worlds))
     todo = [t for t in all_tasks if t.key not in done]
