@@ -29,6 +29,11 @@ MAX_STEPS_PER_RUN = 1_000_000
 longest shipped example (6.1: 5,000 s at 0.1 s), and about 0.4 GB of recorded state
 (430 bytes a step, measured on 6.1)."""
 
+MAX_PLANNED_LANDMARKS = 10_000
+"""Landmarks one planned path may get (its length / planning.spacing, replans at spacing / k
+too): a 30 m world at 2 m has about 20. Each costs a few field evaluations when placed (a
+target 475 km away took > 10 s to refuse as a spec)."""
+
 MAX_RUN_CSV_BYTES = 256 << 20
 """Bytes of one run CSV read back (`lbcs plot`): a run of MAX_STEPS_PER_RUN steps, 11
 columns at 17 digits, is about 210 MB."""

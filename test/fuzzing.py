@@ -155,8 +155,11 @@ def _mutate_tree(draw: st.DrawFn, data: Any) -> Any:
         del parent[last]
         parent[new] = current
     elif what == "value" and isinstance(current, int | float) and not isinstance(current, bool):
-        parent[last] = draw(st.sampled_from([current * 10**6, -current, current / 10**6,
-                                             current * 10**300, 0, current + 1e-9]))
+        # A huge int (10**400 from an earlier change) overflows a float in / and + 1e-9.
+        small = abs(current) < 1e300
+        parent[last] = draw(st.sampled_from([
+            current * 10**6, -current, current / 10**6 if small else current // 10**6,
+            current * 10**300, 0, current + 1e-9 if small else current + 1]))
     elif what == "grow" and isinstance(current, list):
         parent[last] = _copy(current * draw(st.integers(2, 40)))  # no shared items: no
         # aliases in the dump (alias mutations are made in the text)

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 from lbcs_ros.cli.main import main
 from lbcs_ros.core import ScenarioError, UnreachableError, load_scenario, parse_scenario
@@ -314,3 +315,17 @@ def test_no_progress_away_from_a_minimum_is_a_stall_that_replans():
     st = run.stall
     f, g = held.field().gradient(st.x, st.y, held.build_system().rule.subsystem_of(st.landmark))
     assert math.hypot(f, g) > 1e-3  # not a local minimum: the paper's test would not fire
+
+
+def test_a_plan_of_too_many_landmarks_is_refused_up_front() -> None:
+    """Issue 12 (found by the sweep fuzz): a target 475 km away at spacing 2 m placed 237,844
+    landmarks, seconds of work, before the spec was even checked."""
+    from lbcs_ros.limits import MAX_PLANNED_LANDMARKS
+
+    data = yaml.safe_load((SCENARIOS / "example_9_4.yaml").read_text(encoding="utf-8"))
+    data["target"]["position"] = [25.0, -475685.0]
+    data["planning"] = {"enabled": True, "spacing": 2.0}
+    with pytest.raises(ScenarioError) as info:
+        parse_scenario(data)
+    assert info.value.field == "planning.spacing"
+    assert f"landmarks, more than the limit of {MAX_PLANNED_LANDMARKS}" in str(info.value)

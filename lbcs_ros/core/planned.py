@@ -78,8 +78,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from lbcs_ros.core.errors import ScenarioError
 from lbcs_ros.core.planning import PlannedPath
 from lbcs_ros.core.potentials import FloatArray, LyapunovField, Subsystem
+from lbcs_ros.limits import MAX_PLANNED_LANDMARKS
 
 _NEWTON_STEPS = 60
 _ALPHA_CAP = 1.0e3  # at most this many times the base alpha (a landmark against a barrier)
@@ -200,6 +202,12 @@ def place_landmarks(path: PlannedPath, field: LyapunovField, spacing: float, cap
     `field` is the world's L2p without a landmark (target, gamma, eps, obstacles, beta);
     `rho` the car's minimum turning radius (None for the point mass).
     """
+    count = path.length / spacing
+    if not count <= MAX_PLANNED_LANDMARKS:  # each costs a few field evaluations: bound first
+        raise ScenarioError("planning.spacing", f"a planned path of {path.length:.6g} m at "
+                            f"spacing {spacing:g} m is {count:.6g} landmarks, more than the "
+                            f"limit of {MAX_PLANNED_LANDMARKS} (a larger spacing, or a "
+                            "nearer target?)")
     points = path.sample(spacing)[:-1]  # the last sample is the target, landmark n+1
     target = path.vertices[-1]
     if len(points):

@@ -274,7 +274,10 @@ class Scenario:
             target = self.target
 
             def replan(x: float, y: float, attempt: int) -> LandmarkPlan | None:
-                plan = self.plan_landmarks((x, y), target, attempt)
+                try:
+                    plan = self.plan_landmarks((x, y), target, attempt)
+                except ScenarioError:  # over MAX_PLANNED_LANDMARKS at spacing / k: no replan
+                    return None
                 return plan if isinstance(plan, LandmarkPlan) else None
 
             rule = PathRule(self.start[:2], self.landmarks[:, :2], self.target, self.gains.alpha,
