@@ -18,8 +18,8 @@ from lbcs_ros.cli.main import main
 from lbcs_ros.core import Scenario, ScenarioError, load_scenario
 from lbcs_ros.core.controllers import AccelerationLimits, limit_acceleration
 from lbcs_ros.core.frames import command_to_body, measured_yaw
-from lbcs_ros.core.record import read_csv
 from lbcs_ros.nodes.safety import CommandRamp
+from lbcs_ros.viz.loading import read_csv
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "config" / "scenarios"
 INF = math.inf

@@ -126,7 +126,7 @@ def test_check_controller_fails_when_a_gain_changes(capsys: pytest.CaptureFixtur
 
 
 def test_export_writes_the_simulate_csv(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    from lbcs_ros.core.record import read_csv
+    from lbcs_ros.viz.loading import read_csv
 
     out = tmp_path / "run.csv"
     assert main(["bag", "export", str(ROOT / "bags" / "example_9_2"), "-o", str(out)]) == 0

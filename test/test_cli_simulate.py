@@ -62,7 +62,7 @@ def test_unwritable_csv_is_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture[
 
 def test_csv_round_trip(tmp_path: Path) -> None:
     from lbcs_ros.core import load_scenario
-    from lbcs_ros.core.record import read_csv
+    from lbcs_ros.viz.loading import read_csv
 
     run = load_scenario(SCENARIOS / "example_9_4.yaml").run(t_final=10.0)
     path = tmp_path / "run.csv"
@@ -75,7 +75,7 @@ def test_csv_round_trip(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize("content", ["", "a,b,c\n1,2,3\n", "t,x\n"])
 def test_read_csv_rejects_other_files(tmp_path: Path, content: str) -> None:
-    from lbcs_ros.core.record import read_csv
+    from lbcs_ros.viz.loading import read_csv
 
     path = tmp_path / "other.csv"
     path.write_text(content)

@@ -14,7 +14,16 @@ from contextlib import contextmanager
 from pathlib import Path
 from types import FrameType
 
-from lbcs_ros.sweep import SweepError, format_table, load_spec, run_sweep, summary_path
+from lbcs_ros.limits import MAX_RUNS_PER_SWEEP
+from lbcs_ros.sweep import (
+    SweepError,
+    SweepSpec,
+    format_table,
+    load_spec,
+    plan_sweep,
+    run_sweep,
+    summary_path,
+)
 
 EPILOG = """\
 Rows are appended as chunks finish; Ctrl-C or SIGTERM keeps every finished run, and the
@@ -47,6 +56,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--restart", action="store_true",
                    help="discard existing results for OUT and start over")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    p.add_argument("--dry-run", action="store_true",
+                   help="check the spec and OUT (can it be resumed?) and say what would run; "
+                   "run and write nothing")
+    p.add_argument("--max-runs", type=_positive, metavar="N", default=MAX_RUNS_PER_SWEEP,
+                   help="refuse a spec of more than N runs (worlds x gain sets) up front; "
+                   f"the runner holds every run's task in memory, 3-4 kB each (default "
+                   f"{MAX_RUNS_PER_SWEEP:,})")
 
 
 def _positive(text: str) -> int:
@@ -60,25 +76,39 @@ def _positive(text: str) -> int:
 
 
 @contextmanager
-def sigterm_as_interrupt() -> Iterator[None]:
-    """SIGTERM stops the sweep as Ctrl-C does: finished chunks are kept."""
+def interrupt_once() -> Iterator[None]:
+    """Ctrl-C or SIGTERM stops the sweep once: finished chunks are kept.
+
+    The first SIGINT or SIGTERM raises KeyboardInterrupt; later ones are ignored, so a
+    second Ctrl-C cannot cut the runner's cleanup (a traceback from a lock half released
+    in concurrent.futures, or from the pool's exit hook) or the "interrupted" line. Once
+    a signal came, they stay ignored until the process exits: the pool's exit hook still
+    runs after this block.
+    """
+    signals = (signal.SIGINT, signal.SIGTERM)
+    seen = False
+
     def handler(signum: int, frame: FrameType | None) -> None:
-        raise KeyboardInterrupt
+        nonlocal seen
+        if not seen:
+            seen = True
+            raise KeyboardInterrupt
 
     try:
-        previous = signal.signal(signal.SIGTERM, handler)
+        previous = {s: signal.signal(s, handler) for s in signals}
     except ValueError:  # not the main thread: leave signals alone
         yield
         return
     try:
         yield
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for s in signals:
+            signal.signal(s, signal.SIG_IGN if seen else previous[s])
 
 
 def run(args: argparse.Namespace) -> int:
     try:
-        spec = load_spec(args.spec)
+        spec = load_spec(args.spec, max_runs=args.max_runs)
     except SweepError as exc:
         print(f"lbcs sweep: {exc}", file=sys.stderr)
         return 2
@@ -86,17 +116,15 @@ def run(args: argparse.Namespace) -> int:
     if args.scheduler is not None and args.workers is not None:
         print("lbcs sweep: --workers is ignored with --scheduler (the cluster's threads "
               "run the chunks)", file=sys.stderr)
+    if args.dry_run:
+        return _dry_run(args, spec, out)
     try:
-        with sigterm_as_interrupt():
+        with interrupt_once():
             result = run_sweep(spec, out, workers=args.workers, scheduler=args.scheduler,
                                chunk=args.chunk, limit_worlds=args.limit_worlds,
                                restart=args.restart, progress=not args.no_progress)
-    except SweepError as exc:
-        print(f"lbcs sweep: {args.spec}: {exc}", file=sys.stderr)
-        return 2
-    except OSError as exc:
-        print(f"lbcs sweep: {exc.filename or out}: {exc.strerror or exc}", file=sys.stderr)
-        return 2
+    except (SweepError, OSError) as exc:
+        return _refused(args, out, exc)
     if result.ran:
         print(f"lbcs sweep: ran {result.ran} runs in {result.elapsed:.1f} s "
               f"({result.rate:.2f} runs/s on {result.workers} workers)", file=sys.stderr)
@@ -109,6 +137,27 @@ def run(args: argparse.Namespace) -> int:
     print(format_table(result.summary))
     print(f"summary in {summary_path(result.out)}")
     return 0
+
+
+def _dry_run(args: argparse.Namespace, spec: SweepSpec, out: Path) -> int:
+    try:
+        path, total, done = plan_sweep(spec, out, limit_worlds=args.limit_worlds,
+                                       restart=args.restart)
+    except (SweepError, OSError) as exc:
+        return _refused(args, out, exc)
+    print(f"{spec.name}: {total} runs ({spec.n_worlds(args.limit_worlds)} worlds x "
+          f"{len(spec.gain_sets)} gain sets), {done} already in {path}, {total - done} to "
+          "run (dry run: nothing ran)")
+    return 0
+
+
+def _refused(args: argparse.Namespace, out: Path, exc: SweepError | OSError) -> int:
+    """Exit 2 with one line: a spec or results problem, or a file that cannot be written."""
+    if isinstance(exc, SweepError):
+        print(f"lbcs sweep: {args.spec}: {exc}", file=sys.stderr)
+    else:
+        print(f"lbcs sweep: {exc.filename or out}: {exc.strerror or exc}", file=sys.stderr)
+    return 2
 
 
 def main(argv: Sequence[str] | None = None) -> int:

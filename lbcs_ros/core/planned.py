@@ -85,6 +85,7 @@ from lbcs_ros.core.errors import ScenarioError, UnreachableError
 from lbcs_ros.core.planning import PlannedPath, plan_path
 from lbcs_ros.core.potentials import NO_LANDMARK, FloatArray, LyapunovField, Subsystem
 from lbcs_ros.core.switching import INDEX, PATH, TableRule, rule_data, subsystem_table
+from lbcs_ros.limits import MAX_PLANNED_LANDMARKS
 
 if TYPE_CHECKING:
     from lbcs_ros.core.scenario import Scenario
@@ -208,6 +209,12 @@ def place_landmarks(path: PlannedPath, field: LyapunovField, spacing: float, cap
     `field` is the world's L2p without a landmark (target, gamma, eps, obstacles, beta);
     `rho` the car's minimum turning radius (None for the point mass).
     """
+    count = path.length / spacing
+    if not count <= MAX_PLANNED_LANDMARKS:  # each costs a few field evaluations: bound first
+        raise ScenarioError("planning.spacing", f"a planned path of {path.length:.6g} m at "
+                            f"spacing {spacing:g} m is {count:.6g} landmarks, more than the "
+                            f"limit of {MAX_PLANNED_LANDMARKS} (a larger spacing, or a "
+                            "nearer target?)")
     points = path.sample(spacing)[:-1]  # the last sample is the target, landmark n+1
     target = path.vertices[-1]
     if len(points):

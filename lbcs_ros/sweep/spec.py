@@ -64,6 +64,7 @@ from typing import Any
 from lbcs_ros.core.errors import ScenarioError, UnreachableError
 from lbcs_ros.core.scenario import apply_overrides, parse_scenario, unknown_key_hint
 from lbcs_ros.files import read_yaml
+from lbcs_ros.limits import MAX_RUNS_PER_SWEEP
 from lbcs_ros.sweep.chunk import Task, row_columns
 from lbcs_ros.sweep.errors import SweepError
 from lbcs_ros.sweep.worlds import (
@@ -167,14 +168,20 @@ class SweepSpec:
                     f"{self.source}: world {t.world}, gain set {j}")
 
 
-def load_spec(path: str | Path) -> SweepSpec:
+def load_spec(path: str | Path, *, max_runs: int = MAX_RUNS_PER_SWEEP) -> SweepSpec:
     """Read and validate a spec file. Raises `SweepError`, one line naming the field."""
     path = Path(path)
-    return parse_spec(read_yaml(path, SweepError), path.parent, source=str(path))
+    return parse_spec(read_yaml(path, SweepError), path.parent, source=str(path),
+                      max_runs=max_runs)
 
 
-def parse_spec(data: Any, directory: str | Path = ".", source: str = "<spec>") -> SweepSpec:
-    """Validate a spec mapping; `base` is resolved against `directory`."""
+def parse_spec(data: Any, directory: str | Path = ".", source: str = "<spec>", *,
+               max_runs: int = MAX_RUNS_PER_SWEEP) -> SweepSpec:
+    """Validate a spec mapping; `base` is resolved against `directory`.
+
+    A spec of more than `max_runs` runs (worlds x gain sets) is refused before any world
+    or gain set is built (``lbcs sweep --max-runs N`` raises it).
+    """
     root = _mapping(data, "spec")
     _check_keys(root, "", "")
     base_path = Path(directory) / _string(_require(root, "base", ""), "base")
@@ -188,11 +195,12 @@ def parse_spec(data: Any, directory: str | Path = ".", source: str = "<spec>") -
     seed = _whole(worlds.get("seed", 0), "worlds.seed", 0)
     overrides = _overrides(root.get("overrides", {}))
     vary = _vary(root.get("vary", {}), apply_overrides(base, overrides))
+    _check_runs(count, root.get("gains"), max_runs)
     keys, sets = _gain_sets(root.get("gains"))
     planning = _mapping(root.get("planning") or {}, "planning")
     spec = SweepSpec(
         planning={str(k): v for k, v in planning.items()},
-        name=_string(root.get("name", Path(source).stem), "name"),
+        name=_name(root.get("name", Path(source).stem)),
         description=str(root.get("description", "")), source=source, base_path=base_path,
         base=base, world_count=count, world_seed=seed, vary=vary, gain_keys=keys,
         gain_sets=sets, overrides=overrides)
@@ -201,6 +209,33 @@ def parse_spec(data: Any, directory: str | Path = ".", source: str = "<spec>") -
 
 
 # --- sections -----------------------------------------------------------------------------
+
+
+def _name(value: Any) -> str:
+    """A spec's name is the default results file's stem: a name, never a path."""
+    name = _string(value, "name")
+    if "/" in name or "\\" in name or ".." in name or not name.strip("."):
+        raise SweepError("name", f"must be a name, not a path, got {name!r} (the results go "
+                         "to NAME.csv in the current folder; use --out to write elsewhere)")
+    if not name.isprintable():  # a newline or NUL would break the one-line messages
+        raise SweepError("name", f"must be printable text, got {name!r}")
+    return name
+
+
+def _check_runs(count: int, gains: Any, max_runs: int) -> None:
+    """Refuse a spec of more than `max_runs` runs before building its gain sets."""
+    where, sets = "worlds.count", 1
+    if isinstance(gains, dict) and isinstance(gains.get("grid"), dict):
+        where = "gains.grid"
+        sets = math.prod(len(v) if isinstance(v, list) else 1 for v in gains["grid"].values())
+    elif isinstance(gains, dict) and isinstance(gains.get("list"), list):
+        where, sets = "gains.list", len(gains["list"])
+    runs = count * sets
+    if runs > max_runs:
+        where = "worlds.count" if count >= sets else where  # name the bigger factor
+        raise SweepError(where, f"{count} worlds x {sets} gain sets = {runs} runs, more "
+                         f"than the limit of {max_runs} runs per sweep (pass --max-runs "
+                         f"{runs} to run them all)")
 
 
 def _vary(value: Any, base: dict[str, Any]) -> dict[str, Any]:

@@ -23,6 +23,7 @@ from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
 from typing import IO, Any, Protocol
 
+from lbcs_ros.files import decode_text
 from lbcs_ros.sweep.chunk import BOOL_COLUMNS, FLOAT_COLUMNS, GAIN_PREFIX, INT_COLUMNS, Row
 from lbcs_ros.sweep.errors import SweepError
 
@@ -108,28 +109,44 @@ class CsvStore:
         self.path.unlink(missing_ok=True)
 
     def read(self) -> list[Row]:
-        """The rows so far; drops a last line cut off mid-write."""
+        """The rows so far; drops a last line cut off mid-write.
+
+        Raises `SweepError` (one line naming the file and line) for a file that is not
+        this spec's results: other columns, not UTF-8, not CSV, a bad cell.
+        """
         if not self.path.exists():
             return []
-        self._drop_partial_line()
-        with self.path.open(newline="", encoding="utf-8") as f:
-            reader = csv.reader(f)
-            header = next(reader, None)
-            if header is None:
-                return []
-            if tuple(header) != self.columns:
-                raise SweepError("--out", f"{self.path}: its columns are not this spec's "
-                                 "(pass --restart to overwrite it)")
-            rows = []
-            for line, cells in enumerate(reader, start=2):
-                if len(cells) != len(self.columns):
-                    raise SweepError("--out", f"{self.path}: line {line} has {len(cells)} "
-                                     f"cells, not {len(self.columns)}")
-                try:
-                    rows.append({c: parse_value(c, v)
-                                 for c, v in zip(self.columns, cells, strict=True)})
-                except ValueError as exc:
-                    raise SweepError("--out", f"{self.path}: line {line}: {exc}") from None
+        data = self.path.read_bytes()
+        if data and not data.endswith(b"\n"):  # cut mid-write: `append` drops it on disk
+            data = data[:data.rfind(b"\n") + 1]
+        text = decode_text(data, str(self.path), lambda where, why:
+                           SweepError("--out", f"{where}: {why}; pass --restart to overwrite "
+                                      "it"))
+        reader = csv.reader(io.StringIO(text, newline=""))
+        try:
+            return self._rows(reader)
+        except csv.Error as exc:
+            raise SweepError("--out", f"{self.path}: line {reader.line_num}: not CSV "
+                             f"({exc}); pass --restart to overwrite it") from None
+
+    def _rows(self, reader: Any) -> list[Row]:
+        header = next(reader, None)
+        if header is None:
+            return []
+        if tuple(header) != self.columns:
+            raise SweepError("--out", f"{self.path}: its columns are not this spec's "
+                             "(pass --restart to overwrite it)")
+        rows = []
+        for cells in reader:
+            line = reader.line_num
+            if len(cells) != len(self.columns):
+                raise SweepError("--out", f"{self.path}: line {line} has {len(cells)} "
+                                 f"cells, not {len(self.columns)}")
+            try:
+                rows.append({c: parse_value(c, v)
+                             for c, v in zip(self.columns, cells, strict=True)})
+            except ValueError as exc:
+                raise SweepError("--out", f"{self.path}: line {line}: {exc}") from None
         return rows
 
     def _drop_partial_line(self) -> None:
@@ -142,6 +159,8 @@ class CsvStore:
         buf = io.StringIO()
         writer = csv.writer(buf, lineterminator="\n")
         if self._file is None:
+            if self.path.exists():
+                self._drop_partial_line()  # the new rows must not continue a cut line
             new = not self.path.exists() or self.path.stat().st_size == 0
             self.path.parent.mkdir(parents=True, exist_ok=True)
             self._file = self.path.open("a", newline="", encoding="utf-8")
@@ -234,5 +253,22 @@ def _schema(columns: tuple[str, ...], rows: Sequence[Row]) -> Any:
     return pa.schema([(c, kind(c)) for c in columns])
 
 
+def unique_rows(rows: Iterable[Row]) -> list[Row]:
+    """The first row of each (world, gain set) pair, in the order given.
+
+    Runs are deterministic, so a pair written twice (two sweeps on one file, before the
+    lock) is the same run twice: it must count once in the summary and the resume.
+    """
+    seen: set[tuple[Any, Any]] = set()
+    out = []
+    for r in rows:
+        key = (r.get("world"), r.get("gains"))
+        if key[0] is None or key not in seen:  # a row without a world is no sweep's: keep
+            seen.add(key)
+            out.append(r)
+    return out
+
+
 def sorted_rows(rows: Iterable[Row]) -> list[Row]:
-    return sorted(rows, key=lambda r: (r["world"], r["gains"]))
+    """Unique rows sorted by (world, gain set): a finished file's order."""
+    return sorted(unique_rows(rows), key=lambda r: (r["world"], r["gains"]))

@@ -1,11 +1,18 @@
 # SPDX-License-Identifier: Apache-2.0
-"""`load_run`: a run from a CSV (`lbcs simulate --out`), a bag folder or an ``.mcap`` file."""
+"""`load_run`: a run from a CSV (`lbcs simulate --out`: `read_csv`), a bag folder or an
+``.mcap`` file."""
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
+from typing import Any
 
-from lbcs_ros.core.record import Run, read_csv
+import numpy as np
+
+from lbcs_ros.core.record import COLUMNS, INT_COLUMNS, WORLD_PREFIX, Run
+from lbcs_ros.files import read_text
+from lbcs_ros.limits import MAX_RUN_CSV_BYTES
 from lbcs_ros.viz.errors import PlotError
 
 EXPORTER = "lbcs_ros.bag.export"
@@ -47,3 +54,67 @@ def _from_bag(path: Path) -> Run:
         raise PlotError(f"{path}: {EXPORTER}.bag_to_run returned {type(run).__name__}, "
                         "not a Run")
     return run
+
+
+def read_csv(path: str | Path) -> Run:
+    """Read a run written by `Run.to_csv` (`lbcs simulate --out`, `lbcs bag export`).
+
+    Raises ValueError with one line naming the file and what is wrong.
+    """
+    path = Path(path)
+    # A regular file of bounded size: /dev/zero or a FIFO as a run is refused, not read.
+    lines = read_text(path, MAX_RUN_CSV_BYTES,
+                      lambda where, why: ValueError(f"{where}: {why}")).splitlines()
+    world: dict[str, Any] = {}
+    first = 1  # the file's line number of lines[0]
+    if lines and lines[0].startswith(WORLD_PREFIX):
+        try:
+            world = json.loads(lines[0][len(WORLD_PREFIX):])
+        except (json.JSONDecodeError, RecursionError):
+            raise ValueError(f"{path}: line 1: the world comment is not valid JSON") from None
+        if not isinstance(world, dict):
+            raise ValueError(f"{path}: line 1: the world comment must be a JSON object "
+                             f"{{...}}, got {type(world).__name__}")
+        lines, first = lines[1:], 2
+    if not lines or tuple(lines[0].split(",")) != COLUMNS:
+        raise ValueError(f"{path}: not an lbcs run: the header must be {','.join(COLUMNS)}")
+    if not any(line.strip() and not line.lstrip().startswith("#") for line in lines[1:]):
+        raise ValueError(f"{path}: no rows")  # (np.loadtxt would warn, then return none)
+    try:
+        table = np.loadtxt(lines[1:], delimiter=",", dtype=float, ndmin=2)
+    except ValueError:
+        table = None
+    if table is None or (table.size and table.shape[1] != len(COLUMNS)):
+        raise ValueError(f"{path}: {_bad_row(lines[1:], first + 1)}")
+    if table.size == 0:
+        raise ValueError(f"{path}: no rows")
+    columns = {name: table[:, i] for i, name in enumerate(COLUMNS)}
+    for name in INT_COLUMNS:
+        whole = np.abs(columns[name]) < 2.0**53  # beyond, a cast to int64 is garbage
+        if not np.all(whole):
+            bad = int(np.flatnonzero(~whole)[0])
+            raise ValueError(f"{path}: line {first + 1 + bad}: {name}: must be a whole number")
+        columns[name] = columns[name].astype(np.int64)
+    dt = world.get("dt", columns["t"][1] - columns["t"][0] if len(table) > 1 else 0.0)
+    if isinstance(dt, bool) or not isinstance(dt, int | float):
+        raise ValueError(f"{path}: line 1: world comment: dt: must be a number, got {dt!r}")
+    return Run(columns, str(world.get("status", "timeout")), str(world.get("mode", "")),
+               float(dt), world={k: v for k, v in world.items()
+                                 if k not in ("status", "mode", "dt")})
+
+
+def _bad_row(rows: list[str], line: int) -> str:
+    """The first row that is not 11 numbers: ``line 3: 3 cells, not 11 (no theta)``."""
+    for n, text in enumerate(rows, start=line):
+        if not text.strip() or text.lstrip().startswith("#"):  # np.loadtxt skips these
+            continue
+        cells = text.split(",")
+        if len(cells) != len(COLUMNS):
+            missing = f" (no {COLUMNS[len(cells)]})" if len(cells) < len(COLUMNS) else ""
+            return f"line {n}: {len(cells)} cells, not {len(COLUMNS)}{missing}"
+        for name, cell in zip(COLUMNS, cells, strict=True):
+            try:
+                float(cell)
+            except ValueError:
+                return f"line {n}: {name}: not a number: {cell[:40]!r}"
+    return f"line {line}: bad rows"
