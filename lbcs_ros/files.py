@@ -382,6 +382,8 @@ class _BoundedLoader(yaml.composer.Composer, _Parser, yaml.constructor.SafeConst
             key = self.compose_node(node, None)
             self._path.pop()
             name = key.value if isinstance(key, ScalarNode) else "?"
+            if not str(name).isprintable():  # a key with a newline must not break the line
+                name = repr(str(name))
             if isinstance(key, ScalarNode) and key.tag != "tag:yaml.org,2002:merge":
                 ident = (key.tag, key.value)
                 line = key.start_mark.line + 1

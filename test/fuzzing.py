@@ -9,7 +9,8 @@ in-process, through `lbcs_ros.cli.main.main`, under a per-case limit of 10 s of 
 busy machine must not fail a case) and 60 s of wall time (a read that blocks). A case fails
 when the command raises (a traceback), exits with a code outside the target's, prints
 "Traceback", prints more than one line on stderr when it exits 2 (bad input gets one
-line), runs out of memory or time. Hypothesis shrinks the first failure; `run_fuzz`
+line), runs out of memory or time. The first failure is reported as drawn (no shrinking: a
+case near a limit would cost minutes of shrinking in CI); `run_fuzz`
 returns a `FuzzReport` with the number of cases, the time, and that failure.
 
 `run_bounded(commands)` runs a few given `lbcs` commands in such a child (a FIFO, an alias
@@ -462,7 +463,7 @@ def _child(spec: str, examples: int, report: Path) -> None:
     exits: dict[str, int] = {}
 
     @settings(max_examples=examples, database=None, derandomize=True, deadline=None,
-              phases=(Phase.generate, Phase.shrink), suppress_health_check=list(HealthCheck),
+              phases=(Phase.generate,), suppress_health_check=list(HealthCheck),
               report_multiple_bugs=False)
     @given(target.files)
     def case(files: dict[str, bytes]) -> None:

@@ -27,6 +27,7 @@ class ScenarioFileError(ScenarioError):
     message the reason alone (every caller prints the file's name before it)."""
 
     def __init__(self, path: str, reason: str) -> None:
+        reason = " ".join(reason.split())  # one line, whatever the file held
         ValueError.__init__(self, reason)
         self.field = path
         self.reason = reason

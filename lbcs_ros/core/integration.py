@@ -66,6 +66,7 @@ MODES = ("paper", "safe", "sampled")
 PAPER, SAFE, SAMPLED = 0, 1, 2
 REACHED, TIMEOUT, COLLISION, STALLED, STEP_UNDERFLOW = range(5)
 _MAX_HALVINGS = 40
+_MAX_TRIALS = 4096  # RK4 steps in one safe dt (a smooth run needs a handful)
 T, X, Y, THETA, V, W, STEER, SUBSYSTEM, LANDMARK, LYAPUNOV, CLEARANCE = range(len(COLUMNS))
 
 
@@ -138,14 +139,20 @@ def safe_step(field: FieldData, law: LawData, alpha: float, xl: float, yl: float
     less than `safe_fraction` of the clearance where it starts, and does not raise the
     active L_p (11)/(25) (the ODE cannot); False: step underflow. k1, `clear` and `inv` are
     the rates and `obstacle_terms` at the start; those at the end are returned with it. The
-    position along the step counts units of dt / 2**40, so the sum is exact.
+    position along the step counts units of dt / 2**40, so the sum is exact. At most
+    _MAX_TRIALS RK4 steps per dt, else underflow too: stiff gains (varphi = 1e6) could
+    otherwise take up to 2**40 tiny accepted steps to cover one dt.
     """
     before = lyapunov(field, alpha, xl, yl, x, y, inv)
     full = 1 << _MAX_HALVINGS
     done = 0
     level = 0
+    trials = 0
     have_k1 = True  # kept for the retries from s: the rates at s do not depend on h
     while done < full:
+        trials += 1
+        if trials > _MAX_TRIALS:
+            return False, x, y, theta, clear, inv
         if not have_k1:
             k1x, k1y, k1t = closed_loop(field, law, alpha, xl, yl, x, y, theta)
             have_k1 = True
