@@ -48,8 +48,22 @@ def tf_and_odom(bag: Path) -> tuple[list, list, str]:
     return by_topic["/tf"], by_topic["/odom"], meta.type_description_hash
 
 
+def once_per_stamp(odom: list) -> list:
+    """Odometry once per stamp: a lockstep simulator republishes odom k when no command came
+    in time (a node still starting: CI saw 690 odoms for 688 steps); the copy must equal it."""
+    first: dict[tuple[int, int], object] = {}
+    for o in odom:
+        key = (o.header.stamp.sec, o.header.stamp.nanosec)
+        if key in first:
+            assert o.pose.pose.position == first[key].pose.pose.position, key
+        first.setdefault(key, o)
+    return list(first.values())
+
+
 def assert_tf_equals_odom(tf: list, odom: list) -> None:
-    """One odom -> base_link per odometry message, same stamp, same pose to 1e-9."""
+    """One odom -> base_link per odometry stamp (/tf does not repeat one: tf2 would warn
+    TF_REPEATED_DATA), same stamp, same pose to 1e-9."""
+    odom = once_per_stamp(odom)
     assert len(odom) > 100 and len(tf) == len(odom), (len(tf), len(odom))
     for t, o in zip(tf, odom, strict=True):
         (tr,) = t.transforms
@@ -77,7 +91,7 @@ def test_ros2_launch_lockstep_to_the_target_with_tf_in_the_bag(ros2: Ros2Cli,
         assert f"process[{node}-" in out and "ERROR" not in out, out[-4000:]
     tf, odom, tf_hash = tf_and_odom(bag)
     assert_tf_equals_odom(tf, odom)
-    assert len(odom) == 688  # steps 0..687: 68.7 s at dt 0.1, every one recorded
+    assert len(once_per_stamp(odom)) == 688  # steps 0..687: 68.7 s at dt 0.1, each recorded
     assert tf_hash == TF_MESSAGE_HASH
 
 
@@ -231,7 +245,7 @@ def test_xml_launch_file_is_the_python_ones_twin(ros2: Ros2Cli, tmp_path: Path) 
     assert done.returncode == 0, out[-4000:]
     assert "finished at t = 68.7 s: reached the target" in out, out[-4000:]
     tf, odom, _ = tf_and_odom(bag)
-    assert len(odom) == 688
+    assert len(once_per_stamp(odom)) == 688
     assert_tf_equals_odom(tf, odom)
 
 
