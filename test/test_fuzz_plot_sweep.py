@@ -14,8 +14,12 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import pytest
 from fuzzing import FuzzTarget, byte_mutations, run_fuzz, values, yaml_mutations
 from hypothesis import strategies as st
+
+# Needs no ROS: CI runs it once, in the Jazzy venv (test/conftest.py: ros_free).
+pytestmark = pytest.mark.ros_free
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / "config" / "scenarios"

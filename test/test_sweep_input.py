@@ -29,6 +29,9 @@ from lbcs_ros.limits import MAX_RUNS_PER_SWEEP
 from lbcs_ros.sweep import spec_record_path, summary_path
 from lbcs_ros.sweep.lock import lock_path
 
+# Needs no ROS: CI runs it once, in the Jazzy venv (test/conftest.py: ros_free).
+pytestmark = pytest.mark.ros_free
+
 ROOT = Path(__file__).resolve().parents[1]
 BASE_8_2 = ROOT / "config" / "scenarios" / "example_8_2.yaml"
 
