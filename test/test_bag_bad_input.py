@@ -128,14 +128,19 @@ def _bag_naming(tmp_path: Path, how: str) -> tuple[Path, str]:
                  else f"relative_file_paths[0]: {name!r} is not a file name in the bag folder")
 
 
+def _every_bag_command(bag: Path, tmp_path: Path) -> list[tuple[list[str], str]]:
+    """The commands that read a bag (info, export, check-controller, plot), each with the
+    prefix of its error line; export and plot write into `tmp_path` (r.csv, r.png)."""
+    return [(["bag", "info", str(bag)], "lbcs bag: "),
+            (["bag", "export", str(bag), "-o", str(tmp_path / "r.csv")], "lbcs bag: "),
+            (["bag", "check-controller", str(bag)], "lbcs bag: "),
+            (["plot", str(bag), "-o", str(tmp_path / "r.png")], "lbcs plot: ")]
+
+
 @pytest.mark.parametrize("how", ["relative", "absolute", "symlink", "symlink, no metadata"])
 def test_bag_commands_read_no_file_outside_the_bag_folder(tmp_path, capsys, how):
     bag, reason = _bag_naming(tmp_path, how)
-    for argv, prefix in ((["bag", "info", str(bag)], "lbcs bag: "),
-                         (["bag", "export", str(bag), "-o", str(tmp_path / "r.csv")],
-                          "lbcs bag: "),
-                         (["bag", "check-controller", str(bag)], "lbcs bag: "),
-                         (["plot", str(bag), "-o", str(tmp_path / "r.png")], "lbcs plot: ")):
+    for argv, prefix in _every_bag_command(bag, tmp_path):
         code, out, err = lbcs(capsys, *argv)
         assert code == 2 and out == "", (argv, out, err)
         assert reason in one_line(err, prefix), (argv, err)
@@ -188,11 +193,7 @@ def test_metadata_that_is_not_utf8_is_one_line_in_every_bag_command(tmp_path, ca
     shutil.copytree(SHIPPED, bag)
     meta = bag / "metadata.yaml"
     meta.write_bytes(_encoded(meta.read_text(encoding="utf-8"), how))
-    for argv, prefix in ((["bag", "info", str(bag)], "lbcs bag: "),
-                         (["bag", "export", str(bag), "-o", str(tmp_path / "r.csv")],
-                          "lbcs bag: "),
-                         (["bag", "check-controller", str(bag)], "lbcs bag: "),
-                         (["plot", str(bag), "-o", str(tmp_path / "r.png")], "lbcs plot: ")):
+    for argv, prefix in _every_bag_command(bag, tmp_path):
         code, out, err = lbcs(capsys, *argv)
         assert code == 2 and out == "", (argv, out, err)
         assert f"{meta}: not UTF-8" in one_line(err, prefix), (argv, err)
