@@ -63,6 +63,44 @@ def test_a_signal_right_after_start_up_is_a_clean_exit_every_time(ros: RosHarnes
         assert "Traceback" not in out and "Exception ignored" not in out, out
 
 
+
+# A node whose main thread is inside a finalizer when the signal comes, as numba's LLVM
+# objects are at times at the end of start-up.
+FINALIZER_NODE = """
+import sys, time
+from rclpy.node import Node
+from lbcs_ros.nodes.common import run_node
+
+class Slow:
+    def __del__(self):
+        time.sleep(0.05)
+
+class Busy(Node):
+    def __init__(self):
+        super().__init__("busy")
+        print("ready", flush=True)
+        for _ in range(100):  # 5 s of finalizers, the signal lands in one of them
+            Slow()
+
+sys.exit(run_node("busy", Busy))
+"""
+
+
+def test_a_signal_inside_a_finalizer_is_a_clean_exit(ros: RosHarness) -> None:
+    """A signal that lands while the main thread runs a `__del__` is recorded, not raised:
+    a KeyboardInterrupt there printed "Exception ignored" and a traceback (CI, from numba)."""
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        proc = subprocess.Popen([sys.executable, "-c", FINALIZER_NODE], env=ros.env,
+                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                stdin=subprocess.DEVNULL, text=True)
+        assert proc.stdout.readline().strip() == "ready"
+        proc.send_signal(sig)
+        rc = proc.wait(timeout=60)
+        out = proc.stdout.read()
+        assert rc == 0, out
+        assert "Traceback" not in out and "Exception ignored" not in out, out
+
+
 BAD = [
     ("missing", {"scenario": "/no/such/scenario.yaml"}, "cannot read"),
     ("unset", {}, "parameter 'scenario' is not set"),

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import contextlib
+import signal
 import sys
 import threading
 import time
@@ -328,11 +329,35 @@ def prepare_jit() -> None:
                 del sys.modules[probe]
 
 
+class StopSignals:
+    """SIGINT and SIGTERM recorded, never raised as KeyboardInterrupt.
+
+    Python raises KeyboardInterrupt wherever the main thread happens to be, which may be a
+    finalizer (numba's LLVM objects print "Exception ignored" and a traceback then). rclpy's
+    own handler, installed by `rclpy.init` over these, still shuts rclpy down and then calls
+    them. A signal that comes before `rclpy.init` is recorded here, so it is not lost.
+    """
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+    def __init__(self) -> None:
+        self.received = threading.Event()
+        self._previous = {sig: signal.signal(sig, self._record) for sig in self.SIGNALS}
+
+    def _record(self, signum: int, frame: object) -> None:
+        self.received.set()
+
+    def restore(self) -> None:
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)
+
+
 def run_node(name: str, factory: Callable[[], Node], args: Sequence[str] | None = None) -> int:
     """Init rclpy, spin the node, and end cleanly on SIGINT/SIGTERM (no traceback).
 
     A `StartupError` is printed as one line naming the node and gives exit status 2.
     """
+    stop = StopSignals()  # before rclpy.init, which chains its handlers to these
     # numba's compiler set-up overlaps rclpy's and the node's start-up and discovery.
     prepare = threading.Thread(target=prepare_jit, name="jit-prepare", daemon=True)
     prepare.start()
@@ -346,29 +371,23 @@ def run_node(name: str, factory: Callable[[], Node], args: Sequence[str] | None 
         node = factory()
         executor.add_node(node)
         # Not rclpy.spin(): a wait with no timer to wake it misses rclpy's SIGTERM shutdown.
-        while rclpy.ok():
+        while rclpy.ok() and not stop.received.is_set():
             executor.spin_once(timeout_sec=0.25)
     except StartupError as exc:
         print(f"[FATAL] [{name}]: {exc}", file=sys.stderr)
         status = 2
-    except (KeyboardInterrupt, ExternalShutdownException):
+    except ExternalShutdownException:
         pass
     except SystemExit as exc:  # a node that finishes its run on its own
         status = int(exc.code or 0)
     except Exception:
         # A signal in the last moments of start-up shuts rclpy down under the executor
         # being built ("context is invalid"): that is a clean stop too. Anything else is
-        # a real error. rclpy's SIGINT handler also raises KeyboardInterrupt after the
-        # shutdown, which can land here, inside this handler.
-        try:
-            running = rclpy.ok()
-        except KeyboardInterrupt:
-            running = False
-        if running:
+        # a real error.
+        if rclpy.ok() and not stop.received.is_set():
             raise
     finally:
-        # A second Ctrl-C (or a SIGTERM after SIGINT) while tearing down is not an error.
-        with contextlib.suppress(KeyboardInterrupt, ExternalShutdownException):
+        with contextlib.suppress(ExternalShutdownException):
             if node is not None:
                 times = getattr(node, "callback_times", None)
                 if isinstance(times, CallbackTimes):
@@ -381,7 +400,6 @@ def run_node(name: str, factory: Callable[[], Node], args: Sequence[str] | None 
                     raise  # else the signal handler shut it down between check and call
         # numba's set-up must end before the interpreter does: cut off by the exit, it
         # leaves LLVM objects whose finalizers print tracebacks.
-        while prepare.is_alive():
-            with contextlib.suppress(KeyboardInterrupt):
-                prepare.join()
+        prepare.join()
+        stop.restore()
     return status
