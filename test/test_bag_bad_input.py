@@ -302,3 +302,16 @@ def test_a_fifo_or_a_device_as_a_bag_is_refused_without_blocking(tmp_path):
     assert results[0].stderr == f"lbcs bag: {fifo}: not a bag folder or a regular .mcap file\n"
     assert "not a regular file" in results[1].stderr
     assert not (tmp_path / "out").exists()
+
+
+def test_a_set_value_is_read_with_the_files_bounds(capsys):
+    """`bag check-controller --set` parses its value as YAML with the bounds of every file
+    (`lbcs_ros.files`): an alias bomb or a 70-bit integer is one line naming the key."""
+    nested = "&x0 [1, 2, 3, 4, 5, 6, 7, 8, 9]"
+    for i in range(1, 9):
+        nested = f"&x{i} [" + ", ".join([nested] + [f"*x{i - 1}"] * 8) + "]"
+    for value, reason in ((nested, "alias bomb"), ("0x" + "f" * 18, "bits")):
+        code, _, err = lbcs(capsys, "bag", "check-controller", str(SHIPPED),
+                            "--set", f"gains.mu={value}")
+        assert code != 0
+        assert reason in one_line(err, "lbcs bag: --set gains.mu: "), err

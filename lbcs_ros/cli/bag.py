@@ -16,12 +16,11 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
-import yaml
-
 from lbcs_ros.bag import BagError, read_info, recover
 from lbcs_ros.bag.export import bag_to_run, check_controller
 from lbcs_ros.bag.writer import COMPRESSIONS
 from lbcs_ros.core import Scenario, ScenarioError, load_scenario
+from lbcs_ros.files import parse_yaml
 
 Command = Callable[[argparse.Namespace], int]
 
@@ -72,7 +71,7 @@ def _overrides(items: list[str]) -> dict[str, object]:
         key, sep, value = item.partition("=")
         if not sep or not key:
             raise BagError("--set", f"expected KEY=VALUE, got {item!r}")
-        out[key] = yaml.safe_load(value)
+        out[key] = parse_yaml(value, f"--set {key}", BagError)  # bounded, as files are
     return out
 
 
