@@ -30,6 +30,17 @@
     <participant profile_name="lbcs_localhost" is_default_profile="true">
         <rtps>
             <builtin>
+                <!-- Every participant re-announces itself (DATA(p)) every 0.25 s instead of Fast
+                     DDS' 3 s. A new participant learns of those already running only from such an
+                     announcement: their direct answer to its first one comes back before it listens
+                     (Fast DDS announces, then registers its receivers; 2.14 does not even send that
+                     answer: its best-effort SPDP writer is synchronous), and its later initial
+                     announcements are only updates to them. With 3 s a node waited up to 3 s
+                     (1.5 s on average, per peer) before its first message; the cost is 4 small
+                     datagrams a second to each of the 32 loopback ports. -->
+                <discovery_config>
+                    <leaseAnnouncement><sec>0</sec><nanosec>250000000</nanosec></leaseAnnouncement>
+                </discovery_config>
                 <!-- A unicast locator and no multicast one: no multicast socket at all. -->
                 <metatrafficUnicastLocatorList>
                     <locator><udpv4><address>127.0.0.1</address></udpv4></locator>

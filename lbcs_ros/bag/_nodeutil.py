@@ -1,12 +1,11 @@
 # SPDX-License-Identifier: Apache-2.0
-"""Process plumbing for the bag nodes: clean stop on SIGINT/SIGTERM, distro, main().
+"""Process plumbing for the bag nodes: clean stop on SIGINT/SIGTERM, main().
 
 rclpy is imported only inside `run_stoppable`, so `lbcs_ros.bag` works without ROS.
 """
 
 from __future__ import annotations
 
-import os
 import signal
 import sys
 from collections.abc import Callable
@@ -32,22 +31,6 @@ class StopFlag:
 
     def __bool__(self) -> bool:
         return self.stopped
-
-
-def ros_distro() -> str:
-    """$ROS_DISTRO, else the distro of the installed ``ros-<distro>-rclpy`` wheel, else ""."""
-    env = os.environ.get("ROS_DISTRO", "")
-    if env:
-        return env
-    import importlib.metadata as md
-
-    for distro in ("jazzy", "kilted", "rolling", "humble", "lyrical"):
-        try:
-            md.version(f"ros-{distro}-rclpy")
-        except md.PackageNotFoundError:
-            continue
-        return distro
-    return ""
 
 
 def spin_until(spin_once: Callable[[float], None], stop: StopFlag, period: float = 0.1) -> None:

@@ -32,6 +32,7 @@ from rclpy.qos import (
 
 from lbcs_ros.core import Scenario, ScenarioError, jit, parse_scenario
 from lbcs_ros.core.scenario import scenario_leaves
+from lbcs_ros.distro import ros_distro
 from lbcs_ros.files import read_yaml
 from lbcs_ros.nodes.params import NodeParameters, StartupError
 from lbcs_ros.nodes.safety import pose_from_odometry
@@ -188,8 +189,6 @@ STAMPED_NAMES = ("stamped", "enable_stamped_cmd_vel")
 def stamped_by_default(distro: str | None = None) -> bool:
     """Nav2's default for this ROS distro: TwistStamped from Kilted on (Twist when unknown)."""
     if distro is None:
-        from lbcs_ros.bag._nodeutil import ros_distro
-
         distro = ros_distro()
     return bool(distro) and distro not in TWIST_DISTROS
 

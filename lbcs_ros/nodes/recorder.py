@@ -47,9 +47,10 @@ from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
 from rosgraph_msgs.msg import Clock as ClockMessage
 
 from lbcs_ros.bag import BagError, BagWriter
-from lbcs_ros.bag._nodeutil import StopFlag, first_line, ros_distro, run_stoppable, spin_until
+from lbcs_ros.bag._nodeutil import StopFlag, first_line, run_stoppable, spin_until
 from lbcs_ros.bag.qos import qos_to_dict, request_for_offers
 from lbcs_ros.bag.simtime import SimClock
+from lbcs_ros.distro import ros_distro
 
 DEFAULT_EXCLUDE = ["/rosout", "/parameter_events"]
 CLOCK_TOPIC = "/clock"
