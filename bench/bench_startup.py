@@ -165,6 +165,8 @@ def main() -> int:
         "warm_within_target": medians["warm"] < TARGET_WARM_S,
         "machine": {"cpu": cpu_model(), "cores": os.cpu_count(),
                     "load_average_at_end": os.getloadavg(),
+                    # Set, every start compiles lbcs_ros' modules from source (no .pyc).
+                    "python_dont_write_bytecode": bool(os.environ.get("PYTHONDONTWRITEBYTECODE")),
                     "ros_domain_id": env["ROS_DOMAIN_ID"]},
     }
     RESULTS.write_text(json.dumps(result, indent=1) + "\n")
