@@ -53,10 +53,10 @@ class Listener:
 
     def __init__(self) -> None:
         import rclpy
-        from geometry_msgs.msg import Twist
+        from geometry_msgs.msg import Twist, TwistStamped
         from nav_msgs.msg import Odometry
 
-        from lbcs_ros.nodes.common import STREAM_QOS
+        from lbcs_ros.nodes.common import STREAM_QOS, stamped_by_default
 
         rclpy.init()
         self.rclpy = rclpy
@@ -65,7 +65,9 @@ class Listener:
         self.first_cmd: float | None = None
         self.first_moving_cmd: float | None = None
         self.node.create_subscription(Odometry, "odom", self.on_odom, STREAM_QOS)
-        self.node.create_subscription(Twist, "cmd_vel", self.on_cmd, STREAM_QOS)
+        # The controller's default type for the distro (TwistStamped from Kilted on).
+        self.node.create_subscription(TwistStamped if stamped_by_default() else Twist, "cmd_vel",
+                                      self.on_cmd, STREAM_QOS)
 
     def on_odom(self, _msg: Any) -> None:
         self.odoms += 1
@@ -74,7 +76,8 @@ class Listener:
         now = time.perf_counter()
         if self.first_cmd is None:
             self.first_cmd = now
-        moving = msg.linear.x != 0.0 or msg.linear.y != 0.0 or msg.angular.z != 0.0
+        twist = getattr(msg, "twist", msg)
+        moving = twist.linear.x != 0.0 or twist.linear.y != 0.0 or twist.angular.z != 0.0
         if moving and self.first_moving_cmd is None:
             self.first_moving_cmd = now
 
