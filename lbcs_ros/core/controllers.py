@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
-from lbcs_ros.core.jit import jit
+from lbcs_ros.core.jit import inline, jit
 from lbcs_ros.core.vehicles import Control
 
 # LawData.kind: the point-mass law (27), the steering law (43)/(46), the feasible law.
@@ -35,19 +35,19 @@ class LawData(NamedTuple):
         return "point_mass" if self.kind == POINT_MASS_LAW else "car"
 
 
-@jit
+@inline
 def point_mass_law(f: float, g: float, mu: float, varphi: float) -> tuple[float, float]:
     """Eq. (16)/(27): v = -mu f, w = -varphi g, so dL/dt = -(mu f^2 + varphi g^2) (17)/(30)."""
     return -mu * f, -varphi * g
 
 
-@jit
+@inline
 def kappa(f: float, g: float, v_max: float, chi: float) -> float:
     """Eq. (46): kappa = v_max / (chi + |f| + |g|), which bounds |v| by v_max."""
     return v_max / (chi + abs(f) + abs(g))
 
 
-@jit
+@inline
 def steering_law(f: float, g: float, theta: float, eta: float, v_max: float,
                  chi: float) -> tuple[float, float]:
     """Eq. (43) with kappa (46).
@@ -60,7 +60,7 @@ def steering_law(f: float, g: float, theta: float, eta: float, v_max: float,
     return -k * (f * c + g * s), (2.0 * k / eta) * (f * s - g * c)
 
 
-@jit
+@inline
 def feasible_steering_law(f: float, g: float, theta: float, eta: float, v_max: float,
                           chi: float, rho: float) -> tuple[float, float]:
     """Steering laws (43)/(46) made to satisfy the steering limit (47), |w| <= |v| / rho.
@@ -86,7 +86,7 @@ def feasible_steering_law(f: float, g: float, theta: float, eta: float, v_max: f
     return v, w_wanted * scale
 
 
-@jit
+@inline
 def steering_angle(v: float, w: float, eta: float) -> float:
     """phi with tan(phi) = eta w / v (Section 9.2.3); +-pi/2 when turning on the spot."""
     if v == 0.0:
@@ -94,7 +94,7 @@ def steering_angle(v: float, w: float, eta: float) -> float:
     return math.atan(eta * w / v)
 
 
-@jit
+@inline
 def limit_speed(v: float, w: float, car: bool, v_max: float) -> tuple[float, float]:
     """Enforce a speed limit on a command, keeping its direction.
 
@@ -110,7 +110,7 @@ def limit_speed(v: float, w: float, car: bool, v_max: float) -> tuple[float, flo
     return v * scale, w * scale
 
 
-@jit
+@inline
 def control_law(law: LawData, f: float, g: float, theta: float) -> tuple[float, float]:
     """The command of `law` for gradient (f, g) at heading theta, speed limit enforced."""
     if law.kind == POINT_MASS_LAW:

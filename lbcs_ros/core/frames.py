@@ -9,32 +9,32 @@ from __future__ import annotations
 
 import math
 
-from lbcs_ros.core.jit import jit
+from lbcs_ros.core.jit import inline
 from lbcs_ros.core.vehicles import Control
 
 Quaternion = tuple[float, float, float, float]
 
 
-@jit
+@inline
 def yaw_to_quaternion(yaw: float) -> Quaternion:
     """(x, y, z, w) of a rotation by `yaw` about z."""
     return 0.0, 0.0, math.sin(0.5 * yaw), math.cos(0.5 * yaw)
 
 
-@jit
+@inline
 def quaternion_to_yaw(x: float, y: float, z: float, w: float) -> float:
     """Yaw (rotation about z) of a quaternion, in (-pi, pi]."""
     return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
-@jit
+@inline
 def measured_yaw(yaw: float) -> float:
     """The yaw a subscriber reads back from an Odometry carrying `yaw`."""
     qx, qy, qz, qw = yaw_to_quaternion(yaw)
     return quaternion_to_yaw(qx, qy, qz, qw)
 
 
-@jit
+@inline
 def body_twist(v: float, w: float, yaw: float, car: bool) -> tuple[float, float, float]:
     """A control as a body-frame twist (linear.x, linear.y, angular.z): the car's (v, 0, w),
     the point mass's world-frame velocity rotated into base_link."""
@@ -44,7 +44,7 @@ def body_twist(v: float, w: float, yaw: float, car: bool) -> tuple[float, float,
     return c * v + s * w, -s * v + c * w, 0.0
 
 
-@jit
+@inline
 def twist_command(linear_x: float, linear_y: float, angular_z: float, yaw: float,
                   car: bool) -> tuple[float, float]:
     """Inverse of `body_twist`, at the vehicle's own yaw."""

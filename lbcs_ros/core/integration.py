@@ -30,16 +30,17 @@ from lbcs_ros.core.controllers import (
 )
 from lbcs_ros.core.errors import ScenarioError
 from lbcs_ros.core.frames import body_twist, measured_yaw
-from lbcs_ros.core.jit import jit
+from lbcs_ros.core.jit import inline, jit
 from lbcs_ros.core.potentials import (
     OX,
     OY,
     REACH,
     FieldData,
     Subsystem,
+    barrier_sums,
+    gradient_from_sums,
     lyapunov,
-    lyapunov_gradient,
-    obstacle_terms,
+    obstacle_clearance,
 )
 from lbcs_ros.core.record import COLUMNS, STATUSES, Collision, Run, run_from_table
 from lbcs_ros.core.stall import (
@@ -70,32 +71,29 @@ _MAX_TRIALS = 4096  # RK4 steps in one safe dt (a smooth run needs a handful)
 T, X, Y, THETA, V, W, STEER, SUBSYSTEM, LANDMARK, LYAPUNOV, CLEARANCE = range(len(COLUMNS))
 
 
-@jit
-def stage_rates(field: FieldData, law: LawData, alpha: float, xl: float, yl: float,
-                twist_x: float, twist_y: float, twist_z: float, held: bool, x: float, y: float,
-                theta: float) -> tuple[float, float, float]:
-    """The right-hand side RK4 steps: the closed loop, or the vehicle under a held twist."""
-    if held:
-        return held_twist_rates(law, twist_x, twist_y, twist_z, theta)
-    return closed_loop(field, law, alpha, xl, yl, x, y, theta)
-
-
-@jit
+@inline
 def rk4_step(field: FieldData, law: LawData, alpha: float, xl: float, yl: float,
              twist_x: float, twist_y: float, twist_z: float, held: bool, x: float, y: float,
              theta: float, h: float, k1x: float, k1y: float,
              k1t: float) -> tuple[float, float, float]:
-    """One classical Runge-Kutta step of size h of `stage_rates`; k1 is its value at the start."""
-    k2x, k2y, k2t = stage_rates(field, law, alpha, xl, yl, twist_x, twist_y, twist_z, held,
-                                x + 0.5 * h * k1x, y + 0.5 * h * k1y, theta + 0.5 * h * k1t)
-    k3x, k3y, k3t = stage_rates(field, law, alpha, xl, yl, twist_x, twist_y, twist_z, held,
-                                x + 0.5 * h * k2x, y + 0.5 * h * k2y, theta + 0.5 * h * k2t)
-    k4x, k4y, k4t = stage_rates(field, law, alpha, xl, yl, twist_x, twist_y, twist_z, held,
-                                x + h * k3x, y + h * k3y, theta + h * k3t)
+    """One classical Runge-Kutta step of size h of the closed loop, or of the vehicle under a
+    held twist; k1 is its rate at the start. The three later stages are one loop (k4 at h k3,
+    the others at h/2), summed as k1 + 2 k2 + 2 k3 + k4."""
+    kx, ky, kt = k1x, k1y, k1t
+    sum_x, sum_y, sum_t = k1x, k1y, k1t
+    for stage in range(3):
+        c = h if stage == 2 else 0.5 * h
+        if held:
+            kx, ky, kt = held_twist_rates(law, twist_x, twist_y, twist_z, theta + c * kt)
+        else:
+            kx, ky, kt = closed_loop(field, law, alpha, xl, yl, x + c * kx, y + c * ky,
+                                     theta + c * kt)
+        weight = 1.0 if stage == 2 else 2.0
+        sum_x += weight * kx
+        sum_y += weight * ky
+        sum_t += weight * kt
     h6 = h / 6.0
-    return (x + h6 * (k1x + 2.0 * k2x + 2.0 * k3x + k4x),
-            y + h6 * (k1y + 2.0 * k2y + 2.0 * k3y + k4y),
-            theta + h6 * (k1t + 2.0 * k2t + 2.0 * k3t + k4t))
+    return x + h6 * sum_x, y + h6 * sum_y, theta + h6 * sum_t
 
 
 @jit
@@ -133,67 +131,62 @@ def segment_hits(field: FieldData, ax: float, ay: float, bx: float, by: float) -
 @jit
 def safe_step(field: FieldData, law: LawData, alpha: float, xl: float, yl: float, x: float,
               y: float, theta: float, dt: float, safe_fraction: float, k1x: float, k1y: float,
-              k1t: float, clear: float,
-              inv: float) -> tuple[bool, float, float, float, float, float]:
+              k1t: float, clear: float, sums: tuple[float, float, float]
+              ) -> tuple[bool, float, float, float, float, tuple[float, float, float]]:
     """Advance by dt in RK4 steps, each halved until it stays outside every obstacle, moves
     less than `safe_fraction` of the clearance where it starts, and does not raise the
-    active L_p (11)/(25) (the ODE cannot); False: step underflow. k1, `clear` and `inv` are
-    the rates and `obstacle_terms` at the start; those at the end are returned with it. The
-    position along the step counts units of dt / 2**40, so the sum is exact. At most
+    active L_p (11)/(25) (the ODE cannot); False: step underflow. k1, `clear` and `sums`
+    (`barrier_sums` but `outside`) are the rates, clearance and obstacle sums at the start,
+    returned for the end (the next row's command uses them). The position along the step
+    counts units of dt / 2**40, so the sum is exact. At most
     _MAX_TRIALS RK4 steps per dt, else underflow too: stiff gains (varphi = 1e6) could
     otherwise take up to 2**40 tiny accepted steps to cover one dt.
     """
-    before = lyapunov(field, alpha, xl, yl, x, y, inv)
+    before = lyapunov(field, alpha, xl, yl, x, y, sums[0])
     full = 1 << _MAX_HALVINGS
-    done = 0
-    level = 0
-    trials = 0
-    have_k1 = True  # kept for the retries from s: the rates at s do not depend on h
+    done = level = trials = 0
     while done < full:
         trials += 1
         if trials > _MAX_TRIALS:
-            return False, x, y, theta, clear, inv
-        if not have_k1:
-            k1x, k1y, k1t = closed_loop(field, law, alpha, xl, yl, x, y, theta)
-            have_k1 = True
+            return False, x, y, theta, clear, sums
         cx, cy, ct = rk4_step(field, law, alpha, xl, yl, 0.0, 0.0, 0.0, False, x, y, theta,
                               dt / (1 << level), k1x, k1y, k1t)
-        outside, clear_c, inv_c = obstacle_terms(field, cx, cy)
-        after = lyapunov(field, alpha, xl, yl, cx, cy, inv_c)
+        outside, inverse_sum, sum_x, sum_y = barrier_sums(field, cx, cy)
+        after = lyapunov(field, alpha, xl, yl, cx, cy, inverse_sum)
         if ((field.obstacles.shape[0] == 0 or (
                 outside and not math.hypot(cx - x, cy - y) > safe_fraction * clear))
                 and after <= before + 1e-12 * abs(before)):
-            x, y, theta, clear, inv, before = cx, cy, ct, clear_c, inv_c, after
-            have_k1 = False
+            x, y, theta, before = cx, cy, ct, after
+            clear, sums = obstacle_clearance(field, x, y), (inverse_sum, sum_x, sum_y)
             done += full >> level
             if level and done % (full >> (level - 1)) == 0:
                 level -= 1
+            if done < full:  # the rates here, for the next RK4 step and its retries
+                f, g = gradient_from_sums(field, alpha, xl, yl, x, y, inverse_sum, sum_x, sum_y)
+                v, w = control_law(law, f, g, theta)
+                k1x, k1y, k1t = vehicle_rates(law, theta, v, w)
         elif level < _MAX_HALVINGS:
             level += 1
         else:
-            return False, x, y, theta, clear, inv
-    return True, x, y, theta, clear, inv
+            return False, x, y, theta, clear, sums
+    return True, x, y, theta, clear, sums
 
 
 @jit
-def sampled_control(field: FieldData, law: LawData, rule: RuleData, target_radius: float,
-                    x: float, y: float, theta: float, pv: float, pw: float, dt: float,
-                    max_accel: float, max_decel: float) -> tuple[int, float, float, float]:
-    """Detector and controller of the node pipeline on the pose odometry carries.
-
-    Returns (rule row, v, w, measured yaw). Like the controller node it commands zero in
-    the target (not rate limited: stopping comes first), and otherwise limits the change
-    from (pv, pw), the command held over the dt before.
-    """
+def sampled_control(law: LawData, in_target: bool, f: float, g: float, theta: float,
+                    pv: float, pw: float, dt: float, max_accel: float,
+                    max_decel: float) -> tuple[float, float, float]:
+    """The controller node's (v, w, measured yaw) on the pose odometry carries, for the
+    gradient (f, g) of the subsystem the detector selects there. Like the node it commands
+    zero in the target (not rate limited: stopping comes first), and otherwise limits the
+    change from (pv, pw), the command held over the dt before."""
     yaw = measured_yaw(theta)
-    row = select(rule, x, y)
-    if target_reached(x, y, field.a, field.b, target_radius):
-        return row, 0.0, 0.0, yaw
-    _, _, alpha, xl, yl = subsystem(rule, row)
-    v, w = command(field, law, alpha, xl, yl, x, y, yaw)
+    if in_target:
+        return 0.0, 0.0, yaw
+    v, w = control_law(law, f, g, yaw)
     v, w = limit_acceleration(pv, pw, v, w, dt, law.kind != POINT_MASS_LAW, max_accel,
                               max_decel)
-    return row, v, w, yaw
+    return v, w, yaw
 
 
 @jit
@@ -223,27 +216,26 @@ def integrate(field: FieldData, law: LawData, rule: RuleData, target_radius: flo
     """
     stall_on = stall[0] != 0.0
     head = k_start + 1 if resume else k_start  # the stall window is rows head..k
-    sum_f = 0.0
-    sum_g = 0.0
+    sum_f = sum_g = 0.0
     car = law.kind != POINT_MASS_LAW
     carried = False
-    clearance = inverse_sum = 0.0
+    clearance = inverse_sum = sum_x = sum_y = 0.0
     for k in range(k_start, steps + 1):
         t = k * dt
         yaw = theta
-        f = g = math.nan
-        if mode == SAMPLED:
-            row, v, w, yaw = sampled_control(field, law, rule, target_radius, x, y, theta, pv,
-                                             pw, dt, max_accel, max_decel)
-            p, landmark, alpha, xl, yl = subsystem(rule, row)
-        else:
-            row = select(rule, x, y)
-            p, landmark, alpha, xl, yl = subsystem(rule, row)
-            f, g = lyapunov_gradient(field, alpha, xl, yl, x, y)
-            v, w = control_law(law, f, g, theta)
         if not carried:  # else the safe step's last candidate had them, at this very state
-            _, clearance, inverse_sum = obstacle_terms(field, x, y)
+            _, inverse_sum, sum_x, sum_y = barrier_sums(field, x, y)
+            clearance = obstacle_clearance(field, x, y)
         carried = False
+        # The gradient (28)-(29) of the row serves the command and the stall window.
+        p, landmark, alpha, xl, yl = subsystem(rule, select(rule, x, y))
+        f, g = gradient_from_sums(field, alpha, xl, yl, x, y, inverse_sum, sum_x, sum_y)
+        reached = target_reached(x, y, field.a, field.b, target_radius)
+        if mode == SAMPLED:
+            v, w, yaw = sampled_control(law, reached, f, g, theta, pv, pw, dt, max_accel,
+                                        max_decel)
+        else:
+            v, w = control_law(law, f, g, theta)
         if not (resume and k == k_start):
             r = out[k]
             r[T], r[X], r[Y], r[THETA], r[V], r[W] = t, x, y, theta, v, w
@@ -251,7 +243,6 @@ def integrate(field: FieldData, law: LawData, rule: RuleData, target_radius: flo
             r[SUBSYSTEM], r[LANDMARK] = p, landmark
             r[LYAPUNOV] = lyapunov(field, alpha, xl, yl, x, y, inverse_sum)
             r[CLEARANCE] = clearance
-            reached = target_reached(x, y, field.a, field.b, target_radius)
             if k == steps or (stop_at_target and reached):
                 return (REACHED if reached else TIMEOUT), k, x, y, theta, pv, pw, -1, x, y
             if stall_on:
@@ -259,8 +250,6 @@ def integrate(field: FieldData, law: LawData, rule: RuleData, target_radius: flo
                     head = k + 1
                     sum_f = sum_g = 0.0
                 else:
-                    if mode == SAMPLED:
-                        f, g = lyapunov_gradient(field, alpha, xl, yl, x, y)
                     gradients[k, 0], gradients[k, 1] = f, g
                     sum_f += f
                     sum_g += g
@@ -281,9 +270,10 @@ def integrate(field: FieldData, law: LawData, rule: RuleData, target_radius: flo
                                   theta, dt, k1x, k1y, k1t)
         else:
             k1x, k1y, k1t = vehicle_rates(law, theta, v, w)
-            ok, nx, ny, nt, clearance, inverse_sum = safe_step(
+            ok, nx, ny, nt, clearance, sums = safe_step(
                 field, law, alpha, xl, yl, x, y, theta, dt, safe_fraction, k1x, k1y, k1t,
-                clearance, inverse_sum)
+                clearance, (inverse_sum, sum_x, sum_y))
+            inverse_sum, sum_x, sum_y = sums
             carried = True
             if not ok:
                 return STEP_UNDERFLOW, k, x, y, theta, pv, pw, -1, x, y

@@ -6,6 +6,9 @@ Every equation of the core is a plain function over floats and float arrays, dec
 x / 0 is inf), cached in ``__pycache__`` beside the source; with ``LBCS_JIT=0`` in the
 environment the same function runs as Python, for a debugger (test/test_jit.py compares).
 A fresh install compiles once, in the first process (`lbcs warm` does it on purpose).
+`inline` is `jit` for the small functions of the integrator's inner loop: compiled callers
+take their body in (numba's inline="always"): no call, no reference counting of the world's
+arrays, one sine and cosine of the heading for a law and (41). Same arithmetic.
 """
 
 from __future__ import annotations
@@ -24,7 +27,14 @@ if ENABLED:
     def jit(fn: F) -> F:
         """Compile `fn` with numba (nopython, cached, IEEE arithmetic, inf on x / 0)."""
         return numba.njit(cache=True, error_model="numpy")(fn)  # type: ignore[no-any-return]
+
+    def inline(fn: F) -> F:
+        """`jit`, and inlined into the compiled functions that call `fn`."""
+        return numba.njit(cache=True, error_model="numpy",  # type: ignore[no-any-return]
+                          inline="always")(fn)
 else:
     def jit(fn: F) -> F:
         """LBCS_JIT=0: `fn` itself, interpreted."""
         return fn
+
+    inline = jit

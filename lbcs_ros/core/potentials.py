@@ -16,7 +16,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from lbcs_ros.core.jit import jit
+from lbcs_ros.core.jit import inline, jit
 
 FloatArray = NDArray[np.float64]
 
@@ -34,21 +34,21 @@ class FieldData(NamedTuple):
     obstacles: FloatArray  # (q, 5), columns OX..BETA
 
 
-@jit
+@inline
 def landmark_attraction(x: float, y: float, xl: float, yl: float) -> float:
     """V_p, eq. (9): attraction to landmark p at (xl, yl)."""
     dx, dy = x - xl, y - yl
     return 0.5 * (dx * dx + dy * dy)
 
 
-@jit
+@inline
 def target_attraction(x: float, y: float, a: float, b: float, eps2: float) -> float:
     """R, eq. (10), or H = R + eps^2, eq. (23): attraction to the target centre (a, b)."""
     dx, dy = x - a, y - b
     return 0.5 * (dx * dx + dy * dy) + eps2
 
 
-@jit
+@inline
 def obstacle_avoidance(x: float, y: float, ox: float, oy: float, half_reach2: float) -> float:
     """W_k, eq. (24): positive outside the disk of radius r_ok + r_a about (ox, oy).
 
@@ -58,33 +58,46 @@ def obstacle_avoidance(x: float, y: float, ox: float, oy: float, half_reach2: fl
     return 0.5 * (dx * dx + dy * dy) - half_reach2
 
 
-@jit
-def obstacle_terms(field: FieldData, x: float, y: float) -> tuple[bool, float, float]:
-    """(all W_k > 0, clearance, sum_k beta_k / W_k of (25)) at (x, y), in one pass: the
-    clearance min_k |x - o_k| - (r_ok + r_a) is inf without obstacles, NaN at a NaN x."""
+@inline
+def barrier_sums(field: FieldData, x: float, y: float) -> tuple[bool, float, float, float]:
+    """The obstacles' part of (25) and (28)-(29) at (x, y), one pass over the W_k (24):
+    (all W_k > 0, sum_k beta_k / W_k, sum_k beta_k / W_k^2 (x - o_k1), the same in y). It
+    does not depend on the subsystem: one pass serves L_p and (f, g) of any p."""
     obs = field.obstacles
     outside = True
-    clearance = math.inf
-    inverse_sum = 0.0
+    inverse_sum = sum_x = sum_y = 0.0
     for k in range(obs.shape[0]):
         w = obstacle_avoidance(x, y, obs[k, OX], obs[k, OY], obs[k, HALF_REACH2])
         if not w > 0.0:
             outside = False
-        inverse_sum += obs[k, BETA] / w
+        bw = obs[k, BETA] / w
+        bw2 = bw / w
+        inverse_sum += bw
+        sum_x += bw2 * (x - obs[k, OX])
+        sum_y += bw2 * (y - obs[k, OY])
+    return outside, inverse_sum, sum_x, sum_y
+
+
+@inline
+def obstacle_clearance(field: FieldData, x: float, y: float) -> float:
+    """min_k |x - o_k| - (r_ok + r_a): inf without obstacles, NaN at a NaN x."""
+    obs = field.obstacles
+    clearance = math.inf
+    for k in range(obs.shape[0]):
         gap = math.hypot(x - obs[k, OX], y - obs[k, OY]) - obs[k, REACH]
         if gap < clearance:
             clearance = gap
     if obs.shape[0] and (x != x or y != y):
         clearance = math.nan
-    return outside, clearance, inverse_sum
+    return clearance
 
 
-@jit
+@inline
 def lyapunov(field: FieldData, alpha: float, xl: float, yl: float, x: float, y: float,
              inverse_sum: float) -> float:
     """L1p (11) / L2p (25): gamma H + alpha_p V_p H + H sum_k beta_k / W_k.
 
-    `inverse_sum` is sum_k beta_k / W_k at (x, y) (`obstacle_terms`, which the caller has).
+    `inverse_sum` is sum_k beta_k / W_k at (x, y) (`barrier_sums`, which the caller has).
     """
     h = target_attraction(x, y, field.a, field.b, field.eps2)
     total = field.gamma * h
@@ -95,40 +108,35 @@ def lyapunov(field: FieldData, alpha: float, xl: float, yl: float, x: float, y: 
     return total
 
 
-@jit
-def lyapunov_gradient(field: FieldData, alpha: float, xl: float, yl: float, x: float,
-                      y: float) -> tuple[float, float]:
-    """(f, g): (14)-(15) without obstacles, (28)-(29) with them.
+@inline
+def gradient_from_sums(field: FieldData, alpha: float, xl: float, yl: float, x: float,
+                       y: float, inverse_sum: float, sum_x: float,
+                       sum_y: float) -> tuple[float, float]:
+    """(f, g): (14)-(15) without obstacles, (28)-(29) with them, from `barrier_sums`.
 
     f = alpha_p H (x - x_LMp) + (alpha_p V_p + gamma + sum_k beta_k / W_k)(x - a)
         - H sum_k beta_k / W_k^2 (x - o_k1), and g the same in y.
     """
-    xa = x - field.a
-    yb = y - field.b
     h = target_attraction(x, y, field.a, field.b, field.eps2)
     coeff = field.gamma
-    f = 0.0
-    g = 0.0
+    f = g = 0.0
     if alpha != 0.0:
         coeff += alpha * landmark_attraction(x, y, xl, yl)
         f = alpha * h * (x - xl)
         g = alpha * h * (y - yl)
-    obs = field.obstacles
-    if obs.shape[0]:
-        inverse_sum = 0.0
-        sum_x = 0.0
-        sum_y = 0.0
-        for k in range(obs.shape[0]):
-            w = obstacle_avoidance(x, y, obs[k, OX], obs[k, OY], obs[k, HALF_REACH2])
-            bw = obs[k, BETA] / w
-            bw2 = bw / w
-            inverse_sum += bw
-            sum_x += bw2 * (x - obs[k, OX])
-            sum_y += bw2 * (y - obs[k, OY])
+    if field.obstacles.shape[0]:
         coeff += inverse_sum
         f -= h * sum_x
         g -= h * sum_y
-    return f + coeff * xa, g + coeff * yb
+    return f + coeff * (x - field.a), g + coeff * (y - field.b)
+
+
+@inline
+def lyapunov_gradient(field: FieldData, alpha: float, xl: float, yl: float, x: float,
+                      y: float) -> tuple[float, float]:
+    """(f, g) of (14)-(15) / (28)-(29) at (x, y)."""
+    _, inverse_sum, sum_x, sum_y = barrier_sums(field, x, y)
+    return gradient_from_sums(field, alpha, xl, yl, x, y, inverse_sum, sum_x, sum_y)
 
 
 @jit
@@ -161,7 +169,7 @@ NO_LANDMARK = Subsystem(p=0, landmark=-1, alpha=0.0)
 
 
 class ObstacleTerms(NamedTuple):
-    """`obstacle_terms` at one position: all W_k > 0, the clearance, sum_k beta_k / W_k."""
+    """At one position: all W_k > 0, the clearance, sum_k beta_k / W_k of (25)."""
 
     outside: bool
     clearance: float
@@ -200,17 +208,19 @@ class LyapunovField:
 
     def obstacle_terms(self, x: float, y: float) -> ObstacleTerms:
         """W_k > 0 for all k, the clearance, and sum_k beta_k / W_k (25), evaluated together."""
-        return ObstacleTerms(*obstacle_terms(self.data, float(x), float(y)))
+        outside, inverse_sum, _, _ = barrier_sums(self.data, float(x), float(y))
+        return ObstacleTerms(outside, obstacle_clearance(self.data, float(x), float(y)),
+                             inverse_sum)
 
     def clearance(self, x: float, y: float) -> float:
         """Gap between the robot's disk and the nearest obstacle (inf with no obstacles)."""
-        return obstacle_terms(self.data, float(x), float(y))[1]
+        return obstacle_clearance(self.data, float(x), float(y))
 
     def value(self, x: float, y: float, sub: Subsystem,
               terms: ObstacleTerms | None = None) -> float:
         """L1p (11) / L2p (25) of subsystem `sub` at (x, y); `terms` as `obstacle_terms`."""
         x, y = float(x), float(y)
-        inverse_sum = (terms if terms is not None else obstacle_terms(self.data, x, y))[2]
+        inverse_sum = (terms[2] if terms is not None else barrier_sums(self.data, x, y)[1])
         return lyapunov(self.data, sub.alpha, sub.xl, sub.yl, x, y, inverse_sum)
 
     def gradient(self, x: float, y: float, sub: Subsystem) -> tuple[float, float]:

@@ -732,7 +732,9 @@ def _random_disks(spec: dict[str, Any], where: str, robot_radius: float, start: 
     gap = _number(spec.get("min_gap", default_gap), f"{where}.min_gap", lo=0.0)
     rng = np.random.default_rng(seed)
     placed: list[tuple[float, float, float]] = []
-    avoid = obstacles if obstacles is not None else np.zeros((0, 3))
+    # As floats, (x, y, r_o + r_a + gap): a sweep tests thousands of draws a second.
+    avoid = [(float(o[0]), float(o[1]), o[2] + robot_radius + gap)
+             for o in (obstacles if obstacles is not None else ())]
     for _ in range(_MAX_PLACEMENT_TRIES):
         if len(placed) == count:
             break
@@ -745,7 +747,7 @@ def _random_disks(spec: dict[str, Any], where: str, robot_radius: float, start: 
                 continue
             if any(math.dist((x, y), p[:2]) <= r + p[2] + gap for p in placed):
                 continue
-        elif any(math.dist((x, y), o[:2]) <= o[2] + robot_radius + gap for o in avoid):
+        elif any(math.hypot(x - ox, y - oy) <= reach for ox, oy, reach in avoid):
             continue
         placed.append((x, y, r))
     if len(placed) < count:

@@ -11,13 +11,13 @@ from dataclasses import dataclass
 
 from lbcs_ros.core.controllers import POINT_MASS_LAW, LawData, control_law, steering_angle
 from lbcs_ros.core.frames import twist_command
-from lbcs_ros.core.jit import jit
+from lbcs_ros.core.jit import inline
 from lbcs_ros.core.potentials import FieldData, LyapunovField, Subsystem, lyapunov_gradient
 from lbcs_ros.core.switching import SwitchingRule, landmark_at
 from lbcs_ros.core.vehicles import Control, State, car_rates, point_mass_rates
 
 
-@jit
+@inline
 def vehicle_rates(law: LawData, theta: float, v: float, w: float) -> tuple[float, float, float]:
     """The state derivative of the law's vehicle under (v, w): (5) or (41)."""
     if law.kind == POINT_MASS_LAW:
@@ -25,7 +25,7 @@ def vehicle_rates(law: LawData, theta: float, v: float, w: float) -> tuple[float
     return car_rates(theta, v, w, law.eta)
 
 
-@jit
+@inline
 def command(field: FieldData, law: LawData, alpha: float, xl: float, yl: float, x: float,
             y: float, theta: float) -> tuple[float, float]:
     """The law of the subsystem (alpha, xl, yl) at (x, y, theta): (27) or (43)/(46)."""
@@ -33,7 +33,7 @@ def command(field: FieldData, law: LawData, alpha: float, xl: float, yl: float, 
     return control_law(law, f, g, theta)
 
 
-@jit
+@inline
 def closed_loop(field: FieldData, law: LawData, alpha: float, xl: float, yl: float, x: float,
                 y: float, theta: float) -> tuple[float, float, float]:
     """State derivative under the subsystem's law: (27) in (5), or (43)/(46) in (41)."""
@@ -41,7 +41,7 @@ def closed_loop(field: FieldData, law: LawData, alpha: float, xl: float, yl: flo
     return vehicle_rates(law, theta, v, w)
 
 
-@jit
+@inline
 def held_twist_rates(law: LawData, twist_x: float, twist_y: float, twist_z: float,
                      theta: float) -> tuple[float, float, float]:
     """State derivative under a body-frame twist held over the step (the simulator node)."""
@@ -49,7 +49,7 @@ def held_twist_rates(law: LawData, twist_x: float, twist_y: float, twist_z: floa
     return vehicle_rates(law, theta, v, w)
 
 
-@jit
+@inline
 def row_steering_angle(law: LawData, v: float, w: float) -> float:
     """The car's steering angle for (v, w); NaN for the point mass (it does not steer)."""
     if law.kind == POINT_MASS_LAW:
@@ -57,7 +57,7 @@ def row_steering_angle(law: LawData, v: float, w: float) -> float:
     return steering_angle(v, w, law.eta)
 
 
-@jit
+@inline
 def target_reached(x: float, y: float, a: float, b: float, radius: float) -> bool:
     """The centre is in the target disk of `radius` about (a, b)."""
     return math.hypot(x - a, y - b) <= radius

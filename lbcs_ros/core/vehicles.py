@@ -9,19 +9,19 @@ from __future__ import annotations
 
 import math
 
-from lbcs_ros.core.jit import jit
+from lbcs_ros.core.jit import inline
 
 State = tuple[float, float, float]
 Control = tuple[float, float]
 
 
-@jit
+@inline
 def point_mass_rates(v: float, w: float) -> tuple[float, float, float]:
     """Eq. (4)/(5): x' = v, y' = w; the heading does not change."""
     return v, w, 0.0
 
 
-@jit
+@inline
 def car_rates(theta: float, v: float, w: float, eta: float) -> tuple[float, float, float]:
     """Eq. (41): x' = v cos th - (eta/2) w sin th, y' = v sin th + (eta/2) w cos th, th' = w."""
     c, s = math.cos(theta), math.sin(theta)
