@@ -138,9 +138,8 @@ def safe_step(field: FieldData, law: LawData, alpha: float, xl: float, yl: float
     active L_p (11)/(25) (the ODE cannot); False: step underflow. k1, `clear` and `sums`
     (`barrier_sums` but `outside`) are the rates, clearance and obstacle sums at the start,
     returned for the end (the next row's command uses them). The position along the step
-    counts units of dt / 2**40, so the sum is exact. At most
-    _MAX_TRIALS RK4 steps per dt, else underflow too: stiff gains (varphi = 1e6) could
-    otherwise take up to 2**40 tiny accepted steps to cover one dt.
+    counts units of dt / 2**40, so the sum is exact. At most _MAX_TRIALS RK4 steps per dt,
+    else underflow too: stiff gains (varphi = 1e6) could take 2**40 tiny steps to cover one.
     """
     before = lyapunov(field, alpha, xl, yl, x, y, sums[0])
     full = 1 << _MAX_HALVINGS

@@ -112,11 +112,9 @@ def lyapunov(field: FieldData, alpha: float, xl: float, yl: float, x: float, y: 
 def gradient_from_sums(field: FieldData, alpha: float, xl: float, yl: float, x: float,
                        y: float, inverse_sum: float, sum_x: float,
                        sum_y: float) -> tuple[float, float]:
-    """(f, g): (14)-(15) without obstacles, (28)-(29) with them, from `barrier_sums`.
-
-    f = alpha_p H (x - x_LMp) + (alpha_p V_p + gamma + sum_k beta_k / W_k)(x - a)
-        - H sum_k beta_k / W_k^2 (x - o_k1), and g the same in y.
-    """
+    """(f, g): (14)-(15) without obstacles, (28)-(29) with them, from `barrier_sums`: f =
+    alpha_p H (x - x_LMp) + (alpha_p V_p + gamma + sum_k beta_k / W_k)(x - a)
+    - H sum_k beta_k / W_k^2 (x - o_k1), and g the same in y."""
     h = target_attraction(x, y, field.a, field.b, field.eps2)
     coeff = field.gamma
     f = g = 0.0
@@ -208,9 +206,8 @@ class LyapunovField:
 
     def obstacle_terms(self, x: float, y: float) -> ObstacleTerms:
         """W_k > 0 for all k, the clearance, and sum_k beta_k / W_k (25), evaluated together."""
-        outside, inverse_sum, _, _ = barrier_sums(self.data, float(x), float(y))
-        return ObstacleTerms(outside, obstacle_clearance(self.data, float(x), float(y)),
-                             inverse_sum)
+        outside, inverse_sum, _, _ = barrier_sums(self.data, x := float(x), y := float(y))
+        return ObstacleTerms(outside, obstacle_clearance(self.data, x, y), inverse_sum)
 
     def clearance(self, x: float, y: float) -> float:
         """Gap between the robot's disk and the nearest obstacle (inf with no obstacles)."""

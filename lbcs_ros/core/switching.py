@@ -299,12 +299,13 @@ class DetectionRule(TableRule):
                                     np.asarray([self.target])])
         self.region = region
         self.lam = float(lam)
-        # d_p of (39) for every candidate, and the candidates sorted by it (stable).
-        self.to_target = np.array([math.hypot(px - self.target[0], py - self.target[1])
-                                   for px, py in self.positions])
-        self.order = sorted(range(len(self.positions)), key=lambda i: float(self.to_target[i]))
-        subs = [Subsystem(p=i + 1, landmark=i, alpha=self.lam, xl=float(self.positions[i, 0]),
-                          yl=float(self.positions[i, 1])) for i in range(len(self.positions))]
+        # d_p of (39) per candidate, sorted by it (stable); floats, not numpy rows: it is fast.
+        points = self.positions.tolist()
+        d = [math.hypot(px - self.target[0], py - self.target[1]) for px, py in points]
+        self.to_target = np.array(d)
+        self.order = sorted(range(len(points)), key=d.__getitem__)
+        subs = [Subsystem(p=i + 1, landmark=i, alpha=self.lam, xl=px, yl=py)
+                for i, (px, py) in enumerate(points)]
         self._set_table([subs[i] for i in self.order])
         self.data = rule_data(DETECTION, subsystem_table(self.rows), self.to_target[self.order],
                               target=self.target, range_=region.range_,
