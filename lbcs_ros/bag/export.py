@@ -248,7 +248,8 @@ def check_controller(path: str | Path, scenario: Scenario | None = None,
     by_stamp = {c[0]: c for c in streams.commands if c[0] is not None}
     read: dict[int, Any] = {}  # stamp -> its landmark read in its plan (odom comes again)
     worst, worst_step, steps = 0.0, -1, 0
-    # An odom sent again (lockstep_resend) got no second Twist: pair each stamp once.
+    # An odom sent again (lockstep_resend) got no second Twist, unless its answer was lost
+    # (`nodes.lockstep`; the run then waited for it): pair each stamp once.
     odom = list({o[0]: o for o in streams.odom}.values())
     for i, (stamp, x, y, yaw) in enumerate(odom):
         cmd = by_stamp.get(stamp) if by_stamp else (

@@ -56,6 +56,7 @@ from lbcs_ros.nodes.common import (
     run_node,
     stamp_ns,
 )
+from lbcs_ros.nodes.lockstep import should_answer_again
 from lbcs_ros.nodes.params import NodeParameters
 from lbcs_ros.nodes.plan_messages import PLAN_QOS
 from lbcs_ros.nodes.plans import PlanFollower, Ready, plan_inputs
@@ -106,7 +107,7 @@ class Controller(Node):
         self.odoms: OrderedDict[int, tuple[Odometry, State]] = OrderedDict()
         self.landmarks: OrderedDict[int, Subsystem] = OrderedDict()
         # stamp -> (the command sent, cmd_vel subscribers matched just after it went out)
-        self.answered: OrderedDict[int, tuple[Twist | TwistStamped, int]] = OrderedDict()
+        self.answered: OrderedDict[int, tuple[Twist | TwistStamped, int, int]] = OrderedDict()
         self.arrived = False
         self.awaiting_landmark = False
         self.waiting_logged = False
@@ -296,7 +297,7 @@ class Controller(Node):
             # reader was taken as served, and a lockstep simulator waited for odom k forever.
             matched = self.cmd_pub.get_subscription_count()
             sent = self.command(msg, pose, self.landmarks.pop(key))
-            self.answered[key] = (sent, matched)
+            self.answered[key] = (sent, matched, 1)
             while len(self.answered) > _PAIRING_MEMORY:
                 self.answered.popitem(last=False)
         for pending in (self.odoms, self.landmarks):
@@ -304,11 +305,11 @@ class Controller(Node):
                 pending.popitem(last=False)
 
     def answer_again(self, key: int) -> None:
-        sent, heard_by = self.answered[key]
+        sent, heard_by, copies = self.answered[key]
         now = self.cmd_pub.get_subscription_count()
-        if self.stamped or now > heard_by:
+        if should_answer_again(self.stamped, now, heard_by, copies + 1):
             self.cmd_pub.publish(sent)
-            self.answered[key] = (sent, max(now, heard_by))
+        self.answered[key] = (sent, max(now, heard_by), copies + 1)
 
     # --- output -----------------------------------------------------------------------
 

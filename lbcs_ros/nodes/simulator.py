@@ -43,6 +43,7 @@ from lbcs_ros.nodes.common import (
     stamp_ns,
     wait_for_acknowledgements,
 )
+from lbcs_ros.nodes.lockstep import UnstampedAnswers
 from lbcs_ros.nodes.params import NodeParameters
 from lbcs_ros.nodes.plan_messages import PLAN_QOS
 from lbcs_ros.nodes.plans import plan_inputs
@@ -131,6 +132,7 @@ class Simulator(Node):
         self.clock_pub = self.create_publisher(Clock, "/clock", STREAM_QOS)
         self.marker_pub = self.create_publisher(MarkerArray, "lbcs/world_markers", LATCHED_QOS)
         self.cmd_type = TwistStamped if stamped else Twist
+        self.answers = None if stamped else UnstampedAnswers()
         self.cmd_sub = self.create_subscription(self.cmd_type, "cmd_vel", self.on_cmd_vel,
                                                 STREAM_QOS)
         self.world = markers.world_markers(scenario, seconds_to_stamp(0.0), self.frame_id)
@@ -258,6 +260,8 @@ class Simulator(Node):
             return
         if not self.started or self.finished or not for_this_step:
             return
+        if self.answers is not None and not self.answers.take(values):
+            return  # step k's answer sent again, after step k's odom was
         self.twist = values
         self.advance()
 
@@ -347,6 +351,8 @@ class Simulator(Node):
         self.waiting_since = time.monotonic()
         if awaits_answer:
             self.hold.asked(self.waiting_since)
+            if self.answers is not None:
+                self.answers.odom_sent()
 
     def publish_markers(self) -> None:
         stamp = seconds_to_stamp(self.t)
