@@ -31,6 +31,7 @@ def limit(previous, wanted, dt, model, accel, decel):
     return limit_acceleration(*previous, *wanted, dt, model == "car", accel, decel)
 
 
+@pytest.mark.ros_free
 def test_no_limit_returns_the_wanted_command_itself() -> None:
     wanted = (0.7, -0.2)
     for model in ("car", "point_mass"):
@@ -39,6 +40,7 @@ def test_no_limit_returns_the_wanted_command_itself() -> None:
     assert AccelerationLimits().apply((0.0, 0.0), wanted, 0.1, "car") == wanted
 
 
+@pytest.mark.ros_free
 def test_exact_at_the_edge() -> None:
     # A change of exactly max_accel dt passes unchanged; more is cut to exactly that.
     assert limit((0.5, 0.0), (0.75, 0.1), 0.5, "car", 0.5, INF) == (0.75, 0.1)
@@ -54,6 +56,7 @@ def test_exact_at_the_edge() -> None:
     assert limit((0.0, 0.0), (0.6, 0.8), 1.0, "point_mass", 1.0, INF) == (0.6, 0.8)
 
 
+@pytest.mark.ros_free
 @given(speeds, speeds, speeds, speeds, st.floats(0.01, 5.0), st.floats(0.01, 5.0),
        st.floats(1e-3, 1.0))
 def test_limits_hold(p0: float, p1: float, u0: float, u1: float, accel: float, decel: float,
@@ -75,6 +78,7 @@ def test_limits_hold(p0: float, p1: float, u0: float, u1: float, accel: float, d
                 assert math.hypot(out[0] - p0, out[1] - p1) <= decel * dt + ulps
 
 
+@pytest.mark.ros_free
 def test_ramp_times_commands_and_starts_from_rest() -> None:
     ramp, limits = CommandRamp(), AccelerationLimits(1.0, 1.0)
     assert ramp.limited((1.0, 0.0), 5.0, limits, "car", 0.1) == (0.1, 0.0)  # first: dt 0.1
@@ -93,6 +97,7 @@ def _commands(tmp_path: Path, name: str, *args: str) -> tuple[int, np.ndarray, f
     return code, np.column_stack([run["v"], run["w"]]), run.dt
 
 
+@pytest.mark.ros_free
 def test_simulate_sampled_car_keeps_the_limits_and_reaches_the_target(tmp_path: Path) -> None:
     code, u, dt = _commands(tmp_path, "example_9_4", "--max-accel", "0.5", "--max-decel", "1")
     assert code == 0  # reached
@@ -105,6 +110,7 @@ def test_simulate_sampled_car_keeps_the_limits_and_reaches_the_target(tmp_path: 
     assert np.abs(np.diff(free["v"])).max() > 2 * 0.5 * dt  # the limit did something
 
 
+@pytest.mark.ros_free
 def test_simulate_sampled_point_mass_keeps_the_limit(tmp_path: Path) -> None:
     _, u, dt = _commands(tmp_path, "example_8_2", "--max-accel", "5", "--max-decel", "5",
                          "--t-final", "3")
@@ -112,6 +118,7 @@ def test_simulate_sampled_point_mass_keeps_the_limit(tmp_path: Path) -> None:
     assert np.hypot(*np.diff(u, axis=0).T).max() <= 5.0 * dt + 1e-12
 
 
+@pytest.mark.ros_free
 def test_unset_limits_change_nothing() -> None:
     a = load_scenario(SCENARIOS / "example_9_4.yaml").run(mode="sampled")
     b = load_scenario(SCENARIOS / "example_9_4.yaml",
@@ -121,6 +128,7 @@ def test_unset_limits_change_nothing() -> None:
     assert "limits" not in load_scenario(SCENARIOS / "example_9_4.yaml").to_mapping()
 
 
+@pytest.mark.ros_free
 @pytest.mark.parametrize(("key", "value", "reason"), [
     ("limits.max_accel", -1.0, "must be >= 0, got -1"),
     ("limits.max_decel", math.nan, "must be finite, got nan"),
@@ -133,6 +141,7 @@ def test_bad_value_is_one_line_naming_the_key(key: str, value: float, reason: st
     assert "\n" not in str(err.value)
 
 
+@pytest.mark.ros_free
 def test_paper_and_safe_modes_refuse_a_limit(capsys: pytest.CaptureFixture[str]) -> None:
     scenario = load_scenario(SCENARIOS / "example_9_4.yaml", {"limits.max_decel": 1.0})
     for mode in ("paper", "safe"):

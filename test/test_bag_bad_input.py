@@ -47,6 +47,7 @@ def mcap_of(bag: Path) -> Path:
 
 # -- item 2: a full disk --------------------------------------------------------------------
 
+@pytest.mark.ros_free
 def test_recover_on_a_full_disk_is_one_line_leaves_nothing_and_the_retry_works(tmp_path):
     disk = tmp_path / "disk"
     rec = [*LBCS, "bag", "recover", str(SHIPPED), "-o", str(disk / "rec")]
@@ -60,6 +61,7 @@ def test_recover_on_a_full_disk_is_one_line_leaves_nothing_and_the_retry_works(t
     assert sorted(again["files"]) == ["rec", "rec/metadata.yaml", "rec/rec_0.mcap"]
 
 
+@pytest.mark.ros_free
 def test_recover_that_fills_the_disk_midway_removes_its_unfinished_copy(tmp_path):
     disk = tmp_path / "disk"
     size = mcap_of(SHIPPED).stat().st_size
@@ -87,6 +89,7 @@ def test_recorder_started_on_a_full_disk_says_so_in_one_line_and_leaves_nothing(
     assert done["files"] == []
 
 
+@pytest.mark.ros_free
 def test_recover_to_a_device_or_a_taken_place_says_what_is_wrong(tmp_path, capsys):
     code, out, err = lbcs(capsys, "bag", "recover", str(SHIPPED), "-o", os.devnull)
     assert code == 2 and out == ""
@@ -137,6 +140,7 @@ def _every_bag_command(bag: Path, tmp_path: Path) -> list[tuple[list[str], str]]
             (["plot", str(bag), "-o", str(tmp_path / "r.png")], "lbcs plot: ")]
 
 
+@pytest.mark.ros_free
 @pytest.mark.parametrize("how", ["relative", "absolute", "symlink", "symlink, no metadata"])
 def test_bag_commands_read_no_file_outside_the_bag_folder(tmp_path, capsys, how):
     bag, reason = _bag_naming(tmp_path, how)
@@ -147,6 +151,7 @@ def test_bag_commands_read_no_file_outside_the_bag_folder(tmp_path, capsys, how)
     assert not (tmp_path / "r.csv").exists() and not (tmp_path / "r.png").exists()
 
 
+@pytest.mark.ros_free
 def test_a_file_name_under_the_folders_own_name_still_reads(tmp_path):
     """rosbag2 up to metadata version 4 listed ``<bag>/<bag>_0.mcap``."""
     bag = tmp_path / "old"
@@ -160,6 +165,7 @@ def test_a_file_name_under_the_folders_own_name_still_reads(tmp_path):
 
 # -- item 10: a cut-short bag is "truncated", not a "timeout" -------------------------------
 
+@pytest.mark.ros_free
 def test_export_tolerant_of_a_cut_bag_labels_the_run_truncated(tmp_path, capsys):
     cut = tmp_path / "cut"
     shutil.copytree(SHIPPED, cut)
@@ -187,6 +193,7 @@ def _encoded(text: str, how: str) -> bytes:
     return (text + "# \u00e9t\u00e9\n").encode(how)
 
 
+@pytest.mark.ros_free
 @pytest.mark.parametrize("how", ["latin-1", "utf-16", "binary"])
 def test_metadata_that_is_not_utf8_is_one_line_in_every_bag_command(tmp_path, capsys, how):
     bag = tmp_path / "bag"
@@ -214,6 +221,7 @@ def _bomb(levels: int = 9) -> str:
     return "\n".join([*lines, f"ros_distro: *a{levels - 1}"])
 
 
+@pytest.mark.ros_free
 def test_yaml_in_the_mcap_records_is_bounded_like_metadata_yaml(tmp_path):
     """The channel's QoS string and the rosbag2 metadata record are YAML from the file: an
     alias bomb there is refused as in metadata.yaml (`lbcs_ros.files`), in the bounded
@@ -244,6 +252,7 @@ def test_yaml_in_the_mcap_records_is_bounded_like_metadata_yaml(tmp_path):
     assert "ROS Distro:        unknown" in tolerant.stdout
 
 
+@pytest.mark.ros_free
 @pytest.mark.parametrize("field, value, named", [
     ("message_count", {"a": 1}, "message_count: expected int, got dict"),
     ("files", 3, "files: expected list, got int"),
@@ -285,6 +294,7 @@ def test_a_run_topic_of_another_type_is_one_line(tmp_path, capsys):
         err, "lbcs bag: ")
 
 
+@pytest.mark.ros_free
 def test_a_fifo_or_a_device_as_a_bag_is_refused_without_blocking(tmp_path):
     """Only regular files are read: a FIFO named like a bag blocked `open` forever."""
     from fuzzing import run_bounded

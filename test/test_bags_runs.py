@@ -32,12 +32,14 @@ def scenario_of(bag: Path):
     return load_scenario(SCENARIOS / f"{name}.yaml", overrides)
 
 
+@pytest.mark.ros_free
 def test_the_shipped_bags_are_the_paper_examples_and_small() -> None:
     assert {"example_8_2", "example_9_2", "example_9_3", "example_9_4"} <= set(NAMES)
     for bag in BAGS:
         assert sum(f.stat().st_size for f in bag.iterdir()) < 2 * 1024 * 1024, bag
 
 
+@pytest.mark.ros_free
 @pytest.mark.parametrize("bag", BAGS, ids=NAMES)
 def test_rosbags_and_mcap_ros2_decode_every_message_alike(bag: Path) -> None:
     with AnyReader([bag]) as reader:
@@ -74,6 +76,7 @@ def compare(a: object, b: object, path: str) -> None:
     assert a == b, f"{path}: {a!r} != {b!r}"
 
 
+@pytest.mark.ros_free
 @pytest.mark.parametrize("bag", BAGS, ids=NAMES)
 def test_shipped_bag_lasts_its_simulated_run(bag: Path, capsys: pytest.CaptureFixture[str]) -> None:
     """Recorded on the simulator's /clock: the bag spans the motion, in every reader."""
@@ -94,6 +97,7 @@ def test_shipped_bag_lasts_its_simulated_run(bag: Path, capsys: pytest.CaptureFi
     assert all(t == s.sec * 1_000_000_000 + s.nanosec for t, s in odom)
 
 
+@pytest.mark.ros_free
 @pytest.mark.parametrize("bag", BAGS, ids=NAMES)
 def test_shipped_bag_is_the_core_sampled_run(bag: Path) -> None:
     """What was published is what the core computes: poses to 1e-9, same subsystems."""
@@ -108,12 +112,14 @@ def test_shipped_bag_is_the_core_sampled_run(bag: Path) -> None:
     assert np.allclose(run["lyapunov"][:n], expected["lyapunov"][:n], rtol=1e-12)
 
 
+@pytest.mark.ros_free
 @pytest.mark.parametrize("bag", BAGS, ids=NAMES)
 def test_check_controller_passes_on_shipped_bags(bag: Path) -> None:
     check = check_controller(bag)
     assert check.passed and check.worst_difference == 0.0 and check.steps >= 500
 
 
+@pytest.mark.ros_free
 def test_check_controller_fails_when_a_gain_changes(capsys: pytest.CaptureFixture[str]) -> None:
     bag = ROOT / "bags" / "example_9_4"
     assert main(["bag", "check-controller", str(bag)]) == 0
@@ -125,6 +131,7 @@ def test_check_controller_fails_when_a_gain_changes(capsys: pytest.CaptureFixtur
     assert not check.passed and check.worst_step >= 0 and check.worst_difference > 1e-6
 
 
+@pytest.mark.ros_free
 def test_export_writes_the_simulate_csv(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     from lbcs_ros.viz.loading import read_csv
 
@@ -135,6 +142,7 @@ def test_export_writes_the_simulate_csv(tmp_path: Path, capsys: pytest.CaptureFi
     assert (run["subsystem"][:-1] > 0).all()
 
 
+@pytest.mark.ros_free
 @pytest.mark.parametrize("damage", ["truncate", "corrupt", "empty"])
 def test_damaged_bag_to_export_is_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str],
                                            damage: str) -> None:
@@ -154,6 +162,7 @@ def test_damaged_bag_to_export_is_one_line(tmp_path: Path, capsys: pytest.Captur
         bag_to_run(bad)
 
 
+@pytest.mark.ros_free
 @pytest.mark.parametrize("name", ["example_8_2", "example_9_4"])  # point mass, car
 def test_plot_every_panel_of_a_shipped_bag(tmp_path: Path, name: str) -> None:
     from lbcs_ros.viz import PANELS, load_run, plot_run

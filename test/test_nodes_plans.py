@@ -31,6 +31,7 @@ def follower_for(scenario):
     return PlanFollower(build)
 
 
+@pytest.mark.ros_free
 def test_goals_are_refused_with_one_reason_and_the_goal_is_kept(world) -> None:
     planner = GoalPlanner(world, "odom")
     early = planner.goal(1, "odom", *GOAL)
@@ -54,6 +55,7 @@ def test_goals_are_refused_with_one_reason_and_the_goal_is_kept(world) -> None:
     assert planner.current.scenario is world
 
 
+@pytest.mark.ros_free
 def test_a_goal_comes_into_force_at_the_next_odom_stamp(world) -> None:
     planner = GoalPlanner(world, "odom")
     pose = (1.0, -1.5, 0.3)
@@ -74,6 +76,7 @@ def test_a_goal_comes_into_force_at_the_next_odom_stamp(world) -> None:
     assert planner.odom(7 * DT_NS, pose).goal == (0.0, -3.0)
 
 
+@pytest.mark.ros_free
 def test_the_follower_reads_each_landmark_in_its_own_plan(world) -> None:
     goal_plan = plan_scenario(world, (1.0, -1.5, 0.0), GOAL)
     new_point = tuple(goal_plan.landmarks[0, :2])
@@ -99,6 +102,7 @@ def test_the_follower_reads_each_landmark_in_its_own_plan(world) -> None:
     assert bad.sub is None
 
 
+@pytest.mark.ros_free
 def test_landmarks_whose_stamps_were_lost_at_start_up_are_answered(world) -> None:
     """DDS can drop the first plan stamps (the detector's end of the link matched late)
     although the controller sees the publisher: those landmarks must not wait forever."""
@@ -125,6 +129,7 @@ def test_landmarks_whose_stamps_were_lost_at_start_up_are_answered(world) -> Non
     assert follower.add_landmark(2 * DT_NS, *point)[0].ident == 0
 
 
+@pytest.mark.ros_free
 @pytest.mark.parametrize("delay", [0, 1, 3])
 def test_lockstep_over_any_delivery_order_equals_the_plan_in_force(world, delay: int) -> None:
     """The detector (GoalPlanner and its rule) and the controller (PlanFollower) on one

@@ -30,11 +30,13 @@ EXEC_DEPENDS = {
     "launch_ros",
     "launch_xml",
 }
+@pytest.mark.ros_free
 def test_colcon_sees_an_ament_python_package(colcon_ws: Path) -> None:
     rows = [line.split("\t") for line in (colcon_ws / "colcon_list.txt").read_text().splitlines()]
     assert rows == [[PACKAGE, f"src/{PACKAGE}", "(ros.ament_python)"]], rows
 
 
+@pytest.mark.ros_free
 def test_colcon_build_installs_executables_and_index(colcon_ws: Path) -> None:
     install = colcon_ws / "install" / PACKAGE
     for name in EXECUTABLES:
@@ -49,6 +51,7 @@ def test_colcon_build_installs_executables_and_index(colcon_ws: Path) -> None:
         assert (install / "share" / PACKAGE / shipped).is_file(), f"{shipped} not installed"
 
 
+@pytest.mark.ros_free
 def test_package_xml() -> None:
     catkin_package = pytest.importorskip("catkin_pkg.package")
     pkg = catkin_package.parse_package(str(REPO / "package.xml"))
@@ -70,6 +73,7 @@ def test_package_xml() -> None:
     assert licence == "Apache-2.0" and licence.file == "LICENSE"
 
 
+@pytest.mark.ros_free
 def test_licence_file_and_changelog() -> None:
     text = (REPO / "LICENSE").read_text()
     assert text.split()[:4] == ["Apache", "License", "Version", "2.0,"]
@@ -89,6 +93,7 @@ def _installed_dist() -> importlib.metadata.Distribution:
         pytest.skip(f"{PACKAGE} is not pip-installed here (scripts/setup_env.sh does it)")
 
 
+@pytest.mark.ros_free
 def test_console_scripts_entry_points() -> None:
     dist = _installed_dist()
     scripts = {ep.name: ep for ep in dist.entry_points if ep.group == "console_scripts"}
@@ -99,6 +104,7 @@ def test_console_scripts_entry_points() -> None:
         assert everywhere[name].value == scripts[name].value, "shadowed by another package"
 
 
+@pytest.mark.ros_free
 def test_console_scripts_land_in_venv_bin() -> None:
     # setup.cfg sends scripts to lib/lbcs_ros for colcon (`setup.py install`); pip ignores
     # that and writes them to <venv>/bin, so `lbcs` works without ROS sourced.
@@ -137,6 +143,7 @@ def test_colcon_installed_simulator_starts(colcon_ws: Path, ros_env: dict[str, s
     assert proc.wait(timeout=20) == 0
 
 
+@pytest.mark.ros_free
 def test_colcon_test_runs_the_lint_tests(colcon_ws: Path) -> None:
     """`colcon test` finds pytest through setup.py's test extra and runs test/test_lint.py
     (ruff and the SPDX lines)."""
@@ -154,6 +161,7 @@ def test_colcon_test_runs_the_lint_tests(colcon_ws: Path) -> None:
                      results.stdout), results.stdout
 
 
+@pytest.mark.ros_free
 @pytest.mark.parametrize("store", ["ROS2_JAZZY", "ROS2_KILTED"])
 def test_vendored_tf2_msgs_is_the_official_definition(store: str) -> None:
     """vendor/tf2_msgs (built by scripts/build_tf2_msgs.sh) defines TFMessage as the distro

@@ -17,6 +17,7 @@ from lbcs_ros.nodes.stall_watch import StallDetector
 WORLD = SCENARIOS / "local_minimum.yaml"
 
 
+@pytest.mark.ros_free
 def test_known_local_minimum_is_reported_as_stalled_within_the_dwell() -> None:
     scenario = load_scenario(WORLD)
     run = scenario.run()
@@ -33,6 +34,7 @@ def test_known_local_minimum_is_reported_as_stalled_within_the_dwell() -> None:
     assert st.t < 0.1 * scenario.integration.t_final  # not run to the time limit
 
 
+@pytest.mark.ros_free
 def test_escape_leaves_the_basin_and_reaches_the_target() -> None:
     run = load_scenario(WORLD, {"escape.enabled": True}).run()
     assert run.status == "reached"
@@ -44,12 +46,14 @@ def test_escape_leaves_the_basin_and_reaches_the_target() -> None:
     assert np.all(np.diff(lyap)[same] <= 1e-9 * np.abs(lyap[:-1][same]))
 
 
+@pytest.mark.ros_free
 def test_lbcs_simulate_says_stalled_and_exits_1(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["simulate", str(WORLD), "--quiet"]) == 1
     out = capsys.readouterr().out
     assert "result           stalled" in out and "a local minimum of L" in out
 
 
+@pytest.mark.ros_free
 def test_detector_ignores_jitter_but_not_rest() -> None:
     detector = StallDetector(StallSettings(speed=1e-3, gradient=1e-3, dwell=1.0))
     # Jitter about a point with a large instantaneous gradient whose mean is zero.
@@ -65,6 +69,7 @@ def test_detector_ignores_jitter_but_not_rest() -> None:
     assert not any(detector.update(k * 0.01, True, 0.0, 0.0, 0.0, 0.0) for k in range(300))
 
 
+@pytest.mark.ros_free
 def test_stall_settings_are_validated() -> None:
     from lbcs_ros.core import ScenarioError
 
@@ -74,6 +79,7 @@ def test_stall_settings_are_validated() -> None:
         load_scenario(WORLD, {"escape.attempts": 0})
 
 
+@pytest.mark.ros_free
 def test_examples_do_not_stall() -> None:
     for name in ("example_6_1", "example_7_2", "example_8_2", "example_9_4"):
         assert load_scenario(SCENARIOS / f"{name}.yaml").run().status == "reached", name

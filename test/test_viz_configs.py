@@ -20,6 +20,8 @@ import yaml
 from lbcs_ros.bag import BagReader
 from lbcs_ros.nodes.topics import BY_NAME
 
+pytestmark = pytest.mark.ros_free
+
 ROOT = Path(__file__).resolve().parents[1]
 RVIZ = ROOT / "rviz" / "lbcs_ros.rviz"
 FOXGLOVE = ROOT / "foxglove" / "lbcs_ros.foxglove.json"
