@@ -233,14 +233,18 @@ def test_bad_bag_is_one_line_and_exit_2(ros_env, tmp_path, params, expected):
     assert len(lines) == 1 and lines[0].startswith(expected), lines
 
 
-def test_sigint_stops_a_looping_player_cleanly(ros_env, tmp_path):
+def test_sigint_stops_a_looping_player_cleanly(ros, ros_env, tmp_path):
     bag = tmp_path / "slow"
     with BagWriter(bag) as w:
         w.add_topic("/s", "std_msgs/msg/String")
         for i in range(3):
             w.write("/s", serialize_message(String(data=str(i))), T0 + i * 10_000_000_000)
-    proc = player(tmp_path, ros_env, bag, loop="true")
-    assert not wait_until(lambda: proc.proc.poll() is not None, 1.5)  # still playing
+    heard = Inbox(ros.node, String, "/s")
+    proc = player(tmp_path, ros_env, bag, loop="true", wait_for_subscribers="30.0")
+    # Playing: the first message is out and the next is 10 s away. (A fixed 1.5 s was not
+    # enough on a loaded machine: the SIGINT came during the imports, before any handler.)
+    assert wait_until(lambda: len(heard) or proc.proc.poll() is not None, 60), proc.log()
+    assert proc.proc.poll() is None and [m.data for m in heard.items] == ["0"], proc.log()
     assert proc.stop(signal.SIGINT, timeout=10) == 0
     log = proc.log()
     assert "Traceback" not in log and "played 1 messages" in log, log
