@@ -56,7 +56,8 @@ def final_time(log: str) -> float:
 
 
 @pytest.mark.parametrize(("name", "overrides"), [
-    ("example_6_1", {"integration.t_final": 400.0}),  # point mass, hierarchical, 1 switch
+    ("example_6_1", {"integration.t_final": 300.0}),  # point mass, hierarchical, 1 switch
+    # (at t = 289 s: 3,001 steps compared, not 4,001 of which the last 1,100 had no switch)
     ("example_9_4", {}),                              # car, detection rule, to the target
     ("example_9_4", {"limits.max_accel": 0.5, "limits.max_decel": 1.0,  # rate-limited
                      "integration.t_final": 30.0}),
