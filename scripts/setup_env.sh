@@ -42,9 +42,20 @@ ros2_tools() {
 }
 
 # The core's numba kernels compiled once here (or loaded: about a second), not by the first
-# node or test process that needs them, with a deadline of its own.
+# node or test process that needs them, with a deadline of its own. Their cache is in the
+# checkout (lbcs_ros/core/__pycache__), shared by its venvs: one venv at a time (.ci/run sets
+# up two side by side), so the second loads what the first compiled.
 warm() {
-    "$venv/bin/lbcs" warm >&2
+    one_at_a_time "$venv/bin/lbcs" warm >&2
+}
+
+# Steps that write into the checkout itself, not only into the venv.
+one_at_a_time() {
+    if command -v flock >/dev/null; then
+        flock "$repo" "$@"
+    else
+        "$@"
+    fi
 }
 
 if [[ ${SETUP_ENV_FRESH:-0} != 1 && -x $venv/bin/python && -f $stamp && $(<"$stamp") == "$hash" ]]; then
@@ -69,7 +80,8 @@ pip=("$venv/bin/python" -m pip --disable-pip-version-check)
 export PIP_NO_INPUT=1
 "${pip[@]}" install -q -r "$base_req" -r "$distro_req" >&2
 # --no-build-isolation: build with the pinned setuptools already in the venv (no extra download).
-"${pip[@]}" install -q --no-build-isolation -e "$repo" >&2
+# It writes lbcs_ros.egg-info into the checkout: one venv at a time.
+one_at_a_time "${pip[@]}" install -q --no-build-isolation -e "$repo" >&2
 
 ros2_tools
 warm
