@@ -6,6 +6,7 @@ from __future__ import annotations
 import contextlib
 import functools
 import os
+import re
 import shutil
 import signal
 import socket
@@ -30,6 +31,20 @@ ROS2_TOOLS = Path(os.environ.get("LBCS_ROS2_TOOLS", ROOT.parent / "shared" / "ro
 # costs time, never coverage.
 def pytest_configure(config: pytest.Config) -> None:
     config.addinivalue_line("markers", "ros_free: needs no ROS (CI runs it on one distro only)")
+
+
+# A module that marks all its tests (this very line) is not even imported under
+# `-m "not ros_free"`: every test of it would be deselected, and importing the sweep, plot and
+# fuzz modules (dask, matplotlib, hypothesis strategies) is a good part of Kilted's collection.
+_WHOLE_MODULE_ROS_FREE = re.compile(r"^pytestmark = pytest\.mark\.ros_free$", re.MULTILINE)
+
+
+def pytest_ignore_collect(collection_path: Path, config: pytest.Config) -> bool | None:
+    if (config.getoption("markexpr", "") == "not ros_free" and collection_path.suffix == ".py"
+            and collection_path.name.startswith("test_")
+            and _WHOLE_MODULE_ROS_FREE.search(collection_path.read_text(encoding="utf-8"))):
+        return True
+    return None
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
