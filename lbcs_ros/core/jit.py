@@ -1,14 +1,12 @@
 # SPDX-License-Identifier: Apache-2.0
 """The one switch between compiled and interpreted equations.
 
-Every equation of the core is a plain function over floats and float arrays, decorated with
-`jit`: numba compiles it (nopython, IEEE arithmetic without fastmath, numpy's error model:
-x / 0 is inf), cached in ``__pycache__`` beside the source; with ``LBCS_JIT=0`` in the
-environment the same function runs as Python, for a debugger (test/test_jit.py compares).
-A fresh install compiles once, in the first process (`lbcs warm` does it on purpose).
-`inline` is `jit` for the small functions of the integrator's inner loop: compiled callers
-take their body in (numba's inline="always"): no call, no reference counting of the world's
-arrays, one sine and cosine of the heading for a law and (41). Same arithmetic.
+Each equation is a plain function over floats and float arrays, decorated with `jit`: numba
+compiles it (nopython, IEEE arithmetic, numpy's error model: x / 0 is inf), cached in
+``__pycache__``; with ``LBCS_JIT=0`` the same function runs as Python (test/test_jit.py
+compares). `inline`: compiled callers take the body in (inline="always": no call, no
+reference counting of the world's arrays; same arithmetic); their cached kernels go when
+any core source changes (`lbcs_ros.kernel_cache`). `lbcs warm` compiles after installing.
 """
 
 from __future__ import annotations
@@ -17,6 +15,8 @@ import os
 from collections.abc import Callable
 from typing import Any, TypeVar
 
+from lbcs_ros.kernel_cache import discard_stale
+
 F = TypeVar("F", bound=Callable[..., Any])
 
 ENABLED = os.environ.get("LBCS_JIT", "1").strip().lower() not in ("0", "false", "no", "off")
@@ -24,6 +24,7 @@ ENABLED = os.environ.get("LBCS_JIT", "1").strip().lower() not in ("0", "false", 
 if ENABLED:
     import numba
 
+    discard_stale()  # before a kernel is loaded from the cache
     def jit(fn: F) -> F:
         """Compile `fn` with numba (nopython, cached, IEEE arithmetic, inf on x / 0)."""
         return numba.njit(cache=True, error_model="numpy")(fn)  # type: ignore[no-any-return]
