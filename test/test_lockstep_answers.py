@@ -45,9 +45,11 @@ class Pipeline:
             self.publish(self.answers[key])
             return
         then, copies = self.answered[key]
-        if should_answer_again(False, self.matched, then, copies + 1):
+        copies += 1
+        if should_answer_again(False, self.matched, then, copies):
             self.publish(self.answers[key])
-        self.answered[key] = (max(then, self.matched), copies + 1)
+            copies = 1
+        self.answered[key] = (max(then, self.matched), copies)
 
     def publish(self, command: tuple[float, float, float]) -> None:
         if self.lose_next:  # sent before the simulator's reader was matched

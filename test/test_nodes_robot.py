@@ -132,8 +132,9 @@ def test_controller_alone_drives_a_rear_axle_robot_to_the_target(ros: RosHarness
 def test_lockstep_answers_again_a_subscriber_that_came_after_the_answer(ros: RosHarness) -> None:
     """The first answer can go out before the controller's cmd_vel writer has matched the
     simulator (each end of a topic matches the other on its own): the simulator sends odom
-    again, and the controller must answer it then, but never twice to a listener it reached.
-    Each odom is at a pose of its own, so a Twist (no stamp) tells which odom it answers."""
+    again, and the controller must answer it then, but not again to a listener it reached
+    unless odom 0 comes twice more (that answer was lost; `nodes.lockstep`). Each odom is at
+    a pose of its own, so a Twist (no stamp) tells which odom it answers."""
     scenario = load_scenario(SCENARIO_9_3)
     system = scenario.build_system()
     system.v_max = scenario.car.v_max  # the controller's default v_max
@@ -170,10 +171,20 @@ def test_lockstep_answers_again_a_subscriber_that_came_after_the_answer(ros: Ros
     robot.listen()
     ros.spin_until(lambda: robot.cmd_sub.get_publisher_count(), what="cmd_vel")
     ros.spin_until(lambda: answers(0), what="odom 0 answered again", resend=lambda: send(0))
-    for _ in range(3):
+
+    def all_answered() -> None:  # a new odom's answer: every odom before it was handled
+        send_next()
+        ros.spin_until(lambda: answers(sent[-1]), what=f"odom {sent[-1]} answered")
+
+    all_answered()
+    before = answers(0)
+    # Odom 0 twice more: one of the two is the second copy since its answer last went out
+    # (that answer was lost) and is answered; never both (a Twist has no stamp: an answer
+    # too many shifts the lockstep by a step).
+    for _ in range(2):
         send(0)
-        ros.spin_for(0.3)
-    assert answers(0) == 1, "a Twist carries no stamp: a second one would shift the lockstep"
+        all_answered()
+    assert answers(0) == before + 1
     assert robot.commands[0].linear.x != 0.0
 
 

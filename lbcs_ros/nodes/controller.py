@@ -306,10 +306,11 @@ class Controller(Node):
 
     def answer_again(self, key: int) -> None:
         sent, heard_by, copies = self.answered[key]
-        now = self.cmd_pub.get_subscription_count()
-        if should_answer_again(self.stamped, now, heard_by, copies + 1):
+        now, copies = self.cmd_pub.get_subscription_count(), copies + 1
+        if should_answer_again(self.stamped, now, heard_by, copies):
             self.cmd_pub.publish(sent)
-        self.answered[key] = (sent, max(now, heard_by), copies + 1)
+            copies = 1  # copies of odom k since its answer last went out
+        self.answered[key] = (sent, max(now, heard_by), copies)
 
     # --- output -----------------------------------------------------------------------
 

@@ -6,8 +6,9 @@ carries nothing, so the two ends keep one rule between them:
 
 - The controller answers each odom once. When the same odom comes again (the simulator sends
   it again after `lockstep_resend` without an answer), it answers again only if a cmd_vel
-  reader has matched since it answered (that reader may have missed the answer), or from the
-  third copy on (the answer itself was lost): `should_answer_again`.
+  reader has matched since it answered (that reader may have missed the answer), or when it
+  is the second copy since the answer last went out (the answer was lost, or not taken):
+  `should_answer_again`.
 - An answer sent again reaches every reader, the simulator too, which may have had the first
   one already, only late. So after step k's odom went out n times, up to n - 1 copies of step
   k's answer may follow the one taken, and all of them come before step k + 1's answer (one
@@ -22,7 +23,8 @@ Command = tuple[float, float, float]
 
 
 def should_answer_again(stamped: bool, matched_now: int, matched_then: int, copies: int) -> bool:
-    """Whether the controller sends its answer to an odom again, on the `copies`-th copy."""
+    """Whether the controller sends its answer to an odom again: `copies` of the odom have
+    come since the answer last went out (this one included), to `matched_then` readers."""
     return stamped or matched_now > matched_then or copies >= 3
 
 
