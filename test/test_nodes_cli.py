@@ -79,7 +79,7 @@ class Busy(Node):
     def __init__(self):
         super().__init__("busy")
         print("ready", flush=True)
-        for _ in range(100):  # 5 s of finalizers, the signal lands in one of them
+        for _ in range(40):  # 2 s of finalizers, the signal lands in one of them
             Slow()
 
 sys.exit(run_node("busy", Busy))
