@@ -106,7 +106,8 @@ class Controller(Node):
         self.landmark: Subsystem | None = None  # latest, real time
         self.odoms: OrderedDict[int, tuple[Odometry, State]] = OrderedDict()
         self.landmarks: OrderedDict[int, Subsystem] = OrderedDict()
-        # stamp -> (the command sent, cmd_vel subscribers matched just after it went out)
+        # stamp -> (the command sent, cmd_vel subscribers matched just after it went out,
+        # copies of that odom since: `nodes.lockstep`)
         self.answered: OrderedDict[int, tuple[Twist | TwistStamped, int, int]] = OrderedDict()
         self.arrived = False
         self.awaiting_landmark = False

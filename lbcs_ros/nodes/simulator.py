@@ -132,7 +132,7 @@ class Simulator(Node):
         self.clock_pub = self.create_publisher(Clock, "/clock", STREAM_QOS)
         self.marker_pub = self.create_publisher(MarkerArray, "lbcs/world_markers", LATCHED_QOS)
         self.cmd_type = TwistStamped if stamped else Twist
-        self.answers = None if stamped else UnstampedAnswers()
+        self.answers = UnstampedAnswers() if self.lockstep and not stamped else None
         self.cmd_sub = self.create_subscription(self.cmd_type, "cmd_vel", self.on_cmd_vel,
                                                 STREAM_QOS)
         self.world = markers.world_markers(scenario, seconds_to_stamp(0.0), self.frame_id)
