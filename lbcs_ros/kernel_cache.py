@@ -32,7 +32,13 @@ def discard_stale(core: Path = CORE) -> bool:
     not writable (numba then caches per user; an installed package changes only as a whole).
     """
     cache = core / "__pycache__"
-    if os.environ.get("NUMBA_CACHE_DIR") or not os.access(cache, os.W_OK):
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        return False
+    try:
+        cache.mkdir(exist_ok=True)  # stamped before the first kernel is written into it
+    except OSError:
+        return False
+    if not os.access(cache, os.W_OK):
         return False
     stamp = cache / STAMP
     digest = sources_digest(core)

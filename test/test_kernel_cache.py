@@ -19,7 +19,7 @@ pytestmark = pytest.mark.ros_free
 
 def a_core(tmp_path: Path) -> Path:
     core = tmp_path / "core"
-    (core / "__pycache__").mkdir(parents=True)
+    core.mkdir()  # no __pycache__ yet: a fresh install (or PYTHONDONTWRITEBYTECODE)
     for name in ("integration.py", "potentials.py"):
         shutil.copy(CORE / name, core / name)
     return core
@@ -36,7 +36,7 @@ def test_kernels_stay_while_the_sources_do_and_go_when_another_file_changes(tmp_
                                                                              monkeypatch):
     monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
     core = a_core(tmp_path)
-    assert not discard_stale(core)  # no stamp yet, nothing cached: stamped now
+    assert not discard_stale(core)  # nothing cached: stamped now, before the first compile
     cached = kernels(core)
     assert not discard_stale(core)
     assert sorted(p.name for p in (core / "__pycache__").glob("*.nb[ic]")) == cached
@@ -52,6 +52,7 @@ def test_kernels_stay_while_the_sources_do_and_go_when_another_file_changes(tmp_
 def test_a_cache_dir_of_the_users_own_is_left_alone(tmp_path, monkeypatch):
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "elsewhere"))
     core = a_core(tmp_path)
+    (core / "__pycache__").mkdir()
     kernels(core)
     assert not discard_stale(core)
     assert len(list((core / "__pycache__").glob("*.nb[ic]"))) == 2
