@@ -167,10 +167,9 @@ NO_LANDMARK = Subsystem(p=0, landmark=-1, alpha=0.0)
 
 
 class ObstacleTerms(NamedTuple):
-    """At one position: all W_k > 0, the clearance, sum_k beta_k / W_k of (25)."""
+    """At one position: all W_k > 0, and sum_k beta_k / W_k of (25)."""
 
     outside: bool
-    clearance: float
     inverse_sum: float
 
 
@@ -205,9 +204,9 @@ class LyapunovField:
         return barriers(self.data, float(x), float(y))
 
     def obstacle_terms(self, x: float, y: float) -> ObstacleTerms:
-        """W_k > 0 for all k, the clearance, and sum_k beta_k / W_k (25), evaluated together."""
-        outside, inverse_sum, _, _ = barrier_sums(self.data, x := float(x), y := float(y))
-        return ObstacleTerms(outside, obstacle_clearance(self.data, x, y), inverse_sum)
+        """W_k > 0 for all k, and sum_k beta_k / W_k (25): one pass (`barrier_sums`)."""
+        outside, inverse_sum, _, _ = barrier_sums(self.data, float(x), float(y))
+        return ObstacleTerms(outside, inverse_sum)
 
     def clearance(self, x: float, y: float) -> float:
         """Gap between the robot's disk and the nearest obstacle (inf with no obstacles)."""
@@ -217,7 +216,8 @@ class LyapunovField:
               terms: ObstacleTerms | None = None) -> float:
         """L1p (11) / L2p (25) of subsystem `sub` at (x, y); `terms` as `obstacle_terms`."""
         x, y = float(x), float(y)
-        inverse_sum = (terms[2] if terms is not None else barrier_sums(self.data, x, y)[1])
+        inverse_sum = (terms.inverse_sum if terms is not None
+                       else barrier_sums(self.data, x, y)[1])
         return lyapunov(self.data, sub.alpha, sub.xl, sub.yl, x, y, inverse_sum)
 
     def gradient(self, x: float, y: float, sub: Subsystem) -> tuple[float, float]:
