@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from lbcs_ros.core import ScenarioError
-from lbcs_ros.core.switching import DetectionRegion, DetectionRule, HierarchicalRule, wrap_angle
+from lbcs_ros.core.switching import DetectionRegion, DetectionRule, HierarchicalRule, wrap
 
 # Needs no ROS: CI runs it once, in the Jazzy venv (test/conftest.py: ros_free).
 pytestmark = pytest.mark.ros_free
@@ -18,10 +18,10 @@ PSI = math.pi / 4
 
 
 def test_wrap_angle_range() -> None:
-    assert wrap_angle(math.pi) == pytest.approx(math.pi)
-    assert wrap_angle(-math.pi) == pytest.approx(math.pi)
-    assert wrap_angle(3 * math.pi / 2) == pytest.approx(-math.pi / 2)
-    assert wrap_angle(0.1 - 2 * math.pi) == pytest.approx(0.1)
+    assert wrap(math.pi) == pytest.approx(math.pi)
+    assert wrap(-math.pi) == pytest.approx(math.pi)
+    assert wrap(3 * math.pi / 2) == pytest.approx(-math.pi / 2)
+    assert wrap(0.1 - 2 * math.pi) == pytest.approx(0.1)
 
 
 def detected(x: float, y: float, landmarks: list[tuple[float, float]],

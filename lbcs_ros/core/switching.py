@@ -89,8 +89,6 @@ def wrap(angle: float) -> float:
     return math.pi - (math.pi - angle) % (2.0 * math.pi)
 
 
-wrap_angle = wrap
-
 
 @jit
 def bisect_right(keys: FloatArray, d: float) -> int:
