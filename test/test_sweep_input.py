@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-import yaml
+from test_sweep import BASE_8_2, ROOT, write_spec
 
 from lbcs_ros.cli import sweep as cli
 from lbcs_ros.limits import MAX_RUNS_PER_SWEEP
@@ -31,9 +31,6 @@ from lbcs_ros.sweep.lock import lock_path
 
 # Needs no ROS: CI runs it once, in the Jazzy venv (test/conftest.py: ros_free).
 pytestmark = pytest.mark.ros_free
-
-ROOT = Path(__file__).resolve().parents[1]
-BASE_8_2 = ROOT / "config" / "scenarios" / "example_8_2.yaml"
 
 
 def spec_data(**changes: Any) -> dict[str, Any]:
@@ -46,12 +43,6 @@ def spec_data(**changes: Any) -> dict[str, Any]:
     }
     data.update(changes)
     return data
-
-
-def write_spec(directory: Path, data: dict[str, Any], name: str = "spec.yaml") -> Path:
-    path = directory / name
-    path.write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
-    return path
 
 
 def sweep(*args: str | Path) -> int:
