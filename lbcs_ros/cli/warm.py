@@ -1,9 +1,10 @@
 # SPDX-License-Identifier: Apache-2.0
 """`lbcs warm`: compile the core's kernels into numba's cache, once per install.
 
-numba caches each kernel in ``__pycache__`` beside the core's sources (or under
-NUMBA_CACHE_DIR when that is not writable); later processes, the nodes among them, load
-it instead of compiling. With LBCS_JIT=0 the kernels run interpreted: nothing to compile.
+numba caches each kernel in ``__pycache__`` beside the core's sources (where that is not
+writable, in its per-user cache; NUMBA_CACHE_DIR names another place); later processes,
+the nodes among them, load it instead of compiling. With LBCS_JIT=0 the kernels run
+interpreted: nothing to compile.
 """
 
 from __future__ import annotations
