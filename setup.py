@@ -34,11 +34,11 @@ setup(
     entry_points={
         "console_scripts": [
             "lbcs = lbcs_ros.cli.main:main",
-            "simulator = lbcs_ros.nodes.simulator:main",
-            "landmark_detector = lbcs_ros.nodes.landmark_detector:main",
-            "controller = lbcs_ros.nodes.controller:main",
-            "recorder = lbcs_ros.nodes.recorder:main",
-            "player = lbcs_ros.nodes.player:main",
+            "simulator = lbcs_ros.ros.nodes.simulator:main",
+            "landmark_detector = lbcs_ros.ros.nodes.landmark_detector:main",
+            "controller = lbcs_ros.ros.nodes.controller:main",
+            "recorder = lbcs_ros.ros.nodes.recorder:main",
+            "player = lbcs_ros.ros.nodes.player:main",
         ],
     },
 )

@@ -53,14 +53,14 @@ import scipy
 from machine_info import cpu_model, git_commit
 from scipy.integrate import solve_ivp
 
-from lbcs_ros.core import load_scenario
 from lbcs_ros.core.controllers import LawData
 from lbcs_ros.core.integration import step_closed_loop
 from lbcs_ros.core.jit import ENABLED, jit
 from lbcs_ros.core.potentials import FieldData
-from lbcs_ros.core.scenario import Scenario
 from lbcs_ros.core.switching import RuleData, select, subsystem
 from lbcs_ros.core.system import closed_loop
+from lbcs_ros.scenario import load_scenario
+from lbcs_ros.scenario.model import Scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / "config" / "scenarios"

@@ -31,7 +31,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from lbcs_ros.nodes import processes  # noqa: E402
+from lbcs_ros.ros import processes  # noqa: E402
 
 CRITICAL_PATH_MESSAGES = 3
 SCENARIO = ROOT / "config" / "scenarios" / "example_9_4.yaml"
@@ -43,7 +43,7 @@ def echo_main() -> None:
     from geometry_msgs.msg import Twist
     from nav_msgs.msg import Odometry
 
-    from lbcs_ros.nodes.common import STREAM_QOS
+    from lbcs_ros.ros.common import STREAM_QOS
 
     rclpy.init()
     node = rclpy.create_node("bench_echo")
@@ -68,7 +68,7 @@ def ping_pong(round_trips: int, env: dict[str, str]) -> float:
     from geometry_msgs.msg import Twist
     from nav_msgs.msg import Odometry
 
-    from lbcs_ros.nodes.common import STREAM_QOS
+    from lbcs_ros.ros.common import STREAM_QOS
 
     echo = subprocess.Popen([sys.executable, __file__, "--echo"], env=env)
     rclpy.init()

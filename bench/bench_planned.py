@@ -29,8 +29,8 @@ from typing import Any
 
 import numpy as np
 
-from lbcs_ros.core import parse_scenario
 from lbcs_ros.core.record import Run
+from lbcs_ros.scenario import parse_scenario
 from lbcs_ros.sweep import load_spec
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -1,6 +1,6 @@
 #!/usr/bin/env python
 # SPDX-License-Identifier: Apache-2.0
-"""Planner benchmark: `lbcs_ros.core.planning.plan_path` time against the number of disks,
+"""Planner benchmark: `lbcs_ros.planning.paths.plan_path` time against the number of disks,
 and its path length against an 8-connected grid search, in one run.
 
 Run as ``python bench/bench_planning.py [--quick]``; writes ``bench/results/planning.json``.
@@ -44,7 +44,7 @@ from typing import Any
 import numpy as np
 from machine_info import cpu_model, git_commit
 
-from lbcs_ros.core.planning import PlannedPath, Unreachable, clearance_radii, plan_path
+from lbcs_ros.planning.paths import PlannedPath, Unreachable, clearance_radii, plan_path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "test"))

@@ -24,8 +24,8 @@ from pathlib import Path
 import matplotlib
 import numpy as np
 
-from lbcs_ros.core import load_scenario
 from lbcs_ros.core.record import Run
+from lbcs_ros.scenario import load_scenario
 from lbcs_ros.viz import load_run, plot_run, points_drawn, render
 
 ROOT = Path(__file__).resolve().parents[1]

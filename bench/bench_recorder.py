@@ -93,7 +93,7 @@ class Trial:
         self.bag = workdir / name
         self.rec_log = (workdir / f"{name}.rec.log").open("w")
         self.recorder = subprocess.Popen(
-            [sys.executable, "-m", "lbcs_ros.nodes.recorder", "--ros-args",
+            [sys.executable, "-m", "lbcs_ros.ros.nodes.recorder", "--ros-args",
              "-p", f"output:={self.bag}", "-p", f"topics:=[{TOPIC}]",
              "-p", f"compression:={compression}", "-p", f"queue_depth:={DEPTH}"],
             stdout=self.rec_log, stderr=subprocess.STDOUT,

@@ -41,7 +41,7 @@ sys.path.insert(0, str(ROOT))
 
 from machine_info import cpu_model, git_commit  # noqa: E402
 
-from lbcs_ros.nodes import processes  # noqa: E402
+from lbcs_ros.ros import processes  # noqa: E402
 
 RESULTS = ROOT / "bench" / "results" / "startup.json"
 TARGET_WARM_S = 2.0
@@ -56,7 +56,7 @@ class Listener:
         from geometry_msgs.msg import Twist, TwistStamped
         from nav_msgs.msg import Odometry
 
-        from lbcs_ros.nodes.common import STREAM_QOS, stamped_by_default
+        from lbcs_ros.ros.common import STREAM_QOS, stamped_by_default
 
         rclpy.init()
         self.rclpy = rclpy

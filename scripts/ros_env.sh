@@ -5,7 +5,7 @@
 # Hard rule: DDS never leaves loopback. LOCALHOST is the fallback; with the Fast DDS profile
 # config/fastdds_localhost.xml (loopback-only transports; rmw_fastrtps keeps them as they are
 # only in SYSTEM_DEFAULT range) nothing binds a non-loopback address either: see
-# lbcs_ros/nodes/dds.py, test/test_loopback_only.py.
+# lbcs_ros/ros/dds.py, test/test_loopback_only.py.
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 # Peers or a discovery server named here would be contacted even in LOCALHOST mode.
 unset ROS_STATIC_PEERS ROS_DISCOVERY_SERVER ROS_LOCALHOST_ONLY
@@ -13,7 +13,7 @@ unset ROS_STATIC_PEERS ROS_DISCOVERY_SERVER ROS_LOCALHOST_ONLY
 # The profile, and a domain of its own (1..100) that no participant on this machine uses,
 # unless the caller chose one: an explicit ROS_DOMAIN_ID is kept (with a warning when it is
 # in use). Without the package importable: a random domain, and LOCALHOST.
-if _lbcs_env=$(python -m lbcs_ros.nodes.dds env 2>/dev/null); then
+if _lbcs_env=$(python -m lbcs_ros.ros.dds env 2>/dev/null); then
     eval "$_lbcs_env"
 elif [ -z "${ROS_DOMAIN_ID:-}" ]; then
     ROS_DOMAIN_ID=$(( ($$ + $(date +%s)) % 100 + 1 ))

@@ -64,7 +64,7 @@ _NEXT = [_BASE]
 
 def _next_domain_id() -> tuple[int, socket.socket]:
     """A free domain (wrapping in 1..100) and its claim, held while the test runs."""
-    from lbcs_ros.nodes import dds
+    from lbcs_ros.ros import dds
 
     skip: set[int] = set()
     while True:
@@ -81,10 +81,10 @@ def ros_env(monkeypatch: pytest.MonkeyPatch) -> Iterator[dict[str, str]]:
     """An environment for rclpy processes: loopback-only DDS and a free ROS_DOMAIN_ID.
 
     The same variables are set in this process (for in-process rclpy) and returned as a
-    dict for subprocesses: those of `lbcs_ros.nodes.dds.localhost_env` (the Fast DDS
+    dict for subprocesses: those of `lbcs_ros.ros.dds.localhost_env` (the Fast DDS
     profile config/fastdds_localhost.xml), as scripts/ros_env.sh sets them.
     """
-    from lbcs_ros.nodes import dds
+    from lbcs_ros.ros import dds
 
     domain, held = _next_domain_id()
     wanted = dds.localhost_env()
@@ -109,7 +109,7 @@ class RosHarness:
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
 
-        from lbcs_ros.nodes import processes
+        from lbcs_ros.ros import processes
 
         self.env = env
         self.log_dir = log_dir
@@ -355,7 +355,7 @@ def ros2(ros2_tools: dict[str, str], ros_env: dict[str, str], colcon_ws: Path,
          tmp_path: Path) -> Iterator[Ros2Cli]:
     """The real ros2 CLI; skips with the reason where neither ROS 2 nor ../shared is here."""
     tools = ros2_tools
-    from lbcs_ros.nodes import dds
+    from lbcs_ros.ros import dds
 
     domain = {k: ros_env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE",
                                       "PYTHONUNBUFFERED", *dds.PROFILE_VARIABLES)

@@ -26,8 +26,9 @@ from typing import Any
 
 import numpy as np
 
-from lbcs_ros.core import MODES, Run, Scenario, load_scenario, parse_scenario
+from lbcs_ros.core import MODES, Run
 from lbcs_ros.core.errors import ScenarioError
+from lbcs_ros.scenario import Scenario, load_scenario, parse_scenario
 from lbcs_ros.sweep import SweepSpec, parse_spec
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -15,10 +15,11 @@ from hypothesis import strategies as st
 
 from lbcs_ros.bag.export import check_controller
 from lbcs_ros.cli.main import main
-from lbcs_ros.core import Scenario, ScenarioError, load_scenario
+from lbcs_ros.core import ScenarioError
 from lbcs_ros.core.controllers import AccelerationLimits, limit_acceleration
 from lbcs_ros.core.frames import command_to_body, measured_yaw
-from lbcs_ros.nodes.safety import CommandRamp
+from lbcs_ros.runtime.safety import CommandRamp
+from lbcs_ros.scenario import Scenario, load_scenario
 from lbcs_ros.viz.loading import read_csv
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "config" / "scenarios"

@@ -80,7 +80,7 @@ def test_recover_that_fills_the_disk_midway_removes_its_unfinished_copy(tmp_path
 def test_recorder_started_on_a_full_disk_says_so_in_one_line_and_leaves_nothing(
         tmp_path, ros_env):
     disk = tmp_path / "disk"
-    node = [sys.executable, "-m", "lbcs_ros.nodes.recorder", "--ros-args", "-p",
+    node = [sys.executable, "-m", "lbcs_ros.ros.nodes.recorder", "--ros-args", "-p",
             f"output:={disk / 'rec'}"]
     how, (done,) = on_full_disk(disk, [node])
     assert done["returncode"] == 2, (how, done)
@@ -224,7 +224,7 @@ def _bomb(levels: int = 9) -> str:
 @pytest.mark.ros_free
 def test_yaml_in_the_mcap_records_is_bounded_like_metadata_yaml(tmp_path):
     """The channel's QoS string and the rosbag2 metadata record are YAML from the file: an
-    alias bomb there is refused as in metadata.yaml (`lbcs_ros.files`), in the bounded
+    alias bomb there is refused as in metadata.yaml (`lbcs_ros.io.files`), in the bounded
     child: before, its expansion took gigabytes."""
     from fuzzing import run_bounded
     from mcap.writer import Writer
@@ -316,7 +316,7 @@ def test_a_fifo_or_a_device_as_a_bag_is_refused_without_blocking(tmp_path):
 
 def test_a_set_value_is_read_with_the_files_bounds(capsys):
     """`bag check-controller --set` parses its value as YAML with the bounds of every file
-    (`lbcs_ros.files`): an alias bomb or a 70-bit integer is one line naming the key."""
+    (`lbcs_ros.io.files`): an alias bomb or a 70-bit integer is one line naming the key."""
     nested = "&x0 [1, 2, 3, 4, 5, 6, 7, 8, 9]"
     for i in range(1, 9):
         nested = f"&x{i} [" + ", ".join([nested] + [f"*x{i - 1}"] * 8) + "]"

@@ -182,7 +182,7 @@ def ros_harness(name: str = "bag_test") -> Iterator[Ros]:
 
 
 class NodeProcess:
-    """`python -m lbcs_ros.nodes.<module> --ros-args -p ...` with its log in a file."""
+    """`python -m lbcs_ros.ros.nodes.<module> --ros-args -p ...` with its log in a file."""
 
     def __init__(
         self,
@@ -192,7 +192,7 @@ class NodeProcess:
         log: Path,
         extra: Sequence[str] = (),
     ) -> None:
-        cmd = [sys.executable, "-m", f"lbcs_ros.nodes.{module}", "--ros-args"]
+        cmd = [sys.executable, "-m", f"lbcs_ros.ros.nodes.{module}", "--ros-args"]
         for key, value in params.items():
             cmd += ["-p", f"{key}:={value}"]
         cmd += list(extra)

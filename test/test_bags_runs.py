@@ -18,7 +18,7 @@ from rosbags.highlevel import AnyReader
 from lbcs_ros.bag import BagError, BagReader, read_info
 from lbcs_ros.bag.export import bag_to_run, check_controller
 from lbcs_ros.cli.main import main
-from lbcs_ros.core import load_scenario
+from lbcs_ros.scenario import load_scenario
 
 BAGS = sorted(p for p in (ROOT / "bags").iterdir() if p.is_dir())
 NAMES = [p.name for p in BAGS]

@@ -61,7 +61,7 @@ def test_unwritable_csv_is_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture[
 
 
 def test_csv_round_trip(tmp_path: Path) -> None:
-    from lbcs_ros.core import load_scenario
+    from lbcs_ros.scenario import load_scenario
     from lbcs_ros.viz.loading import read_csv
 
     run = load_scenario(SCENARIOS / "example_9_4.yaml").run(t_final=10.0)

@@ -15,7 +15,7 @@ import conftest
 import pytest
 from conftest import ROOT
 
-from lbcs_ros.nodes import dds
+from lbcs_ros.ros import dds
 
 pytest.importorskip("rclpy")
 
@@ -49,7 +49,7 @@ def test_the_pickers_skip_a_domain_in_use(stranger: int) -> None:
     assert domain != stranger and dds.FIRST_DOMAIN <= domain <= dds.LAST_DOMAIN
     # scripts/ros_env.sh without ROS_DOMAIN_ID: its start is random, the same search.
     env = {k: v for k, v in os.environ.items() if k != "ROS_DOMAIN_ID"}
-    shell = subprocess.run([sys.executable, "-m", "lbcs_ros.nodes.dds", "env", "--from",
+    shell = subprocess.run([sys.executable, "-m", "lbcs_ros.ros.dds", "env", "--from",
                             str(stranger)], env=env, capture_output=True, text=True,
                            check=True).stdout
     picked = [line for line in shell.splitlines() if line.startswith("export ROS_DOMAIN_ID=")]

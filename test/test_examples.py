@@ -8,7 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from lbcs_ros.core import Run, load_scenario
+from lbcs_ros.core import Run
+from lbcs_ros.scenario import load_scenario
 
 # Needs no ROS: CI runs it once, in the Jazzy venv (test/conftest.py: ros_free).
 pytestmark = pytest.mark.ros_free

@@ -38,7 +38,7 @@ def _run_csvs() -> list[bytes]:
     """Short runs of the three kinds of figure: point mass with the hierarchical rule (7.2,
     three times: the cheapest to draw), car with the hierarchical rule (9.3) and car with
     the detection rule (9.4: detection snapshots and velocity panels)."""
-    from lbcs_ros.core import load_scenario
+    from lbcs_ros.scenario import load_scenario
 
     runs = {name: load_scenario(SCENARIOS / f"{name}.yaml").run(t_final=3.0).csv_text()
             for name in ("example_7_2", "example_9_3", "example_9_4")}

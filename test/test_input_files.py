@@ -15,9 +15,10 @@ import pytest
 import yaml
 from fuzzing import FuzzTarget, mutated_file, run_bounded, run_cli, run_fuzz
 
-from lbcs_ros.core import ScenarioError, load_scenario
-from lbcs_ros.limits import MAX_FILE_BYTES, MAX_STEPS_PER_RUN
-from lbcs_ros.paths import share_file
+from lbcs_ros.core import ScenarioError
+from lbcs_ros.io.limits import MAX_FILE_BYTES, MAX_STEPS_PER_RUN
+from lbcs_ros.io.share import share_file
+from lbcs_ros.scenario import load_scenario
 
 # Needs no ROS: CI runs it once, in the Jazzy venv (test/conftest.py: ros_free).
 pytestmark = pytest.mark.ros_free

@@ -9,9 +9,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from lbcs_ros.core import load_scenario, parse_scenario, simulate
+from lbcs_ros.core import simulate
 from lbcs_ros.core.controllers import kappa
 from lbcs_ros.core.integration import plant_step, segment_hits_obstacle, system_step
+from lbcs_ros.scenario import load_scenario, parse_scenario
 
 # Needs no ROS: CI runs it once, in the Jazzy venv (test/conftest.py: ros_free).
 pytestmark = pytest.mark.ros_free

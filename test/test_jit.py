@@ -22,7 +22,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from lbcs_ros.core import jit, load_scenario
+from lbcs_ros.core import jit
+from lbcs_ros.scenario import load_scenario
 
 # Needs no ROS: CI runs it once, in the Jazzy venv (test/conftest.py: ros_free).
 pytestmark = pytest.mark.ros_free
@@ -45,7 +46,7 @@ HYPOT_COLUMNS = ("clearance",)  # the module docstring says why
 INTERPRETED = """
 import json, sys
 import numpy as np
-from lbcs_ros.core import load_scenario
+from lbcs_ros.scenario import load_scenario
 from lbcs_ros.core.record import format_switching_record
 sample, out = json.loads(sys.argv[1]), sys.argv[2]
 called = set()
@@ -66,15 +67,15 @@ np.savez(out, **runs, called=np.array(sorted(called)))
 
 
 def equation_functions() -> list[str]:
-    """`core/<file>.py: name` for every function the README's equations table names."""
+    """`<layer>/<file>.py: name` for every function the README's equations table names."""
     readme = (REPO / "README.md").read_text(encoding="utf-8")
     table = readme.split("## Equations to code", 1)[1].split("\n## ", 1)[0]
     names = []
-    for cell in re.findall(r"`(core/\w+\.py): ([^|]+?)\s*\|", table):
+    for cell in re.findall(r"`(\w+/\w+\.py): ([^|]+?)\s*\|", table):
         where, rest = cell
         for part in rest.split(";"):
             part = part.strip()
-            m = re.match(r"`?(core/\w+\.py): (.*)", part)
+            m = re.match(r"`?(\w+/\w+\.py): (.*)", part)
             if m:
                 where, part = m.group(1), m.group(2)
             names += [f"{where}: {n}" for n in re.findall(r"[A-Za-z_][\w.]*", part)]

@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: Apache-2.0
-"""The core's cached kernels go when any core source changes (`lbcs_ros.kernel_cache`).
+"""The core's cached kernels go when any core source changes (`lbcs_ros.core.kernel_cache`).
 
 numba checks a cached kernel against its own file only; an inlined callee of another file
 changed would leave the kernel running the old code.
@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from lbcs_ros.kernel_cache import CORE, STAMP, discard_stale
+from lbcs_ros.core.kernel_cache import CORE, STAMP, discard_stale
 
 pytestmark = pytest.mark.ros_free
 

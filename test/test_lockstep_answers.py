@@ -15,7 +15,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from lbcs_ros.nodes.lockstep import UnstampedAnswers, should_answer_again
+from lbcs_ros.runtime.lockstep import UnstampedAnswers, should_answer_again
 
 pytestmark = pytest.mark.ros_free
 

@@ -7,7 +7,7 @@ ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST alone, discovery goes by unicast to 127.
 user data by shared memory or UDP to 127.0.0.1, but the rmw appends an unrestricted UDPv4
 transport: each participant binds its discovery ports on 0.0.0.0 and send sockets on
 0.0.0.0 and on eth0's address. The Fast DDS profile config/fastdds_localhost.xml (set by
-`lbcs_ros.nodes.dds.localhost_env`, scripts/ros_env.sh and the `ros_env` fixture, with the
+`lbcs_ros.ros.dds.localhost_env`, scripts/ros_env.sh and the `ros_env` fixture, with the
 range SYSTEM_DEFAULT so that the rmw keeps the profile's transports) binds 127.0.0.1 only.
 """
 
@@ -26,8 +26,8 @@ from pathlib import Path
 import pytest
 from conftest import SCENARIOS, RosHarness
 
-from lbcs_ros.nodes import dds
-from lbcs_ros.nodes.processes import NODES
+from lbcs_ros.ros import dds
+from lbcs_ros.ros.processes import NODES
 
 STRACE = shutil.which("strace")
 HAVE_RCLPY = importlib.util.find_spec("rclpy") is not None
@@ -140,8 +140,8 @@ def test_a_running_pipeline_binds_loopback_addresses_only(ros: RosHarness) -> No
     sockets on 127.0.0.1 only (was: 0.0.0.0 and eth0 too), and still talk (odom comes)."""
     from nav_msgs.msg import Odometry
 
-    from lbcs_ros.nodes.common import STREAM_QOS
-    from lbcs_ros.nodes.processes import pipeline_params
+    from lbcs_ros.ros.common import STREAM_QOS
+    from lbcs_ros.ros.processes import pipeline_params
 
     assert [ros.env.get(name) for name in dds.profile_variables()] == [str(dds.profile_path())]
     params = pipeline_params(SCENARIOS / "example_9_4.yaml", False,
@@ -162,7 +162,7 @@ def test_a_running_pipeline_binds_loopback_addresses_only(ros: RosHarness) -> No
 
 def test_socket_table_parser(tmp_path: Path) -> None:
     """/proc/net/udp{,6} hold addresses as host-order hex words."""
-    from lbcs_ros.nodes.dds import UdpSocket, _address
+    from lbcs_ros.ros.dds import UdpSocket, _address
 
     assert _address("0100007F") == "127.0.0.1" and _address("00000000") == "0.0.0.0"
     assert _address("0200A8C0") == "192.168.0.2"

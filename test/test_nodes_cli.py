@@ -20,7 +20,7 @@ pytest.importorskip("rclpy")
 from rcl_interfaces.srv import GetParameters, ListParameters
 from rclpy.parameter import parameter_value_to_python
 
-from lbcs_ros.nodes.processes import NODES, ros_args
+from lbcs_ros.ros.processes import NODES, ros_args
 
 SCENARIO = SCENARIOS / "example_9_4.yaml"
 STARTUP_LINE = {"simulator": "car from", "landmark_detector": "rule over",
@@ -49,7 +49,7 @@ def test_a_signal_right_after_start_up_is_a_clean_exit_every_time(ros: RosHarnes
     not race it (they did: 1 stop in 4 printed a traceback, some exited 1)."""
     for i in range(24):
         node, sig = NODES[i % 3], (signal.SIGINT, signal.SIGTERM)[i // 3 % 2]
-        cmd = [sys.executable, "-m", f"lbcs_ros.nodes.{node}",
+        cmd = [sys.executable, "-m", f"lbcs_ros.ros.nodes.{node}",
                *ros_args({"scenario": str(SCENARIO)})]
         proc = subprocess.Popen(cmd, env=ros.env, stdout=subprocess.PIPE,
                                 stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, text=True)
@@ -69,7 +69,7 @@ def test_a_signal_right_after_start_up_is_a_clean_exit_every_time(ros: RosHarnes
 FINALIZER_NODE = """
 import sys, time
 from rclpy.node import Node
-from lbcs_ros.nodes.common import run_node
+from lbcs_ros.ros.common import run_node
 
 class Slow:
     def __del__(self):
@@ -232,7 +232,7 @@ def test_launch_file_imports(ros2_tools: dict[str, str]) -> None:
 def test_simulator_without_tf2_msgs_warns_once_and_runs(ros_env: dict[str, str]) -> None:
     """tf2_msgs has no wheel: hidden here as on a venv without it; the run goes on."""
     hide = ("import sys; sys.modules['tf2_msgs'] = sys.modules['tf2_msgs.msg'] = None; "
-            "from lbcs_ros.nodes.simulator import main; main()")
+            "from lbcs_ros.ros.nodes.simulator import main; main()")
     cmd = [sys.executable, "-c", hide, *ros_args({
         "scenario": str(SCENARIO), "wait_for_subscribers": 0, "exit_on_finish": True,
         "time_scale": 1000.0, "integration.t_final": 3.0})]
@@ -245,7 +245,7 @@ def test_simulator_without_tf2_msgs_warns_once_and_runs(ros_env: dict[str, str])
 
 
 def test_stamped_default_follows_the_distro_as_nav2() -> None:
-    from lbcs_ros.nodes.common import stamped_by_default
+    from lbcs_ros.ros.common import stamped_by_default
 
     assert [stamped_by_default(d) for d in ("humble", "jazzy", "kilted", "lyrical", "rolling")] \
         == [False, False, True, True, True]
@@ -254,7 +254,7 @@ def test_stamped_default_follows_the_distro_as_nav2() -> None:
 
 @pytest.mark.parametrize("node", ["simulator", "controller"])
 def test_stamped_takes_nav2s_parameter_name(ros: RosHarness, node: str) -> None:
-    from lbcs_ros.nodes.common import stamped_by_default
+    from lbcs_ros.ros.common import stamped_by_default
 
     default = ros.start(node, {"scenario": str(SCENARIO)})
     nav2 = ros.start(node, {"scenario": str(SCENARIO), "enable_stamped_cmd_vel": True},

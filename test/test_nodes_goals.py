@@ -12,19 +12,19 @@ from conftest import SCENARIOS, RosHarness
 from goal_world import ENCLOSED, GOAL, INSIDE, write_world
 
 from lbcs_ros.bag.export import bag_to_run, check_controller
-from lbcs_ros.core import load_scenario
-from lbcs_ros.core.scenario import plan_scenario
-from lbcs_ros.nodes.processes import pipeline_params
+from lbcs_ros.ros.processes import pipeline_params
+from lbcs_ros.scenario import load_scenario
+from lbcs_ros.scenario.model import plan_scenario
 
 pytest.importorskip("rclpy")
 
 from geometry_msgs.msg import PointStamped, PoseStamped
 from nav_msgs.msg import Path
 
-from lbcs_ros.nodes.common import STREAM_QOS, stamp_ns
-from lbcs_ros.nodes.monitor import RunMonitor
-from lbcs_ros.nodes.plan_messages import PLAN_QOS
-from lbcs_ros.nodes.plans import plan_inputs
+from lbcs_ros.ros.common import STREAM_QOS, stamp_ns
+from lbcs_ros.ros.monitor import RunMonitor
+from lbcs_ros.ros.plan_messages import PLAN_QOS
+from lbcs_ros.runtime.plans import plan_inputs
 
 DT = 0.1
 
@@ -217,7 +217,7 @@ def test_a_recorded_planned_run_holds_its_plan(ros: RosHarness, tmp_path) -> Non
 def test_a_goal_while_stalled_replans_and_the_robot_gets_there(ros: RosHarness) -> None:
     """local_minimum (no planning): the robot stalls in front of the wall; the same target
     sent as a goal is planned from where it stands, round the wall, and reached."""
-    from lbcs_ros.nodes.processes import NODES
+    from lbcs_ros.ros.processes import NODES
 
     world = SCENARIOS / "local_minimum.yaml"
     quicker = {"gains.mu": 0.3, "gains.varphi": 0.3, "integration.dt": 0.1}

@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: Apache-2.0
-"""Goals and plan pairing without DDS: `lbcs_ros.nodes.plans` driven directly."""
+"""Goals and plan pairing without DDS: `lbcs_ros.runtime.plans` driven directly."""
 
 from __future__ import annotations
 
@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 from goal_world import ENCLOSED, GOAL, INSIDE, write_world
 
-from lbcs_ros.core import load_scenario
 from lbcs_ros.core.frames import command_to_body
 from lbcs_ros.core.integration import plant_step
-from lbcs_ros.core.scenario import plan_scenario
-from lbcs_ros.nodes.plans import GoalPlanner, PlanFollower
+from lbcs_ros.runtime.plans import GoalPlanner, PlanFollower
+from lbcs_ros.scenario import load_scenario
+from lbcs_ros.scenario.model import plan_scenario
 
 DT_NS = 100_000_000
 
@@ -199,9 +199,9 @@ def test_a_plan_rebuilt_from_its_path_message_is_the_detectors_to_the_bit(world)
     pytest.importorskip("rclpy")
     from visualization_msgs.msg import Marker
 
-    from lbcs_ros.nodes.markers import plan_markers
-    from lbcs_ros.nodes.plan_messages import path_message
-    from lbcs_ros.nodes.plans import plan_inputs
+    from lbcs_ros.ros.markers import plan_markers
+    from lbcs_ros.ros.plan_messages import path_message
+    from lbcs_ros.runtime.plans import plan_inputs
 
     planner = GoalPlanner(world, "odom")
     planner.odom(0, (1.0, -1.5, 2.5))

@@ -9,10 +9,10 @@ import signal
 import pytest
 from conftest import SCENARIOS, RosHarness
 
-from lbcs_ros.core import load_scenario
 from lbcs_ros.core.controllers import STEERING_LAW, LawData
 from lbcs_ros.core.frames import command_to_body, yaw_to_quaternion
 from lbcs_ros.core.integration import plant_rk4
+from lbcs_ros.scenario import load_scenario
 
 pytest.importorskip("rclpy")
 
@@ -24,7 +24,7 @@ from rcl_interfaces.srv import SetParameters
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
 
-from lbcs_ros.nodes.common import STREAM_QOS, seconds_to_stamp, stamp_ns
+from lbcs_ros.ros.common import STREAM_QOS, seconds_to_stamp, stamp_ns
 
 # (41) with eta = 0 is the rear axle of the bicycle: it moves at v with yaw rate w.
 REAR_AXLE = LawData(STEERING_LAW, 1.0, 1.0, 0.0, 1.0, 1.0, 1.0, math.inf)

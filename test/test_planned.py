@@ -14,17 +14,18 @@ import pytest
 import yaml
 
 from lbcs_ros.cli.main import main
-from lbcs_ros.core import ScenarioError, UnreachableError, load_scenario, parse_scenario
-from lbcs_ros.core.planned import (
+from lbcs_ros.core import ScenarioError, UnreachableError
+from lbcs_ros.core.potentials import LyapunovField, Subsystem
+from lbcs_ros.planning.landmarks import (
     PathRule,
     locate_minimiser,
     minimiser_offset_estimate,
     place_landmarks,
     turning_radii,
 )
-from lbcs_ros.core.planning import PlannedPath
-from lbcs_ros.core.potentials import LyapunovField, Subsystem
-from lbcs_ros.core.scenario import plan_scenario
+from lbcs_ros.planning.paths import PlannedPath
+from lbcs_ros.scenario import load_scenario, parse_scenario
+from lbcs_ros.scenario.model import plan_scenario
 from lbcs_ros.sweep import load_spec
 from lbcs_ros.viz.loading import read_csv
 
@@ -323,7 +324,7 @@ def test_no_progress_away_from_a_minimum_is_a_stall_that_replans():
 def test_a_plan_of_too_many_landmarks_is_refused_up_front() -> None:
     """Issue 12 (found by the sweep fuzz): a target 475 km away at spacing 2 m placed 237,844
     landmarks, seconds of work, before the spec was even checked."""
-    from lbcs_ros.limits import MAX_PLANNED_LANDMARKS
+    from lbcs_ros.io.limits import MAX_PLANNED_LANDMARKS
 
     data = yaml.safe_load((SCENARIOS / "example_9_4.yaml").read_text(encoding="utf-8"))
     data["target"]["position"] = [25.0, -475685.0]

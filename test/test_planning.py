@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: Apache-2.0
-"""The planner of lbcs_ros.core.planning against independent grid checks of the free space.
+"""The planner of lbcs_ros.planning.paths against independent grid checks of the free space.
 
 The grids here share nothing with the planner but `clearance_radii` (the free space both
 are asked about): a flood fill decides reachability, a Dijkstra on the 8-connected grid
@@ -19,15 +19,15 @@ from scipy import ndimage
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from lbcs_ros.core import parse_scenario
 from lbcs_ros.core.errors import ScenarioError
-from lbcs_ros.core.planning import (
+from lbcs_ros.planning.paths import (
     PlannedPath,
     Unreachable,
     clearance_radii,
     plan_path,
 )
-from lbcs_ros.core.scenario import read_yaml
+from lbcs_ros.scenario import parse_scenario
+from lbcs_ros.scenario.model import read_yaml
 from lbcs_ros.sweep.worlds import world_mapping, world_seeds
 
 # Needs no ROS: CI runs it once, in the Jazzy venv (test/conftest.py: ros_free).

@@ -21,9 +21,9 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from lbcs_ros.cli import plot as cli_plot
-from lbcs_ros.core import load_scenario, parse_scenario
 from lbcs_ros.core.record import Run
 from lbcs_ros.core.switching import DetectionRegion, DetectionRule
+from lbcs_ros.scenario import load_scenario, parse_scenario
 from lbcs_ros.viz import (
     PANELS,
     PlotError,

@@ -17,7 +17,7 @@ import yaml
 from conftest import ROOT, Ros2Cli
 
 from lbcs_ros.bag import BagReader
-from lbcs_ros.nodes.topics import CONTROLLER, DETECTOR, SIMULATOR, TOPICS
+from lbcs_ros.runtime.topics import CONTROLLER, DETECTOR, SIMULATOR, TOPICS
 
 SCENARIO = ROOT / "config" / "scenarios" / "example_9_4.yaml"
 SHIPPED_BAG = ROOT / "bags" / "example_9_4"
@@ -165,7 +165,7 @@ def node_endpoints(ros2: Ros2Cli, node: str) -> dict[str, set[tuple[str, str]]]:
 
 
 def assert_graph_matches_the_table(ros2: Ros2Cli, node: str) -> None:
-    """The running node's topics are the table's (lbcs_ros.nodes.topics), and no others."""
+    """The running node's topics are the table's (lbcs_ros.runtime.topics), and no others."""
     for attempt in range(20):
         # A fresh CLI node can list a node before it has discovered all of its endpoints
         # (CI saw the controller's four publishers missing once): a missing topic is asked

@@ -10,13 +10,13 @@ from conftest import SCENARIOS
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from lbcs_ros.core import load_scenario
 from lbcs_ros.core.potentials import landmark_attraction
+from lbcs_ros.scenario import load_scenario
 
 pytest.importorskip("rclpy")
 
-from lbcs_ros.nodes.params import Spec
-from lbcs_ros.nodes.safety import CommandHold, CommandLaw, Watchdog, pose_from_odometry
+from lbcs_ros.ros.params import Spec
+from lbcs_ros.runtime.safety import CommandHold, CommandLaw, Watchdog, pose_from_odometry
 
 # Every kind of float an odometry driver can send.
 ANY_FLOAT = st.one_of(

@@ -12,7 +12,8 @@ import pytest
 import yaml
 
 from lbcs_ros.cli.main import main
-from lbcs_ros.core import ScenarioError, load_scenario
+from lbcs_ros.core import ScenarioError
+from lbcs_ros.scenario import load_scenario
 
 # Needs no ROS: CI runs it once, in the Jazzy venv (test/conftest.py: ros_free).
 pytestmark = pytest.mark.ros_free

@@ -10,9 +10,9 @@ import pytest
 from conftest import SCENARIOS
 
 from lbcs_ros.cli.main import main
-from lbcs_ros.core import load_scenario
 from lbcs_ros.core.stall import VIRTUAL_P, StallSettings
-from lbcs_ros.nodes.stall_watch import StallDetector
+from lbcs_ros.runtime.stall_watch import StallDetector
+from lbcs_ros.scenario import load_scenario
 
 WORLD = SCENARIOS / "local_minimum.yaml"
 
@@ -86,7 +86,7 @@ def test_examples_do_not_stall() -> None:
 
 
 def test_controller_node_reports_the_stall(ros) -> None:
-    from lbcs_ros.nodes.processes import NODES, pipeline_params
+    from lbcs_ros.ros.processes import NODES, pipeline_params
 
     extra = {n: {"integration.t_final": 20.0} for n in NODES}
     params = pipeline_params(WORLD, lockstep=True, extra=extra)

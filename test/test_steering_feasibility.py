@@ -11,8 +11,8 @@ from conftest import SCENARIOS
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from lbcs_ros.core import load_scenario
 from lbcs_ros.core.controllers import feasible_steering_law, steering_law
+from lbcs_ros.scenario import load_scenario
 
 # Needs no ROS: CI runs it once, in the Jazzy venv (test/conftest.py: ros_free).
 pytestmark = pytest.mark.ros_free

@@ -25,7 +25,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from lbcs_ros.cli import sweep as cli
-from lbcs_ros.core import parse_scenario
+from lbcs_ros.scenario import parse_scenario
 from lbcs_ros.sweep import (
     SweepError,
     Task,
@@ -257,7 +257,7 @@ def test_a_raising_simulation_is_an_error_row(tmp_path: Path,
     def boom(self: Any, **_: Any) -> None:
         raise FloatingPointError("overflow in\nstep")
 
-    monkeypatch.setattr("lbcs_ros.core.scenario.Scenario.run", boom)
+    monkeypatch.setattr("lbcs_ros.scenario.model.Scenario.run", boom)
     row = run_task(spec.task(0, 0))
     assert row["status"] == "error"
     assert row["error"].startswith("FloatingPointError: overflow in step (test_sweep.py:")

@@ -25,7 +25,7 @@ import pytest
 from test_sweep import BASE_8_2, ROOT, write_spec
 
 from lbcs_ros.cli import sweep as cli
-from lbcs_ros.limits import MAX_RUNS_PER_SWEEP
+from lbcs_ros.io.limits import MAX_RUNS_PER_SWEEP
 from lbcs_ros.sweep import spec_record_path, summary_path
 from lbcs_ros.sweep.lock import lock_path
 

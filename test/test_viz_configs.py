@@ -1,6 +1,6 @@
 # SPDX-License-Identifier: Apache-2.0
 """The shipped RViz config and Foxglove layout parse, and name only topics and types that the
-nodes create (lbcs_ros.nodes.topics, checked against the running nodes in test_ros2_cli) and
+nodes create (lbcs_ros.runtime.topics, checked against the running nodes in test_ros2_cli) and
 that a shipped bag holds with that type and durability.
 
 Topics that no node publishes (goal_pose comes from the user) are in a bag only when one was
@@ -18,7 +18,7 @@ import pytest
 import yaml
 
 from lbcs_ros.bag import BagReader
-from lbcs_ros.nodes.topics import BY_NAME
+from lbcs_ros.runtime.topics import BY_NAME
 
 pytestmark = pytest.mark.ros_free
 

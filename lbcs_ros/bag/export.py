@@ -4,7 +4,7 @@
 Needs no rclpy: messages are decoded from CDR with the message definitions stored in the
 bag (mcap_ros2's decoder). The scenario comes from the bag's `lbcs/scenario` topic (the
 landmark detector publishes it, latched) unless one is given. A run that took goals is read
-in the plans it recorded (`lbcs/plan`, `lbcs/plan_stamp`: `lbcs_ros.nodes.plans`).
+in the plans it recorded (`lbcs/plan`, `lbcs/plan_stamp`: `lbcs_ros.runtime.plans`).
 """
 
 from __future__ import annotations
@@ -23,11 +23,12 @@ from mcap_ros2.decoder import DecoderFactory
 from lbcs_ros.bag.errors import BagError
 from lbcs_ros.bag.reader import BagReader
 from lbcs_ros.bag.streams import Streams, assemble_run
-from lbcs_ros.core import Run, Scenario, ScenarioError, parse_scenario
+from lbcs_ros.core import Run, ScenarioError
 from lbcs_ros.core.frames import body_to_command, command_to_body, quaternion_to_yaw
-from lbcs_ros.core.scenario import plan_scenario
-from lbcs_ros.nodes.plans import PlanFollower, plan_inputs
-from lbcs_ros.nodes.safety import CommandRamp
+from lbcs_ros.runtime.plans import PlanFollower, plan_inputs
+from lbcs_ros.runtime.safety import CommandRamp
+from lbcs_ros.scenario import Scenario, parse_scenario
+from lbcs_ros.scenario.model import plan_scenario
 
 
 @dataclass(frozen=True)

@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from lbcs_ros.files import read_yaml
+from lbcs_ros.io.files import read_yaml
 
 from .errors import BagError
 from .qos import QosDict, dump_yaml, load_profiles

@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING, Any, TypedDict
 
 import yaml
 
-from lbcs_ros.files import parse_yaml
+from lbcs_ros.io.files import parse_yaml
 
 from .errors import BagError
 
@@ -163,7 +163,7 @@ def load_profiles(value: Any, where: str = "offered_qos_profiles") -> list[QosDi
 
 class _PlainDumper(yaml.SafeDumper):
     """Writes a value shared by two fields (one duration for deadline and lifespan) out
-    twice: our readers refuse YAML aliases (`lbcs_ros.files`), and so may others."""
+    twice: our readers refuse YAML aliases (`lbcs_ros.io.files`), and so may others."""
 
     def ignore_aliases(self, data: Any) -> bool:
         return True

@@ -23,7 +23,7 @@ from typing import Any, NamedTuple
 from mcap.exceptions import McapError
 from mcap.reader import SeekingReader
 
-from lbcs_ros.files import parse_yaml
+from lbcs_ros.io.files import parse_yaml
 
 from . import mcapscan
 from .errors import BagError

@@ -19,8 +19,9 @@ from pathlib import Path
 from lbcs_ros.bag import BagError, read_info, recover
 from lbcs_ros.bag.export import bag_to_run, check_controller
 from lbcs_ros.bag.writer import COMPRESSIONS
-from lbcs_ros.core import Scenario, ScenarioError, load_scenario
-from lbcs_ros.files import parse_yaml
+from lbcs_ros.core import ScenarioError
+from lbcs_ros.io.files import parse_yaml
+from lbcs_ros.scenario import Scenario, load_scenario
 
 Command = Callable[[argparse.Namespace], int]
 

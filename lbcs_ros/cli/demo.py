@@ -15,9 +15,10 @@ import tempfile
 import time
 from pathlib import Path
 
-from lbcs_ros.core import ScenarioError, load_scenario
+from lbcs_ros.core import ScenarioError
 from lbcs_ros.core.record import Collision, Run
-from lbcs_ros.paths import share_file
+from lbcs_ros.io.share import share_file
+from lbcs_ros.scenario import load_scenario
 
 DEFAULT = share_file("config", "scenarios", "example_9_4.yaml")
 
@@ -26,7 +27,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "demo", help="run a scenario through simulator, landmark_detector and controller",
         description="Start the simulator, landmark_detector, controller and recorder nodes "
-        "as separate processes on loopback (lbcs_ros.nodes.dds: a free domain, DDS bound to "
+        "as separate processes on loopback (lbcs_ros.ros.dds: a free domain, DDS bound to "
         "127.0.0.1 only), run "
         "the scenario to the end, record it to an MCAP bag, and print its switching record "
         "and summary from the bag. Exit 0 when the target was reached.")
@@ -88,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
     from lbcs_ros.bag import BagError
     from lbcs_ros.bag.export import bag_to_run
     from lbcs_ros.cli.simulate import report
-    from lbcs_ros.nodes import processes
+    from lbcs_ros.ros import processes
 
     env = processes.loopback_env()
     log_dir = args.logs or Path(tempfile.mkdtemp(prefix="lbcs_demo_"))

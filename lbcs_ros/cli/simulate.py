@@ -9,15 +9,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from lbcs_ros.core import (
-    MODES,
-    Run,
-    Scenario,
-    ScenarioError,
-    UnreachableError,
-    format_switching_record,
-    load_scenario,
-)
+from lbcs_ros.core import MODES, Run, ScenarioError, UnreachableError, format_switching_record
+from lbcs_ros.scenario import Scenario, load_scenario
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

@@ -14,7 +14,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from types import FrameType
 
-from lbcs_ros.limits import MAX_RUNS_PER_SWEEP
+from lbcs_ros.io.limits import MAX_RUNS_PER_SWEEP
 from lbcs_ros.sweep import (
     SweepError,
     SweepSpec,

@@ -8,11 +8,9 @@ from lbcs_ros.core.errors import ScenarioError, UnreachableError
 from lbcs_ros.core.integration import MODES, simulate
 from lbcs_ros.core.potentials import NO_LANDMARK, LyapunovField, Subsystem
 from lbcs_ros.core.record import Run, format_switching_record
-from lbcs_ros.core.scenario import Scenario, load_scenario, parse_scenario, plan_scenario
 from lbcs_ros.core.system import System
 
 __all__ = [
-    "MODES", "NO_LANDMARK", "LyapunovField", "Run", "Scenario", "ScenarioError", "Subsystem",
-    "System", "UnreachableError", "format_switching_record", "load_scenario", "parse_scenario",
-    "plan_scenario", "simulate",
+    "MODES", "NO_LANDMARK", "LyapunovField", "Run", "ScenarioError", "Subsystem",
+    "System", "UnreachableError", "format_switching_record", "simulate",
 ]

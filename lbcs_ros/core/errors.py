@@ -23,7 +23,7 @@ class UnreachableError(ScenarioError):
 
 
 class ScenarioFileError(ScenarioError):
-    """A scenario file that `lbcs_ros.files` cannot read as YAML; `field` is the file, the
+    """A scenario file that `lbcs_ros.io.files` cannot read as YAML; `field` is the file, the
     message the reason alone (every caller prints the file's name before it)."""
 
     def __init__(self, path: str, reason: str) -> None:

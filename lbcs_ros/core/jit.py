@@ -6,7 +6,7 @@ compiles it (nopython, IEEE arithmetic, numpy's error model: x / 0 is inf), cach
 ``__pycache__``; with ``LBCS_JIT=0`` the same function runs as Python (test/test_jit.py
 compares). `inline`: compiled callers take the body in (inline="always": no call, no
 reference counting of the world's arrays; same arithmetic); their cached kernels go when
-any core source changes (`lbcs_ros.kernel_cache`). `lbcs warm` compiles after installing.
+any core source changes (`lbcs_ros.core.kernel_cache`). `lbcs warm` compiles after installing.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ import os
 from collections.abc import Callable
 from typing import Any, TypeVar
 
-from lbcs_ros.kernel_cache import discard_stale
+from lbcs_ros.core.kernel_cache import discard_stale
 
 F = TypeVar("F", bound=Callable[..., Any])
 

@@ -24,7 +24,7 @@ min_gap: the keys of a scenario's ``random:`` section, except seed); a `vary` en
 section the base lists explicitly replaces the list and must then give count and area.
 `start_heading` draws theta of ``start`` uniformly from [lo, hi].
 
-`planning` (optional) plans the landmarks of every world (`lbcs_ros.core.planned`): its keys
+`planning` (optional) plans the landmarks of every world (`lbcs_ros.planning.landmarks`): its keys
 are those of a scenario's ``planning:`` section (enabled defaults to true here) and are
 merged into the base's after `overrides`; the rows then get the columns `replans` and
 `plan_length`, and a world the planner proves unreachable is a row with status
@@ -62,9 +62,9 @@ from pathlib import Path
 from typing import Any
 
 from lbcs_ros.core.errors import ScenarioError, UnreachableError
-from lbcs_ros.core.scenario import apply_overrides, parse_scenario, unknown_key_hint
-from lbcs_ros.files import read_yaml
-from lbcs_ros.limits import MAX_RUNS_PER_SWEEP
+from lbcs_ros.io.files import read_yaml
+from lbcs_ros.io.limits import MAX_RUNS_PER_SWEEP
+from lbcs_ros.scenario.model import apply_overrides, parse_scenario, unknown_key_hint
 from lbcs_ros.sweep.chunk import Task, row_columns
 from lbcs_ros.sweep.errors import SweepError
 from lbcs_ros.sweep.worlds import (

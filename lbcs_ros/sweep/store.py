@@ -23,7 +23,7 @@ from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
 from typing import IO, Any, Protocol
 
-from lbcs_ros.files import decode_text
+from lbcs_ros.io.files import decode_text
 from lbcs_ros.sweep.chunk import BOOL_COLUMNS, FLOAT_COLUMNS, GAIN_PREFIX, INT_COLUMNS, Row
 from lbcs_ros.sweep.errors import SweepError
 

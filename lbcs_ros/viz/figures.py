@@ -18,7 +18,8 @@ from pathlib import Path
 
 from PIL import Image
 
-from lbcs_ros.core import ScenarioError, load_scenario
+from lbcs_ros.core import ScenarioError
+from lbcs_ros.scenario import load_scenario
 from lbcs_ros.viz.errors import PlotError
 from lbcs_ros.viz.plot import plot_run
 

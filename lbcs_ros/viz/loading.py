@@ -11,8 +11,8 @@ from typing import Any
 import numpy as np
 
 from lbcs_ros.core.record import COLUMNS, INT_COLUMNS, WORLD_PREFIX, Run
-from lbcs_ros.files import read_text
-from lbcs_ros.limits import MAX_RUN_CSV_BYTES
+from lbcs_ros.io.files import read_text
+from lbcs_ros.io.limits import MAX_RUN_CSV_BYTES
 from lbcs_ros.viz.errors import PlotError
 
 EXPORTER = "lbcs_ros.bag.export"

@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: Apache-2.0
-"""lbcs/plan and lbcs/plan_stamp as messages (the protocol is in `lbcs_ros.nodes.plans`)."""
+"""lbcs/plan and lbcs/plan_stamp as messages (the protocol is in `lbcs_ros.runtime.plans`)."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from sensor_msgs.msg import TimeReference
 
 from lbcs_ros.core.frames import yaw_to_quaternion
-from lbcs_ros.nodes.plans import PLAN_HISTORY, Plan
+from lbcs_ros.runtime.plans import PLAN_HISTORY, Plan
 
 # Transient local: RViz, Foxglove or a recorder that starts late still gets the plan; a
 # history of several so that a slow follower misses none of a quick succession of goals.

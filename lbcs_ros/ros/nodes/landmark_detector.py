@@ -12,7 +12,7 @@ Goals at run time: a PoseStamped on `goal_pose` (RViz's "2D Goal Pose") in the o
 force at the next odom stamp; a refused goal (another frame, inside an obstacle,
 unreachable) is logged with its reason and the plan in force stays. Plans go out on
 `lbcs/plan` (nav_msgs/Path, transient local) and `lbcs/plan_markers`, and every odom's
-answer names its plan on `lbcs/plan_stamp` (the protocol: `lbcs_ros.nodes.plans`).
+answer names its plan on `lbcs/plan_stamp` (the protocol: `lbcs_ros.runtime.plans`).
 """
 
 from __future__ import annotations
@@ -31,10 +31,9 @@ from sensor_msgs.msg import TimeReference
 from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
-from lbcs_ros.core import Scenario
 from lbcs_ros.core.switching import DetectionRule
-from lbcs_ros.nodes import markers
-from lbcs_ros.nodes.common import (
+from lbcs_ros.ros import markers
+from lbcs_ros.ros.common import (
     LATCHED_QOS,
     STREAM_QOS,
     CallbackTimes,
@@ -44,9 +43,10 @@ from lbcs_ros.nodes.common import (
     run_node,
     stamp_ns,
 )
-from lbcs_ros.nodes.params import NodeParameters
-from lbcs_ros.nodes.plan_messages import PLAN_QOS, path_message, plan_stamp
-from lbcs_ros.nodes.plans import GoalPlanner, Plan
+from lbcs_ros.ros.params import NodeParameters
+from lbcs_ros.ros.plan_messages import PLAN_QOS, path_message, plan_stamp
+from lbcs_ros.runtime.plans import GoalPlanner, Plan
+from lbcs_ros.scenario import Scenario
 
 NO_LANDMARK_POINT = (math.nan, math.nan, math.nan)
 

@@ -47,7 +47,7 @@ from yaml.events import (
 )
 from yaml.nodes import MappingNode, Node, ScalarNode, SequenceNode
 
-from lbcs_ros.limits import MAX_FILE_BYTES, MAX_YAML_ALIASED, MAX_YAML_DEPTH
+from lbcs_ros.io.limits import MAX_FILE_BYTES, MAX_YAML_ALIASED, MAX_YAML_DEPTH
 
 __all__ = [
     "MAX_FILE_BYTES",

@@ -31,7 +31,7 @@ from rclpy.exceptions import ParameterNotDeclaredException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from lbcs_ros.core.scenario import unknown_key_hint
+from lbcs_ros.scenario.model import unknown_key_hint
 
 _INT64_MAX = 2**63 - 1
 

@@ -50,7 +50,7 @@ from lbcs_ros.bag import BagError, BagWriter
 from lbcs_ros.bag._nodeutil import StopFlag, first_line, run_stoppable, spin_until
 from lbcs_ros.bag.qos import qos_to_dict, request_for_offers
 from lbcs_ros.bag.simtime import SimClock
-from lbcs_ros.distro import ros_distro
+from lbcs_ros.io.distro import ros_distro
 
 DEFAULT_EXCLUDE = ["/rosout", "/parameter_events"]
 CLOCK_TOPIC = "/clock"

@@ -15,8 +15,8 @@ from geometry_msgs.msg import Point
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
-from lbcs_ros.core import Scenario
 from lbcs_ros.core.frames import yaw_to_quaternion
+from lbcs_ros.scenario import Scenario
 
 FRAME = "odom"
 OBSTACLE = ColorRGBA(r=0.45, g=0.45, b=0.45, a=1.0)

@@ -35,10 +35,11 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Any, NamedTuple
 
-from lbcs_ros.core import Scenario, ScenarioError, Subsystem, System
+from lbcs_ros.core import ScenarioError, Subsystem, System
 from lbcs_ros.core.frames import quaternion_to_yaw
-from lbcs_ros.core.scenario import plan_scenario
 from lbcs_ros.core.vehicles import State
+from lbcs_ros.scenario import Scenario
+from lbcs_ros.scenario.model import plan_scenario
 
 PLAN_HISTORY = 10  # plans a late or slow follower can still get from lbcs/plan
 _MEMORY = 1000  # stamps remembered while pairing

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any
 
-from lbcs_ros.nodes import dds
+from lbcs_ros.ros import dds
 
 NODES = ("simulator", "landmark_detector", "controller")
 
@@ -66,11 +66,11 @@ class NodeProcess:
 def start_node(executable: str, params: Mapping[str, Any], log_dir: Path,
                env: Mapping[str, str], remaps: Mapping[str, str] | None = None,
                name: str | None = None, params_file: Path | None = None) -> NodeProcess:
-    """Start `lbcs_ros.nodes.<executable>` with its stdout and stderr in log_dir/NAME.log."""
+    """Start `lbcs_ros.ros.nodes.<executable>` with its stdout and stderr in log_dir/NAME.log."""
     name = name or executable
     log = log_dir / f"{name}.log"
     handle = log.open("wb")
-    cmd = [sys.executable, "-m", f"lbcs_ros.nodes.{executable}",
+    cmd = [sys.executable, "-m", f"lbcs_ros.ros.nodes.{executable}",
            *ros_args(params, remaps, params_file)]
     popen = subprocess.Popen(cmd, stdout=handle, stderr=subprocess.STDOUT, env=dict(env),
                              stdin=subprocess.DEVNULL)

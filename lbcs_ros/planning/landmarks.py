@@ -1,7 +1,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """Landmarks from a planned path, and why the path-order rule reaches the target through them.
 
-`lbcs_ros.core.planning` finds a shortest collision-free path for the robot's disk (plus a
+`lbcs_ros.planning.paths` finds a shortest collision-free path for the robot's disk (plus a
 margin); this module places the landmarks along it and checks, at plan time, the
 conditions under which the switched system of the paper (one subsystem L2p (25) per
 landmark, `PathRule` choosing them in path order) really passes through every
@@ -82,13 +82,13 @@ from typing import TYPE_CHECKING, Any, Protocol
 import numpy as np
 
 from lbcs_ros.core.errors import ScenarioError, UnreachableError
-from lbcs_ros.core.planning import PlannedPath, plan_path
 from lbcs_ros.core.potentials import NO_LANDMARK, FloatArray, LyapunovField, Subsystem
 from lbcs_ros.core.switching import INDEX, PATH, TableRule, rule_data, subsystem_table
-from lbcs_ros.limits import MAX_PLANNED_LANDMARKS
+from lbcs_ros.io.limits import MAX_PLANNED_LANDMARKS
+from lbcs_ros.planning.paths import PlannedPath, plan_path
 
 if TYPE_CHECKING:
-    from lbcs_ros.core.scenario import Scenario
+    from lbcs_ros.scenario.model import Scenario
 
 _NEWTON_STEPS = 60
 _ALPHA_CAP = 1.0e3  # at most this many times the base alpha (a landmark against a barrier)
@@ -395,7 +395,7 @@ def plan_landmarks(scenario: Scenario, start: tuple[float, float], target: tuple
     """Landmarks along a shortest path from `start` to `target`, or why there is none.
 
     The path keeps `planning.margin` (for the car at least rho - r_v - min r_k, so that
-    its arcs can be steered, `lbcs_ros.core.planned`); where no path keeps it, half of
+    its arcs can be steered, `lbcs_ros.planning.landmarks`); where no path keeps it, half of
     it, then none. Replan `attempt` k places the landmarks at spacing / (k + 1).
     """
     settings = scenario.planning
@@ -431,13 +431,13 @@ def plan_scenario(scenario: Scenario, start: tuple[float, float, float] | None =
     """A copy of `scenario` with landmarks planned from `start` to `target` and the path rule.
 
     Start and target default to the scenario's; obstacles, gains, model and integration are
-    kept, the landmarks and the rule replaced (`lbcs_ros.core.planned`). Raises
+    kept, the landmarks and the rule replaced (`lbcs_ros.planning.landmarks`). Raises
     `ScenarioError` for a start or target inside an obstacle and `UnreachableError`
     (``target: unreachable: <reason>``) when no collision-free path exists, before any motion.
     """
     s = scenario.start if start is None else (float(start[0]), float(start[1]), float(start[2]))
     t = scenario.target if target is None else (float(target[0]), float(target[1]))
-    from lbcs_ros.core.scenario import _base_alpha, _check_outside
+    from lbcs_ros.scenario.model import _base_alpha, _check_outside
 
     for what, point in (("start", s[:2]), ("target", t)):
         _check_outside(point, what, scenario.obstacles, scenario.robot_radius)

@@ -10,7 +10,7 @@ the path that the landmarks are then placed along.
 The robot is a disk of radius `radius` kept `margin` further from every obstacle disk, so
 the robot's centre must stay outside every inflated disk of radius R_k = r_k + radius +
 margin (`clearance_radii`). The free space F = {p : |p - c_k| >= R_k for all k} is closed
-and unbounded: scenarios have no walls (`lbcs_ros.core.scenario` draws obstacles in an
+and unbounded: scenarios have no walls (`lbcs_ros.scenario.model` draws obstacles in an
 `area`, but nothing bounds the robot to it), so nothing else constrains the path.
 
 Method. A shortest path in F between two points is made of straight segments tangent to the

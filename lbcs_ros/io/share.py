@@ -14,7 +14,7 @@ def share_file(*parts: str) -> Path:
     A colcon install puts the package's Python in lib/ and its data files in
     share/lbcs_ros/ (setup.py's data_files); the ament index finds the latter.
     """
-    here = Path(__file__).resolve().parents[1].joinpath(*parts)
+    here = Path(__file__).resolve().parents[2].joinpath(*parts)
     if here.exists():
         return here
     try:

@@ -29,15 +29,6 @@ from lbcs_ros.core.controllers import (
 )
 from lbcs_ros.core.errors import ScenarioError, ScenarioFileError
 from lbcs_ros.core.integration import MODES, simulate
-from lbcs_ros.core.planned import (
-    LandmarkPlan,
-    PathRule,
-    PlanningSettings,
-    plan_landmarks,
-    plan_record,
-    plan_scenario,
-)
-from lbcs_ros.core.planning import PlannedPath
 from lbcs_ros.core.potentials import FloatArray, LyapunovField
 from lbcs_ros.core.record import Run
 from lbcs_ros.core.stall import EscapeSettings, StallSettings
@@ -49,8 +40,17 @@ from lbcs_ros.core.switching import (
 )
 from lbcs_ros.core.system import System
 from lbcs_ros.core.vehicles import protective_radius
-from lbcs_ros.files import read_yaml
-from lbcs_ros.limits import MAX_NUMBER, MAX_STEPS_PER_RUN
+from lbcs_ros.io.files import read_yaml
+from lbcs_ros.io.limits import MAX_NUMBER, MAX_STEPS_PER_RUN
+from lbcs_ros.planning.landmarks import (
+    LandmarkPlan,
+    PathRule,
+    PlanningSettings,
+    plan_landmarks,
+    plan_record,
+    plan_scenario,
+)
+from lbcs_ros.planning.paths import PlannedPath
 
 MODELS = ("point_mass", "car")
 RULES = ("hierarchical", "detection", "planned")
@@ -631,7 +631,7 @@ def _escape(m: dict[str, Any], default_alpha: float) -> EscapeSettings:
 
 
 def _planning(m: dict[str, Any], default_alpha: float) -> PlanningSettings:
-    """Planned landmarks (off by default): `lbcs_ros.core.planned`."""
+    """Planned landmarks (off by default): `lbcs_ros.planning.landmarks`."""
     _check_keys(m, "planning", "planning")
     d = PlanningSettings()
     replan = _whole(m.get("replan", d.replan), "planning.replan", 0)
@@ -675,7 +675,7 @@ def _integration(i: dict[str, Any]) -> Integration:
 
 def _check_steps(integ: Integration) -> None:
     """A run bounded before it starts: t_final / dt steps (one recorded state each) within
-    `integration.max_steps` (default `lbcs_ros.limits.MAX_STEPS_PER_RUN`)."""
+    `integration.max_steps` (default `lbcs_ros.io.limits.MAX_STEPS_PER_RUN`)."""
     steps = integ.t_final / integ.dt
     if steps > integ.max_steps:
         raise ScenarioError("integration.t_final", f"{integ.t_final:g} s at dt {integ.dt:g} s "

@@ -30,12 +30,13 @@ from rclpy.qos import (
     qos_profile_sensor_data,
 )
 
-from lbcs_ros.core import Scenario, ScenarioError, jit, parse_scenario
-from lbcs_ros.core.scenario import scenario_leaves
-from lbcs_ros.distro import ros_distro
-from lbcs_ros.files import read_yaml
-from lbcs_ros.nodes.params import NodeParameters, StartupError
-from lbcs_ros.nodes.safety import pose_from_odometry
+from lbcs_ros.core import ScenarioError, jit
+from lbcs_ros.io.distro import ros_distro
+from lbcs_ros.io.files import read_yaml
+from lbcs_ros.ros.params import NodeParameters, StartupError
+from lbcs_ros.runtime.safety import pose_from_odometry
+from lbcs_ros.scenario import Scenario, parse_scenario
+from lbcs_ros.scenario.model import scenario_leaves
 
 # Reliable and deep enough that lockstep never drops a step; REP 2003 asks sensor data to
 # be best effort, but these are one message per control period and must all arrive.

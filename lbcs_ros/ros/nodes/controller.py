@@ -21,7 +21,7 @@ zero commands are not limited.
 
 Goals at run time are planned by the landmark detector; the controller follows its plans
 (`lbcs/plan`) and reads each action landmark in the plan its `lbcs/plan_stamp` names, so in
-lockstep a command is never computed with another plan (`lbcs_ros.nodes.plans`).
+lockstep a command is never computed with another plan (`lbcs_ros.runtime.plans`).
 """
 
 from __future__ import annotations
@@ -41,10 +41,9 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import TimeReference
 from std_msgs.msg import Bool, Float64, Int32
 
-from lbcs_ros.core import Scenario, ScenarioError, Subsystem, System
-from lbcs_ros.core.scenario import plan_scenario
+from lbcs_ros.core import ScenarioError, Subsystem, System
 from lbcs_ros.core.vehicles import State
-from lbcs_ros.nodes.common import (
+from lbcs_ros.ros.common import (
     LATCHED_QOS,
     STREAM_QOS,
     CallbackTimes,
@@ -56,12 +55,14 @@ from lbcs_ros.nodes.common import (
     run_node,
     stamp_ns,
 )
-from lbcs_ros.nodes.lockstep import should_answer_again
-from lbcs_ros.nodes.params import NodeParameters
-from lbcs_ros.nodes.plan_messages import PLAN_QOS
-from lbcs_ros.nodes.plans import PlanFollower, Ready, plan_inputs
-from lbcs_ros.nodes.safety import ZERO_TWIST, CommandLaw, CommandRamp, Watchdog
-from lbcs_ros.nodes.stall_watch import StallDetector
+from lbcs_ros.ros.params import NodeParameters
+from lbcs_ros.ros.plan_messages import PLAN_QOS
+from lbcs_ros.runtime.lockstep import should_answer_again
+from lbcs_ros.runtime.plans import PlanFollower, Ready, plan_inputs
+from lbcs_ros.runtime.safety import ZERO_TWIST, CommandLaw, CommandRamp, Watchdog
+from lbcs_ros.runtime.stall_watch import StallDetector
+from lbcs_ros.scenario import Scenario
+from lbcs_ros.scenario.model import plan_scenario
 
 _PAIRING_MEMORY = 1000  # stamps remembered while pairing, and answered
 
@@ -96,7 +97,7 @@ class Controller(Node):
         self.stamped = declare_stamped(self)
         odom_qos = declare_odom_qos(params)
         params.refuse_unknown_overrides()
-        self.plan_ident = 0  # the plan in force (lbcs_ros.nodes.plans)
+        self.plan_ident = 0  # the plan in force (lbcs_ros.runtime.plans)
         self.rebuild(scenario)
         self.plans = PlanFollower(self.plan_system)
         self.plan_of: OrderedDict[int, tuple[int, System]] = OrderedDict()

@@ -43,8 +43,8 @@ from rclpy.qos import QoSProfile
 from lbcs_ros.bag import BagError, BagReader
 from lbcs_ros.bag._nodeutil import StopFlag, run_stoppable
 from lbcs_ros.bag.qos import offer_for_recorded
-from lbcs_ros.nodes.common import wait_for_acknowledgements
-from lbcs_ros.nodes.recorder import message_class
+from lbcs_ros.ros.common import wait_for_acknowledgements
+from lbcs_ros.ros.nodes.recorder import message_class
 
 CLOCK_TOPIC = "/clock"
 

@@ -29,10 +29,9 @@ from visualization_msgs.msg import MarkerArray
 from lbcs_ros.core import ScenarioError
 from lbcs_ros.core.frames import yaw_to_quaternion
 from lbcs_ros.core.integration import plant_step, segment_hits_obstacle
-from lbcs_ros.core.scenario import plan_scenario
 from lbcs_ros.core.vehicles import State
-from lbcs_ros.nodes import markers
-from lbcs_ros.nodes.common import (
+from lbcs_ros.ros import markers
+from lbcs_ros.ros.common import (
     LATCHED_QOS,
     STREAM_QOS,
     CallbackTimes,
@@ -43,12 +42,13 @@ from lbcs_ros.nodes.common import (
     stamp_ns,
     wait_for_acknowledgements,
 )
-from lbcs_ros.nodes.lockstep import UnstampedAnswers
-from lbcs_ros.nodes.params import NodeParameters
-from lbcs_ros.nodes.plan_messages import PLAN_QOS
-from lbcs_ros.nodes.plans import plan_inputs
-from lbcs_ros.nodes.safety import ZERO_TWIST, CommandHold, finite_twist
-from lbcs_ros.nodes.tf import TfBroadcaster
+from lbcs_ros.ros.params import NodeParameters
+from lbcs_ros.ros.plan_messages import PLAN_QOS
+from lbcs_ros.ros.tf import TfBroadcaster
+from lbcs_ros.runtime.lockstep import UnstampedAnswers
+from lbcs_ros.runtime.plans import plan_inputs
+from lbcs_ros.runtime.safety import ZERO_TWIST, CommandHold, finite_twist
+from lbcs_ros.scenario.model import plan_scenario
 
 _MAX_TRAJECTORY_POINTS = 2000
 # exit_on_finish: wall s to wait for the subscribers to acknowledge the final state.

@@ -19,8 +19,8 @@ machine (this network namespace). `pick_domain` takes the first free one from a 
 `claim` binds a port of the band no participant uses (offset 9), so that a second picker
 skips the domain before the first one's nodes are up.
 
-    python -m lbcs_ros.nodes.dds env [--from N]   export lines for a shell (scripts/ros_env.sh)
-    python -m lbcs_ros.nodes.dds in-use           the domains in use, one a line
+    python -m lbcs_ros.ros.dds env [--from N]   export lines for a shell (scripts/ros_env.sh)
+    python -m lbcs_ros.ros.dds in-use           the domains in use, one a line
 """
 
 from __future__ import annotations
@@ -39,7 +39,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from xml.etree import ElementTree
 
-from lbcs_ros.paths import share_file
+from lbcs_ros.io.share import share_file
 
 PROFILE = ("config", "fastdds_localhost.xml")
 PROFILE_VARIABLES = ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")
@@ -211,7 +211,7 @@ def _warn(message: str) -> str:
 
 
 def _main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m lbcs_ros.nodes.dds",
+    parser = argparse.ArgumentParser(prog="python -m lbcs_ros.ros.dds",
                                      description=__doc__.split("\n\n")[0])
     sub = parser.add_subparsers(dest="command", required=True)
     env = sub.add_parser("env", help="export lines: loopback-only DDS and a free domain "

@@ -15,7 +15,7 @@ import os
 from pathlib import Path
 
 STAMP = "lbcs_core_sources.sha256"
-CORE = Path(__file__).resolve().parent / "core"
+CORE = Path(__file__).resolve().parent
 
 
 def sources_digest(core: Path) -> str:

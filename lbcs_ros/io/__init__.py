@@ -1,0 +1,2 @@
+# SPDX-License-Identifier: Apache-2.0
+"""Input and the package's own files: the bounded reader, limits, shipped paths, distro."""
