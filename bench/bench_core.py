@@ -35,7 +35,6 @@ target is printed. About 2 minutes (`--quick`: 40 s).
 from __future__ import annotations
 
 import argparse
-import gc
 import json
 import math
 import os
@@ -44,7 +43,6 @@ import statistics
 import subprocess
 import sys
 import time
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -52,6 +50,7 @@ import numpy as np
 import scipy
 from machine_info import cpu_model, git_commit
 from scipy.integrate import solve_ivp
+from timing import timed
 
 from lbcs_ros.core.controllers import LawData
 from lbcs_ros.core.integration import step_closed_loop
@@ -92,20 +91,6 @@ def switched_rates(field: FieldData, law: LawData, rule: RuleData, x: float, y: 
 # --- timing -------------------------------------------------------------------------------
 
 
-def timed(fn: Callable[[], object], repeats: int) -> list[float]:
-    """Wall times of `repeats` calls, the garbage collector off during each (as timeit)."""
-    out = []
-    for _ in range(repeats):
-        gc.collect()
-        gc.disable()
-        try:
-            t0 = time.perf_counter()
-            fn()
-            out.append(time.perf_counter() - t0)
-        finally:
-            gc.enable()
-    return out
-
 
 def med(values: list[float]) -> float:
     return statistics.median(values)
@@ -139,13 +124,13 @@ def measure(repeats: int) -> dict[str, Any]:
     # Enough repeats of the 200 steps inside one call that a timing lasts ~50 ms.
     reps = max(1, round(0.05 / max(once, 1e-9)))
     step = timed(lambda: closed_loop_steps(field, law, rule, states, sc.integration.dt, reps,
-                                           out), repeats)
+                                           out), repeats).walls
     runs: dict[str, Any] = {}
     scenarios = {name: load_scenario(SCENARIOS / f"{name}.yaml") for name, _ in RUNS}
     for name, mode in RUNS:
         s = scenarios[name]
         run = s.run(mode=mode)
-        times = timed(lambda s=s, m=mode: s.run(mode=m), max(3, repeats // 2))
+        times = timed(lambda s=s, m=mode: s.run(mode=m), max(3, repeats // 2)).walls
         runs[f"{name}/{mode}"] = {"status": run.status, "steps": len(run) - 1,
                                   "final_state": [float(run[c][-1]) for c in ("x", "y", "theta")],
                                   "wall_s_all": times, "wall_s_median": med(times)}
@@ -199,8 +184,8 @@ def bench_solve_ivp(repeats: int) -> dict[str, Any]:
                           events=arrive)
     times: dict[str, list[float]] = {"package_safe": [], "solve_ivp": []}
     for _ in range(repeats):  # alternating, so load drifts hit both alike
-        times["package_safe"] += timed(package, 1)
-        times["solve_ivp"] += timed(ivp, 1)
+        times["package_safe"] += timed(package, 1).walls
+        times["solve_ivp"] += timed(ivp, 1).walls
     xf, yf = float(sol.y[0, -1]), float(sol.y[1, -1])
     return {
         "horizon_s": t_end,

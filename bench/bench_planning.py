@@ -29,26 +29,24 @@ overlap in clusters and most worlds need a detour.
 from __future__ import annotations
 
 import argparse
-import gc
 import json
 import math
 import os
 import platform
 import statistics
 import sys
-import time
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from machine_info import cpu_model, git_commit
+from timing import timed
 
 from lbcs_ros.planning.paths import PlannedPath, Unreachable, clearance_radii, plan_path
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "test"))
-from test_planning import (  # noqa: E402 - the tests' independent grid checks
+sys.path.insert(0, str(ROOT / "test" / "planning"))
+from test_shortest_paths import (  # noqa: E402 - the tests' independent grid checks
     grid_path_length,
     paper_worlds,
     ring_world,
@@ -81,24 +79,6 @@ def grown_world(q: int, seed: int, gap: float = 3.0) -> tuple[np.ndarray, np.nda
     return s, t, disks
 
 
-def timed(fn: Callable[[], Any], repeats: int) -> tuple[float, float, Any]:
-    """Min wall and CPU seconds of `repeats` calls (collector off), and the last result."""
-    walls, cpus = [], []
-    result = None
-    for _ in range(repeats):
-        gc.collect()
-        gc.disable()
-        try:
-            c0, w0 = time.process_time(), time.perf_counter()
-            result = fn()
-            w1, c1 = time.perf_counter(), time.process_time()
-        finally:
-            gc.enable()
-        walls.append(w1 - w0)
-        cpus.append(c1 - c0)
-    return min(walls), min(cpus), result
-
-
 def scaling(quick: bool, repeats: int) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for q in SIZES:
@@ -108,17 +88,18 @@ def scaling(quick: bool, repeats: int) -> dict[str, Any]:
         rows = []
         for seed in range(worlds):
             s, t, obstacles = grown_world(q, seed)
-            wall, cpu, plan = timed(lambda s=s, t=t, o=obstacles: plan_path(s, t, o, CAR_RADIUS),
-                                    repeats if q <= 200 else 1)
+            took = timed(lambda s=s, t=t, o=obstacles: plan_path(s, t, o, CAR_RADIUS),
+                         repeats if q <= 200 else 1)
+            wall, cpu, plan = took.wall, took.cpu, took.result
             row: dict[str, Any] = {"seed": seed, "wall_s": wall, "cpu_s": cpu,
                                    "reachable": isinstance(plan, PlannedPath)}
             if isinstance(plan, PlannedPath):
                 row["length"] = plan.length
                 row["straight"] = math.dist(s, t)
             if q <= GRID_MAX_DISKS:
-                gwall, gcpu, glength = timed(
+                grid = timed(
                     lambda s=s, t=t, o=obstacles: grid_path_length((s, t, o, CAR_RADIUS, 0.0)), 1)
-                row.update(grid_wall_s=gwall, grid_cpu_s=gcpu, grid_length=glength)
+                row.update(grid_wall_s=grid.wall, grid_cpu_s=grid.cpu, grid_length=grid.result)
             rows.append(row)
         med_wall = statistics.median(r["wall_s"] for r in rows)
         med_cpu = statistics.median(r["cpu_s"] for r in rows)
@@ -181,7 +162,8 @@ def enclosed(count: int, repeats: int) -> dict[str, Any]:
     rows = []
     while len(rows) < count:
         world = ring_world(rng, "target")
-        wall, cpu, plan = timed(lambda w=world: plan_path(*w), repeats)
+        took = timed(lambda w=world: plan_path(*w), repeats)
+        wall, cpu, plan = took.wall, took.cpu, took.result
         if isinstance(plan, Unreachable):
             rows.append({"wall_s": wall, "cpu_s": cpu, "disks": len(world[2]),
                          "reason": plan.reason})

@@ -33,6 +33,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from timing import cpu_seconds
+
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("ROS_DOMAIN_ID", "77")
 
@@ -75,14 +77,6 @@ while time.monotonic() < end:
 print(json.dumps({"count": state["n"], "first_ns": state["first"], "last_ns": state["last"]}))
 """
 
-
-def cpu_seconds(pid: int) -> float:
-    """User+system CPU time of a live process, from /proc."""
-    try:
-        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    except OSError:
-        return float("nan")
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 class Trial:

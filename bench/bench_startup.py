@@ -40,6 +40,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from machine_info import cpu_model, git_commit  # noqa: E402
+from timing import cpu_seconds  # noqa: E402
 
 from lbcs_ros.ros import processes  # noqa: E402
 
@@ -115,11 +116,6 @@ def start_controller(listener: Listener, params: dict[str, dict[str, Any]],
     return {"first_cmd_s": listener.first_cmd - t0,
             "first_moving_cmd_s": listener.first_moving_cmd - t0, "cpu_s": cpu}
 
-
-def cpu_seconds(pid: int) -> float:
-    """User + system CPU time of a running process so far (/proc/PID/stat, all threads)."""
-    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 def main() -> int:

@@ -1,9 +1,9 @@
 # SPDX-License-Identifier: Apache-2.0
 """Issue 12's acceptance fuzz of `lbcs plot` and `lbcs sweep` at full size.
 
-The CI runs the targets of `test/test_fuzz_plot_sweep.py` with a few dozen to a few hundred
+The CI runs the targets of `test/cli/test_fuzz_plot_sweep.py` with a few dozen to a few hundred
 cases (a drawn figure costs 0.1-1 s); this runs them with many more, each in one bounded
-child of the one harness (`test/fuzzing.py`: < 1 GiB, < 10 s a case, exit 0, 1 or 2, one
+child of the one harness (`test/support/fuzzing.py`: < 1 GiB, < 10 s a case, exit 0, 1 or 2, one
 stderr line on 2, never a traceback):
 
 - ``plot_target``: run CSVs (7.2, 9.3, 9.4) cut, flipped, with mutated world comments,
@@ -26,14 +26,14 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "test"))
+sys.path.insert(0, str(ROOT / "test" / "support"))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from fuzzing import run_fuzz  # noqa: E402
 from machine_info import cpu_model, git_commit  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results" / "fuzz_plot_sweep.json"
-MODULE = "test/test_fuzz_plot_sweep.py"
+MODULE = "test/cli/test_fuzz_plot_sweep.py"
 CASES = {"plot_target": 1000, "plot_bag_target": 100, "sweep_target": 5000}
 
 

@@ -4,9 +4,9 @@
 
     python scripts/record_core_reference.py [--out PATH]
 
-Runs every case of test/core_reference.py (the six examples x paper, safe, sampled, and
+Runs every case of test/support/core_reference.py (the six examples x paper, safe, sampled, and
 20 random worlds of each family) on the core of this checkout and writes, per case, the
-status, the switching sequence and sampled states; test/test_core_reference.py compares a
+status, the switching sequence and sampled states; test/core/test_core_reference.py compares a
 later core against the file. Record once, on the core the comparison is meant to be
 against (issue 10: the core before its rewrite), and commit the file with the commit it
 was recorded at (written into it).
@@ -23,7 +23,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "test"))
+sys.path.insert(0, str(ROOT / "test" / "support"))
 
 import numpy as np  # noqa: E402
 from core_reference import DATA, FORMAT, STATE_COLUMNS, TOLERANCE, cases, summarise  # noqa: E402

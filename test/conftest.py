@@ -6,7 +6,6 @@ from __future__ import annotations
 import contextlib
 import functools
 import os
-import re
 import shutil
 import signal
 import socket
@@ -25,32 +24,54 @@ PACKAGE = "lbcs_ros"
 # The official ros2cli/launch sources that CI copies beside the clone (scripts/ros2_tools.sh).
 ROS2_TOOLS = Path(os.environ.get("LBCS_ROS2_TOOLS", ROOT.parent / "shared" / "ros2-tools"))
 
-# `ros_free` marks a test that needs no ROS: no rclpy, no messages, no node process. Both venvs
-# install the same requirements/base.txt, so .ci/run runs these once, on Jazzy, and runs the
-# rest on Kilted too (`-m "not ros_free"`). Unmarked tests run on both: forgetting the mark
-# costs time, never coverage.
+TESTS = Path(__file__).resolve().parent
+# The helpers that tests of several folders import (`from fuzzing import run_fuzz`).
+sys.path.insert(0, str(TESTS / "support"))
+
+# `ros_free` is decided by folder: a test needs no ROS (no rclpy, no messages, no node
+# process) exactly when it lives in one of these layers' folders. Both venvs install the same
+# requirements/base.txt, so .ci/run runs these once, on Jazzy, and runs the rest (test/ros,
+# test/acceptance, and any file at the top of test/) on Kilted too (`-m "not ros_free"`).
+# A test of a ROS-free layer that needs a message class or a node goes to test/ros.
+ROS_FREE_FOLDERS = frozenset({"core", "io", "scenario", "maps", "perception", "planning",
+                              "runtime", "bag", "viz", "sweep", "cli", "repo"})
+
+
+def ros_free_path(path: Path) -> bool:
+    """Whether `path` (a file or folder under test/) is in a ROS-free folder."""
+    try:
+        parts = path.resolve().relative_to(TESTS).parts
+    except ValueError:
+        return False
+    return bool(parts) and parts[0] in ROS_FREE_FOLDERS and (len(parts) > 1 or path.is_dir())
+
+
 def pytest_configure(config: pytest.Config) -> None:
-    config.addinivalue_line("markers", "ros_free: needs no ROS (CI runs it on one distro only)")
+    config.addinivalue_line("markers", "ros_free: needs no ROS (CI runs it on one distro only); "
+                            "set by folder (test/conftest.py: ROS_FREE_FOLDERS), never by hand")
 
 
-# A module that marks all its tests (this very line) is not even imported under
-# `-m "not ros_free"`: every test of it would be deselected, and importing the sweep, plot and
-# fuzz modules (dask, matplotlib, hypothesis strategies) is a good part of Kilted's collection.
-_WHOLE_MODULE_ROS_FREE = re.compile(r"^pytestmark = pytest\.mark\.ros_free$", re.MULTILINE)
-
-
+# Under `-m "not ros_free"` the ROS-free folders are not even walked: every test in them would
+# be deselected, and importing the sweep, plot and fuzz modules (dask, matplotlib, hypothesis
+# strategies) is a good part of Kilted's collection.
 def pytest_ignore_collect(collection_path: Path, config: pytest.Config) -> bool | None:
-    if (config.getoption("markexpr", "") == "not ros_free" and collection_path.suffix == ".py"
-            and collection_path.name.startswith("test_")
-            and _WHOLE_MODULE_ROS_FREE.search(collection_path.read_text(encoding="utf-8"))):
+    if config.getoption("markexpr", "") == "not ros_free" and ros_free_path(collection_path):
         return True
     return None
 
 
+@pytest.hookimpl(tryfirst=True)  # before `-m` deselects by the marks
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
     for item in items:
-        if item.get_closest_marker("ros_free") and "ros_env" in getattr(item, "fixturenames", ()):
-            raise pytest.UsageError(f"{item.nodeid}: marked ros_free but starts ROS (ros_env)")
+        if ros_free_path(item.path):
+            if "ros_env" in getattr(item, "fixturenames", ()):
+                raise pytest.UsageError(f"{item.nodeid}: in a ROS-free folder but starts ROS "
+                                        "(ros_env): move it to test/ros")
+            item.add_marker(pytest.mark.ros_free)
+        elif item.get_closest_marker("ros_free"):
+            folders = ", ".join(f"test/{f}" for f in sorted(ROS_FREE_FOLDERS))
+            raise pytest.UsageError(f"{item.nodeid}: marked ros_free outside the ROS-free "
+                                    f"folders (ros_free is decided by folder: {folders})")
 
 
 # A run's base domain comes from the environment (scripts/ros_env.sh picks a free one, or the
