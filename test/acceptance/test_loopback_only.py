@@ -136,7 +136,7 @@ def test_pub_sub_sends_only_to_loopback(tmp_path: Path, ros_env: dict[str, str])
 
 @pytest.mark.skipif(not HAVE_RCLPY, reason="rclpy is not installed (run scripts/setup_env.sh)")
 def test_a_running_pipeline_binds_loopback_addresses_only(ros: RosHarness) -> None:
-    """Issue 12, item 11: the three nodes and this test's participant, mid-run, hold UDP
+    """The three nodes and this test's participant, mid-run, hold UDP
     sockets on 127.0.0.1 only (was: 0.0.0.0 and eth0 too), and still talk (odom comes)."""
     from nav_msgs.msg import Odometry
 

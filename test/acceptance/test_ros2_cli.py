@@ -210,7 +210,7 @@ def test_ros2_param_set_get_describe_dump_and_load_back(ros2: Ros2Cli, tmp_path:
     assert "read-only" in refused and "successful" not in refused, refused
     described = _param(ros2, "describe", "/controller", "integration.dt")
     assert "Read only: true" in described and "start-up only" in described, described
-    # A refusal's limits are in the descriptor (issue 11): ros2 param describe shows them.
+    # A refusal's limits are in the descriptor: ros2 param describe shows them.
     ranged = _param(ros2, "describe", "/controller", "v_max")
     assert "Min value: 0.0" in ranged and "Read only: true" not in ranged, ranged
     out_of_range = _param(ros2, "set", "/controller", "v_max", "-1")

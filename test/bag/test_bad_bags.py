@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: Apache-2.0
-"""Bad bags and bad places to write them (issue 12): one line, never a traceback, no debris.
+"""Bad bags and bad places to write them: one line, never a traceback, no debris.
 
 A full disk is a real one where the machine allows (a tmpfs in a private mount namespace:
 `bag_helpers.on_full_disk`). Byte positions in the shipped bags are derived, never
@@ -29,7 +29,7 @@ def mcap_of(bag: Path) -> Path:
     return mcap
 
 
-# -- item 2: a full disk --------------------------------------------------------------------
+# --- a full disk ----------------------------------------------------------------------------
 
 def test_recover_on_a_full_disk_is_one_line_leaves_nothing_and_the_retry_works(tmp_path):
     disk = tmp_path / "disk"
@@ -74,7 +74,7 @@ def test_recover_to_a_device_or_a_taken_place_says_what_is_wrong(tmp_path, capsy
     assert taken.read_text() == "mine" and [p.name for p in full.iterdir()] == ["other"]
 
 
-# -- item 5: a bag names only files in its own folder ---------------------------------------
+# --- a bag names only files in its own folder -----------------------------------------------
 
 def _bag_naming(tmp_path: Path, how: str) -> tuple[Path, str]:
     """A copy of the shipped bag whose metadata (or .mcap) points out of its folder, at a
@@ -130,7 +130,7 @@ def test_a_file_name_under_the_folders_own_name_still_reads(tmp_path):
     assert read_info(bag).message_count == read_info(SHIPPED).message_count
 
 
-# -- item 10: a cut-short bag is "truncated", not a "timeout" -------------------------------
+# --- a cut-short bag is "truncated", not a "timeout" ----------------------------------------
 
 def test_export_tolerant_of_a_cut_bag_labels_the_run_truncated(tmp_path, capsys):
     cut = tmp_path / "cut"
@@ -151,7 +151,7 @@ def test_export_tolerant_of_a_cut_bag_labels_the_run_truncated(tmp_path, capsys)
     assert out.endswith(" steps, incomplete\n"), out
 
 
-# -- item 6: metadata.yaml that is not UTF-8 -------------------------------------------------
+# --- metadata.yaml that is not UTF-8 --------------------------------------------------------
 
 def _encoded(text: str, how: str) -> bytes:
     if how == "binary":
@@ -180,7 +180,7 @@ def test_metadata_that_is_not_utf8_is_one_line_in_every_bag_command(tmp_path, ca
 # -- YAML inside the .mcap is bounded like metadata.yaml ------------------------------------
 
 def _bomb(levels: int = 9) -> str:
-    """YAML whose last alias expands to 9**levels strings (issue 12 item 3)."""
+    """YAML whose last alias expands to 9**levels strings."""
     lines = ['a0: &a0 "lol"']
     lines += [f"a{i}: &a{i} [{', '.join([f'*a{i - 1}'] * 9)}]" for i in range(1, levels)]
     return "\n".join([*lines, f"ros_distro: *a{levels - 1}"])

@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: Apache-2.0
-"""Acceptance fuzz of issue 12 for `lbcs bag info/export/recover`: the shipped bags, their
+"""Fuzz of `lbcs bag info/export/recover`: the shipped bags, their
 ``.mcap`` bytes and their ``metadata.yaml`` truncated and mutated, through the one harness
 (`fuzzing.run_fuzz`: one bounded child, < 1 GiB, < 10 s a case). Every case exits 0, 1 or 2
 with at most one stderr line on 2, never a traceback.

@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: Apache-2.0
-"""Acceptance fuzz of issue 12 for `lbcs plot` (run CSVs) and `lbcs sweep` (specs and their
+"""Fuzz of `lbcs plot` (run CSVs) and `lbcs sweep` (specs and their
 base): truncated and mutated files through the one harness (`fuzzing.run_fuzz`: one
 bounded child, < 1 GiB, < 10 s a case). Every case exits 0, 1 or 2, with one stderr line
 on 2, never a traceback.

@@ -444,7 +444,7 @@ def test_cli_bad_input_is_exit_2_with_one_line(runs: dict[str, Run], tmp_path: P
 
 def test_cli_malformed_run_csv_names_the_file_line_and_field(
         runs: dict[str, Run], tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    """Issue 12 item 8: these were an AttributeError and an IndexError."""
+    """These were an AttributeError and an IndexError."""
     lines = runs["pm_hierarchical"].csv_text().splitlines(keepends=True)
     row = lines[2].split(",")
     cases = {

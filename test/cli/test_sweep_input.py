@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: Apache-2.0
-"""`lbcs sweep` on careless or hostile input (issue 12): one line and exit 2, never a
+"""`lbcs sweep` on careless or hostile input: one line and exit 2, never a
 traceback, lost or doubled rows, debris, or gigabytes before the first run.
 
 The sweeps here are tiny (one or two worlds of Example 8.2 at dt 0.02); the two tests
@@ -81,7 +81,7 @@ def running_sweep(tmp_path: Path) -> Iterator[tuple[subprocess.Popen[str], Path,
             proc.communicate()
 
 
-# --- item 1: two sweeps on one --out --------------------------------------------------------
+# --- two sweeps on one --out ----------------------------------------------------------------
 
 
 def test_a_second_sweep_on_a_running_sweeps_out_is_refused(
@@ -124,7 +124,7 @@ def test_rows_written_twice_count_once_and_resume_adds_none(
     assert re.search(r"^\*? +lambda=0\.1 +2 ", captured.out, re.M), captured.out
 
 
-# --- item 4: runs per sweep ---------------------------------------------------------------
+# --- runs per sweep -------------------------------------------------------------------------
 
 
 @pytest.mark.parametrize(("changes", "field", "numbers"), [
@@ -162,7 +162,7 @@ def test_max_runs_lets_a_huge_spec_run_part_of_it(tmp_path: Path,
     assert "1000000000000" not in capsys.readouterr().err and keys(out) == [(0, 0)]
 
 
-# --- item 5: a name is a name -------------------------------------------------------------
+# --- a name is a name -----------------------------------------------------------------------
 
 
 @pytest.mark.parametrize("name", ["ABS", "../../escaped", "sub/dir", "a..b", "line\nbreak"])
@@ -180,7 +180,7 @@ def test_a_spec_name_that_is_a_path_is_refused(tmp_path: Path, name: str,
     assert sorted(p.name for p in tmp_path.rglob("*")) == ["a", "b", "spec.yaml"]
 
 
-# --- item 6: results files that are not UTF-8 ---------------------------------------------
+# --- results files that are not UTF-8 -------------------------------------------------------
 
 
 @pytest.mark.parametrize(("encode", "where"), [
@@ -224,7 +224,7 @@ def test_a_spec_or_base_that_is_not_utf8_is_one_line(tmp_path: Path, which: str,
     assert not (tmp_path / "r.csv").exists()
 
 
-# --- item 9: Ctrl-C twice -----------------------------------------------------------------
+# --- Ctrl-C twice ---------------------------------------------------------------------------
 
 
 def test_two_quick_ctrl_c_exit_130_with_one_interrupted_line(tmp_path: Path) -> None:
@@ -244,7 +244,7 @@ def test_two_quick_ctrl_c_exit_130_with_one_interrupted_line(tmp_path: Path) -> 
     assert out.read_text().endswith("\n")  # no row cut in half
 
 
-# --- item 10: advice that works, failures that leave nothing ------------------------------
+# --- advice that works, failures that leave nothing -----------------------------------------
 
 
 def test_out_naming_a_folder_gives_advice_that_works(tmp_path: Path,

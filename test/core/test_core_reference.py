@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: Apache-2.0
-"""The core against its recorded results (test/data/core_reference.json, issue 10).
+"""The core against its recorded results (test/data/core_reference.json).
 
 The file was written by scripts/record_core_reference.py on the core before its rewrite
 (the commit is in the file). Every case must give the same status, the same switching

@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: Apache-2.0
-"""Bad input files get one line, never a traceback, a hang or gigabytes (issue 12).
+"""Bad input files get one line, never a traceback, a hang or gigabytes.
 
 Items 3 (alias bombs, size limits, regular files only), 4 (runs bounded up front), 6
 (non-UTF-8), 7 (huge numbers, deep nesting), 10 (a landmark in an obstacle, duplicate
@@ -54,7 +54,7 @@ def one_line(result_stderr: str) -> str:
     return lines[0]
 
 
-# --- item 3: bounded before any work -------------------------------------------------------
+# --- bounded before any work ----------------------------------------------------------------
 
 
 def test_alias_bombs_devices_fifos_and_big_files_are_refused_in_one_line(tmp_path: Path) -> None:
@@ -113,7 +113,7 @@ def test_alias_cycles_and_deep_aliases_are_one_line(tmp_path: Path, text: str,
     assert message in one_line(result.stderr)
 
 
-# --- item 4: unbounded runs ------------------------------------------------------------------
+# --- unbounded runs -------------------------------------------------------------------------
 
 
 @pytest.mark.parametrize(("overrides", "message"), [
@@ -144,7 +144,7 @@ def test_max_steps_raises_the_limit_when_the_user_means_it(
     assert "5000 s at dt 0.1 s is 5e+04 steps per run, over the limit of 1,000" in line
 
 
-# --- item 6: non-UTF-8 -----------------------------------------------------------------------
+# --- non-UTF-8 ------------------------------------------------------------------------------
 
 ENCODINGS = {
     "latin-1": ("name: caf\u00e9\n".encode("latin-1"), "byte 0xe9 at offset 9"),
@@ -174,7 +174,7 @@ def test_non_utf8_scenarios_specs_bases_and_metadata_are_one_line(tmp_path: Path
         assert ("metadata.yaml" if argv[0] == "bag" else "bad.yaml") in line, line
 
 
-# --- item 7: huge numbers, deep nesting ------------------------------------------------------
+# --- huge numbers, deep nesting -------------------------------------------------------------
 
 
 @pytest.mark.parametrize(("old", "new", "message"), [
@@ -199,7 +199,7 @@ def test_huge_numbers_and_deep_nesting_name_the_file_and_field(
     assert line.startswith(f"lbcs simulate: {path}: ") and line.endswith(message), line
 
 
-# --- item 10: accepted silently, or explained badly ------------------------------------------
+# --- accepted silently, or explained badly --------------------------------------------------
 
 
 def test_a_landmark_inside_an_obstacle_is_refused_naming_both(tmp_path: Path) -> None:

@@ -319,7 +319,7 @@ def test_no_progress_away_from_a_minimum_is_a_stall_that_replans():
 
 
 def test_a_plan_of_too_many_landmarks_is_refused_up_front() -> None:
-    """Issue 12 (found by the sweep fuzz): a target 475 km away at spacing 2 m placed 237,844
+    """Found by the sweep fuzz: a target 475 km away at spacing 2 m placed 237,844
     landmarks, seconds of work, before the spec was even checked."""
     from lbcs_ros.io.limits import MAX_PLANNED_LANDMARKS
 

@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: Apache-2.0
-"""Issue 12, item 12: the suite and scripts/ros_env.sh pick ROS domains that no participant
+"""The suite and scripts/ros_env.sh pick ROS domains that no participant
 on this machine uses (another pipeline met on domain 61 hung a lockstep demo)."""
 
 from __future__ import annotations

@@ -128,7 +128,7 @@ def test_bad_scenario_is_one_line_and_nonzero_exit(ros: RosHarness, tmp_path: Pa
     assert "Traceback" not in proc.text()
 
 
-FILE_CASES = [  # issue 12, items 6 and 7: the `scenario` parameter read like any input file
+FILE_CASES = [  # the `scenario` parameter read like any input file
     ("controller", "name: caf\u00e9\n".encode("latin-1"), "not UTF-8 text: byte 0xe9 at offset 9"),
     ("simulator", "name: x\n".encode("utf-16"), "not UTF-8 text: byte 0xff at offset 0"),
     # rclpy took the integer and failed with SystemError in the detector

@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: Apache-2.0
-"""Issue 11 over real DDS: no non-finite or stale command reaches cmd_vel, every parameter
+"""Over real DDS: no non-finite or stale command reaches cmd_vel, every parameter
 does what it says. Run-time sets go through the nodes' parameter services, as `ros2 param`."""
 
 from __future__ import annotations
@@ -68,14 +68,14 @@ def finite(c: Twist) -> bool:
     return all(math.isfinite(v) for v in (c.linear.x, c.linear.y, c.angular.z))
 
 
-# --- items 1, 8: start-up values -----------------------------------------------------------
+# --- start-up values ------------------------------------------------------------------------
 
 @pytest.mark.parametrize(("params", "message"), [
-    ({"v_max": math.inf}, "parameter v_max: must be finite, got inf"),       # item 1
+    ({"v_max": math.inf}, "parameter v_max: must be finite, got inf"),
     ({"control_point_offset": math.nan}, "parameter control_point_offset: must be finite"),
-    ({"v_max": "fast"}, "parameter v_max: must be a number, got string 'fast'"),  # item 8
+    ({"v_max": "fast"}, "parameter v_max: must be a number, got string 'fast'"),
     ({"car.steerin": "feasible"}, "parameter car.steerin: no such parameter of "
-     "controller (did you mean 'car.steering'?)"),                          # item 7
+     "controller (did you mean 'car.steering'?)"),
 ], ids=["inf", "nan", "string", "unknown"])
 def test_bad_start_up_parameter_is_one_line(ros: RosHarness, params: dict,
                                             message: str) -> None:
@@ -99,7 +99,7 @@ def test_integers_are_doubles_and_every_schema_key_is_a_parameter(ros: RosHarnes
     assert not refused.successful and "out of range" in refused.reason, refused.reason
     assert set_param(ros, "controller", "v_max", 2).successful
     assert get_param(ros, "controller", "v_max") == 2.0
-    assert not set_param(ros, "controller", "v_max", math.inf).successful  # item 1
+    assert not set_param(ros, "controller", "v_max", math.inf).successful
     found = describe(ros, "controller", ["v_max", "odom_timeout", "lockstep", "gains.gamma"])
     assert found["v_max"].floating_point_range[0].from_value == 0.0
     assert not found["v_max"].read_only
@@ -122,7 +122,7 @@ def test_runtime_sets_are_applied_or_refused_as_read_only(ros: RosHarness) -> No
         assert not result.successful and "read-only" in result.reason, (name, result.reason)
     for value in (-1.0, math.nan):
         assert not set_param(ros, "controller", "odom_timeout", value).successful
-    # Issue 12, item 10: an unknown name was answered "Invalid access to undeclared
+    # An unknown name was answered "Invalid access to undeclared
     # parameter(s): []"; now as at start-up, with the name and the nearest valid one.
     unknown = set_param(ros, "controller", "odom_timout", 0.2)
     assert not unknown.successful
@@ -138,7 +138,7 @@ def test_runtime_sets_are_applied_or_refused_as_read_only(ros: RosHarness) -> No
     wait_line(ros, ctl, "(odom_timeout 0.2 s); commanding zero")
 
 
-# --- items 1, 2: commands ------------------------------------------------------------------
+# --- commands -------------------------------------------------------------------------------
 
 def test_huge_and_odd_odometry_never_kills_the_controller(ros: RosHarness) -> None:
     """Item 2: (1e200, 1e200) gets a zero command and a warning; the nodes live on."""
@@ -166,7 +166,7 @@ def test_huge_and_odd_odometry_never_kills_the_controller(ros: RosHarness) -> No
     assert "Traceback" not in ctl.text() + det.text()
 
 
-# --- items 4, 10, 12: the controller ------------------------------------------------------
+# --- the controller -------------------------------------------------------------------------
 
 def test_dead_clock_still_trips_the_watchdog(ros: RosHarness) -> None:
     """Item 4: use_sim_time and /clock stops with the odometry: zero, on the wall clock."""
@@ -206,7 +206,7 @@ def test_stalled_is_false_from_the_start(ros: RosHarness) -> None:
     assert heard[0].data is False
 
 
-# --- items 3, 11: the simulator -----------------------------------------------------------
+# --- the simulator --------------------------------------------------------------------------
 
 def test_lone_simulator_publishes_its_start_standing_still(ros: RosHarness) -> None:
     """Item 11: nothing else running; odom of the start pose and one line on what is awaited."""
@@ -256,7 +256,7 @@ def test_sigkill_mid_run_leaves_the_vehicle_at_rest(ros: RosHarness, victim: str
     system = load_scenario(SCENARIO_9_4).build_system()
     monitor = RunMonitor(context=ros.context)
     ros.executor.add_node(monitor)
-    # On /clock: a killed simulator also stops the clock of the others (item 4).
+    # On /clock: a killed simulator also stops the clock of the others.
     params = pipeline_params(SCENARIO_9_4, False, {
         "simulator": {"time_scale": 5.0, "wait_for_subscribers": 3, "exit_on_finish": False},
         "landmark_detector": {"use_sim_time": True}, "controller": {"use_sim_time": True}})

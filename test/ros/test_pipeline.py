@@ -114,7 +114,7 @@ def test_real_time_x10_reaches_the_target_of_example_9_4(ros: RosHarness) -> Non
 
 def test_real_time_x10_reaches_the_target_with_every_core_busy(
         ros: RosHarness, every_core_busy: int) -> None:
-    """Issue 12, item 13: on a busy Kilted machine the simulator said "reached the target"
+    """On a busy Kilted machine the simulator said "reached the target"
     and exited while the last odom the test had was 0.501 from the centre (radius 0.5): the
     final odom was lost with the exiting writer. It now waits for the acknowledgements."""
     check_real_time_x10_reaches_the_target_of_example_9_4(ros)
@@ -183,8 +183,8 @@ def test_a_subscriber_that_fell_behind_gets_the_final_odom(ros: RosHarness,
 def test_real_time_x10_applies_each_steps_own_command(ros: RosHarness) -> None:
     """dt 0.01 at x10 is a step per wall ms, shorter than the odom -> cmd_vel round trip:
     each command was held over several steps after the one it was computed for, and at the
-    up to 260 m/s of Example 8.2 that drove into an obstacle within 1.1 s (issue 11, item
-    5). Now step k waits (command_wait) for the answer to odom k. Stamped commands tell
+    up to 260 m/s of Example 8.2 that drove into an obstacle within 1.1 s.
+    Now step k waits (command_wait) for the answer to odom k. Stamped commands tell
     which step each answers; the odom after step k carries the command the step applied."""
     from geometry_msgs.msg import TwistStamped
     from nav_msgs.msg import Odometry

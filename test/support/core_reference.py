@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: Apache-2.0
-"""The core's results on fixed worlds, recorded once and compared after a rewrite (issue 10).
+"""The core's results on fixed worlds, recorded once and compared after a rewrite.
 
 `scripts/record_core_reference.py` runs every `Case` on the core of the day and writes
 `test/data/core_reference.json`; `test/core/test_core_reference.py` runs them again and checks,
