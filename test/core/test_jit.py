@@ -1,12 +1,12 @@
 # SPDX-License-Identifier: Apache-2.0
-"""The compiled core against itself interpreted (LBCS_JIT=0), and the README's equations.
+"""The compiled core against itself interpreted (LBCS_JIT=0), and the equations of the docs.
 
 One subprocess runs a sample of worlds with LBCS_JIT=0 (the very same functions as plain
 Python), recording every function of the core it calls; this process runs them compiled.
 The runs must be identical bit for bit (numba is asked for IEEE arithmetic: no fastmath,
 no fused multiply-add), except the clearance, within 1e-12: compiled, math.hypot is the C
 library's hypot, interpreted it is CPython's own (correctly rounded) algorithm, and the two
-differ in the last bit in about 0.6% of calls. Every function the README's "Equations to
+differ in the last bit in about 0.6% of calls. Every function docs/theory.md's "Equations to
 code" table names must have run.
 """
 
@@ -64,9 +64,9 @@ np.savez(out, **runs, called=np.array(sorted(called)))
 
 
 def equation_functions() -> list[str]:
-    """`<layer>/<file>.py: name` for every function the README's equations table names."""
-    readme = (REPO / "README.md").read_text(encoding="utf-8")
-    table = readme.split("## Equations to code", 1)[1].split("\n## ", 1)[0]
+    """`<layer>/<file>.py: name` for every function docs/theory.md's equations table names."""
+    theory = (REPO / "docs" / "theory.md").read_text(encoding="utf-8")
+    table = theory.split("## Equations to code", 1)[1].split("\n## ", 1)[0]
     names = []
     for cell in re.findall(r"`(\w+/\w+\.py): ([^|]+?)\s*\|", table):
         where, rest = cell
@@ -110,4 +110,4 @@ def test_a_run_executes_every_function_the_equations_table_names(interpreted) ->
     named = equation_functions()
     assert len(named) >= 25  # the table was read
     missing = [n for n in named if n not in called]
-    assert not missing, f"named in README's equations table but never run: {missing}"
+    assert not missing, f"named in docs/theory.md's equations table but never run: {missing}"
