@@ -5,7 +5,7 @@ bounded child, < 1 GiB, < 10 s a case). Every case exits 0, 1 or 2, with one std
 on 2, never a traceback.
 
 A plot case that still reads as a run is drawn (a small SVG: drawing is most of a case's
-time); the bag cases are those of the bag commands' fuzz (`test_bag_fuzz.bag_cases`). A
+time); the bag cases are those of the bag commands' fuzz (`bag_fuzz_cases.bag_cases`). A
 sweep spec that validates is not run: ``--dry-run`` checks it and its --out.
 """
 
@@ -103,7 +103,7 @@ def plot_target() -> FuzzTarget:
 
 def plot_bag_target() -> FuzzTarget:
     """`lbcs plot` on the shipped bags, mutated as the bag commands' fuzz mutates them."""
-    from test_bag_fuzz import bag_cases
+    from bag_fuzz_cases import bag_cases
 
     return FuzzTarget(files=bag_cases(),
                       argv=["plot", "{dir}/b", "-o", "{dir}/run.svg", "--size", "3x2"])
