@@ -2,7 +2,7 @@
   The XML twin of sim.launch.py (same arguments, same nodes):
     ros2 launch lbcs_ros sim.launch.xml lockstep:=true
   With exit_on_finish (on with lockstep) the launch ends once the simulator has finished its
-  run. test/test_ros2_cli.py runs both files and compares their arguments.
+  run. test/acceptance/test_ros2_cli.py runs both files and compares their arguments.
 -->
 <launch>
   <arg name="scenario" default="$(find-pkg-share lbcs_ros)/config/scenarios/example_9_4.yaml"

@@ -5,7 +5,7 @@
 # Hard rule: DDS never leaves loopback. LOCALHOST is the fallback; with the Fast DDS profile
 # config/fastdds_localhost.xml (loopback-only transports; rmw_fastrtps keeps them as they are
 # only in SYSTEM_DEFAULT range) nothing binds a non-loopback address either: see
-# lbcs_ros/ros/dds.py, test/test_loopback_only.py.
+# lbcs_ros/ros/dds.py, test/acceptance/test_loopback_only.py.
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 # Peers or a discovery server named here would be contacted even in LOCALHOST mode.
 unset ROS_STATIC_PEERS ROS_DISCOVERY_SERVER ROS_LOCALHOST_ONLY

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Put '# SPDX-License-Identifier: Apache-2.0' first in every tracked .py that lacks it (after a
-# #! line); test/test_lint.py checks that every file has it. Run from the repository root.
+# #! line); test/repo/test_lint.py checks that every file has it. Run from the repository root.
 set -euo pipefail
 git ls-files '*.py' | grep -v '^vendor/' | while read -r f; do
     grep -q '^# SPDX-License-Identifier: ' "$f" && continue

@@ -105,3 +105,22 @@ def test_readme_layout_names_every_folder() -> None:
     missing = [f"{f}/" for f in sorted(folders) if f"{f}/" not in layout]
     missing += [f"lbcs_ros/{p}/" for p in sorted(packages) if f"  {p}/" not in layout]
     assert not missing, f"README.md's Layout leaves out {missing}"
+
+
+# A file named in backticks: `lbcs_ros/io/files.py`, `test/core/test_jit.py`, or a module of
+# the package as the equations table names it (`core/potentials.py: lyapunov`).
+CODE_SPAN = re.compile(r"`([^`\n]+)`")
+FILE_PATH = re.compile(r"(?<![\w./-])((?:[\w.-]+/)+[\w.-]+\.(?:py|md|yaml|xml|sh|json|rviz|txt))\b")
+
+
+@pytest.mark.parametrize("path", TEXTS, ids=lambda p: str(p.relative_to(ROOT)))
+def test_named_files_exist(path: Path) -> None:
+    """A module or file that moved is renamed in the docs too."""
+    missing = []
+    for span in CODE_SPAN.findall(path.read_text(encoding="utf-8")):
+        for name in FILE_PATH.findall(span):
+            if name.startswith(("share/", "../")) or "NAME" in name:
+                continue  # an installed path, beside the clone, or a placeholder
+            if not any((base / name).exists() for base in (ROOT, ROOT / "lbcs_ros")):
+                missing.append(name)
+    assert not missing, f"{path.relative_to(ROOT)} names files that do not exist: {missing}"
