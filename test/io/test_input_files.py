@@ -1,9 +1,9 @@
 # SPDX-License-Identifier: Apache-2.0
 """Bad input files get one line, never a traceback, a hang or gigabytes.
 
-Items 3 (alias bombs, size limits, regular files only), 4 (runs bounded up front), 6
-(non-UTF-8), 7 (huge numbers, deep nesting), 10 (a landmark in an obstacle, duplicate
-keys, start == target), and the fuzz test over the shipped scenarios.
+Alias bombs, size limits and regular files only; runs bounded up front; non-UTF-8; huge
+numbers and deep nesting; a landmark in an obstacle, duplicate keys, start == target; and
+the fuzz test over the shipped scenarios.
 """
 
 from __future__ import annotations

@@ -84,7 +84,7 @@ def test_bad_start_up_parameter_is_one_line(ros: RosHarness, params: dict,
 
 
 def test_integers_are_doubles_and_every_schema_key_is_a_parameter(ros: RosHarness) -> None:
-    """Items 7, 8, 9: `-p time_scale:=10`, `-p v_max:=1`; car.steering (not in the file)
+    """`-p time_scale:=10`, `-p v_max:=1`; car.steering (not in the file)
     is declared with its default and can be set; ranges and read-only in the descriptors."""
     sim = ros.start("simulator", {"scenario": str(SCENARIO_9_4), "time_scale": 10,
                                   "wait_for_subscribers": 5})
@@ -111,7 +111,7 @@ def test_integers_are_doubles_and_every_schema_key_is_a_parameter(ros: RosHarnes
 
 
 def test_runtime_sets_are_applied_or_refused_as_read_only(ros: RosHarness) -> None:
-    """Item 6: odom_timeout is applied (the watchdog then says 0.2 s); lockstep, stamped are
+    """`odom_timeout` is applied (the watchdog then says 0.2 s); lockstep, stamped are
     read-only; -1, nan and an unknown name are refused."""
     ctl = ros.start("controller", {"scenario": str(SCENARIO_9_3), **TWIST})
     robot = Robot(ros)
@@ -141,7 +141,7 @@ def test_runtime_sets_are_applied_or_refused_as_read_only(ros: RosHarness) -> No
 # --- commands -------------------------------------------------------------------------------
 
 def test_huge_and_odd_odometry_never_kills_the_controller(ros: RosHarness) -> None:
-    """Item 2: (1e200, 1e200) gets a zero command and a warning; the nodes live on."""
+    """(1e200, 1e200) gets a zero command and a warning; the nodes live on."""
     ctl = ros.start("controller", {"scenario": str(SCENARIO_9_3), **TWIST})
     det = ros.start("landmark_detector", {"scenario": str(SCENARIO_9_3)})
     robot = Robot(ros)
@@ -169,7 +169,7 @@ def test_huge_and_odd_odometry_never_kills_the_controller(ros: RosHarness) -> No
 # --- the controller -------------------------------------------------------------------------
 
 def test_dead_clock_still_trips_the_watchdog(ros: RosHarness) -> None:
-    """Item 4: use_sim_time and /clock stops with the odometry: zero, on the wall clock."""
+    """With use_sim_time, /clock stops with the odometry: zero, on the wall clock."""
     ros.start("controller", {"scenario": str(SCENARIO_9_3), **TWIST, "use_sim_time": True,
                              "odom_timeout": 0.3})
     robot = Robot(ros)
@@ -186,7 +186,7 @@ def test_dead_clock_still_trips_the_watchdog(ros: RosHarness) -> None:
 
 
 def test_best_effort_odometry_is_heard_with_odom_qos(ros: RosHarness) -> None:
-    """Item 10: a robot that publishes odometry best effort."""
+    """A robot that publishes odometry best effort."""
     ros.start("controller", {"scenario": str(SCENARIO_9_3), **TWIST, "odom_qos": "best_effort"})
     robot = Robot(ros)
     qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
@@ -197,7 +197,7 @@ def test_best_effort_odometry_is_heard_with_odom_qos(ros: RosHarness) -> None:
 
 
 def test_stalled_is_false_from_the_start(ros: RosHarness) -> None:
-    """Item 12: a late subscriber can tell "not stalled" from "no controller"."""
+    """A late subscriber can tell "not stalled" from "no controller"."""
     ctl = ros.start("controller", {"scenario": str(SCENARIO_9_3), **TWIST})
     wait_line(ros, ctl, "car laws")
     heard: list[Bool] = []
@@ -209,7 +209,7 @@ def test_stalled_is_false_from_the_start(ros: RosHarness) -> None:
 # --- the simulator --------------------------------------------------------------------------
 
 def test_lone_simulator_publishes_its_start_standing_still(ros: RosHarness) -> None:
-    """Item 11: nothing else running; odom of the start pose and one line on what is awaited."""
+    """Nothing else running; odom of the start pose and one line on what is awaited."""
     sim = ros.start("simulator", {"scenario": str(SCENARIO_9_4)})
     heard: list[Odometry] = []
     ros.node.create_subscription(Odometry, "odom", heard.append, STREAM_QOS)
@@ -221,7 +221,7 @@ def test_lone_simulator_publishes_its_start_standing_still(ros: RosHarness) -> N
 
 
 def test_simulator_holds_still_when_commands_stop(ros: RosHarness) -> None:
-    """Item 3: the last command is applied only until cmd_vel_timeout; then at rest."""
+    """The last command is applied only until cmd_vel_timeout; then at rest."""
     sim = ros.start("simulator", {"scenario": str(SCENARIO_9_4), **TWIST, "wait_for_subscribers": 0,
                                   "time_scale": 5.0, "cmd_vel_timeout": 0.3})
     heard: list[Odometry] = []

@@ -144,7 +144,7 @@ print("last odom", stamp_ns(last[0]) if last[0] is not None else None, flush=Tru
 
 def test_a_subscriber_that_fell_behind_gets_the_final_odom(ros: RosHarness,
                                                              tmp_path: Path) -> None:
-    """Item 13, made certain: a reader stopped mid-run (its shared-memory queue overflows)
+    """A reader stopped mid-run (its shared-memory queue overflows)
     misses the last odoms; after it resumes, the simulator (still waiting for its
     acknowledgement) sends them again. Before, the simulator was gone and so was the run's
     final state."""
