@@ -59,8 +59,7 @@ from lbcs_ros.core.jit import ENABLED, jit
 from lbcs_ros.core.potentials import FieldData
 from lbcs_ros.core.switching import RuleData, select, subsystem
 from lbcs_ros.core.system import closed_loop
-from lbcs_ros.scenario import load_scenario
-from lbcs_ros.scenario.model import Scenario
+from lbcs_ros.scenario import Scenario, load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / "config" / "scenarios"

@@ -43,7 +43,7 @@ def echo_main() -> None:
     from geometry_msgs.msg import Twist
     from nav_msgs.msg import Odometry
 
-    from lbcs_ros.ros.common import STREAM_QOS
+    from lbcs_ros.ros.qos import STREAM_QOS
 
     rclpy.init()
     node = rclpy.create_node("bench_echo")
@@ -68,7 +68,7 @@ def ping_pong(round_trips: int, env: dict[str, str]) -> float:
     from geometry_msgs.msg import Twist
     from nav_msgs.msg import Odometry
 
-    from lbcs_ros.ros.common import STREAM_QOS
+    from lbcs_ros.ros.qos import STREAM_QOS
 
     echo = subprocess.Popen([sys.executable, __file__, "--echo"], env=env)
     rclpy.init()

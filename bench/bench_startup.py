@@ -56,7 +56,8 @@ class Listener:
         from geometry_msgs.msg import Twist, TwistStamped
         from nav_msgs.msg import Odometry
 
-        from lbcs_ros.ros.common import STREAM_QOS, stamped_by_default
+        from lbcs_ros.ros.cmd_vel import stamped_by_default
+        from lbcs_ros.ros.qos import STREAM_QOS
 
         rclpy.init()
         self.rclpy = rclpy

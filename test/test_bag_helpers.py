@@ -5,7 +5,6 @@ an in-process rclpy harness and the recorder/player subprocesses."""
 from __future__ import annotations
 
 import importlib
-import signal
 import struct
 import subprocess
 import sys
@@ -15,6 +14,8 @@ from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
+
+from lbcs_ros.ros.processes import NodeProcess, start_node
 
 
 def msg_class(msgtype: str) -> Any:
@@ -181,46 +182,10 @@ def ros_harness(name: str = "bag_test") -> Iterator[Ros]:
         harness.close()
 
 
-class NodeProcess:
-    """`python -m lbcs_ros.ros.nodes.<module> --ros-args -p ...` with its log in a file."""
-
-    def __init__(
-        self,
-        module: str,
-        params: dict[str, str],
-        env: dict[str, str],
-        log: Path,
-        extra: Sequence[str] = (),
-    ) -> None:
-        cmd = [sys.executable, "-m", f"lbcs_ros.ros.nodes.{module}", "--ros-args"]
-        for key, value in params.items():
-            cmd += ["-p", f"{key}:={value}"]
-        cmd += list(extra)
-        self.log_path = log
-        self._log = log.open("w")
-        self.proc = subprocess.Popen(cmd, env=env, stdout=self._log, stderr=subprocess.STDOUT)
-
-    def log(self) -> str:
-        if not self._log.closed:
-            self._log.flush()
-        return self.log_path.read_text(errors="replace")
-
-    def wait_log(self, text: str, timeout: float) -> bool:
-        return wait_until(lambda: text in self.log() or self.proc.poll() is not None, timeout)
-
-    def stop(self, sig: int = signal.SIGINT, timeout: float = 20.0) -> int:
-        if self.proc.poll() is None:
-            self.proc.send_signal(sig)
-        return self.wait(timeout)
-
-    def wait(self, timeout: float = 30.0) -> int:
-        try:
-            rc = self.proc.wait(timeout=timeout)
-        except subprocess.TimeoutExpired:
-            self.proc.kill()
-            rc = self.proc.wait()
-        self._log.close()
-        return rc
+def bag_node(module: str, params: dict[str, str], env: dict[str, str], log: Path
+             ) -> NodeProcess:
+    """`python -m lbcs_ros.ros.nodes.<module> --ros-args -p ...`, its output in `log`."""
+    return start_node(module, params, log.parent, env, name=log.stem)
 
 
 def reliable_qos(depth: int | None = None, latched: bool = False) -> Any:

@@ -14,6 +14,7 @@ from rclpy.duration import Duration
 from rclpy.serialization import serialize_message
 from test_bag_helpers import (
     NodeProcess,
+    bag_node,
     msg_class,
     reliable_qos,
     ros_harness,
@@ -56,7 +57,7 @@ class Inbox:
 def player(tmp_path: Path, env, bag: Path, name: str = "player", **params: str) -> NodeProcess:
     if "wait_for_subscribers" in params:  # and let this end of each match catch up
         params.setdefault("delay", "0.5")
-    return NodeProcess("player", {"bag": str(bag), **params}, env, tmp_path / f"{name}.log")
+    return bag_node("player", {"bag": str(bag), **params}, env, tmp_path / f"{name}.log")
 
 
 def test_plays_a_bag_written_by_mcap_ros2_with_remap_and_clock(ros, ros_env, tmp_path):
@@ -79,7 +80,7 @@ def test_plays_a_bag_written_by_mcap_ros2_with_remap_and_clock(ros, ros_env, tmp
     clock = Inbox(ros.node, Clock, "/clock")
     proc = player(tmp_path, ros_env, path, remap="['/chatter:=/talk']", wait_for_subscribers="20.0")
     rc = proc.wait(60)
-    log = proc.log()
+    log = proc.text()
     assert rc == 0 and "Traceback" not in log, log
     assert "played 80 messages" in log
     assert wait_until(lambda: len(talk) == 40 and len(points) == 40, 10)
@@ -109,7 +110,7 @@ def test_clock_never_runs_past_the_message_to_come_when_playing_fast(ros, ros_en
     clock = Inbox(ros.node, Clock, "/clock")
     proc = player(tmp_path, ros_env, path, rate="20.0", clock_frequency="1e6",
                   wait_for_subscribers="20.0")
-    assert proc.wait(60) == 0, proc.log()
+    assert proc.wait(60) == 0, proc.text()
     assert wait_until(lambda: len(talk) == 400, 10)
     last = T0 + 399 * 1_000_000
     assert wait_until(lambda: clock.items and stamp_of(clock.items[-1]) == last, 10)
@@ -130,10 +131,10 @@ def test_round_trip_record_play_record_keeps_topics_counts_and_bytes(ros, ros_en
     latched.publish(String(data="map v3"))
     topics = "[/odom,/status,/map_info]"
     first = tmp_path / "first"
-    rec1 = NodeProcess("recorder", {"output": str(first), "topics": topics}, ros_env,
+    rec1 = bag_node("recorder", {"output": str(first), "topics": topics}, ros_env,
                        tmp_path / "rec1.log")  # fmt: skip
     pubs = [odom, status, latched]
-    assert wait_matched(pubs), rec1.log()
+    assert wait_matched(pubs), rec1.text()
     msg = Odometry()
     for i in range(150):
         msg.pose.pose.position.x = float(i)
@@ -143,17 +144,17 @@ def test_round_trip_record_play_record_keeps_topics_counts_and_bytes(ros, ros_en
         threading.Event().wait(0.004)
     for pub in pubs:
         assert pub.wait_for_all_acked(Duration(seconds=10))
-    assert rec1.stop() == 0, rec1.log()
+    assert rec1.stop() == 0, rec1.text()
     node.destroy_publisher(odom)
     node.destroy_publisher(status)
     node.destroy_publisher(latched)
 
     second = tmp_path / "second"
-    rec2 = NodeProcess("recorder", {"output": str(second), "topics": topics}, ros_env,
+    rec2 = bag_node("recorder", {"output": str(second), "topics": topics}, ros_env,
                        tmp_path / "rec2.log")  # fmt: skip
     play = player(tmp_path, ros_env, first, wait_for_subscribers="30.0")
-    assert play.wait(60) == 0, play.log()
-    assert rec2.stop() == 0, rec2.log()
+    assert play.wait(60) == 0, play.text()
+    assert rec2.stop() == 0, rec2.text()
 
     def contents(bag: Path) -> tuple[dict, dict, list[int]]:
         with BagReader(bag) as reader:
@@ -203,8 +204,8 @@ def test_truncated_bag_plays_its_readable_part_after_one_warning(ros, ros_env, t
     assert len(readable) == 75
     inbox = Inbox(ros.node, String, "/s")
     proc = player(tmp_path, ros_env, cut, wait_for_subscribers="20.0", clock="false")
-    assert proc.wait(60) == 0, proc.log()
-    log = proc.log()
+    assert proc.wait(60) == 0, proc.text()
+    log = proc.text()
     warnings = [line for line in log.splitlines() if "WARN" in line]
     assert len(warnings) == 1 and str(cut) in warnings[0], log
     assert "Traceback" not in log
@@ -227,9 +228,9 @@ def test_bad_bag_is_one_line_and_exit_2(ros_env, tmp_path, params, expected):
     note.write_text("not a bag")
     params = {k: v.replace("NOTE", str(note)) for k, v in params.items()}
     expected = expected.replace("NOTE", str(note))
-    proc = NodeProcess("player", params, ros_env, tmp_path / "bad.log")
+    proc = bag_node("player", params, ros_env, tmp_path / "bad.log")
     assert proc.wait(30) == 2
-    lines = proc.log().splitlines()
+    lines = proc.text().splitlines()
     assert len(lines) == 1 and lines[0].startswith(expected), lines
 
 
@@ -243,10 +244,10 @@ def test_sigint_stops_a_looping_player_cleanly(ros, ros_env, tmp_path):
     proc = player(tmp_path, ros_env, bag, loop="true", wait_for_subscribers="30.0")
     # Playing: the first message is out and the next is 10 s away. (A fixed 1.5 s was not
     # enough on a loaded machine: the SIGINT came during the imports, before any handler.)
-    assert wait_until(lambda: len(heard) or proc.proc.poll() is not None, 60), proc.log()
-    assert proc.proc.poll() is None and [m.data for m in heard.items] == ["0"], proc.log()
+    assert wait_until(lambda: len(heard) or proc.popen.poll() is not None, 60), proc.text()
+    assert proc.popen.poll() is None and [m.data for m in heard.items] == ["0"], proc.text()
     assert proc.stop(signal.SIGINT, timeout=10) == 0
-    log = proc.log()
+    log = proc.text()
     assert "Traceback" not in log and "played 1 messages" in log, log
 
 
@@ -265,8 +266,8 @@ def test_start_offset_rate_and_topic_filter(ros, ros_env, tmp_path):
         tmp_path, ros_env, bag, topics="['/keep']", start_offset="0.5", rate="4.0",
         wait_for_subscribers="20.0", clock="false",
     )  # fmt: skip
-    assert proc.wait(60) == 0, proc.log()
-    assert "played 10 messages" in proc.log()
+    assert proc.wait(60) == 0, proc.text()
+    assert "played 10 messages" in proc.text()
     assert wait_until(lambda: len(keep) == 10, 10)
     assert [m.data for m in keep.items] == [f"k{i}" for i in range(10, 20)]
     assert len(drop) == 0

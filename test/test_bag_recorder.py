@@ -16,6 +16,7 @@ from rosbags.highlevel import AnyReader
 from test_bag_helpers import (
     NodeProcess,
     assert_same,
+    bag_node,
     msg_class,
     reliable_qos,
     ros_harness,
@@ -37,7 +38,7 @@ def ros(ros_env):
 
 def start_recorder(tmp_path, env, **params: str) -> tuple[NodeProcess, object]:
     out = tmp_path / "rec"
-    proc = NodeProcess("recorder", {"output": str(out), **params}, env, tmp_path / "rec.log")
+    proc = bag_node("recorder", {"output": str(out), **params}, env, tmp_path / "rec.log")
     return proc, out
 
 
@@ -64,14 +65,14 @@ def test_records_every_type_and_latched_topics_then_sigterm(ros, ros_env, tmp_pa
     pubs = {t: node.create_publisher(msg_class(m), t, reliable_qos()) for t, m, _ in samples}
     rec, out = start_recorder(tmp_path, ros_env)
     every = [*pubs.values(), latched]
-    assert wait_matched(every), rec.log()
+    assert wait_matched(every), rec.text()
     for _ in range(3):
         for topic, _, msg in samples:
             pubs[topic].publish(msg)
     for pub in every:
         assert pub.wait_for_all_acked(Duration(seconds=10))
     rc = rec.stop(signal.SIGTERM)
-    log = rec.log()
+    log = rec.text()
     assert rc == 0, log
     assert "Traceback" not in log
     assert "recording /map_info [std_msgs/msg/String] reliable, transient_local" in log
@@ -102,11 +103,11 @@ def test_records_every_type_and_latched_topics_then_sigterm(ros, ros_env, tmp_pa
 def test_no_loss_at_1khz_and_sigint_leaves_an_indexed_file(ros, ros_env, tmp_path):
     pub = ros.node.create_publisher(Odometry, "/odom", reliable_qos())
     rec, out = start_recorder(tmp_path, ros_env, topics="[/odom]")
-    assert wait_matched([pub]), rec.log()
+    assert wait_matched([pub]), rec.text()
     publish_paced(pub, 3000, 1000.0)
     assert pub.wait_for_all_acked(Duration(seconds=10))
     rc = rec.stop(signal.SIGINT)
-    log = rec.log()
+    log = rec.text()
     assert rc == 0 and "Traceback" not in log, log
     assert f"recorded 3000 messages on 1 topics to {out} (/odom 3000)" in log
 
@@ -129,13 +130,13 @@ def test_sigkill_loses_at_most_the_last_second_and_recover_fixes_it(ros, ros_env
     rate = 500.0
     pub = ros.node.create_publisher(Odometry, "/odom", reliable_qos())
     rec, out = start_recorder(tmp_path, ros_env, topics="[/odom]")
-    assert wait_matched([pub]), rec.log()
+    assert wait_matched([pub]), rec.text()
     sent = []
 
     def kill_after_2_5_s(i: int) -> bool:
         if i + 1 < int(2.5 * rate):
             return False
-        rec.proc.kill()
+        rec.popen.kill()
         sent.append(i + 1)
         return True
 
@@ -164,7 +165,7 @@ def test_use_sim_time_logs_on_clock_and_holds_what_came_before_it(ros, ros_env, 
     odom = node.create_publisher(Odometry, "/odom", reliable_qos())
     rec, out = start_recorder(tmp_path, ros_env, use_sim_time="true")
     pubs = [latched, clock, odom]
-    assert wait_matched(pubs), rec.log()
+    assert wait_matched(pubs), rec.text()
     msg = Odometry()
     odom.publish(msg)  # volatile, before the first /clock: held, logged at it
     t0 = 5 * 1_000_000_000
@@ -178,8 +179,8 @@ def test_use_sim_time_logs_on_clock_and_holds_what_came_before_it(ros, ros_env, 
         time.sleep(0.002)
     for pub in pubs:
         assert pub.wait_for_all_acked(Duration(seconds=10))
-    assert rec.stop() == 0, rec.log()
-    log = rec.log()
+    assert rec.stop() == 0, rec.text()
+    log = rec.text()
     assert "Traceback" not in log and "(log times on /clock: use_sim_time)" in log, log
     assert "first /clock at 5 s: what was received before it is logged at this time" in log
     assert "log times on /clock, 2 messages received before the first logged at its time" in log
@@ -204,11 +205,11 @@ def test_use_sim_time_logs_on_clock_and_holds_what_came_before_it(ros, ros_env, 
 def test_use_sim_time_without_clock_records_nothing_and_says_so(ros, ros_env, tmp_path):
     pub = ros.node.create_publisher(String, "/status", reliable_qos())
     rec, out = start_recorder(tmp_path, ros_env, use_sim_time="true")
-    assert wait_matched([pub]), rec.log()
+    assert wait_matched([pub]), rec.text()
     for i in range(3):
         pub.publish(String(data=str(i)))
     assert pub.wait_for_all_acked(Duration(seconds=10))
-    assert rec.stop() == 0, rec.log()
-    log = rec.log()
+    assert rec.stop() == 0, rec.text()
+    log = rec.text()
     assert "use_sim_time: no /clock received; 3 messages not recorded" in log, log
     assert read_info(out).message_count == 0

@@ -140,8 +140,8 @@ def test_a_running_pipeline_binds_loopback_addresses_only(ros: RosHarness) -> No
     sockets on 127.0.0.1 only (was: 0.0.0.0 and eth0 too), and still talk (odom comes)."""
     from nav_msgs.msg import Odometry
 
-    from lbcs_ros.ros.common import STREAM_QOS
     from lbcs_ros.ros.processes import pipeline_params
+    from lbcs_ros.ros.qos import STREAM_QOS
 
     assert [ros.env.get(name) for name in dds.profile_variables()] == [str(dds.profile_path())]
     params = pipeline_params(SCENARIOS / "example_9_4.yaml", False,

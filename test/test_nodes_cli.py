@@ -69,7 +69,7 @@ def test_a_signal_right_after_start_up_is_a_clean_exit_every_time(ros: RosHarnes
 FINALIZER_NODE = """
 import sys, time
 from rclpy.node import Node
-from lbcs_ros.ros.common import run_node
+from lbcs_ros.ros.runner import run_node
 
 class Slow:
     def __del__(self):
@@ -245,7 +245,7 @@ def test_simulator_without_tf2_msgs_warns_once_and_runs(ros_env: dict[str, str])
 
 
 def test_stamped_default_follows_the_distro_as_nav2() -> None:
-    from lbcs_ros.ros.common import stamped_by_default
+    from lbcs_ros.ros.cmd_vel import stamped_by_default
 
     assert [stamped_by_default(d) for d in ("humble", "jazzy", "kilted", "lyrical", "rolling")] \
         == [False, False, True, True, True]
@@ -254,7 +254,7 @@ def test_stamped_default_follows_the_distro_as_nav2() -> None:
 
 @pytest.mark.parametrize("node", ["simulator", "controller"])
 def test_stamped_takes_nav2s_parameter_name(ros: RosHarness, node: str) -> None:
-    from lbcs_ros.ros.common import stamped_by_default
+    from lbcs_ros.ros.cmd_vel import stamped_by_default
 
     default = ros.start(node, {"scenario": str(SCENARIO)})
     nav2 = ros.start(node, {"scenario": str(SCENARIO), "enable_stamped_cmd_vel": True},

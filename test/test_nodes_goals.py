@@ -12,19 +12,20 @@ from conftest import SCENARIOS, RosHarness
 from goal_world import ENCLOSED, GOAL, INSIDE, write_world
 
 from lbcs_ros.bag.export import bag_to_run, check_controller
+from lbcs_ros.planning.landmarks import plan_scenario
 from lbcs_ros.ros.processes import pipeline_params
 from lbcs_ros.scenario import load_scenario
-from lbcs_ros.scenario.model import plan_scenario
 
 pytest.importorskip("rclpy")
 
 from geometry_msgs.msg import PointStamped, PoseStamped
 from nav_msgs.msg import Path
+from run_monitor import RunMonitor
 
-from lbcs_ros.ros.common import STREAM_QOS, stamp_ns
-from lbcs_ros.ros.monitor import RunMonitor
 from lbcs_ros.ros.plan_messages import PLAN_QOS
-from lbcs_ros.runtime.plans import plan_inputs
+from lbcs_ros.ros.qos import STREAM_QOS
+from lbcs_ros.runtime.goals import plan_inputs
+from lbcs_ros.runtime.stamps import stamp_ns
 
 DT = 0.1
 

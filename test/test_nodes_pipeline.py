@@ -17,8 +17,8 @@ import numpy as np
 import pytest
 from conftest import SCENARIOS, RosHarness
 
-from lbcs_ros.ros.common import stamp_ns
 from lbcs_ros.ros.processes import NODES, pipeline_params
+from lbcs_ros.runtime.stamps import stamp_ns
 from lbcs_ros.scenario import load_scenario
 
 pytest.importorskip("rclpy")
@@ -26,7 +26,7 @@ pytest.importorskip("rclpy")
 
 def run_pipeline(ros: RosHarness, name: str, lockstep: bool,
                  overrides: dict | None = None, simulator: dict | None = None):
-    from lbcs_ros.ros.monitor import RunMonitor
+    from run_monitor import RunMonitor
 
     monitor = RunMonitor(context=ros.context)
     ros.executor.add_node(monitor)
@@ -125,8 +125,8 @@ LISTENER = """
 import rclpy
 from nav_msgs.msg import Odometry
 from rclpy.executors import ExternalShutdownException
-from lbcs_ros.ros.common import stamp_ns
-from lbcs_ros.ros.monitor import MONITOR_QOS
+from lbcs_ros.runtime.stamps import stamp_ns
+from run_monitor import MONITOR_QOS
 
 rclpy.init()
 node = rclpy.create_node("slow_listener")
@@ -189,7 +189,7 @@ def test_real_time_x10_applies_each_steps_own_command(ros: RosHarness) -> None:
     from geometry_msgs.msg import TwistStamped
     from nav_msgs.msg import Odometry
 
-    from lbcs_ros.ros.common import STREAM_QOS
+    from lbcs_ros.ros.qos import STREAM_QOS
 
     path = SCENARIOS / "example_8_2.yaml"
     system = load_scenario(path).build_system()

@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: Apache-2.0
-"""Goals and plan pairing without DDS: `lbcs_ros.runtime.plans` driven directly."""
+"""Goals and plan pairing without DDS: `lbcs_ros.runtime.goals` and `.pairing` driven directly."""
 
 from __future__ import annotations
 
@@ -12,9 +12,10 @@ from goal_world import ENCLOSED, GOAL, INSIDE, write_world
 
 from lbcs_ros.core.frames import command_to_body
 from lbcs_ros.core.integration import plant_step
-from lbcs_ros.runtime.plans import GoalPlanner, PlanFollower
+from lbcs_ros.planning.landmarks import plan_scenario
+from lbcs_ros.runtime.goals import GoalPlanner
+from lbcs_ros.runtime.pairing import PlanFollower
 from lbcs_ros.scenario import load_scenario
-from lbcs_ros.scenario.model import plan_scenario
 
 DT_NS = 100_000_000
 
@@ -201,7 +202,7 @@ def test_a_plan_rebuilt_from_its_path_message_is_the_detectors_to_the_bit(world)
 
     from lbcs_ros.ros.markers import plan_markers
     from lbcs_ros.ros.plan_messages import path_message
-    from lbcs_ros.runtime.plans import plan_inputs
+    from lbcs_ros.runtime.goals import plan_inputs
 
     planner = GoalPlanner(world, "odom")
     planner.odom(0, (1.0, -1.5, 2.5))

@@ -24,7 +24,9 @@ from rcl_interfaces.srv import SetParameters
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
 
-from lbcs_ros.ros.common import STREAM_QOS, seconds_to_stamp, stamp_ns
+from lbcs_ros.ros.poses import seconds_to_stamp
+from lbcs_ros.ros.qos import STREAM_QOS
+from lbcs_ros.runtime.stamps import stamp_ns
 
 # (41) with eta = 0 is the rear axle of the bicycle: it moves at v with yaw rate w.
 REAR_AXLE = LawData(STEERING_LAW, 1.0, 1.0, 0.0, 1.0, 1.0, 1.0, math.inf)

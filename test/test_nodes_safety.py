@@ -22,7 +22,8 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Bool
 
-from lbcs_ros.ros.common import LATCHED_QOS, STREAM_QOS, seconds_to_stamp
+from lbcs_ros.ros.poses import seconds_to_stamp
+from lbcs_ros.ros.qos import LATCHED_QOS, STREAM_QOS
 from lbcs_ros.scenario import load_scenario
 
 SCENARIO_9_4 = SCENARIOS / "example_9_4.yaml"
@@ -250,7 +251,8 @@ def test_simulator_holds_still_when_commands_stop(ros: RosHarness) -> None:
 
 @pytest.mark.parametrize("victim", ["landmark_detector", "controller", "simulator"])
 def test_sigkill_mid_run_leaves_the_vehicle_at_rest(ros: RosHarness, victim: str) -> None:
-    from lbcs_ros.ros.monitor import RunMonitor
+    from run_monitor import RunMonitor
+
     from lbcs_ros.ros.processes import pipeline_params
 
     system = load_scenario(SCENARIO_9_4).build_system()

@@ -21,11 +21,11 @@ from lbcs_ros.planning.landmarks import (
     locate_minimiser,
     minimiser_offset_estimate,
     place_landmarks,
+    plan_scenario,
     turning_radii,
 )
 from lbcs_ros.planning.paths import PlannedPath
 from lbcs_ros.scenario import load_scenario, parse_scenario
-from lbcs_ros.scenario.model import plan_scenario
 from lbcs_ros.sweep import load_spec
 from lbcs_ros.viz.loading import read_csv
 

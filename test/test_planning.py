@@ -20,6 +20,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from lbcs_ros.core.errors import ScenarioError
+from lbcs_ros.io.files import read_yaml
 from lbcs_ros.planning.paths import (
     PlannedPath,
     Unreachable,
@@ -27,7 +28,6 @@ from lbcs_ros.planning.paths import (
     plan_path,
 )
 from lbcs_ros.scenario import parse_scenario
-from lbcs_ros.scenario.model import read_yaml
 from lbcs_ros.sweep.worlds import world_mapping, world_seeds
 
 # Needs no ROS: CI runs it once, in the Jazzy venv (test/conftest.py: ros_free).

@@ -4,7 +4,7 @@
 Needs no rclpy: messages are decoded from CDR with the message definitions stored in the
 bag (mcap_ros2's decoder). The scenario comes from the bag's `lbcs/scenario` topic (the
 landmark detector publishes it, latched) unless one is given. A run that took goals is read
-in the plans it recorded (`lbcs/plan`, `lbcs/plan_stamp`: `lbcs_ros.runtime.plans`).
+in the plans it recorded (`lbcs/plan`, `lbcs/plan_stamp`: `lbcs_ros.runtime.goals`).
 """
 
 from __future__ import annotations
@@ -25,10 +25,12 @@ from lbcs_ros.bag.reader import BagReader
 from lbcs_ros.bag.streams import Streams, assemble_run
 from lbcs_ros.core import Run, ScenarioError
 from lbcs_ros.core.frames import body_to_command, command_to_body, quaternion_to_yaw
-from lbcs_ros.runtime.plans import PlanFollower, plan_inputs
+from lbcs_ros.planning.landmarks import plan_scenario
+from lbcs_ros.runtime.goals import plan_inputs
+from lbcs_ros.runtime.pairing import PlanFollower
 from lbcs_ros.runtime.safety import CommandRamp
+from lbcs_ros.runtime.stamps import stamp_ns
 from lbcs_ros.scenario import Scenario, parse_scenario
-from lbcs_ros.scenario.model import plan_scenario
 
 
 @dataclass(frozen=True)
@@ -43,10 +45,6 @@ class Topics:
     scenario: str = "/lbcs/scenario"
     plan: str = "/lbcs/plan"
     plan_stamp: str = "/lbcs/plan_stamp"
-
-
-def _stamp_ns(header: Any) -> int:
-    return int(header.stamp.sec) * 1_000_000_000 + int(header.stamp.nanosec)
 
 
 def decoded(reader: BagReader, topics: set[str]) -> Iterator[tuple[str, Any]]:
@@ -115,7 +113,7 @@ def read_streams(path: Source, topics: Topics = Topics(),
 def _take(streams: Streams, topics: Topics, topic: str, m: Any) -> Any:
     """Add message `m` of `topic` to `streams`; the scenario mapping for its topic."""
     if topic == topics.odom:
-        stamp = _stamp_ns(m.header)
+        stamp = stamp_ns(m.header.stamp)
         if streams.odom and streams.odom[-1][0] == stamp:
             return None  # sent again (the simulator's lockstep_resend): the same step
         p, q = m.pose.pose.position, m.pose.pose.orientation
@@ -123,11 +121,11 @@ def _take(streams: Streams, topics: Topics, topic: str, m: Any) -> Any:
                              quaternion_to_yaw(q.x, q.y, q.z, q.w)))
     elif topic == topics.cmd_vel:
         twist = m.twist if hasattr(m, "header") else m
-        stamp = _stamp_ns(m.header) if hasattr(m, "header") else None
+        stamp = stamp_ns(m.header.stamp) if hasattr(m, "header") else None
         streams.commands.append((stamp, float(twist.linear.x), float(twist.linear.y),
                                  float(twist.angular.z)))
     elif topic == topics.action_landmark:
-        streams.landmarks.append((_stamp_ns(m.header), float(m.point.x), float(m.point.y)))
+        streams.landmarks.append((stamp_ns(m.header.stamp), float(m.point.x), float(m.point.y)))
     elif topic == topics.subsystem:
         streams.subsystems.append(int(m.data))
     elif topic == topics.lyapunov:
@@ -146,8 +144,7 @@ def plan_follower(path: Source, scenario: Scenario, topics: Topics = Topics(),
         for topic, m in decoded(reader, {topics.plan, topics.plan_stamp}):
             try:
                 if topic == topics.plan_stamp:
-                    follower.add_stamp(_stamp_ns(m.header), int(m.time_ref.sec)
-                                       * 1_000_000_000 + int(m.time_ref.nanosec))
+                    follower.add_stamp(stamp_ns(m.header.stamp), stamp_ns(m.time_ref))
                     continue
                 inputs = plan_inputs(m)
             except (AttributeError, TypeError, ValueError, OverflowError) as exc:

@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING, Any, TypedDict
 import yaml
 
 from lbcs_ros.io.files import parse_yaml
+from lbcs_ros.runtime.stamps import NS_PER_S, ns_parts
 
 from .errors import BagError
 
@@ -71,7 +72,8 @@ DEFAULT_DEPTH = 10
 
 
 def _time_from_ns(ns: int) -> TimeDict:
-    return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
+    sec, nsec = ns_parts(ns)
+    return {"sec": sec, "nsec": nsec}
 
 
 def time_to_ns(value: Mapping[str, Any]) -> int:
@@ -79,7 +81,7 @@ def time_to_ns(value: Mapping[str, Any]) -> int:
     sec, nsec = int(value.get("sec", 0)), int(value.get("nsec", 0))
     if (sec, nsec) in _FOXY_INFINITE:
         return INFINITE_NS
-    return min(sec * 1_000_000_000 + nsec, INFINITE_NS)
+    return min(sec * NS_PER_S + nsec, INFINITE_NS)
 
 
 def _policy_name(policy: str, value: Any) -> str:

@@ -20,7 +20,7 @@ from lbcs_ros.core.integration import (
     segment_hits_obstacle,
     step_closed_loop,
 )
-from lbcs_ros.scenario.model import parse_scenario
+from lbcs_ros.scenario import parse_scenario
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

@@ -12,6 +12,7 @@ any core source changes (`lbcs_ros.core.kernel_cache`). `lbcs warm` compiles aft
 from __future__ import annotations
 
 import os
+import sys
 from collections.abc import Callable
 from typing import Any, TypeVar
 
@@ -39,3 +40,28 @@ else:
         return fn
 
     inline = jit
+
+
+def prepare_jit() -> None:
+    """Do numba's one-time set-up of its compiler now, e.g. in a thread while a node starts.
+
+    The first kernel call of a process would do it (about half a second). numba's probe for
+    BLAS in it imports scipy.linalg (another third of a second); the kernels use no linear
+    algebra, so the probe is told there is none.
+    """
+    if not ENABLED:
+        return
+    from numba.core.compiler_lock import global_compiler_lock
+    from numba.core.registry import cpu_target
+
+    probe = "scipy.linalg.cython_blas"
+    hide = probe not in sys.modules
+    with global_compiler_lock:
+        if hide:
+            sys.modules[probe] = None  # type: ignore[assignment]  # import -> ImportError
+        try:
+            cpu_target.typing_context.refresh()
+            cpu_target.target_context.refresh()
+        finally:
+            if hide and sys.modules.get(probe, "") is None:
+                del sys.modules[probe]

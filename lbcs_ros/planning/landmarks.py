@@ -77,7 +77,7 @@ import dataclasses
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, Protocol
+from typing import Any, Protocol, TypeVar
 
 import numpy as np
 
@@ -86,9 +86,6 @@ from lbcs_ros.core.potentials import NO_LANDMARK, FloatArray, LyapunovField, Sub
 from lbcs_ros.core.switching import INDEX, PATH, TableRule, rule_data, subsystem_table
 from lbcs_ros.io.limits import MAX_PLANNED_LANDMARKS
 from lbcs_ros.planning.paths import PlannedPath, plan_path
-
-if TYPE_CHECKING:
-    from lbcs_ros.scenario.model import Scenario
 
 _NEWTON_STEPS = 60
 _ALPHA_CAP = 1.0e3  # at most this many times the base alpha (a landmark against a barrier)
@@ -385,12 +382,70 @@ class PathRule(TableRule):
         return {"replans": list(self.replans)}
 
 
+class _Gains(Protocol):
+    @property
+    def alpha(self) -> tuple[float, ...]: ...
+    @property
+    def lam(self) -> float: ...
+
+
+class _Car(Protocol):
+    @property
+    def rho(self) -> float: ...
+
+
+class World(Protocol):
+    """What planning reads of a scenario (`lbcs_ros.scenario.Scenario` is one): the world,
+    the robot, the gains and the `planning:` settings."""
+
+    @property
+    def rule(self) -> str: ...
+    @property
+    def start(self) -> tuple[float, float, float]: ...
+    @property
+    def target(self) -> tuple[float, float]: ...
+    @property
+    def target_radius(self) -> float: ...
+    @property
+    def robot_radius(self) -> float: ...
+    @property
+    def obstacles(self) -> FloatArray: ...
+    @property
+    def gains(self) -> _Gains: ...
+    @property
+    def car(self) -> _Car | None: ...
+    @property
+    def planning(self) -> PlanningSettings: ...
+    def field(self, target: tuple[float, float] | None = None) -> LyapunovField: ...
+
+
+W = TypeVar("W", bound=World)
+
+
+def base_alpha(rule: str, lam: float, alpha: Sequence[float]) -> float:
+    """alpha of planned landmarks by default: lambda (detection) or the largest alpha."""
+    return lam if rule == "detection" else max(alpha)
+
+
+def check_outside(point: Sequence[float], what: str, obstacles: FloatArray,
+                  robot_radius: float) -> None:
+    """ScenarioError naming `what` if the robot's disk at `point` overlaps an obstacle:
+    W_k <= 0 of (24) for some k."""
+    reach = obstacles[:, 2] + robot_radius
+    w = 0.5 * ((point[0] - obstacles[:, 0]) ** 2 + (point[1] - obstacles[:, 1]) ** 2 - reach**2)
+    inside = np.flatnonzero(w <= 0.0)
+    if inside.size:
+        k = int(inside[0])
+        raise ScenarioError(what, f"inside obstacles[{k}] (W_{k + 1} = {w[k]:.6g} <= 0, "
+                            "counting the robot radius)")
+
+
 # Planned runs replan with a smaller spacing each time, and plan with less margin when
 # no path keeps the full margin (a narrow passage): these fractions of it, in order.
 _MARGIN_FRACTIONS = (1.0, 0.5, 0.0)
 
 
-def plan_landmarks(scenario: Scenario, start: tuple[float, float], target: tuple[float, float],
+def plan_landmarks(scenario: World, start: tuple[float, float], target: tuple[float, float],
                    attempt: int = 0) -> LandmarkPlan | str:
     """Landmarks along a shortest path from `start` to `target`, or why there is none.
 
@@ -426,8 +481,8 @@ def plan_record(plan: LandmarkPlan) -> dict[str, Any]:
             "violations": list(plan.violations)}
 
 
-def plan_scenario(scenario: Scenario, start: tuple[float, float, float] | None = None,
-                  target: tuple[float, float] | None = None) -> Scenario:
+def plan_scenario(scenario: W, start: tuple[float, float, float] | None = None,
+                  target: tuple[float, float] | None = None) -> W:
     """A copy of `scenario` with landmarks planned from `start` to `target` and the path rule.
 
     Start and target default to the scenario's; obstacles, gains, model and integration are
@@ -437,16 +492,14 @@ def plan_scenario(scenario: Scenario, start: tuple[float, float, float] | None =
     """
     s = scenario.start if start is None else (float(start[0]), float(start[1]), float(start[2]))
     t = scenario.target if target is None else (float(target[0]), float(target[1]))
-    from lbcs_ros.scenario.model import _base_alpha, _check_outside
-
     for what, point in (("start", s[:2]), ("target", t)):
-        _check_outside(point, what, scenario.obstacles, scenario.robot_radius)
+        check_outside(point, what, scenario.obstacles, scenario.robot_radius)
     planning = scenario.planning
     if planning.alpha is None:
-        planning = dataclasses.replace(planning, alpha=_base_alpha(scenario.rule,
-                                                                   scenario.gains))
-    scenario = dataclasses.replace(scenario, planning=dataclasses.replace(planning,
-                                                                          enabled=True))
+        planning = dataclasses.replace(planning, alpha=base_alpha(
+            scenario.rule, scenario.gains.lam, scenario.gains.alpha))
+    scenario = dataclasses.replace(
+        scenario, planning=dataclasses.replace(planning, enabled=True))
     plan = plan_landmarks(scenario, s[:2], t)
     if isinstance(plan, str):  # the planner's reason names what is enclosed
         raise UnreachableError("start" if plan.startswith("the start") else "target",

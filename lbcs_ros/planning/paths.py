@@ -10,8 +10,8 @@ the path that the landmarks are then placed along.
 The robot is a disk of radius `radius` kept `margin` further from every obstacle disk, so
 the robot's centre must stay outside every inflated disk of radius R_k = r_k + radius +
 margin (`clearance_radii`). The free space F = {p : |p - c_k| >= R_k for all k} is closed
-and unbounded: scenarios have no walls (`lbcs_ros.scenario.model` draws obstacles in an
-`area`, but nothing bounds the robot to it), so nothing else constrains the path.
+and unbounded: scenarios have no walls (`lbcs_ros.scenario.random_worlds` draws obstacles
+in an `area`, but nothing bounds the robot to it), so nothing else constrains the path.
 
 Method. A shortest path in F between two points is made of straight segments tangent to the
 inflated circles (or ending at the start or the target) and arcs of those circles; it only
@@ -58,6 +58,7 @@ import numpy as np
 
 from lbcs_ros.core.errors import ScenarioError
 from lbcs_ros.core.potentials import FloatArray
+from lbcs_ros.io.checks import Checks
 
 TWO_PI = 2.0 * math.pi
 # A segment may graze an inflated disk by this much (rounding of the tangent points).
@@ -241,13 +242,7 @@ def _point(value: Sequence[float], field: str) -> FloatArray:
     return p
 
 
-def _number(value: float, field: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float | np.number):
-        raise ScenarioError(field, f"must be a number, got {value!r}")
-    x = float(value)
-    if not math.isfinite(x):
-        raise ScenarioError(field, f"must be finite, got {x}")
-    return x
+_number = Checks(ScenarioError).number
 
 
 def _nonnegative(value: float, field: str) -> float:

@@ -31,7 +31,7 @@ from rclpy.exceptions import ParameterNotDeclaredException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from lbcs_ros.scenario.model import unknown_key_hint
+from lbcs_ros.io.checks import bounds_text, number_problem, unknown_key_hint
 
 _INT64_MAX = 2**63 - 1
 
@@ -76,9 +76,7 @@ class Spec:
         return "numbers"
 
     def bounds(self) -> str:
-        low = "" if self.lo is None else f"{'>' if self.lo_open else '>='} {self.lo:g}"
-        high = "" if self.hi is None else f"<= {self.hi:g}"
-        return " and ".join(b for b in (low, high) if b)
+        return bounds_text(self.lo, self.hi, self.lo_open)
 
     def check(self, value: Any) -> Any:
         """`value` as this parameter's type, or ValueError with the reason (one line)."""
@@ -100,24 +98,16 @@ class Spec:
         if kind == "integer":
             if isinstance(value, bool) or not isinstance(value, int):
                 raise ValueError(f"must be a whole number, got {_shown(value)}")
-            self._in_range(value)
+            self._number(value)  # in range
             return value
         return self._number(value)
 
     def _number(self, value: Any) -> float:
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise ValueError(f"must be a number, got {_shown(value)}")
-        x = float(value)
-        if not math.isfinite(x):
-            raise ValueError(f"must be finite, got {x}")
-        self._in_range(x)
-        return x
-
-    def _in_range(self, x: float) -> None:
-        if self.lo is not None and (x <= self.lo if self.lo_open else x < self.lo):
-            raise ValueError(f"must be {self.bounds()}, got {x:g}")
-        if self.hi is not None and x > self.hi:
-            raise ValueError(f"must be {self.bounds()}, got {x:g}")
+        problem = number_problem(value, self.lo, self.hi, self.lo_open, shown=_shown,
+                                 whole_range=True)
+        if problem is not None:
+            raise ValueError(problem)
+        return float(value)
 
     def descriptor(self, description: str, read_only: bool) -> ParameterDescriptor:
         text = description

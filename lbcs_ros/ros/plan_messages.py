@@ -1,18 +1,18 @@
 # SPDX-License-Identifier: Apache-2.0
-"""lbcs/plan and lbcs/plan_stamp as messages (the protocol is in `lbcs_ros.runtime.plans`)."""
+"""lbcs/plan and lbcs/plan_stamp as messages (the protocol is in `lbcs_ros.runtime.goals`)."""
 
 from __future__ import annotations
 
 import math
 
-from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import TimeReference
 
 from lbcs_ros.core.frames import yaw_to_quaternion
-from lbcs_ros.runtime.plans import PLAN_HISTORY, Plan
+from lbcs_ros.ros.poses import ns_to_stamp
+from lbcs_ros.runtime.goals import PLAN_HISTORY, Plan
 
 # Transient local: RViz, Foxglove or a recorder that starts late still gets the plan; a
 # history of several so that a slow follower misses none of a quick succession of goals.
@@ -21,10 +21,6 @@ PLAN_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=PLAN_HISTORY,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 PLAN_STAMP_SOURCE = "lbcs/plan"
 _MAX_CHORD = 0.1  # m: arcs of the path as chords this long at most
-
-
-def ns_to_stamp(ns: int) -> Time:
-    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
 def path_message(plan: Plan, frame: str) -> Path:

@@ -54,6 +54,8 @@ def ros_args(params: Mapping[str, Any], remaps: Mapping[str, str] | None = None,
 
 @dataclass
 class NodeProcess:
+    """A node started by `start_node`, its stdout and stderr in `log`."""
+
     name: str
     popen: subprocess.Popen[bytes]
     log: Path
@@ -61,6 +63,23 @@ class NodeProcess:
 
     def text(self) -> str:
         return self.log.read_text(errors="replace") if self.log.exists() else ""
+
+    def wait(self, timeout: float = 30.0) -> int:
+        """Its exit code, killing it after `timeout` s."""
+        try:
+            code = self.popen.wait(timeout=max(0.1, timeout))
+        except subprocess.TimeoutExpired:
+            self.popen.kill()
+            code = self.popen.wait()
+        if self._file is not None:
+            self._file.close()
+        return code
+
+    def stop(self, sig: int = signal.SIGINT, timeout: float = 20.0) -> int:
+        """Send `sig` if it still runs; its exit code (`wait`)."""
+        if self.popen.poll() is None:
+            self.popen.send_signal(sig)
+        return self.wait(timeout)
 
 
 def start_node(executable: str, params: Mapping[str, Any], log_dir: Path,
@@ -83,16 +102,7 @@ def stop(processes: Sequence[NodeProcess], grace: float = 10.0) -> dict[str, int
         if p.popen.poll() is None:
             p.popen.send_signal(signal.SIGINT)
     deadline = time.monotonic() + grace
-    codes = {}
-    for p in processes:
-        try:
-            codes[p.name] = p.popen.wait(timeout=max(0.1, deadline - time.monotonic()))
-        except subprocess.TimeoutExpired:
-            p.popen.kill()
-            codes[p.name] = p.popen.wait()
-        if p._file is not None:
-            p._file.close()
-    return codes
+    return {p.name: p.wait(deadline - time.monotonic()) for p in processes}
 
 
 def pipeline_params(scenario: Path, lockstep: bool, extra: Mapping[str, Mapping[str, Any]]

@@ -14,7 +14,8 @@ from builtin_interfaces.msg import Time
 from geometry_msgs.msg import TransformStamped
 from rclpy.node import Node
 
-from lbcs_ros.ros.common import LATCHED_QOS, STREAM_QOS, stamp_ns
+from lbcs_ros.ros.qos import LATCHED_QOS, STREAM_QOS
+from lbcs_ros.runtime.stamps import stamp_ns
 
 # tf2_ros' DynamicBroadcasterQoS (keep last 100, reliable, volatile) and StaticBroadcasterQoS
 # (keep last 1, reliable, transient local) are the nodes' stream and latched profiles.

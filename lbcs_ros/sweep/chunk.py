@@ -16,7 +16,7 @@ from typing import Any
 
 from lbcs_ros.core.errors import ScenarioError, UnreachableError
 from lbcs_ros.core.record import Run
-from lbcs_ros.scenario.model import parse_scenario
+from lbcs_ros.scenario import parse_scenario
 
 Row = dict[str, Any]
 ChunkFn = Callable[[Sequence["Task"]], list[Row]]

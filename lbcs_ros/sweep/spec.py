@@ -56,15 +56,16 @@ import hashlib
 import itertools
 import json
 import math
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from lbcs_ros.core.errors import ScenarioError, UnreachableError
+from lbcs_ros.io import checks
 from lbcs_ros.io.files import read_yaml
 from lbcs_ros.io.limits import MAX_RUNS_PER_SWEEP
-from lbcs_ros.scenario.model import apply_overrides, parse_scenario, unknown_key_hint
+from lbcs_ros.scenario.parse import apply_overrides, parse_scenario
 from lbcs_ros.sweep.chunk import Task, row_columns
 from lbcs_ros.sweep.errors import SweepError
 from lbcs_ros.sweep.worlds import (
@@ -402,45 +403,22 @@ def _is_random(mapping: dict[str, Any], kind: str) -> bool:
     return random_section(mapping, kind) is not None
 
 
-def _is_number(value: Any) -> bool:
-    return isinstance(value, int | float) and not isinstance(value, bool)
-
-
-def _kind(value: Any) -> str:
-    return "nothing" if value is None else type(value).__name__
-
-
-def _mapping(value: Any, where: str) -> dict[str, Any]:
-    if not isinstance(value, dict):
-        raise SweepError(where, f"must be a mapping, got {_kind(value)}")
-    return value
+_CHECKS = checks.Checks(SweepError)
+_is_number = checks.is_number
+_kind = checks.kind
+_mapping = _CHECKS.mapping
+_require = _CHECKS.require
+_whole = _CHECKS.whole
+_SEED_HINT = {"seed": " (seeds come from worlds.seed and the world index)"}
 
 
 def _check_keys(mapping: dict[str, Any], schema: str, where: str) -> None:
-    allowed = _KEYS[schema]
-    for key in mapping:
-        if key not in allowed:
-            hint = unknown_key_hint(key, allowed)
-            if schema == "random" and key == "seed":
-                hint = " (seeds come from worlds.seed and the world index)"
-            raise SweepError(f"{where}.{key}" if where else str(key), f"unknown key{hint}")
-
-
-def _require(mapping: Mapping[str, Any], key: str, where: str) -> Any:
-    if key not in mapping:
-        raise SweepError(f"{where}.{key}" if where else key, "missing")
-    return mapping[key]
+    _CHECKS.keys(mapping, _KEYS[schema], where, _SEED_HINT if schema == "random" else None)
 
 
 def _string(value: Any, where: str) -> str:
     if not isinstance(value, str) or not value:
         raise SweepError(where, f"must be a non-empty string, got {_kind(value)} {value!r}")
-    return value
-
-
-def _whole(value: Any, where: str, lo: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or value < lo:
-        raise SweepError(where, f"must be a whole number >= {lo}, got {value!r}")
     return value
 
 

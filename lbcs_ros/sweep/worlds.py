@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from lbcs_ros.scenario.model import apply_overrides
+from lbcs_ros.scenario.parse import apply_overrides
 
 RANDOM_SECTIONS = ("landmarks", "obstacles")
 # Scenario gain names; a gain-set key without a dot means gains.<key>.

@@ -21,7 +21,7 @@ zero commands are not limited.
 
 Goals at run time are planned by the landmark detector; the controller follows its plans
 (`lbcs/plan`) and reads each action landmark in the plan its `lbcs/plan_stamp` names, so in
-lockstep a command is never computed with another plan (`lbcs_ros.runtime.plans`).
+lockstep a command is never computed with another plan (`lbcs_ros.runtime.pairing`).
 """
 
 from __future__ import annotations
@@ -29,7 +29,6 @@ from __future__ import annotations
 import dataclasses
 import math
 import sys
-from collections import OrderedDict
 from collections.abc import Sequence
 
 from geometry_msgs.msg import PointStamped, Twist, TwistStamped
@@ -43,28 +42,20 @@ from std_msgs.msg import Bool, Float64, Int32
 
 from lbcs_ros.core import ScenarioError, Subsystem, System
 from lbcs_ros.core.vehicles import State
-from lbcs_ros.ros.common import (
-    LATCHED_QOS,
-    STREAM_QOS,
-    CallbackTimes,
-    ScenarioParameters,
-    StartupError,
-    checked_pose,
-    declare_odom_qos,
-    declare_stamped,
-    run_node,
-    stamp_ns,
-)
-from lbcs_ros.ros.params import NodeParameters
+from lbcs_ros.planning.landmarks import plan_scenario
+from lbcs_ros.ros.cmd_vel import declare_stamped
+from lbcs_ros.ros.params import NodeParameters, StartupError
 from lbcs_ros.ros.plan_messages import PLAN_QOS
-from lbcs_ros.runtime.lockstep import should_answer_again
-from lbcs_ros.runtime.plans import PlanFollower, Ready, plan_inputs
+from lbcs_ros.ros.poses import checked_pose
+from lbcs_ros.ros.qos import LATCHED_QOS, STREAM_QOS, declare_odom_qos
+from lbcs_ros.ros.runner import CallbackTimes, run_node
+from lbcs_ros.ros.scenario_params import ScenarioParameters
+from lbcs_ros.runtime.goals import plan_inputs
+from lbcs_ros.runtime.pairing import LockstepPairing, PlanFollower, Ready
 from lbcs_ros.runtime.safety import ZERO_TWIST, CommandLaw, CommandRamp, Watchdog
 from lbcs_ros.runtime.stall_watch import StallDetector
+from lbcs_ros.runtime.stamps import stamp_ns
 from lbcs_ros.scenario import Scenario
-from lbcs_ros.scenario.model import plan_scenario
-
-_PAIRING_MEMORY = 1000  # stamps remembered while pairing, and answered
 
 
 class Controller(Node):
@@ -97,19 +88,15 @@ class Controller(Node):
         self.stamped = declare_stamped(self)
         odom_qos = declare_odom_qos(params)
         params.refuse_unknown_overrides()
-        self.plan_ident = 0  # the plan in force (lbcs_ros.runtime.plans)
+        self.plan_ident = 0  # the plan in force (lbcs_ros.runtime.goals)
         self.rebuild(scenario)
         self.plans = PlanFollower(self.plan_system)
-        self.plan_of: OrderedDict[int, tuple[int, System]] = OrderedDict()
         self.add_on_set_parameters_callback(self.validate_v_max)
         self.callback_times = CallbackTimes(self, "odom, action_landmark and lbcs/plan_stamp")
 
         self.landmark: Subsystem | None = None  # latest, real time
-        self.odoms: OrderedDict[int, tuple[Odometry, State]] = OrderedDict()
-        self.landmarks: OrderedDict[int, Subsystem] = OrderedDict()
-        # stamp -> (the command sent, cmd_vel subscribers matched just after it went out,
-        # copies of that odom since: `nodes.lockstep`)
-        self.answered: OrderedDict[int, tuple[Twist | TwistStamped, int, int]] = OrderedDict()
+        self.pairing: LockstepPairing[tuple[Odometry, State], Twist | TwistStamped] = (
+            LockstepPairing())
         self.arrived = False
         self.awaiting_landmark = False
         self.waiting_logged = False
@@ -194,11 +181,12 @@ class Controller(Node):
             self.get_logger().info("odom: receiving again")
         if self.lockstep:
             key = stamp_ns(msg.header.stamp)
-            if key not in self.answered:
-                self.odoms[key] = (msg, pose)
-                self.pair(key)
+            if self.pairing.answered(key):
+                again = self.pairing.again(key, self.stamped, self.cmd_pub.get_subscription_count())
+                if again is not None:
+                    self.cmd_pub.publish(again)
             else:
-                self.answer_again(key)
+                self.answer(self.pairing.odom(key, (msg, pose)))
             return
         if self.landmark is None:
             if not self.waiting_logged:
@@ -227,7 +215,7 @@ class Controller(Node):
 
     def handle_landmark(self, msg: PointStamped) -> None:
         key = stamp_ns(msg.header.stamp)
-        if self.lockstep and key in self.answered:
+        if self.lockstep and self.pairing.answered(key):
             return
         if not self.plans.stamped and self.stamp_sub.get_publisher_count() > 0:
             self.plans.expect_stamps()
@@ -236,7 +224,7 @@ class Controller(Node):
     def on_plan_stamp(self, msg: TimeReference) -> None:
         with self.callback_times:
             key = stamp_ns(msg.header.stamp)
-            if not (self.lockstep and key in self.answered):
+            if not (self.lockstep and self.pairing.answered(key)):
                 self.take(self.plans.add_stamp(key, stamp_ns(msg.time_ref)))
 
     def on_plan(self, msg: Path) -> None:
@@ -255,7 +243,8 @@ class Controller(Node):
 
     def take(self, ready: list[Ready]) -> None:
         """Action landmarks read in their plans: the latest (real time), or paired by stamp."""
-        for key, sub, ident, system, (x, y) in ready:
+        for r in ready:
+            key, sub, ident, system, (x, y) = r
             if sub is None:
                 plan = "the scenario" if ident == 0 else f"the plan of t = {ident * 1e-9:.3f} s"
                 self.get_logger().warning(f"action_landmark: ({x:g}, {y:g}) is no landmark of "
@@ -268,13 +257,8 @@ class Controller(Node):
                 if self.landmark_watch.heard(*self.times()):
                     self.get_logger().info("action_landmark: receiving again")
                 continue
-            if key in self.answered:
-                continue
-            self.landmarks[key] = sub
-            self.plan_of[key] = (ident, system)
-            while len(self.plan_of) > _PAIRING_MEMORY:
-                self.plan_of.popitem(last=False)
-            self.pair(key)
+            if not self.pairing.answered(key):
+                self.answer(self.pairing.landmark(r))
 
     def follow(self, ident: int, system: System) -> None:
         """Answer with plan `ident` from now on."""
@@ -290,29 +274,18 @@ class Controller(Node):
         self.system = system
         self.law = CommandLaw(system)
 
-    def pair(self, key: int) -> None:
-        if key in self.odoms and key in self.landmarks:
-            msg, pose = self.odoms.pop(key)
-            self.follow(*self.plan_of.pop(key, (self.plan_ident, self.system)))
-            # Counted before publishing: a reader matched while it went out may have missed it
-            # (volatile), and is then answered when odom k comes again. Counted after, such a
-            # reader was taken as served, and a lockstep simulator waited for odom k forever.
-            matched = self.cmd_pub.get_subscription_count()
-            sent = self.command(msg, pose, self.landmarks.pop(key))
-            self.answered[key] = (sent, matched, 1)
-            while len(self.answered) > _PAIRING_MEMORY:
-                self.answered.popitem(last=False)
-        for pending in (self.odoms, self.landmarks):
-            while len(pending) > _PAIRING_MEMORY:
-                pending.popitem(last=False)
-
-    def answer_again(self, key: int) -> None:
-        sent, heard_by, copies = self.answered[key]
-        now, copies = self.cmd_pub.get_subscription_count(), copies + 1
-        if should_answer_again(self.stamped, now, heard_by, copies):
-            self.cmd_pub.publish(sent)
-            copies = 1  # copies of odom k since its answer last went out
-        self.answered[key] = (sent, max(now, heard_by), copies)
+    def answer(self, pair: tuple[tuple[Odometry, State], Ready] | None) -> None:
+        """Lockstep: the command for an odom and its action landmark, in that one's plan."""
+        if pair is None:
+            return
+        (msg, pose), ready = pair
+        assert ready.sub is not None
+        self.follow(ready.ident, ready.system)
+        # Counted before publishing: a reader matched while it went out may have missed it
+        # (volatile), and is then answered when odom k comes again. Counted after, such a
+        # reader was taken as served, and a lockstep simulator waited for odom k forever.
+        matched = self.cmd_pub.get_subscription_count()
+        self.pairing.answer(ready.key, self.command(msg, pose, ready.sub), matched)
 
     # --- output -----------------------------------------------------------------------
 

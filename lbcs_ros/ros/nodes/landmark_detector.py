@@ -12,7 +12,7 @@ Goals at run time: a PoseStamped on `goal_pose` (RViz's "2D Goal Pose") in the o
 force at the next odom stamp; a refused goal (another frame, inside an obstacle,
 unreachable) is logged with its reason and the plan in force stays. Plans go out on
 `lbcs/plan` (nav_msgs/Path, transient local) and `lbcs/plan_markers`, and every odom's
-answer names its plan on `lbcs/plan_stamp` (the protocol: `lbcs_ros.runtime.plans`).
+answer names its plan on `lbcs/plan_stamp` (the protocol: `lbcs_ros.runtime.goals`).
 """
 
 from __future__ import annotations
@@ -33,19 +33,14 @@ from visualization_msgs.msg import MarkerArray
 
 from lbcs_ros.core.switching import DetectionRule
 from lbcs_ros.ros import markers
-from lbcs_ros.ros.common import (
-    LATCHED_QOS,
-    STREAM_QOS,
-    CallbackTimes,
-    ScenarioParameters,
-    checked_pose,
-    declare_odom_qos,
-    run_node,
-    stamp_ns,
-)
 from lbcs_ros.ros.params import NodeParameters
 from lbcs_ros.ros.plan_messages import PLAN_QOS, path_message, plan_stamp
-from lbcs_ros.runtime.plans import GoalPlanner, Plan
+from lbcs_ros.ros.poses import checked_pose
+from lbcs_ros.ros.qos import LATCHED_QOS, STREAM_QOS, declare_odom_qos
+from lbcs_ros.ros.runner import CallbackTimes, run_node
+from lbcs_ros.ros.scenario_params import ScenarioParameters
+from lbcs_ros.runtime.goals import GoalPlanner, Plan
+from lbcs_ros.runtime.stamps import stamp_ns
 from lbcs_ros.scenario import Scenario
 
 NO_LANDMARK_POINT = (math.nan, math.nan, math.nan)

@@ -41,10 +41,10 @@ from rclpy.publisher import Publisher
 from rclpy.qos import QoSProfile
 
 from lbcs_ros.bag import BagError, BagReader
-from lbcs_ros.bag._nodeutil import StopFlag, run_stoppable
 from lbcs_ros.bag.qos import offer_for_recorded
-from lbcs_ros.ros.common import wait_for_acknowledgements
 from lbcs_ros.ros.nodes.recorder import message_class
+from lbcs_ros.ros.runner import StopSignals, run_node, wait_for_acknowledgements
+from lbcs_ros.runtime.stamps import ns_parts
 
 CLOCK_TOPIC = "/clock"
 
@@ -155,10 +155,10 @@ class Player(Node):
     def _publish_clock(self, bag_ns: int) -> None:
         if self.clock_pub is None:
             return
-        self._clock_msg.clock.sec, self._clock_msg.clock.nanosec = divmod(bag_ns, 1_000_000_000)
+        self._clock_msg.clock.sec, self._clock_msg.clock.nanosec = ns_parts(bag_ns)
         self.clock_pub.publish(self._clock_msg)
 
-    def wait_for_subscribers(self, stop: StopFlag) -> None:
+    def wait_for_subscribers(self, stop: StopSignals) -> None:
         """Wait (up to `wait_for_subscribers` s) until every publisher has a subscriber."""
         if self.wait_subscribers <= 0 or not self.outputs:
             return
@@ -175,7 +175,7 @@ class Player(Node):
                 f"no subscriber after {self.wait_subscribers:g} s on {', '.join(lonely)}; playing"
             )
 
-    def play(self, stop: StopFlag) -> None:
+    def play(self, stop: StopSignals) -> None:
         """Play the bag once (or until `stop`, forever with ``loop``)."""
         begin = self.bag_start_ns + int(self.start_offset * 1e9)
         topics = list(self.outputs)
@@ -190,7 +190,7 @@ class Player(Node):
             if not self.loop or not topics:
                 break
 
-    def _play_once(self, begin: int, topics: list[str], stop: StopFlag) -> None:
+    def _play_once(self, begin: int, topics: list[str], stop: StopSignals) -> None:
         t0 = time.monotonic()
         next_clock = t0
         scale = 1e-9 / self.rate
@@ -227,7 +227,7 @@ class Player(Node):
 def main(args: list[str] | None = None) -> int:
     """Play the bag; 0 when done or stopped by SIGINT/SIGTERM, 2 when it cannot start."""
 
-    def play(node: Player, stop: StopFlag) -> int:
+    def play(node: Player, stop: StopSignals) -> int:
         node.wait_for_subscribers(stop)
         node.play(stop)
         if not stop:
@@ -235,7 +235,7 @@ def main(args: list[str] | None = None) -> int:
         node.get_logger().info(f"played {node.published} messages from {node.reader.path}")
         return 0
 
-    return run_stoppable("player", Player, play, args)
+    return run_node("player", Player, args, play)
 
 
 if __name__ == "__main__":

@@ -47,10 +47,11 @@ from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
 from rosgraph_msgs.msg import Clock as ClockMessage
 
 from lbcs_ros.bag import BagError, BagWriter
-from lbcs_ros.bag._nodeutil import StopFlag, first_line, run_stoppable, spin_until
 from lbcs_ros.bag.qos import qos_to_dict, request_for_offers
 from lbcs_ros.bag.simtime import SimClock
 from lbcs_ros.io.distro import ros_distro
+from lbcs_ros.ros.runner import StopSignals, first_line, run_node, spin_until
+from lbcs_ros.runtime.stamps import stamp_ns
 
 DEFAULT_EXCLUDE = ["/rosout", "/parameter_events"]
 CLOCK_TOPIC = "/clock"
@@ -204,7 +205,7 @@ class Recorder(Node):
         assert self.sim_clock is not None
         received, source, sequence = _info_fields(info)
         stamp = deserialize_message(data, ClockMessage).clock
-        value = stamp.sec * 1_000_000_000 + stamp.nanosec
+        value = stamp_ns(stamp)
         first = not self.sim_clock.started
         held = self.sim_clock.tick(received, value)
         for topic, payload, held_source, held_sequence in held:
@@ -288,7 +289,7 @@ class Recorder(Node):
 def main(args: list[str] | None = None) -> int:
     """Run the recorder until SIGINT/SIGTERM; 0 on a clean finish, 2 on a bad setup."""
 
-    def record(node: Recorder, stop: StopFlag) -> int:
+    def record(node: Recorder, stop: StopSignals) -> int:
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         try:
@@ -305,7 +306,7 @@ def main(args: list[str] | None = None) -> int:
             with contextlib.suppress(OSError, BagError):
                 node.writer.close()
 
-    return run_stoppable("recorder", Recorder, record, args, cleanup=close)
+    return run_node("recorder", Recorder, args, record, cleanup=close)
 
 
 if __name__ == "__main__":

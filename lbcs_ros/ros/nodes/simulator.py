@@ -30,25 +30,20 @@ from lbcs_ros.core import ScenarioError
 from lbcs_ros.core.frames import yaw_to_quaternion
 from lbcs_ros.core.integration import plant_step, segment_hits_obstacle
 from lbcs_ros.core.vehicles import State
+from lbcs_ros.planning.landmarks import plan_scenario
 from lbcs_ros.ros import markers
-from lbcs_ros.ros.common import (
-    LATCHED_QOS,
-    STREAM_QOS,
-    CallbackTimes,
-    ScenarioParameters,
-    declare_stamped,
-    run_node,
-    seconds_to_stamp,
-    stamp_ns,
-    wait_for_acknowledgements,
-)
+from lbcs_ros.ros.cmd_vel import declare_stamped
 from lbcs_ros.ros.params import NodeParameters
 from lbcs_ros.ros.plan_messages import PLAN_QOS
+from lbcs_ros.ros.poses import seconds_to_stamp
+from lbcs_ros.ros.qos import LATCHED_QOS, STREAM_QOS
+from lbcs_ros.ros.runner import CallbackTimes, run_node, wait_for_acknowledgements
+from lbcs_ros.ros.scenario_params import ScenarioParameters
 from lbcs_ros.ros.tf import TfBroadcaster
+from lbcs_ros.runtime.goals import plan_inputs
 from lbcs_ros.runtime.lockstep import UnstampedAnswers
-from lbcs_ros.runtime.plans import plan_inputs
 from lbcs_ros.runtime.safety import ZERO_TWIST, CommandHold, finite_twist
-from lbcs_ros.scenario.model import plan_scenario
+from lbcs_ros.runtime.stamps import stamp_ns
 
 _MAX_TRAJECTORY_POINTS = 2000
 # exit_on_finish: wall s to wait for the subscribers to acknowledge the final state.

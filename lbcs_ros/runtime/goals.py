@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: Apache-2.0
-"""Goals at run time, and which plan each odom stamp is answered with (no ROS in here).
+"""Goals at run time: the detector plans them, every other node follows (no ROS in here).
 
 The landmark detector plans; every other node follows its plans. The protocol:
 
@@ -20,29 +20,28 @@ The landmark detector plans; every other node follows its plans. The protocol:
   pose)` is deterministic, so the landmarks are the detector's to the bit (and the alphas
   its own gains' ones).
 - The controller answers stamp k only with the plan that stamp's action landmark was
-  selected with (`PlanFollower`), whatever order DDS delivers the three topics in: no
-  message on one topic is ordered against another. Nothing waits for what is not coming:
-  `lbcs/plan` is reliable and transient local and keeps the last `PLAN_HISTORY` plans, and
-  a lost plan stamp is sent again with the landmark when the simulator sends odom k again.
+  selected with (`lbcs_ros.runtime.pairing.PlanFollower`), whatever order DDS delivers the
+  three topics in: no message on one topic is ordered against another. Nothing waits for
+  what is not coming: `lbcs/plan` is reliable and transient local and keeps the last
+  `PLAN_HISTORY` plans, and a lost plan stamp is sent again with the landmark when the
+  simulator sends odom k again.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from collections import OrderedDict
-from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Any, NamedTuple
 
-from lbcs_ros.core import ScenarioError, Subsystem, System
+from lbcs_ros.core import ScenarioError
 from lbcs_ros.core.frames import quaternion_to_yaw
 from lbcs_ros.core.vehicles import State
+from lbcs_ros.planning.landmarks import plan_scenario
+from lbcs_ros.runtime.stamps import stamp_ns
 from lbcs_ros.scenario import Scenario
-from lbcs_ros.scenario.model import plan_scenario
 
 PLAN_HISTORY = 10  # plans a late or slow follower can still get from lbcs/plan
-_MEMORY = 1000  # stamps remembered while pairing
 
 
 @dataclass(frozen=True)
@@ -130,110 +129,6 @@ class GoalPlanner:
         return adopted
 
 
-class Ready(NamedTuple):
-    """The action landmark `point` of stamp `key` read in plan `ident` (its closed loop
-    `system`): `sub` is None if the point is no landmark of that plan."""
-
-    key: int
-    sub: Subsystem | None
-    ident: int
-    system: System
-    point: tuple[float, float]
-
-
-class PlanFollower:
-    """The controller's side: each stamp's action landmark, read in the plan it came from.
-
-    `build(None)` is the closed loop of the scenario's own plan, `build((start, goal))` that
-    of a plan from the detector (`Plan`'s inputs). Until the detector's plan stamps are
-    heard (`expect_stamps`, or a first stamp), a landmark is read in the scenario's own plan:
-    that is the plan in force until a goal comes, and a goal's plan only comes into force
-    after the detector has sent stamps. From then on a landmark waits for its stamp, and a
-    stamp for its plan.
-
-    DDS matches the two ends of a link separately, so the first stamps can be lost although
-    this end sees the detector's publisher. Once a stamp is heard, a landmark older than every
-    stamp heard, with no goal's plan known in force at or before it, is therefore read in the
-    scenario's own plan, instead of waiting for a stamp that will never come.
-    """
-
-    def __init__(self, build: Callable[[tuple[State, tuple[float, float]] | None], System]
-                 ) -> None:
-        self.build = build
-        self.inputs: OrderedDict[int, tuple[State, tuple[float, float]] | None] = (
-            OrderedDict({0: None}))
-        self.systems: dict[int, System] = {0: build(None)}
-        self.points: OrderedDict[int, tuple[float, float]] = OrderedDict()
-        self.stamps: OrderedDict[int, int] = OrderedDict()
-        self.stamped = False
-        self.first_stamp: int | None = None  # the oldest stamp key heard
-
-    def expect_stamps(self) -> None:
-        self.stamped = True
-
-    def rebuild(self) -> None:
-        """Every known plan again, after the scenario changed (gains, v_max)."""
-        self.systems = {ident: self.build(inputs) for ident, inputs in self.inputs.items()}
-
-    def add_plan(self, ident: int, start: State, goal: tuple[float, float]) -> list[Ready]:
-        """A plan from lbcs/plan; raises ScenarioError if it cannot be rebuilt here."""
-        if ident == 0 or ident in self.systems:
-            return []  # the scenario's own, or one heard before (transient local)
-        self.systems[ident] = self.build((start, goal))
-        self.inputs[ident] = (start, goal)
-        while len(self.inputs) > PLAN_HISTORY + 1:
-            old, _ = next((k, v) for k, v in self.inputs.items() if k != 0)
-            del self.inputs[old], self.systems[old]
-        return [r for key, want in list(self.stamps.items()) if want == ident
-                for r in self._release(key)]
-
-    def add_stamp(self, key: int, ident: int) -> list[Ready]:
-        self.stamped = True
-        earlier: list[Ready] = []
-        if self.first_stamp is None or key < self.first_stamp:
-            self.first_stamp = key
-            # Landmarks that waited for stamps lost before this one.
-            earlier = [r for old in [k for k in self.points if k < key]
-                       for r in self._release(old)]
-        self.stamps[key] = ident
-        _bound(self.stamps)
-        return earlier + self._release(key)
-
-    def add_landmark(self, key: int, x: float, y: float) -> list[Ready]:
-        self.points[key] = (x, y)
-        _bound(self.points)
-        return self._release(key)
-
-    def _release(self, key: int) -> list[Ready]:
-        point = self.points.get(key)
-        if point is None:
-            return []
-        if key in self.stamps:
-            ident = self.stamps[key]
-        elif self.stamped and not self._before_stamps(key):
-            return []  # its plan stamp is on the way
-        else:
-            ident = 0
-        system = self.systems.get(ident)
-        if system is None:
-            return []  # its plan is on the way
-        del self.points[key]
-        self.stamps.pop(key, None)
-        return [Ready(key, system.subsystem_at_point(*point), ident, system, point)]
-
-
-    def _before_stamps(self, key: int) -> bool:
-        """True if `key` precedes every stamp heard and no goal's plan can be in force there."""
-        if self.first_stamp is None or key >= self.first_stamp:
-            return False
-        return not any(0 < ident <= key for ident in self.systems)
-
-
-def _bound(pending: OrderedDict[int, object]) -> None:
-    while len(pending) > _MEMORY:
-        pending.popitem(last=False)
-
-
 def plan_inputs(msg: Any) -> tuple[int, State, tuple[float, float]] | None:
     """(id, start pose, goal) of an lbcs/plan Path (any decoding of nav_msgs/Path: a node's
     message or a bag's); None if it has no poses."""
@@ -242,6 +137,5 @@ def plan_inputs(msg: Any) -> tuple[int, State, tuple[float, float]] | None:
     first, last = msg.poses[0].pose, msg.poses[-1].pose
     q = first.orientation
     start = (first.position.x, first.position.y, quaternion_to_yaw(q.x, q.y, q.z, q.w))
-    stamp = msg.header.stamp
-    return (int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec), start,
+    return (stamp_ns(msg.header.stamp), start,
             (last.position.x, last.position.y))

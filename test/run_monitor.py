@@ -13,7 +13,9 @@ from std_msgs.msg import Float64, Int32
 
 from lbcs_ros.bag.streams import Streams
 from lbcs_ros.core.frames import quaternion_to_yaw
-from lbcs_ros.ros.common import STREAM_QOS, stamp_ns, stamped_by_default
+from lbcs_ros.ros.cmd_vel import stamped_by_default
+from lbcs_ros.ros.qos import STREAM_QOS
+from lbcs_ros.runtime.stamps import stamp_ns
 
 # A whole run deep: the monitor is no part of the lockstep loop, so on a loaded machine its
 # process can fall more than STREAM_QOS's 100 messages behind it (seen: 51 of 4001 odoms

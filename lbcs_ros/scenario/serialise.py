@@ -1,0 +1,75 @@
+# SPDX-License-Identifier: Apache-2.0
+"""The one serialisation of a scenario: `to_mapping`, and `world`, the part of it runs carry."""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import TYPE_CHECKING, Any
+
+from lbcs_ros.io.limits import MAX_STEPS_PER_RUN
+from lbcs_ros.planning.landmarks import plan_record
+
+if TYPE_CHECKING:  # the scenario's methods call these; typing only, no import cycle
+    from lbcs_ros.scenario.model import Scenario
+
+_WORLD_CAR = ("eta", "l", "phi_max", "v_max", "steering")
+
+
+def to_mapping(scenario: Scenario) -> dict[str, Any]:
+    """This scenario as a mapping `parse_scenario` accepts, random worlds resolved.
+
+    Recordings carry it (topic lbcs/scenario), so a bag can be replayed through the
+    same closed loop it was made with.
+    """
+    g = scenario.gains
+    gains: dict[str, Any] = {"mu": g.mu, "varphi": g.varphi, "gamma": g.gamma,
+                             "epsilon": g.epsilon}
+    if scenario.rule in ("hierarchical", "planned"):
+        gains["alpha"] = list(g.alpha)
+    else:
+        gains["lambda"] = g.lam
+    if len(scenario.obstacles):
+        gains["beta"] = list(g.beta)
+    i = scenario.integration
+    out: dict[str, Any] = {
+        "name": scenario.name, "description": scenario.description, "model": scenario.model,
+        "rule": scenario.rule, "start": list(scenario.start),
+        "target": {"position": list(scenario.target), "radius": scenario.target_radius},
+        "robot_radius": scenario.robot_radius,
+        "landmarks": scenario.landmarks.tolist(), "obstacles": scenario.obstacles.tolist(),
+        "gains": gains,
+        "integration": {"mode": i.mode, "dt": i.dt, "t_final": i.t_final,
+                        "safe_fraction": i.safe_fraction, "stop_at_target": i.stop_at_target},
+    }
+    if i.max_steps != MAX_STEPS_PER_RUN:  # only then: recordings stay as they were
+        out["integration"]["max_steps"] = i.max_steps
+    out["stall"] = dataclasses.asdict(scenario.stall)
+    out["escape"] = dataclasses.asdict(scenario.escape)
+    out["planning"] = dataclasses.asdict(scenario.planning)
+    if scenario.limits.enabled:  # only then: recordings of runs without them stay as they were
+        out["limits"] = dataclasses.asdict(scenario.limits)
+    if scenario.car is not None:
+        c = scenario.car
+        out["car"] = {"eta": c.eta, "l": c.l, "clearance": list(c.clearance),
+                      "v_max": c.v_max, "chi": c.chi, "phi_max": c.phi_max,
+                      "steering": c.steering}
+    if scenario.detection is not None:
+        out["detection"] = {"range": scenario.detection.range_,
+                            "half_angle": scenario.detection.half_angle}
+    return out
+
+
+def world(scenario: Scenario) -> dict[str, Any]:
+    """The resolved world as plain data (JSON), for CSV headers, bags and plots: the
+    mapping's world keys, the target as [x, y, r], the car's shape and limits, the plan."""
+    m = to_mapping(scenario)
+    out: dict[str, Any] = {key: m[key] for key in ("name", "model", "rule", "start")}
+    out["target"] = [*m["target"]["position"], m["target"]["radius"]]
+    out.update((key, m[key]) for key in ("robot_radius", "landmarks", "obstacles"))
+    if "detection" in m:
+        out["detection"] = m["detection"]
+    if "car" in m:
+        out["car"] = {key: m["car"][key] for key in _WORLD_CAR}
+    if scenario.landmark_plan is not None:
+        out["plan"] = plan_record(scenario.landmark_plan)
+    return out
