@@ -238,7 +238,7 @@ def test_simulator_without_tf2_msgs_warns_once_and_runs(ros_env: dict[str, str])
         "time_scale": 1000.0, "integration.t_final": 3.0})]
     done = subprocess.run(cmd, env=ros_env, capture_output=True, text=True, timeout=60)
     out = done.stdout + done.stderr
-    assert done.returncode == 1, out  # t_final without reaching the target
+    assert done.returncode == 1, out  # did not reach the target by t_final
     assert "finished at t = 3 s" in out, out
     warnings = [line for line in out.splitlines() if "running without /tf" in line]
     assert len(warnings) == 1 and "tf2_msgs is not installed" in warnings[0], out

@@ -211,7 +211,7 @@ def test_real_time_x10_applies_each_steps_own_command(ros: RosHarness) -> None:
     sim = ros.start("simulator", params["simulator"])
     ros.spin_until(lambda: sim.popen.poll() is not None, timeout=150, what="the simulator")
     ros.spin_for(0.3)
-    assert "COLLISION" not in sim.text() and "finished at t = 3 s" in sim.text(), sim.text()
+    assert "collided" not in sim.text() and "finished at t = 3 s" in sim.text(), sim.text()
     steps = [(stamp_ns(a.header.stamp), b) for a, b in itertools.pairwise(odoms)
              if stamp_ns(b.header.stamp) > stamp_ns(a.header.stamp)]
     own = sum(commands.get(k) == (b.twist.twist.linear.x, b.twist.twist.linear.y)

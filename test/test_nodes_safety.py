@@ -283,7 +283,7 @@ def test_sigkill_mid_run_leaves_the_vehicle_at_rest(ros: RosHarness, victim: str
         if victim == "landmark_detector":
             assert cmds[-1][1:] == (0.0, 0.0, 0.0)
     assert min(system.field.clearance(o[1], o[2]) for o in odom) > 0.0
-    assert "COLLISION" not in procs["simulator"].text()
+    assert "collided" not in procs["simulator"].text()
     for name, proc in procs.items():
         if name != victim:
             assert proc.popen.poll() is None, proc.text()

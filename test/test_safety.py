@@ -128,10 +128,10 @@ def test_demo_reports_the_simulators_collision() -> None:
     from lbcs_ros.cli.demo import apply_verdict, simulator_verdict
     from lbcs_ros.cli.simulate import report
 
-    log = ("[INFO] [1.2] [simulator]: finished at t = 1.06 s: COLLISION with obstacles[3]; "
+    log = ("[INFO] [1.2] [simulator]: finished at t = 1.06 s: collided with obstacles[3]; "
            "pose (14.2337, 27.1691, 0.0000), distance 10.9826\n")
     verdict = simulator_verdict(log)
-    assert verdict == (1.06, "COLLISION with obstacles[3]", 14.2337, 27.1691)
+    assert verdict == (1.06, "collided with obstacles[3]", 14.2337, 27.1691)
     scenario = load_scenario(SCENARIOS / "example_8_2.yaml", {"integration.t_final": 0.05})
     run = scenario.run()
     apply_verdict(run, *verdict)

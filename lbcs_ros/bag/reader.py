@@ -17,7 +17,6 @@ import zlib
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field, replace
 from pathlib import Path, PurePosixPath
-from types import TracebackType
 from typing import Any, NamedTuple
 
 from mcap.exceptions import McapError
@@ -26,7 +25,7 @@ from mcap.reader import SeekingReader
 from lbcs_ros.io.files import parse_yaml
 
 from . import mcapscan
-from .errors import BagError
+from .errors import BagError, Opened
 from .metadata import METADATA_FILE, BagMetadata, read_metadata
 from .qos import QosDict, load_profiles
 
@@ -395,7 +394,7 @@ class _File:
             self.warning = f"{self.path}: {reason}; stopped reading this file there"
 
 
-class BagReader:
+class BagReader(Opened):
     """Reader for one bag; use as a context manager or call open()/close()."""
 
     def __init__(self, path: str | Path, *, tolerant: bool = False) -> None:
@@ -459,17 +458,6 @@ class BagReader:
                     known.type_description_hash = (
                         known.type_description_hash or meta.type_description_hash
                     )
-
-    def __enter__(self) -> BagReader:
-        return self.open()
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.close()
 
     def close(self) -> None:
         """Release the files (nothing is held open between reads)."""

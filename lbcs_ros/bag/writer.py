@@ -17,14 +17,13 @@ import time
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from types import TracebackType
 from typing import IO
 
 from mcap import __version__ as _mcap_version
 from mcap.writer import CompressionType
 from mcap.writer import Writer as McapWriter
 
-from .errors import BagError
+from .errors import BagError, Opened
 from .metadata import METADATA_FILE, BagMetadata, FileMetadata, TopicMetadata, write_metadata
 from .msgdefs import get_definition, type_hash
 from .qos import QosDict, dump_profiles
@@ -56,7 +55,7 @@ def bag_paths(target: str | Path) -> tuple[Path | None, Path]:
     return target, target / f"{target.name}_0.mcap"
 
 
-class BagWriter:
+class BagWriter(Opened):
     """Writer for one rosbag2 MCAP bag; use as a context manager or call open()/close()."""
 
     def __init__(
@@ -164,17 +163,6 @@ class BagWriter:
         except OSError as exc:
             self._failed = True
             raise BagError(str(self.mcap_path), f"cannot write: {_reason(exc)}") from None
-
-    def __enter__(self) -> BagWriter:
-        return self.open()
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.close()
 
     @property
     def is_open(self) -> bool:

@@ -16,7 +16,7 @@ import time
 from pathlib import Path
 
 from lbcs_ros.core import ScenarioError
-from lbcs_ros.core.record import Collision, Run
+from lbcs_ros.core.record import VERDICTS, Collision, Run
 from lbcs_ros.io.share import share_file
 from lbcs_ros.scenario import load_scenario
 
@@ -49,7 +49,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 _VERDICT = re.compile(r"finished at t = (\S+) s: ([^;]+); pose \((\S+), (\S+), ")
-_OBSTACLE = re.compile(r"COLLISION with obstacles\[(\d+)\]")
+_OBSTACLE = re.compile(VERDICTS["collision"] + r" with obstacles\[(\d+)\]")
 
 
 def simulator_verdict(log: str) -> tuple[float, str, float, float] | None:

@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from lbcs_ros.core import MODES, Run, ScenarioError, UnreachableError, format_switching_record
+from lbcs_ros.core.record import VERDICTS
 from lbcs_ros.scenario import Scenario, load_scenario
 
 
@@ -102,10 +103,7 @@ def report(scenario: Scenario, result: Run, quiet: bool = False) -> str:
              f"dt {result.dt:g} s, t_final {integ.t_final:g} s"]
     if not quiet:
         lines.append(format_switching_record(result.switching_record(), result.dt))
-    verdict = {"reached": "reached the target", "timeout": "did not reach the target by t_final",
-               "collision": "collided", "stalled": "stalled",
-               "step_underflow": "stopped: no acceptable step"}[result.status]
-    lines.append(f"result           {verdict}")
+    lines.append(f"result           {VERDICTS[result.status]}")
     if result.stall is not None:
         st = result.stall
         lines.append(f"stalled          at ({st.x:.4g}, {st.y:.4g}), t = {st.t:g} s, subsystem "

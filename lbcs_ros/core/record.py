@@ -18,6 +18,10 @@ COLUMNS = ("t", "x", "y", "theta", "v", "w", "steering_angle", "subsystem", "lan
            "lyapunov", "clearance")
 INT_COLUMNS = ("subsystem", "landmark")
 STATUSES = ("reached", "timeout", "collision", "stalled", "step_underflow")
+# How a run that ended with each status is told (lbcs simulate's result, the simulator's log).
+VERDICTS = {"reached": "reached the target", "timeout": "did not reach the target by t_final",
+            "collision": "collided", "stalled": "stalled",
+            "step_underflow": "stopped: no acceptable step"}
 WORLD_PREFIX = "# lbcs_ros world: "
 
 # I(S|p): for each subsystem p, the [start, end] sample times of its active intervals.

@@ -14,7 +14,7 @@ import numbers
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
-ErrorType = Callable[[str, str], Exception]  # (field, reason) -> the error to raise
+from lbcs_ros.io.files import ErrorFactory
 
 
 def kind(value: Any) -> str:
@@ -68,7 +68,7 @@ def number_problem(value: Any, lo: float | None = None, hi: float | None = None,
 class Checks:
     """The checks, raising `error(field, reason)`: ScenarioError, SweepError, ..."""
 
-    def __init__(self, error: ErrorType, limit: float | None = None) -> None:
+    def __init__(self, error: ErrorFactory, limit: float | None = None) -> None:
         self.error = error
         self.limit = limit  # the largest magnitude a number may have (None: any finite)
 

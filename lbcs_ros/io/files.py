@@ -55,6 +55,7 @@ __all__ = [
     "MAX_YAML_DEPTH",
     "ErrorFactory",
     "InputError",
+    "OneLineError",
     "parse_yaml",
     "read_bytes",
     "read_text",
@@ -62,8 +63,9 @@ __all__ = [
 ]
 
 
-class InputError(ValueError):
-    """A file that cannot be read as asked; the message is one line, ``<where>: <reason>``."""
+class OneLineError(Exception):
+    """An error whose message is always one line, ``<where>: <reason>``, so a CLI can print
+    it as is: `where` names the file, topic or field, `reason` says what is wrong."""
 
     def __init__(self, where: str, reason: str) -> None:
         where = " ".join(str(where).split())
@@ -71,6 +73,10 @@ class InputError(ValueError):
         super().__init__(f"{where}: {reason}")
         self.where = where
         self.reason = reason
+
+
+class InputError(OneLineError, ValueError):
+    """A file that cannot be read as asked; the message is one line, ``<where>: <reason>``."""
 
 
 ErrorFactory = Callable[[str, str], Exception]

@@ -8,6 +8,7 @@ nodes (recorder, player) run a body of their own that finishes their files first
 from __future__ import annotations
 
 import contextlib
+import functools
 import signal
 import sys
 import threading
@@ -31,6 +32,20 @@ from lbcs_ros.core.jit import prepare_jit
 from lbcs_ros.ros.params import StartupError
 
 N = TypeVar("N", bound=Node)
+
+M = TypeVar("M")
+
+
+def timed(callback: Callable[[N, M], None]) -> Callable[[N, M], None]:
+    """A node's message callback, its CPU time counted in the node's `callback_times`."""
+
+    @functools.wraps(callback)
+    def counted(node: N, msg: M) -> None:
+        with node.callback_times:  # type: ignore[attr-defined]
+            callback(node, msg)
+
+    return counted
+
 
 class CallbackTimes:
     """CPU time of a node's main callback; summarised in the log when the node stops.

@@ -111,11 +111,17 @@ def parse_scenario(data: Any, overrides: Mapping[str, Any] | None = None,
 
     gains = _gains(_mapping(_require(root, "gains", ""), "gains"), rule, n, q)
     integ = _integration(_mapping(_require(root, "integration", ""), "integration"))
-    stall = _stall(_mapping(root.get("stall", {}), "stall"))
+    # Local-minimum detection (on by default): slow and flat for `dwell` seconds.
+    stall = StallSettings(**_settings(_mapping(root.get("stall", {}), "stall"), "stall"))
+    # The escape through a virtual landmark, and planned landmarks (both off by default).
     default_alpha = base_alpha(rule, gains.lam, gains.alpha)
-    escape = _escape(_mapping(root.get("escape", {}), "escape"), default_alpha)
-    planning = _planning(_mapping(root.get("planning", {}), "planning"), default_alpha)
-    limits = _limits(_mapping(root.get("limits", {}), "limits"))
+    escape = EscapeSettings(**_settings(_mapping(root.get("escape", {}), "escape"), "escape",
+                                        alpha=default_alpha))
+    planning = PlanningSettings(**_settings(_mapping(root.get("planning", {}), "planning"),
+                                            "planning", alpha=default_alpha))
+    # Acceleration limits of the sampled loop and the controller node (off by default).
+    limits = AccelerationLimits(**_settings(_mapping(root.get("limits", {}), "limits"),
+                                            "limits"))
     if planning.enabled and escape.enabled:
         raise ScenarioError("escape.enabled", "not with planning.enabled (a planned run "
                             "replans on a stall: planning.replan)")
@@ -219,57 +225,23 @@ def _gains(g: dict[str, Any], rule: str, n: int, q: int) -> Gains:
         beta=beta, lam=lam, epsilon=epsilon)
 
 
-def _flag(mapping: dict[str, Any], key: str, where: str, default: bool) -> bool:
-    value = mapping.get(key, default)
-    if not isinstance(value, bool):
-        raise ScenarioError(f"{where}.{key}", f"must be true or false, got {value!r}")
-    return value
-
-
-def _stall(m: dict[str, Any]) -> StallSettings:
-    """Local-minimum detection (on by default): slow and flat for `dwell` seconds."""
-    _check_keys(m, "stall", "stall")
-    d = StallSettings()
-    return StallSettings(
-        enabled=_flag(m, "enabled", "stall", d.enabled),
-        speed=_leaf(m.get("speed", d.speed), "stall.speed"),
-        gradient=_leaf(m.get("gradient", d.gradient), "stall.gradient"),
-        dwell=_leaf(m.get("dwell", d.dwell), "stall.dwell"))
-
-
-def _escape(m: dict[str, Any], default_alpha: float) -> EscapeSettings:
-    """The escape from a local minimum through a virtual landmark (off by default)."""
-    _check_keys(m, "escape", "escape")
-    d = EscapeSettings()
-    attempts = _whole(m.get("attempts", d.attempts), "escape.attempts", 1)
-    return EscapeSettings(
-        enabled=_flag(m, "enabled", "escape", d.enabled),
-        alpha=_leaf(m.get("alpha", default_alpha), "escape.alpha"),
-        margin=_leaf(m.get("margin", d.margin), "escape.margin"),
-        release=_leaf(m.get("release", d.release), "escape.release"),
-        attempts=attempts)
-
-
-def _planning(m: dict[str, Any], default_alpha: float) -> PlanningSettings:
-    """Planned landmarks (off by default): `lbcs_ros.planning.landmarks`."""
-    _check_keys(m, "planning", "planning")
-    d = PlanningSettings()
-    replan = _whole(m.get("replan", d.replan), "planning.replan", 0)
-    return PlanningSettings(
-        enabled=_flag(m, "enabled", "planning", d.enabled),
-        margin=_leaf(m.get("margin", d.margin), "planning.margin"),
-        spacing=_leaf(m.get("spacing", d.spacing), "planning.spacing"),
-        capture=_leaf(m.get("capture", d.capture), "planning.capture"),
-        alpha=_leaf(m.get("alpha", default_alpha), "planning.alpha"),
-        replan=replan)
-
-
-def _limits(m: dict[str, Any]) -> AccelerationLimits:
-    """Acceleration limits of the sampled loop and the controller node (off by default)."""
-    _check_keys(m, "limits", "limits")
-    return AccelerationLimits(
-        **{key: _leaf(m.get(key, LEAVES[f"limits.{key}"].default), f"limits.{key}")
-           for key in KEYS["limits"]})
+def _settings(m: dict[str, Any], section: str, **defaults: Any) -> dict[str, Any]:
+    """A section of flags and numbers (stall, escape, planning, limits), key by key as its
+    leaves say; `defaults` for the keys whose default follows from other sections."""
+    _check_keys(m, section, section)
+    out: dict[str, Any] = {}
+    for key in KEYS[section]:
+        where, leaf = f"{section}.{key}", LEAVES[f"{section}.{key}"]
+        value = m.get(key, defaults.get(key, leaf.default))
+        if leaf.kind == "flag":
+            if not isinstance(value, bool):
+                raise ScenarioError(where, f"must be true or false, got {value!r}")
+            out[key] = value
+        elif leaf.kind == "integer":
+            out[key] = _whole(value, where, int(leaf.lo or 0))
+        else:
+            out[key] = _leaf(value, where)
+    return out
 
 
 def _integration(i: dict[str, Any]) -> Integration:

@@ -48,7 +48,7 @@ from lbcs_ros.ros.params import NodeParameters, StartupError
 from lbcs_ros.ros.plan_messages import PLAN_QOS
 from lbcs_ros.ros.poses import checked_pose
 from lbcs_ros.ros.qos import LATCHED_QOS, STREAM_QOS, declare_odom_qos
-from lbcs_ros.ros.runner import CallbackTimes, run_node
+from lbcs_ros.ros.runner import CallbackTimes, run_node, timed
 from lbcs_ros.ros.scenario_params import ScenarioParameters
 from lbcs_ros.runtime.goals import plan_inputs
 from lbcs_ros.runtime.pairing import LockstepPairing, PlanFollower, Ready
@@ -169,11 +169,8 @@ class Controller(Node):
 
     # --- inputs -----------------------------------------------------------------------
 
+    @timed
     def on_odom(self, msg: Odometry) -> None:
-        with self.callback_times:
-            self.handle_odom(msg)
-
-    def handle_odom(self, msg: Odometry) -> None:
         pose = checked_pose(self, msg, self.offset)
         if pose is None:
             return
@@ -209,11 +206,8 @@ class Controller(Node):
             return
         self.command(msg, pose, self.landmark)
 
+    @timed
     def on_landmark(self, msg: PointStamped) -> None:
-        with self.callback_times:
-            self.handle_landmark(msg)
-
-    def handle_landmark(self, msg: PointStamped) -> None:
         key = stamp_ns(msg.header.stamp)
         if self.lockstep and self.pairing.answered(key):
             return
@@ -221,11 +215,11 @@ class Controller(Node):
             self.plans.expect_stamps()
         self.take(self.plans.add_landmark(key, msg.point.x, msg.point.y))
 
+    @timed
     def on_plan_stamp(self, msg: TimeReference) -> None:
-        with self.callback_times:
-            key = stamp_ns(msg.header.stamp)
-            if not (self.lockstep and self.pairing.answered(key)):
-                self.take(self.plans.add_stamp(key, stamp_ns(msg.time_ref)))
+        key = stamp_ns(msg.header.stamp)
+        if not (self.lockstep and self.pairing.answered(key)):
+            self.take(self.plans.add_stamp(key, stamp_ns(msg.time_ref)))
 
     def on_plan(self, msg: Path) -> None:
         inputs = plan_inputs(msg)

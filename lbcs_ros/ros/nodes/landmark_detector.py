@@ -37,7 +37,7 @@ from lbcs_ros.ros.params import NodeParameters
 from lbcs_ros.ros.plan_messages import PLAN_QOS, path_message, plan_stamp
 from lbcs_ros.ros.poses import checked_pose
 from lbcs_ros.ros.qos import LATCHED_QOS, STREAM_QOS, declare_odom_qos
-from lbcs_ros.ros.runner import CallbackTimes, run_node
+from lbcs_ros.ros.runner import CallbackTimes, run_node, timed
 from lbcs_ros.ros.scenario_params import ScenarioParameters
 from lbcs_ros.runtime.goals import GoalPlanner, Plan
 from lbcs_ros.runtime.stamps import stamp_ns
@@ -100,11 +100,8 @@ class LandmarkDetector(Node):
     def publish_scenario(self) -> None:
         self.scenario_pub.publish(String(data=json.dumps(self.planner.base.to_mapping())))
 
+    @timed
     def on_odom(self, msg: Odometry) -> None:
-        with self.callback_times:
-            self.handle_odom(msg)
-
-    def handle_odom(self, msg: Odometry) -> None:
         pose = checked_pose(self, msg, self.offset)
         if pose is None:
             return

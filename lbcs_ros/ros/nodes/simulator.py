@@ -28,7 +28,6 @@ from visualization_msgs.msg import MarkerArray
 
 from lbcs_ros.core import ScenarioError
 from lbcs_ros.core.frames import yaw_to_quaternion
-from lbcs_ros.core.integration import plant_step, segment_hits_obstacle
 from lbcs_ros.core.vehicles import State
 from lbcs_ros.planning.landmarks import plan_scenario
 from lbcs_ros.ros import markers
@@ -37,15 +36,15 @@ from lbcs_ros.ros.params import NodeParameters
 from lbcs_ros.ros.plan_messages import PLAN_QOS
 from lbcs_ros.ros.poses import seconds_to_stamp
 from lbcs_ros.ros.qos import LATCHED_QOS, STREAM_QOS
-from lbcs_ros.ros.runner import CallbackTimes, run_node, wait_for_acknowledgements
+from lbcs_ros.ros.runner import CallbackTimes, run_node, timed, wait_for_acknowledgements
 from lbcs_ros.ros.scenario_params import ScenarioParameters
 from lbcs_ros.ros.tf import TfBroadcaster
 from lbcs_ros.runtime.goals import plan_inputs
 from lbcs_ros.runtime.lockstep import UnstampedAnswers
+from lbcs_ros.runtime.plant import Plant
 from lbcs_ros.runtime.safety import ZERO_TWIST, CommandHold, finite_twist
 from lbcs_ros.runtime.stamps import stamp_ns
 
-_MAX_TRAJECTORY_POINTS = 2000
 # exit_on_finish: wall s to wait for the subscribers to acknowledge the final state.
 _EXIT_ACK_TIMEOUT = 5.0
 
@@ -107,11 +106,9 @@ class Simulator(Node):
         params.refuse_unknown_overrides()
 
         self.callback_times = CallbackTimes(self, "cmd_vel")
-        self.state: State = scenario.start
-        self.k = 0
-        self.last_steps = round(scenario.integration.t_final / self.dt)
+        self.plant = Plant(self.system, scenario.start, self.dt,
+                           scenario.integration.t_final, scenario.integration.stop_at_target)
         self.twist = ZERO_TWIST  # what the step being taken applies
-        self.trajectory: list[tuple[float, float]] = [scenario.start[:2]]
         self.finished = False
         self.started = False
         self.connected_since: float | None = None
@@ -167,7 +164,11 @@ class Simulator(Node):
 
     @property
     def t(self) -> float:
-        return self.k * self.dt
+        return self.plant.t
+
+    @property
+    def state(self) -> State:
+        return self.plant.state
 
     def tick(self) -> None:
         """Real time: advance one period with the latest command held (once it is in)."""
@@ -193,33 +194,22 @@ class Simulator(Node):
             self.step_timer = self.create_timer(self.dt / self.time_scale, self.tick)
 
     def advance(self) -> None:
-        before = self.state
-        self.state = plant_step(self.system, self.state, self.twist, self.dt)
-        self.k += 1
-        hit = segment_hits_obstacle(self.system, before, self.state)
-        self.trajectory.append(self.state[:2])
-        if len(self.trajectory) > _MAX_TRAJECTORY_POINTS:
-            self.trajectory = [*self.trajectory[::2], self.trajectory[-1]]
+        self.plant.step(self.twist)
         self.publish_odom()
-        self.check_finished(hit)
+        self.check_finished()
 
-    def check_finished(self, hit: int = -1) -> None:
-        in_target = self.system.in_target(self.state)
-        if hit < 0 and not (self.k >= self.last_steps or
-                            (in_target and self.scenario.integration.stop_at_target)):
+    def check_finished(self) -> None:
+        status = self.plant.status()
+        if status is None:
             return
         self.finished = True
         self.twist = ZERO_TWIST
-        if hit >= 0:
-            what = f"COLLISION with obstacles[{hit}]"
-            self.get_logger().error(f"t = {self.t:g} s: the step entered obstacles[{hit}]")
-        elif in_target:
-            what = "reached the target"
-        else:
-            what = "t_final without reaching the target"
+        if status == "collision":
+            self.get_logger().error(f"t = {self.t:g} s: the step entered "
+                                    f"obstacles[{self.plant.hit}]")
         self.get_logger().info(
-            f"finished at t = {self.t:g} s: {what}; pose ({self.state[0]:.4f}, "
-            f"{self.state[1]:.4f}, {self.state[2]:.4f}), "
+            f"finished at t = {self.t:g} s: {self.plant.verdict(status)}; pose "
+            f"({self.state[0]:.4f}, {self.state[1]:.4f}, {self.state[2]:.4f}), "
             f"distance {self.system.distance_to_target(self.state):.4f}")
         self.publish_markers()
         if self.exit_on_finish:
@@ -232,13 +222,10 @@ class Simulator(Node):
                 self.get_logger().warning(
                     f"exiting with the last {', '.join(late)} not acknowledged by every "
                     f"subscriber within {_EXIT_ACK_TIMEOUT:g} s")
-            raise SystemExit(0 if in_target and hit < 0 else 1)
+            raise SystemExit(0 if status == "reached" else 1)
 
+    @timed
     def on_cmd_vel(self, msg: Twist | TwistStamped) -> None:
-        with self.callback_times:
-            self.handle_cmd_vel(msg)
-
-    def handle_cmd_vel(self, msg: Twist | TwistStamped) -> None:
         twist = msg.twist if isinstance(msg, TwistStamped) else msg
         values = (twist.linear.x, twist.linear.y, twist.angular.z)
         if not finite_twist(values):
@@ -273,7 +260,7 @@ class Simulator(Node):
             return
         self.plan_ident = ident
         self.scenario = planned
-        self.system = planned.build_system()
+        self.system = self.plant.system = planned.build_system()
         self.world = markers.world_markers(planned, seconds_to_stamp(self.t), self.frame_id)
         self.get_logger().info(f"t = {self.t:g} s: the target is now ({goal[0]:g}, "
                                f"{goal[1]:g}) (lbcs/plan of t = {ident * 1e-9:.3f} s)")
@@ -351,7 +338,7 @@ class Simulator(Node):
 
     def publish_markers(self) -> None:
         stamp = seconds_to_stamp(self.t)
-        vehicle = markers.vehicle_markers(self.scenario, self.state, stamp, self.trajectory,
+        vehicle = markers.vehicle_markers(self.scenario, self.state, stamp, self.plant.trajectory,
                                           self.frame_id)
         self.marker_pub.publish(markers.as_array(self.world + vehicle))
 

@@ -1,0 +1,60 @@
+# SPDX-License-Identifier: Apache-2.0
+"""The simulator's vehicle: the plant (41) or (5) stepped with a held command, and the end of
+its run told with the core's statuses (`lbcs_ros.core.record.STATUSES`). No ROS in here."""
+
+from __future__ import annotations
+
+from lbcs_ros.core import System
+from lbcs_ros.core.integration import plant_step, segment_hits_obstacle
+from lbcs_ros.core.record import VERDICTS
+from lbcs_ros.core.vehicles import State
+
+MAX_TRAJECTORY_POINTS = 2000  # the trajectory the markers draw, thinned beyond this
+
+Twist = tuple[float, float, float]  # (linear x, linear y, angular z) in the body frame
+
+
+class Plant:
+    """The vehicle of `system` from `start`, `dt` per step, until t_final or the target."""
+
+    def __init__(self, system: System, start: State, dt: float, t_final: float,
+                 stop_at_target: bool) -> None:
+        self.system = system
+        self.state = start
+        self.dt = dt
+        self.k = 0
+        self.last_steps = round(t_final / dt)
+        self.stop_at_target = stop_at_target
+        self.hit = -1  # the obstacle the last step entered
+        self.trajectory: list[tuple[float, float]] = [(start[0], start[1])]
+
+    @property
+    def t(self) -> float:
+        return self.k * self.dt
+
+    def step(self, twist: Twist) -> None:
+        """One step of dt with `twist` held (zero-order hold, as `--mode sampled`)."""
+        before = self.state
+        self.state = plant_step(self.system, self.state, twist, self.dt)
+        self.k += 1
+        self.hit = segment_hits_obstacle(self.system, before, self.state)
+        self.trajectory.append((self.state[0], self.state[1]))
+        if len(self.trajectory) > MAX_TRAJECTORY_POINTS:
+            self.trajectory = [*self.trajectory[::2], self.trajectory[-1]]
+
+    def status(self) -> str | None:
+        """How the run ended at this step (collision, reached, timeout), or None if it goes
+        on. At t_final inside the target counts as reached."""
+        in_target = self.system.in_target(self.state)
+        if self.hit >= 0:
+            return "collision"
+        if in_target and self.stop_at_target:
+            return "reached"
+        if self.k >= self.last_steps:
+            return "reached" if in_target else "timeout"
+        return None
+
+    def verdict(self, status: str) -> str:
+        """The status as the simulator's log says it; a collision names the obstacle."""
+        text = VERDICTS[status]
+        return f"{text} with obstacles[{self.hit}]" if status == "collision" else text
