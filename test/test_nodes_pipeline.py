@@ -153,8 +153,10 @@ def test_a_subscriber_that_fell_behind_gets_the_final_odom(ros: RosHarness,
         "time_scale": 10.0, "wait_for_subscribers": 3, "integration.t_final": 3.0}})
     log = tmp_path / "listener.log"
     with log.open("wb") as out:
+        # From test/: the script imports the tests' run_monitor.
         listener = subprocess.Popen([sys.executable, "-c", LISTENER], env=ros.env,
-                                    stdout=out, stderr=subprocess.STDOUT)
+                                    cwd=Path(__file__).parent, stdout=out,
+                                    stderr=subprocess.STDOUT)
     try:
         for node in ("landmark_detector", "controller"):
             ros.start(node, params[node])
