@@ -17,8 +17,8 @@ import numpy as np
 import pytest
 from conftest import SCENARIOS, RosHarness
 
-from lbcs_ros.ros.common import stamp_ns
 from lbcs_ros.ros.processes import NODES, pipeline_params
+from lbcs_ros.runtime.stamps import stamp_ns
 from lbcs_ros.scenario import load_scenario
 
 pytest.importorskip("rclpy")
@@ -26,7 +26,7 @@ pytest.importorskip("rclpy")
 
 def run_pipeline(ros: RosHarness, name: str, lockstep: bool,
                  overrides: dict | None = None, simulator: dict | None = None):
-    from lbcs_ros.ros.monitor import RunMonitor
+    from run_monitor import RunMonitor
 
     monitor = RunMonitor(context=ros.context)
     ros.executor.add_node(monitor)
@@ -125,8 +125,8 @@ LISTENER = """
 import rclpy
 from nav_msgs.msg import Odometry
 from rclpy.executors import ExternalShutdownException
-from lbcs_ros.ros.common import stamp_ns
-from lbcs_ros.ros.monitor import MONITOR_QOS
+from lbcs_ros.runtime.stamps import stamp_ns
+from run_monitor import MONITOR_QOS
 
 rclpy.init()
 node = rclpy.create_node("slow_listener")
@@ -153,8 +153,10 @@ def test_a_subscriber_that_fell_behind_gets_the_final_odom(ros: RosHarness,
         "time_scale": 10.0, "wait_for_subscribers": 3, "integration.t_final": 3.0}})
     log = tmp_path / "listener.log"
     with log.open("wb") as out:
+        # From test/: the script imports the tests' run_monitor.
         listener = subprocess.Popen([sys.executable, "-c", LISTENER], env=ros.env,
-                                    stdout=out, stderr=subprocess.STDOUT)
+                                    cwd=Path(__file__).parent, stdout=out,
+                                    stderr=subprocess.STDOUT)
     try:
         for node in ("landmark_detector", "controller"):
             ros.start(node, params[node])
@@ -189,7 +191,7 @@ def test_real_time_x10_applies_each_steps_own_command(ros: RosHarness) -> None:
     from geometry_msgs.msg import TwistStamped
     from nav_msgs.msg import Odometry
 
-    from lbcs_ros.ros.common import STREAM_QOS
+    from lbcs_ros.ros.qos import STREAM_QOS
 
     path = SCENARIOS / "example_8_2.yaml"
     system = load_scenario(path).build_system()
@@ -211,7 +213,7 @@ def test_real_time_x10_applies_each_steps_own_command(ros: RosHarness) -> None:
     sim = ros.start("simulator", params["simulator"])
     ros.spin_until(lambda: sim.popen.poll() is not None, timeout=150, what="the simulator")
     ros.spin_for(0.3)
-    assert "COLLISION" not in sim.text() and "finished at t = 3 s" in sim.text(), sim.text()
+    assert "collided" not in sim.text() and "finished at t = 3 s" in sim.text(), sim.text()
     steps = [(stamp_ns(a.header.stamp), b) for a, b in itertools.pairwise(odoms)
              if stamp_ns(b.header.stamp) > stamp_ns(a.header.stamp)]
     own = sum(commands.get(k) == (b.twist.twist.linear.x, b.twist.twist.linear.y)

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 from goal_world import GOAL, write_world
 
-from lbcs_ros.runtime.plans import GoalPlanner
+from lbcs_ros.planning.landmarks import plan_scenario
+from lbcs_ros.runtime.goals import GoalPlanner
 from lbcs_ros.scenario import load_scenario
-from lbcs_ros.scenario.model import plan_scenario
 
 DT_NS = 100_000_000
 
@@ -25,7 +25,7 @@ def test_a_plan_rebuilt_from_its_path_message_is_the_detectors_to_the_bit(world)
 
     from lbcs_ros.ros.markers import plan_markers
     from lbcs_ros.ros.plan_messages import path_message
-    from lbcs_ros.runtime.plans import plan_inputs
+    from lbcs_ros.runtime.goals import plan_inputs
 
     planner = GoalPlanner(world, "odom")
     planner.odom(0, (1.0, -1.5, 2.5))
