@@ -346,7 +346,10 @@ def simulate(system: System, start: State, dt: float, t_final: float, mode: str 
             MODES.index(mode), float(dt), steps, k, resume, *state, *previous,
             float(safe_fraction), bool(stop_at_target), window, *bounds, out, gradients)
         state, previous = (rest[0], rest[1], rest[2]), (rest[3], rest[4])
-        resume = status == STALLED and rule is not None and rule.on_stall(state[0], state[1])
+        # A planned run answers "no acceptable step" like a stall: a replan from here.
+        answers = status == STALLED or (status == STEP_UNDERFLOW
+                                        and getattr(rule, "replans_on_underflow", False))
+        resume = answers and rule is not None and rule.on_stall(state[0], state[1])
         if not resume:
             break
     run = run_from_table(out[:k + 1], STATUSES[status], mode, dt)

@@ -85,7 +85,7 @@ from lbcs_ros.core.errors import ScenarioError, UnreachableError
 from lbcs_ros.core.potentials import NO_LANDMARK, FloatArray, LyapunovField, Subsystem
 from lbcs_ros.core.switching import INDEX, PATH, TableRule, rule_data, subsystem_table
 from lbcs_ros.io.limits import MAX_PLANNED_LANDMARKS
-from lbcs_ros.planning.paths import PlannedPath, plan_path
+from lbcs_ros.planning.paths import PlannedPath, Unreachable, plan_path
 
 if TYPE_CHECKING:
     from lbcs_ros.scenario.model import Scenario
@@ -277,7 +277,8 @@ class PathRule(TableRule):
     (`scenario.plan_scenario(scenario, start=pose)`), which starts at index 0.
 
     A stall (the detector of `lbcs_ros.core.stall`) calls `on_stall`: with a `replanner`
-    and attempts left, the rule loads a new plan from where the robot stands. For this rule
+    and attempts left, the rule loads a new plan from where the robot stands; so does safe
+    mode's "no acceptable step" (`replans_on_underflow`). For this rule
     a stall is no progress for `stall.dwell`, whatever the gradient
     (`stall_without_progress`): a replan helps a robot held away from any minimum too, e.g.
     a car whose steering-feasible law chatters on its gear change (A = 0 in
@@ -287,6 +288,7 @@ class PathRule(TableRule):
     """
 
     stall_without_progress = True
+    replans_on_underflow = True  # safe mode's "no acceptable step" is answered the same way
 
     def __init__(
         self,
@@ -385,9 +387,9 @@ class PathRule(TableRule):
         return {"replans": list(self.replans)}
 
 
-# Planned runs replan with a smaller spacing each time, and plan with less margin when
-# no path keeps the full margin (a narrow passage): these fractions of it, in order.
-_MARGIN_FRACTIONS = (1.0, 0.5, 0.0)
+# Where no path keeps the full margin (a narrow passage), the planner keeps the largest
+# margin some path has, found to this fraction of the full margin by bisection.
+_MARGIN_BISECTIONS = 8
 
 
 def plan_landmarks(scenario: Scenario, start: tuple[float, float], target: tuple[float, float],
@@ -395,27 +397,38 @@ def plan_landmarks(scenario: Scenario, start: tuple[float, float], target: tuple
     """Landmarks along a shortest path from `start` to `target`, or why there is none.
 
     The path keeps `planning.margin` (for the car at least rho - r_v - min r_k, so that
-    its arcs can be steered, `lbcs_ros.planning.landmarks`); where no path keeps it, half of
-    it, then none. Replan `attempt` k places the landmarks at spacing / (k + 1).
+    its arcs can be steered, `lbcs_ros.planning.landmarks`); where no path keeps it, the
+    largest margin one keeps (to 1/256 of it: `_MARGIN_BISECTIONS`). Never margin 0 where
+    some path keeps more: landmarks on an arc of margin 0 lie on W_k = 0, where L2p (25) is
+    infinite and no minimiser of it can be located (alpha_p would climb to its cap). Replan
+    `attempt` k places the landmarks at spacing / (k + 1).
     """
     settings = scenario.planning
     margin = settings.margin
     rho = scenario.car.rho if scenario.car is not None else None
     if rho is not None and len(scenario.obstacles):
         margin = max(margin, rho - scenario.robot_radius - float(scenario.obstacles[:, 2].min()))
-    reason = ""
-    for fraction in _MARGIN_FRACTIONS:
-        path = plan_path(start, target, scenario.obstacles, scenario.robot_radius,
-                         margin * fraction)
+
+    def path_at(m: float) -> PlannedPath | Unreachable:
+        return plan_path(start, target, scenario.obstacles, scenario.robot_radius, m)
+
+    path, kept = path_at(margin), margin
+    if not isinstance(path, PlannedPath) and margin > 0.0:
+        path, kept = path_at(0.0), 0.0
         if isinstance(path, PlannedPath):
-            assert settings.alpha is not None  # resolved by parse_scenario
-            return place_landmarks(path, scenario.field(target), settings.spacing / (attempt + 1),
-                                   settings.capture, settings.alpha, margin * fraction,
-                                   scenario.target_radius, rho)
-        reason = path.reason
-        if margin == 0.0:
-            break
-    return reason
+            lo, hi = 0.0, margin  # a path keeps lo, none keeps hi
+            for _ in range(_MARGIN_BISECTIONS):
+                mid = 0.5 * (lo + hi)
+                wider = path_at(mid)
+                if isinstance(wider, PlannedPath):
+                    path, kept, lo = wider, mid, mid
+                else:
+                    hi = mid
+    if not isinstance(path, PlannedPath):
+        return path.reason
+    assert settings.alpha is not None  # resolved by parse_scenario
+    return place_landmarks(path, scenario.field(target), settings.spacing / (attempt + 1),
+                           settings.capture, settings.alpha, kept, scenario.target_radius, rho)
 
 
 def plan_record(plan: LandmarkPlan) -> dict[str, Any]:

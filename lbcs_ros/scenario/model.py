@@ -59,7 +59,7 @@ _MAX_PLACEMENT_TRIES = 10_000
 REQUIRED = None  # a Leaf default: the file must give it (or it follows from other keys)
 
 _KEYS: dict[str, tuple[str, ...]] = {
-    "": ("name", "description", "model", "rule", "start", "target", "robot_radius", "car",
+    "": ("name", "description", "model", "rule", "start", "target", "robot_radius", "v_max", "car",
          "landmarks", "obstacles", "gains", "detection", "integration", "stall", "escape",
          "planning", "limits"),
     "target": ("position", "radius"),
@@ -105,6 +105,7 @@ LEAVES: dict[str, Leaf] = {
     "start": Leaf("vector", size=3), "target.position": Leaf("vector", size=2),
     "target.radius": Leaf("number", **_POSITIVE),
     "robot_radius": Leaf("number", **_POSITIVE),  # the car's protective radius r_v if unset
+    "v_max": Leaf("number", 0.0, lo=0.0, only="point_mass"),  # m/s, 0 = none; car: car.v_max
     "car.eta": Leaf("number", **_POSITIVE, only="car"),
     "car.l": Leaf("number", **_POSITIVE, only="car"),
     "car.clearance": Leaf("gain", 0.0, lo=0.0, size=2, only="car"),
@@ -227,6 +228,7 @@ class Scenario:
     planning: PlanningSettings = dataclasses.field(default_factory=PlanningSettings)
     landmark_plan: LandmarkPlan | None = None
     limits: AccelerationLimits = dataclasses.field(default_factory=AccelerationLimits)
+    v_max: float = 0.0  # the point mass's speed limit (m/s), 0 = none; the car's is car.v_max
 
     @property
     def plan(self) -> PlannedPath | None:
@@ -265,7 +267,8 @@ class Scenario:
                                  self.gains.lam)
         if self.car is None:
             law = LawData(POINT_MASS_LAW, mu=float(self.gains.mu),
-                          varphi=float(self.gains.varphi))
+                          varphi=float(self.gains.varphi),
+                          speed_limit=float(self.v_max) if self.v_max > 0.0 else math.inf)
         else:
             car = self.car
             law = LawData(FEASIBLE_LAW if car.steering == "feasible" else STEERING_LAW,
@@ -320,6 +323,8 @@ class Scenario:
         out["planning"] = dataclasses.asdict(self.planning)
         if self.limits.enabled:  # only then: recordings of runs without them stay as they were
             out["limits"] = dataclasses.asdict(self.limits)
+        if self.v_max > 0.0:  # only then: recordings of runs without it stay as they were
+            out["v_max"] = self.v_max
         if self.car is not None:
             c = self.car
             out["car"] = {"eta": c.eta, "l": c.l, "clearance": list(c.clearance),
@@ -338,6 +343,8 @@ class Scenario:
             "robot_radius": self.robot_radius,
             "landmarks": self.landmarks.tolist(), "obstacles": self.obstacles.tolist(),
         }
+        if self.v_max > 0.0:
+            out["v_max"] = self.v_max
         if self.detection is not None:
             out["detection"] = {"range": self.detection.range_,
                                 "half_angle": self.detection.half_angle}
@@ -404,7 +411,10 @@ def parse_scenario(data: Any, overrides: Mapping[str, Any] | None = None,
     target_radius = _leaf(_require(target_map, "radius", "target"), "target.radius")
 
     car = None
+    v_max = 0.0
     if model == "car":
+        if "v_max" in root:
+            raise ScenarioError("v_max", "only for model: point_mass (the car's is car.v_max)")
         car = _car(_mapping(_require(root, "car", ""), "car"))
         robot_radius = (car.protective_radius if "robot_radius" not in root else
                         _leaf(root["robot_radius"], "robot_radius"))
@@ -412,6 +422,7 @@ def parse_scenario(data: Any, overrides: Mapping[str, Any] | None = None,
         if "car" in root:
             raise ScenarioError("car", "only for model: car")
         robot_radius = _leaf(_require(root, "robot_radius", ""), "robot_radius")
+        v_max = _leaf(root.get("v_max", LEAVES["v_max"].default), "v_max")
 
     obstacles = _disks(root.get("obstacles", []), "obstacles", robot_radius, start[:2], target,
                        None, positive_radius=True)
@@ -454,7 +465,7 @@ def parse_scenario(data: Any, overrides: Mapping[str, Any] | None = None,
         target=(target[0], target[1]), target_radius=target_radius, robot_radius=robot_radius,
         car=car, landmarks=landmarks, obstacles=obstacles, gains=gains, detection=detection,
         integration=integ, stall=stall, escape=escape, source=source, planning=planning,
-        limits=limits)
+        limits=limits, v_max=v_max)
     if not planning.enabled:
         scenario.build_system()  # the rules' own checks (e.g. a landmark beyond the target)
     _check_steps(integ)  # last of the checks, before any work (planning is work)

@@ -71,11 +71,12 @@ class Controller(Node):
     def __init__(self) -> None:
         super().__init__("controller")
         params = self.node_params = NodeParameters(self)
-        # car.v_max is this node's `v_max`: one name for the one limit.
-        self.params = ScenarioParameters(params, on_change=self.rebuild, skip=("car.v_max",))
+        # car.v_max (the point mass's v_max) is this node's `v_max`: one name for one limit.
+        self.params = ScenarioParameters(params, on_change=self.rebuild,
+                                         skip=("car.v_max", "v_max"))
         scenario = self.params.scenario
         self.v_max = float(params.declare(
-            "v_max", scenario.car.v_max if scenario.car is not None else 0.0,
+            "v_max", scenario.car.v_max if scenario.car is not None else scenario.v_max,
             "speed limit on every command (m/s); for the car also v_max of (46); "
             "0 = none (point mass only)", lo=0.0, on_change=self.set_v_max))
         if scenario.car is not None and self.v_max == 0.0:
