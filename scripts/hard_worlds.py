@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: Apache-2.0
-"""The hard worlds of issue 18 (test/acceptance/hard_worlds.py), every one, in each mode.
+"""The hard worlds of issue 18 (test/hard_worlds.py), every one, in each mode.
 
     python scripts/hard_worlds.py [--per-family 55] [--modes safe,sampled] [--jobs 1]
     python scripts/hard_worlds.py --stray [--per-family 8]
@@ -21,8 +21,8 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import math
+import os
 import platform
 import statistics
 import sys
@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "test" / "acceptance"))
+sys.path.insert(0, str(ROOT / "test"))
 
 import hard_worlds as hw  # noqa: E402
 

@@ -389,32 +389,45 @@ class PathRule(TableRule):
 
 # Where no path keeps the full margin (a narrow passage), the planner keeps the largest
 # margin some path has, found to this fraction of the full margin by bisection.
-_MARGIN_BISECTIONS = 8
+_MARGIN_BISECTIONS = 6
+
+
+def held_motion_margin(scenario: Scenario) -> float:
+    """The margin a sampled robot needs beside the continuous loop's: v_max dt.
+
+    A command held for dt moves the robot at most v_max dt before the next one can turn it
+    away; on the hard worlds (`scripts/hard_worlds.py --stray`) the clearance the held loop
+    lost against the continuous one stayed below 0.4 v_max dt. 0 for a point mass without a
+    speed limit: nothing bounds its step (the held-command guard keeps it out instead).
+    """
+    v_max = scenario.car.v_max if scenario.car is not None else scenario.v_max
+    return v_max * scenario.integration.dt if v_max > 0.0 else 0.0
 
 
 def plan_landmarks(scenario: Scenario, start: tuple[float, float], target: tuple[float, float],
                    attempt: int = 0) -> LandmarkPlan | str:
     """Landmarks along a shortest path from `start` to `target`, or why there is none.
 
-    The path keeps `planning.margin` (for the car at least rho - r_v - min r_k, so that
-    its arcs can be steered, `lbcs_ros.planning.landmarks`); where no path keeps it, the
-    largest margin one keeps (to 1/256 of it: `_MARGIN_BISECTIONS`). Never margin 0 where
+    The path keeps `planning.margin`, at least `held_motion_margin` (for the car also at
+    least rho - r_v - min r_k, so that its arcs can be steered,
+    `lbcs_ros.planning.landmarks`); where no path keeps it, the
+    largest margin one keeps (to 1/64 of it: `_MARGIN_BISECTIONS`). Never margin 0 where
     some path keeps more: landmarks on an arc of margin 0 lie on W_k = 0, where L2p (25) is
     infinite and no minimiser of it can be located (alpha_p would climb to its cap). Replan
     `attempt` k places the landmarks at spacing / (k + 1).
     """
     settings = scenario.planning
-    margin = settings.margin
+    margin = max(settings.margin, held_motion_margin(scenario))
     rho = scenario.car.rho if scenario.car is not None else None
     if rho is not None and len(scenario.obstacles):
         margin = max(margin, rho - scenario.robot_radius - float(scenario.obstacles[:, 2].min()))
 
-    def path_at(m: float) -> PlannedPath | Unreachable:
-        return plan_path(start, target, scenario.obstacles, scenario.robot_radius, m)
+    def path_at(m: float, explain: bool = False) -> PlannedPath | Unreachable:
+        return plan_path(start, target, scenario.obstacles, scenario.robot_radius, m, explain)
 
-    path, kept = path_at(margin), margin
+    path, kept = path_at(margin, margin == 0.0), margin
     if not isinstance(path, PlannedPath) and margin > 0.0:
-        path, kept = path_at(0.0), 0.0
+        path, kept = path_at(0.0, True), 0.0
         if isinstance(path, PlannedPath):
             lo, hi = 0.0, margin  # a path keeps lo, none keeps hi
             for _ in range(_MARGIN_BISECTIONS):

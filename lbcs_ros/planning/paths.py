@@ -182,10 +182,12 @@ def clearance_radii(start: Sequence[float], target: Sequence[float], obstacles: 
 
 
 def plan_path(start: Sequence[float], target: Sequence[float], obstacles: FloatArray,
-              radius: float, margin: float = 0.0) -> PlannedPath | Unreachable:
+              radius: float, margin: float = 0.0, explain: bool = True
+              ) -> PlannedPath | Unreachable:
     """The shortest path from start to target keeping the disk clear, or why there is none.
 
-    `obstacles` is (q, 3) rows [x, y, r]. Raises ScenarioError on malformed input.
+    `obstacles` is (q, 3) rows [x, y, r]. Raises ScenarioError on malformed input. With
+    `explain` false an Unreachable's reason is empty (naming the ring costs more searches).
     """
     s, t, obs, radius, margin = _validated(start, target, obstacles, radius, margin)
     for name, point in (("start", s), ("target", t)):
@@ -201,7 +203,8 @@ def plan_path(start: Sequence[float], target: Sequence[float], obstacles: FloatA
     circles = _active_circles(obs[:, :2], inflated)
     found = _search(s, t, obs[circles, :2], inflated[circles])
     if found is None:
-        return Unreachable(_enclosure(s, t, obs[:, :2], inflated, circles, radius, margin))
+        return Unreachable(_enclosure(s, t, obs[:, :2], inflated, circles, radius, margin)
+                           if explain else "")
     return _path(s, t, found, obs[circles, :2], inflated[circles], circles)
 
 

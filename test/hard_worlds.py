@@ -98,7 +98,7 @@ def clearance(obstacles: np.ndarray, radius: float, x: float, y: float) -> float
                  - radius)
 
 
-def _box(length: float) -> list[tuple[float, float, float]]:
+def box_disks(length: float) -> list[tuple[float, float, float]]:
     """Overlapping disks along the square [0, length]^2: nothing leaves it."""
     count = math.ceil(length / (1.5 * _BOX_DISK))
     out = []
@@ -109,7 +109,7 @@ def _box(length: float) -> list[tuple[float, float, float]]:
     return out
 
 
-def _wall(x: float, length: float, rw: float, gap: float, where: float
+def wall_disks(x: float, length: float, rw: float, gap: float, where: float
           ) -> list[tuple[float, float, float]]:
     """Disks of radius rw along x = const across [0, length], 1.5 rw apart, with one gap of
     `gap` between two of them centred at y = where * length."""
@@ -176,7 +176,7 @@ def _draw_once(rng: np.random.Generator, family: str, model: str
     length = max(30.0, float(corridors.sum() + 2.0 * rws.sum() + 2.0 * _BOX_DISK))
     scale = (length - 2.0 * _BOX_DISK - 2.0 * rws.sum()) / corridors.sum()
     corridors *= scale
-    disks = _box(length)
+    disks = box_disks(length)
     gaps = tuple(float(d) for d in rng.uniform(-0.05, 0.6, walls))
     x = _BOX_DISK
     xs = []
@@ -190,7 +190,7 @@ def _draw_once(rng: np.random.Generator, family: str, model: str
             centre = length - end if i % 2 == 0 else end
         else:
             centre = float(rng.uniform(end, length - end))
-        disks += _wall(x, length, float(rws[i]), 2.0 * r + gaps[i], centre / length)
+        disks += wall_disks(x, length, float(rws[i]), 2.0 * r + gaps[i], centre / length)
         x += rws[i]
     obs = np.asarray(disks, dtype=float)
     inner = _BOX_DISK + r + 0.3
