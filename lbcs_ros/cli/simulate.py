@@ -33,6 +33,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     for name in ("accel", "decel"):
         p.add_argument(f"--max-{name}", type=float, metavar="A",
                        help=f"limits.max_{name} (m/s^2, 0 = none; sampled mode only)")
+    p.add_argument("--delay-steps", type=int, metavar="D",
+                   help="integration.delay_steps: apply command k during step k + D "
+                   "(sampled mode only; default 0)")
+    p.add_argument("--no-guard", action="store_true",
+                   help="guard.enabled: false: hold the sampled commands unchecked")
     p.add_argument("--out", type=Path, help="write the per-step table to this CSV")
     p.add_argument("--plot", type=Path, metavar="FIGURE",
                    help="also draw the run's figures to this PNG or SVG (see lbcs plot)")
@@ -56,6 +61,10 @@ def overrides_from(args: argparse.Namespace) -> dict[str, Any]:
     for name in ("accel", "decel"):
         if getattr(args, f"max_{name}", None) is not None:
             out[f"limits.max_{name}"] = getattr(args, f"max_{name}")
+    if getattr(args, "delay_steps", None) is not None:
+        out["integration.delay_steps"] = args.delay_steps
+    if getattr(args, "no_guard", False):
+        out["guard.enabled"] = False
     return out
 
 
@@ -133,8 +142,16 @@ def report(scenario: Scenario, result: Run, quiet: bool = False) -> str:
         f"time             {s['time']:g} s ({s['steps']} steps)",
         f"path length      {s['path_length']:.6g}",
         f"closest approach {s['closest_approach']:.6g}",
-        f"switches         {s['switches']}",
     ]
+    if "held_clearance" in s:  # sampled: over the held motion between the rows too
+        g = scenario.guard
+        lines.append(f"held clearance   {s['held_clearance']:.6g} (over the motion of each "
+                     "held command)")
+        lines.append(f"guard            {s['guard_scaled']} commands scaled, "
+                     f"{s['guard_stopped']} stopped" + (
+                         f" (hold {g.hold(result.dt):g} s, margin {g.margin:g})" if g.enabled
+                         else " (off)"))
+    lines.append(f"switches         {s['switches']}")
     if scenario.car is not None:
         limit = math.degrees(scenario.car.phi_max)
         lines.append(f"max steering     {s['max_steering_angle']:.4f} rad "

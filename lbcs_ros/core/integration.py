@@ -7,7 +7,12 @@
   clearance, or raise the active L_p (the ODE cannot) is retried with half the step.
 - ``sampled``: the nodes' pipeline. Each period the pose as Odometry carries it selects the
   subsystem and the command (zero in the target), held as a body-frame twist while RK4
-  moves the vehicle; acceleration limits act on the change from the command before.
+  moves the vehicle; acceleration limits act on the change from the command before, then
+  the held-command guard (`lbcs_ros.core.guard`) scales it so that its motion over the
+  hold stays outside every obstacle. With `delay_steps` d, command k is applied during
+  step k + d (zero before), and the guard checks it from where it will start (the
+  commands in flight held from the measured pose). A collision is judged on the exact
+  motion of the applied command (arc or segment), not on the chord between rows.
 
 `integrate` runs a world until it ends or stalls, one record row per step; `simulate` calls
 it and answers a stall through the rule (escape, replan) between two calls. The nodes call
@@ -29,7 +34,8 @@ from lbcs_ros.core.controllers import (
     limit_acceleration,
 )
 from lbcs_ros.core.errors import ScenarioError
-from lbcs_ros.core.frames import body_twist, measured_yaw
+from lbcs_ros.core.frames import body_twist, measured_yaw, twist_command
+from lbcs_ros.core.guard import GuardSettings, guard_scale, held_pose, motion_contact
 from lbcs_ros.core.jit import inline, jit
 from lbcs_ros.core.potentials import (
     OX,
@@ -68,7 +74,8 @@ PAPER, SAFE, SAMPLED = 0, 1, 2
 REACHED, TIMEOUT, COLLISION, STALLED, STEP_UNDERFLOW = range(5)
 _MAX_HALVINGS = 40
 _MAX_TRIALS = 4096  # RK4 steps in one safe dt (a smooth run needs a handful)
-T, X, Y, THETA, V, W, STEER, SUBSYSTEM, LANDMARK, LYAPUNOV, CLEARANCE = range(len(COLUMNS))
+(T, X, Y, THETA, V, W, STEER, SUBSYSTEM, LANDMARK, LYAPUNOV, CLEARANCE, HELD_CLEARANCE,
+ GUARD_SCALE) = range(len(COLUMNS))
 
 
 @inline
@@ -189,6 +196,25 @@ def sampled_control(law: LawData, in_target: bool, f: float, g: float, theta: fl
 
 
 @jit
+def guarded_command(field: FieldData, law: LawData, x: float, y: float, yaw: float, v: float,
+                    w: float, dt: float, guard: np.ndarray, pending: np.ndarray,
+                    k: int) -> tuple[float, float, float]:
+    """(s v, s w, s): the sampled command scaled by the guard (`guard_scale`; `guard` is [on,
+    hold, margin]), checked from where it starts: the measured pose, moved on by the
+    commands in flight (`pending`, body twists, the one of step k at k % len) when they
+    are delayed."""
+    if guard[0] == 0.0 or (v == 0.0 and w == 0.0):
+        return v, w, 1.0
+    car = law.kind != POINT_MASS_LAW
+    for i in range(pending.shape[0]):
+        tw = pending[(k + i) % pending.shape[0]]
+        pv, pw = twist_command(tw[0], tw[1], tw[2], yaw, car)
+        x, y, yaw = held_pose(car, law.eta, x, y, yaw, pv, pw, dt)
+    s = guard_scale(field.obstacles, car, law.eta, x, y, yaw, v, w, guard[1], guard[2])
+    return s * v, s * w, s
+
+
+@jit
 def step_closed_loop(field: FieldData, law: LawData, rule: RuleData, x: float, y: float,
                      theta: float, dt: float) -> tuple[float, float, float]:
     """One paper-mode step: the rule selects at the start, its law is held through RK4."""
@@ -204,9 +230,13 @@ def integrate(field: FieldData, law: LawData, rule: RuleData, target_radius: flo
               mode: int, dt: float, steps: int, k_start: int, resume: bool, x: float, y: float,
               theta: float, pv: float, pw: float, safe_fraction: float, stop_at_target: bool,
               stall: np.ndarray, max_accel: float, max_decel: float, out: np.ndarray,
-              gradients: np.ndarray) -> tuple[int, int, float, float, float, float, float, int,
-                                              float, float]:
+              gradients: np.ndarray, guard: np.ndarray, pending: np.ndarray
+              ) -> tuple[int, int, float, float, float, float, float, int, float, float]:
     """Integrate one world from step `k_start` at (x, y, theta); row k of `out` is step k.
+
+    Sampled mode: `guard` is [on, hold, margin] (`guarded_command`); `pending` the body
+    twists of the last `delay_steps` commands (its length), the one applied in step k at
+    k % length, kept between calls.
 
     Returns (status, k, x, y, theta, pv, pw, obstacle, cx, cy): the last step, its state and
     the command held before it, and for a collision the obstacle and where the step ended.
@@ -230,9 +260,11 @@ def integrate(field: FieldData, law: LawData, rule: RuleData, target_radius: flo
         p, landmark, alpha, xl, yl = subsystem(rule, select(rule, x, y))
         f, g = gradient_from_sums(field, alpha, xl, yl, x, y, inverse_sum, sum_x, sum_y)
         reached = target_reached(x, y, field.a, field.b, target_radius)
+        scale = math.nan
         if mode == SAMPLED:
             v, w, yaw = sampled_control(law, reached, f, g, theta, pv, pw, dt, max_accel,
                                         max_decel)
+            v, w, scale = guarded_command(field, law, x, y, yaw, v, w, dt, guard, pending, k)
         else:
             v, w = control_law(law, f, g, theta)
         if not (resume and k == k_start):
@@ -242,6 +274,8 @@ def integrate(field: FieldData, law: LawData, rule: RuleData, target_radius: flo
             r[SUBSYSTEM], r[LANDMARK] = p, landmark
             r[LYAPUNOV] = lyapunov(field, alpha, xl, yl, x, y, inverse_sum)
             r[CLEARANCE] = clearance
+            r[HELD_CLEARANCE] = clearance if mode == SAMPLED else math.nan  # no motion yet
+            r[GUARD_SCALE] = scale
             if k == steps or (stop_at_target and reached):
                 return (REACHED if reached else TIMEOUT), k, x, y, theta, pv, pw, -1, x, y
             if stall_on:
@@ -259,10 +293,20 @@ def integrate(field: FieldData, law: LawData, rule: RuleData, target_radius: flo
                     if at_rest(x - out[head, X], y - out[head, Y], t - out[head, T], sum_f,
                                sum_g, k - head + 1, stall[1], stall[2], stall[3]):
                         return STALLED, k, x, y, theta, pv, pw, -1, x, y
+        held = -1
         if mode == SAMPLED:
             pv, pw = v, w
             tx, ty, tz = body_twist(v, w, yaw, car)
+            if pending.shape[0]:  # the command of step k - d is applied; this one waits
+                slot = pending[k % pending.shape[0]]
+                tx, ty, tz, slot[0], slot[1], slot[2] = slot[0], slot[1], slot[2], tx, ty, tz
             nx, ny, nt = plant_rk4(field, law, x, y, theta, tx, ty, tz, dt)
+            av, aw = twist_command(tx, ty, tz, theta, car)
+            held_gap, nearest = motion_contact(field.obstacles, car, law.eta, x, y, theta, av,
+                                               aw, dt)
+            out[k, HELD_CLEARANCE] = held_gap
+            if not held_gap > 0.0 and nearest >= 0:
+                held = nearest
         elif mode == PAPER:
             k1x, k1y, k1t = vehicle_rates(law, theta, v, w)  # the rates of the command in force
             nx, ny, nt = rk4_step(field, law, alpha, xl, yl, 0.0, 0.0, 0.0, False, x, y,
@@ -277,7 +321,7 @@ def integrate(field: FieldData, law: LawData, rule: RuleData, target_radius: flo
             if not ok:
                 return STEP_UNDERFLOW, k, x, y, theta, pv, pw, -1, x, y
         if mode != SAFE:
-            hit = segment_hits(field, x, y, nx, ny)
+            hit = held if mode == SAMPLED else segment_hits(field, x, y, nx, ny)
             if hit >= 0:
                 return COLLISION, k, x, y, theta, pv, pw, hit, nx, ny
         x, y, theta = nx, ny, nt
@@ -307,13 +351,16 @@ def segment_hits_obstacle(system: System, a: State, b: State) -> int:
 def simulate(system: System, start: State, dt: float, t_final: float, mode: str = "safe",
              safe_fraction: float = 0.5, stop_at_target: bool = True,
              stall: StallSettings | None = None, escape: EscapeSettings | None = None,
-             limits: AccelerationLimits | None = None) -> Run:
+             limits: AccelerationLimits | None = None, guard: GuardSettings | None = None,
+             delay_steps: int = 0) -> Run:
     """Integrate from `start` until t_final, the target (if `stop_at_target`), or a failure.
 
     With `stall` settings a local minimum ends the run as "stalled" unless the rule answers
     it (`StallResponse`: the escape's virtual landmark, `stall`; the path rule's replan), for
     which (`stall_without_progress`) any `dwell` without progress is a stall. A stateful rule
-    (`reset`) starts afresh. `limits` (sampled mode only) rate-limit the commands.
+    (`reset`) starts afresh. `limits` (sampled mode only) rate-limit the commands; the
+    `guard` (sampled mode, on by default) scales each held command; `delay_steps` (sampled
+    mode only) applies command k during step k + delay_steps.
     """
     if mode not in MODES:
         raise ValueError(f"mode: must be one of {', '.join(MODES)}, got {mode!r}")
@@ -321,6 +368,12 @@ def simulate(system: System, start: State, dt: float, t_final: float, mode: str 
         key = "limits.max_accel" if limits.max_accel > 0.0 else "limits.max_decel"
         raise ScenarioError(key, f"only with integration.mode: sampled, not {mode} (a rate "
                             "limit acts between the commands of a sampled loop)")
+    if delay_steps and mode != "sampled":
+        raise ScenarioError("integration.delay_steps", f"only with integration.mode: sampled, "
+                            f"not {mode} (a delay acts between the commands of a sampled loop)")
+    guard = guard if guard is not None else GuardSettings()
+    guard_data = np.array([1.0 if guard.enabled else 0.0, guard.hold(dt), guard.margin])
+    pending = np.zeros((int(delay_steps), 3))
     reset = getattr(system.rule, "reset", None)
     if reset is not None:
         reset()
@@ -344,7 +397,8 @@ def simulate(system: System, start: State, dt: float, t_final: float, mode: str 
         status, k, *rest = integrate(
             system.field.data, system.law, system.rule.data, float(system.target_radius),
             MODES.index(mode), float(dt), steps, k, resume, *state, *previous,
-            float(safe_fraction), bool(stop_at_target), window, *bounds, out, gradients)
+            float(safe_fraction), bool(stop_at_target), window, *bounds, out, gradients,
+            guard_data, pending)
         state, previous = (rest[0], rest[1], rest[2]), (rest[3], rest[4])
         resume = status == STALLED and rule is not None and rule.on_stall(state[0], state[1])
         if not resume:

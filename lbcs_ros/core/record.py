@@ -15,7 +15,7 @@ from lbcs_ros.core.potentials import FloatArray
 from lbcs_ros.core.stall import Stall
 
 COLUMNS = ("t", "x", "y", "theta", "v", "w", "steering_angle", "subsystem", "landmark",
-           "lyapunov", "clearance")
+           "lyapunov", "clearance", "held_clearance", "guard_scale")
 INT_COLUMNS = ("subsystem", "landmark")
 STATUSES = ("reached", "timeout", "collision", "stalled", "step_underflow")
 WORLD_PREFIX = "# lbcs_ros world: "
@@ -80,6 +80,12 @@ class Run:
             "max_steering_angle": (float(np.nanmax(np.abs(steer)))
                                    if np.any(np.isfinite(steer)) else math.nan),
         }
+        held = self.columns.get("held_clearance")
+        if held is not None and np.any(np.isfinite(held)):  # sampled: the held commands
+            scale = self["guard_scale"]
+            out["held_clearance"] = float(np.nanmin(held))
+            out["guard_scaled"] = int(np.count_nonzero(scale < 1.0))
+            out["guard_stopped"] = int(np.count_nonzero(scale == 0.0))
         if "replans" in self.notes:  # the path rule's replans after stalls
             out["replans"] = len(self.notes["replans"])
         return out

@@ -28,6 +28,7 @@ from lbcs_ros.core.controllers import (
     LawData,
 )
 from lbcs_ros.core.errors import ScenarioError, ScenarioFileError
+from lbcs_ros.core.guard import GuardSettings
 from lbcs_ros.core.integration import MODES, simulate
 from lbcs_ros.core.potentials import FloatArray, LyapunovField
 from lbcs_ros.core.record import Run
@@ -61,17 +62,19 @@ REQUIRED = None  # a Leaf default: the file must give it (or it follows from oth
 _KEYS: dict[str, tuple[str, ...]] = {
     "": ("name", "description", "model", "rule", "start", "target", "robot_radius", "car",
          "landmarks", "obstacles", "gains", "detection", "integration", "stall", "escape",
-         "planning", "limits"),
+         "planning", "limits", "guard"),
     "target": ("position", "radius"),
     "car": ("eta", "l", "clearance", "v_max", "chi", "phi_max", "steering"),
     "gains": ("mu", "varphi", "alpha", "gamma", "beta", "lambda", "epsilon"),
     "detection": ("range", "half_angle"),
-    "integration": ("mode", "dt", "t_final", "safe_fraction", "stop_at_target", "max_steps"),
+    "integration": ("mode", "dt", "t_final", "safe_fraction", "stop_at_target", "max_steps",
+                    "delay_steps"),
     "random": ("count", "seed", "area", "radius", "min_gap"),
     "stall": ("enabled", "speed", "gradient", "dwell"),
     "escape": ("enabled", "alpha", "margin", "release", "attempts"),
     "planning": ("enabled", "margin", "spacing", "capture", "alpha", "replan"),
     "limits": ("max_accel", "max_decel"),
+    "guard": ("enabled", "latency_steps", "margin"),
 }
 
 
@@ -99,6 +102,7 @@ _POSITIVE = {"lo": 0.0, "lo_open": True}
 _STALL = StallSettings()
 _ESCAPE = EscapeSettings()
 _PLANNING = PlanningSettings()
+_GUARD = GuardSettings()
 LEAVES: dict[str, Leaf] = {
     "name": Leaf("text"), "description": Leaf("text", ""),
     "model": Leaf("choice", choices=MODELS), "rule": Leaf("choice", choices=RULES),
@@ -128,6 +132,7 @@ LEAVES: dict[str, Leaf] = {
     "integration.safe_fraction": Leaf("number", 0.5, hi=1.0, **_POSITIVE),
     "integration.stop_at_target": Leaf("flag", True),
     "integration.max_steps": Leaf("integer", MAX_STEPS_PER_RUN, lo=1.0),  # t_final / dt
+    "integration.delay_steps": Leaf("integer", 0, lo=0.0),  # sampled: command k in step k+d
     "stall.enabled": Leaf("flag", _STALL.enabled),
     "stall.speed": Leaf("number", _STALL.speed, **_POSITIVE),
     "stall.gradient": Leaf("number", _STALL.gradient, **_POSITIVE),
@@ -145,6 +150,9 @@ LEAVES: dict[str, Leaf] = {
     "planning.replan": Leaf("integer", _PLANNING.replan, lo=0.0),
     "limits.max_accel": Leaf("number", 0.0, lo=0.0),  # m/s^2; 0 = no limit
     "limits.max_decel": Leaf("number", 0.0, lo=0.0),
+    "guard.enabled": Leaf("flag", _GUARD.enabled),  # sampled mode and the controller node
+    "guard.latency_steps": Leaf("number", _GUARD.latency_steps, lo=0.0),  # hold (1 + this) dt
+    "guard.margin": Leaf("number", _GUARD.margin, **_POSITIVE),  # m, beyond r_ok + r_a
 }
 
 
@@ -196,6 +204,7 @@ class Integration:
     safe_fraction: float
     stop_at_target: bool
     max_steps: int = MAX_STEPS_PER_RUN
+    delay_steps: int = 0  # sampled mode: command k is applied during step k + delay_steps
 
 
 @dataclass(frozen=True)
@@ -227,6 +236,7 @@ class Scenario:
     planning: PlanningSettings = dataclasses.field(default_factory=PlanningSettings)
     landmark_plan: LandmarkPlan | None = None
     limits: AccelerationLimits = dataclasses.field(default_factory=AccelerationLimits)
+    guard: GuardSettings = dataclasses.field(default_factory=GuardSettings)
 
     @property
     def plan(self) -> PlannedPath | None:
@@ -279,7 +289,7 @@ class Scenario:
         integ = self.integration
         run = simulate(self.build_system(), self.start, dt or integ.dt, t_final or integ.t_final,
                        mode or integ.mode, integ.safe_fraction, integ.stop_at_target,
-                       self.stall, self.escape, self.limits)
+                       self.stall, self.escape, self.limits, self.guard, integ.delay_steps)
         run.world = self.world()
         replans = run.notes.get("replans")
         if replans is not None:
@@ -315,11 +325,15 @@ class Scenario:
         }
         if i.max_steps != MAX_STEPS_PER_RUN:  # only then: recordings stay as they were
             out["integration"]["max_steps"] = i.max_steps
+        if i.delay_steps:
+            out["integration"]["delay_steps"] = i.delay_steps
         out["stall"] = dataclasses.asdict(self.stall)
         out["escape"] = dataclasses.asdict(self.escape)
         out["planning"] = dataclasses.asdict(self.planning)
         if self.limits.enabled:  # only then: recordings of runs without them stay as they were
             out["limits"] = dataclasses.asdict(self.limits)
+        if self.guard != GuardSettings():  # likewise
+            out["guard"] = dataclasses.asdict(self.guard)
         if self.car is not None:
             c = self.car
             out["car"] = {"eta": c.eta, "l": c.l, "clearance": list(c.clearance),
@@ -436,6 +450,7 @@ def parse_scenario(data: Any, overrides: Mapping[str, Any] | None = None,
     escape = _escape(_mapping(root.get("escape", {}), "escape"), default_alpha)
     planning = _planning(_mapping(root.get("planning", {}), "planning"), default_alpha)
     limits = _limits(_mapping(root.get("limits", {}), "limits"))
+    guard = _guard(_mapping(root.get("guard", {}), "guard"))
     if planning.enabled and escape.enabled:
         raise ScenarioError("escape.enabled", "not with planning.enabled (a planned run "
                             "replans on a stall: planning.replan)")
@@ -454,7 +469,7 @@ def parse_scenario(data: Any, overrides: Mapping[str, Any] | None = None,
         target=(target[0], target[1]), target_radius=target_radius, robot_radius=robot_radius,
         car=car, landmarks=landmarks, obstacles=obstacles, gains=gains, detection=detection,
         integration=integ, stall=stall, escape=escape, source=source, planning=planning,
-        limits=limits)
+        limits=limits, guard=guard)
     if not planning.enabled:
         scenario.build_system()  # the rules' own checks (e.g. a landmark beyond the target)
     _check_steps(integ)  # last of the checks, before any work (planning is work)
@@ -652,6 +667,18 @@ def _limits(m: dict[str, Any]) -> AccelerationLimits:
            for key in _KEYS["limits"]})
 
 
+def _guard(m: dict[str, Any]) -> GuardSettings:
+    """The held-command guard of the sampled loop and the controller node (on by default)."""
+    _check_keys(m, "guard", "guard")
+    enabled = m.get("enabled", _GUARD.enabled)
+    if not isinstance(enabled, bool):
+        raise ScenarioError("guard.enabled", f"must be true or false, got {enabled!r}")
+    return GuardSettings(enabled=enabled,
+                         latency_steps=_leaf(m.get("latency_steps", _GUARD.latency_steps),
+                                             "guard.latency_steps"),
+                         margin=_leaf(m.get("margin", _GUARD.margin), "guard.margin"))
+
+
 def _integration(i: dict[str, Any]) -> Integration:
     _check_keys(i, "integration", "integration")
     mode = i.get("mode", LEAVES["integration.mode"].default)
@@ -666,7 +693,9 @@ def _integration(i: dict[str, Any]) -> Integration:
         raise ScenarioError("integration.t_final", f"must be >= dt ({dt:g}), got {t_final:g}")
     max_steps = _whole(i.get("max_steps", LEAVES["integration.max_steps"].default),
                        "integration.max_steps", 1)
+    delay = _whole(i.get("delay_steps", 0), "integration.delay_steps", 0)
     return Integration(mode=str(mode), dt=dt, t_final=t_final, max_steps=max_steps,
+                       delay_steps=delay,
                        safe_fraction=_leaf(i.get("safe_fraction",
                                                  LEAVES["integration.safe_fraction"].default),
                                            "integration.safe_fraction"),
