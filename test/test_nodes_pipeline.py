@@ -24,13 +24,14 @@ from lbcs_ros.scenario import load_scenario
 pytest.importorskip("rclpy")
 
 
-def run_pipeline(ros: RosHarness, name: str, lockstep: bool,
+def run_pipeline(ros: RosHarness, name: str | Path, lockstep: bool,
                  overrides: dict | None = None, simulator: dict | None = None):
+    """Run the three nodes on a scenario of config/scenarios (its name) or a file (a path)."""
     from lbcs_ros.ros.monitor import RunMonitor
 
     monitor = RunMonitor(context=ros.context)
     ros.executor.add_node(monitor)
-    path = SCENARIOS / f"{name}.yaml"
+    path = name if isinstance(name, Path) else SCENARIOS / f"{name}.yaml"
     extra = {node: dict(overrides or {}) for node in NODES}
     extra["simulator"].update({"wait_for_subscribers": 3, **(simulator or {})})
     params = pipeline_params(path, lockstep, extra)

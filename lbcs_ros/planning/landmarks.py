@@ -393,15 +393,16 @@ _MARGIN_BISECTIONS = 6
 
 
 def held_motion_margin(scenario: Scenario) -> float:
-    """The margin a sampled robot needs beside the continuous loop's: v_max dt.
+    """The margin a sampled robot needs beside the continuous loop's: (1 + d) v_max dt.
 
-    A command held for dt moves the robot at most v_max dt before the next one can turn it
-    away; on the hard worlds (`scripts/hard_worlds.py --stray`) the clearance the held loop
+    A command held for dt, applied d = `integration.delay_steps` steps late, moves the
+    robot at most (1 + d) v_max dt before the next one can turn it away; on the hard worlds (`scripts/hard_worlds.py --stray`) the clearance the held loop
     lost against the continuous one stayed below 0.4 v_max dt. 0 for a point mass without a
     speed limit: nothing bounds its step (the held-command guard keeps it out instead).
     """
     v_max = scenario.car.v_max if scenario.car is not None else scenario.v_max
-    return v_max * scenario.integration.dt if v_max > 0.0 else 0.0
+    integ = scenario.integration
+    return (1 + integ.delay_steps) * v_max * integ.dt if v_max > 0.0 else 0.0
 
 
 def plan_landmarks(scenario: Scenario, start: tuple[float, float], target: tuple[float, float],
