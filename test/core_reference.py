@@ -17,6 +17,7 @@ runs in mode ``MODES[i % 3]``), drawn by the sweep's world generator
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 from collections.abc import Iterator
@@ -28,6 +29,7 @@ import numpy as np
 
 from lbcs_ros.core import MODES, Run
 from lbcs_ros.core.errors import ScenarioError
+from lbcs_ros.core.guard import GuardSettings
 from lbcs_ros.scenario import Scenario, load_scenario, parse_scenario
 from lbcs_ros.sweep import SweepSpec, parse_spec
 
@@ -153,6 +155,8 @@ def summarise(case: Case) -> dict[str, Any]:
         scenario = case.scenario()
     except ScenarioError as exc:
         return {"mode": case.mode, "status": "invalid", "error": str(exc)}
+    if case.mode == "sampled":  # the loop recorded before the guard (test/core/test_guard*)
+        scenario = dataclasses.replace(scenario, guard=GuardSettings(enabled=False))
     run = scenario.run(mode=case.mode)
     rows = sample_rows(len(run))
     out: dict[str, Any] = {

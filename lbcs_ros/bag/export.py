@@ -40,6 +40,7 @@ class Topics:
     action_landmark: str = "/action_landmark"
     subsystem: str = "/lbcs/subsystem"
     lyapunov: str = "/lbcs/lyapunov"
+    guard_scale: str = "/lbcs/guard_scale"
     scenario: str = "/lbcs/scenario"
     plan: str = "/lbcs/plan"
     plan_stamp: str = "/lbcs/plan_stamp"
@@ -94,7 +95,7 @@ def read_streams(path: Source, topics: Topics = Topics(),
     streams = Streams()
     scenario: dict[str, Any] | None = None
     wanted = {topics.odom, topics.cmd_vel, topics.action_landmark, topics.subsystem,
-              topics.lyapunov, topics.scenario}
+              topics.lyapunov, topics.guard_scale, topics.scenario}
     with _opened(path, tolerant) as reader:
         if topics.odom not in reader.topics:
             raise BagError(str(path), f"no {topics.odom} topic (a run records nav_msgs/Odometry)")
@@ -132,6 +133,8 @@ def _take(streams: Streams, topics: Topics, topic: str, m: Any) -> Any:
         streams.subsystems.append(int(m.data))
     elif topic == topics.lyapunov:
         streams.lyapunov.append(float(m.data))
+    elif topic == topics.guard_scale:
+        streams.guard_scales.append(float(m.data))
     elif topic == topics.scenario:
         return json.loads(m.data)  # ValueError (not JSON) and RecursionError: the caller
     return None

@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from lbcs_ros.core.frames import body_to_command
+from lbcs_ros.core.guard import motion_clearance
 from lbcs_ros.core.record import Run, run_from_table
 from lbcs_ros.core.switching import landmark_at
 from lbcs_ros.core.system import System
@@ -41,7 +42,9 @@ def assemble_run(system: System, streams: Streams, status: str, mode: str,
 
     Stamped commands pair by stamp; plain Twist commands (and the subsystem and Lyapunov
     values, which carry no stamp) pair by order, which is exact in lockstep, where every
-    odom is answered once and in order. The action landmark pairs by stamp.
+    odom is answered once and in order. The action landmark pairs by stamp. A row's
+    held_clearance is over the motion of its command held until the next odom (exact,
+    `motion_clearance`); its guard_scale is lbcs/guard_scale's (NaN where none).
     """
     by_stamp = {c[0]: c for c in streams.commands if c[0] is not None}
     landmark_by_stamp = {s: (x, y) for s, x, y in streams.landmarks}
@@ -63,8 +66,15 @@ def assemble_run(system: System, streams: Streams, status: str, mode: str,
         if point is not None and not math.isnan(point[0]):
             landmark = landmark_at(system.rule, point[0], point[1])
         steer = system.steering_angle(control) if cmd is not None else math.nan
+        clearance = system.field.clearance(x, y)
+        held = clearance
+        if cmd is not None and i + 1 < len(streams.odom):
+            held = motion_clearance(system.field.data.obstacles, system.model == "car",
+                                    system.law.eta, x, y, yaw, control[0], control[1],
+                                    (streams.odom[i + 1][0] - stamp) * 1e-9)
+        scale = streams.guard_scales[k] if 0 <= k < len(streams.guard_scales) else math.nan
         rows.append((stamp * 1e-9, x, y, yaw, control[0], control[1], steer, p, landmark, lyap,
-                     system.field.clearance(x, y)))
+                     clearance, held, scale))
     run = run_from_table(np.array(rows, dtype=float), status, mode, 0.0)
     t = run["t"]
     run.dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.0

@@ -16,6 +16,7 @@ from lbcs_ros.core.stall import Stall
 
 COLUMNS = ("t", "x", "y", "theta", "v", "w", "steering_angle", "subsystem", "landmark",
            "lyapunov", "clearance", "held_clearance", "guard_scale")
+LEGACY_COLUMNS = COLUMNS[:11]  # a CSV written before held_clearance and guard_scale
 INT_COLUMNS = ("subsystem", "landmark")
 STATUSES = ("reached", "timeout", "collision", "stalled", "step_underflow")
 WORLD_PREFIX = "# lbcs_ros world: "

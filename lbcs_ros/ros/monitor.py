@@ -23,7 +23,8 @@ MONITOR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5000,
 
 
 class RunMonitor(Node):
-    """Subscribes to odom, cmd_vel, action_landmark, lbcs/subsystem and lbcs/lyapunov."""
+    """Subscribes to odom, cmd_vel, action_landmark, lbcs/subsystem, lbcs/lyapunov and
+    lbcs/guard_scale."""
 
     def __init__(self, stamped: bool | None = None, name: str = "lbcs_monitor",
                  **node_options: Any) -> None:
@@ -45,6 +46,8 @@ class RunMonitor(Node):
                                      lambda m: self.streams.lyapunov.append(m.data),
                                      MONITOR_QOS),
         ]
+        self.create_subscription(Float64, "lbcs/guard_scale",
+                                 lambda m: self.streams.guard_scales.append(m.data), MONITOR_QOS)
 
     def connected(self) -> bool:
         """True once the detector's and controller's publishers are matched."""

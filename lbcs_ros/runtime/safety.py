@@ -9,6 +9,9 @@
   within `v_max` always; `finite_twist` is the last check where a message is built.
 - `CommandRamp`: the controller's last command and its time, so the next one keeps to the
   scenario's acceleration limits (`limits`); zero commands (watchdog, target) go out unlimited.
+- `CommandGuard`: the held-command guard after the limits (`lbcs_ros.core.guard`, the same
+  function as `--mode sampled`): the command scaled so that its motion over the hold stays
+  outside every obstacle.
 - `CommandHold`: the simulator's real-time command: held until older than the command
   timeout, and the clock paced so that a step waits (a bounded time) for the answer to the
   odometry before it.
@@ -17,10 +20,11 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 from lbcs_ros.core.controllers import AccelerationLimits
 from lbcs_ros.core.frames import command_to_body, control_point, quaternion_to_yaw
+from lbcs_ros.core.guard import GuardSettings, guard_scale
 from lbcs_ros.core.potentials import Subsystem
 from lbcs_ros.core.system import System
 from lbcs_ros.core.vehicles import Control, State
@@ -162,15 +166,40 @@ class CommandRamp:
         self.time: float | None = None
 
     def limited(self, control: Control, now: float, limits: AccelerationLimits, model: str,
-                period: float) -> Control:
+                period: float, guard: Callable[[Control], Control] | None = None) -> Control:
+        """`control` within the limits, then through `guard`; the next one starts from it."""
         if limits.enabled:
             dt = period if self.time is None else max(now - self.time, 0.0)
             control = limits.apply(self.previous, control, dt, model)
+        if guard is not None:
+            control = guard(control)
         self.previous, self.time = control, now
         return control
 
     def stopped(self) -> None:
         self.previous, self.time = (0.0, 0.0), None
+
+
+class CommandGuard:
+    """The controller's held-command guard: `guard_scale` over the hold `settings.hold(dt)`.
+
+    `scaled(system, pose, control)` is the command scaled by the guard's factor s, which
+    stays in `scale` (1 untouched, 0 stopped) for the node to publish.
+    """
+
+    def __init__(self, settings: GuardSettings, dt: float) -> None:
+        self.settings = settings
+        self.hold = settings.hold(dt)
+        self.scale = 1.0
+
+    def scaled(self, system: System, pose: State, control: Control) -> Control:
+        v, w = float(control[0]), float(control[1])
+        self.scale = 1.0
+        if self.settings.enabled and (v != 0.0 or w != 0.0):
+            self.scale = guard_scale(system.field.data.obstacles, system.model == "car",
+                                     system.law.eta, float(pose[0]), float(pose[1]),
+                                     float(pose[2]), v, w, self.hold, self.settings.margin)
+        return v * self.scale, w * self.scale
 
 
 class CommandHold:

@@ -42,6 +42,7 @@ TOPICS: tuple[Topic, ...] = (
     Topic("/lbcs/scenario", "std_msgs/msg/String", (DETECTOR,), latched=True),
     Topic("/lbcs/lyapunov", "std_msgs/msg/Float64", (CONTROLLER,)),
     Topic("/lbcs/subsystem", "std_msgs/msg/Int32", (CONTROLLER,)),
+    Topic("/lbcs/guard_scale", "std_msgs/msg/Float64", (CONTROLLER,)),  # 1: as the law said
     Topic("/lbcs/stalled", "std_msgs/msg/Bool", (CONTROLLER,), latched=True),
     # Published by the user (RViz's "2D Goal Pose"), so in a bag only when one was sent.
     Topic("/goal_pose", "geometry_msgs/msg/PoseStamped", (), (DETECTOR,)),

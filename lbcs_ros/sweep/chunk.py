@@ -29,15 +29,16 @@ UNREACHABLE = "unreachable"  # planned landmarks: the planner proved there is no
 ID_COLUMNS = ("world", "gains", "landmarks_seed", "obstacles_seed", "start_heading")
 RESULT_COLUMNS = ("status", "reached", "stalled", "collided", "time", "steps", "path_length",
                   "closest_approach", "switches", "max_steering_angle", "final_distance",
-                  "error")
+                  "held_clearance", "guard_scaled", "guard_stopped", "error")
+# held_clearance, guard_scaled and guard_stopped: sampled mode (the held commands), else empty.
 # Only in the rows of a spec that plans the landmarks (its `planning` key): the number of
 # replans after stalls and the length of the first planned path.
 PLAN_COLUMNS = ("replans", "plan_length")
 INT_COLUMNS = ("world", "gains", "landmarks_seed", "obstacles_seed", "steps", "switches",
-               "replans")
+               "replans", "guard_scaled", "guard_stopped")
 BOOL_COLUMNS = ("reached", "stalled", "collided")
 FLOAT_COLUMNS = ("start_heading", "time", "path_length", "closest_approach",
-                 "max_steering_angle", "final_distance", "plan_length")
+                 "max_steering_angle", "final_distance", "plan_length", "held_clearance")
 GAIN_PREFIX = "gain."
 
 
@@ -82,7 +83,8 @@ def result_fields(run: Run) -> Row:
         "time": s["time"], "steps": s["steps"], "path_length": s["path_length"],
         "closest_approach": s["closest_approach"], "switches": s["switches"],
         "max_steering_angle": s["max_steering_angle"], "final_distance": s["final_distance"],
-        "error": None, "replans": s.get("replans", 0),
+        "held_clearance": s.get("held_clearance"), "guard_scaled": s.get("guard_scaled"),
+        "guard_stopped": s.get("guard_stopped"), "error": None, "replans": s.get("replans", 0),
         "plan_length": run.world["plan"]["length"] if "plan" in run.world else None,
     }
 

@@ -5,12 +5,13 @@
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from lbcs_ros.core.record import COLUMNS, INT_COLUMNS, WORLD_PREFIX, Run
+from lbcs_ros.core.record import COLUMNS, INT_COLUMNS, LEGACY_COLUMNS, WORLD_PREFIX, Run
 from lbcs_ros.io.files import read_text
 from lbcs_ros.io.limits import MAX_RUN_CSV_BYTES
 from lbcs_ros.viz.errors import PlotError
@@ -76,7 +77,9 @@ def read_csv(path: str | Path) -> Run:
             raise ValueError(f"{path}: line 1: the world comment must be a JSON object "
                              f"{{...}}, got {type(world).__name__}")
         lines, first = lines[1:], 2
-    if not lines or tuple(lines[0].split(",")) != COLUMNS:
+    header = tuple(lines[0].split(",")) if lines else ()
+    names = COLUMNS if header == COLUMNS else LEGACY_COLUMNS  # before the guard's two columns
+    if header != names:
         raise ValueError(f"{path}: not an lbcs run: the header must be {','.join(COLUMNS)}")
     if not any(line.strip() and not line.lstrip().startswith("#") for line in lines[1:]):
         raise ValueError(f"{path}: no rows")  # (np.loadtxt would warn, then return none)
@@ -84,11 +87,13 @@ def read_csv(path: str | Path) -> Run:
         table = np.loadtxt(lines[1:], delimiter=",", dtype=float, ndmin=2)
     except ValueError:
         table = None
-    if table is None or (table.size and table.shape[1] != len(COLUMNS)):
-        raise ValueError(f"{path}: {_bad_row(lines[1:], first + 1)}")
+    if table is None or (table.size and table.shape[1] != len(names)):
+        raise ValueError(f"{path}: {_bad_row(lines[1:], first + 1, names)}")
     if table.size == 0:
         raise ValueError(f"{path}: no rows")
-    columns = {name: table[:, i] for i, name in enumerate(COLUMNS)}
+    columns = {name: table[:, i] for i, name in enumerate(names)}
+    for name in COLUMNS[len(names):]:
+        columns[name] = np.full(len(table), math.nan)
     for name in INT_COLUMNS:
         whole = np.abs(columns[name]) < 2.0**53  # beyond, a cast to int64 is garbage
         if not np.all(whole):
@@ -103,16 +108,16 @@ def read_csv(path: str | Path) -> Run:
                                  if k not in ("status", "mode", "dt")})
 
 
-def _bad_row(rows: list[str], line: int) -> str:
-    """The first row that is not 11 numbers: ``line 3: 3 cells, not 11 (no theta)``."""
+def _bad_row(rows: list[str], line: int, names: tuple[str, ...] = COLUMNS) -> str:
+    """The first row that is not a number per column: ``line 3: 3 cells, not 13 (no theta)``."""
     for n, text in enumerate(rows, start=line):
         if not text.strip() or text.lstrip().startswith("#"):  # np.loadtxt skips these
             continue
         cells = text.split(",")
-        if len(cells) != len(COLUMNS):
-            missing = f" (no {COLUMNS[len(cells)]})" if len(cells) < len(COLUMNS) else ""
-            return f"line {n}: {len(cells)} cells, not {len(COLUMNS)}{missing}"
-        for name, cell in zip(COLUMNS, cells, strict=True):
+        if len(cells) != len(names):
+            missing = f" (no {names[len(cells)]})" if len(cells) < len(names) else ""
+            return f"line {n}: {len(cells)} cells, not {len(names)}{missing}"
+        for name, cell in zip(names, cells, strict=True):
             try:
                 float(cell)
             except ValueError:

@@ -17,7 +17,9 @@ watchdog commands zero once when odometry is older than `odom_timeout`, the targ
 zero, and NaN or inf odometry is ignored (never reaches cmd_vel). The scenario's
 `limits.max_accel` / `limits.max_decel` rate-limit the commands as `--mode sampled` does, over
 the time between the odom stamps (lockstep) or since the previous command (real time); the
-zero commands are not limited.
+zero commands are not limited. Then the held-command guard (the scenario's `guard`, as in
+`--mode sampled`) scales each command so that its motion over the hold stays outside every
+obstacle, and `lbcs/guard_scale` (Float64, one per command) says by how much.
 
 Goals at run time are planned by the landmark detector; the controller follows its plans
 (`lbcs/plan`) and reads each action landmark in the plan its `lbcs/plan_stamp` names, so in
@@ -59,7 +61,7 @@ from lbcs_ros.ros.params import NodeParameters
 from lbcs_ros.ros.plan_messages import PLAN_QOS
 from lbcs_ros.runtime.lockstep import should_answer_again
 from lbcs_ros.runtime.plans import PlanFollower, Ready, plan_inputs
-from lbcs_ros.runtime.safety import ZERO_TWIST, CommandLaw, CommandRamp, Watchdog
+from lbcs_ros.runtime.safety import ZERO_TWIST, CommandGuard, CommandLaw, CommandRamp, Watchdog
 from lbcs_ros.runtime.stall_watch import StallDetector
 from lbcs_ros.scenario import Scenario
 from lbcs_ros.scenario.model import plan_scenario
@@ -123,6 +125,7 @@ class Controller(Node):
         self.stalled_pub.publish(Bool(data=False))  # latched: "not stalled", not "unknown"
         self.lyapunov_pub = self.create_publisher(Float64, "lbcs/lyapunov", STREAM_QOS)
         self.subsystem_pub = self.create_publisher(Int32, "lbcs/subsystem", STREAM_QOS)
+        self.guard_pub = self.create_publisher(Float64, "lbcs/guard_scale", STREAM_QOS)
         self.create_subscription(Odometry, "odom", self.on_odom,
                                  STREAM_QOS if self.lockstep else odom_qos)
         self.create_subscription(PointStamped, "action_landmark", self.on_landmark, STREAM_QOS)
@@ -145,6 +148,7 @@ class Controller(Node):
             scenario = dataclasses.replace(
                 scenario, car=dataclasses.replace(scenario.car, v_max=self.limit))
         self.scenario = scenario
+        self.guard = CommandGuard(scenario.guard, scenario.integration.dt)
         if hasattr(self, "plans"):
             self.plans.rebuild()
             self.system = self.plans.systems[self.plan_ident]
@@ -367,9 +371,11 @@ class Controller(Node):
         """
         if result is None or self.arrived:
             self.ramp.stopped()
+            self.guard.scale = 1.0
         else:
             control = self.ramp.limited(result[0], self.command_time(msg), self.scenario.limits,
-                                        self.system.model, self.scenario.integration.dt)
+                                        self.system.model, self.scenario.integration.dt,
+                                        lambda c: self.guard.scaled(self.system, pose, c))
             result = (control, result[1])
         lx, ly, wz = ZERO_TWIST if result is None else self.law.body_twist(result[0], pose[2])
         twist = Twist()
@@ -386,6 +392,7 @@ class Controller(Node):
         if sub is not None and result is not None:
             self.lyapunov_pub.publish(Float64(data=result[1]))
             self.subsystem_pub.publish(Int32(data=sub.p))
+            self.guard_pub.publish(Float64(data=self.guard.scale))
         return out
 
     def watchdog(self) -> None:
