@@ -23,7 +23,7 @@ from lbcs_ros.planning.landmarks import (
     place_landmarks,
     turning_radii,
 )
-from lbcs_ros.planning.paths import PlannedPath
+from lbcs_ros.planning.paths import PlannedPath, plan_path
 from lbcs_ros.scenario import load_scenario, parse_scenario
 from lbcs_ros.scenario.model import plan_scenario
 from lbcs_ros.sweep import load_spec
@@ -308,9 +308,23 @@ def test_no_progress_away_from_a_minimum_is_a_stall_that_replans():
     # car stands still, with a large gradient of L. Under the path rule that is a stall,
     # and one replan from there reaches the target; without replans the run ends stalled.
     # (A short dwell: the chattering costs the safe integrator many halvings per step.)
+    # The planner keeps at least v_max dt now (and the widest margin a path has), so the
+    # margin-0 plan, whose landmarks lie on W_k = 0, is placed here by hand; replans plan
+    # as the planner does.
     spec = load_spec(SWEEPS / "planned_9_4.yaml")
-    tight = parse_scenario(spec.task(56, 0).scenario, {
-        "planning.margin": 0.0, "planning.spacing": 4.0, "stall.dwell": 1.0})
+    planned = parse_scenario(spec.task(56, 0).scenario, {
+        "planning.spacing": 4.0, "stall.dwell": 1.0})
+    path = plan_path(planned.start[:2], planned.target, planned.obstacles,
+                     planned.robot_radius, 0.0)
+    assert isinstance(path, PlannedPath)
+    assert planned.planning.alpha is not None and planned.car is not None
+    plan = place_landmarks(path, planned.field(), 4.0, planned.planning.capture,
+                           planned.planning.alpha, 0.0, planned.target_radius,
+                           planned.car.rho)
+    tight = dataclasses.replace(
+        planned, landmark_plan=plan, gains=dataclasses.replace(planned.gains, alpha=plan.alpha),
+        landmarks=np.column_stack([plan.landmarks, np.full(len(plan.landmarks),
+                                                           plan.capture)]))
     run = tight.run()
     assert run.status == "reached" and run.summary()["replans"] == 1
     held = dataclasses.replace(tight, planning=dataclasses.replace(tight.planning, replan=0))
