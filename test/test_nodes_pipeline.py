@@ -61,6 +61,7 @@ def final_time(log: str) -> float:
     ("example_9_4", {}),                              # car, detection rule, to the target
     ("example_9_4", {"limits.max_accel": 0.5, "limits.max_decel": 1.0,  # rate-limited
                      "integration.t_final": 30.0}),
+    ("example_7_2", {"integration.t_final": 25.0}),  # the guard scales 16 commands at 20-23 s
 ])
 def test_lockstep_pipeline_equals_core_sampled_mode(ros: RosHarness, name: str,
                                                     overrides: dict) -> None:
@@ -78,6 +79,9 @@ def test_lockstep_pipeline_equals_core_sampled_mode(ros: RosHarness, name: str,
     assert len(subs) >= len(expected) - 1
     assert subs == expected["subsystem"][:len(subs)].tolist()
     assert len(set(subs)) >= 2  # the sequence has switches to compare
+    scales = np.array(streams.guard_scales)  # lbcs/guard_scale: the same guard as the core's
+    assert len(scales) == len(subs)
+    assert np.max(np.abs(scales - expected["guard_scale"][:len(scales)])) <= 1e-9
 
 
 @pytest.fixture

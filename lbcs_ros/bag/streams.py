@@ -25,8 +25,8 @@ class Streams:
     """The nodes' messages as plain numbers, in arrival order, ready to become a `Run`.
 
     odom: (stamp_ns, x, y, yaw); commands: (stamp_ns or None, linear.x, linear.y,
-    angular.z); landmarks: (stamp_ns, x, y) with NaN for none; subsystems and lyapunov:
-    one value per command.
+    angular.z); landmarks: (stamp_ns, x, y) with NaN for none; subsystems, lyapunov and
+    guard_scales (lbcs/guard_scale; none in bags recorded before it): one value per command.
     """
 
     odom: list[tuple[int, float, float, float]] = field(default_factory=list)
@@ -34,6 +34,7 @@ class Streams:
     landmarks: list[tuple[int, float, float]] = field(default_factory=list)
     subsystems: list[int] = field(default_factory=list)
     lyapunov: list[float] = field(default_factory=list)
+    guard_scales: list[float] = field(default_factory=list)
 
 
 def assemble_run(system: System, streams: Streams, status: str, mode: str,
