@@ -26,7 +26,7 @@ from lbcs_ros.bag.streams import Streams, assemble_run
 from lbcs_ros.core import Run, ScenarioError
 from lbcs_ros.core.frames import body_to_command, command_to_body, quaternion_to_yaw
 from lbcs_ros.runtime.plans import PlanFollower, plan_inputs
-from lbcs_ros.runtime.safety import CommandRamp
+from lbcs_ros.runtime.safety import CommandGuard, CommandRamp
 from lbcs_ros.scenario import Scenario, parse_scenario
 from lbcs_ros.scenario.model import plan_scenario
 
@@ -241,13 +241,15 @@ def check_controller(path: str | Path, scenario: Scenario | None = None,
     the largest absolute difference over linear.x, linear.y and angular.z. With the scenario's
     acceleration `limits`, each command is limited from the recorded command before it over
     the difference of their odom stamps (the controller's lockstep timing; the first from
-    rest), as the controller does (`CommandRamp`).
+    rest), as the controller does (`CommandRamp`), then through the held-command guard
+    (`CommandGuard`, the scenario's `guard`).
     """
     with BagReader(path) as reader:
         recorded, streams, _ = read_streams(reader, topics)
         sc = scenario_of(path, recorded, scenario, overrides)
         follower = plan_follower(reader, sc, topics)
     ramp = CommandRamp()
+    guard = CommandGuard(sc.guard, sc.integration.dt)
     landmarks = {s: (x, y) for s, x, y in streams.landmarks}
     by_stamp = {c[0]: c for c in streams.commands if c[0] is not None}
     read: dict[int, Any] = {}  # stamp -> its landmark read in its plan (odom comes again)
@@ -274,7 +276,8 @@ def check_controller(path: str | Path, scenario: Scenario | None = None,
         t = stamp * 1e-9
         control = system.controller_output(pose, sub)
         if not system.in_target(pose):  # the target's zero is not limited
-            control = ramp.limited(control, t, sc.limits, system.model, sc.integration.dt)
+            control = ramp.limited(control, t, sc.limits, system.model, sc.integration.dt,
+                                   lambda c, s=system, p=pose: guard.scaled(s, p, c))
         ours = command_to_body(control, yaw, system.model)
         ramp.previous, ramp.time = body_to_command(*cmd[1:], yaw, system.model), t
         diff = max(abs(a - b) for a, b in zip(ours, cmd[1:], strict=True))
