@@ -18,7 +18,8 @@ contact along it, a circle-circle (arc) or ray-circle (segment) intersection. Sc
 the curvature w / v, so the steering angle (tan phi = eta w / v) and the limit (47)
 v^2 >= rho^2 w^2; and it keeps the direction: dL/dt along (5) is f v + g w, along (41)
 v A - (eta / 2) w B (A = f cos th + g sin th, B = f sin th - g cos th), both linear in
-(v, w), so the scaled command's dL/dt is s times the law's, <= 0 by (17)/(30) or (45).
+(v, w), so the scaled command's dL/dt is s times the law's: <= 0 by (17)/(30), and for
+the car by the line under (43), dL/dt = -(1/kappa)(v^2 + eta^2 w^2 / 4).
 The theory, with the margins, is in docs/held-commands.md.
 """
 
