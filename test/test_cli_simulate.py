@@ -7,6 +7,7 @@ import csv
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from lbcs_ros.cli.main import main
@@ -69,8 +70,24 @@ def test_csv_round_trip(tmp_path: Path) -> None:
     path.write_text(run.csv_text())
     back = read_csv(path)
     for name in COLUMNS:
-        assert (back[name] == run[name]).all(), name
+        assert np.array_equal(back[name], run[name], equal_nan=True), name
     assert back.world == run.world and back.status == run.status and back.dt == run.dt
+
+
+def test_a_csv_of_before_the_guard_columns_still_loads(tmp_path: Path) -> None:
+    from lbcs_ros.core.record import LEGACY_COLUMNS
+    from lbcs_ros.scenario import load_scenario
+    from lbcs_ros.viz.loading import read_csv
+
+    run = load_scenario(SCENARIOS / "example_9_4.yaml").run(mode="sampled", t_final=10.0)
+    lines = run.csv_text().splitlines(keepends=True)
+    old = [lines[0], *(",".join(r.rstrip("\n").split(",")[:len(LEGACY_COLUMNS)]) + "\n"
+                       for r in lines[1:])]
+    path = tmp_path / "old.csv"
+    path.write_text("".join(old))
+    back = read_csv(path)
+    assert np.array_equal(back["x"], run["x"])
+    assert np.isnan(back["held_clearance"]).all() and np.isnan(back["guard_scale"]).all()
 
 
 @pytest.mark.parametrize("content", ["", "a,b,c\n1,2,3\n", "t,x\n"])

@@ -453,9 +453,9 @@ def test_cli_malformed_run_csv_names_the_file_line_and_field(
     cases = {
         "list world": (['# lbcs_ros world: [1, 2]\n', *lines[1:]],
                        "line 1: the world comment must be a JSON object {...}, got list"),
-        "3 of 11 cells": ([*lines[:2], *(",".join(r.split(",")[:3]) + "\n" for r in lines[2:]
-                                         )], "line 3: 3 cells, not 11 (no theta)"),
-        "one short row": ([*lines[:4], "1,2,3\n", *lines[5:]], "line 5: 3 cells, not 11"),
+        "3 of 13 cells": ([*lines[:2], *(",".join(r.split(",")[:3]) + "\n" for r in lines[2:]
+                                         )], "line 3: 3 cells, not 13 (no theta)"),
+        "one short row": ([*lines[:4], "1,2,3\n", *lines[5:]], "line 5: 3 cells, not 13"),
         "a word": ([*lines[:3], ",".join([*row[:4], "fast", *row[5:]]), *lines[4:]],
                    "line 4: v: not a number: 'fast'"),
         "dt a list": (['# lbcs_ros world: {"dt": [0.1]}\n', *lines[1:]],

@@ -15,7 +15,7 @@ from conftest import RosHarness
 from lbcs_ros.scenario import parse_scenario
 
 pytest.importorskip("rclpy")
-from test_nodes_pipeline import run_pipeline  # noqa: E402
+from test_nodes_pipeline import run_pipeline
 
 # A narrow gap (0.197 m wider than the diameter), a hairpin maze (gaps 0.46 and 0.218 m
 # over it) and a start facing a wall at 0.05-0.5 m: point-mass worlds of the seeded sample.
