@@ -14,7 +14,8 @@ scenario key `integration.delay_steps: 1`, when the package has it).
 
 `--stray` measures the stray against dt, v_max, capture and spacing, one at a time around
 dt 0.1 s, v_max 1 m/s, capture 0.5 m, spacing 2 m, on the traversable worlds among the
-first `--per-family` of each family (writes bench/results/hard_worlds_stray.json).
+first `--per-family` of each family, safe mode against sampled mode with the guard off
+(what holding a command costs by itself; writes bench/results/hard_worlds_stray.json).
 """
 
 from __future__ import annotations
@@ -145,7 +146,7 @@ def stray_study(per_family: int, jobs: int) -> dict[str, Any]:
             settings = {**base, factor: value}
             rows = []
             for model in hw.MODELS:
-                ov = {"integration.dt": settings["dt"],
+                ov = {"integration.dt": settings["dt"], "guard.enabled": False,
                       "planning.capture": settings["capture"],
                       "planning.spacing": settings["spacing"],
                       ("car.v_max" if model == "car" else "v_max"): settings["v_max"]}

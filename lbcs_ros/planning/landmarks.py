@@ -396,9 +396,10 @@ def held_motion_margin(scenario: Scenario) -> float:
     """The margin a sampled robot needs beside the continuous loop's: (1 + d) v_max dt.
 
     A command held for dt, applied d = `integration.delay_steps` steps late, moves the
-    robot at most (1 + d) v_max dt before the next one can turn it away; on the hard worlds (`scripts/hard_worlds.py --stray`) the clearance the held loop
-    lost against the continuous one stayed below 0.4 v_max dt. 0 for a point mass without a
-    speed limit: nothing bounds its step (the held-command guard keeps it out instead).
+    robot at most (1 + d) v_max dt before the next one can turn it away. On the hard worlds
+    (`scripts/hard_worlds.py --stray`) the clearance the held loop lost against the
+    continuous one stayed below 0.52 v_max dt. 0 for a point mass without a speed limit:
+    nothing bounds its step (the held-command guard keeps it out instead).
     """
     v_max = scenario.car.v_max if scenario.car is not None else scenario.v_max
     integ = scenario.integration

@@ -55,7 +55,8 @@ def test_the_families_are_drawn_as_specified() -> None:
         hairpin = hw.draw("hairpin", model, 3)
         assert 2 <= len(hairpin.gaps) <= 4
         assert all(-0.05 <= g <= 0.6 for g in hairpin.gaps)
-    assert hw.draw("gap", "car", 4).obstacles.tolist() == hw.draw("gap", "car", 4).obstacles.tolist()
+    again = hw.draw("gap", "car", 4)
+    assert again.obstacles.tolist() == hw.draw("gap", "car", 4).obstacles.tolist()
 
 
 def test_motion_clearance_is_the_exact_distance_of_the_arc_and_the_segment() -> None:
