@@ -71,8 +71,8 @@ class HardWorld:
             0.05, 0.001, 0.05)
         out: dict[str, Any] = {
             "name": self.name, "model": self.model, "rule": "planned",
-            "start": list(self.start),
-            "target": {"position": list(self.target), "radius": 0.5},
+            "start": [float(v) for v in self.start],
+            "target": {"position": [float(v) for v in self.target], "radius": 0.5},
             "landmarks": [], "obstacles": self.obstacles.tolist(),
             "gains": {"alpha": [lam], "gamma": gamma, "beta": beta, "epsilon": 0.1},
             "integration": {"mode": mode, "dt": DT, "t_final": t_final},
