@@ -33,9 +33,10 @@ def test_bad_values_name_the_key(overrides: dict[str, Any], key: str, reason: st
 
 def test_a_delay_outside_sampled_mode_is_refused_when_the_run_starts() -> None:
     scenario = load_scenario(EXAMPLE, {"integration.delay_steps": 1})  # --mode may follow
-    with pytest.raises(ScenarioError, match="integration.delay_steps: only with "
-                       "integration.mode: sampled"):
+    with pytest.raises(ScenarioError) as err:
         scenario.run(mode="safe")
+    assert str(err.value).startswith("integration.delay_steps: only with integration.mode: "
+                                     "sampled")
 
 
 def test_defaults_hold_two_steps_and_round_trip() -> None:
