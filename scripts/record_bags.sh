@@ -8,8 +8,8 @@ cd "$(dirname "${BASH_SOURCE[0]}")/.."
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 # shellcheck source=scripts/ros_env.sh
 source scripts/ros_env.sh
-# 6.1 (50,000 steps to t = 5000) is too long for a sample, and 7.2 collides when sampled
-# (NOTES: beta = 1e-8); 8.2 is the point-mass example.
+# 6.1 (50,000 steps to t = 5000) is too long for a sample, and 7.2 (NOTES: beta = 1e-8)
+# reaches its target sampled only through the held-command guard; 8.2 is the point-mass example.
 for name in example_8_2 example_9_2 example_9_3 example_9_4; do
     rm -rf "bags/$name"
     lbcs demo "config/scenarios/$name.yaml" --record "bags/$name" | tail -n 3
