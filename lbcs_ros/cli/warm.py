@@ -14,12 +14,14 @@ import time
 
 from lbcs_ros.core import jit
 from lbcs_ros.core.frames import quaternion_to_yaw, yaw_to_quaternion
+from lbcs_ros.core.guard import motion_clearance
 from lbcs_ros.core.integration import (
     MODES,
     plant_step,
     segment_hits_obstacle,
     step_closed_loop,
 )
+from lbcs_ros.runtime.safety import CommandGuard
 from lbcs_ros.scenario.model import parse_scenario
 
 
@@ -80,4 +82,7 @@ def warm_kernels() -> None:
         segment_hits_obstacle(system, pose, new)
         step_closed_loop(system.field.data, system.law, system.rule.data, *pose, 0.1)
         scenario.limits.apply((0.0, 0.0), (0.5, 0.1), 0.1, scenario.model)
+        CommandGuard(scenario.guard, 0.1).scaled(system, pose, (0.5, 0.1))  # the controller
+        motion_clearance(system.field.data.obstacles, system.model == "car", system.law.eta,
+                         *pose, 0.5, 0.1, 0.1)  # lbcs bag export
     quaternion_to_yaw(*yaw_to_quaternion(0.5))
