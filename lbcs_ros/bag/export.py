@@ -28,7 +28,7 @@ from lbcs_ros.core.frames import body_to_command, command_to_body, quaternion_to
 from lbcs_ros.planning.landmarks import plan_scenario
 from lbcs_ros.runtime.goals import plan_inputs
 from lbcs_ros.runtime.pairing import PlanFollower
-from lbcs_ros.runtime.safety import CommandRamp
+from lbcs_ros.runtime.safety import CommandGuard, CommandRamp
 from lbcs_ros.runtime.stamps import stamp_ns
 from lbcs_ros.scenario import Scenario, parse_scenario
 
@@ -42,6 +42,7 @@ class Topics:
     action_landmark: str = "/action_landmark"
     subsystem: str = "/lbcs/subsystem"
     lyapunov: str = "/lbcs/lyapunov"
+    guard_scale: str = "/lbcs/guard_scale"
     scenario: str = "/lbcs/scenario"
     plan: str = "/lbcs/plan"
     plan_stamp: str = "/lbcs/plan_stamp"
@@ -92,7 +93,7 @@ def read_streams(path: Source, topics: Topics = Topics(),
     streams = Streams()
     scenario: dict[str, Any] | None = None
     wanted = {topics.odom, topics.cmd_vel, topics.action_landmark, topics.subsystem,
-              topics.lyapunov, topics.scenario}
+              topics.lyapunov, topics.guard_scale, topics.scenario}
     with _opened(path, tolerant) as reader:
         if topics.odom not in reader.topics:
             raise BagError(str(path), f"no {topics.odom} topic (a run records nav_msgs/Odometry)")
@@ -130,6 +131,8 @@ def _take(streams: Streams, topics: Topics, topic: str, m: Any) -> Any:
         streams.subsystems.append(int(m.data))
     elif topic == topics.lyapunov:
         streams.lyapunov.append(float(m.data))
+    elif topic == topics.guard_scale:
+        streams.guard_scales.append(float(m.data))
     elif topic == topics.scenario:
         return json.loads(m.data)  # ValueError (not JSON) and RecursionError: the caller
     return None
@@ -235,13 +238,15 @@ def check_controller(path: str | Path, scenario: Scenario | None = None,
     the largest absolute difference over linear.x, linear.y and angular.z. With the scenario's
     acceleration `limits`, each command is limited from the recorded command before it over
     the difference of their odom stamps (the controller's lockstep timing; the first from
-    rest), as the controller does (`CommandRamp`).
+    rest), as the controller does (`CommandRamp`), then through the held-command guard
+    (`CommandGuard`, the scenario's `guard`).
     """
     with BagReader(path) as reader:
         recorded, streams, _ = read_streams(reader, topics)
         sc = scenario_of(path, recorded, scenario, overrides)
         follower = plan_follower(reader, sc, topics)
     ramp = CommandRamp()
+    guard = CommandGuard(sc.guard, sc.integration.dt)
     landmarks = {s: (x, y) for s, x, y in streams.landmarks}
     by_stamp = {c[0]: c for c in streams.commands if c[0] is not None}
     read: dict[int, Any] = {}  # stamp -> its landmark read in its plan (odom comes again)
@@ -268,7 +273,8 @@ def check_controller(path: str | Path, scenario: Scenario | None = None,
         t = stamp * 1e-9
         control = system.controller_output(pose, sub)
         if not system.in_target(pose):  # the target's zero is not limited
-            control = ramp.limited(control, t, sc.limits, system.model, sc.integration.dt)
+            control = ramp.limited(control, t, sc.limits, system.model, sc.integration.dt,
+                                   lambda c, s=system, p=pose: guard.scaled(s, p, c))
         ours = command_to_body(control, yaw, system.model)
         ramp.previous, ramp.time = body_to_command(*cmd[1:], yaw, system.model), t
         diff = max(abs(a - b) for a, b in zip(ours, cmd[1:], strict=True))

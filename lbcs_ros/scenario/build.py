@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING
 
 from lbcs_ros.core.controllers import FEASIBLE_LAW, POINT_MASS_LAW, STEERING_LAW, LawData
@@ -43,7 +44,8 @@ def build_system(scenario: Scenario) -> System:
                              scenario.gains.lam)
     if scenario.car is None:
         law = LawData(POINT_MASS_LAW, mu=float(scenario.gains.mu),
-                      varphi=float(scenario.gains.varphi))
+                      varphi=float(scenario.gains.varphi),
+                      speed_limit=float(scenario.v_max) if scenario.v_max > 0.0 else math.inf)
     else:
         car = scenario.car
         law = LawData(FEASIBLE_LAW if car.steering == "feasible" else STEERING_LAW,
@@ -58,7 +60,8 @@ def run(scenario: Scenario, mode: str | None = None, dt: float | None = None,
     integ = scenario.integration
     result = simulate(build_system(scenario), scenario.start, dt or integ.dt,
                       t_final or integ.t_final, mode or integ.mode, integ.safe_fraction,
-                      integ.stop_at_target, scenario.stall, scenario.escape, scenario.limits)
+                      integ.stop_at_target, scenario.stall, scenario.escape, scenario.limits,
+                      scenario.guard, integ.delay_steps)
     result.world = scenario.world()
     replans = result.notes.get("replans")
     if replans is not None:

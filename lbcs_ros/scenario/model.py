@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from lbcs_ros.core.controllers import AccelerationLimits
+from lbcs_ros.core.guard import GuardSettings
 from lbcs_ros.core.potentials import FloatArray, LyapunovField
 from lbcs_ros.core.record import Run
 from lbcs_ros.core.stall import EscapeSettings, StallSettings
@@ -70,6 +71,7 @@ class Integration:
     safe_fraction: float
     stop_at_target: bool
     max_steps: int = MAX_STEPS_PER_RUN
+    delay_steps: int = 0  # sampled mode: command k is applied during step k + delay_steps
 
 
 @dataclass(frozen=True)
@@ -101,6 +103,8 @@ class Scenario:
     planning: PlanningSettings = dataclasses.field(default_factory=PlanningSettings)
     landmark_plan: LandmarkPlan | None = None
     limits: AccelerationLimits = dataclasses.field(default_factory=AccelerationLimits)
+    v_max: float = 0.0  # the point mass's speed limit (m/s), 0 = none; the car's is car.v_max
+    guard: GuardSettings = dataclasses.field(default_factory=GuardSettings)
 
     @property
     def plan(self) -> PlannedPath | None:

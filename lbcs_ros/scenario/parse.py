@@ -19,6 +19,7 @@ import numpy as np
 
 from lbcs_ros.core.controllers import AccelerationLimits
 from lbcs_ros.core.errors import ScenarioError, ScenarioFileError
+from lbcs_ros.core.guard import GuardSettings
 from lbcs_ros.core.integration import MODES
 from lbcs_ros.core.potentials import FloatArray
 from lbcs_ros.core.stall import EscapeSettings, StallSettings
@@ -84,7 +85,10 @@ def parse_scenario(data: Any, overrides: Mapping[str, Any] | None = None,
     target_radius = _leaf(_require(target_map, "radius", "target"), "target.radius")
 
     car = None
+    v_max = 0.0
     if model == "car":
+        if "v_max" in root:
+            raise ScenarioError("v_max", "only for model: point_mass (the car's is car.v_max)")
         car = _car(_mapping(_require(root, "car", ""), "car"))
         robot_radius = (car.protective_radius if "robot_radius" not in root else
                         _leaf(root["robot_radius"], "robot_radius"))
@@ -92,6 +96,7 @@ def parse_scenario(data: Any, overrides: Mapping[str, Any] | None = None,
         if "car" in root:
             raise ScenarioError("car", "only for model: car")
         robot_radius = _leaf(_require(root, "robot_radius", ""), "robot_radius")
+        v_max = _leaf(root.get("v_max", LEAVES["v_max"].default), "v_max")
 
     obstacles = _disks(root.get("obstacles", []), "obstacles", robot_radius, start[:2], target,
                        None, positive_radius=True)
@@ -122,6 +127,8 @@ def parse_scenario(data: Any, overrides: Mapping[str, Any] | None = None,
     # Acceleration limits of the sampled loop and the controller node (off by default).
     limits = AccelerationLimits(**_settings(_mapping(root.get("limits", {}), "limits"),
                                             "limits"))
+    # The held-command guard of the sampled loop and the controller node (on by default).
+    guard = GuardSettings(**_settings(_mapping(root.get("guard", {}), "guard"), "guard"))
     if planning.enabled and escape.enabled:
         raise ScenarioError("escape.enabled", "not with planning.enabled (a planned run "
                             "replans on a stall: planning.replan)")
@@ -140,7 +147,7 @@ def parse_scenario(data: Any, overrides: Mapping[str, Any] | None = None,
         target=(target[0], target[1]), target_radius=target_radius, robot_radius=robot_radius,
         car=car, landmarks=landmarks, obstacles=obstacles, gains=gains, detection=detection,
         integration=integ, stall=stall, escape=escape, source=source, planning=planning,
-        limits=limits)
+        limits=limits, v_max=v_max, guard=guard)
     if not planning.enabled:
         scenario.build_system()  # the rules' own checks (e.g. a landmark beyond the target)
     _check_steps(integ)  # last of the checks, before any work (planning is work)
@@ -226,7 +233,7 @@ def _gains(g: dict[str, Any], rule: str, n: int, q: int) -> Gains:
 
 
 def _settings(m: dict[str, Any], section: str, **defaults: Any) -> dict[str, Any]:
-    """A section of flags and numbers (stall, escape, planning, limits), key by key as its
+    """A section of flags and numbers (stall, escape, planning, limits, guard), key by key as its
     leaves say; `defaults` for the keys whose default follows from other sections."""
     _check_keys(m, section, section)
     out: dict[str, Any] = {}
@@ -258,7 +265,10 @@ def _integration(i: dict[str, Any]) -> Integration:
         raise ScenarioError("integration.t_final", f"must be >= dt ({dt:g}), got {t_final:g}")
     max_steps = _whole(i.get("max_steps", LEAVES["integration.max_steps"].default),
                        "integration.max_steps", 1)
+    delay = _whole(i.get("delay_steps", LEAVES["integration.delay_steps"].default),
+                   "integration.delay_steps", 0)
     return Integration(mode=str(mode), dt=dt, t_final=t_final, max_steps=max_steps,
+                       delay_steps=delay,
                        safe_fraction=_leaf(i.get("safe_fraction",
                                                  LEAVES["integration.safe_fraction"].default),
                                            "integration.safe_fraction"),

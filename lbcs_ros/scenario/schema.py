@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from lbcs_ros.core.errors import ScenarioError
+from lbcs_ros.core.guard import GuardSettings
 from lbcs_ros.core.integration import MODES
 from lbcs_ros.core.stall import EscapeSettings, StallSettings
 from lbcs_ros.io.checks import Checks
@@ -26,19 +27,21 @@ REQUIRED = None  # a Leaf default: the file must give it (or it follows from oth
 CHECKS = Checks(ScenarioError, limit=MAX_NUMBER)
 
 KEYS: dict[str, tuple[str, ...]] = {
-    "": ("name", "description", "model", "rule", "start", "target", "robot_radius", "car",
-         "landmarks", "obstacles", "gains", "detection", "integration", "stall", "escape",
-         "planning", "limits"),
+    "": ("name", "description", "model", "rule", "start", "target", "robot_radius", "v_max",
+         "car", "landmarks", "obstacles", "gains", "detection", "integration", "stall",
+         "escape", "planning", "limits", "guard"),
     "target": ("position", "radius"),
     "car": ("eta", "l", "clearance", "v_max", "chi", "phi_max", "steering"),
     "gains": ("mu", "varphi", "alpha", "gamma", "beta", "lambda", "epsilon"),
     "detection": ("range", "half_angle"),
-    "integration": ("mode", "dt", "t_final", "safe_fraction", "stop_at_target", "max_steps"),
+    "integration": ("mode", "dt", "t_final", "safe_fraction", "stop_at_target", "max_steps",
+                    "delay_steps"),
     "random": ("count", "seed", "area", "radius", "min_gap"),
     "stall": ("enabled", "speed", "gradient", "dwell"),
     "escape": ("enabled", "alpha", "margin", "release", "attempts"),
     "planning": ("enabled", "margin", "spacing", "capture", "alpha", "replan"),
     "limits": ("max_accel", "max_decel"),
+    "guard": ("enabled", "latency_steps", "margin"),
 }
 
 
@@ -66,12 +69,14 @@ _POSITIVE = {"lo": 0.0, "lo_open": True}
 _STALL = StallSettings()
 _ESCAPE = EscapeSettings()
 _PLANNING = PlanningSettings()
+_GUARD = GuardSettings()
 LEAVES: dict[str, Leaf] = {
     "name": Leaf("text"), "description": Leaf("text", ""),
     "model": Leaf("choice", choices=MODELS), "rule": Leaf("choice", choices=RULES),
     "start": Leaf("vector", size=3), "target.position": Leaf("vector", size=2),
     "target.radius": Leaf("number", **_POSITIVE),
     "robot_radius": Leaf("number", **_POSITIVE),  # the car's protective radius r_v if unset
+    "v_max": Leaf("number", 0.0, lo=0.0, only="point_mass"),  # m/s, 0 = none; car: car.v_max
     "car.eta": Leaf("number", **_POSITIVE, only="car"),
     "car.l": Leaf("number", **_POSITIVE, only="car"),
     "car.clearance": Leaf("gain", 0.0, lo=0.0, size=2, only="car"),
@@ -95,6 +100,7 @@ LEAVES: dict[str, Leaf] = {
     "integration.safe_fraction": Leaf("number", 0.5, hi=1.0, **_POSITIVE),
     "integration.stop_at_target": Leaf("flag", True),
     "integration.max_steps": Leaf("integer", MAX_STEPS_PER_RUN, lo=1.0),  # t_final / dt
+    "integration.delay_steps": Leaf("integer", 0, lo=0.0),  # sampled: command k in step k+d
     "stall.enabled": Leaf("flag", _STALL.enabled),
     "stall.speed": Leaf("number", _STALL.speed, **_POSITIVE),
     "stall.gradient": Leaf("number", _STALL.gradient, **_POSITIVE),
@@ -112,6 +118,9 @@ LEAVES: dict[str, Leaf] = {
     "planning.replan": Leaf("integer", _PLANNING.replan, lo=0.0),
     "limits.max_accel": Leaf("number", 0.0, lo=0.0),  # m/s^2; 0 = no limit
     "limits.max_decel": Leaf("number", 0.0, lo=0.0),
+    "guard.enabled": Leaf("flag", _GUARD.enabled),  # sampled mode and the controller node
+    "guard.latency_steps": Leaf("number", _GUARD.latency_steps, lo=0.0),  # hold (1 + this) dt
+    "guard.margin": Leaf("number", _GUARD.margin, **_POSITIVE),  # m, beyond r_ok + r_a
 }
 
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 import dataclasses
 from typing import TYPE_CHECKING, Any
 
+from lbcs_ros.core.guard import GuardSettings
 from lbcs_ros.io.limits import MAX_STEPS_PER_RUN
 from lbcs_ros.planning.landmarks import plan_record
 
@@ -43,11 +44,17 @@ def to_mapping(scenario: Scenario) -> dict[str, Any]:
     }
     if i.max_steps != MAX_STEPS_PER_RUN:  # only then: recordings stay as they were
         out["integration"]["max_steps"] = i.max_steps
+    if i.delay_steps:
+        out["integration"]["delay_steps"] = i.delay_steps
     out["stall"] = dataclasses.asdict(scenario.stall)
     out["escape"] = dataclasses.asdict(scenario.escape)
     out["planning"] = dataclasses.asdict(scenario.planning)
     if scenario.limits.enabled:  # only then: recordings of runs without them stay as they were
         out["limits"] = dataclasses.asdict(scenario.limits)
+    if scenario.v_max > 0.0:  # only then: recordings of runs without it stay as they were
+        out["v_max"] = scenario.v_max
+    if scenario.guard != GuardSettings():  # likewise
+        out["guard"] = dataclasses.asdict(scenario.guard)
     if scenario.car is not None:
         c = scenario.car
         out["car"] = {"eta": c.eta, "l": c.l, "clearance": list(c.clearance),
@@ -66,6 +73,8 @@ def world(scenario: Scenario) -> dict[str, Any]:
     out: dict[str, Any] = {key: m[key] for key in ("name", "model", "rule", "start")}
     out["target"] = [*m["target"]["position"], m["target"]["radius"]]
     out.update((key, m[key]) for key in ("robot_radius", "landmarks", "obstacles"))
+    if "v_max" in m:
+        out["v_max"] = m["v_max"]
     if "detection" in m:
         out["detection"] = m["detection"]
     if "car" in m:

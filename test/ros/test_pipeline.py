@@ -24,13 +24,14 @@ from lbcs_ros.scenario import load_scenario
 pytest.importorskip("rclpy")
 
 
-def run_pipeline(ros: RosHarness, name: str, lockstep: bool,
+def run_pipeline(ros: RosHarness, name: str | Path, lockstep: bool,
                  overrides: dict | None = None, simulator: dict | None = None):
+    """Run the three nodes on a scenario of config/scenarios (its name) or a file (a path)."""
     from run_monitor import RunMonitor
 
     monitor = RunMonitor(context=ros.context)
     ros.executor.add_node(monitor)
-    path = SCENARIOS / f"{name}.yaml"
+    path = name if isinstance(name, Path) else SCENARIOS / f"{name}.yaml"
     extra = {node: dict(overrides or {}) for node in NODES}
     extra["simulator"].update({"wait_for_subscribers": 3, **(simulator or {})})
     params = pipeline_params(path, lockstep, extra)
@@ -61,6 +62,7 @@ def final_time(log: str) -> float:
     ("example_9_4", {}),                              # car, detection rule, to the target
     ("example_9_4", {"limits.max_accel": 0.5, "limits.max_decel": 1.0,  # rate-limited
                      "integration.t_final": 30.0}),
+    ("example_7_2", {"integration.t_final": 25.0}),  # the guard scales 16 commands at 20-23 s
 ])
 def test_lockstep_pipeline_equals_core_sampled_mode(ros: RosHarness, name: str,
                                                     overrides: dict) -> None:
@@ -78,6 +80,9 @@ def test_lockstep_pipeline_equals_core_sampled_mode(ros: RosHarness, name: str,
     assert len(subs) >= len(expected) - 1
     assert subs == expected["subsystem"][:len(subs)].tolist()
     assert len(set(subs)) >= 2  # the sequence has switches to compare
+    scales = np.array(streams.guard_scales)  # lbcs/guard_scale: the same guard as the core's
+    assert len(scales) == len(subs)
+    assert np.max(np.abs(scales - expected["guard_scale"][:len(scales)])) <= 1e-9
 
 
 @pytest.fixture
@@ -153,9 +158,9 @@ def test_a_subscriber_that_fell_behind_gets_the_final_odom(ros: RosHarness,
         "time_scale": 10.0, "wait_for_subscribers": 3, "integration.t_final": 3.0}})
     log = tmp_path / "listener.log"
     with log.open("wb") as out:
-        # From test/: the script imports the tests' run_monitor.
+        # From test/support: the script imports the tests' run_monitor.
         listener = subprocess.Popen([sys.executable, "-c", LISTENER], env=ros.env,
-                                    cwd=Path(__file__).parent, stdout=out,
+                                    cwd=Path(__file__).parents[1] / "support", stdout=out,
                                     stderr=subprocess.STDOUT)
     try:
         for node in ("landmark_detector", "controller"):

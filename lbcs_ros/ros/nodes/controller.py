@@ -17,7 +17,9 @@ watchdog commands zero once when odometry is older than `odom_timeout`, the targ
 zero, and NaN or inf odometry is ignored (never reaches cmd_vel). The scenario's
 `limits.max_accel` / `limits.max_decel` rate-limit the commands as `--mode sampled` does, over
 the time between the odom stamps (lockstep) or since the previous command (real time); the
-zero commands are not limited.
+zero commands are not limited. Then the held-command guard (the scenario's `guard`, as in
+`--mode sampled`) scales each command so that its motion over the hold stays outside every
+obstacle, and `lbcs/guard_scale` (Float64, one per command) says by how much.
 
 Goals at run time are planned by the landmark detector; the controller follows its plans
 (`lbcs/plan`) and reads each action landmark in the plan its `lbcs/plan_stamp` names, so in
@@ -52,7 +54,7 @@ from lbcs_ros.ros.runner import CallbackTimes, run_node, timed
 from lbcs_ros.ros.scenario_params import ScenarioParameters
 from lbcs_ros.runtime.goals import plan_inputs
 from lbcs_ros.runtime.pairing import LockstepPairing, PlanFollower, Ready
-from lbcs_ros.runtime.safety import ZERO_TWIST, CommandLaw, CommandRamp, Watchdog
+from lbcs_ros.runtime.safety import ZERO_TWIST, CommandGuard, CommandLaw, CommandRamp, Watchdog
 from lbcs_ros.runtime.stall_watch import StallDetector
 from lbcs_ros.runtime.stamps import stamp_ns
 from lbcs_ros.scenario import Scenario
@@ -62,11 +64,12 @@ class Controller(Node):
     def __init__(self) -> None:
         super().__init__("controller")
         params = self.node_params = NodeParameters(self)
-        # car.v_max is this node's `v_max`: one name for the one limit.
-        self.params = ScenarioParameters(params, on_change=self.rebuild, skip=("car.v_max",))
+        # car.v_max (the point mass's v_max) is this node's `v_max`: one name for one limit.
+        self.params = ScenarioParameters(params, on_change=self.rebuild,
+                                         skip=("car.v_max", "v_max"))
         scenario = self.params.scenario
         self.v_max = float(params.declare(
-            "v_max", scenario.car.v_max if scenario.car is not None else 0.0,
+            "v_max", scenario.car.v_max if scenario.car is not None else scenario.v_max,
             "speed limit on every command (m/s); for the car also v_max of (46); "
             "0 = none (point mass only)", lo=0.0, on_change=self.set_v_max))
         if scenario.car is not None and self.v_max == 0.0:
@@ -110,6 +113,7 @@ class Controller(Node):
         self.stalled_pub.publish(Bool(data=False))  # latched: "not stalled", not "unknown"
         self.lyapunov_pub = self.create_publisher(Float64, "lbcs/lyapunov", STREAM_QOS)
         self.subsystem_pub = self.create_publisher(Int32, "lbcs/subsystem", STREAM_QOS)
+        self.guard_pub = self.create_publisher(Float64, "lbcs/guard_scale", STREAM_QOS)
         self.create_subscription(Odometry, "odom", self.on_odom,
                                  STREAM_QOS if self.lockstep else odom_qos)
         self.create_subscription(PointStamped, "action_landmark", self.on_landmark, STREAM_QOS)
@@ -132,6 +136,7 @@ class Controller(Node):
             scenario = dataclasses.replace(
                 scenario, car=dataclasses.replace(scenario.car, v_max=self.limit))
         self.scenario = scenario
+        self.guard = CommandGuard(scenario.guard, scenario.integration.dt)
         if hasattr(self, "plans"):
             self.plans.rebuild()
             self.system = self.plans.systems[self.plan_ident]
@@ -334,9 +339,11 @@ class Controller(Node):
         """
         if result is None or self.arrived:
             self.ramp.stopped()
+            self.guard.scale = 1.0
         else:
             control = self.ramp.limited(result[0], self.command_time(msg), self.scenario.limits,
-                                        self.system.model, self.scenario.integration.dt)
+                                        self.system.model, self.scenario.integration.dt,
+                                        lambda c: self.guard.scaled(self.system, pose, c))
             result = (control, result[1])
         lx, ly, wz = ZERO_TWIST if result is None else self.law.body_twist(result[0], pose[2])
         twist = Twist()
@@ -353,6 +360,7 @@ class Controller(Node):
         if sub is not None and result is not None:
             self.lyapunov_pub.publish(Float64(data=result[1]))
             self.subsystem_pub.publish(Int32(data=sub.p))
+            self.guard_pub.publish(Float64(data=self.guard.scale))
         return out
 
     def watchdog(self) -> None:
