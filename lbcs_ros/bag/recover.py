@@ -63,7 +63,8 @@ def recover(
     """Scan `src` (bag folder or ``.mcap``) and write what is readable to `dst`.
 
     `dst` is a bag folder, or a ``.mcap`` file; by default `default_destination(src)`.
-    Raises BagError if `src` holds nothing recoverable or `dst` already exists.
+    Raises BagError if `src` holds nothing readable (then nothing is written) or `dst`
+    already exists.
     """
     bag, _meta, files = resolve_bag(src)
     if not files:
@@ -72,19 +73,25 @@ def recover(
     report = RecoverReport(src=bag, dst=target)
     writer = BagWriter(target, compression=compression)
     writer.open()  # a taken target or a full disk: BagError, nothing made
+    empty: BagError | None = None
     try:
         _copy(files, writer, report)
+        if not report.kept and report.bytes_kept <= len(mcapscan.MAGIC):
+            # An empty bag would only stand in the way of a retry with another source.
+            problems = f" ({'; '.join(report.problems)})" if report.problems else ""
+            empty = BagError(str(bag), f"nothing readable{problems}; no bag written")
+            raise empty
         writer.close()
     except BaseException as exc:
         # Half a copy is worth nothing and would block the retry: remove it.
         writer.discard()
+        if exc is empty:
+            raise
         if isinstance(exc, BagError):
             ours = exc.where.startswith(str(target))
             raise BagError(str(target), f"{exc.reason if ours else exc}; "
                            "removed the unfinished copy") from None
         raise
-    if not report.kept and report.bytes_kept <= len(mcapscan.MAGIC):
-        report.problems.append("nothing readable")
     return report
 
 

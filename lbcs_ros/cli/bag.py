@@ -18,9 +18,11 @@ from pathlib import Path
 
 from lbcs_ros.bag import BagError, read_info, recover
 from lbcs_ros.bag.export import bag_to_run, check_controller
+from lbcs_ros.bag.reader import resolve_bag
 from lbcs_ros.bag.writer import COMPRESSIONS
 from lbcs_ros.core import ScenarioError
 from lbcs_ros.io.files import parse_yaml
+from lbcs_ros.io.outputs import input_named, write_text_atomically
 from lbcs_ros.scenario import Scenario, load_scenario
 
 Command = Callable[[argparse.Namespace], int]
@@ -78,10 +80,16 @@ def _overrides(items: list[str]) -> dict[str, object]:
 
 def cmd_export(args: argparse.Namespace) -> int:
     """Write the recorded run as the CSV `lbcs simulate --out` writes."""
+    bag, meta, files = resolve_bag(args.bag)
+    inputs = [bag, *files, *([meta] if meta is not None else []),
+              *([args.scenario] if args.scenario is not None else [])]
+    taken = input_named(args.out, inputs)
+    if taken is not None:
+        raise BagError(f"-o {args.out}", f"is {taken}, an input of the export; name another "
+                       "file")
     run = bag_to_run(args.bag, _scenario(args.scenario, {}), tolerant=args.tolerant)
     try:
-        with args.out.open("w", encoding="utf-8") as out:
-            run.to_csv(out)
+        write_text_atomically(args.out, run.to_csv)
     except OSError as exc:
         raise BagError(str(args.out), exc.strerror or str(exc)) from None
     print(f"{args.out}: {len(run)} steps, {run.status}")

@@ -13,12 +13,18 @@ import re
 import sys
 import tempfile
 import time
+from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
+from lbcs_ros.cli.args import positive_finite
 from lbcs_ros.core import ScenarioError
 from lbcs_ros.core.record import Collision, Run
 from lbcs_ros.io.share import share_file
 from lbcs_ros.scenario import load_scenario
+
+if TYPE_CHECKING:
+    from lbcs_ros.ros.processes import NodeProcess
 
 DEFAULT = share_file("config", "scenarios", "example_9_4.yaml")
 
@@ -35,9 +41,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="scenario YAML (default: Example 9.4)")
     p.add_argument("--realtime", action="store_true",
                    help="real-time clock instead of lockstep")
-    p.add_argument("--time-scale", type=float, default=10.0,
+    p.add_argument("--time-scale", type=positive_finite, default=10.0,
                    help="with --realtime: simulated seconds per wall second (default 10)")
-    p.add_argument("--timeout", type=float, default=110.0,
+    p.add_argument("--timeout", type=positive_finite, default=110.0,
                    help="give up after this many wall seconds (default 110)")
     p.add_argument("--record", type=Path, metavar="BAG",
                    help="bag folder to write (default: a new folder under the logs folder)")
@@ -72,6 +78,20 @@ def apply_verdict(result: Run, t: float, what: str, x: float, y: float) -> None:
         result.collision = Collision(t, x, y, int(hit.group(1)))
 
 
+_FATAL = re.compile(r"^\[FATAL\] \[([^\]]+)\]: (.+)$", re.M)
+
+
+def fatal_reason(nodes: Sequence[NodeProcess]) -> str | None:
+    """"NODE: reason" of the first node that stopped on a start-up error (its one
+    ``[FATAL]`` line, `lbcs_ros.ros.common`), else None."""
+    for node in nodes:
+        if node.popen.returncode == 2:
+            found = _FATAL.search(node.text())
+            if found is not None:
+                return f"{found.group(1)}: {found.group(2).strip()}"
+    return None
+
+
 def plan_overrides(plan: bool) -> dict[str, bool]:
     """--plan as a scenario override (and so as a parameter of every node)."""
     return {"planning.enabled": True} if plan else {}
@@ -83,6 +103,8 @@ def run(args: argparse.Namespace) -> int:
     except ScenarioError as exc:
         print(f"lbcs demo: {args.scenario}: {exc}", file=sys.stderr)
         return 2
+    for warning in scenario.warnings:
+        print(f"lbcs demo: {args.scenario}: warning: {warning}", file=sys.stderr)
     if args.realtime and not args.time_scale > 0:
         print("lbcs demo: --time-scale: must be > 0", file=sys.stderr)
         return 2
@@ -93,7 +115,12 @@ def run(args: argparse.Namespace) -> int:
 
     env = processes.loopback_env()
     log_dir = args.logs or Path(tempfile.mkdtemp(prefix="lbcs_demo_"))
-    log_dir.mkdir(parents=True, exist_ok=True)
+    try:
+        log_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:  # e.g. --logs /dev/null: it exists, and is no folder
+        reason = "exists and is not a folder" if log_dir.exists() else exc.strerror or exc
+        print(f"lbcs demo: --logs {log_dir}: {reason}", file=sys.stderr)
+        return 2
     bag = (args.record or log_dir / scenario.name).resolve()
     if bag.exists():
         print(f"lbcs demo: --record {bag}: already exists", file=sys.stderr)
@@ -126,6 +153,10 @@ def run(args: argparse.Namespace) -> int:
         codes = processes.stop(nodes)
         codes.update(processes.stop([recorder]))  # last: it drains what is still queued
     elapsed = time.monotonic() - started
+    fatal = fatal_reason([simulator, *nodes, recorder])
+    if fatal is not None:  # a node refused its parameters: that is the user's answer
+        print(f"lbcs demo: {fatal} (see {log_dir})", file=sys.stderr)
+        return 2
     if simulator.popen.returncode is None or "finished at t" not in simulator.text():
         print(f"lbcs demo: the pipeline did not finish in {args.timeout:g} s "
               f"(exit codes {codes}); see {log_dir}", file=sys.stderr)

@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from lbcs_ros.core import MODES, Run, ScenarioError, UnreachableError, format_switching_record
+from lbcs_ros.io.outputs import input_named, write_text_atomically
 from lbcs_ros.scenario import Scenario, load_scenario
 
 
@@ -60,6 +61,11 @@ def overrides_from(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def run(args: argparse.Namespace) -> int:
+    for option, path in (("--out", args.out), ("--plot", args.plot)):
+        if path is not None and input_named(path, [args.scenario]) is not None:
+            print(f"lbcs simulate: {option} {path}: is the scenario file; name another file",
+                  file=sys.stderr)
+            return 2
     try:
         scenario = load_scenario(args.scenario, overrides_from(args))
     except UnreachableError as exc:  # a valid scenario whose target cannot be reached
@@ -68,6 +74,8 @@ def run(args: argparse.Namespace) -> int:
     except ScenarioError as exc:
         print(f"lbcs simulate: {args.scenario}: {exc}", file=sys.stderr)
         return 2
+    for warning in scenario.warnings:
+        print(f"lbcs simulate: {args.scenario}: warning: {warning}", file=sys.stderr)
     try:
         result = scenario.run()
     except ScenarioError as exc:  # e.g. limits with a mode other than sampled
@@ -75,8 +83,7 @@ def run(args: argparse.Namespace) -> int:
         return 2
     if args.out is not None:
         try:
-            with args.out.open("w", encoding="utf-8") as out:
-                result.to_csv(out)
+            write_text_atomically(args.out, result.to_csv)
         except OSError as exc:
             print(f"lbcs simulate: --out {args.out}: {exc.strerror or exc}", file=sys.stderr)
             return 2

@@ -14,6 +14,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from types import FrameType
 
+from lbcs_ros.cli.args import OneLineParser
 from lbcs_ros.io.limits import MAX_RUNS_PER_SWEEP
 from lbcs_ros.sweep import (
     SweepError,
@@ -161,8 +162,8 @@ def _refused(args: argparse.Namespace, out: Path, exc: SweepError | OSError) -> 
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="lbcs sweep", description=__doc__, epilog=EPILOG,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = OneLineParser(prog="lbcs sweep", description=__doc__, epilog=EPILOG,
+                           formatter_class=argparse.RawDescriptionHelpFormatter)
     add_arguments(parser)
     try:
         return run(parser.parse_args(argv))

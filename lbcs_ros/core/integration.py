@@ -62,10 +62,15 @@ from lbcs_ros.core.system import (
     vehicle_rates,
 )
 from lbcs_ros.core.vehicles import State
+from lbcs_ros.io.limits import BYTES_PER_RUN_STEP, memory_refusal
 
 MODES = ("paper", "safe", "sampled")
 PAPER, SAFE, SAMPLED = 0, 1, 2
 REACHED, TIMEOUT, COLLISION, STALLED, STEP_UNDERFLOW = range(5)
+PAUSED = 5  # `integrate` stopped at `until`, its loop state in `carry`: call again from k
+CHUNK_STEPS = 20_000
+"""Steps per call of the compiled loop: between calls Python sees a pending Ctrl-C (a
+compiled call holds signals until it returns); a few ms of work each."""
 _MAX_HALVINGS = 40
 _MAX_TRIALS = 4096  # RK4 steps in one safe dt (a smooth run needs a handful)
 T, X, Y, THETA, V, W, STEER, SUBSYSTEM, LANDMARK, LYAPUNOV, CLEARANCE = range(len(COLUMNS))
@@ -204,22 +209,35 @@ def integrate(field: FieldData, law: LawData, rule: RuleData, target_radius: flo
               mode: int, dt: float, steps: int, k_start: int, resume: bool, x: float, y: float,
               theta: float, pv: float, pw: float, safe_fraction: float, stop_at_target: bool,
               stall: np.ndarray, max_accel: float, max_decel: float, out: np.ndarray,
-              gradients: np.ndarray) -> tuple[int, int, float, float, float, float, float, int,
-                                              float, float]:
+              gradients: np.ndarray, until: int, carry: np.ndarray
+              ) -> tuple[int, int, float, float, float, float, float, int, float, float]:
     """Integrate one world from step `k_start` at (x, y, theta); row k of `out` is step k.
 
     Returns (status, k, x, y, theta, pv, pw, obstacle, cx, cy): the last step, its state and
     the command held before it, and for a collision the obstacle and where the step ended.
     STALLED hands a stall at k to the caller, which may call again from k with `resume` (the
     rule selects anew, the stall window restarts). `stall` is [on, speed, gradient, dwell].
+    PAUSED at step `until` (before it) leaves the loop's state in `carry` (with carry[0] = 1):
+    called again from k with it, the run goes on exactly as if it had not stopped.
     """
     stall_on = stall[0] != 0.0
-    head = k_start + 1 if resume else k_start  # the stall window is rows head..k
-    sum_f = sum_g = 0.0
     car = law.kind != POINT_MASS_LAW
-    carried = False
-    clearance = inverse_sum = sum_x = sum_y = 0.0
+    if carry[0] != 0.0:  # going on after PAUSED
+        head = int(carry[1])
+        sum_f, sum_g, clearance = carry[2], carry[3], carry[5]
+        carried = carry[4] != 0.0
+        inverse_sum, sum_x, sum_y = carry[6], carry[7], carry[8]
+    else:
+        head = k_start + 1 if resume else k_start  # the stall window is rows head..k
+        sum_f = sum_g = 0.0
+        carried = False
+        clearance = inverse_sum = sum_x = sum_y = 0.0
     for k in range(k_start, steps + 1):
+        if k == until and k != k_start:
+            carry[0], carry[1], carry[2], carry[3] = 1.0, float(head), sum_f, sum_g
+            carry[4] = 1.0 if carried else 0.0
+            carry[5], carry[6], carry[7], carry[8] = clearance, inverse_sum, sum_x, sum_y
+            return PAUSED, k, x, y, theta, pv, pw, -1, x, y
         t = k * dt
         yaw = theta
         if not carried:  # else the safe step's last candidate had them, at this very state
@@ -304,6 +322,14 @@ def segment_hits_obstacle(system: System, a: State, b: State) -> int:
     return segment_hits(system.field.data, float(a[0]), float(a[1]), float(b[0]), float(b[1]))
 
 
+def check_run_memory(steps: float) -> None:
+    """`ScenarioError` if a run of `steps` steps cannot be recorded in this machine's memory
+    (a raised `integration.max_steps`): one line before the table is allocated."""
+    reason = memory_refusal(steps + 1, BYTES_PER_RUN_STEP, "recorded steps (t_final / dt)")
+    if reason is not None:
+        raise ScenarioError("integration.t_final", f"{reason}; lower t_final or raise dt")
+
+
 def simulate(system: System, start: State, dt: float, t_final: float, mode: str = "safe",
              safe_fraction: float = 0.5, stop_at_target: bool = True,
              stall: StallSettings | None = None, escape: EscapeSettings | None = None,
@@ -335,17 +361,24 @@ def simulate(system: System, start: State, dt: float, t_final: float, mode: str 
                       if stall is not None and stall.enabled else [0.0, 0.0, 0.0, 1.0])
     bounds = limits.bounds if limits is not None else (math.inf, math.inf)
     steps = round(t_final / dt)
+    check_run_memory(steps)
     out = np.empty((steps + 1, len(COLUMNS)))
     gradients = np.empty((steps + 1, 2))
     state = (float(start[0]), float(start[1]), float(start[2]))
     previous = (0.0, 0.0)
+    carry = np.zeros(9)
     k, resume = 0, False
-    while True:  # resumed from a stall with the rule's new landmark (or plan) in force
+    while True:  # in chunks; resumed from a stall with the rule's new landmark (or plan)
         status, k, *rest = integrate(
             system.field.data, system.law, system.rule.data, float(system.target_radius),
             MODES.index(mode), float(dt), steps, k, resume, *state, *previous,
-            float(safe_fraction), bool(stop_at_target), window, *bounds, out, gradients)
+            float(safe_fraction), bool(stop_at_target), window, *bounds, out, gradients,
+            k + CHUNK_STEPS, carry)
         state, previous = (rest[0], rest[1], rest[2]), (rest[3], rest[4])
+        if status == PAUSED:  # a pending Ctrl-C is raised here
+            resume = False
+            continue
+        carry[0] = 0.0
         resume = status == STALLED and rule is not None and rule.on_stall(state[0], state[1])
         if not resume:
             break

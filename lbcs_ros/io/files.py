@@ -32,6 +32,7 @@ from __future__ import annotations
 import codecs
 import errno
 import os
+import re
 import stat
 from collections.abc import Callable
 from pathlib import Path
@@ -81,7 +82,7 @@ _TAGS = {f"tag:yaml.org,2002:{name}" for name in
 _INT = "tag:yaml.org,2002:int"
 _FLOAT = "tag:yaml.org,2002:float"
 _INT_BITS = 63  # ROS parameters are int64; nothing we read needs more
-_MAX_INT_CHARS = 40  # '0b' and 63 binary digits, with room for '_' separators
+_MAX_INT_CHARS = 40  # an int64 is at most a sign and 19 digits (0o and 22 octal digits)
 
 
 def read_bytes(path: str | Path, limit: int = MAX_FILE_BYTES,
@@ -217,13 +218,27 @@ except ImportError:  # PyYAML built without libyaml
     _Parser = _PyParser  # type: ignore[misc,assignment]
 
 
+# Numbers by the YAML 1.2 core schema (what json.dumps, yaml-cpp and ROS 2 write): PyYAML's
+# YAML 1.1 rules read `1e-08`, `6e-2` and `1.0e12` as strings, and `010` as octal 8.
+_CORE_INT = re.compile(r"^(?:[-+]?[0-9]+|0o[0-7]+|0x[0-9a-fA-F]+)$")
+_CORE_FLOAT = re.compile(r"""^(?:[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)(?:[eE][-+]?[0-9]+)?
+                             |[-+]?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))$""", re.X)
+_NUMBER_FIRST = "-+0123456789."
+
+
 class _Resolver(yaml.resolver.Resolver):
-    """YAML 1.1's implicit types but dates: ``name: 2026-12-15`` stays a string."""
+    """YAML 1.1's implicit types but dates (``name: 2026-12-15`` stays a string), with
+    integers and floats resolved by the YAML 1.2 core schema (an integer before a float:
+    ``10`` matches both patterns)."""
 
     yaml_implicit_resolvers: ClassVar[dict[Any, list[Any]]] = {
         first: [(tag, regexp) for tag, regexp in resolvers
-                if tag != "tag:yaml.org,2002:timestamp"]
+                if tag not in ("tag:yaml.org,2002:timestamp", _INT, _FLOAT)]
         for first, resolvers in yaml.resolver.Resolver.yaml_implicit_resolvers.items()}
+    for first in _NUMBER_FIRST:
+        yaml_implicit_resolvers.setdefault(first, [])[:0] = [(_INT, _CORE_INT),
+                                                               (_FLOAT, _CORE_FLOAT)]
+    del first
 
 
 class _BoundedLoader(yaml.composer.Composer, _Parser, yaml.constructor.SafeConstructor,
@@ -324,6 +339,27 @@ class _BoundedLoader(yaml.composer.Composer, _Parser, yaml.constructor.SafeConst
             self._check_float(node)
         return node
 
+    def construct_yaml_int(self, node: ScalarNode) -> int:
+        """An integer by the YAML 1.2 core schema: decimal (``010`` is ten), ``0o``, ``0x``."""
+        text = str(self.construct_scalar(node))
+        if not _CORE_INT.match(text):
+            raise ValueError(f"not a YAML 1.2 integer: {text[:40]!r}")
+        if text.startswith(("0o", "0x")):
+            return int(text[2:], 8 if text[1] == "o" else 16)
+        return int(text, 10)
+
+    def construct_yaml_float(self, node: ScalarNode) -> float:
+        """A float by the YAML 1.2 core schema (``1e-08``, ``.5``, ``+1.5``, ``-.inf``)."""
+        text = str(self.construct_scalar(node))
+        if not _CORE_FLOAT.match(text):
+            raise ValueError(f"not a YAML 1.2 float: {text[:40]!r}")
+        lowered = text.lower()
+        if lowered.endswith(".inf"):
+            return float("-inf") if text.startswith("-") else float("inf")
+        if lowered == ".nan":
+            return float("nan")
+        return float(text)
+
     def _check_int(self, node: ScalarNode) -> None:
         text = node.value
         if len(text) > _MAX_INT_CHARS:
@@ -401,3 +437,7 @@ class _BoundedLoader(yaml.composer.Composer, _Parser, yaml.constructor.SafeConst
         node.end_mark = self.get_event().end_mark
         return node
 
+
+# SafeConstructor registers its own functions, not methods looked up on the instance.
+_BoundedLoader.add_constructor(_INT, _BoundedLoader.construct_yaml_int)
+_BoundedLoader.add_constructor(_FLOAT, _BoundedLoader.construct_yaml_float)

@@ -9,6 +9,8 @@ scenario, spec or bag metadata of ours comes near them.
 
 from __future__ import annotations
 
+import os
+
 MAX_FILE_BYTES = 1 << 20
 """Bytes read from one text or YAML file (scenario, sweep spec, its base, metadata.yaml).
 The largest shipped file is a few kB; a bag's metadata.yaml of 1,000 files is ~300 kB."""
@@ -42,3 +44,29 @@ MAX_RUNS_PER_SWEEP = 100_000
 """(world, gain set) runs of one sweep, worlds.count x gain sets (``lbcs sweep --max-runs N``
 raises it). The runner holds every run's task, a scenario mapping of 3-4 kB, before the
 first one starts: 100,000 is about 0.4 GB. The shipped specs ask for at most 3,000."""
+
+BYTES_PER_RUN_STEP = 430
+"""Memory one recorded step of an offline run holds, measured on 6.1 (the table, the stall
+window's gradients and the `Run` built from them)."""
+
+BYTES_PER_SWEEP_TASK = 4096
+"""Memory one (world, gain set) task of a sweep holds before the first run (MAX_RUNS_PER_SWEEP)."""
+
+
+def physical_memory() -> int:
+    """Bytes of memory of this machine (0 when the system does not say)."""
+    try:
+        return int(os.sysconf("SC_PHYS_PAGES")) * int(os.sysconf("SC_PAGE_SIZE"))
+    except (AttributeError, ValueError, OSError):
+        return 0
+
+
+def memory_refusal(count: float, each: int, what: str) -> str | None:
+    """Why `count` items of `each` bytes cannot be held (more than this machine's memory),
+    else None; checked before anything is allocated, after the user raised a limit."""
+    need = count * each
+    have = physical_memory()
+    if have <= 0 or need <= have:
+        return None
+    return (f"{count:,.0f} {what} would hold about {need / 2**30:,.3g} GiB, more than this "
+            f"machine's {have / 2**30:.3g} GiB of memory")

@@ -158,9 +158,12 @@ class ScenarioParameters:
 
     def _parse(self, overrides: dict[str, Any]) -> Scenario:
         try:
-            return parse_scenario(self.data, overrides, source=str(self.path))
+            scenario = parse_scenario(self.data, overrides, source=str(self.path))
         except ScenarioError as exc:
             raise StartupError(f"scenario: {self.path}: {exc}") from None
+        for warning in scenario.warnings:
+            self.node.get_logger().warning(f"scenario: {self.path}: {warning}")
+        return scenario
 
     def _validate(self, params: list[Parameter]) -> SetParametersResult:
         if not any(p.name in self.names for p in params):

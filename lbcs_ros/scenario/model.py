@@ -28,7 +28,7 @@ from lbcs_ros.core.controllers import (
     LawData,
 )
 from lbcs_ros.core.errors import ScenarioError, ScenarioFileError
-from lbcs_ros.core.integration import MODES, simulate
+from lbcs_ros.core.integration import MODES, check_run_memory, simulate
 from lbcs_ros.core.potentials import FloatArray, LyapunovField
 from lbcs_ros.core.record import Run
 from lbcs_ros.core.stall import EscapeSettings, StallSettings
@@ -227,6 +227,9 @@ class Scenario:
     planning: PlanningSettings = dataclasses.field(default_factory=PlanningSettings)
     landmark_plan: LandmarkPlan | None = None
     limits: AccelerationLimits = dataclasses.field(default_factory=AccelerationLimits)
+    warnings: tuple[str, ...] = ()
+    """One line each: what the file allows but the run may not like (e.g. a detection
+    world's landmark in an obstacle's reach)."""
 
     @property
     def plan(self) -> PlannedPath | None:
@@ -354,16 +357,23 @@ def _base_alpha(rule: str, gains: Gains) -> float:
     return gains.lam if rule == "detection" else max(gains.alpha)
 
 
-def _check_outside(point: Sequence[float], what: str, obstacles: FloatArray,
-                   robot_radius: float) -> None:
-    """ScenarioError naming `what` if the robot's disk at `point` overlaps an obstacle."""
+def _inside(point: Sequence[float], obstacles: FloatArray, robot_radius: float) -> str | None:
+    """"inside obstacles[k] (...)" if the robot's disk at `point` overlaps one, else None."""
     reach = obstacles[:, 2] + robot_radius
     w = 0.5 * ((point[0] - obstacles[:, 0]) ** 2 + (point[1] - obstacles[:, 1]) ** 2 - reach**2)
     inside = np.flatnonzero(w <= 0.0)
-    if inside.size:
-        k = int(inside[0])
-        raise ScenarioError(what, f"inside obstacles[{k}] (W_{k + 1} = {w[k]:.6g} <= 0, "
-                            "counting the robot radius)")
+    if not inside.size:
+        return None
+    k = int(inside[0])
+    return f"inside obstacles[{k}] (W_{k + 1} = {w[k]:.6g} <= 0, counting the robot radius)"
+
+
+def _check_outside(point: Sequence[float], what: str, obstacles: FloatArray,
+                   robot_radius: float) -> None:
+    """ScenarioError naming `what` if the robot's disk at `point` overlaps an obstacle."""
+    reason = _inside(point, obstacles, robot_radius)
+    if reason is not None:
+        raise ScenarioError(what, reason)
 
 
 def load_scenario(path: str | Path, overrides: Mapping[str, Any] | None = None) -> Scenario:
@@ -440,11 +450,18 @@ def parse_scenario(data: Any, overrides: Mapping[str, Any] | None = None,
         raise ScenarioError("escape.enabled", "not with planning.enabled (a planned run "
                             "replans on a stall: planning.replan)")
     # A landmark in an obstacle's reach is never reached (the barrier of (25)); planned runs
-    # replace the landmarks.
+    # replace the landmarks. The detection rule only steers by its landmarks (39), and the
+    # paper's random landmarks are not kept out of the obstacles: there it is a warning.
     hand_placed = () if planning.enabled else enumerate(landmarks)
-    for what, point in (("start", start[:2]), ("target.position", target),
-                        *((f"landmarks[{i}]", lm[:2]) for i, lm in hand_placed)):
+    for what, point in (("start", start[:2]), ("target.position", target)):
         _check_outside(point, what, obstacles, robot_radius)
+    warnings: list[str] = []
+    for i, lm in hand_placed:
+        if rule != "detection":
+            _check_outside(lm[:2], f"landmarks[{i}]", obstacles, robot_radius)
+        elif (reason := _inside(lm[:2], obstacles, robot_radius)):
+            warnings.append(f"landmarks[{i}]: {reason}; the robot cannot reach it, only "
+                            "be steered by it")
     if start[0] == target[0] and start[1] == target[1]:  # else (12) blames landmarks[0]
         raise ScenarioError("start", f"is the target position ({target[0]:g}, {target[1]:g}): "
                             "the robot is already there; move the start or the target")
@@ -454,7 +471,7 @@ def parse_scenario(data: Any, overrides: Mapping[str, Any] | None = None,
         target=(target[0], target[1]), target_radius=target_radius, robot_radius=robot_radius,
         car=car, landmarks=landmarks, obstacles=obstacles, gains=gains, detection=detection,
         integration=integ, stall=stall, escape=escape, source=source, planning=planning,
-        limits=limits)
+        limits=limits, warnings=tuple(warnings))
     if not planning.enabled:
         scenario.build_system()  # the rules' own checks (e.g. a landmark beyond the target)
     _check_steps(integ)  # last of the checks, before any work (planning is work)
@@ -682,6 +699,7 @@ def _check_steps(integ: Integration) -> None:
                             f"is {steps:.3g} steps per run, over the limit of "
                             f"{integ.max_steps:,} (raise integration.max_steps, or lbcs "
                             "simulate --max-steps N)")
+    check_run_memory(steps)
 
 
 def _disks(value: Any, where: str, robot_radius: float, start: list[float], target: list[float],
