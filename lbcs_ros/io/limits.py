@@ -68,5 +68,7 @@ def memory_refusal(count: float, each: int, what: str) -> str | None:
     have = physical_memory()
     if have <= 0 or need <= have:
         return None
-    return (f"{count:,.0f} {what} would hold about {need / 2**30:,.3g} GiB, more than this "
-            f"machine's {have / 2**30:.3g} GiB of memory")
+    gib = need / 2**30
+    shown = f"{gib:,.0f}" if gib >= 100 else f"{gib:.3g}"
+    return (f"{count:,.0f} {what} would hold about {shown} GiB, more than this machine's "
+            f"{have / 2**30:.3g} GiB of memory")

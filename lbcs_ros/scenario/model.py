@@ -28,7 +28,7 @@ from lbcs_ros.core.controllers import (
     LawData,
 )
 from lbcs_ros.core.errors import ScenarioError, ScenarioFileError
-from lbcs_ros.core.integration import MODES, check_run_memory, simulate
+from lbcs_ros.core.integration import MODES, simulate
 from lbcs_ros.core.potentials import FloatArray, LyapunovField
 from lbcs_ros.core.record import Run
 from lbcs_ros.core.stall import EscapeSettings, StallSettings
@@ -699,7 +699,6 @@ def _check_steps(integ: Integration) -> None:
                             f"is {steps:.3g} steps per run, over the limit of "
                             f"{integ.max_steps:,} (raise integration.max_steps, or lbcs "
                             "simulate --max-steps N)")
-    check_run_memory(steps)
 
 
 def _disks(value: Any, where: str, robot_radius: float, start: list[float], target: list[float],

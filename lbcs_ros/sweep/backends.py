@@ -11,9 +11,13 @@ from __future__ import annotations
 import multiprocessing
 import os
 import signal
+import socket
+import struct
+import time
 from collections.abc import Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from typing import Any, Protocol
+from urllib.parse import urlsplit
 
 from lbcs_ros.sweep.chunk import ChunkFn, Row, Task, one_line
 from lbcs_ros.sweep.errors import SweepError
@@ -97,6 +101,53 @@ class PoolBackend:
         self._pool.shutdown(wait=True)
 
 
+SCHEDULER_TIMEOUT = 10.0
+"""Seconds a scheduler has to accept the connection and send its handshake."""
+
+_MAX_HANDSHAKE = 1 << 20  # a Dask handshake is a few hundred bytes
+
+
+def probe_scheduler(address: str, timeout: float) -> None:
+    """`SweepError` unless a Dask scheduler seems to answer at ``tcp://host:port``.
+
+    A Dask server sends its handshake first, as one message after an 8-byte length: a
+    service that sends nothing (distributed would wait for ever) or a banner (read as a
+    length of exabytes) is refused in one line within `timeout`. Other addresses are
+    left to distributed.
+    """
+    parsed = urlsplit(address)
+    try:
+        host, port = parsed.hostname, parsed.port
+    except ValueError:  # a port that is not a number: distributed says so
+        return
+    if parsed.scheme != "tcp" or host is None or port is None:
+        return
+    try:
+        with socket.create_connection((host, port), timeout=timeout) as sock:
+            head = b""
+            deadline = time.monotonic() + timeout
+            while len(head) < 8:
+                sock.settimeout(max(0.01, deadline - time.monotonic()))
+                part = sock.recv(64)
+                if not part:
+                    break
+                head += part
+    except TimeoutError:
+        raise SweepError("--scheduler", f"{address} sent nothing within {timeout:g} s (a Dask "
+                         "scheduler answers at once): is it a Dask scheduler?") from None
+    except OSError as exc:
+        raise SweepError("--scheduler", f"cannot connect to {address}: "
+                         f"{exc.strerror or one_line(exc)}") from None
+    if len(head) < 8:
+        raise SweepError("--scheduler", f"{address} closed the connection: is it a Dask "
+                         "scheduler?")
+    (length,) = struct.unpack("<Q", head[:8])
+    if length > _MAX_HANDSHAKE:
+        shown = head.decode("ascii", "backslashreplace")[:40]
+        raise SweepError("--scheduler", f"{address} is not a Dask scheduler (it sent "
+                         f"{shown!r})")
+
+
 class DaskBackend:
     """A Dask cluster at `address` (``tcp://host:port``), through distributed.Client.
 
@@ -104,14 +155,19 @@ class DaskBackend:
     reference).
     """
 
-    def __init__(self, address: str, timeout: float = 30.0) -> None:
+    def __init__(self, address: str, timeout: float | None = None) -> None:
         from distributed import Client
 
+        timeout = SCHEDULER_TIMEOUT if timeout is None else timeout
+        probe_scheduler(address, timeout)
         try:
             self._client: Any = Client(address, timeout=timeout)
         except (OSError, ValueError) as exc:  # refused, timed out, or not an address
             raise SweepError("--scheduler", f"cannot connect to {address}: "
                              f"{one_line(exc)}") from None
+        except Exception as exc:  # what answered is no scheduler this client understands
+            raise SweepError("--scheduler", f"{address}: not a Dask scheduler? "
+                             f"({type(exc).__name__}: {one_line(exc)[:120]})") from None
         self.workers = max(1, sum(self._client.nthreads().values()))
         self.description = f"Dask at {address} ({self.workers} threads)"
         self._futures: list[Any] = []
@@ -133,8 +189,16 @@ class DaskBackend:
         self._client.close()
 
 
-def make_backend(workers: int | None, scheduler: str | None) -> Backend:
+def local_workers(workers: int | None, runs: int) -> int:
+    """Worker processes for `runs` runs: as asked (default: all cores), but never more
+    than the cores this process may use or the runs to do (a run is CPU-bound: a process
+    per chunk beyond the cores only costs memory and start-up)."""
+    cores = available_cores()
+    return max(1, min(workers if workers is not None else cores, cores, runs))
+
+
+def make_backend(workers: int | None, scheduler: str | None, runs: int | None = None) -> Backend:
     if scheduler is not None:
         return DaskBackend(scheduler)
-    n = workers if workers is not None else available_cores()
+    n = local_workers(workers, runs if runs is not None else available_cores())
     return SerialBackend() if n <= 1 else PoolBackend(n)

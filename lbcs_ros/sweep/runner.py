@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TextIO
 
+from lbcs_ros.io.limits import BYTES_PER_SWEEP_TASK, memory_refusal
 from lbcs_ros.sweep.backends import Backend, make_backend
 from lbcs_ros.sweep.chunk import ERROR, ChunkFn, Row, Task, run_chunk
 from lbcs_ros.sweep.errors import SweepError
@@ -126,6 +127,16 @@ def commit(spec: SweepSpec, store: Store, restart: bool) -> None:
     }, indent=1, default=str) + "\n", encoding="utf-8")
 
 
+def check_task_memory(spec: SweepSpec, limit_worlds: int | None) -> None:
+    """`SweepError` if the tasks of the sweep (all held before the first run starts) cannot
+    fit in this machine's memory: a raised --max-runs is refused here, before any is made."""
+    runs = spec.n_worlds(limit_worlds) * len(spec.gain_sets)
+    reason = memory_refusal(runs, BYTES_PER_SWEEP_TASK, "runs' tasks")
+    if reason is not None:
+        raise SweepError("worlds.count", f"{reason}; run fewer at a time (--limit-worlds N, "
+                         "then without it to resume)")
+
+
 def plan_sweep(spec: SweepSpec, out: Path, *, limit_worlds: int | None = None,
                restart: bool = False) -> tuple[Path, int, int]:
     """Check `spec` against `out` as `run_sweep` would, running and writing nothing.
@@ -133,6 +144,7 @@ def plan_sweep(spec: SweepSpec, out: Path, *, limit_worlds: int | None = None,
     Returns the results path, the number of runs of the sweep and how many of them are
     in `out` already. Raises `SweepError` where `run_sweep` would refuse to start.
     """
+    check_task_memory(spec, limit_worlds)
     store, _ = open_store(Path(out), spec.columns)
     previous = prepare(spec, store, restart)
     n_worlds, n_sets = spec.n_worlds(limit_worlds), len(spec.gain_sets)
@@ -166,6 +178,7 @@ def _run_locked(spec: SweepSpec, store: Store, workers: int | None, scheduler: s
                 chunk: int | None, limit_worlds: int | None, restart: bool,
                 chunk_fn: ChunkFn, progress: bool, log: TextIO,
                 backend: Backend | None) -> SweepResult:
+    check_task_memory(spec, limit_worlds)
     previous = prepare(spec, store, restart)
     done = {(r["world"], r["gains"]) for r in previous}
     if len(done) < len(previous):
@@ -185,7 +198,11 @@ def _run_locked(spec: SweepSpec, store: Store, workers: int | None, scheduler: s
     workers_used = 0
     new_rows: list[Row] = []
     if todo:
-        backend = backend or make_backend(workers, scheduler)
+        if backend is None:
+            backend = make_backend(workers, scheduler, len(todo))
+            if scheduler is None and workers is not None and backend.workers < workers:
+                print(f"lbcs sweep: --workers {workers}: {backend.workers} processes (at most "
+                      "the cores this process may use and the runs to do)", file=log)
         try:
             commit(spec, store, restart)  # only now: a backend that fails leaves no debris
         except BaseException:

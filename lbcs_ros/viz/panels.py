@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from matplotlib.axes import Axes
+from matplotlib.collections import EllipseCollection
 from matplotlib.colors import to_rgba
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, Patch, Polygon, Wedge
@@ -135,13 +136,21 @@ def draw_world(ax: Axes, canvas: Canvas,
     fill = fill or {}
     handles: list[Patch | Line2D] = []
     if len(w.obstacles):
-        for ox, oy, r in w.obstacles:
-            # The margin r_ok + r_a is where the robot's centre may not go (W_k <= 0, (24)).
-            ax.add_patch(Circle((ox, oy), r + w.robot_radius, facecolor=MARGIN_COLOR,
-                                edgecolor=(0.8, 0.4, 0.35, 0.5), linewidth=0.6,
-                                linestyle="--", zorder=1))
-            ax.add_patch(Circle((ox, oy), r, facecolor=OBSTACLE_COLOR, edgecolor="none",
-                                zorder=2))
+        # One collection per layer, not a patch per obstacle: a world of 100,000 obstacles
+        # draws in about the time of a few.
+        centres = w.obstacles[:, :2]
+        # The margin r_ok + r_a is where the robot's centre may not go (W_k <= 0, (24)).
+        margin = 2.0 * (w.obstacles[:, 2] + w.robot_radius)
+        ax.add_collection(EllipseCollection(
+            margin, margin, np.zeros(len(margin)), units="xy", offsets=centres,
+            offset_transform=ax.transData, facecolors=[MARGIN_COLOR],
+            edgecolors=[(0.8, 0.4, 0.35, 0.5)], linewidths=0.6, linestyles="--", zorder=1),
+            autolim=False)
+        body = 2.0 * w.obstacles[:, 2]
+        ax.add_collection(EllipseCollection(
+            body, body, np.zeros(len(body)), units="xy", offsets=centres,
+            offset_transform=ax.transData, facecolors=[OBSTACLE_COLOR], edgecolors="none",
+            zorder=2), autolim=False)
         handles += [Patch(facecolor=OBSTACLE_COLOR, label="obstacle"),
                     Patch(facecolor=MARGIN_COLOR, edgecolor=(0.8, 0.4, 0.35, 0.5),
                           linestyle="--", label=f"+ robot radius {w.robot_radius:.3g} m")]
