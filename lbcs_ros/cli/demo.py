@@ -105,15 +105,6 @@ def run(args: argparse.Namespace) -> int:
         return 2
     for warning in scenario.warnings:
         print(f"lbcs demo: {args.scenario}: warning: {warning}", file=sys.stderr)
-    if args.realtime and not args.time_scale > 0:
-        print("lbcs demo: --time-scale: must be > 0", file=sys.stderr)
-        return 2
-    from lbcs_ros.bag import BagError
-    from lbcs_ros.bag.export import bag_to_run
-    from lbcs_ros.cli.simulate import report
-    from lbcs_ros.ros import processes
-
-    env = processes.loopback_env()
     log_dir = args.logs or Path(tempfile.mkdtemp(prefix="lbcs_demo_"))
     try:
         log_dir.mkdir(parents=True, exist_ok=True)
@@ -121,6 +112,12 @@ def run(args: argparse.Namespace) -> int:
         reason = "exists and is not a folder" if log_dir.exists() else exc.strerror or exc
         print(f"lbcs demo: --logs {log_dir}: {reason}", file=sys.stderr)
         return 2
+    from lbcs_ros.bag import BagError
+    from lbcs_ros.bag.export import bag_to_run
+    from lbcs_ros.cli.simulate import report
+    from lbcs_ros.ros import processes
+
+    env = processes.loopback_env()
     bag = (args.record or log_dir / scenario.name).resolve()
     if bag.exists():
         print(f"lbcs demo: --record {bag}: already exists", file=sys.stderr)
