@@ -324,7 +324,11 @@ def test_any_cut_reads_a_prefix_and_recovers_it(tmp_path_factory, fraction):
     with BagReader(cut, tolerant=True) as r:
         got = [m.data for m in r.messages()]
     assert got == payloads[: len(got)]
-    report = recover(cut, tmp / "fixed")
+    try:
+        report = recover(cut, tmp / "fixed")
+    except BagError as exc:  # nothing past the magic: no empty bag is left behind
+        assert "nothing readable" in str(exc) and not got and not (tmp / "fixed").exists()
+        return
     assert report.messages_kept == len(got)
     assert report.bytes_total == size and 0 <= report.bytes_dropped <= size
     with BagReader(tmp / "fixed") as r:  # strict: the recovered bag is complete
