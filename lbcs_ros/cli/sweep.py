@@ -7,6 +7,7 @@ Also runnable on its own: ``python -m lbcs_ros.cli.sweep SPEC.yaml ...``.
 from __future__ import annotations
 
 import argparse
+import math
 import signal
 import sys
 from collections.abc import Iterator, Sequence
@@ -70,7 +71,13 @@ def _positive(text: str) -> int:
     try:
         value = int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
+        try:  # 1e15: a whole number in exponent form
+            number = float(text)
+        except ValueError:
+            number = math.nan
+        if not (number.is_integer() and abs(number) < 2.0**63):
+            raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
+        value = int(number)
     if value < 1:
         raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
     return value

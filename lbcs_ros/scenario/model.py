@@ -542,6 +542,8 @@ def _leaf(value: Any, key: str) -> float:
 
 
 def _whole(value: Any, where: str, lo: int) -> int:
+    if isinstance(value, float) and value.is_integer() and abs(value) < 2.0**63:
+        value = int(value)  # `1e5` is a float by YAML 1.2, and a whole number
     if isinstance(value, bool) or not isinstance(value, int) or value < lo:
         raise ScenarioError(where, f"must be a whole number >= {lo}, got {value!r}")
     return value

@@ -16,7 +16,7 @@ from lbcs_ros.core import ScenarioError
 from lbcs_ros.core import integration as integration_module
 from lbcs_ros.io.files import InputError, parse_yaml
 from lbcs_ros.io.limits import MAX_FILE_BYTES, physical_memory
-from lbcs_ros.scenario import load_scenario
+from lbcs_ros.scenario import load_scenario, parse_scenario
 
 pytestmark = pytest.mark.ros_free
 
@@ -138,3 +138,13 @@ def test_a_run_in_chunks_is_bit_identical_to_one_call(name: str, mode: str,
     assert chunked.notes == whole.notes and chunked.stall == whole.stall
     assert chunked.collision == whole.collision
 
+
+
+def test_a_whole_number_in_exponent_form_is_whole() -> None:
+    """`integration.max_steps: 2e6` is a float by YAML 1.2, and means 2,000,000."""
+    data = parse_yaml(EXAMPLE_9_3.read_text())
+    data["integration"]["max_steps"] = parse_yaml("2e6")
+    assert parse_scenario(data).integration.max_steps == 2_000_000
+    data["integration"]["max_steps"] = parse_yaml("2.5e0")
+    with pytest.raises(ScenarioError, match=r"^integration.max_steps: must be a whole number"):
+        parse_scenario(data)
