@@ -198,16 +198,15 @@ def test_obstacles_are_drawn_as_collections_not_a_patch_each() -> None:
 # --- item 15: Ctrl-C during a compiled run ---------------------------------------------------
 
 CTRL_C_CHILD = r"""
-import json, sys
+import json, os, sys
 from lbcs_ros.cli.main import main
 from lbcs_ros.io.files import read_yaml
-from lbcs_ros.io.files import read_yaml
-from lbcs_ros.io.limits import BYTES_PER_RUN_STEP, physical_memory
 from lbcs_ros.scenario import load_scenario
 source, path = sys.argv[1:]
 load_scenario(source, {"integration.t_final": 1.0}).run()  # compiled (or cached) now
 data = read_yaml(source)
-steps = int(min(3e7, 0.5 * physical_memory() / BYTES_PER_RUN_STEP))  # minutes of work
+memory = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+steps = int(min(3e7, 0.5 * memory / 430))  # minutes of work (430 bytes a recorded step)
 data["integration"].update(t_final=steps * data["integration"]["dt"], stop_at_target=False,
                            max_steps=steps)
 with open(path, "w") as out:

@@ -66,9 +66,9 @@ def test_the_bounds_on_numbers_hold_under_yaml_1_2() -> None:
 def test_a_scenario_written_by_json_dumps_runs(tmp_path: Path) -> None:
     """Before: "integration.dt: must be a number, got str '1e-08'"-like refusals."""
     data = parse_yaml(EXAMPLE_9_3.read_text())
-    data["gains"] = {k: (v * 1e-9 if k == "beta" else v) for k, v in data["gains"].items()}
+    data["gains"]["beta"] = 1e-08
     text = json.dumps(data)
-    assert "e-" in text  # json writes small numbers in exponent form without a dot
+    assert '"beta": 1e-08' in text  # json writes it without a dot (YAML 1.1: a string)
     path = tmp_path / "written_by_json.yaml"
     path.write_text(text)
     scenario = load_scenario(path, {"integration.t_final": 2.0})
