@@ -18,6 +18,9 @@ Scenario files, sweep specs and their `base`, bags' ``metadata.yaml`` and the no
 - a duplicate key is refused naming the key and both lines (YAML keeps the last silently);
 - nesting is at most `MAX_YAML_DEPTH` deep (deeper would raise RecursionError in the
   composer, or in whatever walks the data);
+- numbers are resolved by the YAML 1.2 core schema, as json.dumps, yaml-cpp and ROS 2 write
+  them (``1e-08``, ``6e-2``, ``.5``, ``+1.5`` are floats, ``010`` is ten; ``1_000`` and
+  ``1:30`` are strings), not by PyYAML's YAML 1.1 rules;
 - an integer beyond 64 bits (what a ROS parameter holds) or a float literal that overflows
   to infinity is refused naming the field and line;
 - only the plain tags are allowed (``!!python/...``, ``!!binary``, or ``!!timestamp x``
