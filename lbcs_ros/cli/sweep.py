@@ -17,6 +17,7 @@ from types import FrameType
 
 from lbcs_ros.cli.args import OneLineParser
 from lbcs_ros.io.limits import MAX_RUNS_PER_SWEEP
+from lbcs_ros.io.outputs import input_named
 from lbcs_ros.sweep import (
     SweepError,
     SweepSpec,
@@ -24,6 +25,7 @@ from lbcs_ros.sweep import (
     load_spec,
     plan_sweep,
     run_sweep,
+    spec_record_path,
     summary_path,
 )
 
@@ -121,6 +123,13 @@ def run(args: argparse.Namespace) -> int:
         print(f"lbcs sweep: {exc}", file=sys.stderr)
         return 2
     out = args.out if args.out is not None else Path(f"{spec.name}.csv")
+    inputs = [args.spec, spec.base_path]
+    for written in (out, spec_record_path(out), summary_path(out)):
+        taken = input_named(written, inputs)
+        if taken is not None:  # --restart would delete it
+            print(f"lbcs sweep: --out {out}: {written} is {taken}, an input of the sweep; "
+                  "name another file", file=sys.stderr)
+            return 2
     if args.scheduler is not None and args.workers is not None:
         print("lbcs sweep: --workers is ignored with --scheduler (the cluster's threads "
               "run the chunks)", file=sys.stderr)

@@ -162,3 +162,19 @@ def test_sweep_with_1000_workers_uses_at_most_the_cores(tmp_path: Path,
     assert f"lbcs sweep: --workers 1000: {n} processes (at most the cores" in err
     where = "this process" if n == 1 else f"{n} local processes"
     assert f"to run on {where}, 1 per chunk" in err
+
+
+def test_sweep_out_may_not_be_the_spec_or_its_base(tmp_path: Path,
+                                                    capsys: pytest.CaptureFixture[str]) -> None:
+    """Before: `--out SPEC.yaml --restart` deleted the spec (it was taken for old results)."""
+    spec = write_spec(tmp_path)
+    before = spec.read_bytes()
+    for out in (spec, BASE_8_2):
+        code = cli.main([str(spec), "--out", str(out), "--restart", "--workers", "1",
+                         "--no-progress"])
+        line = one_line(capsys.readouterr().err)
+        assert code == 2 and line.startswith(f"lbcs sweep: --out {out}: "), line
+        assert line.endswith(", an input of the sweep; name another file"), line
+    out = tmp_path / "spec.yaml.csv"  # results beside the spec are fine
+    assert cli.main([str(spec), "--out", str(out), "--dry-run"]) == 0
+    assert spec.read_bytes() == before
