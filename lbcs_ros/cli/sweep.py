@@ -7,6 +7,7 @@ Also runnable on its own: ``python -m lbcs_ros.cli.sweep SPEC.yaml ...``.
 from __future__ import annotations
 
 import argparse
+import math
 import signal
 import sys
 from collections.abc import Iterator, Sequence
@@ -14,7 +15,9 @@ from contextlib import contextmanager
 from pathlib import Path
 from types import FrameType
 
+from lbcs_ros.cli.args import OneLineParser
 from lbcs_ros.io.limits import MAX_RUNS_PER_SWEEP
+from lbcs_ros.io.outputs import input_named
 from lbcs_ros.sweep import (
     SweepError,
     SweepSpec,
@@ -22,6 +25,7 @@ from lbcs_ros.sweep import (
     load_spec,
     plan_sweep,
     run_sweep,
+    spec_record_path,
     summary_path,
 )
 
@@ -69,7 +73,13 @@ def _positive(text: str) -> int:
     try:
         value = int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
+        try:  # 1e15: a whole number in exponent form
+            number = float(text)
+        except ValueError:
+            number = math.nan
+        if not (number.is_integer() and abs(number) < 2.0**63):
+            raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
+        value = int(number)
     if value < 1:
         raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
     return value
@@ -113,6 +123,13 @@ def run(args: argparse.Namespace) -> int:
         print(f"lbcs sweep: {exc}", file=sys.stderr)
         return 2
     out = args.out if args.out is not None else Path(f"{spec.name}.csv")
+    inputs = [args.spec, spec.base_path]
+    for written in (out, spec_record_path(out), summary_path(out)):
+        taken = input_named(written, inputs)
+        if taken is not None:  # --restart would delete it
+            print(f"lbcs sweep: --out {out}: {written} is {taken}, an input of the sweep; "
+                  "name another file", file=sys.stderr)
+            return 2
     if args.scheduler is not None and args.workers is not None:
         print("lbcs sweep: --workers is ignored with --scheduler (the cluster's threads "
               "run the chunks)", file=sys.stderr)
@@ -161,8 +178,8 @@ def _refused(args: argparse.Namespace, out: Path, exc: SweepError | OSError) -> 
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="lbcs sweep", description=__doc__, epilog=EPILOG,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = OneLineParser(prog="lbcs sweep", description=__doc__, epilog=EPILOG,
+                           formatter_class=argparse.RawDescriptionHelpFormatter)
     add_arguments(parser)
     try:
         return run(parser.parse_args(argv))

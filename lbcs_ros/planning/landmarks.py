@@ -442,17 +442,24 @@ def base_alpha(rule: str, lam: float, alpha: Sequence[float]) -> float:
     return lam if rule == "detection" else max(alpha)
 
 
-def check_outside(point: Sequence[float], what: str, obstacles: FloatArray,
-                  robot_radius: float) -> None:
-    """ScenarioError naming `what` if the robot's disk at `point` overlaps an obstacle:
-    W_k <= 0 of (24) for some k."""
+def inside(point: Sequence[float], obstacles: FloatArray, robot_radius: float) -> str | None:
+    """"inside obstacles[k] (...)" if the robot's disk at `point` overlaps an obstacle,
+    W_k <= 0 of (24) for some k, else None."""
     reach = obstacles[:, 2] + robot_radius
     w = 0.5 * ((point[0] - obstacles[:, 0]) ** 2 + (point[1] - obstacles[:, 1]) ** 2 - reach**2)
-    inside = np.flatnonzero(w <= 0.0)
-    if inside.size:
-        k = int(inside[0])
-        raise ScenarioError(what, f"inside obstacles[{k}] (W_{k + 1} = {w[k]:.6g} <= 0, "
-                            "counting the robot radius)")
+    hits = np.flatnonzero(w <= 0.0)
+    if not hits.size:
+        return None
+    k = int(hits[0])
+    return f"inside obstacles[{k}] (W_{k + 1} = {w[k]:.6g} <= 0, counting the robot radius)"
+
+
+def check_outside(point: Sequence[float], what: str, obstacles: FloatArray,
+                  robot_radius: float) -> None:
+    """ScenarioError naming `what` if the robot's disk at `point` overlaps an obstacle."""
+    reason = inside(point, obstacles, robot_radius)
+    if reason is not None:
+        raise ScenarioError(what, reason)
 
 
 # Where no path keeps the full margin (a narrow passage), the planner keeps the largest

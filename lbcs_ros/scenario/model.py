@@ -105,6 +105,9 @@ class Scenario:
     limits: AccelerationLimits = dataclasses.field(default_factory=AccelerationLimits)
     v_max: float = 0.0  # the point mass's speed limit (m/s), 0 = none; the car's is car.v_max
     guard: GuardSettings = dataclasses.field(default_factory=GuardSettings)
+    warnings: tuple[str, ...] = ()
+    """One line each: what the file allows but the run may not like (e.g. a detection
+    world's landmark in an obstacle's reach)."""
 
     @property
     def plan(self) -> PlannedPath | None:

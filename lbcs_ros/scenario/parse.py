@@ -30,6 +30,7 @@ from lbcs_ros.planning.landmarks import (
     PlanningSettings,
     base_alpha,
     check_outside,
+    inside,
     plan_scenario,
 )
 from lbcs_ros.scenario.model import CarParams, Gains, Integration, Scenario
@@ -133,11 +134,18 @@ def parse_scenario(data: Any, overrides: Mapping[str, Any] | None = None,
         raise ScenarioError("escape.enabled", "not with planning.enabled (a planned run "
                             "replans on a stall: planning.replan)")
     # A landmark in an obstacle's reach is never reached (the barrier of (25)); planned runs
-    # replace the landmarks.
+    # replace the landmarks. The detection rule only steers by its landmarks (39), and the
+    # paper's random landmarks are not kept out of the obstacles: there it is a warning.
     hand_placed = () if planning.enabled else enumerate(landmarks)
-    for what, point in (("start", start[:2]), ("target.position", target),
-                        *((f"landmarks[{i}]", lm[:2]) for i, lm in hand_placed)):
+    for what, point in (("start", start[:2]), ("target.position", target)):
         check_outside(point, what, obstacles, robot_radius)
+    warnings: list[str] = []
+    for i, lm in hand_placed:
+        if rule != "detection":
+            check_outside(lm[:2], f"landmarks[{i}]", obstacles, robot_radius)
+        elif (reason := inside(lm[:2], obstacles, robot_radius)):
+            warnings.append(f"landmarks[{i}]: {reason}; the robot cannot reach it, only "
+                            "be steered by it")
     if start[0] == target[0] and start[1] == target[1]:  # else (12) blames landmarks[0]
         raise ScenarioError("start", f"is the target position ({target[0]:g}, {target[1]:g}): "
                             "the robot is already there; move the start or the target")
@@ -147,7 +155,7 @@ def parse_scenario(data: Any, overrides: Mapping[str, Any] | None = None,
         target=(target[0], target[1]), target_radius=target_radius, robot_radius=robot_radius,
         car=car, landmarks=landmarks, obstacles=obstacles, gains=gains, detection=detection,
         integration=integ, stall=stall, escape=escape, source=source, planning=planning,
-        limits=limits, v_max=v_max, guard=guard)
+        limits=limits, v_max=v_max, guard=guard, warnings=tuple(warnings))
     if not planning.enabled:
         scenario.build_system()  # the rules' own checks (e.g. a landmark beyond the target)
     _check_steps(integ)  # last of the checks, before any work (planning is work)
