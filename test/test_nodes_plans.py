@@ -50,7 +50,8 @@ def test_goals_are_refused_with_one_reason_and_the_goal_is_kept(world) -> None:
     assert "inside obstacles[0]" in texts["inside"]
     assert "unreachable" in texts["enclosed"] and "enclosed" in texts["enclosed"]
     assert "not finite" in texts["nan"]
-    assert planner.goal(*cases["nan"]) is None  # the same message again is no new goal
+    again = planner.goal(*cases["nan"])  # the same message again is taken again (issue 21)
+    assert not again.accepted and "(the same goal again): refused: not finite" in again.text
     assert planner.odom(DT_NS, world.start) is None
     assert planner.current.scenario is world
 

@@ -69,6 +69,17 @@ def declare_odom_qos(params: NodeParameters) -> QoSProfile:
     return ODOM_QOS[name]
 
 
+def declare_control_point_offset(params: NodeParameters, scenario: Scenario,
+                                 on_change: Callable[[float], None]) -> float:
+    """`control_point_offset`, within the vehicle: |offset| <= its protective radius (the
+    car's r_v, the point mass's r_a), since the odometry frame is a point of the vehicle."""
+    reach = scenario.robot_radius
+    return float(params.declare(
+        "control_point_offset", 0.0, "distance (m) from the odometry frame forward to the "
+        "vehicle centre (eta/2 for odometry at the rear axle), within robot_radius",
+        lo=-reach, hi=reach, on_change=on_change))
+
+
 def _parameter_value(value: Any) -> Any:
     """A scenario value as a ROS parameter holds it: numbers as doubles, lists of doubles."""
     if isinstance(value, bool | str):

@@ -12,7 +12,10 @@ when it cannot be taken for another step's: when it is a TwistStamped (consumers
 stamp), or when more cmd_vel subscribers are matched now than when it last went out (one of
 them can have missed it: DDS matches the two ends of a topic separately, so the simulator
 can hear the controller before the controller's writer has matched the simulator). In real
-time it uses the latest action landmark. For real robots: `v_max` bounds every command, a
+time it uses the latest action landmark. For real robots: `v_max` bounds every command and
+never exceeds `max_speed`, the vehicle's own limit (start-up only; it bounds the commands
+when `v_max` is 0), odometry is acted on only while one publisher sends it (a restart,
+stamps going back, is said and its stamps forgotten: `lbcs_ros.runtime.odometry`), a
 watchdog commands zero once when odometry is older than `odom_timeout`, the target commands
 zero, and NaN or inf odometry is ignored (never reaches cmd_vel). The scenario's
 `limits.max_accel` / `limits.max_decel` rate-limit the commands as `--mode sampled` does, over
@@ -27,7 +30,6 @@ lockstep a command is never computed with another plan (`lbcs_ros.runtime.plans`
 from __future__ import annotations
 
 import dataclasses
-import math
 import sys
 from collections import OrderedDict
 from collections.abc import Sequence
@@ -50,6 +52,7 @@ from lbcs_ros.ros.common import (
     ScenarioParameters,
     StartupError,
     checked_pose,
+    declare_control_point_offset,
     declare_odom_qos,
     declare_stamped,
     run_node,
@@ -58,6 +61,7 @@ from lbcs_ros.ros.common import (
 from lbcs_ros.ros.params import NodeParameters
 from lbcs_ros.ros.plan_messages import PLAN_QOS
 from lbcs_ros.runtime.lockstep import should_answer_again
+from lbcs_ros.runtime.odometry import OdomTrust
 from lbcs_ros.runtime.plans import PlanFollower, Ready, plan_inputs
 from lbcs_ros.runtime.safety import ZERO_TWIST, CommandLaw, CommandRamp, Watchdog
 from lbcs_ros.runtime.stall_watch import StallDetector
@@ -65,6 +69,9 @@ from lbcs_ros.scenario import Scenario
 from lbcs_ros.scenario.model import plan_scenario
 
 _PAIRING_MEMORY = 1000  # stamps remembered while pairing, and answered
+# `max_speed`: its default (m/s; the car's own v_max when that is higher), and its bound.
+MAX_SPEED = 10.0
+MAX_SPEED_BOUND = 1e4
 
 
 class Controller(Node):
@@ -74,16 +81,19 @@ class Controller(Node):
         # car.v_max is this node's `v_max`: one name for the one limit.
         self.params = ScenarioParameters(params, on_change=self.rebuild, skip=("car.v_max",))
         scenario = self.params.scenario
+        file_v_max = scenario.car.v_max if scenario.car is not None else 0.0
+        self.max_speed = float(params.declare(
+            "max_speed", max(MAX_SPEED, file_v_max), "the vehicle's own speed limit (m/s): "
+            "v_max never exceeds it, and it bounds the commands when v_max is 0", lo=0.0,
+            hi=MAX_SPEED_BOUND, lo_open=True))
         self.v_max = float(params.declare(
-            "v_max", scenario.car.v_max if scenario.car is not None else 0.0,
-            "speed limit on every command (m/s); for the car also v_max of (46); "
-            "0 = none (point mass only)", lo=0.0, on_change=self.set_v_max))
+            "v_max", file_v_max, "speed limit on every command (m/s); for the car also v_max "
+            "of (46); 0 = max_speed only (point mass only)", lo=0.0, hi=self.max_speed,
+            on_change=self.set_v_max))
         if scenario.car is not None and self.v_max == 0.0:
             raise StartupError("parameter v_max: must be > 0 for the car (the v_max of (46))")
-        self.offset = float(params.declare(
-            "control_point_offset", 0.0, "distance (m) from the odometry frame forward to the "
-            "vehicle centre (eta/2 for odometry at the rear axle)",
-            on_change=lambda v: setattr(self, "offset", v)))
+        self.offset = declare_control_point_offset(
+            params, scenario, lambda v: setattr(self, "offset", v))
         self.odom_watch = Watchdog(params.declare(
             "odom_timeout", 0.5, "command zero when odometry is older than this (s), on the "
             "node's clock or the wall clock", lo=0.0, hi=3600.0, lo_open=True,
@@ -123,8 +133,9 @@ class Controller(Node):
         self.stalled_pub.publish(Bool(data=False))  # latched: "not stalled", not "unknown"
         self.lyapunov_pub = self.create_publisher(Float64, "lbcs/lyapunov", STREAM_QOS)
         self.subsystem_pub = self.create_publisher(Int32, "lbcs/subsystem", STREAM_QOS)
-        self.create_subscription(Odometry, "odom", self.on_odom,
-                                 STREAM_QOS if self.lockstep else odom_qos)
+        self.trust = OdomTrust()
+        self.odom_sub = self.create_subscription(Odometry, "odom", self.on_odom,
+                                                 STREAM_QOS if self.lockstep else odom_qos)
         self.create_subscription(PointStamped, "action_landmark", self.on_landmark, STREAM_QOS)
         self.create_subscription(Path, "lbcs/plan", self.on_plan, PLAN_QOS)
         self.stamp_sub = self.create_subscription(TimeReference, "lbcs/plan_stamp",
@@ -154,8 +165,8 @@ class Controller(Node):
 
     @property
     def limit(self) -> float:
-        """The speed limit in force: `v_max`, where 0 means none (the point mass only)."""
-        return self.v_max if self.v_max > 0.0 else math.inf
+        """The speed limit in force: `v_max`, where 0 means `max_speed` (the point mass)."""
+        return self.v_max if self.v_max > 0.0 else self.max_speed
 
     def plan_system(self, inputs: tuple[State, tuple[float, float]] | None) -> System:
         """The closed loop of the scenario's own plan (None) or of a detector's plan."""
@@ -192,6 +203,14 @@ class Controller(Node):
             return
         if self.odom_watch.heard(*self.times()):
             self.get_logger().info("odom: receiving again")
+        heard = self.trust.heard(stamp_ns(msg.header.stamp), self.odom_sub.get_publisher_count())
+        if heard.text is not None:
+            self.get_logger().warning(heard.text)
+        if not heard.trusted:
+            self.publish(msg, None, None, pose)  # zero: whose pose this is is not known
+            return
+        if heard.restart:
+            self.restart()
         if self.lockstep:
             key = stamp_ns(msg.header.stamp)
             if key not in self.answered:
@@ -220,6 +239,17 @@ class Controller(Node):
             self.publish(msg, None, None, pose)
             return
         self.command(msg, pose, self.landmark)
+
+    def restart(self) -> None:
+        """The odometry restarted: what was keyed by its stamps is of the run before."""
+        self.odoms.clear()
+        self.landmarks.clear()
+        self.answered.clear()
+        self.plan_of.clear()
+        self.plans.restart()
+        self.ramp.stopped()
+        self.stall = StallDetector(self.scenario.stall)
+        self.arrived = False
 
     def on_landmark(self, msg: PointStamped) -> None:
         with self.callback_times:

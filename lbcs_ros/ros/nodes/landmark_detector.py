@@ -10,7 +10,10 @@ never the first odometry, so a restarted detector resumes the same subsystem.
 Goals at run time: a PoseStamped on `goal_pose` (RViz's "2D Goal Pose") in the odom frame
 (`frame_id`) or with an empty frame is planned from the latest odometry and comes into
 force at the next odom stamp; a refused goal (another frame, inside an obstacle,
-unreachable) is logged with its reason and the plan in force stays. Plans go out on
+unreachable) is logged with its reason and the plan in force stays; the same goal again is
+planned again. Only trusted odometry is acted on (`lbcs_ros.runtime.odometry`: one
+publisher, stamps forward, a restart said); a goal not in force `goal_timeout` s after it
+was accepted is said in one line. Plans go out on
 `lbcs/plan` (nav_msgs/Path, transient local) and `lbcs/plan_markers`, and every odom's
 answer names its plan on `lbcs/plan_stamp` (the protocol: `lbcs_ros.runtime.plans`).
 """
@@ -26,6 +29,7 @@ from collections.abc import Sequence
 import numpy as np
 from geometry_msgs.msg import PointStamped, PoseStamped
 from nav_msgs.msg import Odometry, Path
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import TimeReference
 from std_msgs.msg import String
@@ -39,12 +43,14 @@ from lbcs_ros.ros.common import (
     CallbackTimes,
     ScenarioParameters,
     checked_pose,
+    declare_control_point_offset,
     declare_odom_qos,
     run_node,
     stamp_ns,
 )
 from lbcs_ros.ros.params import NodeParameters
 from lbcs_ros.ros.plan_messages import PLAN_QOS, path_message, plan_stamp
+from lbcs_ros.runtime.odometry import OdomTrust
 from lbcs_ros.runtime.plans import GoalPlanner, Plan
 from lbcs_ros.scenario import Scenario
 
@@ -56,10 +62,12 @@ class LandmarkDetector(Node):
         super().__init__("landmark_detector")
         params = self.node_params = NodeParameters(self)
         self.params = ScenarioParameters(params, on_change=self.rebuild)
-        self.offset = float(params.declare(
-            "control_point_offset", 0.0, "distance (m) from the odometry frame forward to the "
-            "vehicle centre (eta/2 for odometry at the rear axle)",
-            on_change=lambda v: setattr(self, "offset", v)))
+        self.offset = float(declare_control_point_offset(
+            params, self.params.scenario, lambda v: setattr(self, "offset", v)))
+        self.goal_timeout = params.declare(
+            "goal_timeout", 5.0, "say so when an accepted goal is not in force after this "
+            "(wall s: no newer odometry)", lo=0.0, hi=3600.0, lo_open=True,
+            on_change=lambda v: setattr(self, "goal_timeout", v))
         self.marker_period = 1.0 / params.declare(
             "marker_rate", 5.0, "detection marker updates per wall s (Hz)", lo=0.0, hi=1000.0,
             lo_open=True, on_change=lambda v: setattr(self, "marker_period", 1.0 / v))
@@ -86,8 +94,10 @@ class LandmarkDetector(Node):
         self.stamp_out = plan_stamp(self.planner.current.ident)  # refilled per odom
         if self.scenario.plan is not None:
             self.publish_plan(self.planner.current)
-        self.create_subscription(Odometry, "odom", self.on_odom, odom_qos)
+        self.trust = OdomTrust()
+        self.odom_sub = self.create_subscription(Odometry, "odom", self.on_odom, odom_qos)
         self.create_subscription(PoseStamped, "goal_pose", self.on_goal, 10)
+        self.create_timer(0.25, self.watch_goal, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"{self.scenario.name}: {self.scenario.rule} rule over "
                                f"{len(self.scenario.landmarks)} landmarks")
 
@@ -114,7 +124,19 @@ class LandmarkDetector(Node):
         if pose is None:
             return
         x, y, _ = pose
-        adopted = self.planner.odom(stamp_ns(msg.header.stamp), pose)
+        stamp = stamp_ns(msg.header.stamp)
+        heard = self.trust.heard(stamp, self.odom_sub.get_publisher_count())
+        if heard.text is not None:
+            self.get_logger().warning(heard.text)
+        if not heard.trusted:
+            self.planner.untrusted(f"{self.trust.crowded} publishers on odom, none trusted")
+            return
+        if heard.restart:
+            self.planner.restart()
+        again = self.planner.replan(stamp, pose)
+        if again is not None:
+            (self.get_logger().info if again.accepted else self.get_logger().warning)(again.text)
+        adopted = self.planner.odom(stamp, pose)
         if adopted is not None:
             self.adopt(adopted)
         sub = self.rule.select(x, y)
@@ -146,8 +168,6 @@ class LandmarkDetector(Node):
     def on_goal(self, msg: PoseStamped) -> None:
         p = msg.pose.position
         verdict = self.planner.goal(stamp_ns(msg.header.stamp), msg.header.frame_id, p.x, p.y)
-        if verdict is None:
-            return  # the same goal message again
         if not verdict.accepted:
             self.get_logger().warning(verdict.text)
             return
@@ -156,6 +176,11 @@ class LandmarkDetector(Node):
         assert plan is not None and plan.scenario.landmark_plan is not None
         for problem in plan.scenario.landmark_plan.violations:
             self.get_logger().warning(f"goal_pose: plan check: {problem}")
+
+    def watch_goal(self) -> None:
+        late = self.planner.overdue(time.monotonic(), self.goal_timeout)
+        if late is not None:
+            self.get_logger().warning(late)
 
     def adopt(self, plan: Plan) -> None:
         """A goal's plan comes into force at the odom stamp `plan.ident`."""

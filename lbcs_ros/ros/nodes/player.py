@@ -17,6 +17,10 @@ Parameters:
                                 subscriber drops what it is sent until then
   queue_depth (int)             KEEP_LAST depth of each volatile publisher (default 1000)
 
+Every number has a finite range (``ros2 param describe``); a value out of it, NaN or inf,
+or a parameter the node does not have, stops it with one line and exit status 2; every
+parameter is start-up only (read-only at run time).
+
 Messages are paced by their log times, scaled by ``rate``: a bag recorded in wall time
 plays in wall time, and one recorded on ``/clock`` (the recorder's ``use_sim_time``, as the
 lockstep demo does) takes its simulated time to play. ``/clock`` follows the bag's time; a
@@ -34,19 +38,21 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
-from rclpy.exceptions import ParameterUninitializedException
+from rclpy.exceptions import InvalidTopicNameException, ParameterUninitializedException
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.publisher import Publisher
 from rclpy.qos import QoSProfile
 
 from lbcs_ros.bag import BagError, BagReader
-from lbcs_ros.bag._nodeutil import StopFlag, run_stoppable
+from lbcs_ros.bag._nodeutil import StopFlag, first_line, run_stoppable
 from lbcs_ros.bag.qos import offer_for_recorded
 from lbcs_ros.ros.common import wait_for_acknowledgements
-from lbcs_ros.ros.nodes.recorder import message_class
+from lbcs_ros.ros.nodes.recorder import MAX_QUEUE_DEPTH, bag_node, declare_strings, message_class
+from lbcs_ros.ros.params import NodeParameters
 
 CLOCK_TOPIC = "/clock"
+MAX_RATE = 1e6  # playback speed factors up to this
+MAX_SECONDS = 1e9  # start_offset: about 31 years of bag
 
 
 def parse_remaps(items: list[str]) -> dict[str, str]:
@@ -73,34 +79,29 @@ class Player(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("player", **kwargs)
-        self.declare_parameter("bag", "")
-        self.declare_parameter("rate", 1.0)
-        self.declare_parameter("loop", False)
-        self.declare_parameter("start_offset", 0.0)
-        self.declare_parameter("topics", Parameter.Type.STRING_ARRAY)
-        self.declare_parameter("remap", Parameter.Type.STRING_ARRAY)
-        self.declare_parameter("clock", True)
-        self.declare_parameter("clock_frequency", 100.0)
-        self.declare_parameter("wait_for_subscribers", 0.0)
-        self.declare_parameter("delay", 0.0)
-        self.declare_parameter("queue_depth", 1000)
-
-        bag = str(self.get_parameter("bag").value)
+        params = NodeParameters(self)  # every parameter start-up only: read-only at run time
+        bag = str(params.declare("bag", "", "bag folder or .mcap file (required)"))
+        self.rate = float(params.declare("rate", 1.0, "playback speed factor", lo=0.0,
+                                         hi=MAX_RATE, lo_open=True))
+        self.loop = bool(params.declare("loop", False, "start over at the end"))
+        self.start_offset = float(params.declare(
+            "start_offset", 0.0, "s into the bag to start at", lo=0.0, hi=MAX_SECONDS))
+        declare_strings(self, "topics", "topics to play; empty = all")
+        declare_strings(self, "remap", "from:=to topic renames")
+        clock = bool(params.declare("clock", True, "publish /clock from the bag time"))
+        self.clock_period = 1.0 / params.declare(
+            "clock_frequency", 100.0, "/clock messages per s", lo=0.0, hi=10_000.0,
+            lo_open=True)
+        self.wait_subscribers = float(params.declare(
+            "wait_for_subscribers", 0.0, "s to wait for a subscriber on every topic", lo=0.0,
+            hi=3600.0))
+        self.delay = float(params.declare("delay", 0.0, "s to sleep before each play",
+                                          lo=0.0, hi=3600.0))
+        depth = int(params.declare("queue_depth", 1000, "KEEP_LAST depth of each volatile "
+                                   "publisher", lo=1, hi=MAX_QUEUE_DEPTH))
+        params.refuse_unknown_overrides()
         if not bag:
             raise BagError("bag", "parameter is required (a bag folder or .mcap file)")
-        self.rate = float(self.get_parameter("rate").value)
-        if self.rate <= 0:
-            raise BagError("rate", f"must be > 0, got {self.rate}")
-        self.loop = bool(self.get_parameter("loop").value)
-        self.start_offset = float(self.get_parameter("start_offset").value)
-        if self.start_offset < 0:
-            raise BagError("start_offset", f"must be >= 0, got {self.start_offset}")
-        self.clock_period = 1.0 / max(1e-3, float(self.get_parameter("clock_frequency").value))
-        self.wait_subscribers = float(self.get_parameter("wait_for_subscribers").value)
-        self.delay = float(self.get_parameter("delay").value)
-        if not self.delay >= 0:
-            raise BagError("delay", f"must be >= 0, got {self.delay}")
-        depth = int(self.get_parameter("queue_depth").value)
         remaps = parse_remaps(self._strings("remap"))
 
         self.reader = BagReader(bag, tolerant=True).open()
@@ -127,9 +128,14 @@ class Player(Node):
             if warning:
                 self.get_logger().warning(f"{name}: {warning}")
             out_topic = remaps.get(name, name)
-            self.outputs[name] = _Output(out_topic, self.create_publisher(cls, out_topic, qos))
+            try:
+                publisher = self.create_publisher(cls, out_topic, qos)
+            except (InvalidTopicNameException, ValueError) as exc:
+                where = f"remap {name}:={out_topic}" if name in remaps else name
+                raise BagError(where, f"not a valid topic name ({first_line(exc)})") from None
+            self.outputs[name] = _Output(out_topic, publisher)
         self.clock_pub: Publisher | None = None
-        if bool(self.get_parameter("clock").value):
+        if clock:
             if any(o.topic == CLOCK_TOPIC for o in self.outputs.values()):
                 self.get_logger().info("the bag has /clock: playing it, not generating one")
             else:
@@ -235,7 +241,7 @@ def main(args: list[str] | None = None) -> int:
         node.get_logger().info(f"played {node.published} messages from {node.reader.path}")
         return 0
 
-    return run_stoppable("player", Player, play, args)
+    return run_stoppable("player", bag_node(Player), play, args)
 
 
 if __name__ == "__main__":

@@ -15,6 +15,10 @@ Parameters:
   use_sim_time (bool)      log times on the ROS clock (``/clock``), as
                            ``ros2 bag record --use-sim-time`` (see below)
 
+Every number has a finite range (``ros2 param describe``); a value out of it, NaN or inf,
+or a parameter the node does not have, stops it with one line and exit status 2; every
+parameter is start-up only (read-only at run time).
+
 With ``use_sim_time`` each message's log time is the ROS clock, the last ``/clock``, when it
 was received (`lbcs_ros.bag.simtime`), so a simulated run is recorded in simulated time and
 the bag's start, duration and metadata.yaml follow. ``/clock`` is subscribed to even when it
@@ -34,8 +38,9 @@ import importlib
 import sys
 import time
 from collections.abc import Callable
-from typing import Any
+from typing import Any, TypeVar
 
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterUninitializedException
 from rclpy.executors import SingleThreadedExecutor
@@ -50,7 +55,11 @@ from lbcs_ros.bag import BagError, BagWriter
 from lbcs_ros.bag._nodeutil import StopFlag, first_line, run_stoppable, spin_until
 from lbcs_ros.bag.qos import qos_to_dict, request_for_offers
 from lbcs_ros.bag.simtime import SimClock
+from lbcs_ros.bag.writer import COMPRESSIONS
 from lbcs_ros.io.distro import ros_distro
+from lbcs_ros.ros.params import NodeParameters, StartupError
+
+N = TypeVar("N", bound=Node)
 
 DEFAULT_EXCLUDE = ["/rosout", "/parameter_events"]
 CLOCK_TOPIC = "/clock"
@@ -58,6 +67,28 @@ CLOCK_TYPE = "rosgraph_msgs/msg/Clock"
 
 # (topic, data, source stamp, sequence) of a message waiting for the first /clock
 _Held = tuple[str, bytes, int, int]
+
+
+MAX_QUEUE_DEPTH = 1_000_000  # queue_depth of the recorder and the player
+
+
+def declare_strings(node: Node, name: str, description: str) -> None:
+    """A start-up-only list of strings with no default (rcl reads `-p name:=[]` as unset)."""
+    node.declare_parameter(name, Parameter.Type.STRING_ARRAY, ParameterDescriptor(
+        description=description + " [start-up only]", read_only=True))
+
+
+def bag_node(cls: Callable[[], N]) -> Callable[[], N]:
+    """`cls` for `run_stoppable`: a bad parameter (`StartupError`) as its one-line BagError."""
+
+    def make() -> N:
+        try:
+            return cls()
+        except StartupError as exc:
+            where, _, reason = str(exc).partition(": ")
+            raise BagError(where, reason) from None
+
+    return make
 
 
 def message_class(msgtype: str) -> Any:
@@ -83,15 +114,21 @@ class Recorder(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("recorder", **kwargs)
-        self.declare_parameter("output", "")
-        self.declare_parameter("topics", Parameter.Type.STRING_ARRAY)
-        self.declare_parameter("exclude", Parameter.Type.STRING_ARRAY)
-        self.declare_parameter("compression", "zstd")
-        self.declare_parameter("qos_override_reliable", False)
-        self.declare_parameter("queue_depth", 1000)
-        self.declare_parameter("poll_period", 0.5)
-        self.declare_parameter("flush_interval", 1.0)
-        self.declare_parameter("include_hidden", False)
+        params = NodeParameters(self)  # every parameter start-up only: read-only at run time
+        params.declare("output", "", "bag folder or .mcap file (default bags/run_<time>)")
+        declare_strings(self, "topics", "topics to record; empty = every topic discovered")
+        declare_strings(self, "exclude", "topics never recorded")
+        params.declare("compression", "zstd", "chunk compression", choices=tuple(COMPRESSIONS))
+        params.declare("qos_override_reliable", False, "subscribe reliable even where a "
+                       "publisher is best effort")
+        params.declare("queue_depth", 1000, "KEEP_LAST depth of each subscription", lo=1,
+                       hi=MAX_QUEUE_DEPTH)
+        params.declare("poll_period", 0.5, "s between graph polls for new topics (0 = 0.5)",
+                       lo=0.0, hi=3600.0)
+        params.declare("flush_interval", 1.0, "most s a message waits in an unflushed chunk",
+                       lo=0.0, hi=3600.0, lo_open=True)
+        params.declare("include_hidden", False, "also record hidden topics")
+        params.refuse_unknown_overrides()
 
         output = self._param("output") or time.strftime("bags/run_%Y%m%d_%H%M%S")
         self.wanted = {_absolute(t) for t in self._strings("topics", []) if t}
@@ -99,8 +136,6 @@ class Recorder(Node):
         self.force_reliable = bool(self._param("qos_override_reliable"))
         self.depth = int(self._param("queue_depth"))
         self.include_hidden = bool(self._param("include_hidden"))
-        if self.depth < 1:
-            raise BagError("queue_depth", f"must be >= 1, got {self.depth}")
         # rclpy declares use_sim_time on every node; rosbag2's --use-sim-time sets it too.
         self.sim_clock: SimClock[_Held] | None = (
             SimClock() if bool(self._param("use_sim_time")) else None)
@@ -305,7 +340,7 @@ def main(args: list[str] | None = None) -> int:
             with contextlib.suppress(OSError, BagError):
                 node.writer.close()
 
-    return run_stoppable("recorder", Recorder, record, args, cleanup=close)
+    return run_stoppable("recorder", bag_node(Recorder), record, args, cleanup=close)
 
 
 if __name__ == "__main__":

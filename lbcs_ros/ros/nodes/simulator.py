@@ -10,6 +10,12 @@ Two clock modes:
 
 It follows the landmark detector's plans (`lbcs/plan`): a goal's target is where the run
 finishes, and its landmarks are in the world markers.
+
+After the finish (the target, or t_final) without `exit_on_finish`, the real-time simulator
+holds the vehicle still and goes on publishing its odometry: a robot that arrived still has
+odometry, and a goal's plan comes into force at the next odom stamp, so a goal sent later is
+taken and the run goes on to it (a new t_final from then). A collision ends the run for good.
+In lockstep the finish ends the run (it is `lbcs simulate --mode sampled`'s twin).
 """
 
 from __future__ import annotations
@@ -118,6 +124,7 @@ class Simulator(Node):
         self.twist = ZERO_TWIST  # what the step being taken applies
         self.trajectory: list[tuple[float, float]] = [scenario.start[:2]]
         self.finished = False
+        self.crashed = False
         self.started = False
         self.connected_since: float | None = None
         self.waiting_since = 0.0
@@ -177,6 +184,9 @@ class Simulator(Node):
     def tick(self) -> None:
         """Real time: advance one period with the latest command held (once it is in)."""
         if self.finished:
+            if not self.crashed:
+                self.k += 1  # standing still: time goes on, and so does the odometry
+                self.publish_odom(awaits_answer=False)
             return
         now = time.monotonic()
         if not self.hold.ready(now, self.cmd_sub.get_publisher_count() > 0):
@@ -214,6 +224,7 @@ class Simulator(Node):
                             (in_target and self.scenario.integration.stop_at_target)):
             return
         self.finished = True
+        self.crashed = hit >= 0
         self.twist = ZERO_TWIST
         if hit >= 0:
             what = f"COLLISION with obstacles[{hit}]"
@@ -282,6 +293,10 @@ class Simulator(Node):
         self.world = markers.world_markers(planned, seconds_to_stamp(self.t), self.frame_id)
         self.get_logger().info(f"t = {self.t:g} s: the target is now ({goal[0]:g}, "
                                f"{goal[1]:g}) (lbcs/plan of t = {ident * 1e-9:.3f} s)")
+        if self.finished and not self.crashed and not self.lockstep:
+            self.finished = False
+            self.last_steps = self.k + round(self.params.scenario.integration.t_final / self.dt)
+            self.get_logger().info(f"t = {self.t:g} s: moving again, to the new target")
 
     def connected(self) -> bool:
         if self.clock_pub.get_subscription_count() < self.clock_peers:
