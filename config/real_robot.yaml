@@ -19,4 +19,5 @@ controller:
     landmark_timeout: 0.3      # s without the detector's answer: command zero
     odom_qos: sensor_data
     v_max: 0.8                 # m/s, below the scenario's car.v_max
+    max_speed: 1.0             # m/s, the base's own limit: v_max can never be set above it
     use_sim_time: false

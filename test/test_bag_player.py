@@ -218,9 +218,20 @@ def test_truncated_bag_plays_its_readable_part_after_one_warning(ros, ros_env, t
         ({"bag": "/nonexistent/bag"}, "player: /nonexistent/bag: no such file or directory"),
         ({}, "player: bag: parameter is required"),
         ({"bag": "NOTE"}, "player: NOTE: not a bag folder or an .mcap file"),
-        ({"bag": "/", "rate": "0.0"}, "player: rate: must be > 0, got 0.0"),
-        ({"bag": "/", "delay": "-1.0"}, "player: delay: must be >= 0, got -1.0"),
+        ({"bag": "/", "rate": "0.0"}, "player: parameter rate: must be > 0 and <= 1e+06, got 0"),
+        ({"bag": "/", "delay": "-1.0"},
+         "player: parameter delay: must be >= 0 and <= 3600, got -1"),
+        # Issue 21, items 9, 11 and 16: a traceback, a player that plays nothing for ever,
+        # and values taken without a word.
+        ({"bag": "/", "start_offset": ".nan"}, "player: parameter start_offset: must be finite"),
+        ({"bag": "/", "rate": ".nan"}, "player: parameter rate: must be finite, got nan"),
+        ({"bag": "/", "queue_depth": "-1"},
+         "player: parameter queue_depth: must be >= 1 and <= 1e+06, got -1"),
+        ({"bag": "/", "rat": "2.0"}, "player: parameter rat: no such parameter of player "
+         "(did you mean 'rate'?)"),
     ],
+    ids=["missing", "no-bag", "not-a-bag", "rate-0", "delay", "start-offset-nan", "rate-nan",
+         "queue-depth", "unknown"],
 )
 def test_bad_bag_is_one_line_and_exit_2(ros_env, tmp_path, params, expected):
     note = tmp_path / "note.txt"
@@ -231,6 +242,20 @@ def test_bad_bag_is_one_line_and_exit_2(ros_env, tmp_path, params, expected):
     assert proc.wait(30) == 2
     lines = proc.log().splitlines()
     assert len(lines) == 1 and lines[0].startswith(expected), lines
+
+
+def test_a_remap_to_a_bad_topic_name_is_one_line_and_exit_2(ros_env, tmp_path):
+    """Issue 21, item 9: `remap:=['/odom:=/9bad name']` was an InvalidTopicNameException."""
+    bag = tmp_path / "odom_bag"
+    with BagWriter(bag) as writer:
+        writer.add_topic("/odom", "nav_msgs/msg/Odometry")
+        writer.write("/odom", serialize_message(Odometry()), T0)
+    proc = NodeProcess("player", {"bag": str(bag), "remap": "['/odom:=/9bad name']"},
+                       ros_env, tmp_path / "remap.log")
+    assert proc.wait(30) == 2
+    lines = proc.log().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(
+        "player: remap /odom:=/9bad name: not a valid topic name"), lines
 
 
 def test_sigint_stops_a_looping_player_cleanly(ros, ros_env, tmp_path):

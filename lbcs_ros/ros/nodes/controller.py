@@ -69,9 +69,11 @@ from lbcs_ros.scenario import Scenario
 from lbcs_ros.scenario.model import plan_scenario
 
 _PAIRING_MEMORY = 1000  # stamps remembered while pairing, and answered
-# `max_speed`: its default (m/s; the car's own v_max when that is higher), and its bound.
-MAX_SPEED = 10.0
-MAX_SPEED_BOUND = 1e4
+# `max_speed` of a point mass (m/s; the paper gives it none): above every shipped world's
+# sampled run (8.2 reaches 273 m/s near an action landmark), so the nodes stay the twin of
+# `lbcs simulate --mode sampled`; and the bound of any vehicle's.
+POINT_MASS_MAX_SPEED = 1e3
+MAX_SPEED_BOUND = 1e6
 
 
 class Controller(Node):
@@ -83,9 +85,10 @@ class Controller(Node):
         scenario = self.params.scenario
         file_v_max = scenario.car.v_max if scenario.car is not None else 0.0
         self.max_speed = float(params.declare(
-            "max_speed", max(MAX_SPEED, file_v_max), "the vehicle's own speed limit (m/s): "
-            "v_max never exceeds it, and it bounds the commands when v_max is 0", lo=0.0,
-            hi=MAX_SPEED_BOUND, lo_open=True))
+            "max_speed", file_v_max or POINT_MASS_MAX_SPEED, "the vehicle's own speed limit "
+            "(m/s; default: the car's v_max, 1000 for the point mass): v_max never exceeds "
+            "it, and it bounds the commands when v_max is 0", lo=0.0, hi=MAX_SPEED_BOUND,
+            lo_open=True))
         self.v_max = float(params.declare(
             "v_max", file_v_max, "speed limit on every command (m/s); for the car also v_max "
             "of (46); 0 = max_speed only (point mass only)", lo=0.0, hi=self.max_speed,
