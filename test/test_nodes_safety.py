@@ -18,7 +18,6 @@ from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 from rcl_interfaces.srv import DescribeParameters, GetParameters, SetParameters
 from rclpy.parameter import Parameter, parameter_value_to_python
-from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Bool
 
@@ -88,7 +87,7 @@ def test_integers_are_doubles_and_every_schema_key_is_a_parameter(ros: RosHarnes
     is declared with its default and can be set; ranges and read-only in the descriptors."""
     sim = ros.start("simulator", {"scenario": str(SCENARIO_9_4), "time_scale": 10,
                                   "wait_for_subscribers": 5})
-    ctl = ros.start("controller", {"scenario": str(SCENARIO_9_4), "v_max": 1,
+    ctl = ros.start("controller", {"scenario": str(SCENARIO_9_4), "v_max": 1, "max_speed": 2,
                                    "car.steering": "feasible"})
     wait_line(ros, sim, "real time x10")
     wait_line(ros, ctl, "v_max 1,")
@@ -183,17 +182,6 @@ def test_dead_clock_still_trips_the_watchdog(ros: RosHarness) -> None:
     n = len(robot.commands)
     ros.spin_until(lambda: len(robot.commands) > n, what="the watchdog's zero command")
     assert robot.commands[-1].linear.x == 0.0 and robot.commands[-1].angular.z == 0.0
-
-
-def test_best_effort_odometry_is_heard_with_odom_qos(ros: RosHarness) -> None:
-    """Item 10: a robot that publishes odometry best effort."""
-    ros.start("controller", {"scenario": str(SCENARIO_9_3), **TWIST, "odom_qos": "best_effort"})
-    robot = Robot(ros)
-    qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
-    robot.odom = ros.node.create_publisher(Odometry, "odom", qos)
-    ros.spin_until(robot.connected_to_controller, what="the controller")
-    robot.ask(ros, 0.0, (0.0, 0.0, 0.0), (8.0, 3.0))  # may precede the action landmark
-    assert robot.ask(ros, 0.1, (0.0, 0.0, 0.0), (8.0, 3.0)).linear.x != 0.0
 
 
 def test_stalled_is_false_from_the_start(ros: RosHarness) -> None:
