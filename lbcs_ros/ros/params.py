@@ -9,6 +9,8 @@ One declaration path for every parameter of the nodes (`NodeParameters.declare`)
   start-up overrides are converted before the declaration, run-time sets in rclpy's
   pre-set callback (rclpy checks the type against the descriptor before any other hook);
 - every number must be finite and in range; a refusal is one line naming the parameter;
+  a number's range is finite even where its own is open (the scenario's bound on every
+  number, `MAX_NUMBER`), in the descriptor too;
 - `refuse_unknown_overrides`: an override that names no parameter stops the start-up; a
   run-time set of one is refused with the same line (the name, the nearest valid one).
 """
@@ -31,6 +33,7 @@ from rclpy.exceptions import ParameterNotDeclaredException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from lbcs_ros.io.limits import MAX_NUMBER
 from lbcs_ros.scenario.model import unknown_key_hint
 
 _INT64_MAX = 2**63 - 1
@@ -111,6 +114,8 @@ class Spec:
         if not math.isfinite(x):
             raise ValueError(f"must be finite, got {x}")
         self._in_range(x)
+        if abs(x) > MAX_NUMBER:
+            raise ValueError(f"must be within +-{MAX_NUMBER:g}, got {x:g}")
         return x
 
     def _in_range(self, x: float) -> None:
@@ -128,8 +133,8 @@ class Spec:
         out = ParameterDescriptor(description=text, read_only=read_only)
         if self.kind == "number":
             out.floating_point_range = [FloatingPointRange(
-                from_value=-math.inf if self.lo is None else float(self.lo),
-                to_value=math.inf if self.hi is None else float(self.hi), step=0.0)]
+                from_value=max(-MAX_NUMBER, -math.inf if self.lo is None else self.lo),
+                to_value=min(MAX_NUMBER, math.inf if self.hi is None else self.hi), step=0.0)]
         elif self.kind == "integer":
             out.integer_range = [IntegerRange(
                 from_value=-_INT64_MAX if self.lo is None else math.ceil(self.lo),

@@ -33,12 +33,16 @@ at all ends the process with one line on stderr and exit code 2.
 
 from __future__ import annotations
 
+import contextlib
 import sys
+import threading
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
 from rclpy.exceptions import InvalidTopicNameException, ParameterUninitializedException
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.publisher import Publisher
 from rclpy.qos import QoSProfile
@@ -230,14 +234,37 @@ class Player(Node):
         wait_for_acknowledgements([out.publisher for out in self.outputs.values()], timeout)
 
 
+@contextlib.contextmanager
+def serving(node: Node, stop: StopFlag) -> Iterator[None]:
+    """The node's services (its parameters: `ros2 param get/set` is answered, a set refused
+    as read-only) answered in a thread while the main thread plays."""
+    done = threading.Event()
+    executor = SingleThreadedExecutor(context=node.context)
+    executor.add_node(node)
+
+    def serve() -> None:
+        while not done.is_set() and not stop:
+            executor.spin_once(timeout_sec=0.1)
+
+    thread = threading.Thread(target=serve, name="player-services", daemon=True)
+    thread.start()
+    try:
+        yield
+    finally:
+        done.set()
+        thread.join()
+        executor.shutdown()
+
+
 def main(args: list[str] | None = None) -> int:
     """Play the bag; 0 when done or stopped by SIGINT/SIGTERM, 2 when it cannot start."""
 
     def play(node: Player, stop: StopFlag) -> int:
-        node.wait_for_subscribers(stop)
-        node.play(stop)
-        if not stop:
-            node.linger()
+        with serving(node, stop):
+            node.wait_for_subscribers(stop)
+            node.play(stop)
+            if not stop:
+                node.linger()
         node.get_logger().info(f"played {node.published} messages from {node.reader.path}")
         return 0
 
