@@ -125,6 +125,7 @@ class Simulator(Node):
         self.trajectory: list[tuple[float, float]] = [scenario.start[:2]]
         self.finished = False
         self.crashed = False
+        self.stood_at = -math.inf  # wall s of the last odometry published standing still
         self.started = False
         self.connected_since: float | None = None
         self.waiting_since = 0.0
@@ -184,8 +185,12 @@ class Simulator(Node):
     def tick(self) -> None:
         """Real time: advance one period with the latest command held (once it is in)."""
         if self.finished:
-            if not self.crashed:
-                self.k += 1  # standing still: time goes on, and so does the odometry
+            now = time.monotonic()
+            # Standing still: time goes on, and so does the odometry, at most at the rate of
+            # time_scale 1 (a fast run standing must not keep the machine busy).
+            if not self.crashed and now - self.stood_at >= self.dt:
+                self.stood_at = now
+                self.k += 1
                 self.publish_odom(awaits_answer=False)
             return
         now = time.monotonic()
