@@ -121,7 +121,10 @@ def test_parameter_specs_take_integers_as_doubles_and_refuse_the_rest() -> None:
         Spec("reliable", choices=("reliable", "best_effort")).check("fast")
     described = v_max.descriptor("limit", read_only=False)
     assert described.floating_point_range[0].from_value == 0.0
-    assert described.floating_point_range[0].to_value == math.inf
+    # Issue 21: every number's range is finite, the scenario's bound where its own is open.
+    assert described.floating_point_range[0].to_value == 1e12
+    with pytest.raises(ValueError, match=r"must be within \+-1e\+12, got 2e\+12"):
+        v_max.check(2e12)
 
 
 def test_demo_reports_the_simulators_collision() -> None:
