@@ -179,9 +179,10 @@ def test_dead_clock_still_trips_the_watchdog(ros: RosHarness) -> None:
         clock.publish(Clock(clock=seconds_to_stamp(0.1 * i)))
         moving = robot.ask(ros, 0.1 * i, (0.0, 0.0, 0.0), (8.0, 3.0))
     assert moving.linear.x != 0.0
-    n = len(robot.commands)
-    ros.spin_until(lambda: len(robot.commands) > n, what="the watchdog's zero command")
-    assert robot.commands[-1].linear.x == 0.0 and robot.commands[-1].angular.z == 0.0
+    # The last command is the watchdog's zero; the answers to odometry sent again (a slow
+    # answer under load) may come before it, so it is not always the next one.
+    ros.spin_until(lambda: (robot.commands[-1].linear.x, robot.commands[-1].angular.z)
+                   == (0.0, 0.0), what="the watchdog's zero command")
 
 
 def test_stalled_is_false_from_the_start(ros: RosHarness) -> None:
