@@ -121,6 +121,23 @@ def test_two_odometry_publishers_are_trusted_by_none_and_one_again_is(ros: RosHa
     assert "Traceback" not in ctl.text() + det.text()
 
 
+def test_a_restart_in_lockstep_is_answered_for_the_new_pose_not_the_old_stamps(
+        ros: RosHarness) -> None:
+    """Item 4, the controller's side: after a restart (stamps from 0 again) the lockstep
+    controller took odom 0 for the one it had answered before the restart, and sent that
+    old answer (the command for another pose) or none."""
+    ctl = ros.start("controller", {"scenario": str(SCENARIO_9_3), "lockstep": True,
+                                   "stamped": False})
+    robot = Robot(ros)
+    ros.spin_until(robot.connected_to_controller, what="the controller")
+    before = robot.ask(ros, 0.0, (0.0, 0.0, 0.0), (8.0, 3.0))
+    robot.ask(ros, 0.1, (0.05, 0.0, 0.0), (8.0, 3.0))
+    after = robot.ask(ros, 0.0, (2.0, 1.0, 0.5), (8.0, 3.0))
+    assert (after.linear.x, after.angular.z) != (before.linear.x, before.angular.z)
+    assert after.linear.x != 0.0
+    wait_line(ros, ctl, "odom: stamps went back from t = 0.100 s to t = 0.000 s: a restart")
+
+
 # --- items 4, 5, 6: goals ------------------------------------------------------------------
 
 @pytest.fixture
