@@ -94,7 +94,7 @@ class Player(Node):
         declare_strings(self, "remap", "from:=to topic renames")
         clock = bool(params.declare("clock", True, "publish /clock from the bag time"))
         self.clock_period = 1.0 / params.declare(
-            "clock_frequency", 100.0, "/clock messages per s", lo=0.0, hi=10_000.0,
+            "clock_frequency", 100.0, "/clock messages per s", lo=0.0, hi=1e9,
             lo_open=True)
         self.wait_subscribers = float(params.declare(
             "wait_for_subscribers", 0.0, "s to wait for a subscriber on every topic", lo=0.0,
