@@ -83,7 +83,7 @@ _FATAL = re.compile(r"^\[FATAL\] \[([^\]]+)\]: (.+)$", re.M)
 
 def fatal_reason(nodes: Sequence[NodeProcess]) -> str | None:
     """"NODE: reason" of the first node that stopped on a start-up error (its one
-    ``[FATAL]`` line, `lbcs_ros.ros.common`), else None."""
+    ``[FATAL]`` line, `lbcs_ros.ros.runner`), else None."""
     for node in nodes:
         if node.popen.returncode == 2:
             found = _FATAL.search(node.text())

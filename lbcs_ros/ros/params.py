@@ -9,6 +9,8 @@ One declaration path for every parameter of the nodes (`NodeParameters.declare`)
   start-up overrides are converted before the declaration, run-time sets in rclpy's
   pre-set callback (rclpy checks the type against the descriptor before any other hook);
 - every number must be finite and in range; a refusal is one line naming the parameter;
+  a number's range is finite even where its own is open (the scenario's bound on every
+  number, `MAX_NUMBER`), in the descriptor too;
 - `refuse_unknown_overrides`: an override that names no parameter stops the start-up; a
   run-time set of one is refused with the same line (the name, the nearest valid one).
 """
@@ -32,6 +34,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from lbcs_ros.io.checks import bounds_text, number_problem, unknown_key_hint
+from lbcs_ros.io.limits import MAX_NUMBER
 
 _INT64_MAX = 2**63 - 1
 
@@ -103,8 +106,8 @@ class Spec:
         return self._number(value)
 
     def _number(self, value: Any) -> float:
-        problem = number_problem(value, self.lo, self.hi, self.lo_open, shown=_shown,
-                                 whole_range=True)
+        problem = number_problem(value, self.lo, self.hi, self.lo_open, limit=MAX_NUMBER,
+                                 shown=_shown, whole_range=True)
         if problem is not None:
             raise ValueError(problem)
         return float(value)
@@ -118,8 +121,8 @@ class Spec:
         out = ParameterDescriptor(description=text, read_only=read_only)
         if self.kind == "number":
             out.floating_point_range = [FloatingPointRange(
-                from_value=-math.inf if self.lo is None else float(self.lo),
-                to_value=math.inf if self.hi is None else float(self.hi), step=0.0)]
+                from_value=max(-MAX_NUMBER, -math.inf if self.lo is None else self.lo),
+                to_value=min(MAX_NUMBER, math.inf if self.hi is None else self.hi), step=0.0)]
         elif self.kind == "integer":
             out.integer_range = [IntegerRange(
                 from_value=-_INT64_MAX if self.lo is None else math.ceil(self.lo),

@@ -76,8 +76,10 @@ class PlanFollower:
 
     def add_plan(self, ident: int, start: State, goal: tuple[float, float]) -> list[Ready]:
         """A plan from lbcs/plan; raises ScenarioError if it cannot be rebuilt here."""
-        if ident == 0 or ident in self.systems:
+        if ident == 0 or self.inputs.get(ident, False) == (start, goal):
             return []  # the scenario's own, or one heard before (transient local)
+        # A new plan with a known id: one of a run before the odometry restarted.
+        self.inputs.pop(ident, None)
         self.systems[ident] = self.build((start, goal))
         self.inputs[ident] = (start, goal)
         while len(self.inputs) > PLAN_HISTORY + 1:
@@ -85,6 +87,13 @@ class PlanFollower:
             del self.inputs[old], self.systems[old]
         return [r for key, want in list(self.stamps.items()) if want == ident
                 for r in self._release(key)]
+
+    def restart(self) -> None:
+        """The odometry restarted (stamps went back): the stamps and landmarks waiting are of
+        the run before; the plans known stay (a goal's plan stays in force)."""
+        self.points.clear()
+        self.stamps.clear()
+        self.first_stamp = None
 
     def add_stamp(self, key: int, ident: int) -> list[Ready]:
         self.stamped = True

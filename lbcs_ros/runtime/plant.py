@@ -42,6 +42,14 @@ class Plant:
         if len(self.trajectory) > MAX_TRAJECTORY_POINTS:
             self.trajectory = [*self.trajectory[::2], self.trajectory[-1]]
 
+    def stand(self) -> None:
+        """One step of dt standing still, after the finish: time goes on."""
+        self.k += 1
+
+    def go_on(self, t_final: float) -> None:
+        """A new goal after the finish: the run goes on for `t_final` from now."""
+        self.last_steps = self.k + round(t_final / self.dt)
+
     def status(self) -> str | None:
         """How the run ended at this step (collision, reached, timeout), or None if it goes
         on. At t_final inside the target counts as reached."""

@@ -12,7 +12,10 @@ when it cannot be taken for another step's: when it is a TwistStamped (consumers
 stamp), or when more cmd_vel subscribers are matched now than when it last went out (one of
 them can have missed it: DDS matches the two ends of a topic separately, so the simulator
 can hear the controller before the controller's writer has matched the simulator). In real
-time it uses the latest action landmark. For real robots: `v_max` bounds every command, a
+time it uses the latest action landmark. For real robots: `v_max` bounds every command and
+never exceeds `max_speed`, the vehicle's own limit (start-up only; it bounds the commands
+when `v_max` is 0), odometry is acted on only while one publisher sends it (a restart,
+stamps going back, is said and its stamps forgotten: `lbcs_ros.runtime.odometry`), a
 watchdog commands zero once when odometry is older than `odom_timeout`, the target commands
 zero, and NaN or inf odometry is ignored (never reaches cmd_vel). The scenario's
 `limits.max_accel` / `limits.max_decel` rate-limit the commands as `--mode sampled` does, over
@@ -29,7 +32,6 @@ lockstep a command is never computed with another plan (`lbcs_ros.runtime.pairin
 from __future__ import annotations
 
 import dataclasses
-import math
 import sys
 from collections.abc import Sequence
 
@@ -51,13 +53,20 @@ from lbcs_ros.ros.plan_messages import PLAN_QOS
 from lbcs_ros.ros.poses import checked_pose
 from lbcs_ros.ros.qos import LATCHED_QOS, STREAM_QOS, declare_odom_qos
 from lbcs_ros.ros.runner import CallbackTimes, run_node, timed
-from lbcs_ros.ros.scenario_params import ScenarioParameters
+from lbcs_ros.ros.scenario_params import ScenarioParameters, declare_control_point_offset
 from lbcs_ros.runtime.goals import plan_inputs
+from lbcs_ros.runtime.odometry import OdomTrust
 from lbcs_ros.runtime.pairing import LockstepPairing, PlanFollower, Ready
 from lbcs_ros.runtime.safety import ZERO_TWIST, CommandGuard, CommandLaw, CommandRamp, Watchdog
 from lbcs_ros.runtime.stall_watch import StallDetector
 from lbcs_ros.runtime.stamps import stamp_ns
 from lbcs_ros.scenario import Scenario
+
+# `max_speed` of a point mass (m/s; the paper gives it none): above every shipped world's
+# sampled run (8.2 reaches 273 m/s near an action landmark), so the nodes stay the twin of
+# `lbcs simulate --mode sampled`; and the bound of any vehicle's.
+POINT_MASS_MAX_SPEED = 1e3
+MAX_SPEED_BOUND = 1e6
 
 
 class Controller(Node):
@@ -68,16 +77,20 @@ class Controller(Node):
         self.params = ScenarioParameters(params, on_change=self.rebuild,
                                          skip=("car.v_max", "v_max"))
         scenario = self.params.scenario
+        file_v_max = scenario.car.v_max if scenario.car is not None else scenario.v_max
+        self.max_speed = float(params.declare(
+            "max_speed", file_v_max or POINT_MASS_MAX_SPEED, "the vehicle's own speed limit "
+            "(m/s; default: the car's v_max, 1000 for the point mass): v_max never exceeds "
+            "it, and it bounds the commands when v_max is 0", lo=0.0, hi=MAX_SPEED_BOUND,
+            lo_open=True))
         self.v_max = float(params.declare(
-            "v_max", scenario.car.v_max if scenario.car is not None else scenario.v_max,
-            "speed limit on every command (m/s); for the car also v_max of (46); "
-            "0 = none (point mass only)", lo=0.0, on_change=self.set_v_max))
+            "v_max", file_v_max, "speed limit on every command (m/s); for the car also v_max "
+            "of (46); 0 = max_speed only (point mass only)", lo=0.0, hi=self.max_speed,
+            on_change=self.set_v_max))
         if scenario.car is not None and self.v_max == 0.0:
             raise StartupError("parameter v_max: must be > 0 for the car (the v_max of (46))")
-        self.offset = float(params.declare(
-            "control_point_offset", 0.0, "distance (m) from the odometry frame forward to the "
-            "vehicle centre (eta/2 for odometry at the rear axle)",
-            on_change=lambda v: setattr(self, "offset", v)))
+        self.offset = declare_control_point_offset(
+            params, scenario, lambda v: setattr(self, "offset", v))
         self.odom_watch = Watchdog(params.declare(
             "odom_timeout", 0.5, "command zero when odometry is older than this (s), on the "
             "node's clock or the wall clock", lo=0.0, hi=3600.0, lo_open=True,
@@ -114,8 +127,9 @@ class Controller(Node):
         self.lyapunov_pub = self.create_publisher(Float64, "lbcs/lyapunov", STREAM_QOS)
         self.subsystem_pub = self.create_publisher(Int32, "lbcs/subsystem", STREAM_QOS)
         self.guard_pub = self.create_publisher(Float64, "lbcs/guard_scale", STREAM_QOS)
-        self.create_subscription(Odometry, "odom", self.on_odom,
-                                 STREAM_QOS if self.lockstep else odom_qos)
+        self.trust = OdomTrust()
+        self.odom_sub = self.create_subscription(Odometry, "odom", self.on_odom,
+                                                 STREAM_QOS if self.lockstep else odom_qos)
         self.create_subscription(PointStamped, "action_landmark", self.on_landmark, STREAM_QOS)
         self.create_subscription(Path, "lbcs/plan", self.on_plan, PLAN_QOS)
         self.stamp_sub = self.create_subscription(TimeReference, "lbcs/plan_stamp",
@@ -146,8 +160,8 @@ class Controller(Node):
 
     @property
     def limit(self) -> float:
-        """The speed limit in force: `v_max`, where 0 means none (the point mass only)."""
-        return self.v_max if self.v_max > 0.0 else math.inf
+        """The speed limit in force: `v_max`, where 0 means `max_speed` (the point mass)."""
+        return self.v_max if self.v_max > 0.0 else self.max_speed
 
     def plan_system(self, inputs: tuple[State, tuple[float, float]] | None) -> System:
         """The closed loop of the scenario's own plan (None) or of a detector's plan."""
@@ -181,6 +195,14 @@ class Controller(Node):
             return
         if self.odom_watch.heard(*self.times()):
             self.get_logger().info("odom: receiving again")
+        heard = self.trust.heard(stamp_ns(msg.header.stamp), self.odom_sub.get_publisher_count())
+        if heard.text is not None:
+            self.get_logger().warning(heard.text)
+        if not heard.trusted:
+            self.publish(msg, None, None, pose)  # zero: whose pose this is is not known
+            return
+        if heard.restart:
+            self.restart()
         if self.lockstep:
             key = stamp_ns(msg.header.stamp)
             if self.pairing.answered(key):
@@ -210,6 +232,14 @@ class Controller(Node):
             self.publish(msg, None, None, pose)
             return
         self.command(msg, pose, self.landmark)
+
+    def restart(self) -> None:
+        """The odometry restarted: what was keyed by its stamps is of the run before."""
+        self.pairing = LockstepPairing()
+        self.plans.restart()
+        self.ramp.stopped()
+        self.stall = StallDetector(self.scenario.stall)
+        self.arrived = False
 
     @timed
     def on_landmark(self, msg: PointStamped) -> None:

@@ -10,6 +10,12 @@ Two clock modes:
 
 It follows the landmark detector's plans (`lbcs/plan`): a goal's target is where the run
 finishes, and its landmarks are in the world markers.
+
+After the finish (the target, or t_final) without `exit_on_finish`, the real-time simulator
+holds the vehicle still and goes on publishing its odometry: a robot that arrived still has
+odometry, and a goal's plan comes into force at the next odom stamp, so a goal sent later is
+taken and the run goes on to it (a new t_final from then). A collision ends the run for good.
+In lockstep the finish ends the run (it is `lbcs simulate --mode sampled`'s twin).
 """
 
 from __future__ import annotations
@@ -110,6 +116,8 @@ class Simulator(Node):
                            scenario.integration.t_final, scenario.integration.stop_at_target)
         self.twist = ZERO_TWIST  # what the step being taken applies
         self.finished = False
+        self.crashed = False
+        self.stood_at = -math.inf  # wall s of the last odometry published standing still
         self.started = False
         self.connected_since: float | None = None
         self.waiting_since = 0.0
@@ -173,6 +181,13 @@ class Simulator(Node):
     def tick(self) -> None:
         """Real time: advance one period with the latest command held (once it is in)."""
         if self.finished:
+            now = time.monotonic()
+            # Standing still: time goes on, and so does the odometry, at most at the rate of
+            # time_scale 1 (a fast run standing must not keep the machine busy).
+            if not self.crashed and now - self.stood_at >= self.dt:
+                self.stood_at = now
+                self.plant.stand()
+                self.publish_odom(awaits_answer=False)
             return
         now = time.monotonic()
         if not self.hold.ready(now, self.cmd_sub.get_publisher_count() > 0):
@@ -203,6 +218,7 @@ class Simulator(Node):
         if status is None:
             return
         self.finished = True
+        self.crashed = status == "collision"
         self.twist = ZERO_TWIST
         if status == "collision":
             self.get_logger().error(f"t = {self.t:g} s: the step entered "
@@ -264,6 +280,10 @@ class Simulator(Node):
         self.world = markers.world_markers(planned, seconds_to_stamp(self.t), self.frame_id)
         self.get_logger().info(f"t = {self.t:g} s: the target is now ({goal[0]:g}, "
                                f"{goal[1]:g}) (lbcs/plan of t = {ident * 1e-9:.3f} s)")
+        if self.finished and not self.crashed and not self.lockstep:
+            self.finished = False
+            self.plant.go_on(self.params.scenario.integration.t_final)
+            self.get_logger().info(f"t = {self.t:g} s: moving again, to the new target")
 
     def connected(self) -> bool:
         if self.clock_pub.get_subscription_count() < self.clock_peers:
