@@ -1,0 +1,188 @@
+# SPDX-License-Identifier: Apache-2.0
+"""The obstacle layer: cells a scan hits are marked, cells its beams pass through cleared,
+and the marked cells turned into obstacle disks (22) for the potentials and the planner.
+
+Rules, in the spirit of Nav2's costmap obstacle layer (docs/scans.md):
+- one update per scan: first every usable beam clears the cells it passes through (a return
+  up to, not including, the cell it hit; a +inf reading out to `clear_range`, default the
+  scan's range_max), then every return within `mark_range` marks the cell it is in. So a
+  cell seen by one beam and crossed by another in the same scan stays marked; a later scan
+  whose beams cross it clears it.
+- -inf, NaN and out-of-range readings neither mark nor clear (REP 117, `scan.classify`).
+- cells outside the layer's grid are not kept (the ray is clipped to the grid).
+- the grid is axis-aligned: one of its own, or aligned with the map's (same resolution and
+  origin: then `known`, the map's occupied cells, are left out of what is new).
+
+The marked cells become disks through a `Cover`: cells in, disks out. `cell_disks` covers
+each cell by the disk through its corners (centre the cell's centre, radius res / sqrt 2):
+every point of a marked cell lies in the obstacle set, and no point of the set is farther
+than (sqrt 2 - 1) / 2 res (about 0.21 res) from a marked cell.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from lbcs_ros.core.errors import ScenarioError
+from lbcs_ros.core.jit import jit
+from lbcs_ros.core.potentials import FloatArray
+from lbcs_ros.perception.scan import HIT, NO_RETURN, ScanPoints
+
+# How far the cover's disks reach beyond the cells, in cells (cell_disks).
+CELL_DISK_EXCESS = (math.sqrt(2.0) - 1.0) / 2.0
+
+Cover = Callable[[np.ndarray, float, tuple[float, float]], FloatArray]
+
+
+@jit
+def _trace(cells: np.ndarray, u0: float, v0: float, u1: float, v1: float, value: bool,
+           include_end: bool) -> None:
+    """Set every cell the segment (u0, v0) -> (u1, v1) (cell units) passes through to
+    `value`, the cell of its end only if `include_end`; clipped to the grid."""
+    rows, cols = cells.shape[0], cells.shape[1]
+    du, dv = u1 - u0, v1 - v0
+    length = math.sqrt(du * du + dv * dv)
+    end_i, end_j = math.floor(u1), math.floor(v1)
+    if length == 0.0:
+        if include_end and 0 <= end_i < cols and 0 <= end_j < rows:
+            cells[end_j, end_i] = value
+        return
+    du, dv = du / length, dv / length
+    enter, leave = 0.0, length
+    if du != 0.0:
+        a, b = (0.0 - u0) / du, (cols - u0) / du
+        enter, leave = max(enter, min(a, b)), min(leave, max(a, b))
+    elif u0 < 0.0 or u0 >= cols:
+        return
+    if dv != 0.0:
+        a, b = (0.0 - v0) / dv, (rows - v0) / dv
+        enter, leave = max(enter, min(a, b)), min(leave, max(a, b))
+    elif v0 < 0.0 or v0 >= rows:
+        return
+    if enter > leave:
+        return
+    ci = min(max(math.floor(u0 + enter * du), 0), cols - 1)
+    cj = min(max(math.floor(v0 + enter * dv), 0), rows - 1)
+    step_i = 1 if du > 0.0 else -1
+    step_j = 1 if dv > 0.0 else -1
+    next_u = (ci + (1 if du > 0.0 else 0) - u0) / du if du != 0.0 else math.inf
+    next_v = (cj + (1 if dv > 0.0 else 0) - v0) / dv if dv != 0.0 else math.inf
+    delta_u = abs(1.0 / du) if du != 0.0 else math.inf
+    delta_v = abs(1.0 / dv) if dv != 0.0 else math.inf
+    t = enter
+    while t <= leave:
+        if ci == end_i and cj == end_j:
+            if include_end:
+                cells[cj, ci] = value
+            return
+        cells[cj, ci] = value
+        if next_u < next_v:
+            t, next_u, ci = next_u, next_u + delta_u, ci + step_i
+            if ci < 0 or ci >= cols:
+                return
+        else:
+            t, next_v, cj = next_v, next_v + delta_v, cj + step_j
+            if cj < 0 or cj >= rows:
+                return
+
+
+@jit
+def _update(cells: np.ndarray, origins: FloatArray, ends: FloatArray, ranges: FloatArray,
+            kind: np.ndarray, resolution: float, gx: float, gy: float, mark_range: float,
+            clear_range: float) -> None:
+    """Clear along every HIT and NO_RETURN beam, then mark the HITs within mark_range."""
+    for i in range(kind.shape[0]):
+        if kind[i] != HIT and kind[i] != NO_RETURN:
+            continue
+        u0, v0 = (origins[i, 0] - gx) / resolution, (origins[i, 1] - gy) / resolution
+        u1, v1 = (ends[i, 0] - gx) / resolution, (ends[i, 1] - gy) / resolution
+        r = ranges[i]
+        if r > clear_range:  # cleared no farther than clear_range, the end left alone
+            f = clear_range / r
+            u1, v1 = u0 + f * (u1 - u0), v0 + f * (v1 - v0)
+            _trace(cells, u0, v0, u1, v1, False, True)
+        else:
+            _trace(cells, u0, v0, u1, v1, False, kind[i] != HIT)
+    rows, cols = cells.shape[0], cells.shape[1]
+    for i in range(kind.shape[0]):
+        if kind[i] != HIT or ranges[i] > mark_range:
+            continue
+        ci = math.floor((ends[i, 0] - gx) / resolution)
+        cj = math.floor((ends[i, 1] - gy) / resolution)
+        if 0 <= ci < cols and 0 <= cj < rows:
+            cells[cj, ci] = True
+
+
+def cell_disks(cells: np.ndarray, resolution: float, origin: tuple[float, float]
+               ) -> FloatArray:
+    """One disk per cell [row, col]: its centre, radius resolution / sqrt 2 (the cover with
+    excess CELL_DISK_EXCESS * resolution); (k, 3) rows [x, y, r]."""
+    c = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
+    x = origin[0] + (c[:, 1] + 0.5) * resolution
+    y = origin[1] + (c[:, 0] + 0.5) * resolution
+    return np.column_stack((x, y, np.full(len(c), resolution / math.sqrt(2.0))))
+
+
+@dataclass(frozen=True)
+class LayerUpdate:
+    """What one scan changed: `added` cells [row, col] newly marked (not on the map),
+    `removed` cells cleared that were marked before."""
+
+    added: np.ndarray
+    removed: np.ndarray
+
+
+class ObstacleLayer:
+    """Marked cells of an axis-aligned grid (rows, cols), row 0 at the bottom, `origin` the
+    lower-left corner of cell (0, 0); `known` the map's occupied cells (same grid), which
+    are never reported as new."""
+
+    def __init__(self, shape: tuple[int, int], resolution: float,
+                 origin: tuple[float, float] = (0.0, 0.0), known: np.ndarray | None = None,
+                 cover: Cover = cell_disks) -> None:
+        rows, cols = (int(n) for n in shape)
+        if rows < 1 or cols < 1:
+            raise ScenarioError("obstacle_layer.shape", f"must be >= 1 x 1, got {shape}")
+        if not (math.isfinite(resolution) and resolution > 0.0):
+            raise ScenarioError("obstacle_layer.resolution", f"must be > 0, got {resolution!r}")
+        self.resolution = float(resolution)
+        self.origin = (float(origin[0]), float(origin[1]))
+        self.marked = np.zeros((rows, cols), dtype=np.bool_)
+        self.known = np.zeros_like(self.marked) if known is None else np.asarray(known, bool)
+        if self.known.shape != self.marked.shape:
+            raise ScenarioError("obstacle_layer.known", f"must have the layer's shape "
+                                f"{self.marked.shape}, got {self.known.shape}")
+        self.cover = cover
+
+    @classmethod
+    def around(cls, centre: tuple[float, float], half_width: float, resolution: float
+               ) -> ObstacleLayer:
+        """A grid of its own: the square of side 2 half_width centred on `centre`."""
+        n = max(1, math.ceil(2.0 * half_width / resolution))
+        return cls((n, n), resolution, (centre[0] - 0.5 * n * resolution,
+                                        centre[1] - 0.5 * n * resolution))
+
+    def update(self, points: ScanPoints, mark_range: float = math.inf,
+               clear_range: float = math.inf) -> LayerUpdate:
+        """One scan: clear, then mark (the module's rules)."""
+        before = self.marked.copy()
+        _update(self.marked, np.ascontiguousarray(points.origins),
+                np.ascontiguousarray(points.ends), np.ascontiguousarray(points.ranges),
+                np.ascontiguousarray(points.kind), self.resolution, self.origin[0],
+                self.origin[1], float(mark_range), float(clear_range))
+        added = np.argwhere(self.marked & ~before & ~self.known)
+        removed = np.argwhere(before & ~self.marked)
+        return LayerUpdate(added, removed)
+
+    def cells(self) -> np.ndarray:
+        """The marked cells not on the map, [row, col]."""
+        return np.argwhere(self.marked & ~self.known)
+
+    def disks(self, cells: np.ndarray | None = None) -> FloatArray:
+        """The cover of `cells` (default: all of `cells()`), (k, 3) [x, y, r]."""
+        return self.cover(self.cells() if cells is None else cells, self.resolution,
+                          self.origin)

@@ -1,0 +1,116 @@
+# SPDX-License-Identifier: Apache-2.0
+"""The obstacle layer's rules: mark returns, clear what beams pass, cells to disks."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from lbcs_ros.perception.lidar import CENTRED, Lidar
+from lbcs_ros.perception.obstacle_layer import CELL_DISK_EXCESS, ObstacleLayer, cell_disks
+from lbcs_ros.perception.scan import LaserScan, Mounting, scan_points
+from lbcs_ros.perception.transforms import NS, Pose2D
+
+pytestmark = pytest.mark.ros_free
+
+STILL = np.array([0, NS])
+
+
+def beams(ranges: list[float], angles: list[float], at: Pose2D = CENTRED,
+          range_max: float = 10.0):
+    """A scan of beams at the given angles (one beam per reading)."""
+    out = []
+    for r, a in zip(ranges, angles, strict=True):
+        scan = LaserScan(a, 0.0, 0.0, 0.1, range_max, np.array([r]), 0)
+        out.append(scan_points(scan, STILL, np.array([at, at]), Mounting.of(Pose2D(0, 0, 0))))
+    return out
+
+
+def merged(parts):
+    from lbcs_ros.perception.scan import ScanPoints
+    return ScanPoints(*(np.concatenate([getattr(p, f) for p in parts])
+                        for f in ("origins", "ends", "ranges", "kind")))
+
+
+def layer() -> ObstacleLayer:
+    return ObstacleLayer((20, 20), 0.5, (-5.0, -5.0))  # 10 x 10 m around the origin
+
+
+def test_a_return_marks_its_cell_and_a_later_beam_through_it_clears_it() -> None:
+    grid = layer()
+    first = grid.update(merged(beams([2.2], [0.0])))
+    assert first.added.tolist() == [[10, 14]]  # x = 2.2 is column 14, y = 0 row 10
+    # a later scan sees farther along the same beam: the cell is crossed, cleared
+    second = grid.update(merged(beams([4.2], [0.0])))
+    assert second.removed.tolist() == [[10, 14]] and second.added.tolist() == [[10, 18]]
+    assert grid.cells().tolist() == [[10, 18]]
+
+
+def test_in_one_scan_marks_win_over_clearing() -> None:
+    grid = layer()
+    # beam 1 ends in cell (10, 14); beam 2 passes that cell on its way farther out
+    grid.update(merged(beams([2.2, 4.2], [0.0, 0.0])))
+    assert grid.cells().tolist() == [[10, 14], [10, 18]]
+
+
+def test_no_return_clears_to_the_clearing_range_and_not_beyond() -> None:
+    grid = layer()
+    grid.update(merged(beams([1.2, 3.7], [0.0, 0.0])))
+    grid.update(merged(beams([math.inf], [0.0], range_max=10.0)), clear_range=2.0)
+    assert grid.cells().tolist() == [[10, 17]]  # 1.2 cleared, 3.7 beyond 2 m kept
+    grid.update(merged(beams([math.inf], [0.0])))
+    assert grid.cells().size == 0
+
+
+def test_too_close_nan_and_out_of_range_neither_mark_nor_clear() -> None:
+    grid = layer()
+    grid.update(merged(beams([2.2], [math.pi / 2])))
+    before = grid.marked.copy()
+    grid.update(merged(beams([-math.inf, math.nan, 0.05, 11.0], [math.pi / 2] * 4)))
+    np.testing.assert_array_equal(grid.marked, before)
+
+
+def test_mark_range_and_cells_outside_the_grid() -> None:
+    grid = layer()
+    update = grid.update(merged(beams([3.2, 7.0], [0.0, math.pi / 2])), mark_range=3.0)
+    assert update.added.size == 0  # 3.2 beyond mark_range; 7 m is off the grid
+
+
+def test_known_cells_are_not_new() -> None:
+    known = np.zeros((20, 20), dtype=bool)
+    known[10, 14] = True
+    grid = ObstacleLayer((20, 20), 0.5, (-5.0, -5.0), known=known)
+    assert grid.update(merged(beams([2.2, 3.2], [0.0, math.pi / 2]))).added.tolist() == [
+        [16, 10]]
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(0, 10_000))
+def test_every_scanned_disk_return_is_inside_the_cover(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    disks = np.column_stack((rng.uniform(-4, 4, (4, 2)), rng.uniform(0.3, 0.8, 4)))
+    disks = disks[np.hypot(disks[:, 0], disks[:, 1]) > disks[:, 2] + 0.5]
+    lidar = Lidar(beams=180, range_max=8.0)
+    scan = LaserScan(lidar.angle_min, lidar.angle_increment, 0.0, lidar.range_min,
+                     lidar.range_max, lidar.scan(Pose2D(0, 0, 0), disks), 0)
+    points = scan_points(scan, STILL, np.zeros((2, 3)), Mounting.of(Pose2D(0, 0, 0)))
+    grid = ObstacleLayer.around((0.0, 0.0), 6.0, 0.1)
+    grid.update(points)
+    cover = grid.disks()
+    hits = points.ends[points.kind == 0]
+    gap = np.hypot(hits[:, None, 0] - cover[:, 0], hits[:, None, 1] - cover[:, 1]) - cover[:, 2]
+    assert (gap.min(axis=1) <= 1e-12).all()
+
+
+def test_cell_disk_cover_contains_the_cell_with_the_stated_excess() -> None:
+    res = 0.2
+    disk = cell_disks(np.array([[3, 7]]), res, (1.0, -2.0))[0]
+    corners = np.array([[1.0 + 7 * res + dx, -2.0 + 3 * res + dy]
+                        for dx in (0, res) for dy in (0, res)])
+    assert np.hypot(*(corners - disk[:2]).T).max() <= disk[2] + 1e-12
+    # the farthest point of the disk from the cell: beyond an edge's midpoint
+    assert disk[2] - res / 2 == pytest.approx(CELL_DISK_EXCESS * res)
