@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from lbcs_ros.core.errors import ScenarioError
-from lbcs_ros.core.jit import jit
+from lbcs_ros.core.jit import inline, jit
 from lbcs_ros.core.potentials import FloatArray
 from lbcs_ros.perception.scan import HIT, NO_RETURN, ScanPoints
 
@@ -38,33 +38,44 @@ CELL_DISK_EXCESS = (math.sqrt(2.0) - 1.0) / 2.0
 Cover = Callable[[np.ndarray, float, tuple[float, float]], FloatArray]
 
 
+@inline
+def _set(cells: np.ndarray, j: int, i: int, value: bool, changed: np.ndarray, n: int) -> int:
+    """cells[j, i] = value; a change is recorded (flat index) in changed[n]."""
+    if cells[j, i] != value:
+        cells[j, i] = value
+        changed[n] = j * cells.shape[1] + i
+        return n + 1
+    return n
+
+
 @jit
 def _trace(cells: np.ndarray, u0: float, v0: float, u1: float, v1: float, value: bool,
-           include_end: bool) -> None:
+           include_end: bool, changed: np.ndarray, n: int) -> int:
     """Set every cell the segment (u0, v0) -> (u1, v1) (cell units) passes through to
-    `value`, the cell of its end only if `include_end`; clipped to the grid."""
+    `value`, the cell of its end only if `include_end`; clipped to the grid. Returns the
+    number of changes recorded in `changed`."""
     rows, cols = cells.shape[0], cells.shape[1]
     du, dv = u1 - u0, v1 - v0
     length = math.sqrt(du * du + dv * dv)
     end_i, end_j = math.floor(u1), math.floor(v1)
     if length == 0.0:
         if include_end and 0 <= end_i < cols and 0 <= end_j < rows:
-            cells[end_j, end_i] = value
-        return
+            n = _set(cells, end_j, end_i, value, changed, n)
+        return n
     du, dv = du / length, dv / length
     enter, leave = 0.0, length
     if du != 0.0:
         a, b = (0.0 - u0) / du, (cols - u0) / du
         enter, leave = max(enter, min(a, b)), min(leave, max(a, b))
     elif u0 < 0.0 or u0 >= cols:
-        return
+        return n
     if dv != 0.0:
         a, b = (0.0 - v0) / dv, (rows - v0) / dv
         enter, leave = max(enter, min(a, b)), min(leave, max(a, b))
     elif v0 < 0.0 or v0 >= rows:
-        return
+        return n
     if enter > leave:
-        return
+        return n
     ci = min(max(math.floor(u0 + enter * du), 0), cols - 1)
     cj = min(max(math.floor(v0 + enter * dv), 0), rows - 1)
     step_i = 1 if du > 0.0 else -1
@@ -77,36 +88,39 @@ def _trace(cells: np.ndarray, u0: float, v0: float, u1: float, v1: float, value:
     while t <= leave:
         if ci == end_i and cj == end_j:
             if include_end:
-                cells[cj, ci] = value
-            return
-        cells[cj, ci] = value
+                n = _set(cells, cj, ci, value, changed, n)
+            return n
+        n = _set(cells, cj, ci, value, changed, n)
         if next_u < next_v:
             t, next_u, ci = next_u, next_u + delta_u, ci + step_i
             if ci < 0 or ci >= cols:
-                return
+                return n
         else:
             t, next_v, cj = next_v, next_v + delta_v, cj + step_j
             if cj < 0 or cj >= rows:
-                return
+                return n
+    return n
 
 
 @jit
 def _update(cells: np.ndarray, origins: FloatArray, ends: FloatArray, ranges: FloatArray,
             kind: np.ndarray, resolution: float, gx: float, gy: float, mark_range: float,
-            clear_range: float) -> None:
-    """Clear along every HIT and NO_RETURN beam, then mark the HITs within mark_range."""
+            clear_range: float, changed: np.ndarray) -> int:
+    """Clear along every HIT and NO_RETURN beam, then mark the HITs within mark_range; the
+    flat index of every cell that changed, in order, into `changed`; returns how many."""
+    n = 0
     for i in range(kind.shape[0]):
         if kind[i] != HIT and kind[i] != NO_RETURN:
             continue
         u0, v0 = (origins[i, 0] - gx) / resolution, (origins[i, 1] - gy) / resolution
         u1, v1 = (ends[i, 0] - gx) / resolution, (ends[i, 1] - gy) / resolution
         r = ranges[i]
-        if r > clear_range:  # cleared no farther than clear_range, the end left alone
+        if r > clear_range:  # cleared out to clear_range only
             f = clear_range / r
             u1, v1 = u0 + f * (u1 - u0), v0 + f * (v1 - v0)
-            _trace(cells, u0, v0, u1, v1, False, True)
+            n = _trace(cells, u0, v0, u1, v1, False, True, changed, n)
         else:
-            _trace(cells, u0, v0, u1, v1, False, kind[i] != HIT)
+            n = _trace(cells, u0, v0, u1, v1, False, kind[i] != HIT, changed, n)
     rows, cols = cells.shape[0], cells.shape[1]
     for i in range(kind.shape[0]):
         if kind[i] != HIT or ranges[i] > mark_range:
@@ -114,7 +128,8 @@ def _update(cells: np.ndarray, origins: FloatArray, ends: FloatArray, ranges: Fl
         ci = math.floor((ends[i, 0] - gx) / resolution)
         cj = math.floor((ends[i, 1] - gy) / resolution)
         if 0 <= ci < cols and 0 <= cj < rows:
-            cells[cj, ci] = True
+            n = _set(cells, cj, ci, True, changed, n)
+    return n
 
 
 def cell_disks(cells: np.ndarray, resolution: float, origin: tuple[float, float]
@@ -169,14 +184,19 @@ class ObstacleLayer:
     def update(self, points: ScanPoints, mark_range: float = math.inf,
                clear_range: float = math.inf) -> LayerUpdate:
         """One scan: clear, then mark (the module's rules)."""
-        before = self.marked.copy()
-        _update(self.marked, np.ascontiguousarray(points.origins),
-                np.ascontiguousarray(points.ends), np.ascontiguousarray(points.ranges),
-                np.ascontiguousarray(points.kind), self.resolution, self.origin[0],
-                self.origin[1], float(mark_range), float(clear_range))
-        added = np.argwhere(self.marked & ~before & ~self.known)
-        removed = np.argwhere(before & ~self.marked)
-        return LayerUpdate(added, removed)
+        # each change flips a cell: at most every marked cell cleared, every return marked
+        changed = np.empty(np.count_nonzero(self.marked) + len(points.kind), dtype=np.int64)
+        n = _update(self.marked, np.ascontiguousarray(points.origins),
+                    np.ascontiguousarray(points.ends), np.ascontiguousarray(points.ranges),
+                    np.ascontiguousarray(points.kind), self.resolution, self.origin[0],
+                    self.origin[1], float(mark_range), float(clear_range), changed)
+        cell, flips = np.unique(changed[:n], return_counts=True)
+        now = self.marked.ravel()[cell]
+        before = now ^ (flips % 2 == 1)
+        cols = self.marked.shape[1]
+        rc = np.column_stack((cell // cols, cell % cols))
+        added = rc[now & ~before & ~self.known.ravel()[cell]]
+        return LayerUpdate(added, rc[before & ~now])
 
     def cells(self) -> np.ndarray:
         """The marked cells not on the map, [row, col]."""

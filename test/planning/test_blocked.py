@@ -69,3 +69,14 @@ def test_distances_against_a_dense_polyline(seed: int) -> None:
     want = np.hypot(dense[:, None, 0] - probes[:, 0], dense[:, None, 1] - probes[:, 1]).min(0)
     assert (got <= want + 1e-9).all() and (want - got <= 6e-4).all()  # spacing / 2
     assert blocked_pieces(path, disks, 0.3).size == 0
+
+
+@pytest.mark.parametrize(("disks", "radius", "field"), [
+    (np.array([[1.0, 1.0, 0.0]]), RADIUS, r"obstacles\[0\]"),
+    (np.array([[1.0, np.nan, 1.0]]), RADIUS, r"obstacles\[0\]"),
+    (np.ones((2, 2)), RADIUS, "obstacles"),
+    (np.ones((1, 3)), float("nan"), "radius"), (np.ones((1, 3)), -1.0, "radius")])
+def test_bad_input_names_the_field(disks: np.ndarray, radius: float, field: str) -> None:
+    from lbcs_ros.core.errors import ScenarioError
+    with pytest.raises(ScenarioError, match=rf"^{field}: "):
+        blocked_pieces(detour(), disks, radius)
