@@ -12,6 +12,8 @@ from __future__ import annotations
 import argparse
 import time
 
+import numpy as np
+
 from lbcs_ros.core import jit
 from lbcs_ros.core.frames import quaternion_to_yaw, yaw_to_quaternion
 from lbcs_ros.core.integration import (
@@ -20,6 +22,10 @@ from lbcs_ros.core.integration import (
     segment_hits_obstacle,
     step_closed_loop,
 )
+from lbcs_ros.perception.lidar import Grid, Lidar
+from lbcs_ros.perception.obstacle_layer import ObstacleLayer
+from lbcs_ros.perception.scan import LaserScan, Mounting, scan_points
+from lbcs_ros.perception.transforms import Pose2D
 from lbcs_ros.scenario.model import parse_scenario
 
 
@@ -43,8 +49,8 @@ def main() -> int:
 def warm_kernels() -> None:
     """Run every kernel once on a small world per model, so numba compiles (or loads) them.
 
-    The nodes' entry points too (`System`, the rules, frames, `plant_step`), with the
-    argument types they are called with.
+    The nodes' entry points too (`System`, the rules, frames, `plant_step`, the lidar and
+    the obstacle layer), with the argument types they are called with.
     """
     base = {"start": [0.0, 0.0, 0.3], "target": {"position": [10.0, 10.0], "radius": 0.5},
             "robot_radius": 0.5, "obstacles": [[5.0, 4.0, 1.0]],
@@ -81,3 +87,15 @@ def warm_kernels() -> None:
         step_closed_loop(system.field.data, system.law, system.rule.data, *pose, 0.1)
         scenario.limits.apply((0.0, 0.0), (0.5, 0.1), 0.1, scenario.model)
     quaternion_to_yaw(*yaw_to_quaternion(0.5))
+    warm_perception()
+
+
+def warm_perception() -> None:
+    """The simulated lidar (disks and a grid) and the obstacle layer, as the nodes call them."""
+    lidar = Lidar(beams=8, range_max=5.0)
+    pose = Pose2D(0.0, 0.0, 0.0)
+    ranges = lidar.scan(pose, np.array([[2.0, 0.0, 0.5]]), Grid(np.zeros((4, 4), bool), 0.5))
+    scan = LaserScan(lidar.angle_min, lidar.angle_increment, 0.0, lidar.range_min,
+                     lidar.range_max, ranges, 0)
+    points = scan_points(scan, np.array([0, 1]), np.zeros((2, 3)), Mounting.of(pose))
+    ObstacleLayer((4, 4), 0.5, (-1.0, -1.0)).update(points)

@@ -4,6 +4,8 @@
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -114,3 +116,18 @@ def test_cell_disk_cover_contains_the_cell_with_the_stated_excess() -> None:
     assert np.hypot(*(corners - disk[:2]).T).max() <= disk[2] + 1e-12
     # the farthest point of the disk from the cell: beyond an edge's midpoint
     assert disk[2] - res / 2 == pytest.approx(CELL_DISK_EXCESS * res)
+
+
+def test_lbcs_warm_compiles_the_perception_kernels() -> None:
+    from lbcs_ros.core import jit
+    if not jit.ENABLED:
+        pytest.skip("LBCS_JIT=0: nothing is compiled")
+    # a process of its own: here the other tests have compiled the kernels already
+    code = ("from lbcs_ros.cli.warm import warm_perception\n"
+            "from lbcs_ros.perception import lidar, obstacle_layer\n"
+            "warm_perception()\n"
+            "print([bool(k.signatures) for k in (lidar.ray_disks, lidar.ray_grid,"
+            " obstacle_layer._update)])\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout
+    assert out.strip() == "[True, True, True]"
