@@ -10,8 +10,11 @@ Rules, in the spirit of Nav2's costmap obstacle layer (docs/scans.md):
   whose beams cross it clears it.
 - -inf, NaN and out-of-range readings neither mark nor clear (REP 117, `scan.classify`).
 - cells outside the layer's grid are not kept (the ray is clipped to the grid).
+- a return marks the cell just beyond its point along the beam (by INTO = 1e-6 m): the
+  point is on the surface of what it hit, so on a cell's edge it is the blocked cell's.
 - the grid is axis-aligned: one of its own, or aligned with the map's (same resolution and
-  origin: then `known`, the map's occupied cells, are left out of what is new).
+  origin: then `known`, the map's occupied cells and those within `known_margin` cells
+  of them, are left out of what is new).
 
 The marked cells become disks through a `Cover`: cells in, disks out. `cell_disks` covers
 each cell by the disk through its corners (centre the cell's centre, radius res / sqrt 2):
@@ -34,6 +37,9 @@ from lbcs_ros.perception.scan import HIT, NO_RETURN, ScanPoints
 
 # How far the cover's disks reach beyond the cells, in cells (cell_disks).
 CELL_DISK_EXCESS = (math.sqrt(2.0) - 1.0) / 2.0
+
+# A return lies on the surface of what it hit: this far (m) on along the beam is inside it.
+INTO = 1e-6
 
 Cover = Callable[[np.ndarray, float, tuple[float, float]], FloatArray]
 
@@ -102,6 +108,20 @@ def _trace(cells: np.ndarray, u0: float, v0: float, u1: float, v1: float, value:
     return n
 
 
+@inline
+def _end_cell_point(origins: FloatArray, ends: FloatArray, ranges: FloatArray,
+                    kind: np.ndarray, i: int, resolution: float, gx: float, gy: float
+                    ) -> tuple[float, float]:
+    """Beam i's end in cell units; a return moved INTO m on along the beam, into what it
+    hit (a return on a cell's edge is in the blocked cell, not the free one before it)."""
+    ex, ey = ends[i, 0], ends[i, 1]
+    r = ranges[i]
+    if kind[i] == HIT and r > 0.0:
+        ex += INTO * (ex - origins[i, 0]) / r
+        ey += INTO * (ey - origins[i, 1]) / r
+    return (ex - gx) / resolution, (ey - gy) / resolution
+
+
 @jit
 def _update(cells: np.ndarray, origins: FloatArray, ends: FloatArray, ranges: FloatArray,
             kind: np.ndarray, resolution: float, gx: float, gy: float, mark_range: float,
@@ -113,7 +133,7 @@ def _update(cells: np.ndarray, origins: FloatArray, ends: FloatArray, ranges: Fl
         if kind[i] != HIT and kind[i] != NO_RETURN:
             continue
         u0, v0 = (origins[i, 0] - gx) / resolution, (origins[i, 1] - gy) / resolution
-        u1, v1 = (ends[i, 0] - gx) / resolution, (ends[i, 1] - gy) / resolution
+        u1, v1 = _end_cell_point(origins, ends, ranges, kind, i, resolution, gx, gy)
         r = ranges[i]
         if r > clear_range:  # cleared out to clear_range only
             f = clear_range / r
@@ -125,8 +145,8 @@ def _update(cells: np.ndarray, origins: FloatArray, ends: FloatArray, ranges: Fl
     for i in range(kind.shape[0]):
         if kind[i] != HIT or ranges[i] > mark_range:
             continue
-        ci = math.floor((ends[i, 0] - gx) / resolution)
-        cj = math.floor((ends[i, 1] - gy) / resolution)
+        u1, v1 = _end_cell_point(origins, ends, ranges, kind, i, resolution, gx, gy)
+        ci, cj = math.floor(u1), math.floor(v1)
         if 0 <= ci < cols and 0 <= cj < rows:
             n = _set(cells, cj, ci, True, changed, n)
     return n
@@ -151,14 +171,36 @@ class LayerUpdate:
     removed: np.ndarray
 
 
+def dilated(cells: np.ndarray, k: int) -> np.ndarray:
+    """`cells` grown by k cells in the 8-neighbourhood (a (2k + 1)-square)."""
+    out = np.asarray(cells, dtype=bool).copy()
+    for axis in (0, 1):
+        grown = out.copy()
+        n = out.shape[axis]
+        for d in range(1, min(k, n - 1) + 1):
+            ahead = [slice(None)] * 2
+            behind = [slice(None)] * 2
+            ahead[axis], behind[axis] = slice(d, None), slice(None, -d)
+            grown[tuple(ahead)] |= out[tuple(behind)]
+            grown[tuple(behind)] |= out[tuple(ahead)]
+        out = grown
+    return out
+
+
 class ObstacleLayer:
     """Marked cells of an axis-aligned grid (rows, cols), row 0 at the bottom, `origin` the
-    lower-left corner of cell (0, 0); `known` the map's occupied cells (same grid), which
-    are never reported as new."""
+    lower-left corner of cell (0, 0).
+
+    `known`: the map's occupied cells (same grid). A marked cell within `known_margin`
+    cells of one (8-neighbourhood) is the map's obstacle seen, not a new one: a return from
+    a wall lands in the wall's cell or, by the range's noise, just in front of it. Every
+    point of a cell left out so lies within sqrt 2 * known_margin * resolution of a known
+    cell: a plan with at least that margin around the map's obstacles stays clear of it.
+    """
 
     def __init__(self, shape: tuple[int, int], resolution: float,
                  origin: tuple[float, float] = (0.0, 0.0), known: np.ndarray | None = None,
-                 cover: Cover = cell_disks) -> None:
+                 cover: Cover = cell_disks, known_margin: int = 1) -> None:
         rows, cols = (int(n) for n in shape)
         if rows < 1 or cols < 1:
             raise ScenarioError("obstacle_layer.shape", f"must be >= 1 x 1, got {shape}")
@@ -171,6 +213,11 @@ class ObstacleLayer:
         if self.known.shape != self.marked.shape:
             raise ScenarioError("obstacle_layer.known", f"must have the layer's shape "
                                 f"{self.marked.shape}, got {self.known.shape}")
+        if isinstance(known_margin, bool) or not isinstance(known_margin, int) \
+                or known_margin < 0:
+            raise ScenarioError("obstacle_layer.known_margin", f"must be an integer >= 0 "
+                                f"(cells), got {known_margin!r}")
+        self.near_known = dilated(self.known, known_margin)
         self.cover = cover
 
     @classmethod
@@ -195,12 +242,12 @@ class ObstacleLayer:
         before = now ^ (flips % 2 == 1)
         cols = self.marked.shape[1]
         rc = np.column_stack((cell // cols, cell % cols))
-        added = rc[now & ~before & ~self.known.ravel()[cell]]
+        added = rc[now & ~before & ~self.near_known.ravel()[cell]]
         return LayerUpdate(added, rc[before & ~now])
 
     def cells(self) -> np.ndarray:
-        """The marked cells not on the map, [row, col]."""
-        return np.argwhere(self.marked & ~self.known)
+        """The marked cells not on the map (nor within known_margin of it), [row, col]."""
+        return np.argwhere(self.marked & ~self.near_known)
 
     def disks(self, cells: np.ndarray | None = None) -> FloatArray:
         """The cover of `cells` (default: all of `cells()`), (k, 3) [x, y, r]."""

@@ -131,3 +131,33 @@ def test_lbcs_warm_compiles_the_perception_kernels() -> None:
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout
     assert out.strip() == "[True, True, True]"
+
+
+def walled_grid():
+    from lbcs_ros.perception.lidar import Grid
+    blocked = np.zeros((60, 80), dtype=bool)  # 0.05 m cells from (0, 0): 4 x 3 m
+    blocked[:2], blocked[-2:], blocked[:, :2], blocked[:, -2:] = True, True, True, True
+    blocked[20:40, 30:33] = True  # a shelf
+    return Grid(blocked, 0.05)
+
+
+@pytest.mark.parametrize("pose", [Pose2D(1.0, 1.0, 0.3), Pose2D(3.2, 2.1, -2.0)])
+def test_the_map_seen_through_the_simulated_scan_adds_nothing(pose: Pose2D) -> None:
+    grid = walled_grid()
+    lidar = Lidar(beams=360, range_max=12.0)
+    scan = LaserScan(lidar.angle_min, lidar.angle_increment, 0.0, lidar.range_min,
+                     lidar.range_max, lidar.scan(pose, np.zeros((0, 3)), grid), 0)
+    points = scan_points(scan, STILL, np.array([pose, pose]), Mounting.of(Pose2D(0, 0, 0)))
+    layer = ObstacleLayer(grid.blocked.shape, 0.05, known=grid.blocked, known_margin=0)
+    assert layer.update(points).added.size == 0  # every return marks a wall's own cell
+    assert layer.marked[grid.blocked].sum() > 100
+
+
+def test_known_margin_leaves_out_returns_next_to_the_map() -> None:
+    known = np.zeros((20, 20), dtype=bool)
+    known[10, 15] = True  # a wall cell just beyond the return at x = 2.2 (column 14)
+    scan = merged(beams([2.2, 3.2], [0.0, math.pi / 2]))
+    near = ObstacleLayer((20, 20), 0.5, (-5.0, -5.0), known=known)  # default: 1 cell
+    assert near.update(scan).added.tolist() == [[16, 10]]
+    exact = ObstacleLayer((20, 20), 0.5, (-5.0, -5.0), known=known, known_margin=0)
+    assert exact.update(scan).added.tolist() == [[10, 14], [16, 10]]
