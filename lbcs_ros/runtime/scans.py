@@ -55,6 +55,7 @@ class ScanWatch:
     stamps: deque[int] = field(default_factory=deque)
     poses: deque[tuple[float, float, float]] = field(default_factory=deque)
     waiting: deque[LaserScan] = field(default_factory=deque)
+    dropped: int = 0  # scans older than the odometry kept (the node warns)
 
     def set_path(self, path: PlannedPath | None, ahead: int = 0) -> None:
         self.path, self.ahead = path, ahead
@@ -84,7 +85,8 @@ class ScanWatch:
 
     def _process(self, scan: LaserScan) -> ScanResult | None:
         if not self.stamps or scan.stamp_ns < self.stamps[0]:
-            return None  # older than the odometry kept: it cannot be placed
+            self.dropped += 1  # older than the odometry kept: it cannot be placed
+            return None
         stamps = np.fromiter(self.stamps, dtype=np.float64, count=len(self.stamps))
         poses = np.array(self.poses, dtype=np.float64)
         if len(stamps) == 1:  # one pose: the scan is at that instant

@@ -98,3 +98,11 @@ def test_a_goal_in_map_follows_map_to_odom() -> None:
     assert goal.in_frame(tf, "odom", NS // 2) == pytest.approx(
         Pose2D(1.0, 0.0, math.pi / 4).inverse().apply(np.array([[4.0, 1.0]]))[0].tolist())
     assert FramedGoal("odom", 2.0, 2.0).in_frame(tf, "odom", None) == (2.0, 2.0)
+
+
+def test_a_scan_older_than_the_odometry_kept_is_dropped_and_counted() -> None:
+    w = watch()
+    for k in range(40):
+        w.add_odometry(k * NS // 10, Pose2D(0.0, 0.0, 0.0))
+    assert w.add_scan(LaserScan(0.0, 0.1, 0.0, 0.1, 12.0, np.full(4, 3.0), 0)) is None
+    assert w.dropped == 1 and not w.waiting
