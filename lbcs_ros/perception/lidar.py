@@ -12,7 +12,8 @@ range_min -inf, above range_max (or no return at all) +inf. The kernels are comp
 Grid: a (rows, cols) boolean array, True where a beam stops, row 0 at the bottom as in an
 OccupancyGrid, `resolution` m per cell, `origin` (x, y, yaw) the pose of cell (0, 0)'s
 lower-left corner. Cells outside the array stop nothing. The beam walks the cells it
-crosses exactly (Amanatides and Woo's traversal), so a beam never skips a corner cell.
+crosses exactly (`raster`: Amanatides and Woo's traversal), so a beam never skips a corner
+cell.
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ import numpy as np
 from lbcs_ros.core.errors import ScenarioError
 from lbcs_ros.core.jit import jit
 from lbcs_ros.core.potentials import FloatArray
+from lbcs_ros.perception.raster import clip, first_cell, step
 from lbcs_ros.perception.transforms import Pose2D
 
 TWO_PI = 2.0 * math.pi
@@ -73,42 +75,18 @@ def ray_grid(ox: float, oy: float, angles: FloatArray, blocked: np.ndarray, reso
     for i in range(angles.shape[0]):
         du, dv = math.cos(angles[i] - gyaw), math.sin(angles[i] - gyaw)
         limit = min(reach, out[i] / resolution)
-        # clip the ray to the box [0, cols] x [0, rows]: t in [enter, leave]
-        enter, leave = 0.0, limit
-        if du != 0.0:
-            a, b = (0.0 - u0) / du, (cols - u0) / du
-            enter, leave = max(enter, min(a, b)), min(leave, max(a, b))
-        elif u0 < 0.0 or u0 >= cols:
-            continue
-        if dv != 0.0:
-            a, b = (0.0 - v0) / dv, (rows - v0) / dv
-            enter, leave = max(enter, min(a, b)), min(leave, max(a, b))
-        elif v0 < 0.0 or v0 >= rows:
-            continue
+        enter, leave = clip(u0, v0, du, dv, cols, rows, limit)
         if enter > leave:
             continue
-        pu, pv = u0 + enter * du, v0 + enter * dv
-        ci = min(max(math.floor(pu), 0), cols - 1)
-        cj = min(max(math.floor(pv), 0), rows - 1)
-        step_i = 1 if du > 0.0 else -1
-        step_j = 1 if dv > 0.0 else -1
-        next_u = (ci + (1 if du > 0.0 else 0) - u0) / du if du != 0.0 else math.inf
-        next_v = (cj + (1 if dv > 0.0 else 0) - v0) / dv if dv != 0.0 else math.inf
-        delta_u = abs(1.0 / du) if du != 0.0 else math.inf
-        delta_v = abs(1.0 / dv) if dv != 0.0 else math.inf
+        ci, cj, next_u, next_v = first_cell(u0, v0, du, dv, enter, cols, rows)
         t = enter
         while t <= leave:
             if blocked[cj, ci]:
                 out[i] = t * resolution
                 break
-            if next_u < next_v:
-                t, next_u, ci = next_u, next_u + delta_u, ci + step_i
-                if ci < 0 or ci >= cols:
-                    break
-            else:
-                t, next_v, cj = next_v, next_v + delta_v, cj + step_j
-                if cj < 0 or cj >= rows:
-                    break
+            t, ci, cj, next_u, next_v = step(ci, cj, next_u, next_v, du, dv)
+            if ci < 0 or ci >= cols or cj < 0 or cj >= rows:
+                break
 
 
 @dataclass(frozen=True)

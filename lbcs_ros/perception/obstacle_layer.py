@@ -33,6 +33,7 @@ import numpy as np
 from lbcs_ros.core.errors import ScenarioError
 from lbcs_ros.core.jit import inline, jit
 from lbcs_ros.core.potentials import FloatArray
+from lbcs_ros.perception.raster import clip, first_cell, step
 from lbcs_ros.perception.scan import HIT, NO_RETURN, ScanPoints
 
 # How far the cover's disks reach beyond the cells, in cells (cell_disks).
@@ -69,27 +70,10 @@ def _trace(cells: np.ndarray, u0: float, v0: float, u1: float, v1: float, value:
             n = _set(cells, end_j, end_i, value, changed, n)
         return n
     du, dv = du / length, dv / length
-    enter, leave = 0.0, length
-    if du != 0.0:
-        a, b = (0.0 - u0) / du, (cols - u0) / du
-        enter, leave = max(enter, min(a, b)), min(leave, max(a, b))
-    elif u0 < 0.0 or u0 >= cols:
-        return n
-    if dv != 0.0:
-        a, b = (0.0 - v0) / dv, (rows - v0) / dv
-        enter, leave = max(enter, min(a, b)), min(leave, max(a, b))
-    elif v0 < 0.0 or v0 >= rows:
-        return n
+    enter, leave = clip(u0, v0, du, dv, cols, rows, length)
     if enter > leave:
         return n
-    ci = min(max(math.floor(u0 + enter * du), 0), cols - 1)
-    cj = min(max(math.floor(v0 + enter * dv), 0), rows - 1)
-    step_i = 1 if du > 0.0 else -1
-    step_j = 1 if dv > 0.0 else -1
-    next_u = (ci + (1 if du > 0.0 else 0) - u0) / du if du != 0.0 else math.inf
-    next_v = (cj + (1 if dv > 0.0 else 0) - v0) / dv if dv != 0.0 else math.inf
-    delta_u = abs(1.0 / du) if du != 0.0 else math.inf
-    delta_v = abs(1.0 / dv) if dv != 0.0 else math.inf
+    ci, cj, next_u, next_v = first_cell(u0, v0, du, dv, enter, cols, rows)
     t = enter
     while t <= leave:
         if ci == end_i and cj == end_j:
@@ -97,14 +81,9 @@ def _trace(cells: np.ndarray, u0: float, v0: float, u1: float, v1: float, value:
                 n = _set(cells, cj, ci, value, changed, n)
             return n
         n = _set(cells, cj, ci, value, changed, n)
-        if next_u < next_v:
-            t, next_u, ci = next_u, next_u + delta_u, ci + step_i
-            if ci < 0 or ci >= cols:
-                return n
-        else:
-            t, next_v, cj = next_v, next_v + delta_v, cj + step_j
-            if cj < 0 or cj >= rows:
-                return n
+        t, ci, cj, next_u, next_v = step(ci, cj, next_u, next_v, du, dv)
+        if ci < 0 or ci >= cols or cj < 0 or cj >= rows:
+            return n
     return n
 
 

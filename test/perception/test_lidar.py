@@ -149,3 +149,17 @@ def test_occupancy_values_to_blocked_cells() -> None:
 def test_bad_lidar_settings_name_the_field(kwargs: dict, field: str) -> None:
     with pytest.raises(ScenarioError, match=rf"^{field}: "):
         Lidar(**kwargs)
+
+
+def test_the_folders_cached_kernels_follow_all_its_sources() -> None:
+    import os
+    from pathlib import Path
+
+    import lbcs_ros.perception as perception
+    from lbcs_ros.core import jit
+    from lbcs_ros.core.kernel_cache import STAMP, sources_digest
+    folder = Path(perception.__file__).resolve().parent
+    if not jit.ENABLED or os.environ.get("NUMBA_CACHE_DIR") or not os.access(folder, os.W_OK):
+        pytest.skip("numba does not cache beside the sources here")
+    # the kernels inline raster's functions: an edit there must discard them
+    assert (folder / "__pycache__" / STAMP).read_text(encoding="ascii") == sources_digest(folder)
