@@ -161,3 +161,28 @@ def test_known_margin_leaves_out_returns_next_to_the_map() -> None:
     assert near.update(scan).added.tolist() == [[16, 10]]
     exact = ObstacleLayer((20, 20), 0.5, (-5.0, -5.0), known=known, known_margin=0)
     assert exact.update(scan).added.tolist() == [[10, 14], [16, 10]]
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.tuples(*[st.floats(-1.0, 11.0)] * 4))
+def test_clearing_walks_exactly_the_cells_the_segment_crosses(seg: tuple) -> None:
+    from lbcs_ros.perception.obstacle_layer import _trace
+    u0, v0, u1, v1 = seg
+    cells = np.ones((10, 10), dtype=np.bool_)
+    changed = np.empty(100, dtype=np.int64)
+    n = _trace(cells, u0, v0, u1, v1, False, False, changed, 0)
+    assert n == int((~cells).sum())
+    end = (math.floor(u1), math.floor(v1))
+    # every cell a dense sampling of the segment meets is cleared, but the end's
+    t = np.linspace(0.0, 1.0, 20_001)
+    u, v = u0 + t * (u1 - u0), v0 + t * (v1 - v0)
+    inside = (u >= 0) & (u < 10) & (v >= 0) & (v < 10)
+    met = {(int(a), int(b)) for a, b in zip(np.floor(u[inside]), np.floor(v[inside]),
+                                            strict=True)} - {end}
+    cleared = {(int(i), int(j)) for j, i in np.argwhere(~cells)}
+    assert met <= cleared and end not in cleared
+    # and every cleared cell is one the segment touches (to rounding)
+    for i, j in cleared - met:
+        du, dv = u1 - u0, v1 - v0
+        closest = min(np.hypot(np.clip(u, i, i + 1) - u, np.clip(v, j, j + 1) - v))
+        assert closest < 1e-3 + math.hypot(du, dv) / 20_000
