@@ -171,7 +171,16 @@ class Lidar:
         laser = pose.compose(self.mounting)
         angles = laser.yaw + self.angle_min + self.angle_increment * np.arange(self.beams)
         out = np.full(self.beams, math.inf)
-        obs = np.ascontiguousarray(disks, dtype=np.float64).reshape(-1, 3)
+        obs = np.ascontiguousarray(disks, dtype=np.float64)
+        if obs.size == 0:
+            obs = obs.reshape(0, 3)
+        if obs.ndim != 2 or obs.shape[1] != 3:
+            raise ScenarioError("obstacles", f"must be a (q, 3) array of [x, y, r], got shape "
+                                f"{obs.shape}")
+        if not (np.isfinite(obs).all() and (obs[:, 2] > 0.0).all()):
+            k = int(np.flatnonzero(~(np.isfinite(obs).all(axis=1) & (obs[:, 2] > 0.0)))[0])
+            raise ScenarioError(f"obstacles[{k}]", f"must be finite with radius > 0, got "
+                                f"{obs[k].tolist()}")
         ray_disks(laser.x, laser.y, angles, obs, out)
         if grid is not None:
             gx, gy, gyaw = grid.origin

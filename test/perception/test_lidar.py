@@ -163,3 +163,12 @@ def test_the_folders_cached_kernels_follow_all_its_sources() -> None:
         pytest.skip("numba does not cache beside the sources here")
     # the kernels inline raster's functions: an edit there must discard them
     assert (folder / "__pycache__" / STAMP).read_text(encoding="ascii") == sources_digest(folder)
+
+
+@pytest.mark.parametrize(("disks", "field"), [
+    (np.array([[1.0, 2.0, 0.0]]), r"obstacles\[0\]"),
+    (np.array([[0.0, 5.0, 1.0], [1.0, np.inf, 1.0]]), r"obstacles\[1\]"),
+    (np.ones((2, 2)), "obstacles")])
+def test_bad_disks_name_the_row(disks: np.ndarray, field: str) -> None:
+    with pytest.raises(ScenarioError, match=rf"^{field}: "):
+        Lidar().scan(Pose2D(0.0, 0.0, 0.0), disks)
