@@ -9,7 +9,7 @@ import sys
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from lbcs_ros.perception.lidar import CENTRED, Lidar
@@ -165,6 +165,7 @@ def test_known_margin_leaves_out_returns_next_to_the_map() -> None:
 
 @settings(max_examples=60, deadline=None)
 @given(st.tuples(*[st.floats(-1.0, 11.0)] * 4))
+@example((1.0, 0.5, -4.304791418546802e-22, 2.0))  # ends on a grid corner, to rounding
 def test_clearing_walks_exactly_the_cells_the_segment_crosses(seg: tuple) -> None:
     from lbcs_ros.perception.obstacle_layer import _trace
     u0, v0, u1, v1 = seg
@@ -173,10 +174,15 @@ def test_clearing_walks_exactly_the_cells_the_segment_crosses(seg: tuple) -> Non
     n = _trace(cells, u0, v0, u1, v1, False, False, changed, 0)
     assert n == int((~cells).sum())
     end = (math.floor(u1), math.floor(v1))
-    # every cell a dense sampling of the segment meets is cleared, but the end's
+    # every cell a dense sampling of the segment meets is cleared, but the end's (samples
+    # on a cell's edge, to rounding, belong to either side: left out)
     t = np.linspace(0.0, 1.0, 20_001)
     u, v = u0 + t * (u1 - u0), v0 + t * (v1 - v0)
-    inside = (u >= 0) & (u < 10) & (v >= 0) & (v < 10)
+
+    def off_edges(w: np.ndarray) -> np.ndarray:
+        return np.abs(w - np.round(w)) > 1e-9
+
+    inside = (u >= 0) & (u < 10) & (v >= 0) & (v < 10) & off_edges(u) & off_edges(v)
     met = {(int(a), int(b)) for a, b in zip(np.floor(u[inside]), np.floor(v[inside]),
                                             strict=True)} - {end}
     cleared = {(int(i), int(j)) for j, i in np.argwhere(~cells)}
