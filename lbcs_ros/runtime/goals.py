@@ -44,6 +44,7 @@ from typing import Any, NamedTuple
 from lbcs_ros.core import ScenarioError
 from lbcs_ros.core.frames import quaternion_to_yaw
 from lbcs_ros.core.vehicles import State
+from lbcs_ros.perception.transforms import Pose2D, TransformBuffer
 from lbcs_ros.planning.landmarks import plan_scenario
 from lbcs_ros.runtime.stamps import stamp_ns
 from lbcs_ros.scenario import Scenario
@@ -201,3 +202,22 @@ def plan_inputs(msg: Any) -> tuple[int, State, tuple[float, float]] | None:
     start = (first.position.x, first.position.y, quaternion_to_yaw(q.x, q.y, q.z, q.w))
     return (stamp_ns(msg.header.stamp), start,
             (last.position.x, last.position.y))
+
+
+@dataclass(frozen=True)
+class FramedGoal:
+    """A goal position (x, y) in `frame`."""
+
+    frame: str
+    x: float
+    y: float
+
+    def in_frame(self, buffer: TransformBuffer, odom_frame: str, stamp_ns: int | None
+                 ) -> tuple[float, float]:
+        """The goal in `odom_frame` at `stamp_ns` (None: the latest transform): odom ->
+        frame applied to the goal; the goal itself when it is given in odom."""
+        if self.frame == odom_frame:
+            return self.x, self.y
+        t: Pose2D = buffer.lookup_2d(odom_frame, self.frame, stamp_ns)
+        p = t.apply([[self.x, self.y]])[0]
+        return float(p[0]), float(p[1])
