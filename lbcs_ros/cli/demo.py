@@ -2,8 +2,10 @@
 """`lbcs demo`: a scenario (Example 9.4 by default) through the nodes, as processes.
 
 The simulator, landmark_detector, controller and recorder run as separate processes on
-loopback; the summary is read back from the bag the recorder wrote. A lockstep run is
-recorded in simulated time (the recorder's use_sim_time), a real-time run in wall time.
+loopback (lbcs_ros.ros.dds: a free domain, DDS bound to 127.0.0.1 only) until the scenario's
+end; the recorder writes an MCAP bag, and the switching record and summary are read back
+from it. A lockstep run is recorded in simulated time (the recorder's use_sim_time), a
+real-time run in wall time. Exit 0 when the target was reached.
 """
 
 from __future__ import annotations
@@ -32,11 +34,7 @@ DEFAULT = share_file("config", "scenarios", "example_9_4.yaml")
 def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "demo", help="run a scenario through simulator, landmark_detector and controller",
-        description="Start the simulator, landmark_detector, controller and recorder nodes "
-        "as separate processes on loopback (lbcs_ros.ros.dds: a free domain, DDS bound to "
-        "127.0.0.1 only), run "
-        "the scenario to the end, record it to an MCAP bag, and print its switching record "
-        "and summary from the bag. Exit 0 when the target was reached.")
+        description=__doc__)
     p.add_argument("scenario", type=Path, nargs="?", default=DEFAULT,
                    help="scenario YAML (default: Example 9.4)")
     p.add_argument("--realtime", action="store_true",
