@@ -72,3 +72,12 @@ def memory_refusal(count: float, each: int, what: str) -> str | None:
     shown = f"{gib:,.0f}" if gib >= 100 else f"{gib:.3g}"
     return (f"{count:,.0f} {what} would hold about {shown} GiB, more than this machine's "
             f"{have / 2**30:.3g} GiB of memory")
+
+
+MAX_MAP_IMAGE_BYTES = 64 << 20
+"""Bytes of one map image (PGM or PNG) read from disk. Nav2's largest shipped map (depot) is
+185 kB; a 4,000 x 4,000 cell map, a large building at 0.05 m, is 16 MB as PGM."""
+
+MAX_MAP_CELLS = 25_000_000
+"""Cells of one occupancy map (width x height), from a file or an OccupancyGrid: a 250 m
+square at 0.05 m. The cover, the flood fill and the collision check hold a few arrays of it."""

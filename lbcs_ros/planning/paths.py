@@ -49,7 +49,6 @@ the O(q^3) of the plain test does not show: bench/bench_planning.py measures abo
 from __future__ import annotations
 
 import heapq
-import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -57,6 +56,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from lbcs_ros.core.errors import ScenarioError
+from lbcs_ros.core.jit import jit
 from lbcs_ros.core.potentials import FloatArray
 from lbcs_ros.io.checks import Checks
 
@@ -68,13 +68,8 @@ _TOUCH = 1e-9
 # A start or target within the margin of an obstacle keeps this much clearance (m) from
 # the circle of the reduced margin (and may touch the obstacle by this much).
 _OFF = 1e-9
-# Segment-disk tests are done in blocks of about this many pairs (memory bound).
-_BLOCK = 1 << 20
-# The disks next to a segment's ends it is tested against first, in tiers: the 4 nearest
-# to each end, then the next 12, then the next 48 (when there are that many).
-_NEAR = (4, 16, 64)
-# Below this many disks one test against all of them is faster (bench_planning.py).
-_TIERED = 20
+# Circles whose covered arcs add up to within this of 2 pi hold no tangent point.
+_FULL = 1e-12
 
 
 @dataclass(frozen=True)
@@ -345,6 +340,12 @@ class _Covered:
             key < self.hi[mc]) if len(self.lo) else np.zeros(len(circle), dtype=bool)
         return np.where(covered, -1, m + 1), rel
 
+    def full_circles(self, q: int) -> np.ndarray:
+        """Whether each circle is covered all round (to _FULL radians): no tangent point."""
+        total = np.zeros(q)
+        np.add.at(total, self.circle, self.hi - self.lo)
+        return total >= TWO_PI - _FULL
+
     def free_circles(self, q: int) -> np.ndarray:
         """Whether each circle is covered nowhere (its arcs close on themselves)."""
         free = np.ones(q, dtype=bool)
@@ -352,61 +353,123 @@ class _Covered:
         return free
 
 
-def _tangent_candidates(centres: FloatArray, R: FloatArray, d: FloatArray
-                        ) -> tuple[np.ndarray, np.ndarray, FloatArray, FloatArray]:
-    """Every tangent segment of every pair of circles: their circles and end angles.
+@jit
+def _is_covered(c: int, angle: float, ref: FloatArray, lo: FloatArray, hi: FloatArray,
+                circle: np.ndarray, free_circle: np.ndarray) -> bool:
+    """Whether the point at `angle` on circle c lies in a covered arc (`_Covered.gap` < 0)."""
+    rel = (angle - ref[c]) % TWO_PI
+    if rel == 0.0 and not free_circle[c]:
+        rel = TWO_PI
+    key = 8.0 * c + rel
+    m = np.searchsorted(lo, key) - 1
+    return m >= 0 and circle[m] == c and lo[m] < key < hi[m]
+
+
+@jit
+def _free_tangents(cx: FloatArray, rx: FloatArray, ends: np.ndarray, q: int, ref: FloatArray,
+                   lo: FloatArray, hi: FloatArray, circle: np.ndarray,
+                   free_circle: np.ndarray) -> tuple[np.ndarray, np.ndarray, FloatArray,
+                                                     FloatArray, np.ndarray]:
+    """Every tangent segment between two of the circles `ends` whose two tangent points are
+    not covered by another disk: circles i, j, end angles and kind (0, 1 outer +-, 2, 3
+    inner +-), pairs i < j in order.
 
     Circles with R = 0 are the start and the target: their outer tangents are the tangents
     from a point (the inner ones coincide with them), and between two points the direct
     segment.
     """
-    i, j = np.triu_indices(len(R), 1)
-    dij = d[i, j]
-    phi = np.arctan2(centres[j, 1] - centres[i, 1], centres[j, 0] - centres[i, 0])
-    points = (R[i] == 0.0) & (R[j] == 0.0)
-    outer = (dij >= np.abs(R[i] - R[j])) & (dij > 0.0)
-    inner = (dij > R[i] + R[j]) & (R[i] > 0.0) & (R[j] > 0.0)
-    beta_o = np.arccos(np.clip((R[i] - R[j])[outer] / dij[outer], -1.0, 1.0))
-    beta_i = np.arccos(np.clip((R[i] + R[j])[inner] / dij[inner], -1.0, 1.0))
-    minus = outer & ~points
-    theta = np.concatenate((phi[outer] + beta_o, phi[minus] - beta_o[minus[outer]],
-                            phi[inner] + beta_i, phi[inner] - beta_i))
-    ci = np.concatenate((i[outer], i[minus], i[inner], i[inner]))
-    cj = np.concatenate((j[outer], j[minus], j[inner], j[inner]))
-    n_outer = int(outer.sum() + minus.sum())
-    theta_j = theta.copy()
-    theta_j[n_outer:] += math.pi
-    return ci, cj, theta, theta_j
+    size = 1024
+    ci = np.empty(size, dtype=np.int64)
+    cj = np.empty(size, dtype=np.int64)
+    ai = np.empty(size)
+    aj = np.empty(size)
+    kind = np.empty(size, dtype=np.int64)
+    count = 0
+    n = len(ends)
+    for u in range(n):
+        i = ends[u]
+        for v in range(u + 1, n):
+            j = ends[v]
+            dx, dy = cx[j, 0] - cx[i, 0], cx[j, 1] - cx[i, 1]
+            d = math.hypot(dx, dy)
+            phi = math.atan2(dy, dx)
+            points = rx[i] == 0.0 and rx[j] == 0.0
+            for k in range(4):
+                if k < 2:
+                    if not (d >= abs(rx[i] - rx[j]) and d > 0.0) or (k == 1 and points):
+                        continue
+                    beta = math.acos(min(max((rx[i] - rx[j]) / d, -1.0), 1.0))
+                    theta = phi + beta if k == 0 else phi - beta
+                    theta_j = theta
+                else:
+                    if not (d > rx[i] + rx[j] and rx[i] > 0.0 and rx[j] > 0.0):
+                        continue
+                    beta = math.acos(min(max((rx[i] + rx[j]) / d, -1.0), 1.0))
+                    theta = phi + beta if k == 2 else phi - beta
+                    theta_j = theta + math.pi
+                if i < q and _is_covered(i, theta, ref, lo, hi, circle, free_circle):
+                    continue
+                if j < q and _is_covered(j, theta_j, ref, lo, hi, circle, free_circle):
+                    continue
+                if count == size:
+                    size *= 2
+                    ci, cj = _grown(ci, size), _grown(cj, size)
+                    ai, aj = _grown(ai, size), _grown(aj, size)
+                    kind = _grown(kind, size)
+                ci[count], cj[count], ai[count], aj[count], kind[count] = i, j, theta, theta_j, k
+                count += 1
+    return ci[:count], cj[:count], ai[:count], aj[:count], kind[:count]
+
+
+@jit
+def _grown(a: np.ndarray, size: int) -> np.ndarray:
+    out = np.empty(size, dtype=a.dtype)
+    out[:len(a)] = a
+    return out
 
 
 def _segments_free(a: FloatArray, b: FloatArray, own_a: np.ndarray, own_b: np.ndarray,
-                   centres: FloatArray, R: FloatArray, near: np.ndarray | None = None
-                   ) -> np.ndarray:
-    """Whether each segment a[m] -> b[m] enters no inflated disk but its own circles'.
+                   centres: FloatArray, R: FloatArray) -> np.ndarray:
+    """Whether each segment a[m] -> b[m] enters no inflated disk but its own circles'."""
+    if len(R) == 0 or len(a) == 0:
+        return np.ones(len(a), dtype=bool)
+    order = np.argsort(centres[:, 0], kind="stable")
+    return _segments_free_kernel(np.ascontiguousarray(a, dtype=float),
+                                 np.ascontiguousarray(b, dtype=float),
+                                 own_a.astype(np.int64), own_b.astype(np.int64),
+                                 np.ascontiguousarray(centres[order]), R[order],
+                                 order.astype(np.int64), float(R.max()))
 
-    With `near`, only the disks near[own_a[m]] and near[own_b[m]] are tested.
-    """
+
+@jit
+def _segments_free_kernel(a: FloatArray, b: FloatArray, own_a: np.ndarray, own_b: np.ndarray,
+                          centres: FloatArray, R: FloatArray, index: np.ndarray,
+                          r_max: float) -> np.ndarray:
+    """`_segments_free` with the disks sorted by x (index: their numbers): a segment is
+    tested against the disks whose centre is within r_max of its x and y range only."""
     n = len(a)
-    width = len(R) if near is None else 2 * near.shape[1]
-    free = np.ones(n, dtype=bool)
-    if width == 0 or n == 0:
-        return free
-    block = max(1, _BLOCK // width)
-    every = np.arange(len(R))
-    for lo in range(0, n, block):
-        sl = slice(lo, lo + block)
-        k = (every[None, :] if near is None
-             else np.hstack((near[own_a[sl]], near[own_b[sl]])))
-        ab = b[sl] - a[sl]
-        ac_x = centres[k, 0] - a[sl, 0, None]
-        ac_y = centres[k, 1] - a[sl, 1, None]
-        length2 = np.maximum(ab[:, 0] ** 2 + ab[:, 1] ** 2, 1e-300)[:, None]
-        tau = np.clip((ac_x * ab[:, 0, None] + ac_y * ab[:, 1, None]) / length2, 0.0, 1.0)
-        dx = ac_x - tau * ab[:, 0, None]
-        dy = ac_y - tau * ab[:, 1, None]
-        hit = dx * dx + dy * dy < (R[k] - _GRAZE) ** 2
-        hit &= (k != own_a[sl, None]) & (k != own_b[sl, None])
-        free[sl] = ~hit.any(axis=1)
+    free = np.ones(n, dtype=np.bool_)
+    xs = centres[:, 0]
+    for m in range(n):
+        ax, ay, bx, by = a[m, 0], a[m, 1], b[m, 0], b[m, 1]
+        abx, aby = bx - ax, by - ay
+        length2 = max(abx * abx + aby * aby, 1e-300)
+        k0 = np.searchsorted(xs, min(ax, bx) - r_max)
+        k1 = np.searchsorted(xs, max(ax, bx) + r_max, side="right")
+        y0, y1 = min(ay, by) - r_max, max(ay, by) + r_max
+        for kk in range(k0, k1):
+            cy = centres[kk, 1]
+            if cy < y0 or cy > y1:
+                continue
+            k = index[kk]
+            if k == own_a[m] or k == own_b[m]:
+                continue
+            acx, acy = centres[kk, 0] - ax, cy - ay
+            tau = min(max((acx * abx + acy * aby) / length2, 0.0), 1.0)
+            dx, dy = acx - tau * abx, acy - tau * aby
+            if dx * dx + dy * dy < (R[kk] - _GRAZE) ** 2:
+                free[m] = False
+                break
     return free
 
 
@@ -429,29 +492,15 @@ def _graph(s: FloatArray, t: FloatArray, centres: FloatArray, R: FloatArray) -> 
     rx = np.concatenate((R, [0.0, 0.0]))
     d = _distances(cx, cx)
     covered = _Covered.of(centres, R, d[:q, :q])
-    ci, cj, ai, aj = _tangent_candidates(cx, rx, d)
-    # Tangent points covered by another disk are not in the free space.
-    keep = np.ones(len(ci), dtype=bool)
-    for c, a in ((ci, ai), (cj, aj)):
-        real = c < q
-        gap, _ = covered.gap(c[real], a[real])
-        keep[np.flatnonzero(real)[gap < 0]] = False
-    ci, cj, ai, aj = ci[keep], cj[keep], ai[keep], aj[keep]
+    # Only circles with a free arc hold tangent points (on a map most are covered all
+    # round by their neighbours); every disk still blocks segments.
+    ends = np.concatenate((np.flatnonzero(~covered.full_circles(q)), [q, q + 1]))
+    ci, cj, ai, aj, kind = _free_tangents(cx, rx, ends, q, covered.ref, covered.lo,
+                                          covered.hi, covered.circle, covered.free_circles(q))
+    order = np.argsort(kind, kind="stable")  # outer tangents first, as the graph lists them
+    ci, cj, ai, aj = ci[order], cj[order], ai[order], aj[order]
     pa = cx[ci] + rx[ci, None] * np.column_stack((np.cos(ai), np.sin(ai)))
     pb = cx[cj] + rx[cj, None] * np.column_stack((np.cos(aj), np.sin(aj)))
-    # Most blocked segments cross a disk next to one of their ends: test those first,
-    # nearest first, then all disks for the few segments left.
-    if q >= _TIERED:
-        gaps = d[:, :q] - rx[:, None] - R[None, :]
-        gaps[np.arange(q), np.arange(q)] = np.inf
-        width = min(q, _NEAR[-1])
-        near = np.argpartition(gaps, width - 1, axis=1)[:, :width]
-        near = np.take_along_axis(near, np.argsort(np.take_along_axis(gaps, near, 1), 1), 1)
-        for begin, end in itertools.pairwise((0, *_NEAR)):
-            if q <= 2 * end:  # about all of them: the test below
-                break
-            free = _segments_free(pa, pb, ci, cj, centres, R, near[:, begin:end])
-            ci, cj, ai, aj, pa, pb = ci[free], cj[free], ai[free], aj[free], pa[free], pb[free]
     free = _segments_free(pa, pb, ci, cj, centres, R)
     ci, cj, ai, aj, pa, pb = ci[free], cj[free], ai[free], aj[free], pa[free], pb[free]
     # Nodes: the ends of the free segments (the start and the target once each).
