@@ -7,7 +7,15 @@ ROS-free; above `lbcs_ros.core`, below perception, planning and scenarios.
 
 from lbcs_ros.maps.cover import MapObstacles, cover_disks
 from lbcs_ros.maps.grid import OccupancyMap, grid_from_message, read_map
-from lbcs_ros.maps.reach import Reach, motion_clearance
+from lbcs_ros.maps.reach import Reach, draw_pairs, motion_clearance
 
-__all__ = ["MapObstacles", "OccupancyMap", "Reach", "cover_disks", "grid_from_message",
-           "motion_clearance", "read_map"]
+__all__ = [
+           "MapObstacles",
+           "OccupancyMap",
+           "Reach",
+           "cover_disks",
+           "draw_pairs",
+           "grid_from_message",
+           "motion_clearance",
+           "read_map",
+]

@@ -40,8 +40,9 @@ from lbcs_ros.core.jit import jit
 from lbcs_ros.core.potentials import FloatArray
 from lbcs_ros.maps.grid import OccupancyMap
 
-EXCESS_CELLS = 0.5
-"""Default bound of the over-approximation, in cells (0.025 m at 0.05 m per cell)."""
+EXCESS_CELLS = 1.0
+"""Default bound of the over-approximation, in cells (0.05 m at 0.05 m per cell): the planner's
+cost grows with the square of the disk count (depot: 3,504 disks at half a cell, 2,265 at one)."""
 MIN_EXCESS_CELLS = (math.sqrt(2.0) - 1.0) / 2.0
 """The least bound there is: one lone cell's circumscribed disk reaches this far beyond it."""
 _GROW = 1e-9  # m added to each radius: the rectangle's corners are inside, not on, the circle

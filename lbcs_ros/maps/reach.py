@@ -170,3 +170,24 @@ def _segments_clearance(mask: np.ndarray, g: np.ndarray, reach: float) -> tuple[
                 if d < best:
                     best, worst = d, k
     return best, worst
+
+
+def draw_pairs(reach: Reach, count: int, clearance: float, rng: np.random.Generator,
+               min_distance: float = 1.0) -> tuple[FloatArray, FloatArray]:
+    """`count` random (start, goal) pairs of cell centres at least `clearance` from every
+    blocked cell and `min_distance` apart, uniformly over those cells (the flood fill does
+    not choose: connected and separated pairs alike)."""
+    centres = reach.free_centres(clearance)
+    if len(centres) < 2:
+        raise ValueError(f"no two cells of the map are {clearance:g} m clear of blocked cells")
+    starts, goals = [], []
+    for _ in range(1000 * count):
+        if len(starts) == count:
+            break
+        a, b = centres[rng.integers(len(centres), size=2)]
+        if math.dist(a, b) >= min_distance:
+            starts.append(a)
+            goals.append(b)
+    if len(starts) < count:
+        raise ValueError(f"found only {len(starts)} of {count} pairs {min_distance:g} m apart")
+    return np.array(starts), np.array(goals)

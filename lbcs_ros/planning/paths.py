@@ -273,17 +273,55 @@ def _inflated(s: FloatArray, t: FloatArray, obs: FloatArray, radius: float,
 
 def _active_circles(centres: FloatArray, R: FloatArray) -> np.ndarray:
     """Indices of the inflated disks not contained in another one (the same free space)."""
-    d = _distances(centres, centres)
-    index = np.arange(len(R))
-    inside = (d + R[:, None] <= R[None, :]) & ((R[None, :] > R[:, None])
-                                               | (index[None, :] < index[:, None]))
-    inside[index, index] = False
-    return np.flatnonzero(~inside.any(axis=1))
+    i, j, d = _overlaps(centres, R)
+    a = np.concatenate((i, j))  # both orders: a inside b?
+    b = np.concatenate((j, i))
+    d = np.concatenate((d, d))
+    inside = (d + R[a] <= R[b]) & ((R[b] > R[a]) | (b < a))
+    out = np.ones(len(R), dtype=bool)
+    out[a[inside]] = False
+    return np.flatnonzero(out)
 
 
-def _distances(a: FloatArray, b: FloatArray) -> FloatArray:
-    """|a_i - b_j| for all i, j."""
-    return np.hypot(a[:, None, 0] - b[None, :, 0], a[:, None, 1] - b[None, :, 1])
+def _overlaps(centres: FloatArray, R: FloatArray) -> tuple[np.ndarray, np.ndarray, FloatArray]:
+    """The pairs i < j of disks that overlap (|c_i - c_j| < R_i + R_j) and their distance,
+    in row-major order (by i, then j)."""
+    if len(R) < 2:
+        empty = np.zeros(0, dtype=np.int64)
+        return empty, empty, np.zeros(0)
+    order = np.argsort(centres[:, 0], kind="stable")
+    i, j, d = _overlaps_kernel(np.ascontiguousarray(centres[order]), R[order], float(R.max()))
+    i, j = order[i], order[j]
+    i, j = np.minimum(i, j), np.maximum(i, j)
+    rows = np.lexsort((j, i))
+    return i[rows], j[rows], d[rows]
+
+
+@jit
+def _overlaps_kernel(centres: FloatArray, R: FloatArray, r_max: float
+                     ) -> tuple[np.ndarray, np.ndarray, FloatArray]:
+    """`_overlaps` of disks sorted by x: each is compared with the next ones within
+    its radius plus the largest one in x."""
+    n = len(R)
+    size = 1024
+    oi = np.empty(size, dtype=np.int64)
+    oj = np.empty(size, dtype=np.int64)
+    od = np.empty(size)
+    count = 0
+    for a in range(n):
+        reach = R[a] + r_max
+        for b in range(a + 1, n):
+            dx = centres[b, 0] - centres[a, 0]
+            if dx >= reach:
+                break
+            d = math.hypot(dx, centres[b, 1] - centres[a, 1])
+            if d < R[a] + R[b]:
+                if count == size:
+                    size *= 2
+                    oi, oj, od = _grown(oi, size), _grown(oj, size), _grown(od, size)
+                oi[count], oj[count], od[count] = a, b, d
+                count += 1
+    return oi[:count], oj[:count], od[:count]
 
 
 @dataclass(frozen=True)
@@ -301,10 +339,16 @@ class _Covered:
     hi: FloatArray
 
     @classmethod
-    def of(cls, centres: FloatArray, R: FloatArray, d: FloatArray) -> _Covered:
+    def of(cls, centres: FloatArray, R: FloatArray) -> _Covered:
         q = len(R)
-        k, j = np.nonzero((d < R[:, None] + R[None, :]) & (d > np.abs(R[:, None] - R[None, :])))
-        dk = d[k, j]
+        i, j, d = _overlaps(centres, R)
+        k = np.concatenate((i, j))
+        j = np.concatenate((j, i))
+        dk = np.concatenate((d, d))
+        rows = np.lexsort((j, k))  # by circle, as the merge below needs
+        k, j, dk = k[rows], j[rows], dk[rows]
+        crossing = dk > np.abs(R[k] - R[j])  # not one inside the other
+        k, j, dk = k[crossing], j[crossing], dk[crossing]
         half = np.arccos(np.clip((dk**2 + R[k] ** 2 - R[j] ** 2) / (2.0 * dk * R[k]), -1.0,
                                  1.0))
         mid = np.arctan2(centres[j, 1] - centres[k, 1], centres[j, 0] - centres[k, 0])
@@ -366,10 +410,35 @@ def _is_covered(c: int, angle: float, ref: FloatArray, lo: FloatArray, hi: Float
 
 
 @jit
+def _arc_covered(c: int, start: float, width: float, ref: FloatArray, lo: FloatArray,
+                 hi: FloatArray, first: np.ndarray) -> bool:
+    """Whether the arc of circle c from angle `start` over `width` (< 2 pi) is covered
+    (its intervals are first[c]:first[c + 1] of lo, hi)."""
+    if first[c] == first[c + 1]:
+        return False
+    rel = (start - ref[c]) % TWO_PI
+    end = rel + width
+    base = 8.0 * c
+    if end <= TWO_PI:
+        return _keys_covered(base + rel, base + end, c, lo, hi, first)
+    return (_keys_covered(base + rel, base + TWO_PI, c, lo, hi, first)
+            and _keys_covered(base, base + end - TWO_PI, c, lo, hi, first))
+
+
+@jit
+def _keys_covered(k0: float, k1: float, c: int, lo: FloatArray, hi: FloatArray,
+                  first: np.ndarray) -> bool:
+    for m in range(first[c], first[c + 1]):
+        if lo[m] <= k0 and k1 <= hi[m]:
+            return True
+    return False
+
+
+@jit
 def _free_tangents(cx: FloatArray, rx: FloatArray, ends: np.ndarray, q: int, ref: FloatArray,
                    lo: FloatArray, hi: FloatArray, circle: np.ndarray,
-                   free_circle: np.ndarray) -> tuple[np.ndarray, np.ndarray, FloatArray,
-                                                     FloatArray, np.ndarray]:
+                   free_circle: np.ndarray, first: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray, FloatArray, FloatArray, np.ndarray]:
     """Every tangent segment between two of the circles `ends` whose two tangent points are
     not covered by another disk: circles i, j, end angles and kind (0, 1 outer +-, 2, 3
     inner +-), pairs i < j in order.
@@ -394,6 +463,20 @@ def _free_tangents(cx: FloatArray, rx: FloatArray, ends: np.ndarray, q: int, ref
             d = math.hypot(dx, dy)
             phi = math.atan2(dy, dx)
             points = rx[i] == 0.0 and rx[j] == 0.0
+            # Every tangent point of the pair is within delta of phi +- pi/2 (the outer
+            # ones by asin(|R_i - R_j| / d), the inner ones by asin((R_i + R_j) / d)): on a
+            # map most circles have only short free arcs, and no tangent when those two
+            # arcs are covered on either circle.
+            spread = (rx[i] + rx[j]) / d if d > 0.0 else 2.0
+            if spread < 0.5:  # asin(x) <= x pi / 3 there
+                delta = spread * (math.pi / 3.0) + 1e-9
+                a1, a2 = phi + 0.5 * math.pi - delta, phi - 0.5 * math.pi - delta
+                if i < q and _arc_covered(i, a1, 2.0 * delta, ref, lo, hi, first) and (
+                        _arc_covered(i, a2, 2.0 * delta, ref, lo, hi, first)):
+                    continue
+                if j < q and _arc_covered(j, a1, 2.0 * delta, ref, lo, hi, first) and (
+                        _arc_covered(j, a2, 2.0 * delta, ref, lo, hi, first)):
+                    continue
             for k in range(4):
                 if k < 2:
                     if not (d >= abs(rx[i] - rx[j]) and d > 0.0) or (k == 1 and points):
@@ -490,13 +573,14 @@ def _graph(s: FloatArray, t: FloatArray, centres: FloatArray, R: FloatArray) -> 
     # The start and the target are circles q and q + 1 of radius 0.
     cx = np.vstack((centres, s, t))
     rx = np.concatenate((R, [0.0, 0.0]))
-    d = _distances(cx, cx)
-    covered = _Covered.of(centres, R, d[:q, :q])
+    covered = _Covered.of(centres, R)
     # Only circles with a free arc hold tangent points (on a map most are covered all
     # round by their neighbours); every disk still blocks segments.
     ends = np.concatenate((np.flatnonzero(~covered.full_circles(q)), [q, q + 1]))
+    first = np.searchsorted(covered.circle, np.arange(q + 1))  # intervals of each circle
     ci, cj, ai, aj, kind = _free_tangents(cx, rx, ends, q, covered.ref, covered.lo,
-                                          covered.hi, covered.circle, covered.free_circles(q))
+                                          covered.hi, covered.circle, covered.free_circles(q),
+                                          first)
     order = np.argsort(kind, kind="stable")  # outer tangents first, as the graph lists them
     ci, cj, ai, aj = ci[order], cj[order], ai[order], aj[order]
     pa = cx[ci] + rx[ci, None] * np.column_stack((np.cos(ai), np.sin(ai)))
@@ -626,7 +710,6 @@ def _enclosure(s: FloatArray, t: FloatArray, centres: FloatArray, R: FloatArray,
     """The reason there is no path: the ring of overlapping disks around start or target."""
     disk = f"a disk of radius {radius:g}" + (f" (margin {margin:g})" if margin > 0 else "")
     c, r = centres[circles], R[circles]
-    d = _distances(c, c)
     parent = list(range(len(r)))
 
     def root(a: int) -> int:
@@ -635,7 +718,8 @@ def _enclosure(s: FloatArray, t: FloatArray, centres: FloatArray, R: FloatArray,
             a = parent[a]
         return a
 
-    for a, b in zip(*np.nonzero(np.triu(d < r[:, None] + r[None, :], 1)), strict=True):
+    pairs_i, pairs_j, _ = _overlaps(c, r)
+    for a, b in zip(pairs_i.tolist(), pairs_j.tolist(), strict=True):
         parent[root(int(a))] = root(int(b))
     groups: dict[int, list[int]] = {}
     for a in range(len(r)):

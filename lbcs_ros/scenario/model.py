@@ -26,6 +26,7 @@ from lbcs_ros.io.limits import MAX_STEPS_PER_RUN
 from lbcs_ros.planning.landmarks import LandmarkPlan, PlanningSettings
 from lbcs_ros.planning.paths import PlannedPath
 from lbcs_ros.scenario import build, serialise
+from lbcs_ros.scenario.world_map import MapSettings
 
 
 @dataclass(frozen=True)
@@ -108,6 +109,7 @@ class Scenario:
     warnings: tuple[str, ...] = ()
     """One line each: what the file allows but the run may not like (e.g. a detection
     world's landmark in an obstacle's reach)."""
+    world_map: MapSettings | None = None  # the `map:` section; its disks are in obstacles
 
     @property
     def plan(self) -> PlannedPath | None:

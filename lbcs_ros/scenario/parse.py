@@ -36,6 +36,7 @@ from lbcs_ros.planning.landmarks import (
 from lbcs_ros.scenario.model import CarParams, Gains, Integration, Scenario
 from lbcs_ros.scenario.random_worlds import random_disks
 from lbcs_ros.scenario.schema import CHECKS, KEYS, LEAVES, MODELS, RULES, STEERING
+from lbcs_ros.scenario.world_map import MapSettings, join_obstacles, parse_map
 
 _mapping = CHECKS.mapping
 _require = CHECKS.require
@@ -99,8 +100,9 @@ def parse_scenario(data: Any, overrides: Mapping[str, Any] | None = None,
         robot_radius = _leaf(_require(root, "robot_radius", ""), "robot_radius")
         v_max = _leaf(root.get("v_max", LEAVES["v_max"].default), "v_max")
 
-    obstacles = _disks(root.get("obstacles", []), "obstacles", robot_radius, start[:2], target,
-                       None, positive_radius=True)
+    world_map = _world_map(root, source)
+    obstacles = join_obstacles(_disks(root.get("obstacles", []), "obstacles", robot_radius,
+                                      start[:2], target, None, positive_radius=True), world_map)
     landmarks = _disks(root.get("landmarks", []), "landmarks", robot_radius, start[:2], target,
                        obstacles, positive_radius=False)
     n, q = len(landmarks), len(obstacles)
@@ -155,11 +157,23 @@ def parse_scenario(data: Any, overrides: Mapping[str, Any] | None = None,
         target=(target[0], target[1]), target_radius=target_radius, robot_radius=robot_radius,
         car=car, landmarks=landmarks, obstacles=obstacles, gains=gains, detection=detection,
         integration=integ, stall=stall, escape=escape, source=source, planning=planning,
-        limits=limits, v_max=v_max, guard=guard, warnings=tuple(warnings))
+        limits=limits, v_max=v_max, guard=guard, warnings=tuple(warnings), world_map=world_map)
     if not planning.enabled:
         scenario.build_system()  # the rules' own checks (e.g. a landmark beyond the target)
     _check_steps(integ)  # last of the checks, before any work (planning is work)
     return plan_scenario(scenario) if planning.enabled else scenario
+
+
+def _world_map(root: dict[str, Any], source: str) -> MapSettings | None:
+    """The `map:` section (`lbcs_ros.scenario.world_map`); with a map, beta is one number."""
+    if "map" not in root:
+        return None
+    settings = parse_map(root["map"], source)
+    beta = root.get("gains", {}).get("beta") if isinstance(root.get("gains"), dict) else None
+    if isinstance(beta, list | tuple):
+        raise ScenarioError("gains.beta", "must be one number with a map (one beta for the "
+                            "listed obstacles and the map's disks alike)")
+    return settings
 
 
 def _choice(mapping: dict[str, Any], key: str, options: tuple[str, ...]) -> str:

@@ -81,4 +81,6 @@ def world(scenario: Scenario) -> dict[str, Any]:
         out["car"] = {key: m["car"][key] for key in _WORLD_CAR}
     if scenario.landmark_plan is not None:
         out["plan"] = plan_record(scenario.landmark_plan)
+    if scenario.world_map is not None:  # for plots; to_mapping lists the map's disks instead
+        out["map"] = scenario.world_map.to_mapping()
     return out

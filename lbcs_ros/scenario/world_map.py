@@ -1,0 +1,118 @@
+# SPDX-License-Identifier: Apache-2.0
+"""The scenario's `map:` section: a map_server map whose blocked cells join the obstacles.
+
+    map:
+      file: depot.yaml            # map_server YAML, relative to the scenario file
+      unknown_is_occupied: true   # unknown cells (-1) block like occupied ones (default)
+      excess: 0.05                # m the disks may reach beyond the cells (default one cell)
+
+The map's cells are covered by disks (`lbcs_ros.maps.cover`): every blocked cell lies in
+their union and no point of them is more than `excess` from a blocked cell. The disks are
+appended to the scenario's own obstacles (listed or random ones come first), so with a map
+`gains.beta` is one number for all of them.
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from lbcs_ros.core.errors import ScenarioError
+from lbcs_ros.core.potentials import FloatArray
+from lbcs_ros.maps.cover import EXCESS_CELLS, MIN_EXCESS_CELLS, cover_disks
+from lbcs_ros.maps.grid import OccupancyMap, read_map
+
+KEYS = ("file", "unknown_is_occupied", "excess")
+
+
+@dataclass(frozen=True)
+class MapSettings:
+    """A scenario's map: the YAML's absolute path, the unknown-cell switch, the bound."""
+
+    file: str
+    unknown_is_occupied: bool = True
+    excess: float | None = None  # m; None: EXCESS_CELLS cells
+
+    def grid(self) -> OccupancyMap:
+        return _grid(self.file, _mtime(self.file))
+
+    def disks(self) -> FloatArray:
+        """(q, 3) disks covering the blocked cells (cached per file, switch and bound)."""
+        return _disks(self.file, _mtime(self.file), self.unknown_is_occupied, self.excess)
+
+    def bound(self) -> float:
+        """The over-approximation bound in metres (`excess` or its default)."""
+        return EXCESS_CELLS * self.grid().resolution if self.excess is None else self.excess
+
+    def to_mapping(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"file": self.file, "unknown_is_occupied": self.unknown_is_occupied}
+        if self.excess is not None:
+            out["excess"] = self.excess
+        return out
+
+
+def parse_map(section: Any, source: str) -> MapSettings:
+    """The `map:` section of a scenario read from `source` (a path, or "<scenario>")."""
+    if not isinstance(section, dict):
+        raise ScenarioError("map", f"must be a mapping with file (and unknown_is_occupied, "
+                            f"excess), got {type(section).__name__}")
+    for key in section:
+        if key not in KEYS:
+            raise ScenarioError(f"map.{key}", f"unknown key (allowed: {', '.join(KEYS)})")
+    if "file" not in section:
+        raise ScenarioError("map.file", "missing (a map_server YAML, relative to the scenario)")
+    name = section["file"]
+    if not isinstance(name, str) or not name:
+        raise ScenarioError("map.file", f"must be a file name, got {name!r}")
+    folder = Path(source).parent if not source.startswith("<") else Path.cwd()
+    path = Path(name) if os.path.isabs(name) else folder / name
+    unknown = section.get("unknown_is_occupied", True)
+    if not isinstance(unknown, bool):
+        raise ScenarioError("map.unknown_is_occupied", f"must be true or false, got {unknown!r}")
+    excess = section.get("excess")
+    if excess is not None and (isinstance(excess, bool) or not isinstance(excess, int | float)):
+        raise ScenarioError("map.excess", f"must be a number (m), got {excess!r}")
+    settings = MapSettings(str(path.resolve()), unknown,
+                           None if excess is None else float(excess))
+    grid = settings.grid()
+    least = MIN_EXCESS_CELLS * grid.resolution
+    if settings.excess is not None and not least <= settings.excess < float("inf"):
+        raise ScenarioError("map.excess", f"must be >= {least:.4g} m (a lone cell's disk "
+                            f"reaches that far at {grid.resolution:g} m per cell), got "
+                            f"{settings.excess:g}")
+    return settings
+
+
+def _mtime(path: str) -> int:
+    try:
+        return os.stat(path).st_mtime_ns
+    except OSError:
+        return 0  # read_map names the problem
+
+
+def _error(where: str, reason: str) -> ScenarioError:
+    return ScenarioError("map.file", f"{where}: {reason}")
+
+
+@functools.lru_cache(maxsize=8)
+def _grid(path: str, mtime: int) -> OccupancyMap:
+    return read_map(path, _error)
+
+
+@functools.lru_cache(maxsize=8)
+def _disks(path: str, mtime: int, unknown: bool, excess: float | None) -> FloatArray:
+    disks = cover_disks(_grid(path, mtime), unknown, excess).disks
+    disks.flags.writeable = False
+    return disks
+
+
+def join_obstacles(obstacles: FloatArray, settings: MapSettings | None) -> FloatArray:
+    """The scenario's obstacles followed by the map's disks."""
+    if settings is None:
+        return obstacles
+    return np.vstack((obstacles.reshape(-1, 3), settings.disks()))
