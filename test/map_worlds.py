@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import copy
 import math
+import os
 import time
 from pathlib import Path
 from typing import Any
@@ -24,7 +25,8 @@ from lbcs_ros.maps import Reach, draw_pairs, motion_clearance
 from lbcs_ros.scenario import parse_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
-SHARED_MAPS = ROOT.parent / "shared" / "maps"
+# Nav2's maps beside the clone (LBCS_SHARED_MAPS names another folder).
+SHARED_MAPS = Path(os.environ.get("LBCS_SHARED_MAPS", ROOT.parent / "shared" / "maps"))
 ROOM = ROOT / "test" / "data" / "maps" / "room.yaml"
 
 # The point mass: a 0.2 m disk. The car: a TurtleBot-sized one (eta 0.2 m between the axles,

@@ -20,8 +20,11 @@ from matplotlib.colors import to_rgba
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, Patch, Polygon, Wedge
 from matplotlib.patheffects import withStroke
+from matplotlib.transforms import Affine2D
 
 from lbcs_ros.core.record import Run
+from lbcs_ros.io.files import InputError
+from lbcs_ros.maps.grid import read_map
 from lbcs_ros.viz.decimate import (
     boundary_indices,
     join_runs,
@@ -135,6 +138,8 @@ def draw_world(ax: Axes, canvas: Canvas,
     w = canvas.world
     fill = fill or {}
     handles: list[Patch | Line2D] = []
+    if w.map_file is not None:
+        handles += draw_map(ax, w.map_file)
     if len(w.obstacles):
         # One collection per layer, not a patch per obstacle: a world of 100,000 obstacles
         # draws in about the time of a few.
@@ -177,6 +182,22 @@ def draw_world(ax: Axes, canvas: Canvas,
         handles.append(Patch(facecolor=(*TARGET_COLOR[:3], 0.25), edgecolor=TARGET_COLOR,
                              label="target"))
     return handles
+
+
+def draw_map(ax: Axes, map_file: str) -> list[Patch]:
+    """The occupancy grid under everything: free white, occupied black, unknown gray."""
+    try:
+        grid = read_map(map_file)
+    except InputError as exc:
+        raise PlotError(f"run world: map: {exc}") from None
+    shade = np.where(grid.data < 0, 0.75, 1.0 - np.clip(grid.data, 0, 100) / 100.0)
+    w, h = grid.width * grid.resolution, grid.height * grid.resolution
+    x0, y0, yaw = grid.origin
+    image = ax.imshow(shade, origin="lower", cmap="gray", vmin=0.0, vmax=1.0,
+                      extent=(0.0, w, 0.0, h), interpolation="nearest", zorder=0)
+    image.set_transform(Affine2D().rotate(yaw).translate(x0, y0) + ax.transData)
+    return [Patch(facecolor="0.0", label="occupied cell"),
+            Patch(facecolor="0.75", label="unknown cell")]
 
 
 def draw_plans(ax: Axes, canvas: Canvas) -> list[Line2D]:

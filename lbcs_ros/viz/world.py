@@ -61,6 +61,8 @@ class World:
     detection: tuple[float, float] | None
     car: CarShape | None
     plans: tuple[PlanShape, ...] = ()
+    map_file: str | None = None  # the map_server YAML of a scenario's `map:` section
+    unknown_is_occupied: bool = True
 
     @property
     def n(self) -> int:
@@ -198,4 +200,13 @@ def world_of(run: Run) -> World:
         robot_radius=robot_radius,
         landmarks=_disks(w.get("landmarks"), "landmarks"),
         obstacles=_disks(w.get("obstacles"), "obstacles"),
-        detection=detection, car=car, plans=_plans(w))
+        detection=detection, car=car, plans=_plans(w), **_map(w.get("map")))
+
+
+def _map(value: Any) -> dict[str, Any]:
+    if value is None:
+        return {}
+    if not isinstance(value, dict) or not isinstance(value.get("file"), str):
+        raise PlotError("run world: map: must be {file, unknown_is_occupied}")
+    return {"map_file": value["file"],
+            "unknown_is_occupied": value.get("unknown_is_occupied", True) is not False}
