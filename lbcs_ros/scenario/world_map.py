@@ -24,8 +24,10 @@ import numpy as np
 
 from lbcs_ros.core.errors import ScenarioError
 from lbcs_ros.core.potentials import FloatArray
+from lbcs_ros.core.vehicles import protective_radius
 from lbcs_ros.maps.cover import EXCESS_CELLS, MIN_EXCESS_CELLS, cover_disks
 from lbcs_ros.maps.grid import OccupancyMap, read_map
+from lbcs_ros.maps.reach import Reach, draw_pairs
 
 KEYS = ("file", "unknown_is_occupied", "excess")
 
@@ -116,3 +118,50 @@ def join_obstacles(obstacles: FloatArray, settings: MapSettings | None) -> Float
     if settings is None:
         return obstacles
     return np.vstack((obstacles.reshape(-1, 3), settings.disks()))
+
+
+def with_map_beside(mapping: dict[str, Any], folder: Path) -> dict[str, Any]:
+    """A scenario mapping whose relative `map.file` is made absolute against `folder` (a
+    sweep's base file's), so that its worlds read the map wherever they run."""
+    section = mapping.get("map")
+    if not isinstance(section, dict) or not isinstance(section.get("file"), str):
+        return mapping  # absent, or malformed for parse_map to name
+    name = section["file"]
+    if os.path.isabs(name):
+        return mapping
+    return {**mapping, "map": {**section, "file": str((folder / name).resolve())}}
+
+
+def free_start_goal(mapping: dict[str, Any], seed: int, min_distance: float = 1.0
+                    ) -> tuple[list[float], list[float]]:
+    """A random start and goal for a scenario on a map (a sweep's `vary.start_goal`): cell
+    centres at least r + excess + 1 mm from every blocked cell, `min_distance` apart (r: the
+    scenario's robot_radius or the car's protective radius), drawn from `seed`."""
+    settings = parse_map(mapping.get("map"), "<sweep>")
+    radius = _radius(mapping)
+    reach = _reach(settings.file, _mtime(settings.file), settings.unknown_is_occupied, radius)
+    starts, goals = draw_pairs(reach, 1, radius + settings.bound() + 1e-3,
+                               np.random.default_rng(seed), min_distance)
+    return [float(v) for v in starts[0]], [float(v) for v in goals[0]]
+
+
+def _radius(mapping: dict[str, Any]) -> float:
+    value = mapping.get("robot_radius")
+    car = mapping.get("car")
+    if value is None and isinstance(car, dict):
+        clearance = car.get("clearance", 0.0)
+        eps = clearance if isinstance(clearance, list | tuple) else [clearance] * 2
+        try:
+            return protective_radius(float(car["eta"]), float(car["l"]), float(eps[0]),
+                                     float(eps[1]))
+        except (KeyError, TypeError, ValueError, IndexError):
+            pass
+    if isinstance(value, int | float) and not isinstance(value, bool) and value > 0:
+        return float(value)
+    raise ScenarioError("robot_radius", "needed (a number > 0, or the car's keys) to draw a "
+                        "start and goal on the map")
+
+
+@functools.lru_cache(maxsize=8)
+def _reach(path: str, mtime: int, unknown: bool, radius: float) -> Reach:
+    return Reach.of(_grid(path, mtime), radius, unknown_is_occupied=unknown)

@@ -11,6 +11,7 @@ A spec is YAML::
       landmarks: {count: 40, area: [0, 30, 0, 30], radius: 0.3, min_gap: 0.0}
       obstacles: {count: 15, area: [0, 30, 0, 30], radius: [0.5, 1.5]}
       start_heading: [-3.14159, 3.14159]  # uniform initial heading (or one number)
+      start_goal: {min_distance: 1.0}     # a base with a map: start and goal in free space
     gains:                                # optional (default: the base's gains only)
       grid: {lambda: [0.05, 0.1, 0.2], gamma: [0.05]}    # cartesian product, or
       # list: [{lambda: 0.1, gamma: 0.05}, {lambda: 0.2, gamma: 0.05}]
@@ -22,7 +23,12 @@ its landmarks and obstacles re-seeded from (worlds.seed, i) (the seeds in the ba
 are not used) after merging the section's `vary` entry into it (count, area, radius,
 min_gap: the keys of a scenario's ``random:`` section, except seed); a `vary` entry for a
 section the base lists explicitly replaces the list and must then give count and area.
-`start_heading` draws theta of ``start`` uniformly from [lo, hi].
+`start_heading` draws theta of ``start`` uniformly from [lo, hi]. `start_goal` (a base with
+a ``map:`` section, whose file is read relative to the base) draws the start's x, y and the
+target's position among the map's cells at least r + excess + 1 mm from every blocked cell,
+`min_distance` (m, default 1) apart (`lbcs_ros.scenario.world_map.free_start_goal`); the
+flood fill does not choose, so a pair the map separates is a row the planner proves
+unreachable.
 
 `planning` (optional) plans the landmarks of every world (`lbcs_ros.planning.landmarks`): its keys
 are those of a scenario's ``planning:`` section (enabled defaults to true here) and are
@@ -66,6 +72,7 @@ from lbcs_ros.io import checks
 from lbcs_ros.io.files import read_yaml
 from lbcs_ros.io.limits import MAX_RUNS_PER_SWEEP
 from lbcs_ros.scenario.parse import apply_overrides, parse_scenario
+from lbcs_ros.scenario.world_map import with_map_beside
 from lbcs_ros.sweep.chunk import Task, row_columns
 from lbcs_ros.sweep.errors import SweepError
 from lbcs_ros.sweep.worlds import (
@@ -82,7 +89,7 @@ SPEC_FORMAT = 1  # part of the hash: bump when a row's meaning changes
 _KEYS: dict[str, tuple[str, ...]] = {
     "": ("name", "description", "base", "worlds", "vary", "gains", "overrides", "planning"),
     "worlds": ("count", "seed"),
-    "vary": ("landmarks", "obstacles", "start_heading"),
+    "vary": ("landmarks", "obstacles", "start_heading", "start_goal"),
     "random": ("count", "area", "radius", "min_gap"),
     "gains": ("grid", "list"),
 }
@@ -189,6 +196,7 @@ def parse_spec(data: Any, directory: str | Path = ".", source: str = "<spec>", *
     base = read_yaml(base_path, lambda where, why: SweepError("base", f"{where}: {why}"))
     if not isinstance(base, dict):
         raise SweepError("base", f"{base_path} is not a scenario mapping")
+    base = with_map_beside(base, base_path.parent)
 
     worlds = _mapping(_require(root, "worlds", ""), "worlds")
     _check_keys(worlds, "worlds", "worlds")
@@ -265,6 +273,19 @@ def _vary(value: Any, base: dict[str, Any]) -> dict[str, Any]:
         if not (math.isfinite(lo) and math.isfinite(hi)) or lo > hi:
             raise SweepError("vary.start_heading", f"must be [lo, hi] with lo <= hi, got {h!r}")
         out["start_heading"] = [float(lo), float(hi)]
+    if "start_goal" in vary:
+        section = _mapping(vary["start_goal"] if vary["start_goal"] is not None else {},
+                           "vary.start_goal")
+        for key in section:
+            if key != "min_distance":
+                raise SweepError(f"vary.start_goal.{key}", "unknown key (allowed: min_distance)")
+        if "map" not in base:
+            raise SweepError("vary.start_goal", "needs a base scenario with a map: section")
+        distance = section.get("min_distance", 1.0)
+        if not _is_number(distance) or not 0.0 <= float(distance) < math.inf:
+            raise SweepError("vary.start_goal.min_distance", f"must be a number >= 0 (m), got "
+                             f"{distance!r}")
+        out["start_goal"] = {"min_distance": float(distance)}
     return out
 
 

@@ -1,8 +1,9 @@
 # SPDX-License-Identifier: Apache-2.0
 """Random worlds of a sweep: per-world seeds and the scenario mapping of world i.
 
-World i of a sweep with ``worlds.seed: s`` draws its landmarks, obstacles and initial
-heading from three seeds of ``numpy.random.SeedSequence(s, spawn_key=(i,))``. The seeds
+World i of a sweep with ``worlds.seed: s`` draws its landmarks, obstacles, initial heading
+and (on a map) start and goal from four seeds of
+``numpy.random.SeedSequence(s, spawn_key=(i,))``. The seeds
 depend on (s, i) only, not on the world count, the gain sets or the order the runs are
 executed in, so world 17 is the same world in a 20-world and a 1,000-world sweep.
 """
@@ -17,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from lbcs_ros.scenario.parse import apply_overrides
+from lbcs_ros.scenario.world_map import free_start_goal
 
 RANDOM_SECTIONS = ("landmarks", "obstacles")
 # Scenario gain names; a gain-set key without a dot means gains.<key>.
@@ -30,12 +32,14 @@ class WorldSeeds:
     landmarks: int
     obstacles: int
     heading: int
+    start_goal: int = 0
 
 
 def world_seeds(seed: int, index: int) -> WorldSeeds:
     """Seeds of world `index` of a sweep seeded `seed`: independent streams per world."""
-    a, b, c = np.random.SeedSequence(seed, spawn_key=(index,)).generate_state(3)
-    return WorldSeeds(int(a), int(b), int(c))
+    # The fourth word came later: generate_state's first three are the same with four.
+    a, b, c, d = np.random.SeedSequence(seed, spawn_key=(index,)).generate_state(4)
+    return WorldSeeds(int(a), int(b), int(c), int(d))
 
 
 def random_section(base: Mapping[str, Any], kind: str) -> dict[str, Any] | None:
@@ -61,6 +65,13 @@ def world_mapping(base: Mapping[str, Any], vary: Mapping[str, Any],
         if section is not None:
             section["seed"] = getattr(seeds, kind)
             out[kind] = {"random": section}
+    if "start_goal" in vary:
+        start, goal = free_start_goal(out, seeds.start_goal, **vary["start_goal"])
+        old = out.get("start")
+        theta = old[2] if isinstance(old, list) and len(old) == 3 else 0.0
+        out["start"] = [start[0], start[1], theta]
+        target = out.get("target")
+        out["target"] = {**(target if isinstance(target, dict) else {}), "position": goal}
     heading: float | None = None
     if "start_heading" in vary:
         lo, hi = vary["start_heading"]

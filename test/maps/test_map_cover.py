@@ -103,5 +103,5 @@ def test_deep_blocks_take_large_disks() -> None:
 
 def test_a_bound_below_a_lone_cell_is_refused() -> None:
     grid = _random_grid(0, 0.0)
-    with pytest.raises(ValueError, match="excess must be >= 0.2071 cells"):
+    with pytest.raises(ValueError, match=r"excess must be >= 0\.2071 cells"):
         cover_disks(grid, excess=0.2 * grid.resolution)

@@ -121,7 +121,7 @@ def test_bad_fields_are_one_line_naming_the_key(tmp_path: Path, keys: dict[str, 
     (b"GIF89a", "not a binary PGM (P5) or PNG"), (b"\x89PNG\r\n\x1a\nbroken", "cannot decode")])
 def test_bad_images_are_refused(tmp_path: Path, data: bytes, reason: str) -> None:
     (tmp_path / "map.pgm").write_bytes(data)
-    with pytest.raises(InputError, match="map.pgm") as info:
+    with pytest.raises(InputError, match=r"map\.pgm") as info:
         read_map(_write(tmp_path, "map.pgm"))
     assert reason in str(info.value)
 
