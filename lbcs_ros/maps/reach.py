@@ -26,7 +26,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import ndimage
 
 from lbcs_ros.core.jit import jit
 from lbcs_ros.core.potentials import FloatArray
@@ -46,6 +45,8 @@ class Reach:
     @classmethod
     def of(cls, grid: OccupancyMap, radius: float, blocked: np.ndarray | None = None,
            unknown_is_occupied: bool = True) -> Reach:
+        from scipy import ndimage  # here: a scenario without a map never pays for it
+
         mask = grid.blocked(unknown_is_occupied) if blocked is None else blocked
         res = grid.resolution
         pad = math.ceil(radius / res) + 2
@@ -54,7 +55,7 @@ class Reach:
             clearance = ndimage.distance_transform_edt(~padded) * res
         else:
             clearance = np.full(padded.shape, np.inf)
-        inside = clearance >= radius - res / math.sqrt(2.0)
+        inside = (clearance >= radius - res / math.sqrt(2.0)) & ~padded
         labels, _ = ndimage.label(inside, structure=np.ones((3, 3), dtype=bool))
         return cls(grid, float(radius), clearance, labels, pad)
 

@@ -40,10 +40,14 @@ the point is never on a circle, nor on the corner where two such circles cross),
 plan away from there; within `radius` (the robot's disk overlaps the obstacle by more than
 1e-9 m) there is no plan.
 
-Cost. q disks give O(q^2) tangent segments. Each is tested first against the disks nearest
-its two ends (most blocked segments are blocked there), then the few left against all, so
-the O(q^3) of the plain test does not show: bench/bench_planning.py measures about 1 ms for
-15 disks, 50 ms for 200 and 1.5 s for 1,000 (CPU; growth exponent about 1.7).
+Cost. q disks give O(q^2) tangent segments. Overlapping disks are found by a sweep in x;
+a circle covered all round by the others holds no tangent point (it still blocks); a pair
+whose tangent points would all lie on covered arcs is skipped before its tangents are
+computed (they lie within asin((R_i + R_j) / d) of the two directions perpendicular to the
+line of centres); the tangents and the segment tests (against the disks within reach in x
+and y) are compiled. bench/bench_planning.py measures random disks (15 to 1,000);
+bench/bench_maps.py the disks of a map (depot: 2,265 disks, about 0.33 s of CPU, 12x less
+than before these steps, the same paths).
 """
 
 from __future__ import annotations
