@@ -23,6 +23,7 @@ import platform
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 from machine_info import cpu_model, git_commit
 
@@ -31,6 +32,15 @@ sys.path.insert(0, str(ROOT / "test"))
 from map_worlds import SHARED_MAPS, evaluate  # noqa: E402 - the tests' own harness
 
 RESULTS = ROOT / "bench" / "results" / "maps_acceptance.json"
+
+
+def compact(result: dict[str, Any]) -> dict[str, Any]:
+    """The result with only the rows worth reading: pairs separated, unplanned or not
+    reached in some mode (the summary counts all of them)."""
+    modes = result["modes"]
+    keep = [r for r in result["rows"] if not r["connected"] or not r["planned"]
+            or any(not r[m]["reached"] for m in modes)]
+    return {**result, "rows": keep}
 
 
 def main() -> int:
@@ -56,7 +66,7 @@ def main() -> int:
                            tuple(args.modes))
             res["wall_s"] = time.perf_counter() - t0
             res["cpu_s"] = time.process_time() - c0
-            entries[f"{name}/{model}"] = res
+            entries[f"{name}/{model}"] = compact(res)
             print(name, model, json.dumps(res["summary"]), flush=True)
             args.out.parent.mkdir(parents=True, exist_ok=True)
             args.out.write_text(json.dumps(results, indent=1) + "\n")
