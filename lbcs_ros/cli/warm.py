@@ -23,10 +23,12 @@ from lbcs_ros.core.integration import (
     segment_hits_obstacle,
     step_closed_loop,
 )
+from lbcs_ros.maps import OccupancyMap, cover_disks, motion_clearance
 from lbcs_ros.perception.lidar import Grid, Lidar
 from lbcs_ros.perception.obstacle_layer import ObstacleLayer
 from lbcs_ros.perception.scan import LaserScan, Mounting, scan_points
 from lbcs_ros.perception.transforms import Pose2D
+from lbcs_ros.planning.paths import plan_path
 from lbcs_ros.runtime.safety import CommandGuard
 from lbcs_ros.scenario import parse_scenario
 
@@ -93,6 +95,7 @@ def warm_kernels() -> None:
                          *pose, 0.5, 0.1, 0.1)  # lbcs bag export
     quaternion_to_yaw(*yaw_to_quaternion(0.5))
     warm_perception()
+    warm_maps()
 
 
 def warm_perception() -> None:
@@ -104,3 +107,14 @@ def warm_perception() -> None:
                      lidar.range_max, ranges, 0)
     points = scan_points(scan, np.array([0, 1]), np.zeros((2, 3)), Mounting.of(pose))
     ObstacleLayer((4, 4), 0.5, (-1.0, -1.0)).update(points)
+
+
+def warm_maps() -> None:
+    """The planner's and the maps' kernels: a detour around two overlapping disks, the cover
+    and the motion check of a small grid."""
+    plan_path((0.0, 0.0), (10.0, 10.0), np.array([[5.0, 4.0, 1.0], [5.5, 5.5, 1.0]]), 0.5)
+    data = np.zeros((6, 8), dtype=np.int8)
+    data[2:4, 3:5] = 100
+    grid = OccupancyMap(data, 0.05, (0.0, 0.0, 0.0))
+    cover_disks(grid)
+    motion_clearance(grid, np.array([[0.01, 0.01], [0.39, 0.29]]), 0.1)
