@@ -72,6 +72,8 @@ _TOUCH = 1e-9
 # A start or target within the margin of an obstacle keeps this much clearance (m) from
 # the circle of the reduced margin (and may touch the obstacle by this much).
 _OFF = 1e-9
+# An enclosing ring of more disks than this is named by its first ones and its size.
+_NAMED = 20
 # Circles whose covered arcs add up to within this of 2 pi hold no tangent point.
 _FULL = 1e-12
 
@@ -734,7 +736,10 @@ def _enclosure(s: FloatArray, t: FloatArray, centres: FloatArray, R: FloatArray,
     for ring in rings:
         if _search(s, t, c[ring], r[ring]) is not None:
             continue
-        names = ", ".join(str(int(circles[k])) for k in sorted(ring))
+        numbers = [str(int(circles[k])) for k in sorted(ring)]
+        # A map's walls are rings of hundreds of disks: one line names the first ones.
+        names = ", ".join(numbers) if len(numbers) <= _NAMED else (
+            f"{', '.join(numbers[:_NAMED])}, ... ({len(numbers)} disks)")
         which = "target" if _search(t, far, c[ring], r[ring]) is None else "start"
         return f"the {which} is enclosed: no way between obstacles {names} for {disk}"
     return f"no way from the start to the target between the obstacles for {disk}"

@@ -88,3 +88,11 @@ def test_draw_pairs_are_in_free_space() -> None:
         clear, _ = motion_clearance(grid, np.repeat(points, 2, axis=0).reshape(-1, 2)[:2], 1.0)
         assert clear >= 0.3 - 1e-9
     assert (np.hypot(*(starts - goals).T) >= 1.0).all()
+
+
+def test_a_ring_of_wall_disks_is_named_in_one_short_line() -> None:
+    cover = cover_disks(read_map(ROOM))
+    plan = plan_path(IN_ROOM, IN_CLOSET, cover.disks, 0.2)
+    assert isinstance(plan, Unreachable)
+    assert plan.reason.startswith("the target is enclosed: no way between obstacles ")
+    assert len(plan.reason) < 200 and "disks) for a disk of radius 0.2" in plan.reason
