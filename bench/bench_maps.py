@@ -29,13 +29,13 @@ import statistics
 import subprocess
 import sys
 import tempfile
-import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from machine_info import cpu_model, git_commit
+from timing import timed
 
 from lbcs_ros.maps import Reach, cover_disks, draw_pairs, read_map
 from lbcs_ros.planning.paths import PlannedPath, plan_path
@@ -47,10 +47,10 @@ BASELINE_COMMIT = "77cfd4a"  # main before the maps layer: the planner without i
 RADIUS, MARGIN, TARGET_S = 0.2, 0.05, 0.5
 
 
-def timed(fn: Callable[[], Any]) -> tuple[float, float, Any]:
-    w, c = time.perf_counter(), time.process_time()
-    out = fn()
-    return time.perf_counter() - w, time.process_time() - c, out
+def once(fn: Callable[[], Any]) -> tuple[float, float, Any]:
+    """Wall and CPU seconds of one call (`timing.timed`) and its result."""
+    t = timed(fn, 1)
+    return t.wall, t.cpu, t.result
 
 
 def old_planner() -> Callable[..., Any]:
@@ -88,12 +88,12 @@ def run_map(name: str, count: int, baseline: int, old: Callable[..., Any] | None
     pipeline(yaml_file, starts[0], goals[0], plan_path)  # compile and cache the kernels
     rows = []
     for k, (s, g) in enumerate(zip(starts, goals, strict=True)):
-        wall, cpu, plan = timed(lambda s=s, g=g: pipeline(yaml_file, s, g, plan_path))
+        wall, cpu, plan = once(lambda s=s, g=g: pipeline(yaml_file, s, g, plan_path))
         row: dict[str, Any] = {"pair": k, "wall_s": wall, "cpu_s": cpu,
                                "planned": isinstance(plan, PlannedPath),
                                "length": plan.length if isinstance(plan, PlannedPath) else None}
         if old is not None and k < baseline:
-            bw, bc, before = timed(lambda s=s, g=g: pipeline(yaml_file, s, g, old))
+            bw, bc, before = once(lambda s=s, g=g: pipeline(yaml_file, s, g, old))
             row.update(baseline_wall_s=bw, baseline_cpu_s=bc,
                        baseline_length=getattr(before, "length", None))
         rows.append(row)
@@ -119,7 +119,7 @@ def cover_sizes(name: str) -> dict[str, Any]:
     grid = read_map(MAPS / f"{name}.yaml")
     out = {}
     for cells in (0.5, 1.0, 2.0):
-        wall, cpu, cover = timed(lambda c=cells: cover_disks(grid, excess=c * grid.resolution))
+        wall, cpu, cover = once(lambda c=cells: cover_disks(grid, excess=c * grid.resolution))
         out[str(cells)] = {"disks": len(cover.disks), "blocked_cells": cover.cells,
                            "cpu_s": cpu, "wall_s": wall}
     return out

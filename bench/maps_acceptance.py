@@ -7,7 +7,7 @@ Run as ``python bench/maps_acceptance.py [--pairs 200] [--maps tb3_sandbox depot
 clone (its README says what the maps are). Writes ``bench/results/maps_acceptance.json``,
 one entry per map and model (a run of some of them keeps the others' entries).
 
-Per pair (test/map_worlds.py): drawn uniformly among the cells at least r + excess +
+Per pair (test/support/map_worlds.py): drawn uniformly among the cells at least r + excess +
 1 mm from every blocked cell (seed 0), 1 m apart or more; the flood fill of the map's cells
 says whether they are connected; planned (the planner's "unreachable" ends the pair before
 any motion); run in each mode; the motion between recorded states is checked against the
@@ -28,7 +28,7 @@ from typing import Any
 from machine_info import cpu_model, git_commit
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "test"))
+sys.path.insert(0, str(ROOT / "test" / "support"))
 from map_worlds import SHARED_MAPS, evaluate  # noqa: E402 - the tests' own harness
 
 RESULTS = ROOT / "bench" / "results" / "maps_acceptance.json"

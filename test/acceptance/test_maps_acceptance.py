@@ -8,8 +8,6 @@ from __future__ import annotations
 import pytest
 from map_worlds import ROOM, SHARED_MAPS, evaluate
 
-pytestmark = pytest.mark.ros_free
-
 
 def _check(result: dict[str, object], modes: tuple[str, ...]) -> None:
     summary = result["summary"]

@@ -11,8 +11,6 @@ import pytest
 
 from lbcs_ros.core import jit
 
-pytestmark = pytest.mark.ros_free
-
 _CHECK = """
 from lbcs_ros.cli.warm import warm_kernels
 from lbcs_ros.maps import cover, reach

@@ -4,17 +4,13 @@
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
+from map_worlds import ROOM
 
 from lbcs_ros.maps import OccupancyMap, cover_disks, read_map
 from lbcs_ros.maps.cover import MIN_EXCESS_CELLS
-
-pytestmark = pytest.mark.ros_free
-
-ROOM = Path(__file__).resolve().parents[1] / "data" / "maps" / "room.yaml"
 
 
 def _distance_to_cells(points: np.ndarray, grid: OccupancyMap, blocked: np.ndarray

@@ -8,14 +8,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from map_worlds import ROOM
 from PIL import Image
 
 from lbcs_ros.io.files import InputError
 from lbcs_ros.maps import grid_from_message, read_map
 
-pytestmark = pytest.mark.ros_free
-
-ROOM = Path(__file__).resolve().parents[1] / "data" / "maps" / "room.yaml"
 # Gray values and what map_server makes of them with occupied_thresh 0.65, free_thresh 0.196
 # (p = 1 - g / 255 in float32; >= occupied -> 100, <= free -> 0; scale: between them
 # round((p - free) / (occupied - free) * 100); raw: g if g <= 100), worked out by hand.

@@ -4,17 +4,14 @@
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
+from map_worlds import ROOM
 
 from lbcs_ros.maps import OccupancyMap, Reach, cover_disks, draw_pairs, motion_clearance, read_map
 from lbcs_ros.planning.paths import PlannedPath, Unreachable, plan_path
 
-pytestmark = pytest.mark.ros_free
-
-ROOM = Path(__file__).resolve().parents[1] / "data" / "maps" / "room.yaml"
 # The room's frame: origin (-1, -0.5); the closet is x in [2.7, 3.9], y in [1.5, 2.4].
 IN_ROOM, OTHER_SIDE, IN_CLOSET = (-0.4, 0.1), (2.9, 0.2), (3.3, 2.0)
 

@@ -10,24 +10,15 @@ from typing import Any
 import numpy as np
 import pytest
 import yaml
+from map_worlds import ROOM, ROOM_SCENARIO
 
 from lbcs_ros.cli.main import main
 from lbcs_ros.core.errors import ScenarioError, UnreachableError
 from lbcs_ros.maps import cover_disks, read_map
 from lbcs_ros.scenario import load_scenario
 
-pytestmark = pytest.mark.ros_free
-
-DATA = Path(__file__).resolve().parents[1] / "data" / "maps"
-SCENARIO: dict[str, Any] = {
-    "name": "room", "model": "point_mass", "rule": "hierarchical",
-    "start": [-0.5, 0.0, 0.0], "target": {"position": [2.8, 0.2], "radius": 0.1},
-    "robot_radius": 0.2, "map": {"file": "maps/room.yaml"},
-    "obstacles": [[0.5, -0.2, 0.05]],
-    "gains": {"alpha": 0.1, "gamma": 0.05, "beta": 1.0e-6, "epsilon": 0.1},
-    "planning": {"enabled": True, "margin": 0.05, "spacing": 0.5, "capture": 0.15},
-    "integration": {"mode": "safe", "dt": 0.05, "t_final": 120.0},
-}
+DATA = ROOM.parent
+SCENARIO = ROOM_SCENARIO
 
 
 def _write(folder: Path, **changes: Any) -> Path:

@@ -9,21 +9,19 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from test_scenario_map import DATA, SCENARIO
+from map_worlds import ROOM, ROOM_SCENARIO
 
 from lbcs_ros.maps import Reach, motion_clearance, read_map
 from lbcs_ros.scenario import parse_scenario
 from lbcs_ros.sweep.errors import SweepError
 from lbcs_ros.sweep.spec import load_spec
 
-pytestmark = pytest.mark.ros_free
-
 
 def _spec(folder: Path, vary: object) -> Path:
     (folder / "scenarios" / "maps").mkdir(parents=True)
     for name in ("room.yaml", "room.pgm"):
-        shutil.copy(DATA / name, folder / "scenarios" / "maps" / name)
-    (folder / "scenarios" / "room.yaml").write_text(yaml.safe_dump(SCENARIO))
+        shutil.copy(ROOM.parent / name, folder / "scenarios" / "maps" / name)
+    (folder / "scenarios" / "room.yaml").write_text(yaml.safe_dump(ROOM_SCENARIO))
     spec = {"base": "scenarios/room.yaml", "worlds": {"count": 6, "seed": 4}, "vary": vary,
             "planning": {"replan": 1}}
     (folder / "sweeps").mkdir()
@@ -35,7 +33,7 @@ def _spec(folder: Path, vary: object) -> Path:
 def test_start_and_goal_are_drawn_in_free_space(tmp_path: Path) -> None:
     spec = load_spec(_spec(tmp_path, {"start_goal": {"min_distance": 1.5},
                                       "start_heading": [-1.0, 1.0]}))
-    grid = read_map(DATA / "room.yaml")
+    grid = read_map(ROOM)
     reach = Reach.of(grid, 0.2)
     starts, goals = [], []
     for i in range(spec.world_count):

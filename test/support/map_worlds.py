@@ -1,6 +1,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """Robots on occupancy maps: the acceptance check of the maps issue, shared by
-test/acceptance/test_maps_acceptance.py (a few pairs) and bench/maps_acceptance.py (200).
+test/acceptance/test_maps_acceptance.py (a few pairs) and bench/maps_acceptance.py (200), and
+the test map's scenario that the scenario and sweep tests use.
 
 For each random (start, goal) pair in free space: the flood fill of the map's own cells
 (`lbcs_ros.maps.Reach`) says whether they are connected; the scenario (map disks, planned
@@ -24,10 +25,20 @@ from lbcs_ros.core.errors import UnreachableError
 from lbcs_ros.maps import Reach, draw_pairs, motion_clearance
 from lbcs_ros.scenario import parse_scenario
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 # Nav2's maps beside the clone (LBCS_SHARED_MAPS names another folder).
 SHARED_MAPS = Path(os.environ.get("LBCS_SHARED_MAPS", ROOT.parent / "shared" / "maps"))
 ROOM = ROOT / "test" / "data" / "maps" / "room.yaml"
+# A planned point mass on the test map (the file beside the scenario, in maps/).
+ROOM_SCENARIO: dict[str, Any] = {
+    "name": "room", "model": "point_mass", "rule": "hierarchical",
+    "start": [-0.5, 0.0, 0.0], "target": {"position": [2.8, 0.2], "radius": 0.1},
+    "robot_radius": 0.2, "map": {"file": "maps/room.yaml"},
+    "obstacles": [[0.5, -0.2, 0.05]],
+    "gains": {"alpha": 0.1, "gamma": 0.05, "beta": 1.0e-6, "epsilon": 0.1},
+    "planning": {"enabled": True, "margin": 0.05, "spacing": 0.5, "capture": 0.15},
+    "integration": {"mode": "safe", "dt": 0.05, "t_final": 120.0},
+}
 
 # The point mass: a 0.2 m disk. The car: a TurtleBot-sized one (eta 0.2 m between the axles,
 # l 0.3 m axle, 0.05 m clearance all round: r_v = sqrt(0.3^2 + 0.4^2) / 2 = 0.25 m; rho =
