@@ -43,6 +43,7 @@ from typing import Any
 
 import numpy as np
 
+from lbcs_ros.io.checks import number_problem
 from lbcs_ros.io.files import ErrorFactory, InputError, read_bytes, read_yaml
 from lbcs_ros.io.limits import MAX_MAP_CELLS, MAX_MAP_IMAGE_BYTES
 
@@ -129,19 +130,13 @@ def read_map(path: str | Path, error: ErrorFactory = InputError) -> OccupancyMap
     if not isinstance(image, str) or not image:
         raise error(f"{where}: image", f"must be the image's file name, got {image!r}")
     resolution = _float(_required(doc, "resolution", where, error), f"{where}: resolution",
-                        error)
-    if resolution <= 0.0:
-        raise error(f"{where}: resolution", f"must be > 0 (m per cell), got {resolution:g}")
+                        error, lo=0.0, lo_open=True)
     origin = _required(doc, "origin", where, error)
     if not isinstance(origin, list) or len(origin) != 3:
         raise error(f"{where}: origin", f"must be [x, y, yaw] (3 numbers), got {origin!r}")
     ox, oy, yaw = (_float(v, f"{where}: origin[{i}]", error) for i, v in enumerate(origin))
-    occupied = _float(_required(doc, "occupied_thresh", where, error),
-                      f"{where}: occupied_thresh", error)
-    free = _float(_required(doc, "free_thresh", where, error), f"{where}: free_thresh", error)
-    for name, value in (("occupied_thresh", occupied), ("free_thresh", free)):
-        if not 0.0 <= value <= 1.0:
-            raise error(f"{where}: {name}", f"must be in [0, 1], got {value:g}")
+    occupied, free = (_float(_required(doc, key, where, error), f"{where}: {key}", error,
+                             lo=0.0, hi=1.0) for key in ("occupied_thresh", "free_thresh"))
     negate = _required(doc, "negate", where, error)
     if isinstance(negate, bool):
         negate = int(negate)
@@ -276,13 +271,12 @@ def _required(doc: dict[str, Any], key: str, where: str, error: ErrorFactory) ->
     return doc[key]
 
 
-def _float(value: Any, where: str, error: ErrorFactory) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise error(where, f"must be a number, got {value!r}")
-    x = float(value)
-    if not math.isfinite(x):
-        raise error(where, f"must be finite, got {x}")
-    return x
+def _float(value: Any, where: str, error: ErrorFactory, lo: float | None = None,
+           hi: float | None = None, lo_open: bool = False) -> float:
+    problem = number_problem(value, lo, hi, lo_open)
+    if problem is not None:
+        raise error(where, problem)
+    return float(value)
 
 
 # --- OccupancyGrid messages ---------------------------------------------------------------
@@ -299,9 +293,7 @@ def grid_from_message(resolution: float, origin_position: Sequence[float],
     tilted origin is refused). `data` holds width * height values in -1..100, row-major from
     the bottom row.
     """
-    res = _float(resolution, f"{source}: info.resolution", error)
-    if res <= 0.0:
-        raise error(f"{source}: info.resolution", f"must be > 0, got {res:g}")
+    res = _float(resolution, f"{source}: info.resolution", error, lo=0.0, lo_open=True)
     if width < 1 or height < 1:
         raise error(f"{source}: info", f"width and height must be >= 1, got {width} x {height}")
     _check_cells(width, height, f"{source}: info", error)

@@ -25,11 +25,13 @@ import numpy as np
 from lbcs_ros.core.errors import ScenarioError
 from lbcs_ros.core.potentials import FloatArray
 from lbcs_ros.core.vehicles import protective_radius
+from lbcs_ros.io.checks import Checks
 from lbcs_ros.maps.cover import EXCESS_CELLS, MIN_EXCESS_CELLS, cover_disks
 from lbcs_ros.maps.grid import OccupancyMap, read_map
 from lbcs_ros.maps.reach import Reach, draw_pairs
 
 KEYS = ("file", "unknown_is_occupied", "excess")
+_CHECKS = Checks(ScenarioError)
 
 
 @dataclass(frozen=True)
@@ -60,33 +62,24 @@ class MapSettings:
 
 def parse_map(section: Any, source: str) -> MapSettings:
     """The `map:` section of a scenario read from `source` (a path, or "<scenario>")."""
-    if not isinstance(section, dict):
-        raise ScenarioError("map", f"must be a mapping with file (and unknown_is_occupied, "
-                            f"excess), got {type(section).__name__}")
-    for key in section:
-        if key not in KEYS:
-            raise ScenarioError(f"map.{key}", f"unknown key (allowed: {', '.join(KEYS)})")
-    if "file" not in section:
-        raise ScenarioError("map.file", "missing (a map_server YAML, relative to the scenario)")
-    name = section["file"]
+    section = _CHECKS.mapping(section, "map")
+    _CHECKS.keys(section, KEYS, "map")
+    name = _CHECKS.require(section, "file", "map")
     if not isinstance(name, str) or not name:
-        raise ScenarioError("map.file", f"must be a file name, got {name!r}")
+        raise ScenarioError("map.file", f"must be a map_server YAML's name, got {name!r}")
     folder = Path(source).parent if not source.startswith("<") else Path.cwd()
     path = Path(name) if os.path.isabs(name) else folder / name
     unknown = section.get("unknown_is_occupied", True)
     if not isinstance(unknown, bool):
         raise ScenarioError("map.unknown_is_occupied", f"must be true or false, got {unknown!r}")
     excess = section.get("excess")
-    if excess is not None and (isinstance(excess, bool) or not isinstance(excess, int | float)):
-        raise ScenarioError("map.excess", f"must be a number (m), got {excess!r}")
-    settings = MapSettings(str(path.resolve()), unknown,
-                           None if excess is None else float(excess))
-    grid = settings.grid()
-    least = MIN_EXCESS_CELLS * grid.resolution
-    if settings.excess is not None and not least <= settings.excess < float("inf"):
-        raise ScenarioError("map.excess", f"must be >= {least:.4g} m (a lone cell's disk "
-                            f"reaches that far at {grid.resolution:g} m per cell), got "
-                            f"{settings.excess:g}")
+    settings = MapSettings(str(path.resolve()), unknown, None if excess is None else
+                           _CHECKS.number(excess, "map.excess"))
+    if settings.excess is not None:  # a lone cell's disk reaches (sqrt 2 - 1) / 2 cells out
+        _CHECKS.number(settings.excess, "map.excess",
+                       lo=MIN_EXCESS_CELLS * settings.grid().resolution)
+    else:
+        settings.grid()  # the file's problems now, naming map.file
     return settings
 
 

@@ -100,7 +100,7 @@ def test_the_room_map(tmp_path: Path) -> None:
     ({"resolution": 0}, "resolution", "must be > 0"),
     ({"resolution": "fine"}, "resolution", "must be a number"),
     ({"origin": "[1, 2]"}, "origin", "must be [x, y, yaw]"),
-    ({"occupied_thresh": 1.5}, "occupied_thresh", "must be in [0, 1]"),
+    ({"occupied_thresh": 1.5}, "occupied_thresh", "must be <= 1, got 1.5"),
     ({"free_thresh": None}, "free_thresh", "missing"),
     ({"negate": "maybe"}, "negate", "must be 0 or 1"),
     ({"mode": "fancy"}, "mode", "must be one of trinary, scale, raw"),

@@ -50,11 +50,12 @@ def test_a_goal_in_the_closed_closet_is_unreachable_before_moving(tmp_path: Path
 @pytest.mark.parametrize(("changes", "message"), [
     ({"map": {"fle": "maps/room.yaml"}}, "map.fle: unknown key"),
     ({"map": {}}, "map.file: missing"),
-    ({"map": "maps/room.yaml"}, "map: must be a mapping with file"),
+    ({"map": "maps/room.yaml"}, "map: must be a mapping, got str"),
     ({"map": {"file": "maps/none.yaml"}}, "map.file: "),
     ({"map": {"file": "maps/room.yaml", "unknown_is_occupied": "yes"}},
      "map.unknown_is_occupied: must be true or false"),
-    ({"map": {"file": "maps/room.yaml", "excess": 0.001}}, "map.excess: must be >= 0.01036 m"),
+    ({"map": {"file": "maps/room.yaml", "excess": 0.001}},
+     "map.excess: must be >= 0.0103553, got 0.001"),
     ({"gains": {**SCENARIO["gains"], "beta": [1e-6]}}, "gains.beta: must be one number"),
     ({"start": [1.7, 0.5, 0.0]}, "start: inside obstacles"),  # 0.1 m from the divider
 ])
