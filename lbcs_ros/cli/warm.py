@@ -23,7 +23,7 @@ from lbcs_ros.core.integration import (
     segment_hits_obstacle,
     step_closed_loop,
 )
-from lbcs_ros.maps import OccupancyMap, cover_disks, motion_clearance
+from lbcs_ros.maps import OccupancyMap, cell_clearance, cover_disks
 from lbcs_ros.perception.lidar import Grid, Lidar
 from lbcs_ros.perception.obstacle_layer import ObstacleLayer
 from lbcs_ros.perception.scan import LaserScan, Mounting, scan_points
@@ -117,4 +117,4 @@ def warm_maps() -> None:
     data[2:4, 3:5] = 100
     grid = OccupancyMap(data, 0.05, (0.0, 0.0, 0.0))
     cover_disks(grid)
-    motion_clearance(grid, np.array([[0.01, 0.01], [0.39, 0.29]]), 0.1)
+    cell_clearance(grid, np.array([[0.01, 0.01], [0.39, 0.29]]), 0.1)

@@ -7,15 +7,15 @@ ROS-free; above `lbcs_ros.core`, below perception, planning and scenarios.
 
 from lbcs_ros.maps.cover import MapObstacles, cover_disks
 from lbcs_ros.maps.grid import OccupancyMap, grid_from_message, read_map
-from lbcs_ros.maps.reach import Reach, draw_pairs, motion_clearance
+from lbcs_ros.maps.reach import Reach, cell_clearance, draw_pairs
 
 __all__ = [
            "MapObstacles",
            "OccupancyMap",
            "Reach",
+           "cell_clearance",
            "cover_disks",
            "draw_pairs",
            "grid_from_message",
-           "motion_clearance",
            "read_map",
 ]

@@ -16,7 +16,7 @@ pair unreachable. The converse is the measured part: how many of the pairs the f
 connects the planner reaches (the disks reach up to `excess` beyond the cells, and the set
 above is generous by up to resolution / sqrt(2) + resolution / 2).
 
-`motion_clearance` checks a run on the cells: the least distance from the robot's centre,
+`cell_clearance` checks a run on the cells: the least distance from the robot's centre,
 over each straight motion between two recorded states, to any blocked cell (as a square).
 """
 
@@ -89,7 +89,7 @@ class Reach:
         return self.grid.cell_centres(rows, cols)
 
 
-def motion_clearance(grid: OccupancyMap, path: FloatArray, radius: float,
+def cell_clearance(grid: OccupancyMap, path: FloatArray, radius: float,
                      blocked: np.ndarray | None = None, unknown_is_occupied: bool = True
                      ) -> tuple[float, int]:
     """The least distance from the segments path[k] -> path[k + 1] to a blocked cell, and k.

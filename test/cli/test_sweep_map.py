@@ -11,7 +11,7 @@ import pytest
 import yaml
 from map_worlds import ROOM, ROOM_SCENARIO
 
-from lbcs_ros.maps import Reach, motion_clearance, read_map
+from lbcs_ros.maps import Reach, cell_clearance, read_map
 from lbcs_ros.scenario import parse_scenario
 from lbcs_ros.sweep.errors import SweepError
 from lbcs_ros.sweep.spec import load_spec
@@ -42,7 +42,7 @@ def test_start_and_goal_are_drawn_in_free_space(tmp_path: Path) -> None:
         assert -1.0 <= start[2] == task.start_heading <= 1.0
         assert np.hypot(start[0] - goal[0], start[1] - goal[1]) >= 1.5
         for point in (start[:2], goal):
-            clear, _ = motion_clearance(grid, np.array([point, point]), 1.0)
+            clear, _ = cell_clearance(grid, np.array([point, point]), 1.0)
             assert clear >= 0.2 + 0.05
         starts.append(start[:2])
         goals.append(goal)

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from map_worlds import ROOM
 
-from lbcs_ros.maps import OccupancyMap, Reach, cover_disks, draw_pairs, motion_clearance, read_map
+from lbcs_ros.maps import OccupancyMap, Reach, cell_clearance, cover_disks, draw_pairs, read_map
 from lbcs_ros.planning.paths import PlannedPath, Unreachable, plan_path
 
 # The room's frame: origin (-1, -0.5); the closet is x in [2.7, 3.9], y in [1.5, 2.4].
@@ -59,7 +59,7 @@ def test_the_planner_on_the_disks_answers_to_the_flood_fill() -> None:
                 continue
             assert isinstance(path, PlannedPath), (s, g, path)
             # Chords of 2 mm cut into the arcs by at most 0.002^2 / (8 radius) = 5e-6 m.
-            clear, _ = motion_clearance(grid, path.polyline(0.002), radius + 0.1)
+            clear, _ = cell_clearance(grid, path.polyline(0.002), radius + 0.1)
             assert clear >= radius - 1e-5
 
 
@@ -68,13 +68,13 @@ def test_motion_clearance_is_exact() -> None:
     data[5, 5] = 100  # the cell [5, 6] x [5, 6] in cells, 0.1 m each
     grid = OccupancyMap(data, 0.1, (0.0, 0.0, 0.0))
     above = np.array([[0.2, 0.63], [0.9, 0.63]])  # 0.03 m above the cell's top
-    assert motion_clearance(grid, above, 0.2)[0] == pytest.approx(0.03)
+    assert cell_clearance(grid, above, 0.2)[0] == pytest.approx(0.03)
     diagonal = np.array([[0.8, 0.6], [0.6, 0.8]])  # nearest the corner (0.6, 0.6), at (0.7, 0.7)
-    assert motion_clearance(grid, diagonal, 0.2)[0] == pytest.approx(0.2 / math.sqrt(2.0))
+    assert cell_clearance(grid, diagonal, 0.2)[0] == pytest.approx(0.2 / math.sqrt(2.0))
     through = np.array([[0.4, 0.4], [0.7, 0.7]])  # no vertex inside, crosses the cell
-    assert motion_clearance(grid, through, 0.2)[0] == 0.0
+    assert cell_clearance(grid, through, 0.2)[0] == 0.0
     path = np.vstack((above, through))
-    assert motion_clearance(grid, path, 0.2) == (0.0, 2)
+    assert cell_clearance(grid, path, 0.2) == (0.0, 2)
 
 
 def test_draw_pairs_are_in_free_space() -> None:
@@ -82,7 +82,7 @@ def test_draw_pairs_are_in_free_space() -> None:
     reach = Reach.of(grid, 0.2)
     starts, goals = draw_pairs(reach, 50, 0.3, np.random.default_rng(3))
     for points in (starts, goals):
-        clear, _ = motion_clearance(grid, np.repeat(points, 2, axis=0).reshape(-1, 2)[:2], 1.0)
+        clear, _ = cell_clearance(grid, np.repeat(points, 2, axis=0).reshape(-1, 2)[:2], 1.0)
         assert clear >= 0.3 - 1e-9
     assert (np.hypot(*(starts - goals).T) >= 1.0).all()
 

@@ -7,7 +7,7 @@ For each random (start, goal) pair in free space: the flood fill of the map's ow
 (`lbcs_ros.maps.Reach`) says whether they are connected; the scenario (map disks, planned
 landmarks) is planned, and a pair the planner proves unreachable stops there (before any
 motion); else it runs in each mode, and its motion between recorded states is checked
-against the map's cells (`motion_clearance`) for the robot's radius.
+against the map's cells (`cell_clearance`) for the robot's radius.
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from lbcs_ros.core.errors import UnreachableError
-from lbcs_ros.maps import Reach, draw_pairs, motion_clearance
+from lbcs_ros.maps import Reach, cell_clearance, draw_pairs
 from lbcs_ros.scenario import parse_scenario
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -121,7 +121,7 @@ def _pair(base: dict[str, Any], map_file: Path, grid: Any, reach: Reach, radius:
         t1 = time.process_time()
         run = scenario.run(mode=mode)
         xy = np.column_stack((run["x"], run["y"]))
-        clear, _ = motion_clearance(grid, xy, radius + 0.05,
+        clear, _ = cell_clearance(grid, xy, radius + 0.05,
                                     unknown_is_occupied=scenario.world_map.unknown_is_occupied)
         row[mode] = {"status": run.status, "reached": run.reached,
                      "cell_clearance": float(min(clear, radius + 0.05) - radius),
