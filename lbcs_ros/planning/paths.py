@@ -40,16 +40,19 @@ the point is never on a circle, nor on the corner where two such circles cross),
 plan away from there; within `radius` (the robot's disk overlaps the obstacle by more than
 1e-9 m) there is no plan.
 
-Cost. q disks give O(q^2) tangent segments. Each is tested first against the disks nearest
-its two ends (most blocked segments are blocked there), then the few left against all, so
-the O(q^3) of the plain test does not show: bench/bench_planning.py measures about 1 ms for
-15 disks, 50 ms for 200 and 1.5 s for 1,000 (CPU; growth exponent about 1.7).
+Cost. q disks give O(q^2) tangent segments. Overlapping disks are found by a sweep in x;
+a circle covered all round by the others holds no tangent point (it still blocks); a pair
+whose tangent points would all lie on covered arcs is skipped before its tangents are
+computed (they lie within asin((R_i + R_j) / d) of the two directions perpendicular to the
+line of centres); the tangents and the segment tests (against the disks within reach in x
+and y) are compiled. bench/bench_planning.py measures random disks (15 to 1,000);
+bench/bench_maps.py the disks of a map (depot: 2,265 disks, about 0.33 s of CPU, 12x less
+than before these steps, the same paths).
 """
 
 from __future__ import annotations
 
 import heapq
-import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -57,6 +60,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from lbcs_ros.core.errors import ScenarioError
+from lbcs_ros.core.jit import jit
 from lbcs_ros.core.potentials import FloatArray
 from lbcs_ros.io.checks import Checks
 
@@ -68,13 +72,10 @@ _TOUCH = 1e-9
 # A start or target within the margin of an obstacle keeps this much clearance (m) from
 # the circle of the reduced margin (and may touch the obstacle by this much).
 _OFF = 1e-9
-# Segment-disk tests are done in blocks of about this many pairs (memory bound).
-_BLOCK = 1 << 20
-# The disks next to a segment's ends it is tested against first, in tiers: the 4 nearest
-# to each end, then the next 12, then the next 48 (when there are that many).
-_NEAR = (4, 16, 64)
-# Below this many disks one test against all of them is faster (bench_planning.py).
-_TIERED = 20
+# An enclosing ring of more disks than this is named by its first ones and its size.
+_NAMED = 20
+# Circles whose covered arcs add up to within this of 2 pi hold no tangent point.
+_FULL = 1e-12
 
 
 @dataclass(frozen=True)
@@ -278,17 +279,55 @@ def _inflated(s: FloatArray, t: FloatArray, obs: FloatArray, radius: float,
 
 def _active_circles(centres: FloatArray, R: FloatArray) -> np.ndarray:
     """Indices of the inflated disks not contained in another one (the same free space)."""
-    d = _distances(centres, centres)
-    index = np.arange(len(R))
-    inside = (d + R[:, None] <= R[None, :]) & ((R[None, :] > R[:, None])
-                                               | (index[None, :] < index[:, None]))
-    inside[index, index] = False
-    return np.flatnonzero(~inside.any(axis=1))
+    i, j, d = _overlaps(centres, R)
+    a = np.concatenate((i, j))  # both orders: a inside b?
+    b = np.concatenate((j, i))
+    d = np.concatenate((d, d))
+    inside = (d + R[a] <= R[b]) & ((R[b] > R[a]) | (b < a))
+    out = np.ones(len(R), dtype=bool)
+    out[a[inside]] = False
+    return np.flatnonzero(out)
 
 
-def _distances(a: FloatArray, b: FloatArray) -> FloatArray:
-    """|a_i - b_j| for all i, j."""
-    return np.hypot(a[:, None, 0] - b[None, :, 0], a[:, None, 1] - b[None, :, 1])
+def _overlaps(centres: FloatArray, R: FloatArray) -> tuple[np.ndarray, np.ndarray, FloatArray]:
+    """The pairs i < j of disks that overlap (|c_i - c_j| < R_i + R_j) and their distance,
+    in row-major order (by i, then j)."""
+    if len(R) < 2:
+        empty = np.zeros(0, dtype=np.int64)
+        return empty, empty, np.zeros(0)
+    order = np.argsort(centres[:, 0], kind="stable")
+    i, j, d = _overlaps_kernel(np.ascontiguousarray(centres[order]), R[order], float(R.max()))
+    i, j = order[i], order[j]
+    i, j = np.minimum(i, j), np.maximum(i, j)
+    rows = np.lexsort((j, i))
+    return i[rows], j[rows], d[rows]
+
+
+@jit
+def _overlaps_kernel(centres: FloatArray, R: FloatArray, r_max: float
+                     ) -> tuple[np.ndarray, np.ndarray, FloatArray]:
+    """`_overlaps` of disks sorted by x: each is compared with the next ones within
+    its radius plus the largest one in x."""
+    n = len(R)
+    size = 1024
+    oi = np.empty(size, dtype=np.int64)
+    oj = np.empty(size, dtype=np.int64)
+    od = np.empty(size)
+    count = 0
+    for a in range(n):
+        reach = R[a] + r_max
+        for b in range(a + 1, n):
+            dx = centres[b, 0] - centres[a, 0]
+            if dx >= reach:
+                break
+            d = math.hypot(dx, centres[b, 1] - centres[a, 1])
+            if d < R[a] + R[b]:
+                if count == size:
+                    size *= 2
+                    oi, oj, od = _grown(oi, size), _grown(oj, size), _grown(od, size)
+                oi[count], oj[count], od[count] = a, b, d
+                count += 1
+    return oi[:count], oj[:count], od[:count]
 
 
 @dataclass(frozen=True)
@@ -306,10 +345,16 @@ class _Covered:
     hi: FloatArray
 
     @classmethod
-    def of(cls, centres: FloatArray, R: FloatArray, d: FloatArray) -> _Covered:
+    def of(cls, centres: FloatArray, R: FloatArray) -> _Covered:
         q = len(R)
-        k, j = np.nonzero((d < R[:, None] + R[None, :]) & (d > np.abs(R[:, None] - R[None, :])))
-        dk = d[k, j]
+        i, j, d = _overlaps(centres, R)
+        k = np.concatenate((i, j))
+        j = np.concatenate((j, i))
+        dk = np.concatenate((d, d))
+        rows = np.lexsort((j, k))  # by circle, as the merge below needs
+        k, j, dk = k[rows], j[rows], dk[rows]
+        crossing = dk > np.abs(R[k] - R[j])  # not one inside the other
+        k, j, dk = k[crossing], j[crossing], dk[crossing]
         half = np.arccos(np.clip((dk**2 + R[k] ** 2 - R[j] ** 2) / (2.0 * dk * R[k]), -1.0,
                                  1.0))
         mid = np.arctan2(centres[j, 1] - centres[k, 1], centres[j, 0] - centres[k, 0])
@@ -345,6 +390,12 @@ class _Covered:
             key < self.hi[mc]) if len(self.lo) else np.zeros(len(circle), dtype=bool)
         return np.where(covered, -1, m + 1), rel
 
+    def full_circles(self, q: int) -> np.ndarray:
+        """Whether each circle is covered all round (to _FULL radians): no tangent point."""
+        total = np.zeros(q)
+        np.add.at(total, self.circle, self.hi - self.lo)
+        return total >= TWO_PI - _FULL
+
     def free_circles(self, q: int) -> np.ndarray:
         """Whether each circle is covered nowhere (its arcs close on themselves)."""
         free = np.ones(q, dtype=bool)
@@ -352,61 +403,162 @@ class _Covered:
         return free
 
 
-def _tangent_candidates(centres: FloatArray, R: FloatArray, d: FloatArray
-                        ) -> tuple[np.ndarray, np.ndarray, FloatArray, FloatArray]:
-    """Every tangent segment of every pair of circles: their circles and end angles.
+@jit
+def _is_covered(c: int, angle: float, ref: FloatArray, lo: FloatArray, hi: FloatArray,
+                circle: np.ndarray, free_circle: np.ndarray) -> bool:
+    """Whether the point at `angle` on circle c lies in a covered arc (`_Covered.gap` < 0)."""
+    rel = (angle - ref[c]) % TWO_PI
+    if rel == 0.0 and not free_circle[c]:
+        rel = TWO_PI
+    key = 8.0 * c + rel
+    m = np.searchsorted(lo, key) - 1
+    return m >= 0 and circle[m] == c and lo[m] < key < hi[m]
+
+
+@jit
+def _arc_covered(c: int, start: float, width: float, ref: FloatArray, lo: FloatArray,
+                 hi: FloatArray, first: np.ndarray) -> bool:
+    """Whether the arc of circle c from angle `start` over `width` (< 2 pi) is covered
+    (its intervals are first[c]:first[c + 1] of lo, hi)."""
+    if first[c] == first[c + 1]:
+        return False
+    rel = (start - ref[c]) % TWO_PI
+    end = rel + width
+    base = 8.0 * c
+    if end <= TWO_PI:
+        return _keys_covered(base + rel, base + end, c, lo, hi, first)
+    return (_keys_covered(base + rel, base + TWO_PI, c, lo, hi, first)
+            and _keys_covered(base, base + end - TWO_PI, c, lo, hi, first))
+
+
+@jit
+def _keys_covered(k0: float, k1: float, c: int, lo: FloatArray, hi: FloatArray,
+                  first: np.ndarray) -> bool:
+    for m in range(first[c], first[c + 1]):
+        if lo[m] <= k0 and k1 <= hi[m]:
+            return True
+    return False
+
+
+@jit
+def _free_tangents(cx: FloatArray, rx: FloatArray, ends: np.ndarray, q: int, ref: FloatArray,
+                   lo: FloatArray, hi: FloatArray, circle: np.ndarray,
+                   free_circle: np.ndarray, first: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray, FloatArray, FloatArray, np.ndarray]:
+    """Every tangent segment between two of the circles `ends` whose two tangent points are
+    not covered by another disk: circles i, j, end angles and kind (0, 1 outer +-, 2, 3
+    inner +-), pairs i < j in order.
 
     Circles with R = 0 are the start and the target: their outer tangents are the tangents
     from a point (the inner ones coincide with them), and between two points the direct
     segment.
     """
-    i, j = np.triu_indices(len(R), 1)
-    dij = d[i, j]
-    phi = np.arctan2(centres[j, 1] - centres[i, 1], centres[j, 0] - centres[i, 0])
-    points = (R[i] == 0.0) & (R[j] == 0.0)
-    outer = (dij >= np.abs(R[i] - R[j])) & (dij > 0.0)
-    inner = (dij > R[i] + R[j]) & (R[i] > 0.0) & (R[j] > 0.0)
-    beta_o = np.arccos(np.clip((R[i] - R[j])[outer] / dij[outer], -1.0, 1.0))
-    beta_i = np.arccos(np.clip((R[i] + R[j])[inner] / dij[inner], -1.0, 1.0))
-    minus = outer & ~points
-    theta = np.concatenate((phi[outer] + beta_o, phi[minus] - beta_o[minus[outer]],
-                            phi[inner] + beta_i, phi[inner] - beta_i))
-    ci = np.concatenate((i[outer], i[minus], i[inner], i[inner]))
-    cj = np.concatenate((j[outer], j[minus], j[inner], j[inner]))
-    n_outer = int(outer.sum() + minus.sum())
-    theta_j = theta.copy()
-    theta_j[n_outer:] += math.pi
-    return ci, cj, theta, theta_j
+    size = 1024
+    ci = np.empty(size, dtype=np.int64)
+    cj = np.empty(size, dtype=np.int64)
+    ai = np.empty(size)
+    aj = np.empty(size)
+    kind = np.empty(size, dtype=np.int64)
+    count = 0
+    n = len(ends)
+    for u in range(n):
+        i = ends[u]
+        for v in range(u + 1, n):
+            j = ends[v]
+            dx, dy = cx[j, 0] - cx[i, 0], cx[j, 1] - cx[i, 1]
+            d = math.hypot(dx, dy)
+            phi = math.atan2(dy, dx)
+            points = rx[i] == 0.0 and rx[j] == 0.0
+            # Every tangent point of the pair is within delta of phi +- pi/2 (the outer
+            # ones by asin(|R_i - R_j| / d), the inner ones by asin((R_i + R_j) / d)): on a
+            # map most circles have only short free arcs, and no tangent when those two
+            # arcs are covered on either circle.
+            spread = (rx[i] + rx[j]) / d if d > 0.0 else 2.0
+            if spread < 0.5:  # asin(x) <= x pi / 3 there
+                delta = spread * (math.pi / 3.0) + 1e-9
+                a1, a2 = phi + 0.5 * math.pi - delta, phi - 0.5 * math.pi - delta
+                if i < q and _arc_covered(i, a1, 2.0 * delta, ref, lo, hi, first) and (
+                        _arc_covered(i, a2, 2.0 * delta, ref, lo, hi, first)):
+                    continue
+                if j < q and _arc_covered(j, a1, 2.0 * delta, ref, lo, hi, first) and (
+                        _arc_covered(j, a2, 2.0 * delta, ref, lo, hi, first)):
+                    continue
+            for k in range(4):
+                if k < 2:
+                    if not (d >= abs(rx[i] - rx[j]) and d > 0.0) or (k == 1 and points):
+                        continue
+                    beta = math.acos(min(max((rx[i] - rx[j]) / d, -1.0), 1.0))
+                    theta = phi + beta if k == 0 else phi - beta
+                    theta_j = theta
+                else:
+                    if not (d > rx[i] + rx[j] and rx[i] > 0.0 and rx[j] > 0.0):
+                        continue
+                    beta = math.acos(min(max((rx[i] + rx[j]) / d, -1.0), 1.0))
+                    theta = phi + beta if k == 2 else phi - beta
+                    theta_j = theta + math.pi
+                if i < q and _is_covered(i, theta, ref, lo, hi, circle, free_circle):
+                    continue
+                if j < q and _is_covered(j, theta_j, ref, lo, hi, circle, free_circle):
+                    continue
+                if count == size:
+                    size *= 2
+                    ci, cj = _grown(ci, size), _grown(cj, size)
+                    ai, aj = _grown(ai, size), _grown(aj, size)
+                    kind = _grown(kind, size)
+                ci[count], cj[count], ai[count], aj[count], kind[count] = i, j, theta, theta_j, k
+                count += 1
+    return ci[:count], cj[:count], ai[:count], aj[:count], kind[:count]
+
+
+@jit
+def _grown(a: np.ndarray, size: int) -> np.ndarray:
+    out = np.empty(size, dtype=a.dtype)
+    out[:len(a)] = a
+    return out
 
 
 def _segments_free(a: FloatArray, b: FloatArray, own_a: np.ndarray, own_b: np.ndarray,
-                   centres: FloatArray, R: FloatArray, near: np.ndarray | None = None
-                   ) -> np.ndarray:
-    """Whether each segment a[m] -> b[m] enters no inflated disk but its own circles'.
+                   centres: FloatArray, R: FloatArray) -> np.ndarray:
+    """Whether each segment a[m] -> b[m] enters no inflated disk but its own circles'."""
+    if len(R) == 0 or len(a) == 0:
+        return np.ones(len(a), dtype=bool)
+    order = np.argsort(centres[:, 0], kind="stable")
+    return _segments_free_kernel(np.ascontiguousarray(a, dtype=float),
+                                 np.ascontiguousarray(b, dtype=float),
+                                 own_a.astype(np.int64), own_b.astype(np.int64),
+                                 np.ascontiguousarray(centres[order]), R[order],
+                                 order.astype(np.int64), float(R.max()))
 
-    With `near`, only the disks near[own_a[m]] and near[own_b[m]] are tested.
-    """
+
+@jit
+def _segments_free_kernel(a: FloatArray, b: FloatArray, own_a: np.ndarray, own_b: np.ndarray,
+                          centres: FloatArray, R: FloatArray, index: np.ndarray,
+                          r_max: float) -> np.ndarray:
+    """`_segments_free` with the disks sorted by x (index: their numbers): a segment is
+    tested against the disks whose centre is within r_max of its x and y range only."""
     n = len(a)
-    width = len(R) if near is None else 2 * near.shape[1]
-    free = np.ones(n, dtype=bool)
-    if width == 0 or n == 0:
-        return free
-    block = max(1, _BLOCK // width)
-    every = np.arange(len(R))
-    for lo in range(0, n, block):
-        sl = slice(lo, lo + block)
-        k = (every[None, :] if near is None
-             else np.hstack((near[own_a[sl]], near[own_b[sl]])))
-        ab = b[sl] - a[sl]
-        ac_x = centres[k, 0] - a[sl, 0, None]
-        ac_y = centres[k, 1] - a[sl, 1, None]
-        length2 = np.maximum(ab[:, 0] ** 2 + ab[:, 1] ** 2, 1e-300)[:, None]
-        tau = np.clip((ac_x * ab[:, 0, None] + ac_y * ab[:, 1, None]) / length2, 0.0, 1.0)
-        dx = ac_x - tau * ab[:, 0, None]
-        dy = ac_y - tau * ab[:, 1, None]
-        hit = dx * dx + dy * dy < (R[k] - _GRAZE) ** 2
-        hit &= (k != own_a[sl, None]) & (k != own_b[sl, None])
-        free[sl] = ~hit.any(axis=1)
+    free = np.ones(n, dtype=np.bool_)
+    xs = centres[:, 0]
+    for m in range(n):
+        ax, ay, bx, by = a[m, 0], a[m, 1], b[m, 0], b[m, 1]
+        abx, aby = bx - ax, by - ay
+        length2 = max(abx * abx + aby * aby, 1e-300)
+        k0 = np.searchsorted(xs, min(ax, bx) - r_max)
+        k1 = np.searchsorted(xs, max(ax, bx) + r_max, side="right")
+        y0, y1 = min(ay, by) - r_max, max(ay, by) + r_max
+        for kk in range(k0, k1):
+            cy = centres[kk, 1]
+            if cy < y0 or cy > y1:
+                continue
+            k = index[kk]
+            if k == own_a[m] or k == own_b[m]:
+                continue
+            acx, acy = centres[kk, 0] - ax, cy - ay
+            tau = min(max((acx * abx + acy * aby) / length2, 0.0), 1.0)
+            dx, dy = acx - tau * abx, acy - tau * aby
+            if dx * dx + dy * dy < (R[kk] - _GRAZE) ** 2:
+                free[m] = False
+                break
     return free
 
 
@@ -427,31 +579,18 @@ def _graph(s: FloatArray, t: FloatArray, centres: FloatArray, R: FloatArray) -> 
     # The start and the target are circles q and q + 1 of radius 0.
     cx = np.vstack((centres, s, t))
     rx = np.concatenate((R, [0.0, 0.0]))
-    d = _distances(cx, cx)
-    covered = _Covered.of(centres, R, d[:q, :q])
-    ci, cj, ai, aj = _tangent_candidates(cx, rx, d)
-    # Tangent points covered by another disk are not in the free space.
-    keep = np.ones(len(ci), dtype=bool)
-    for c, a in ((ci, ai), (cj, aj)):
-        real = c < q
-        gap, _ = covered.gap(c[real], a[real])
-        keep[np.flatnonzero(real)[gap < 0]] = False
-    ci, cj, ai, aj = ci[keep], cj[keep], ai[keep], aj[keep]
+    covered = _Covered.of(centres, R)
+    # Only circles with a free arc hold tangent points (on a map most are covered all
+    # round by their neighbours); every disk still blocks segments.
+    ends = np.concatenate((np.flatnonzero(~covered.full_circles(q)), [q, q + 1]))
+    first = np.searchsorted(covered.circle, np.arange(q + 1))  # intervals of each circle
+    ci, cj, ai, aj, kind = _free_tangents(cx, rx, ends, q, covered.ref, covered.lo,
+                                          covered.hi, covered.circle, covered.free_circles(q),
+                                          first)
+    order = np.argsort(kind, kind="stable")  # outer tangents first, as the graph lists them
+    ci, cj, ai, aj = ci[order], cj[order], ai[order], aj[order]
     pa = cx[ci] + rx[ci, None] * np.column_stack((np.cos(ai), np.sin(ai)))
     pb = cx[cj] + rx[cj, None] * np.column_stack((np.cos(aj), np.sin(aj)))
-    # Most blocked segments cross a disk next to one of their ends: test those first,
-    # nearest first, then all disks for the few segments left.
-    if q >= _TIERED:
-        gaps = d[:, :q] - rx[:, None] - R[None, :]
-        gaps[np.arange(q), np.arange(q)] = np.inf
-        width = min(q, _NEAR[-1])
-        near = np.argpartition(gaps, width - 1, axis=1)[:, :width]
-        near = np.take_along_axis(near, np.argsort(np.take_along_axis(gaps, near, 1), 1), 1)
-        for begin, end in itertools.pairwise((0, *_NEAR)):
-            if q <= 2 * end:  # about all of them: the test below
-                break
-            free = _segments_free(pa, pb, ci, cj, centres, R, near[:, begin:end])
-            ci, cj, ai, aj, pa, pb = ci[free], cj[free], ai[free], aj[free], pa[free], pb[free]
     free = _segments_free(pa, pb, ci, cj, centres, R)
     ci, cj, ai, aj, pa, pb = ci[free], cj[free], ai[free], aj[free], pa[free], pb[free]
     # Nodes: the ends of the free segments (the start and the target once each).
@@ -577,7 +716,6 @@ def _enclosure(s: FloatArray, t: FloatArray, centres: FloatArray, R: FloatArray,
     """The reason there is no path: the ring of overlapping disks around start or target."""
     disk = f"a disk of radius {radius:g}" + (f" (margin {margin:g})" if margin > 0 else "")
     c, r = centres[circles], R[circles]
-    d = _distances(c, c)
     parent = list(range(len(r)))
 
     def root(a: int) -> int:
@@ -586,7 +724,8 @@ def _enclosure(s: FloatArray, t: FloatArray, centres: FloatArray, R: FloatArray,
             a = parent[a]
         return a
 
-    for a, b in zip(*np.nonzero(np.triu(d < r[:, None] + r[None, :], 1)), strict=True):
+    pairs_i, pairs_j, _ = _overlaps(c, r)
+    for a, b in zip(pairs_i.tolist(), pairs_j.tolist(), strict=True):
         parent[root(int(a))] = root(int(b))
     groups: dict[int, list[int]] = {}
     for a in range(len(r)):
@@ -597,7 +736,10 @@ def _enclosure(s: FloatArray, t: FloatArray, centres: FloatArray, R: FloatArray,
     for ring in rings:
         if _search(s, t, c[ring], r[ring]) is not None:
             continue
-        names = ", ".join(str(int(circles[k])) for k in sorted(ring))
+        numbers = [str(int(circles[k])) for k in sorted(ring)]
+        # A map's walls are rings of hundreds of disks: one line names the first ones.
+        names = ", ".join(numbers) if len(numbers) <= _NAMED else (
+            f"{', '.join(numbers[:_NAMED])}, ... ({len(numbers)} disks)")
         which = "target" if _search(t, far, c[ring], r[ring]) is None else "start"
         return f"the {which} is enclosed: no way between obstacles {names} for {disk}"
     return f"no way from the start to the target between the obstacles for {disk}"
