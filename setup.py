@@ -20,8 +20,8 @@ setup(
         (f"share/{PACKAGE}/config", glob("config/*.yaml") + glob("config/*.xml")),
         (f"share/{PACKAGE}/config/scenarios", glob("config/scenarios/*.yaml")),
     ],
-    install_requires=["setuptools", "numpy", "numba", "pyyaml", "matplotlib", "mcap",
-                      "mcap-ros2-support"],
+    install_requires=["setuptools", "numpy", "numba", "pyyaml", "matplotlib", "pillow", "scipy",
+                      "mcap", "mcap-ros2-support"],
     # colcon test runs pytest (test/, lint included) for a package with this test extra.
     extras_require={"test": ["pytest"]},
     # numba caches the compiled kernels beside the sources: they must be files, not a zip.
