@@ -33,48 +33,28 @@ at all ends the process with one line on stderr and exit code 2.
 
 from __future__ import annotations
 
-import contextlib
 import sys
-import threading
 import time
-from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
-from rclpy.exceptions import InvalidTopicNameException, ParameterUninitializedException
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.exceptions import InvalidTopicNameException
 from rclpy.node import Node
 from rclpy.publisher import Publisher
 from rclpy.qos import QoSProfile
 
 from lbcs_ros.bag import BagError, BagReader
+from lbcs_ros.bag.playback import parse_remaps, play_once, sleep_unless
 from lbcs_ros.bag.qos import offer_for_recorded
-from lbcs_ros.ros.nodes.recorder import MAX_QUEUE_DEPTH, bag_node, declare_strings, message_class
-from lbcs_ros.ros.params import NodeParameters
+from lbcs_ros.bag.recording import CLOCK_TOPIC, CLOCK_TYPE
+from lbcs_ros.ros.bag_nodes import PlayerParameters, bag_node, message_class, serving
 from lbcs_ros.ros.runner import StopSignals, first_line, run_node, wait_for_acknowledgements
 from lbcs_ros.runtime.stamps import ns_parts
-
-CLOCK_TOPIC = "/clock"
-MAX_RATE = 1e6  # playback speed factors up to this
-MAX_SECONDS = 1e9  # start_offset: about 31 years of bag
-
-
-def parse_remaps(items: list[str]) -> dict[str, str]:
-    """``["/a:=/b", ...]`` to ``{"/a": "/b"}``; raises BagError naming a bad entry."""
-    out: dict[str, str] = {}
-    for item in items:
-        if not item:
-            continue
-        src, sep, dst = item.partition(":=")
-        if not sep or not src.strip() or not dst.strip():
-            raise BagError("remap", f"expected from:=to, got {item!r}")
-        out[src.strip()] = dst.strip()
-    return out
 
 
 @dataclass
 class _Output:
-    topic: str
+    topic: str  # as remapped, unresolved
     publisher: Publisher
 
 
@@ -83,52 +63,26 @@ class Player(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("player", **kwargs)
-        params = NodeParameters(self)  # every parameter start-up only: read-only at run time
-        bag = str(params.declare("bag", "", "bag folder or .mcap file (required)"))
-        self.rate = float(params.declare("rate", 1.0, "playback speed factor", lo=0.0,
-                                         hi=MAX_RATE, lo_open=True))
-        self.loop = bool(params.declare("loop", False, "start over at the end"))
-        self.start_offset = float(params.declare(
-            "start_offset", 0.0, "s into the bag to start at", lo=0.0, hi=MAX_SECONDS))
-        declare_strings(self, "topics", "topics to play; empty = all")
-        declare_strings(self, "remap", "from:=to topic renames")
-        clock = bool(params.declare("clock", True, "publish /clock from the bag time"))
-        self.clock_period = 1.0 / params.declare(
-            "clock_frequency", 100.0, "/clock messages per s", lo=0.0, hi=1e9,
-            lo_open=True)
-        self.wait_subscribers = float(params.declare(
-            "wait_for_subscribers", 0.0, "s to wait for a subscriber on every topic", lo=0.0,
-            hi=3600.0))
-        self.delay = float(params.declare("delay", 0.0, "s to sleep before each play",
-                                          lo=0.0, hi=3600.0))
-        depth = int(params.declare("queue_depth", 1000, "KEEP_LAST depth of each volatile "
-                                   "publisher", lo=1, hi=MAX_QUEUE_DEPTH))
-        params.refuse_unknown_overrides()
-        if not bag:
-            raise BagError("bag", "parameter is required (a bag folder or .mcap file)")
-        remaps = parse_remaps(self._strings("remap"))
-
-        self.reader = BagReader(bag, tolerant=True).open()
+        self.p = p = PlayerParameters.declare(self)  # every one start-up only
+        remaps = parse_remaps(p.remap)
+        self.reader = BagReader(p.bag, tolerant=True).open()
         self._warned: set[str] = set()
         self._warn_new()
-        info = self.reader.info()
-        self.bag_start_ns = info.start_ns
-        self.bag_end_ns = info.end_ns
-        wanted = set(self._strings("topics"))
-        missing = sorted(wanted - set(self.reader.topics))
+        self.bag_start_ns = self.reader.info().start_ns
+        missing = sorted(set(p.topics) - set(self.reader.topics))
         if missing:
             self.get_logger().warning(f"not in the bag: {', '.join(missing)}")
 
-        self.outputs: dict[str, _Output] = {}
+        self.outputs: dict[str, _Output] = {}  # by the bag's topic name
         for name, topic in sorted(self.reader.topics.items()):
-            if wanted and name not in wanted:
+            if p.topics and name not in p.topics:
                 continue
             try:
                 cls = message_class(topic.msgtype)
             except (ImportError, AttributeError, ValueError):
                 self.get_logger().warning(f"{name}: type {topic.msgtype!r} not installed; skipped")
                 continue
-            qos, warning = offer_for_recorded(topic.offered_qos_profiles, depth=depth)
+            qos, warning = offer_for_recorded(topic.offered_qos_profiles, depth=p.queue_depth)
             if warning:
                 self.get_logger().warning(f"{name}: {warning}")
             out_topic = remaps.get(name, name)
@@ -139,11 +93,11 @@ class Player(Node):
                 raise BagError(where, f"not a valid topic name ({first_line(exc)})") from None
             self.outputs[name] = _Output(out_topic, publisher)
         self.clock_pub: Publisher | None = None
-        if clock:
+        if p.clock:
             if any(o.topic == CLOCK_TOPIC for o in self.outputs.values()):
                 self.get_logger().info("the bag has /clock: playing it, not generating one")
             else:
-                clock_cls = message_class("rosgraph_msgs/msg/Clock")
+                clock_cls = message_class(CLOCK_TYPE)
                 self.clock_pub = self.create_publisher(clock_cls, CLOCK_TOPIC, QoSProfile(depth=10))
                 self._clock_msg = clock_cls()
         self.published = 0
@@ -154,106 +108,45 @@ class Player(Node):
                 self._warned.add(warning)
                 self.get_logger().warning(warning)
 
-    def _strings(self, name: str) -> list[str]:
-        # rcl turns `-p name:=[]` into "not set".
-        try:
-            value = self.get_parameter(name).value
-        except ParameterUninitializedException:
-            return []
-        return [str(v) for v in value if str(v)]
-
     def _publish_clock(self, bag_ns: int) -> None:
-        if self.clock_pub is None:
-            return
+        assert self.clock_pub is not None
         self._clock_msg.clock.sec, self._clock_msg.clock.nanosec = ns_parts(bag_ns)
         self.clock_pub.publish(self._clock_msg)
 
+    def _publish(self, topic: str, data: bytes) -> None:
+        self.outputs[topic].publisher.publish(data)
+
     def wait_for_subscribers(self, stop: StopSignals) -> None:
         """Wait (up to `wait_for_subscribers` s) until every publisher has a subscriber."""
-        if self.wait_subscribers <= 0 or not self.outputs:
+        wait = self.p.wait_for_subscribers
+        if wait <= 0 or not self.outputs:
             return
-        deadline = time.monotonic() + self.wait_subscribers
+        deadline = time.monotonic() + wait
         while not stop and time.monotonic() < deadline:
             if all(o.publisher.get_subscription_count() for o in self.outputs.values()):
                 return
             time.sleep(0.02)
         if not stop:
-            lonely = [
-                o.topic for o in self.outputs.values() if not o.publisher.get_subscription_count()
-            ]
-            self.get_logger().warning(
-                f"no subscriber after {self.wait_subscribers:g} s on {', '.join(lonely)}; playing"
-            )
+            lonely = [o.topic for o in self.outputs.values()
+                      if not o.publisher.get_subscription_count()]
+            self.get_logger().warning(f"no subscriber after {wait:g} s on {', '.join(lonely)}; "
+                                      "playing")
 
     def play(self, stop: StopSignals) -> None:
         """Play the bag once (or until `stop`, forever with ``loop``)."""
-        begin = self.bag_start_ns + int(self.start_offset * 1e9)
+        begin = self.bag_start_ns + int(self.p.start_offset * 1e9)
         topics = list(self.outputs)
-        while not stop:
-            end = time.monotonic() + self.delay
-            while not stop and (left := end - time.monotonic()) > 0:
-                time.sleep(min(left, 0.05))
-            if stop:
-                break
-            self._play_once(begin, topics, stop)
+        clock = self._publish_clock if self.clock_pub is not None else None
+        while sleep_unless(self.p.delay, stop):
+            self.published += play_once(self.reader.messages(topics), begin, self.p.rate, stop,
+                                        self._publish, clock, self.p.clock_period)
             self._warn_new()
-            if not self.loop or not topics:
+            if not self.p.loop or not topics:
                 break
-
-    def _play_once(self, begin: int, topics: list[str], stop: StopSignals) -> None:
-        t0 = time.monotonic()
-        next_clock = t0
-        scale = 1e-9 / self.rate
-        last_ns = begin
-        for msg in self.reader.messages(topics):
-            if msg.log_time_ns < begin:
-                continue
-            due = t0 + (msg.log_time_ns - begin) * scale
-            while True:
-                if stop:
-                    return
-                now = time.monotonic()
-                if self.clock_pub is not None and now >= next_clock:
-                    # Never past the message still to come (a late wake-up would put it
-                    # ahead), so /clock never runs backwards when the message is played.
-                    clock_ns = begin + int((now - t0) * self.rate * 1e9)
-                    self._publish_clock(min(clock_ns, msg.log_time_ns))
-                    next_clock = now + self.clock_period
-                if now >= due:
-                    break
-                wake = min(due, next_clock) if self.clock_pub is not None else due
-                time.sleep(max(0.0, min(wake - now, 0.05)))
-            data = msg.data if isinstance(msg.data, bytes) else bytes(msg.data)
-            self.outputs[msg.topic].publisher.publish(data)
-            self.published += 1
-            last_ns = msg.log_time_ns
-        self._publish_clock(max(last_ns, begin))
 
     def linger(self, timeout: float = 5.0) -> None:
         """Wait until reliable subscribers acknowledged everything (bounded)."""
-        wait_for_acknowledgements([out.publisher for out in self.outputs.values()], timeout)
-
-
-@contextlib.contextmanager
-def serving(node: Node, stop: StopSignals) -> Iterator[None]:
-    """The node's services (its parameters: `ros2 param get/set` is answered, a set refused
-    as read-only) answered in a thread while the main thread plays."""
-    done = threading.Event()
-    executor = SingleThreadedExecutor(context=node.context)
-    executor.add_node(node)
-
-    def serve() -> None:
-        while not done.is_set() and not stop:
-            executor.spin_once(timeout_sec=0.1)
-
-    thread = threading.Thread(target=serve, name="player-services", daemon=True)
-    thread.start()
-    try:
-        yield
-    finally:
-        done.set()
-        thread.join()
-        executor.shutdown()
+        wait_for_acknowledgements([o.publisher for o in self.outputs.values()], timeout)
 
 
 def main(args: list[str] | None = None) -> int:
