@@ -56,16 +56,17 @@ def strings(node: Node, name: str, default: tuple[str, ...] = ()) -> list[str]:
 class RecorderParameters:
     """The recorder's parameters (the node's docstring says what each does)."""
 
-    output: str
+    output: str  # the bag folder or .mcap file, its default filled in
     topics: list[str]
-    exclude: list[str]
+    exclude: list[str]  # the defaults when unset
+    include_hidden: bool
     compression: str
+    flush_interval: float  # s
+    # the subscriptions
     qos_override_reliable: bool
     queue_depth: int
-    poll_period: float
-    flush_interval: float
-    include_hidden: bool
-    use_sim_time: bool
+    poll_period: float  # s; 0 = 0.5
+    use_sim_time: bool  # log times on /clock
 
     @classmethod
     def declare(cls, node: Node) -> RecorderParameters:
@@ -108,15 +109,16 @@ class PlayerParameters:
     """The player's parameters (the node's docstring says what each does)."""
 
     bag: str
-    rate: float
-    loop: bool
-    start_offset: float
-    topics: list[str]
+    topics: list[str]  # empty ones dropped
     remap: list[str]
+    # the timing: bag time runs `rate` times the monotonic clock, from `start_offset` s on
+    rate: float
+    start_offset: float
+    loop: bool
+    delay: float  # s before each play
+    wait_for_subscribers: float  # s
     clock: bool
-    clock_period: float
-    wait_for_subscribers: float
-    delay: float
+    clock_period: float  # s, 1 / clock_frequency
     queue_depth: int
 
     @classmethod
@@ -144,10 +146,11 @@ class PlayerParameters:
         params.refuse_unknown_overrides()
         if not bag:
             raise BagError("bag", "parameter is required (a bag folder or .mcap file)")
-        return cls(bag, rate, loop, start_offset,
-                   [t for t in strings(node, "topics") if t],
-                   [r for r in strings(node, "remap") if r], clock, clock_period, wait, delay,
-                   depth)
+        return cls(bag=bag, topics=[t for t in strings(node, "topics") if t],
+                   remap=[r for r in strings(node, "remap") if r], rate=rate,
+                   start_offset=start_offset, loop=loop, delay=delay,
+                   wait_for_subscribers=wait, clock=clock, clock_period=clock_period,
+                   queue_depth=depth)
 
 
 def bag_node(cls: Callable[[], N]) -> Callable[[], N]:
