@@ -251,10 +251,10 @@ def test_a_remap_to_a_bad_topic_name_is_one_line_and_exit_2(ros_env, tmp_path):
     with BagWriter(bag) as writer:
         writer.add_topic("/odom", "nav_msgs/msg/Odometry")
         writer.write("/odom", serialize_message(Odometry()), T0)
-    proc = NodeProcess("player", {"bag": str(bag), "remap": "['/odom:=/9bad name']"},
-                       ros_env, tmp_path / "remap.log")
+    proc = bag_node("player", {"bag": str(bag), "remap": "['/odom:=/9bad name']"},
+                    ros_env, tmp_path / "remap.log")
     assert proc.wait(30) == 2
-    lines = proc.log().splitlines()
+    lines = proc.text().splitlines()
     assert len(lines) == 1 and lines[0].startswith(
         "player: remap /odom:=/9bad name: not a valid topic name"), lines
 
