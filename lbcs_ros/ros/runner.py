@@ -26,6 +26,7 @@ from rclpy.node import Node
 from rclpy.publisher import Publisher
 from rclpy.qos import ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
+from rclpy.timer import Timer
 
 from lbcs_ros.bag.errors import BagError
 from lbcs_ros.core.jit import prepare_jit
@@ -75,6 +76,15 @@ class CallbackTimes:
         p99 = data[min(len(data) - 1, int(0.99 * len(data)))]
         return (f"{self.what} CPU time over {len(data)} callbacks: "
                 f"p50 {p50 * 1e6:.0f} us, p99 {p99 * 1e6:.0f} us")
+
+
+def retimed(node: Node, timer: Timer | None, period: float,
+            callback: Callable[[], None]) -> Timer | None:
+    """`timer` again at a new period (a run-time rate parameter); None (not started) stays."""
+    if timer is None:
+        return None
+    node.destroy_timer(timer)
+    return node.create_timer(period, callback)
 
 
 def wait_for_acknowledgements(publishers: Sequence[Publisher | None],

@@ -140,6 +140,12 @@ class GoalPlanner:
                              f"{took * 1e3:.1f} ms: {len(planned.landmarks)} landmarks{length}; "
                              "in force from the next odom")
 
+    def plan_check(self) -> list[str]:
+        """What the plan check found wrong with the accepted goal's plan (it still runs)."""
+        plan = self.pending
+        assert plan is not None and plan.scenario.landmark_plan is not None
+        return list(plan.scenario.landmark_plan.violations)
+
     def untrusted(self, reason: str) -> None:
         """Odometry is not trusted now (`OdomTrust`); `reason` ends a refusal's line."""
         self.distrust = reason

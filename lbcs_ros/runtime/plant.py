@@ -66,3 +66,14 @@ class Plant:
         """The status as the simulator's log says it; a collision names the obstacle."""
         text = VERDICTS[status]
         return f"{text} with obstacles[{self.hit}]" if status == "collision" else text
+
+    def collision(self) -> str:
+        """The simulator's error line when the last step entered an obstacle."""
+        return f"t = {self.t:g} s: the step entered obstacles[{self.hit}]"
+
+    def summary(self, status: str) -> str:
+        """The simulator's line at the finish: when, how, the pose and its distance."""
+        x, y, theta = self.state
+        return (f"finished at t = {self.t:g} s: {self.verdict(status)}; pose "
+                f"({x:.4f}, {y:.4f}, {theta:.4f}), "
+                f"distance {self.system.distance_to_target(self.state):.4f}")

@@ -221,11 +221,13 @@ class CommandHold:
         self.answered = True
         self.holding = False
 
-    def command(self, twist: Twist3, wall: float) -> None:
-        """A finite cmd_vel arrived (for this step, if stamped)."""
+    def command(self, twist: Twist3, wall: float, for_this_step: bool = True) -> None:
+        """A finite cmd_vel arrived; not `for_this_step` (stamped for an earlier one), it is
+        the newest command but does not answer this step's odometry nor count as fresh."""
         self.twist = twist
-        self.received = wall
-        self.answered = True
+        if for_this_step:
+            self.received = wall
+            self.answered = True
 
     def asked(self, wall: float) -> None:
         """Odometry of a new step went out: its answer is awaited."""

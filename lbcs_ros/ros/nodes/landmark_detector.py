@@ -13,9 +13,9 @@ force at the next odom stamp; a refused goal (another frame, inside an obstacle,
 unreachable) is logged with its reason and the plan in force stays; the same goal again is
 planned again. Only trusted odometry is acted on (`lbcs_ros.runtime.odometry`: one
 publisher, stamps forward, a restart said); a goal not in force `goal_timeout` s after it
-was accepted is said in one line. Plans go out on
-`lbcs/plan` (nav_msgs/Path, transient local) and `lbcs/plan_markers`, and every odom's
-answer names its plan on `lbcs/plan_stamp` (the protocol: `lbcs_ros.runtime.goals`).
+was accepted is said in one line. Plans go out on `lbcs/plan` (nav_msgs/Path, transient
+local) and `lbcs/plan_markers`, and every odom's answer names its plan on `lbcs/plan_stamp`
+(the protocol: `lbcs_ros.runtime.goals`).
 """
 
 from __future__ import annotations
@@ -134,10 +134,8 @@ class LandmarkDetector(Node):
         out = self.out  # refilled, not rebuilt, every odom
         out.header.stamp = msg.header.stamp
         out.header.frame_id = msg.header.frame_id or self.frame
-        if sub.landmark >= 0:
-            out.point.x, out.point.y, out.point.z = sub.xl, sub.yl, 0.0
-        else:
-            out.point.x, out.point.y, out.point.z = NO_LANDMARK_POINT
+        point = (sub.xl, sub.yl, 0.0) if sub.landmark >= 0 else NO_LANDMARK_POINT
+        out.point.x, out.point.y, out.point.z = point
         self.pub.publish(out)
         self.stamp_out.header.stamp = msg.header.stamp
         self.stamp_pub.publish(self.stamp_out)
@@ -159,13 +157,8 @@ class LandmarkDetector(Node):
     def on_goal(self, msg: PoseStamped) -> None:
         p = msg.pose.position
         verdict = self.planner.goal(stamp_ns(msg.header.stamp), msg.header.frame_id, p.x, p.y)
-        if not verdict.accepted:
-            self.get_logger().warning(verdict.text)
-            return
-        self.get_logger().info(verdict.text)
-        plan = self.planner.pending
-        assert plan is not None and plan.scenario.landmark_plan is not None
-        for problem in plan.scenario.landmark_plan.violations:
+        (self.get_logger().info if verdict.accepted else self.get_logger().warning)(verdict.text)
+        for problem in self.planner.plan_check() if verdict.accepted else ():
             self.get_logger().warning(f"goal_pose: plan check: {problem}")
 
     def watch_goal(self) -> None:
