@@ -49,3 +49,15 @@ def test_a_step_into_an_obstacle_is_a_collision_naming_it(scenario: Scenario) ->
     plant.step((2.0, 0.0, 0.0))  # 0.2 m towards its centre: inside the robot's reach
     assert plant.status() == "collision"
     assert plant.verdict("collision") == f"{VERDICTS['collision']} with obstacles[0]"
+
+
+def test_the_finish_is_told_in_one_line(scenario: Scenario) -> None:
+    plant = Plant(scenario.build_system(), (*scenario.target, 0.0), 0.1, 10.0,
+                  stop_at_target=True)
+    plant.step((0.0, 0.0, 0.0))
+    x, y = scenario.target
+    assert plant.summary("reached") == (
+        f"finished at t = 0.1 s: {VERDICTS['reached']}; pose ({x:.4f}, {y:.4f}, 0.0000), "
+        f"distance {plant.system.distance_to_target(plant.state):.4f}")
+    plant.hit = 3
+    assert plant.collision() == "t = 0.1 s: the step entered obstacles[3]"
