@@ -41,8 +41,8 @@ from lbcs_ros.scenario import Scenario
 
 
 class Note(NamedTuple):
-    """A line for the node's log: level "info", "warning" or "error"; `throttled` lines
-    are said at most every few seconds."""
+    """A line for the node's log: level "info" or "warning"; a `throttled` warning is said
+    at most every few seconds."""
 
     level: str
     text: str

@@ -8,10 +8,8 @@ In lockstep it computes each odom stamp's command once, pairing odom and action 
 stamp (an odom sent again: `lbcs_ros.runtime.pairing`); in real time it uses the latest
 action landmark. Odometry is acted on only while one publisher sends it
 (`lbcs_ros.runtime.odometry`); a watchdog commands zero once when odometry is older than
-`odom_timeout`; NaN or inf odometry is ignored. The command path (`v_max`, the acceleration
-limits, the held-command guard, the target, the stall watch) is `lbcs_ros.runtime.control`.
-It follows the detector's plans (`lbcs/plan`), reading each action landmark in the plan its
-`lbcs/plan_stamp` names.
+`odom_timeout`; NaN or inf odometry is ignored. The command path (`v_max`, acceleration
+limits, guard, target, stall watch, the detector's plans) is `lbcs_ros.runtime.control`.
 """
 
 from __future__ import annotations
@@ -76,8 +74,7 @@ class Controller(Node):
 
     def times(self) -> tuple[float, float]:
         """(node clock, wall clock) in seconds, for the watchdogs."""
-        return (self.get_clock().now().nanoseconds * 1e-9,
-                self.wall.now().nanoseconds * 1e-9)
+        return self.get_clock().now().nanoseconds * 1e-9, self.wall.now().nanoseconds * 1e-9
 
     @timed
     def on_odom(self, msg: Odometry) -> None:
@@ -157,10 +154,14 @@ class Controller(Node):
                 self.answer(self.pairing.landmark(r))
 
     def say(self, notes: Sequence[Note | None]) -> None:
-        for note in notes:
-            if note is not None:
-                log = getattr(self.get_logger(), note.level)
-                log(note.text, throttle_duration_sec=5.0) if note.throttled else log(note.text)
+        # One call site per kind of line: rclpy keys a line's severity and throttle by it.
+        for note in filter(None, notes):
+            if note.throttled:
+                self.get_logger().warning(note.text, throttle_duration_sec=5.0)
+            elif note.level == "warning":
+                self.get_logger().warning(note.text)
+            else:
+                self.get_logger().info(note.text)
 
     def answer(self, pair: tuple[tuple[Odometry, State], Ready] | None) -> None:
         """Lockstep: the command for an odom and its action landmark, in that one's plan."""
@@ -177,8 +178,7 @@ class Controller(Node):
 
     def command(self, msg: Odometry, pose: State, sub: Subsystem) -> Twist | TwistStamped:
         t = stamp_ns(msg.header.stamp) * 1e-9
-        # The acceleration limits run over the odom stamps in lockstep (the simulator's
-        # steps), on the node's clock in real time.
+        # The limits' clock: the odom stamps in lockstep (the steps), else the node's clock.
         now = t if self.lockstep else self.get_clock().now().nanoseconds * 1e-9
         out = self.path.command(pose, sub, t, now)
         self.say(out.notes)

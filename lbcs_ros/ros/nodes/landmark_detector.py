@@ -157,8 +157,11 @@ class LandmarkDetector(Node):
     def on_goal(self, msg: PoseStamped) -> None:
         p = msg.pose.position
         verdict = self.planner.goal(stamp_ns(msg.header.stamp), msg.header.frame_id, p.x, p.y)
-        (self.get_logger().info if verdict.accepted else self.get_logger().warning)(verdict.text)
-        for problem in self.planner.plan_check() if verdict.accepted else ():
+        if not verdict.accepted:
+            self.get_logger().warning(verdict.text)
+            return
+        self.get_logger().info(verdict.text)
+        for problem in self.planner.plan_check():
             self.get_logger().warning(f"goal_pose: plan check: {problem}")
 
     def watch_goal(self) -> None:
@@ -186,9 +189,7 @@ class LandmarkDetector(Node):
     def describe(self, landmark: int) -> str:
         if landmark < 0:
             return "none"
-        if landmark == len(self.scenario.landmarks):
-            return "the target"
-        return str(landmark)
+        return "the target" if landmark == len(self.scenario.landmarks) else str(landmark)
 
 
 def main(args: Sequence[str] | None = None) -> None:
