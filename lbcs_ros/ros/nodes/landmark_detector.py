@@ -13,9 +13,9 @@ force at the next odom stamp; a refused goal (another frame, inside an obstacle,
 unreachable) is logged with its reason and the plan in force stays; the same goal again is
 planned again. Only trusted odometry is acted on (`lbcs_ros.runtime.odometry`: one
 publisher, stamps forward, a restart said); a goal not in force `goal_timeout` s after it
-was accepted is said in one line. Plans go out on
-`lbcs/plan` (nav_msgs/Path, transient local) and `lbcs/plan_markers`, and every odom's
-answer names its plan on `lbcs/plan_stamp` (the protocol: `lbcs_ros.runtime.goals`).
+was accepted is said in one line. Plans go out on `lbcs/plan` (nav_msgs/Path, transient
+local) and `lbcs/plan_markers`, and every odom's answer names its plan on `lbcs/plan_stamp`
+(the protocol: `lbcs_ros.runtime.goals`).
 """
 
 from __future__ import annotations
@@ -41,7 +41,7 @@ from lbcs_ros.ros.params import NodeParameters
 from lbcs_ros.ros.plan_messages import PLAN_QOS, path_message, plan_stamp
 from lbcs_ros.ros.poses import checked_pose
 from lbcs_ros.ros.qos import LATCHED_QOS, STREAM_QOS, declare_odom_qos
-from lbcs_ros.ros.runner import CallbackTimes, run_node, timed
+from lbcs_ros.ros.runner import CallbackTimes, run_node, say, timed
 from lbcs_ros.ros.scenario_params import ScenarioParameters, declare_control_point_offset
 from lbcs_ros.runtime.goals import GoalPlanner, Plan
 from lbcs_ros.runtime.odometry import OdomTrust
@@ -126,7 +126,7 @@ class LandmarkDetector(Node):
             self.planner.restart()
         again = self.planner.replan(stamp, pose)
         if again is not None:
-            (self.get_logger().info if again.accepted else self.get_logger().warning)(again.text)
+            say(self, again.accepted, again.text)
         adopted = self.planner.odom(stamp, pose)
         if adopted is not None:
             self.adopt(adopted)
@@ -134,10 +134,8 @@ class LandmarkDetector(Node):
         out = self.out  # refilled, not rebuilt, every odom
         out.header.stamp = msg.header.stamp
         out.header.frame_id = msg.header.frame_id or self.frame
-        if sub.landmark >= 0:
-            out.point.x, out.point.y, out.point.z = sub.xl, sub.yl, 0.0
-        else:
-            out.point.x, out.point.y, out.point.z = NO_LANDMARK_POINT
+        point = (sub.xl, sub.yl, 0.0) if sub.landmark >= 0 else NO_LANDMARK_POINT
+        out.point.x, out.point.y, out.point.z = point
         self.pub.publish(out)
         self.stamp_out.header.stamp = msg.header.stamp
         self.stamp_pub.publish(self.stamp_out)
@@ -159,13 +157,10 @@ class LandmarkDetector(Node):
     def on_goal(self, msg: PoseStamped) -> None:
         p = msg.pose.position
         verdict = self.planner.goal(stamp_ns(msg.header.stamp), msg.header.frame_id, p.x, p.y)
+        say(self, verdict.accepted, verdict.text)
         if not verdict.accepted:
-            self.get_logger().warning(verdict.text)
             return
-        self.get_logger().info(verdict.text)
-        plan = self.planner.pending
-        assert plan is not None and plan.scenario.landmark_plan is not None
-        for problem in plan.scenario.landmark_plan.violations:
+        for problem in self.planner.plan_check():
             self.get_logger().warning(f"goal_pose: plan check: {problem}")
 
     def watch_goal(self) -> None:
@@ -193,9 +188,7 @@ class LandmarkDetector(Node):
     def describe(self, landmark: int) -> str:
         if landmark < 0:
             return "none"
-        if landmark == len(self.scenario.landmarks):
-            return "the target"
-        return str(landmark)
+        return "the target" if landmark == len(self.scenario.landmarks) else str(landmark)
 
 
 def main(args: Sequence[str] | None = None) -> None:
