@@ -1,6 +1,7 @@
 # SPDX-License-Identifier: Apache-2.0
-"""The bag nodes' executables are wiring (issue 17): at most 200 lines each, their logic in
-ROS-free `lbcs_ros.bag` modules and their shared rclpy plumbing in `lbcs_ros.ros.bag_nodes`."""
+"""The node executables are wiring: at most 200 lines each (ros2/examples size), their logic
+in ROS-free modules (`lbcs_ros.runtime`, and `lbcs_ros.bag` for the bag nodes) and their
+shared rclpy plumbing in `lbcs_ros.ros`."""
 
 from __future__ import annotations
 
@@ -15,8 +16,15 @@ PACKAGE = Path(__file__).resolve().parents[2] / "lbcs_ros"
 MAX_LINES = 200
 
 
-@pytest.mark.parametrize("node", ["recorder", "player"])
-def test_a_bag_node_file_is_at_most_200_lines(node: str) -> None:
+NODES = sorted(p.stem for p in (PACKAGE / "ros" / "nodes").glob("*.py") if p.stem != "__init__")
+
+
+def test_every_executable_is_a_node_file() -> None:
+    assert NODES == ["controller", "landmark_detector", "player", "recorder", "simulator"]
+
+
+@pytest.mark.parametrize("node", NODES)
+def test_a_node_file_is_at_most_200_lines(node: str) -> None:
     path = PACKAGE / "ros" / "nodes" / f"{node}.py"
     lines = len(path.read_text(encoding="utf-8").splitlines())
     assert lines <= MAX_LINES, f"{path.name}: {lines} lines, at most {MAX_LINES} (wiring only)"
