@@ -26,6 +26,7 @@ from lbcs_ros.io.limits import MAX_STEPS_PER_RUN
 from lbcs_ros.planning.landmarks import LandmarkPlan, PlanningSettings
 from lbcs_ros.planning.paths import PlannedPath
 from lbcs_ros.scenario import build, serialise
+from lbcs_ros.scenario.lidar import LidarSettings
 from lbcs_ros.scenario.world_map import MapSettings
 
 
@@ -62,6 +63,9 @@ class Gains:
     beta: tuple[float, ...]
     lam: float
     epsilon: float
+    beta_found: float = 0.0
+    """beta_k of the disks a scan finds: gains.beta if one number, else the largest listed
+    (a found obstacle repels at least as strongly as any listed one)."""
 
 
 @dataclass(frozen=True)
@@ -110,6 +114,10 @@ class Scenario:
     """One line each: what the file allows but the run may not like (e.g. a detection
     world's landmark in an obstacle's reach)."""
     world_map: MapSettings | None = None  # the `map:` section; its disks are in obstacles
+    lidar: LidarSettings | None = None  # the simulated laser (`lidar:`): the scan is on
+    unknown_obstacles: FloatArray = dataclasses.field(
+        default_factory=lambda: np.zeros((0, 3)))
+    """Disks only the simulated world holds, found through the scan (not in `obstacles`)."""
 
     @property
     def plan(self) -> PlannedPath | None:

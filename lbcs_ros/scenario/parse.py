@@ -29,10 +29,10 @@ from lbcs_ros.io.files import read_yaml
 from lbcs_ros.planning.landmarks import (
     PlanningSettings,
     base_alpha,
-    check_outside,
     inside,
     plan_scenario,
 )
+from lbcs_ros.scenario.lidar import LidarSettings
 from lbcs_ros.scenario.model import CarParams, Gains, Integration, Scenario
 from lbcs_ros.scenario.random_worlds import random_disks
 from lbcs_ros.scenario.schema import CHECKS, KEYS, LEAVES, MODELS, RULES, STEERING
@@ -103,8 +103,15 @@ def parse_scenario(data: Any, overrides: Mapping[str, Any] | None = None,
     world_map = _world_map(root, source)
     obstacles = join_obstacles(_disks(root.get("obstacles", []), "obstacles", robot_radius,
                                       start[:2], target, None, positive_radius=True), world_map)
+    lidar = _lidar(root)
+    unknown = _disks(root.get("unknown_obstacles", []), "unknown_obstacles", robot_radius,
+                     start[:2], target, None, positive_radius=True)
+    if len(unknown) and lidar is None:
+        raise ScenarioError("unknown_obstacles", "need a lidar section (they are found only "
+                            "through the simulated scan)")
+    everything = np.vstack((obstacles, unknown))  # the true world, for the checks below
     landmarks = _disks(root.get("landmarks", []), "landmarks", robot_radius, start[:2], target,
-                       obstacles, positive_radius=False)
+                       everything, positive_radius=False)
     n, q = len(landmarks), len(obstacles)
 
     detection = None
@@ -117,7 +124,8 @@ def parse_scenario(data: Any, overrides: Mapping[str, Any] | None = None,
     elif "detection" in root:
         raise ScenarioError("detection", "only for rule: detection")
 
-    gains = _gains(_mapping(_require(root, "gains", ""), "gains"), rule, n, q)
+    gains = _gains(_mapping(_require(root, "gains", ""), "gains"), rule, n, q,
+                   scanned=lidar is not None)
     integ = _integration(_mapping(_require(root, "integration", ""), "integration"))
     # Local-minimum detection (on by default): slow and flat for `dwell` seconds.
     stall = StallSettings(**_settings(_mapping(root.get("stall", {}), "stall"), "stall"))
@@ -140,12 +148,12 @@ def parse_scenario(data: Any, overrides: Mapping[str, Any] | None = None,
     # paper's random landmarks are not kept out of the obstacles: there it is a warning.
     hand_placed = () if planning.enabled else enumerate(landmarks)
     for what, point in (("start", start[:2]), ("target.position", target)):
-        check_outside(point, what, obstacles, robot_radius)
+        _check_outside(point, what, obstacles, unknown, robot_radius)
     warnings: list[str] = []
     for i, lm in hand_placed:
         if rule != "detection":
-            check_outside(lm[:2], f"landmarks[{i}]", obstacles, robot_radius)
-        elif (reason := inside(lm[:2], obstacles, robot_radius)):
+            _check_outside(lm[:2], f"landmarks[{i}]", obstacles, unknown, robot_radius)
+        elif (reason := _inside(lm[:2], obstacles, unknown, robot_radius)):
             warnings.append(f"landmarks[{i}]: {reason}; the robot cannot reach it, only "
                             "be steered by it")
     if start[0] == target[0] and start[1] == target[1]:  # else (12) blames landmarks[0]
@@ -157,7 +165,8 @@ def parse_scenario(data: Any, overrides: Mapping[str, Any] | None = None,
         target=(target[0], target[1]), target_radius=target_radius, robot_radius=robot_radius,
         car=car, landmarks=landmarks, obstacles=obstacles, gains=gains, detection=detection,
         integration=integ, stall=stall, escape=escape, source=source, planning=planning,
-        limits=limits, v_max=v_max, guard=guard, warnings=tuple(warnings), world_map=world_map)
+        limits=limits, v_max=v_max, guard=guard, warnings=tuple(warnings), world_map=world_map,
+        lidar=lidar, unknown_obstacles=unknown)
     if not planning.enabled:
         scenario.build_system()  # the rules' own checks (e.g. a landmark beyond the target)
     _check_steps(integ)  # last of the checks, before any work (planning is work)
@@ -174,6 +183,44 @@ def _world_map(root: dict[str, Any], source: str) -> MapSettings | None:
         raise ScenarioError("gains.beta", "must be one number with a map (one beta for the "
                             "listed obstacles and the map's disks alike)")
     return settings
+
+
+def _inside(point: Any, obstacles: FloatArray, unknown: FloatArray, robot_radius: float
+            ) -> str | None:
+    """`inside` for the true world: the listed obstacles, then the unknown ones."""
+    reason = inside(point, obstacles, robot_radius)
+    if reason is None and len(unknown):
+        reason = inside(point, unknown, robot_radius)
+        if reason is not None:
+            reason = "inside unknown_" + reason.removeprefix("inside ")
+    return reason
+
+
+def _check_outside(point: Any, what: str, obstacles: FloatArray, unknown: FloatArray,
+                   robot_radius: float) -> None:
+    if (reason := _inside(point, obstacles, unknown, robot_radius)) is not None:
+        raise ScenarioError(what, reason)
+
+
+def _lidar(root: dict[str, Any]) -> LidarSettings | None:
+    """The `lidar:` section (`lbcs_ros.scenario.lidar`)."""
+    if "lidar" not in root:
+        return None
+    section = _mapping(root["lidar"], "lidar")
+    _check_keys(section, "lidar", "lidar")
+    values: dict[str, Any] = {}
+    for key in KEYS["lidar"]:
+        where, leaf = f"lidar.{key}", LEAVES[f"lidar.{key}"]
+        value = section.get(key, leaf.default)
+        if leaf.kind == "integer":
+            values[key] = _whole(value, where, int(leaf.lo or 0))
+            if leaf.hi is not None and values[key] > leaf.hi:
+                raise ScenarioError(where, f"must be <= {leaf.hi:.0f}, got {values[key]}")
+        elif leaf.kind == "vector":
+            values[key] = tuple(_vector(value, where, leaf.size))
+        else:
+            values[key] = _leaf(value, where)
+    return LidarSettings(**values)
 
 
 def _choice(mapping: dict[str, Any], key: str, options: tuple[str, ...]) -> str:
@@ -228,7 +275,9 @@ def _car(car: dict[str, Any]) -> CarParams:
     )
 
 
-def _gains(g: dict[str, Any], rule: str, n: int, q: int) -> Gains:
+def _gains(g: dict[str, Any], rule: str, n: int, q: int, scanned: bool = False) -> Gains:
+    """The gains; `scanned` (a lidar): obstacles may be found, so beta and epsilon are
+    needed even with none listed (`Gains.beta_found`)."""
     _check_keys(g, "gains", "gains")
     if rule in ("hierarchical", "planned"):
         alpha = _per_item(_require(g, "alpha", "gains"), "gains.alpha", n + 1)
@@ -241,17 +290,26 @@ def _gains(g: dict[str, Any], rule: str, n: int, q: int) -> Gains:
         alpha = (0.0,) * (n + 1)
         lam = _leaf(_require(g, "lambda", "gains"), "gains.lambda")
     beta: tuple[float, ...] = ()
+    beta_found = 0.0
     if q:
         beta = _per_item(_require(g, "beta", "gains"), "gains.beta", q)
+        beta_found = max(beta)
+    if scanned:
+        if "beta" not in g:
+            raise ScenarioError("gains.beta", "needed with a lidar (the beta_k of the "
+                                "obstacles the scan finds)")
+        if not q:
+            beta_found = _per_item(g["beta"], "gains.beta", 1)[0]
     epsilon = _leaf(g.get("epsilon", LEAVES["gains.epsilon"].default), "gains.epsilon")
-    if q and epsilon == 0.0:
-        raise ScenarioError("gains.epsilon", "must be > 0 with obstacles (H of (23))")
+    if (q or scanned) and epsilon == 0.0:
+        raise ScenarioError("gains.epsilon", "must be > 0 with obstacles or a lidar (H of "
+                            "(23))")
     return Gains(
         mu=_leaf(g.get("mu", LEAVES["gains.mu"].default), "gains.mu"),
         varphi=_leaf(g.get("varphi", LEAVES["gains.varphi"].default), "gains.varphi"),
         alpha=alpha,
         gamma=_leaf(_require(g, "gamma", "gains"), "gains.gamma"),
-        beta=beta, lam=lam, epsilon=epsilon)
+        beta=beta, lam=lam, epsilon=epsilon, beta_found=beta_found)
 
 
 def _settings(m: dict[str, Any], section: str, **defaults: Any) -> dict[str, Any]:

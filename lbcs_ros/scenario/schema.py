@@ -18,6 +18,8 @@ from lbcs_ros.core.stall import EscapeSettings, StallSettings
 from lbcs_ros.io.checks import Checks
 from lbcs_ros.io.limits import MAX_NUMBER, MAX_STEPS_PER_RUN
 from lbcs_ros.planning.landmarks import PlanningSettings
+from lbcs_ros.scenario.lidar import KEYS as LIDAR_KEYS
+from lbcs_ros.scenario.lidar import LidarSettings
 
 MODELS = ("point_mass", "car")
 RULES = ("hierarchical", "detection", "planned")
@@ -29,7 +31,7 @@ CHECKS = Checks(ScenarioError, limit=MAX_NUMBER)
 KEYS: dict[str, tuple[str, ...]] = {
     "": ("name", "description", "model", "rule", "start", "target", "robot_radius", "v_max",
          "car", "landmarks", "obstacles", "gains", "detection", "integration", "stall",
-         "escape", "planning", "limits", "guard", "map"),
+         "escape", "planning", "limits", "guard", "map", "lidar", "unknown_obstacles"),
     "target": ("position", "radius"),
     "car": ("eta", "l", "clearance", "v_max", "chi", "phi_max", "steering"),
     "gains": ("mu", "varphi", "alpha", "gamma", "beta", "lambda", "epsilon"),
@@ -42,6 +44,7 @@ KEYS: dict[str, tuple[str, ...]] = {
     "planning": ("enabled", "margin", "spacing", "capture", "alpha", "replan"),
     "limits": ("max_accel", "max_decel"),
     "guard": ("enabled", "latency_steps", "margin"),
+    "lidar": LIDAR_KEYS,
 }
 
 
@@ -70,6 +73,7 @@ _STALL = StallSettings()
 _ESCAPE = EscapeSettings()
 _PLANNING = PlanningSettings()
 _GUARD = GuardSettings()
+_LIDAR = LidarSettings()
 LEAVES: dict[str, Leaf] = {
     "name": Leaf("text"), "description": Leaf("text", ""),
     "model": Leaf("choice", choices=MODELS), "rule": Leaf("choice", choices=RULES),
@@ -121,6 +125,15 @@ LEAVES: dict[str, Leaf] = {
     "guard.enabled": Leaf("flag", _GUARD.enabled),  # sampled mode and the controller node
     "guard.latency_steps": Leaf("number", _GUARD.latency_steps, lo=0.0),  # hold (1 + this) dt
     "guard.margin": Leaf("number", _GUARD.margin, **_POSITIVE),  # m, beyond r_ok + r_a
+    # The simulated laser (scenario.lidar); its presence switches the scan on.
+    "lidar.beams": Leaf("integer", _LIDAR.beams, lo=1.0, hi=100_000.0),
+    "lidar.field_of_view": Leaf("number", _LIDAR.field_of_view, hi=2.0 * math.pi, **_POSITIVE),
+    "lidar.range_min": Leaf("number", _LIDAR.range_min, lo=0.0, hi=1000.0),  # m
+    "lidar.range_max": Leaf("number", _LIDAR.range_max, hi=1000.0, **_POSITIVE),  # m
+    "lidar.rate": Leaf("number", _LIDAR.rate, hi=1000.0, **_POSITIVE),  # Hz of simulated time
+    "lidar.noise_std": Leaf("number", _LIDAR.noise_std, lo=0.0, hi=10.0),  # m, returns only
+    "lidar.mounting": Leaf("vector", list(_LIDAR.mounting), size=3),  # x, y, yaw on base_link
+    "lidar.seed": Leaf("integer", _LIDAR.seed, lo=0.0, hi=2.0**31 - 1),
 }
 
 

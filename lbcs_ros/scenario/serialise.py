@@ -31,6 +31,8 @@ def to_mapping(scenario: Scenario) -> dict[str, Any]:
         gains["lambda"] = g.lam
     if len(scenario.obstacles):
         gains["beta"] = list(g.beta)
+    elif scenario.lidar is not None:
+        gains["beta"] = g.beta_found
     i = scenario.integration
     out: dict[str, Any] = {
         "name": scenario.name, "description": scenario.description, "model": scenario.model,
@@ -63,6 +65,10 @@ def to_mapping(scenario: Scenario) -> dict[str, Any]:
     if scenario.detection is not None:
         out["detection"] = {"range": scenario.detection.range_,
                             "half_angle": scenario.detection.half_angle}
+    if scenario.lidar is not None:  # only then: recordings of runs without it stay as they were
+        out["lidar"] = scenario.lidar.to_mapping()
+        if len(scenario.unknown_obstacles):
+            out["unknown_obstacles"] = scenario.unknown_obstacles.tolist()
     return out
 
 
@@ -81,6 +87,9 @@ def world(scenario: Scenario) -> dict[str, Any]:
         out["car"] = {key: m["car"][key] for key in _WORLD_CAR}
     if scenario.landmark_plan is not None:
         out["plan"] = plan_record(scenario.landmark_plan)
+    for key in ("lidar", "unknown_obstacles"):  # for plots: what the scan could find
+        if key in m:
+            out[key] = m[key]
     if scenario.world_map is not None:  # for plots; to_mapping lists the map's disks instead
         out["map"] = scenario.world_map.to_mapping()
     return out
