@@ -1,0 +1,222 @@
+# SPDX-License-Identifier: Apache-2.0
+"""Scan -> obstacles -> replan, without ROS: what the robot knows of its world (docs/scans.md).
+
+`Sensing` holds the known disks (the scenario's obstacles, the map's disks among them) and
+a `ScanWatch` (its obstacle layer, the odometry, the plan check). Fed odometry and scans, it
+says which disks the robot knows now (known + the layer's), whether the plan ahead is
+blocked, and makes a new plan (`planning.landmarks.plan_landmarks`) from the robot's pose
+with every disk known now. It counts the scans and the replans. The controller node and
+`lbcs simulate` (`runtime.scanned_run`) call the same object.
+
+The disks the layer finds take `Gains.beta_found` in (25); a world's `field()` is
+`world().field()`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from lbcs_ros.core.errors import ScenarioError
+from lbcs_ros.core.potentials import FloatArray
+from lbcs_ros.perception.lidar import Grid
+from lbcs_ros.perception.obstacle_layer import ObstacleLayer
+from lbcs_ros.perception.scan import LaserScan, Mounting
+from lbcs_ros.perception.transforms import Pose2D
+from lbcs_ros.planning.blocked import piece_distances
+from lbcs_ros.planning.landmarks import LandmarkPlan, plan_landmarks
+from lbcs_ros.planning.paths import PlannedPath
+from lbcs_ros.runtime.scans import ScanResult, ScanWatch
+from lbcs_ros.scenario.model import Scenario
+
+# Layer cells per robot radius by default: fine against the robot, few disks for (24).
+CELLS_PER_RADIUS = 10.0
+
+
+def default_resolution(scenario: Scenario) -> float:
+    """The layer's cell size (m) when none is given: r_a / CELLS_PER_RADIUS, at least 0.05."""
+    return max(0.05, scenario.robot_radius / CELLS_PER_RADIUS)
+
+
+def world_layer(scenario: Scenario, resolution: float | None = None) -> ObstacleLayer:
+    """An obstacle layer covering what the lidar can see of the scenario's world.
+
+    With a map: aligned with the map's grid (its occupied cells known). Without: a square
+    of its own around start, target and every disk, grown by the lidar's range."""
+    if scenario.world_map is not None:
+        grid = scenario.world_map.grid()
+        known = grid.blocked(scenario.world_map.unknown_is_occupied)
+        return ObstacleLayer(known.shape, grid.resolution, grid.origin[:2], known=known)
+    res = default_resolution(scenario) if resolution is None else float(resolution)
+    reach = scenario.lidar.range_max if scenario.lidar is not None else 0.0
+    disks = np.vstack((scenario.obstacles, scenario.unknown_obstacles)).reshape(-1, 3)
+    xs = [scenario.start[0], scenario.target[0], *(disks[:, 0] - disks[:, 2]),
+          *(disks[:, 0] + disks[:, 2])]
+    ys = [scenario.start[1], scenario.target[1], *(disks[:, 1] - disks[:, 2]),
+          *(disks[:, 1] + disks[:, 2])]
+    half = 0.5 * max(max(xs) - min(xs), max(ys) - min(ys)) + reach + res
+    own = ObstacleLayer.around((0.5 * (max(xs) + min(xs)), 0.5 * (max(ys) + min(ys))), half,
+                               res)
+    # The cells the known disks meet are known: a return from a known disk is not new.
+    # Without noise a return lies on the disk, in such a cell, so no margin is needed.
+    noisy = scenario.lidar is not None and scenario.lidar.noise_std > 0.0
+    return ObstacleLayer(own.marked.shape, res, own.origin,
+                         known=disk_cells(scenario.obstacles, own), known_margin=int(noisy))
+
+
+def disk_cells(disks: FloatArray, layer: ObstacleLayer) -> np.ndarray:
+    """(rows, cols) bool: the cells of `layer`'s grid that some disk [x, y, r] meets."""
+    rows, cols = layer.marked.shape
+    res = layer.resolution
+    out = np.zeros((rows, cols), dtype=bool)
+    for x, y, r in np.asarray(disks, dtype=float).reshape(-1, 3):
+        j0 = max(0, math.floor((y - r - layer.origin[1]) / res))
+        i0 = max(0, math.floor((x - r - layer.origin[0]) / res))
+        i1 = min(cols - 1, math.floor((x + r - layer.origin[0]) / res))
+        j1 = min(rows - 1, math.floor((y + r - layer.origin[1]) / res))
+        if i0 > i1 or j0 > j1:
+            continue
+        cx = layer.origin[0] + (np.arange(i0, i1 + 1) + 0.5) * res
+        cy = layer.origin[1] + (np.arange(j0, j1 + 1) + 0.5) * res
+        # the nearest point of each cell to the centre
+        nx = np.clip(x, cx - 0.5 * res, cx + 0.5 * res)
+        ny = np.clip(y, cy - 0.5 * res, cy + 0.5 * res)
+        out[j0:j1 + 1, i0:i1 + 1] |= ((ny[:, None] - y) ** 2 + (nx[None, :] - x) ** 2) <= r * r
+    return out
+
+
+class TrueWorld:
+    """What the simulated lidar sees: the obstacles, the unknown obstacles and the map's
+    own cells (not their disks); one noise generator per run (`LidarSettings.rng`)."""
+
+    def __init__(self, scenario: Scenario) -> None:
+        if scenario.lidar is None:
+            raise ScenarioError("lidar", "needed to simulate a scan")
+        self.lidar = scenario.lidar
+        self.sensor = scenario.lidar.sensor()
+        q = len(scenario.obstacles)
+        listed = scenario.obstacles
+        self.grid: Grid | None = None
+        if scenario.world_map is not None:  # the map's cells stop beams, not their cover
+            grid = scenario.world_map.grid()
+            self.grid = Grid(grid.blocked(scenario.world_map.unknown_is_occupied),
+                             grid.resolution, grid.origin)
+            q -= len(scenario.world_map.disks())
+            listed = scenario.obstacles[:q]
+        self.disks = np.vstack((listed, scenario.unknown_obstacles)).reshape(-1, 3)
+        self.rng = scenario.lidar.rng()
+
+    def scan(self, pose: Pose2D, stamp_ns: int) -> LaserScan:
+        """One simulated scan at `pose` (all beams at `stamp_ns`: time_increment 0)."""
+        s = self.sensor
+        ranges = s.scan(pose, self.disks, self.grid, self.rng if s.noise_std > 0.0 else None)
+        return LaserScan(s.angle_min, s.angle_increment, 0.0, s.range_min, s.range_max,
+                         ranges, int(stamp_ns))
+
+
+@dataclass
+class SensedScan:
+    """One processed scan: the watch's result, and whether the plan ahead is blocked."""
+
+    result: ScanResult
+    blocked: bool
+
+
+class Sensing:
+    """The robot's knowledge of its world, scan by scan (module doc).
+
+    `scenario` gives the known disks, gains, radius and target; `layer` defaults to
+    `world_layer(scenario)`; `mounting` to the scenario's lidar's (else centred).
+    """
+
+    def __init__(self, scenario: Scenario, layer: ObstacleLayer | None = None,
+                 mounting: Pose2D | None = None) -> None:
+        self.scenario = scenario
+        self.known = np.asarray(scenario.obstacles, dtype=float).reshape(-1, 3)
+        if mounting is None:
+            lidar = scenario.lidar
+            mounting = Pose2D(*lidar.mounting) if lidar is not None else Pose2D(0.0, 0.0, 0.0)
+        layer = world_layer(scenario) if layer is None else layer
+        clear = scenario.lidar.range_max if scenario.lidar is not None else None
+        self.watch = ScanWatch(layer, Mounting.of(mounting), scenario.robot_radius,
+                               clear_range=clear)
+        plan = scenario.landmark_plan
+        self.plan: LandmarkPlan | None = plan
+        if plan is not None:
+            self.watch.set_path(plan.path)
+            self.watch.margin = plan.margin
+        self.scans = 0
+        self.replans = 0
+        self.found: FloatArray = np.zeros((0, 3))  # the layer's disks, after the last scan
+        self._world: Scenario | None = scenario
+
+    @property
+    def layer(self) -> ObstacleLayer:
+        return self.watch.layer
+
+    @property
+    def path(self) -> PlannedPath | None:
+        return self.plan.path if self.plan is not None else None
+
+    def disks(self) -> FloatArray:
+        """(a) Every disk the robot knows now: the known ones, then the layer's."""
+        return np.vstack((self.known, self.found))
+
+    def world(self) -> Scenario:
+        """The scenario with every disk known now as its obstacles (beta_found for the
+        layer's): what the potentials (24), the guard and the planner take."""
+        if self._world is None:
+            s = self.scenario
+            beta = (*s.gains.beta, *(s.gains.beta_found,) * len(self.found))
+            self._world = dataclasses.replace(
+                s, obstacles=self.disks(), gains=dataclasses.replace(s.gains, beta=beta),
+                landmark_plan=self.plan)
+        return self._world
+
+    def add_odometry(self, stamp_ns: int, pose: Pose2D) -> list[SensedScan]:
+        """An odometry pose; the scans it completes, processed (`ScanWatch.add_odometry`)."""
+        return [self._sensed(r) for r in self.watch.add_odometry(stamp_ns, pose)]
+
+    def add_scan(self, scan: LaserScan) -> SensedScan | None:
+        """A scan: processed now if odometry covers it, else later (by `add_odometry`)."""
+        result = self.watch.add_scan(scan)
+        return None if result is None else self._sensed(result)
+
+    def _sensed(self, result: ScanResult) -> SensedScan:
+        self.scans += 1
+        if len(result.update.added) or len(result.update.removed):
+            self.found = self.layer.disks()
+            self._world = None
+        return SensedScan(result, bool(result.replan))  # (b)
+
+    def progress(self, x: float, y: float) -> None:
+        """The robot is at (x, y): the pieces of the plan before the one nearest it are
+        passed, and no longer checked."""
+        path = self.path
+        if path is not None and len(path.vertices) > 1:
+            d = piece_distances(path, np.array([[x, y]]))[:, 0]
+            self.watch.ahead = max(self.watch.ahead, int(np.argmin(d)))
+
+    def replan(self, x: float, y: float, attempt: int = 0) -> LandmarkPlan | str:
+        """(c) A plan from (x, y) to the target among every disk known now, or why there is
+        none; a plan is kept (the check goes on against it) and counted."""
+        plan = plan_landmarks(self.world(), (float(x), float(y)), self.scenario.target,
+                              attempt)
+        if isinstance(plan, LandmarkPlan):
+            self.replans += 1
+            self.plan = plan
+            self.watch.set_path(plan.path)
+            self.watch.margin = plan.margin
+            self._world = None
+        return plan
+
+    def clearance(self, x: float, y: float) -> float:
+        """The robot's gap to the nearest known disk at (x, y) (inf with none)."""
+        d = self.disks()
+        if not len(d):
+            return math.inf
+        return float((np.hypot(d[:, 0] - x, d[:, 1] - y) - d[:, 2]).min()
+                     - self.scenario.robot_radius)
