@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import Protocol
 
 import numpy as np
 
@@ -375,11 +376,26 @@ def check_run_memory(steps: float) -> None:
         raise ScenarioError("integration.t_final", f"{reason}; lower t_final or raise dt")
 
 
+class Sensed(Protocol):
+    """A world the robot learns while it runs (`lbcs_ros.runtime.scanned_run`): `simulate`
+    stops every `period_steps` steps and calls `sense`, which may hand back a new system
+    (more obstacles in its field, a new plan in its rule); `true_hit` checks the motion of
+    steps k0..k1 - 1 (rows k0..k1 - 1 of the table, then `state` at k1) against the true
+    world: (step, obstacle, x, y) of the first that entered one, else None."""
+
+    period_steps: int
+
+    def sense(self, k: int, state: State, system: System) -> System | None: ...
+
+    def true_hit(self, table: np.ndarray, k0: int, k1: int, state: State
+                 ) -> tuple[int, int, float, float] | None: ...
+
+
 def simulate(system: System, start: State, dt: float, t_final: float, mode: str = "safe",
              safe_fraction: float = 0.5, stop_at_target: bool = True,
              stall: StallSettings | None = None, escape: EscapeSettings | None = None,
              limits: AccelerationLimits | None = None, guard: GuardSettings | None = None,
-             delay_steps: int = 0) -> Run:
+             delay_steps: int = 0, sensed: Sensed | None = None) -> Run:
     """Integrate from `start` until t_final, the target (if `stop_at_target`), or a failure.
 
     With `stall` settings a local minimum ends the run as "stalled" unless the rule answers
@@ -387,7 +403,9 @@ def simulate(system: System, start: State, dt: float, t_final: float, mode: str 
     which (`stall_without_progress`) any `dwell` without progress is a stall. A stateful rule
     (`reset`) starts afresh. `limits` (sampled mode only) rate-limit the commands; the
     `guard` (sampled mode, on by default) scales each held command; `delay_steps` (sampled
-    mode only) applies command k during step k + delay_steps.
+    mode only) applies command k during step k + delay_steps. `sensed`: the world changes
+    between chunks of `sensed.period_steps` (`Sensed`); without it the chunks are as they
+    always were.
     """
     if mode not in MODES:
         raise ValueError(f"mode: must be one of {', '.join(MODES)}, got {mode!r}")
@@ -422,13 +440,30 @@ def simulate(system: System, start: State, dt: float, t_final: float, mode: str 
     previous = (0.0, 0.0)
     carry = np.zeros(9)
     k, resume = 0, False
+    next_sense, checked = 0, 0
     while True:  # in chunks; resumed from a stall with the rule's new landmark (or plan)
+        until = k + CHUNK_STEPS
+        if sensed is not None:
+            if k >= next_sense:
+                changed = sensed.sense(k, state, system)
+                if changed is not None:
+                    system = changed
+                    carry[4] = 0.0  # the barrier sums of the new field, at this state
+                next_sense = k + sensed.period_steps
+            until = min(until, next_sense)
         status, k, *rest = integrate(
             system.field.data, system.law, system.rule.data, float(system.target_radius),
             MODES.index(mode), float(dt), steps, k, resume, *state, *previous,
             float(safe_fraction), bool(stop_at_target), window, *bounds, out, gradients,
-            guard_data, pending, k + CHUNK_STEPS, carry)
+            guard_data, pending, until, carry)
         state, previous = (rest[0], rest[1], rest[2]), (rest[3], rest[4])
+        if sensed is not None:
+            hit = sensed.true_hit(out, checked, k, state)
+            if hit is not None:  # into an obstacle the loop did not know (yet)
+                status, k = COLLISION, hit[0]
+                rest[5], rest[6], rest[7] = hit[1], hit[2], hit[3]
+                break
+            checked = k
         if status == PAUSED:  # a pending Ctrl-C is raised here
             resume = False
             continue

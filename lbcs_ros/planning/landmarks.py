@@ -368,16 +368,25 @@ class PathRule(TableRule):
 
     def on_stall(self, x: float, y: float) -> bool:
         """Replan from (x, y); False when there is no replanner, no attempt left, or no way."""
-        if self.replanner is None or len(self.replans) >= self.attempts:
+        stalls = sum(1 for r in self.replans if "cause" not in r)  # a scan's are not counted
+        if self.replanner is None or stalls >= self.attempts:
             return False
-        plan = self.replanner(x, y, len(self.replans))
+        plan = self.replanner(x, y, stalls)
         if plan is None:
             return False
+        self.follow(x, y, plan)
+        return True
+
+    def follow(self, x: float, y: float, plan: PathPlan, cause: str | None = None) -> None:
+        """Load `plan`, made from (x, y), as the plan in force (a stall's replan, or one for
+        `cause`, e.g. "scan": a scan found the plan blocked; those do not use up attempts)."""
         next_p = self.subsystems[-1].p + 1
-        self.replans.append({"at": [float(x), float(y)], "first_p": next_p, "plan": plan})
+        record: dict[str, Any] = {"at": [float(x), float(y)], "first_p": next_p, "plan": plan}
+        if cause is not None:
+            record["cause"] = cause
+        self.replans.append(record)
         self._load((float(x), float(y)), np.asarray(plan.landmarks, dtype=float),
                    plan.alpha, first_p=next_p)
-        return True
 
     def notes(self) -> dict[str, Any]:
         """For the run's record: the replans, in order."""

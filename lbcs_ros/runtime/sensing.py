@@ -32,6 +32,11 @@ from lbcs_ros.planning.paths import PlannedPath
 from lbcs_ros.runtime.scans import ScanResult, ScanWatch
 from lbcs_ros.scenario.model import Scenario
 
+# A plan is blocked when a new disk takes more than this share of the margin it was planned
+# with (it still keeps the rest): a plan that passes a half-seen obstacle at its margin is
+# not replanned for every cell more of that obstacle the next scans show.
+BLOCKING_SHARE = 0.5
+
 # Layer cells per robot radius by default: fine against the robot, few disks for (24).
 CELLS_PER_RADIUS = 10.0
 
@@ -147,7 +152,7 @@ class Sensing:
         self.plan: LandmarkPlan | None = plan
         if plan is not None:
             self.watch.set_path(plan.path)
-            self.watch.margin = plan.margin
+            self.watch.margin = BLOCKING_SHARE * plan.margin
         self.scans = 0
         self.replans = 0
         self.found: FloatArray = np.zeros((0, 3))  # the layer's disks, after the last scan
@@ -200,6 +205,12 @@ class Sensing:
             d = piece_distances(path, np.array([[x, y]]))[:, 0]
             self.watch.ahead = max(self.watch.ahead, int(np.argmin(d)))
 
+    def recheck(self, seen: SensedScan) -> SensedScan:
+        """`seen` with its blocked pieces from `watch.ahead` on only (after `progress`)."""
+        blocked = seen.result.blocked[seen.result.blocked >= self.watch.ahead]
+        result = dataclasses.replace(seen.result, blocked=blocked)
+        return SensedScan(result, bool(result.replan))
+
     def replan(self, x: float, y: float, attempt: int = 0) -> LandmarkPlan | str:
         """(c) A plan from (x, y) to the target among every disk known now, or why there is
         none; a plan is kept (the check goes on against it) and counted."""
@@ -209,7 +220,7 @@ class Sensing:
             self.replans += 1
             self.plan = plan
             self.watch.set_path(plan.path)
-            self.watch.margin = plan.margin
+            self.watch.margin = BLOCKING_SHARE * plan.margin
             self._world = None
         return plan
 

@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING
 
 from lbcs_ros.core.controllers import FEASIBLE_LAW, POINT_MASS_LAW, STEERING_LAW, LawData
 from lbcs_ros.core.errors import ScenarioError
-from lbcs_ros.core.integration import simulate
+from lbcs_ros.core.integration import Sensed, simulate
 from lbcs_ros.core.record import Run
 from lbcs_ros.core.switching import DetectionRule, HierarchicalRule, SwitchingRule
 from lbcs_ros.core.system import System
@@ -55,17 +55,21 @@ def build_system(scenario: Scenario) -> System:
 
 
 def run(scenario: Scenario, mode: str | None = None, dt: float | None = None,
-        t_final: float | None = None) -> Run:
-    """Simulate `scenario` with its integration settings unless overridden."""
+        t_final: float | None = None, system: System | None = None,
+        sensed: Sensed | None = None) -> Run:
+    """Simulate `scenario` with its integration settings unless overridden; `system` and
+    `sensed`: a run that learns its world (`lbcs_ros.runtime.scanned_run`)."""
     integ = scenario.integration
-    result = simulate(build_system(scenario), scenario.start, dt or integ.dt,
+    result = simulate(system if system is not None else build_system(scenario),
+                      scenario.start, dt or integ.dt,
                       t_final or integ.t_final, mode or integ.mode, integ.safe_fraction,
                       integ.stop_at_target, scenario.stall, scenario.escape, scenario.limits,
-                      scenario.guard, integ.delay_steps)
+                      scenario.guard, integ.delay_steps, sensed)
     result.world = scenario.world()
     replans = result.notes.get("replans")
     if replans is not None:
         result.world["replans"] = [{"at": r["at"], "first_p": r["first_p"],
-                                 **plan_record(r["plan"])} for r in replans]
+                                    **({"cause": r["cause"]} if "cause" in r else {}),
+                                    **plan_record(r["plan"])} for r in replans]
     return result
 

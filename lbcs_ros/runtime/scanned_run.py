@@ -1,0 +1,154 @@
+# SPDX-License-Identifier: Apache-2.0
+"""`lbcs simulate` with a lidar: the closed loop that finds its obstacles by the scan.
+
+The compiled loop (`core.integration.simulate`) runs in chunks of one scan period
+(`lidar.rate`); between two chunks `ScanLoop.sense` simulates the scan at the pose
+(`sensing.TrueWorld`: obstacles, unknown obstacles, the map's cells), feeds it to
+`sensing.Sensing`, and when the plan ahead is blocked replans from the pose among every
+disk known now; the next chunk runs with the field (24) of those disks and the new plan.
+The potentials, the guard and the planner see only what is known; the motion of every step
+is checked against the true world (the listed obstacles with the map's disks, and the
+unknown ones): the chord between the recorded states, in sampled mode the held motion of
+the applied command, as the compiled loop judges a collision.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import numpy as np
+
+from lbcs_ros.core.guard import motion_contact
+from lbcs_ros.core.integration import THETA, V, W, X, Y
+from lbcs_ros.core.potentials import REACH, FloatArray
+from lbcs_ros.core.record import Run
+from lbcs_ros.core.system import System
+from lbcs_ros.core.vehicles import State
+from lbcs_ros.perception.scan import HIT
+from lbcs_ros.perception.transforms import NS, Pose2D
+from lbcs_ros.planning.landmarks import LandmarkPlan, PathRule
+from lbcs_ros.runtime.sensing import Sensing, TrueWorld
+from lbcs_ros.scenario.build import build_system
+from lbcs_ros.scenario.build import run as run_system
+from lbcs_ros.scenario.model import Scenario
+
+
+class ScanLoop:
+    """The `core.integration.Sensed` of a scenario with a lidar (module doc)."""
+
+    def __init__(self, scenario: Scenario, dt: float, mode: str) -> None:
+        assert scenario.lidar is not None
+        self.scenario = scenario
+        self.dt = dt
+        self.mode = mode
+        self.period_steps = max(1, round(scenario.lidar.period / dt))
+        self.sensing = Sensing(scenario)
+        # every scan is placed at its own odometry pose: a short history is enough
+        self.sensing.watch.history_ns = round(2 * scenario.lidar.period * NS)
+        self.world = TrueWorld(scenario)
+        everything = np.vstack((scenario.obstacles, scenario.unknown_obstacles))
+        self.true_disks = everything
+        self.true_field = dataclasses.replace(scenario, obstacles=everything, gains=(
+            dataclasses.replace(scenario.gains, beta=(1.0,) * len(everything)))).field().data
+        self.scan_replans = 0
+        self.failed_replans: list[str] = []
+        self.last_points: FloatArray = np.zeros((0, 2))
+        self.rule: PathRule | None = None
+
+    def attach(self, system: System) -> None:
+        """The run's system: its path rule's stall replans plan among the disks known now."""
+        if isinstance(system.rule, PathRule):
+            self.rule = system.rule
+            system.rule.replanner = self._stall_replan
+
+    def _stall_replan(self, x: float, y: float, attempt: int) -> LandmarkPlan | None:
+        plan = self.sensing.replan(x, y, attempt)
+        return plan if isinstance(plan, LandmarkPlan) else None
+
+    def sense(self, k: int, state: State, system: System) -> System | None:
+        x, y, theta = (float(v) for v in state)
+        pose = Pose2D(x, y, theta)
+        stamp = round(k * self.dt * NS)
+        sensing = self.sensing
+        before = sensing.found
+        sensing.add_odometry(stamp, pose)
+        seen = sensing.add_scan(self.world.scan(pose, stamp))
+        assert seen is not None  # odometry at the scan's own stamp covers it
+        points = seen.result.points
+        self.last_points = points.ends[points.kind == HIT]
+        if seen.blocked:
+            sensing.progress(x, y)  # only then: what the robot has passed no longer counts
+            seen = sensing.recheck(seen)
+        if seen.blocked and self.rule is not None:
+            plan = sensing.replan(x, y)
+            if isinstance(plan, LandmarkPlan):
+                self.rule.follow(x, y, plan, cause="scan")
+                self.scan_replans += 1
+            else:  # no way among the disks known now: go on, the stall replans later
+                self.failed_replans.append(f"t = {k * self.dt:g} s: {plan}")
+        if sensing.found is before:
+            return None
+        return dataclasses.replace(system, field=sensing.world().field())
+
+    def true_hit(self, table: np.ndarray, k0: int, k1: int, state: State
+                 ) -> tuple[int, int, float, float] | None:
+        if k1 <= k0 or not len(self.true_disks):
+            return None
+        pts = np.vstack((table[k0:k1, [X, Y]], [[state[0], state[1]]]))
+        obs = self.true_field.obstacles
+        if self.mode == "sampled":
+            return self._held_hit(table, k0, k1, pts)
+        a, b = pts[:-1], pts[1:]
+        e = b - a
+        length2 = np.einsum("ij,ij->i", e, e)
+        c = obs[None, :, :2] - a[:, None, :]
+        u = np.clip(np.einsum("ijk,ik->ij", c, e) / np.where(length2 > 0.0, length2, 1.0)[:, None],
+                    0.0, 1.0)
+        gap2 = ((c - u[:, :, None] * e[:, None, :]) ** 2).sum(axis=2) - obs[None, :, REACH] ** 2
+        steps, disks = np.nonzero(gap2 <= 0.0)
+        if not steps.size:
+            return None
+        j = int(steps[0])
+        return k0 + j, int(disks[0]), float(b[j, 0]), float(b[j, 1])
+
+    def _held_hit(self, table: np.ndarray, k0: int, k1: int, pts: FloatArray
+                  ) -> tuple[int, int, float, float] | None:
+        """Sampled mode: the held motion of the command applied in each step (row j - d's)."""
+        law = self.scenario.car
+        car = law is not None
+        eta = law.eta if law is not None else 0.0
+        d = self.scenario.integration.delay_steps
+        for j in range(k0, k1):
+            v, w = (table[j - d, V], table[j - d, W]) if j >= d else (0.0, 0.0)
+            theta = table[j, THETA]
+            gap, nearest = motion_contact(self.true_field.obstacles, car, eta, table[j, X],
+                                          table[j, Y], theta, v, w, self.dt)
+            if not gap > 0.0 and nearest >= 0:
+                n = j + 1 - k0
+                return j, nearest, float(pts[n, 0]), float(pts[n, 1])
+        return None
+
+    def record(self) -> dict[str, Any]:
+        """What the run learnt, for its world (CSV header, plots)."""
+        s = self.sensing
+        return {"scans": s.scans, "replans": self.scan_replans, "found": len(s.found),
+                "found_disks": s.found.tolist(), "failed_replans": self.failed_replans,
+                "last_scan": self.last_points.tolist()}
+
+
+def run_scanned(scenario: Scenario, mode: str | None = None, dt: float | None = None,
+                t_final: float | None = None) -> Run:
+    """Simulate `scenario` closed-loop with its simulated scan (module doc); without a lidar
+    the plain run."""
+    if scenario.lidar is None:
+        return scenario.run(mode, dt, t_final)
+    step = dt or scenario.integration.dt
+    loop = ScanLoop(scenario, step, mode or scenario.integration.mode)
+    system = build_system(scenario)
+    loop.attach(system)
+    run = run_system(scenario, mode, dt, t_final, system=system, sensed=loop)
+    run.world["scan"] = loop.record()
+    if run.collision is not None and run.collision.obstacle >= len(scenario.obstacles):
+        run.notes["unknown_obstacle"] = run.collision.obstacle - len(scenario.obstacles)
+    return run
