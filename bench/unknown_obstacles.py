@@ -27,36 +27,27 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 from machine_info import cpu_model, git_commit
 
 from lbcs_ros.core.errors import ScenarioError
 from lbcs_ros.runtime.scanned_run import run_scanned
 from lbcs_ros.scenario import parse_scenario
 from lbcs_ros.scenario.model import Scenario
+from lbcs_ros.scenario.unknown import ACCEPTANCE_LIDAR, with_unknown_obstacles
 from lbcs_ros.sweep import load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 SPEC = ROOT / "config" / "sweeps" / "planned_9_4.yaml"
 RESULTS = ROOT / "bench" / "results" / "unknown_obstacles.json"
-LIDAR = {"beams": 360, "range_max": 12.0}
+LIDAR = ACCEPTANCE_LIDAR
 TARGET_REACHED = 0.99
 
 
 def unknown_world(i: int, fraction: float = 0.5) -> Scenario:
-    """World i of planned_9_4 with round-down(fraction * q) of its disks (drawn with seed i)
+    """World i of planned_9_4 with floor(fraction * q) of its disks (drawn with seed i)
     unknown and the lidar on; the landmarks planned among the known ones."""
-    mapping = dict(load_spec(SPEC).task(i, 0).scenario)
-    drawn = parse_scenario({**mapping, "planning": {**mapping["planning"], "enabled": False},
-                            "rule": "detection"})
-    disks = drawn.obstacles
-    hidden = np.random.default_rng(i).choice(len(disks), int(fraction * len(disks)),
-                                             replace=False)
-    unknown = np.zeros(len(disks), dtype=bool)
-    unknown[hidden] = True
-    mapping.update(obstacles=disks[~unknown].tolist(), unknown_obstacles=disks[unknown].tolist(),
-                   landmarks=drawn.landmarks.tolist(), lidar=dict(LIDAR))
-    return parse_scenario(mapping)
+    return parse_scenario(with_unknown_obstacles(dict(load_spec(SPEC).task(i, 0).scenario),
+                                                 fraction, i, LIDAR))
 
 
 def one(i: int) -> dict[str, Any]:
@@ -104,7 +95,7 @@ def summary(rows: list[dict[str, Any]], wanted: int, seconds: float) -> dict[str
         if rows else None,
         "seconds": seconds,
         "not_reached": [r for r in rows if r["status"] != "reached"],
-        "commit": git_commit(), "machine": platform.machine(), "cpu": cpu_model(),
+        "commit": git_commit(ROOT), "machine": platform.machine(), "cpu": cpu_model(),
         "python": platform.python_version(),
     }
 

@@ -12,6 +12,7 @@ from typing import Any
 from lbcs_ros.core import MODES, Run, ScenarioError, UnreachableError, format_switching_record
 from lbcs_ros.core.record import VERDICTS
 from lbcs_ros.io.outputs import input_named, write_text_atomically
+from lbcs_ros.runtime.scanned_run import run_scanned
 from lbcs_ros.scenario import Scenario, load_scenario
 
 
@@ -87,7 +88,7 @@ def run(args: argparse.Namespace) -> int:
     for warning in scenario.warnings:
         print(f"lbcs simulate: {args.scenario}: warning: {warning}", file=sys.stderr)
     try:
-        result = scenario.run()
+        result = run_scanned(scenario)  # without a lidar: scenario.run()
     except ScenarioError as exc:  # e.g. limits with a mode other than sampled
         print(f"lbcs simulate: {args.scenario}: {exc}", file=sys.stderr)
         return 2
@@ -130,7 +131,15 @@ def report(scenario: Scenario, result: Run, quiet: bool = False) -> str:
                      f"{plan.path.length:.4g} m path (margin {plan.margin:g}, spacing "
                      f"{plan.spacing:g}, capture {plan.capture:g})")
         lines += [f"plan check       {v}" for v in plan.violations]
-    if "replans" in s:  # the path rule: how often it replanned after a stall
+    scan = result.world.get("scan")
+    if scan is not None:  # a lidar: the closed loop with the simulated scan
+        stalls = sum(1 for r in result.notes.get("replans", []) if "cause" not in r)
+        lines.append(f"scan             {scan['scans']} scans, {scan['replans']} replans "
+                     f"(plan blocked), {stalls} after stalls, {scan['found']} disks found "
+                     f"(of {len(scenario.unknown_obstacles)} unknown obstacles)")
+        lines += [f"replan failed    {f['count']} time(s) from t = {f['first_t']:g} s: "
+                  f"{f['reason']}" for f in scan["failed_replans"]]
+    elif "replans" in s:  # the path rule: how often it replanned after a stall
         points = ", ".join(f"({r['at'][0]:.3g}, {r['at'][1]:.3g})"
                            for r in result.notes["replans"])
         lines.append(f"replans          {s['replans']}" + (f", from {points}" if points else ""))
@@ -140,8 +149,12 @@ def report(scenario: Scenario, result: Run, quiet: bool = False) -> str:
         lines.append(f"escapes          {len(escapes)} virtual landmark(s): {points}")
     if result.collision is not None:
         c = result.collision
-        lines.append(f"collision        obstacles[{c.obstacle}] at t = {c.t:g} s, "
-                     f"({c.x:.4g}, {c.y:.4g})")
+        which = f"obstacles[{c.obstacle}]"
+        if "unknown_obstacle" in result.notes:
+            which = f"unknown_obstacles[{result.notes['unknown_obstacle']}]"
+        elif "found_disk" in result.notes:
+            which = f"a disk the scan found (found[{result.notes['found_disk']}])"
+        lines.append(f"collision        {which} at t = {c.t:g} s, ({c.x:.4g}, {c.y:.4g})")
     lines += [
         f"final distance   {s['final_distance']:.6g}",
         f"time             {s['time']:g} s ({s['steps']} steps)",

@@ -52,9 +52,10 @@ class ScanLoop:
         self.true_field = dataclasses.replace(scenario, obstacles=everything, gains=(
             dataclasses.replace(scenario.gains, beta=(1.0,) * len(everything)))).field().data
         self.scan_replans = 0
-        self.failed_replans: list[str] = []
+        self.failed_replans: list[dict[str, Any]] = []
         self.last_points: FloatArray = np.zeros((0, 2))
         self.rule: PathRule | None = None
+        self.hit: tuple[int, int, float, float] | None = None  # into the true world
 
     def attach(self, system: System) -> None:
         """The run's system: its path rule's stall replans plan among the disks known now."""
@@ -85,11 +86,19 @@ class ScanLoop:
             if isinstance(plan, LandmarkPlan):
                 self.rule.follow(x, y, plan, cause="scan")
                 self.scan_replans += 1
-            else:  # no way among the disks known now: go on, the stall replans later
-                self.failed_replans.append(f"t = {k * self.dt:g} s: {plan}")
+            else:  # no way among the disks known now: go on (a stall replans later)
+                self._failed(k * self.dt, plan)
         if sensing.found is before:
             return None
         return dataclasses.replace(system, field=sensing.world().field())
+
+    def _failed(self, t: float, reason: str) -> None:
+        """A replan that found no way: counted per reason, the first time kept."""
+        for entry in self.failed_replans:
+            if entry["reason"] == reason:
+                entry["count"] += 1
+                return
+        self.failed_replans.append({"reason": reason, "first_t": t, "count": 1})
 
     def true_hit(self, table: np.ndarray, k0: int, k1: int, state: State
                  ) -> tuple[int, int, float, float] | None:
@@ -110,7 +119,8 @@ class ScanLoop:
         if not steps.size:
             return None
         j = int(steps[0])
-        return k0 + j, int(disks[0]), float(b[j, 0]), float(b[j, 1])
+        self.hit = (k0 + j, int(disks[0]), float(b[j, 0]), float(b[j, 1]))
+        return self.hit
 
     def _held_hit(self, table: np.ndarray, k0: int, k1: int, pts: FloatArray
                   ) -> tuple[int, int, float, float] | None:
@@ -126,7 +136,8 @@ class ScanLoop:
                                           table[j, Y], theta, v, w, self.dt)
             if not gap > 0.0 and nearest >= 0:
                 n = j + 1 - k0
-                return j, nearest, float(pts[n, 0]), float(pts[n, 1])
+                self.hit = (j, nearest, float(pts[n, 0]), float(pts[n, 1]))
+                return self.hit
         return None
 
     def record(self) -> dict[str, Any]:
@@ -149,6 +160,10 @@ def run_scanned(scenario: Scenario, mode: str | None = None, dt: float | None = 
     loop.attach(system)
     run = run_system(scenario, mode, dt, t_final, system=system, sensed=loop)
     run.world["scan"] = loop.record()
-    if run.collision is not None and run.collision.obstacle >= len(scenario.obstacles):
-        run.notes["unknown_obstacle"] = run.collision.obstacle - len(scenario.obstacles)
+    q = len(scenario.obstacles)
+    if run.collision is not None and run.collision.obstacle >= q:
+        # true_hit numbers the true world (obstacles, then unknown ones); the compiled loop
+        # the disks known (obstacles, then those found)
+        key = "unknown_obstacle" if loop.hit is not None else "found_disk"
+        run.notes[key] = run.collision.obstacle - q
     return run

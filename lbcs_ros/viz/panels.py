@@ -39,8 +39,10 @@ from lbcs_ros.viz.style import (
     OBSTACLE_COLOR,
     PLAN_COLOR,
     REPLAN_COLOR,
+    SCAN_COLOR,
     SNAPSHOT_COLORS,
     TARGET_COLOR,
+    UNKNOWN_COLOR,
     Color,
     subsystem_colors,
     subsystem_names,
@@ -106,7 +108,8 @@ def world_limits(canvas: Canvas) -> tuple[float, float, float, float]:
     if canvas.is_car and w.car is not None:
         reach = 0.5 * math.hypot(w.car.eta, w.car.l)  # the footprint's corners
     reach = max(reach, w.robot_radius)
-    for disks, extra in ((w.landmarks, 0.0), (w.obstacles, w.robot_radius)):
+    for disks, extra in ((w.landmarks, 0.0), (w.obstacles, w.robot_radius),
+                         (w.unknown_obstacles, 0.0)):
         if len(disks):
             r = disks[:, 2] + extra
             xs += [disks[:, 0] - r, disks[:, 0] + r]
@@ -159,6 +162,7 @@ def draw_world(ax: Axes, canvas: Canvas,
         handles += [Patch(facecolor=OBSTACLE_COLOR, label="obstacle"),
                     Patch(facecolor=MARGIN_COLOR, edgecolor=(0.8, 0.4, 0.35, 0.5),
                           linestyle="--", label=f"+ robot radius {w.robot_radius:.3g} m")]
+    handles += draw_scan(ax, w)
     handles += draw_plans(ax, canvas)
     numbers = w.numbers()
     for i, (lx, ly, r) in enumerate(w.landmarks):
@@ -181,6 +185,24 @@ def draw_world(ax: Axes, canvas: Canvas,
                 zorder=7)
         handles.append(Patch(facecolor=(*TARGET_COLOR[:3], 0.25), edgecolor=TARGET_COLOR,
                              label="target"))
+    return handles
+
+
+def draw_scan(ax: Axes, w: World) -> list[Patch | Line2D]:
+    """The unknown obstacles (hatched outlines: the planner knew them only once found) and
+    the last scan's returns."""
+    handles: list[Patch | Line2D] = []
+    for x, y, r in w.unknown_obstacles:
+        ax.add_patch(Circle((x, y), r, facecolor="none", edgecolor=UNKNOWN_COLOR, hatch="////",
+                            linewidth=1.0, zorder=2, gid="unknown obstacle"))
+    if len(w.unknown_obstacles):
+        handles.append(Patch(facecolor="none", edgecolor=UNKNOWN_COLOR, hatch="////",
+                             label="unknown obstacle (found by the scan)"))
+    if len(w.scan_points):
+        ax.plot(w.scan_points[:, 0], w.scan_points[:, 1], linestyle="none", marker=".",
+                markersize=2.0, color=SCAN_COLOR, zorder=5, gid="scan")
+        handles.append(Line2D([], [], linestyle="none", marker=".", color=SCAN_COLOR,
+                              label="last scan's returns"))
     return handles
 
 

@@ -9,7 +9,7 @@ the detection rule of Def. 8.1.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -63,6 +63,9 @@ class World:
     plans: tuple[PlanShape, ...] = ()
     map_file: str | None = None  # the map_server YAML of a scenario's `map:` section
     unknown_is_occupied: bool = True
+    unknown_obstacles: FloatArray = field(default_factory=lambda: np.zeros((0, 3)))
+    scan_points: FloatArray = field(default_factory=lambda: np.zeros((0, 2)))
+    """The returns of the run's last simulated scan (a scenario with `lidar`)."""
 
     @property
     def n(self) -> int:
@@ -200,7 +203,17 @@ def world_of(run: Run) -> World:
         robot_radius=robot_radius,
         landmarks=_disks(w.get("landmarks"), "landmarks"),
         obstacles=_disks(w.get("obstacles"), "obstacles"),
-        detection=detection, car=car, plans=_plans(w), **_map(w.get("map")))
+        detection=detection, car=car, plans=_plans(w), **_map(w.get("map")),
+        unknown_obstacles=_disks(w.get("unknown_obstacles"), "unknown_obstacles"),
+        scan_points=_scan_points(w.get("scan")))
+
+
+def _scan_points(value: Any) -> FloatArray:
+    if value is None:
+        return np.zeros((0, 2))
+    if not isinstance(value, dict):
+        raise PlotError("run world: scan: must be {scans, replans, last_scan, ...}")
+    return _points(value.get("last_scan", []), "scan.last_scan")
 
 
 def _map(value: Any) -> dict[str, Any]:
