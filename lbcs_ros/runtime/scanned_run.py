@@ -43,7 +43,9 @@ class ScanLoop:
         self.dt = dt
         self.mode = mode
         self.period_steps = max(1, round(scenario.lidar.period / dt))
-        self.sensing = Sensing(scenario)
+        # The simulated world is static: what a scan found stays found (a beam that grazes
+        # a cell of an obstacle's edge clears it in the layer; the plan would flicker).
+        self.sensing = Sensing(scenario, remember=True)
         # every scan is placed at its own odometry pose: a short history is enough
         self.sensing.watch.history_ns = round(2 * scenario.lidar.period * NS)
         self.world = TrueWorld(scenario)
