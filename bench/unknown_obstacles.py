@@ -13,7 +13,7 @@ has found too. Counted: statuses, collisions with the true world (all 15 disks, 
 step's motion), the scan-triggered replans (total, per world mean and max), the disks
 learnt; every world that is not reached is listed with why. Writes
 bench/results/unknown_obstacles.json after every `--save-every` worlds (`"complete"` says
-whether all were run).
+whether all were run; `--resume` runs the worlds not yet in it).
 """
 
 from __future__ import annotations
@@ -95,6 +95,8 @@ def summary(rows: list[dict[str, Any]], wanted: int, seconds: float) -> dict[str
         if rows else None,
         "seconds": seconds,
         "not_reached": [r for r in rows if r["status"] != "reached"],
+        "rows": [{k: r[k] for k in ("world", "status", "scans", "replans", "found",
+                                    "stall_replans", "cpu_s") if k in r} for r in rows],
         "commit": git_commit(ROOT), "machine": platform.machine(), "cpu": cpu_model(),
         "python": platform.python_version(),
     }
@@ -103,13 +105,20 @@ def summary(rows: list[dict[str, Any]], wanted: int, seconds: float) -> dict[str
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--worlds", type=int, default=1000)
-    ap.add_argument("--first", type=int, default=0)
+    ap.add_argument("--first", type=int, default=0)  # worlds first .. first + worlds - 1
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--save-every", type=int, default=25)
     ap.add_argument("--out", type=Path, default=RESULTS)
+    ap.add_argument("--resume", action="store_true",
+                    help="keep the worlds already in --out, run the rest")
     args = ap.parse_args()
-    worlds = range(args.first, args.first + args.worlds)
     rows: list[dict[str, Any]] = []
+    if args.resume and args.out.exists():
+        old = json.loads(args.out.read_text())
+        failed = {r["world"]: r for r in old["not_reached"]}
+        rows = [failed.get(r["world"], r) for r in old["rows"]]
+    done = {r["world"] for r in rows}
+    worlds = [i for i in range(args.first, args.first + args.worlds) if i not in done]
     t0 = time.perf_counter()
 
     def save() -> None:

@@ -64,10 +64,12 @@ def test_without_a_lidar_it_is_the_plain_run() -> None:
     assert run_scanned(scenario).csv_text() == scenario.run().csv_text()
 
 
-@pytest.mark.parametrize("world", [0, 1, 2, 3, 4])
+@pytest.mark.parametrize("world", [0, 1, 2, 3, 15])
 def test_paper_9_4_worlds_with_half_the_disks_unknown(world: int) -> None:
-    """bench/unknown_obstacles.py's worlds 0-4 (about 1-2 s of CPU each): reached, and no
-    state of the run within the reach of any true disk."""
+    """bench/unknown_obstacles.py's worlds 0-3 and 15 (1-2.5 s of CPU each): reached, and no
+    state of the run within the reach of any true disk. World 15 timed out when the cells
+    the layer cleared (beams grazing an obstacle's edge) were forgotten: its plan flipped at
+    each scan that found them again (`Sensing(remember=True)`)."""
     spec = load_spec(SCENARIOS.parent / "sweeps" / "planned_9_4.yaml")
     mapping = with_unknown_obstacles(dict(spec.task(world, 0).scenario), 0.5, world)
     scenario = parse_scenario(mapping)
