@@ -16,6 +16,7 @@ from typing import Any
 
 from lbcs_ros.core.errors import ScenarioError, UnreachableError
 from lbcs_ros.core.record import Run
+from lbcs_ros.runtime.scanned_run import run_scanned
 from lbcs_ros.scenario import parse_scenario
 
 Row = dict[str, Any]
@@ -103,7 +104,7 @@ def run_task(task: Task) -> Row:
     except ScenarioError as exc:
         return task.row(status=INVALID, error=one_line(exc))
     try:
-        run = scenario.run()
+        run = run_scanned(scenario)  # closed-loop with the scan if it has a lidar
     except Exception as exc:  # a core bug must not cost the other 999 worlds
         where = traceback.extract_tb(exc.__traceback__)[-1]
         return task.row(status=ERROR, error=f"{type(exc).__name__}: {one_line(exc)} "
@@ -112,5 +113,6 @@ def run_task(task: Task) -> Row:
 
 
 def run_chunk(tasks: Sequence[Task]) -> list[Row]:
-    """The default chunk function: the tasks one after another through `Scenario.run`."""
+    """The default chunk function: the tasks one after another through `Scenario.run`
+    (`run_scanned` with a lidar)."""
     return [run_task(t) for t in tasks]

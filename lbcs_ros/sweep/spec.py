@@ -12,6 +12,7 @@ A spec is YAML::
       obstacles: {count: 15, area: [0, 30, 0, 30], radius: [0.5, 1.5]}
       start_heading: [-3.14159, 3.14159]  # uniform initial heading (or one number)
       start_goal: {min_distance: 1.0}     # a base with a map: start and goal in free space
+      unknown_fraction: 0.5               # that share of the obstacles found only by the scan
     gains:                                # optional (default: the base's gains only)
       grid: {lambda: [0.05, 0.1, 0.2], gamma: [0.05]}    # cartesian product, or
       # list: [{lambda: 0.1, gamma: 0.05}, {lambda: 0.2, gamma: 0.05}]
@@ -23,6 +24,10 @@ its landmarks and obstacles re-seeded from (worlds.seed, i) (the seeds in the ba
 are not used) after merging the section's `vary` entry into it (count, area, radius,
 min_gap: the keys of a scenario's ``random:`` section, except seed); a `vary` entry for a
 section the base lists explicitly replaces the list and must then give count and area.
+`unknown_fraction` moves that share of each world's
+listed obstacles (drawn from the world's obstacle seed) to ``unknown_obstacles`` and adds
+a ``lidar`` (the base's, else 360 beams to 12 m): they are found only through the
+simulated scan (`lbcs_ros.scenario.unknown`, `lbcs_ros.runtime.scanned_run`).
 `start_heading` draws theta of ``start`` uniformly from [lo, hi]. `start_goal` (a base with
 a ``map:`` section, whose file is read relative to the base) draws the start's x, y and the
 target's position among the map's cells at least r + excess + 1 mm from every blocked cell,
@@ -72,6 +77,7 @@ from lbcs_ros.io import checks
 from lbcs_ros.io.files import read_yaml
 from lbcs_ros.io.limits import MAX_RUNS_PER_SWEEP
 from lbcs_ros.scenario.parse import apply_overrides, parse_scenario
+from lbcs_ros.scenario.unknown import with_unknown_obstacles
 from lbcs_ros.scenario.world_map import with_map_beside
 from lbcs_ros.sweep.chunk import Task, row_columns
 from lbcs_ros.sweep.errors import SweepError
@@ -89,7 +95,7 @@ SPEC_FORMAT = 1  # part of the hash: bump when a row's meaning changes
 _KEYS: dict[str, tuple[str, ...]] = {
     "": ("name", "description", "base", "worlds", "vary", "gains", "overrides", "planning"),
     "worlds": ("count", "seed"),
-    "vary": ("landmarks", "obstacles", "start_heading", "start_goal"),
+    "vary": ("landmarks", "obstacles", "start_heading", "start_goal", "unknown_fraction"),
     "random": ("count", "area", "radius", "min_gap"),
     "gains": ("grid", "list"),
 }
@@ -155,6 +161,12 @@ class SweepSpec:
         mapping, heading = world_mapping(base, self.vary, seeds)
         lm = seeds.landmarks if _is_random(mapping, "landmarks") else None
         ob = seeds.obstacles if _is_random(mapping, "obstacles") else None
+        if "unknown_fraction" in self.vary:
+            try:  # the share of the disks only the scan finds, drawn from the world's seed
+                mapping = with_unknown_obstacles(mapping, self.vary["unknown_fraction"],
+                                                 seeds.obstacles)
+            except ScenarioError:
+                pass  # a world that cannot be placed: run_task names why ("invalid")
         task = Task(index, 0, lm, ob, heading, (), mapping, self.source)
         return mapping, task
 
@@ -286,6 +298,12 @@ def _vary(value: Any, base: dict[str, Any]) -> dict[str, Any]:
             raise SweepError("vary.start_goal.min_distance", f"must be a number >= 0 (m), got "
                              f"{distance!r}")
         out["start_goal"] = {"min_distance": float(distance)}
+    if "unknown_fraction" in vary:
+        share = vary["unknown_fraction"]
+        if not _is_number(share) or not 0.0 <= float(share) <= 1.0:
+            raise SweepError("vary.unknown_fraction", f"must be a number in [0, 1], got "
+                             f"{share!r}")
+        out["unknown_fraction"] = float(share)
     return out
 
 
