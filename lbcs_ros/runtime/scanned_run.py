@@ -155,7 +155,7 @@ def run_scanned(scenario: Scenario, mode: str | None = None, dt: float | None = 
     """Simulate `scenario` closed-loop with its simulated scan (module doc); without a lidar
     the plain run."""
     if scenario.lidar is None:
-        return scenario.run(mode, dt, t_final)
+        return scenario.run(mode=mode, dt=dt, t_final=t_final)
     step = dt or scenario.integration.dt
     loop = ScanLoop(scenario, step, mode or scenario.integration.mode)
     system = build_system(scenario)
