@@ -25,8 +25,9 @@ from lbcs_ros.planning.paths import PlannedPath
 
 @dataclass(frozen=True)
 class ScanResult:
-    """One processed scan: its points, what the layer changed, the disks it added, the
-    pieces of the plan those disks block (indices into the plan's pieces)."""
+    """One processed scan: its points, what the layer changed, the disks it added (of the
+    cells not found before, with `ScanWatch.remembered`), the pieces of the plan those
+    disks block (indices into the plan's pieces)."""
 
     stamp_ns: int
     points: ScanPoints
@@ -56,6 +57,10 @@ class ScanWatch:
     poses: deque[tuple[float, float, float]] = field(default_factory=deque)
     waiting: deque[LaserScan] = field(default_factory=deque)
     dropped: int = 0  # scans older than the odometry kept (the node warns)
+    remembered: np.ndarray | None = None
+    """Cells found before (bool, the layer's shape), or None. Given, a cell the layer marks
+    again after clearing it is not new (for a static world: a beam grazing an obstacle's
+    edge clears its cell), and the mask grows by every new cell."""
 
     def set_path(self, path: PlannedPath | None, ahead: int = 0) -> None:
         self.path, self.ahead = path, ahead
@@ -94,7 +99,11 @@ class ScanWatch:
         points = scan_points(scan, stamps, poses, self.mounting, self.clear_range)
         clear = math.inf if self.clear_range is None else self.clear_range
         update = self.layer.update(points, self.mark_range, clear)
-        disks = self.layer.disks(update.added)
+        added = update.added
+        if self.remembered is not None:
+            added = added[~self.remembered[added[:, 0], added[:, 1]]]
+            self.remembered[added[:, 0], added[:, 1]] = True
+        disks = self.layer.disks(added)
         blocked = np.zeros(0, dtype=np.int64)
         if self.path is not None and len(disks):
             blocked = blocked_pieces(self.path, disks, self.radius, self.margin)

@@ -26,7 +26,7 @@ from lbcs_ros.perception.lidar import Grid
 from lbcs_ros.perception.obstacle_layer import ObstacleLayer
 from lbcs_ros.perception.scan import LaserScan, Mounting
 from lbcs_ros.perception.transforms import Pose2D
-from lbcs_ros.planning.blocked import blocked_pieces, piece_distances
+from lbcs_ros.planning.blocked import piece_distances
 from lbcs_ros.planning.landmarks import LandmarkPlan, plan_landmarks
 from lbcs_ros.planning.paths import PlannedPath
 from lbcs_ros.runtime.scans import ScanResult, ScanWatch
@@ -159,7 +159,8 @@ class Sensing:
         self.scans = 0
         self.replans = 0
         self.found: FloatArray = np.zeros((0, 3))  # the layer's disks, after the last scan
-        self.remembered = np.zeros(layer.marked.shape, dtype=bool)
+        if remember:
+            self.watch.remembered = np.zeros(layer.marked.shape, dtype=bool)
         self._world: Scenario | None = scenario
 
     @property
@@ -196,22 +197,12 @@ class Sensing:
 
     def _sensed(self, result: ScanResult) -> SensedScan:
         self.scans += 1
-        added = result.update.added
-        if self.remember:
-            new = added[~self.remembered[added[:, 0], added[:, 1]]]
-            if len(new):
-                self.remembered[new[:, 0], new[:, 1]] = True
-                self.found = self.layer.disks(np.argwhere(self.remembered))
+        remembered = self.watch.remembered
+        if remembered is not None:
+            if len(result.added_disks):
+                self.found = self.layer.disks(np.argwhere(remembered))
                 self._world = None
-            if result.replan and len(new) < len(added):  # only what is new blocks
-                blocked = np.zeros(0, dtype=np.int64)
-                if len(new) and self.path is not None:
-                    blocked = blocked_pieces(self.path, self.layer.disks(new),
-                                             self.watch.radius, self.watch.margin)
-                    blocked = blocked[blocked >= self.watch.ahead]
-                result = dataclasses.replace(result, added_disks=self.layer.disks(new),
-                                             blocked=blocked)
-        elif len(added) or len(result.update.removed):
+        elif len(result.update.added) or len(result.update.removed):
             self.found = self.layer.disks()
             self._world = None
         return SensedScan(result, bool(result.replan))  # (b)
