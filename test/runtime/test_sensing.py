@@ -58,3 +58,23 @@ def test_a_disk_off_the_path_does_not_block() -> None:
 def test_without_a_lidar_there_is_no_true_world_to_scan() -> None:
     with pytest.raises(ScenarioError, match=r"^lidar: needed"):
         TrueWorld(load_scenario(EXAMPLE))
+
+
+@pytest.mark.parametrize("remember", [False, True])
+def test_a_cell_found_again_is_new_only_without_memory(remember: bool) -> None:
+    """Seen, cleared (the disk is gone from the scan), seen again: the third scan adds its
+    cells again unless the sensing remembers them (a static world's grazing beams)."""
+    scenario = load_scenario(EXAMPLE, {**PLANNED, "unknown_obstacles": ACROSS})
+    sensing, world = Sensing(scenario, remember=remember), TrueWorld(scenario)
+    pose = Pose2D(*scenario.start)
+    empty = world.disks[:0]
+    added = []
+    for k, disks in enumerate((world.disks, empty, world.disks)):
+        world.disks = disks
+        sensing.add_odometry(k, pose)
+        seen = sensing.add_scan(world.scan(pose, k))
+        assert seen is not None
+        added.append(len(seen.result.added_disks))
+    assert added[0] > 0
+    assert added[2] == (0 if remember else added[0])
+    assert len(sensing.found) == (added[0] if remember else added[2])
