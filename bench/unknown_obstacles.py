@@ -62,6 +62,7 @@ def one(i: int) -> dict[str, Any]:
                            "replans": scan["replans"], "found": scan["found"],
                            "stall_replans": sum(1 for r in run.world.get("replans", [])
                                                 if "cause" not in r),
+                           "least_found_clearance": scan["least_found_clearance"],
                            "cpu_s": time.process_time() - t0}
     if run.collision is not None:
         out["collision"] = {"t": run.collision.t, "obstacle": run.collision.obstacle,
@@ -95,8 +96,12 @@ def summary(rows: list[dict[str, Any]], wanted: int, seconds: float) -> dict[str
         if rows else None,
         "seconds": seconds,
         "not_reached": [r for r in rows if r["status"] != "reached"],
+        "least_found_clearance": min((r["least_found_clearance"] for r in rows
+                                      if r.get("least_found_clearance") is not None),
+                                     default=None),
         "rows": [{k: r[k] for k in ("world", "status", "scans", "replans", "found",
-                                    "stall_replans", "cpu_s") if k in r} for r in rows],
+                                    "stall_replans", "least_found_clearance", "cpu_s")
+                  if k in r} for r in rows],
         "commit": git_commit(ROOT), "machine": platform.machine(), "cpu": cpu_model(),
         "python": platform.python_version(),
     }

@@ -15,6 +15,7 @@ the applied command, as the compiled loop judges a collision.
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import Any
 
 import numpy as np
@@ -58,6 +59,7 @@ class ScanLoop:
         self.last_points: FloatArray = np.zeros((0, 2))
         self.rule: PathRule | None = None
         self.hit: tuple[int, int, float, float] | None = None  # into the true world
+        self.least_found_clearance = math.inf  # the robot's, to the disks known, at a find
 
     def attach(self, system: System) -> None:
         """The run's system: its path rule's stall replans plan among the disks known now."""
@@ -92,6 +94,9 @@ class ScanLoop:
                 self._failed(k * self.dt, plan)
         if sensing.found is before:
             return None
+        # below 0: a disk found inside the robot's reach (W_k <= 0 at once, (24))
+        self.least_found_clearance = min(self.least_found_clearance,
+                                         sensing.clearance(x, y))
         return dataclasses.replace(system, field=sensing.world().field())
 
     def _failed(self, t: float, reason: str) -> None:
@@ -147,6 +152,9 @@ class ScanLoop:
         s = self.sensing
         return {"scans": s.scans, "replans": self.scan_replans, "found": len(s.found),
                 "found_disks": s.found.tolist(), "failed_replans": self.failed_replans,
+                "least_found_clearance": (self.least_found_clearance
+                                          if math.isfinite(self.least_found_clearance)
+                                          else None),
                 "last_scan": self.last_points.tolist()}
 
 
