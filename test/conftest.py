@@ -49,13 +49,17 @@ def ros_free_path(path: Path) -> bool:
 def pytest_configure(config: pytest.Config) -> None:
     config.addinivalue_line("markers", "ros_free: needs no ROS (CI runs it on one distro only); "
                             "set by folder (test/conftest.py: ROS_FREE_FOLDERS), never by hand")
+    config.addinivalue_line("markers", "one_distro: a ROS test of our own logic end to end, whose "
+                            "distro-dependent parts other tests cover on both distros; CI runs "
+                            "it on Jazzy only")
 
 
 # Under `-m "not ros_free"` the ROS-free folders are not even walked: every test in them would
 # be deselected, and importing the sweep, plot and fuzz modules (dask, matplotlib, hypothesis
 # strategies) is a good part of Kilted's collection.
 def pytest_ignore_collect(collection_path: Path, config: pytest.Config) -> bool | None:
-    if config.getoption("markexpr", "") == "not ros_free" and ros_free_path(collection_path):
+    terms = [t.strip() for t in config.getoption("markexpr", "").split(" and ")]
+    if "not ros_free" in terms and ros_free_path(collection_path):
         return True
     return None
 

@@ -8,6 +8,10 @@ from __future__ import annotations
 import pytest
 from map_worlds import ROOM, SHARED_MAPS, evaluate
 
+# ROS-free planning on the shipped maps: the same on each distro,
+# so CI runs it on Jazzy only (docs/development.md).
+pytestmark = pytest.mark.one_distro
+
 
 def _check(result: dict[str, object], modes: tuple[str, ...]) -> None:
     summary = result["summary"]

@@ -39,6 +39,10 @@ from lbcs_ros.bag import BagWriter
 from lbcs_ros.ros.processes import pipeline_params
 from lbcs_ros.ros.qos import STREAM_QOS
 
+# Our own parameter and odometry checks, fuzzed: the same on each distro,
+# so CI runs it on Jazzy only (docs/development.md).
+pytestmark = pytest.mark.one_distro
+
 NODES = ("simulator", "landmark_detector", "controller", "recorder", "player")
 # A parameter whose purpose is to end the node: set, the node ends as asked.
 ENDS_THE_NODE = {("simulator", "exit_on_finish")}

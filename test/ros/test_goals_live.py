@@ -27,6 +27,10 @@ from lbcs_ros.ros.qos import STREAM_QOS
 from lbcs_ros.runtime.goals import plan_inputs
 from lbcs_ros.runtime.stamps import stamp_ns
 
+# Our own goal handling; test_node_faults covers goals on both: the same on each distro,
+# so CI runs it on Jazzy only (docs/development.md).
+pytestmark = pytest.mark.one_distro
+
 DT = 0.1
 
 

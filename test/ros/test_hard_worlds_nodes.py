@@ -17,6 +17,10 @@ from lbcs_ros.scenario import parse_scenario
 pytest.importorskip("rclpy")
 from test_pipeline import run_pipeline
 
+# Our own planner and guard through the nodes: the same on each distro,
+# so CI runs it on Jazzy only (docs/development.md).
+pytestmark = pytest.mark.one_distro
+
 # A narrow gap (0.197 m wider than the diameter), a hairpin maze (gaps 0.46 and 0.218 m
 # over it) and a start facing a wall at 0.05-0.5 m: point-mass worlds of the seeded sample.
 WORLDS = {"narrow_gap": ("gap", 1), "hairpin": ("hairpin", 1), "facing_wall": ("facing", 1)}

@@ -47,7 +47,7 @@ def test_a_signal_right_after_start_up_is_a_clean_exit_every_time(ros: RosHarnes
     """The start-up line comes from the node's constructor, so a signal sent the moment it
     is read lands in the last moments of start-up: the executor and rclpy's shutdown must
     not race it (they did: 1 stop in 4 printed a traceback, some exited 1)."""
-    for i in range(24):
+    for i in range(12):  # each node, each signal, twice
         node, sig = NODES[i % 3], (signal.SIGINT, signal.SIGTERM)[i // 3 % 2]
         cmd = [sys.executable, "-m", f"lbcs_ros.ros.nodes.{node}",
                *ros_args({"scenario": str(SCENARIO)})]

@@ -56,13 +56,18 @@ def final_time(log: str) -> float:
     return float(found.group(1))
 
 
+ONE_DISTRO = pytest.mark.one_distro
+
+
 @pytest.mark.parametrize(("name", "overrides"), [
     ("example_6_1", {"integration.t_final": 300.0}),  # point mass, hierarchical, 1 switch
     # (at t = 289 s: 3,001 steps compared, not 4,001 of which the last 1,100 had no switch)
-    ("example_9_4", {}),                              # car, detection rule, to the target
-    ("example_9_4", {"limits.max_accel": 0.5, "limits.max_decel": 1.0,  # rate-limited
-                     "integration.t_final": 30.0}),
-    ("example_7_2", {"integration.t_final": 25.0}),  # the guard scales 16 commands at 20-23 s
+    # The rest compare our own logic, the same on each distro: Jazzy only (docs/development.md).
+    pytest.param("example_9_4", {}, marks=ONE_DISTRO),  # car, detection rule, to the target
+    pytest.param("example_9_4", {"limits.max_accel": 0.5, "limits.max_decel": 1.0,  # rate-limited
+                                 "integration.t_final": 30.0}, marks=ONE_DISTRO),
+    pytest.param("example_7_2", {"integration.t_final": 25.0},  # the guard scales 16 commands
+                 marks=ONE_DISTRO),                             # at 20-23 s
 ])
 def test_lockstep_pipeline_equals_core_sampled_mode(ros: RosHarness, name: str,
                                                     overrides: dict) -> None:
