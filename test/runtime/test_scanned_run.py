@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from conftest import SCENARIOS
+from map_worlds import ROOM_SCENARIO, ROOT
 
 from lbcs_ros.runtime.scanned_run import run_scanned
 from lbcs_ros.scenario import load_scenario, parse_scenario
@@ -78,3 +79,16 @@ def test_paper_9_4_worlds_with_half_the_disks_unknown(world: int) -> None:
     assert run.status == "reached", run.status
     true = np.vstack((scenario.obstacles, scenario.unknown_obstacles))
     assert gaps(run, true, scenario.robot_radius) > 0.0
+
+
+def test_on_a_map_the_walls_are_not_found_again() -> None:
+    """The test room's map with a lidar: the layer is aligned with the map, its walls known,
+    so what the scan finds is the unknown disk only."""
+    mapping = {**ROOM_SCENARIO, "obstacles": [], "lidar": {},
+               "unknown_obstacles": [[1.6, 0.1, 0.15]]}
+    scenario = parse_scenario(mapping, source=str(ROOT / "test" / "data" / "room.yaml"))
+    run = run_scanned(scenario)
+    assert run.status == "reached", run.status
+    found = np.asarray(run.world["scan"]["found_disks"])
+    assert len(found) > 0
+    assert (np.hypot(found[:, 0] - 1.6, found[:, 1] - 0.1) < 0.15 + found[:, 2] + 0.05).all()
