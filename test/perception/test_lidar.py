@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from lbcs_ros.core.errors import ScenarioError
@@ -110,6 +110,7 @@ def test_grid_range_max_and_the_nearer_of_disks_and_cells() -> None:
 
 @settings(max_examples=40, deadline=None)
 @given(st.integers(0, 10_000))
+@example(2121)  # a ray that clips a cell's corner for less than a marching step
 def test_grid_against_marching(seed: int) -> None:
     rng = np.random.default_rng(seed)
     res = 0.25
@@ -121,19 +122,37 @@ def test_grid_against_marching(seed: int) -> None:
     got = lidar.true_ranges(pose, np.zeros((0, 3)), grid)
     c, s = math.cos(origin[2]), math.sin(origin[2])
 
+    def cells(p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return ((c * (p[:, 0] - origin[0]) + s * (p[:, 1] - origin[1])) / res,
+                (-s * (p[:, 0] - origin[0]) + c * (p[:, 1] - origin[1])) / res)
+
     def inside(p: np.ndarray) -> np.ndarray:
-        u = (c * (p[:, 0] - origin[0]) + s * (p[:, 1] - origin[1])) / res
-        v = (-s * (p[:, 0] - origin[0]) + c * (p[:, 1] - origin[1])) / res
+        u, v = cells(p)
         i, j = np.floor(u).astype(int), np.floor(v).astype(int)
         ok = (i >= 0) & (i < 24) & (j >= 0) & (j < 16)
         out = np.zeros(len(p), dtype=bool)
         out[ok] = blocked[j[ok], i[ok]]
         return out
 
+    def on_a_blocked_cell(p: np.ndarray) -> bool:
+        (u,), (v,) = cells(p[None, :])
+        return any(blocked[j, i] and math.hypot(u - min(max(u, i), i + 1),
+                                                v - min(max(v, j), j + 1)) < 1e-6
+                   for i in range(int(u) - 2, int(u) + 2) for j in range(int(v) - 2, int(v) + 2)
+                   if 0 <= i < 24 and 0 <= j < 16)
+
+    # Marching steps of 1 mm can pass a cell's corner that the ray clips for less than a
+    # step (seed 2121: 0.25 mm), so the check is one-sided: nothing blocked before the
+    # range (marching), and the return lies on a blocked cell (exact).
+    start = np.array([pose.x, pose.y])
     angles = lidar.angle_min + lidar.angle_increment * np.arange(36)
     for a, r in zip(angles, got, strict=True):
-        want = marched(np.array([pose.x, pose.y]), a, inside, 9.0, 1e-3)
-        assert (math.isinf(r) and math.isinf(want)) or abs(r - want) <= 2e-3
+        want = marched(start, a, inside, 9.0, 1e-3)
+        if math.isinf(r):
+            assert math.isinf(want)
+            continue
+        assert want >= r - 2e-3
+        assert on_a_blocked_cell(start + r * np.array([math.cos(a), math.sin(a)]))
 
 
 def test_occupancy_values_to_blocked_cells() -> None:
