@@ -1,0 +1,451 @@
+# SPDX-License-Identifier: Apache-2.0
+"""Moving obstacles tracked from scan to scan: clusters of returns -> disks (22) -> tracks
+with a velocity estimate (docs/scans.md, "Tracking moving obstacles").
+
+Clusters. The scan's HIT returns in odom (`scan.ScanPoints`; NO_RETURN, TOO_CLOSE and
+INVALID beams, so every NaN and inf reading, are left out here and never reach the filter),
+less those on static cells when the caller gives them (`StaticCells`: the map's occupied
+cells, grown by a margin, so walls are not tracks). In beam order, a return joins the
+previous kept one when the gap between the two points is at most
+``gap + gap_per_rad * min(range_i, range_j) * angle(i, j)`` (a fixed gap plus a multiple of
+the spacing of neighbouring beams at that range, so a far disk is not cut into single
+beams); over a full circle the last cluster joins the first by the same rule. Clusters of
+fewer than `min_points` returns, or of a covering radius above `max_radius` (unmapped walls:
+the obstacle layer's business), are dropped.
+
+Disks. A lidar sees only the near side of a round obstacle, so the centroid of its points
+lies between the centre and the robot (by about 0.4 r for a half circle seen from afar);
+`fit_disk` corrects for it. From the laser's position o, the points' bearings span
+[lo, hi]: the disk's half angle is about h = (hi - lo) / 2 + da / 2 (half a beam each side,
+where the tangent lies between the last beam that hit and the first that missed), its
+centre is on the bearing (lo + hi) / 2 at the distance D with r = D sin h, and each point
+(range rho, bearing offset d from the centre's) gives D = rho cos d + sqrt(r^2 -
+rho^2 sin^2 d) (the circle's range profile solved for D); D is their mean, a few fixed-point
+rounds from D = min rho / (1 - sin h). A known radius replaces D sin h. The disk's radius
+is then the largest of that r and the distance of every point from the centre, plus
+`margin`: it covers every point of the cluster.
+
+Tracks. One constant-velocity Kalman filter per track, state s = [x, y, vx, vy], a scan
+every dt:
+
+    F = [[1, 0, dt, 0], [0, 1, 0, dt], [0, 0, 1, 0], [0, 0, 0, 1]]
+    Q = q [[dt^3/3 I, dt^2/2 I], [dt^2/2 I, dt I]]   (white acceleration, q m^2/s^3)
+    H = [[1, 0, 0, 0], [0, 1, 0, 0]],  R = sigma^2 I  (the fitted centre, sigma m)
+    born at the centre with P0 = diag(sigma^2, sigma^2, v0^2, v0^2), velocity 0.
+
+Association is gated nearest neighbour: for track i and disk j, nu = z_j - H s_i,
+S_i = H P_i H^T + R, d2 = nu^T S_i^-1 nu; pairs with d2 <= `gate` (chi-square, 2 degrees
+of freedom: 9.21 holds 99 % of true pairs) are taken smallest d2 first, each track and
+disk once (greedy global nearest neighbour). Kalman update in Joseph form. A track is
+confirmed after `confirm_hits` hits; a tentative one dies at its first miss, a confirmed
+one after `max_misses` misses in a row or when unseen for `max_age` s. Ids count up from 0
+and are never reused. A track's radius is the largest fitted radius of its last
+`radius_window` hits (a disk's size does not change; a partial view makes it smaller).
+
+`Tracker.update` returns the confirmed tracks (`Tracks`): ids, disks (k, 5) rows
+[x, y, r, vx, vy] for the core, and the covariance (k, 4, 4) of [x, y, vx, vy].
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from lbcs_ros.core.errors import ScenarioError
+from lbcs_ros.core.jit import jit
+from lbcs_ros.core.potentials import FloatArray
+from lbcs_ros.perception.obstacle_layer import dilated
+from lbcs_ros.perception.scan import HIT, NO_RETURN, LaserScan, ScanPoints
+
+# chi-square, 2 degrees of freedom, 99 %: the gate a true pair passes 99 times in 100
+CHI2_2DOF_99 = 9.210340371976184
+# a disk's half angle seen from outside it is below pi / 2; far below, in any real scan
+_MAX_SIN_HALF = 0.95
+_FIT_ROUNDS = 4
+# what a beam says to the clustering: a return to cluster, nothing, or a gap
+KEEP, SKIP, BREAK = 0, 1, 2
+
+
+def _positive(where: str, value: float, allow_zero: bool = False,
+              allow_inf: bool = False) -> float:
+    v = float(value)
+    ok = (v >= 0.0 if allow_zero else v > 0.0) and (math.isfinite(v) or (allow_inf and v > 0))
+    if isinstance(value, bool) or not ok:
+        bound = ">= 0" if allow_zero else "> 0"
+        raise ScenarioError(where, f"must be {bound}{' (inf allowed)' if allow_inf else ''}"
+                            f", got {value!r}")
+    return v
+
+
+def _count(where: str, value: int, least: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < least:
+        raise ScenarioError(where, f"must be an integer >= {least}, got {value!r}")
+    return value
+
+
+@dataclass(frozen=True)
+class ClusterRules:
+    """How returns become disks (the module's rule): join within `gap` m plus
+    `gap_per_rad` times the beams' spacing at the nearer range; at least `min_points`
+    returns; a covering radius at most `max_radius` m; `margin` m added to it;
+    `known_radius` (m, 0: estimate it) for obstacles of one known size."""
+
+    gap: float = 0.1
+    gap_per_rad: float = 2.0
+    min_points: int = 3
+    max_radius: float = 1.5
+    margin: float = 0.05
+    known_radius: float = 0.0
+
+    def __post_init__(self) -> None:
+        _positive("tracker.gap", self.gap)
+        _positive("tracker.gap_per_rad", self.gap_per_rad, allow_zero=True)
+        _count("tracker.min_points", self.min_points, 1)
+        _positive("tracker.max_radius", self.max_radius, allow_inf=True)
+        _positive("tracker.margin", self.margin, allow_zero=True)
+        _positive("tracker.known_radius", self.known_radius, allow_zero=True)
+
+
+@dataclass(frozen=True)
+class TrackRules:
+    """The filter and the track's life (the module's matrices): `accel_noise` q
+    (m^2/s^3), `measurement_std` sigma (m), `initial_speed_std` v0 (m/s), `gate` (chi-square
+    2 dof), `confirm_hits`, `max_misses`, `max_age` (s), `radius_window` (hits)."""
+
+    accel_noise: float = 0.1
+    measurement_std: float = 0.05
+    initial_speed_std: float = 1.5
+    gate: float = CHI2_2DOF_99
+    confirm_hits: int = 3
+    max_misses: int = 5
+    max_age: float = 1.0
+    radius_window: int = 10
+
+    def __post_init__(self) -> None:
+        _positive("tracker.accel_noise", self.accel_noise)
+        _positive("tracker.measurement_std", self.measurement_std)
+        _positive("tracker.initial_speed_std", self.initial_speed_std)
+        _positive("tracker.gate", self.gate)
+        _count("tracker.confirm_hits", self.confirm_hits, 1)
+        _count("tracker.max_misses", self.max_misses, 0)
+        _positive("tracker.max_age", self.max_age, allow_inf=True)
+        _count("tracker.radius_window", self.radius_window, 1)
+
+
+@dataclass(frozen=True)
+class StaticCells:
+    """Cells whose returns are not tracked: `blocked` (rows, cols), row 0 at the bottom,
+    `origin` (x, y) the lower-left corner of cell (0, 0), axis-aligned (the map's occupied
+    cells, or a static layer's marked ones), grown by `margin` cells (8-neighbourhood): a
+    return from a wall lands in its cell or, by the range's noise, just in front of it."""
+
+    blocked: np.ndarray
+    resolution: float
+    origin: tuple[float, float] = (0.0, 0.0)
+    margin: int = 1
+    grown: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        cells = np.asarray(self.blocked, dtype=bool)
+        if cells.ndim != 2:
+            raise ScenarioError("tracker.static", f"must be a 2-D array, got shape "
+                                f"{cells.shape}")
+        _positive("tracker.static.resolution", self.resolution)
+        _count("tracker.static.margin", self.margin, 0)
+        object.__setattr__(self, "grown", dilated(cells, self.margin))
+
+    def contains(self, xy: FloatArray) -> np.ndarray:
+        """Whether each point (n, 2) lies in a grown static cell (outside the grid: no)."""
+        col = np.floor((xy[:, 0] - self.origin[0]) / self.resolution)
+        row = np.floor((xy[:, 1] - self.origin[1]) / self.resolution)
+        rows, cols = self.grown.shape
+        inside = (col >= 0) & (col < cols) & (row >= 0) & (row < rows)
+        out = np.zeros(len(xy), dtype=bool)
+        out[inside] = self.grown[row[inside].astype(np.int64), col[inside].astype(np.int64)]
+        return out
+
+
+@jit
+def _label(ends: FloatArray, ranges: FloatArray, use: np.ndarray, increment: float,
+           wraps: bool, gap: float, gap_per_rad: float, labels: np.ndarray) -> int:
+    """labels[i]: beam i's cluster (0, 1, ...) or -1 (not kept); returns the count. The
+    module's gap rule between consecutive kept beams (use KEEP), across beams that say
+    nothing (use SKIP) but not across one that saw free space or a static cell (BREAK);
+    over a full circle the last cluster joins the first by the same rule."""
+    n = use.shape[0]
+    count, prev, first = 0, -1, -1
+    broken, broken_first = False, False
+    for i in range(n):
+        if use[i] != KEEP:
+            labels[i] = -1
+            if use[i] == BREAK:
+                broken = True
+                if prev < 0:
+                    broken_first = True
+            continue
+        if prev < 0:
+            first = i
+        elif broken:
+            count += 1
+        else:
+            dx, dy = ends[i, 0] - ends[prev, 0], ends[i, 1] - ends[prev, 1]
+            limit = gap + gap_per_rad * min(ranges[i], ranges[prev]) * (i - prev) * increment
+            if dx * dx + dy * dy > limit * limit:
+                count += 1
+        labels[i] = count
+        prev = i
+        broken = False
+    if prev < 0:
+        return 0
+    count += 1
+    if wraps and count > 1 and not (broken or broken_first):
+        dx, dy = ends[first, 0] - ends[prev, 0], ends[first, 1] - ends[prev, 1]
+        limit = gap + gap_per_rad * min(ranges[first], ranges[prev]) \
+            * (first + n - prev) * increment
+        if dx * dx + dy * dy <= limit * limit:
+            last = count - 1
+            for i in range(n):
+                if labels[i] == last:
+                    labels[i] = 0
+            count -= 1
+    return count
+
+
+@jit
+def _wrap(a: float) -> float:
+    return math.atan2(math.sin(a), math.cos(a))
+
+
+@jit
+def _fit(origins: FloatArray, ends: FloatArray, order: np.ndarray, starts: np.ndarray,
+         increment: float, known_radius: float, margin: float, out: FloatArray) -> None:
+    """out[c] = [x, y, r_cover, r_fit] of cluster c, its beams order[starts[c]:starts[c+1]]
+    (the module's partial-view correction)."""
+    for c in range(starts.shape[0] - 1):
+        a, b = starts[c], starts[c + 1]
+        m = b - a
+        ox, oy = 0.0, 0.0
+        for k in range(a, b):
+            ox += origins[order[k], 0]
+            oy += origins[order[k], 1]
+        ox, oy = ox / m, oy / m
+        p0 = order[a]
+        ref = math.atan2(ends[p0, 1] - oy, ends[p0, 0] - ox)
+        lo, hi, near = 0.0, 0.0, math.inf
+        for k in range(a, b):
+            i = order[k]
+            d = _wrap(math.atan2(ends[i, 1] - oy, ends[i, 0] - ox) - ref)
+            lo, hi = min(lo, d), max(hi, d)
+            near = min(near, math.hypot(ends[i, 0] - ox, ends[i, 1] - oy))
+        mid = 0.5 * (lo + hi)
+        sin_h = min(math.sin(0.5 * (hi - lo) + 0.5 * increment), _MAX_SIN_HALF)
+        if known_radius > 0.0:
+            r = known_radius
+            dist = near + r
+        else:
+            dist = near / (1.0 - sin_h)
+            r = dist * sin_h
+        for _ in range(_FIT_ROUNDS):
+            total = 0.0
+            for k in range(a, b):
+                i = order[k]
+                rho = math.hypot(ends[i, 0] - ox, ends[i, 1] - oy)
+                d = _wrap(math.atan2(ends[i, 1] - oy, ends[i, 0] - ox) - ref) - mid
+                across = rho * math.sin(d)
+                total += rho * math.cos(d) + math.sqrt(max(0.0, r * r - across * across))
+            dist = total / m
+            if known_radius <= 0.0:
+                r = dist * sin_h
+        cx = ox + dist * math.cos(ref + mid)
+        cy = oy + dist * math.sin(ref + mid)
+        cover = r
+        for k in range(a, b):
+            i = order[k]
+            cover = max(cover, math.hypot(ends[i, 0] - cx, ends[i, 1] - cy))
+        out[c, 0], out[c, 1], out[c, 2], out[c, 3] = cx, cy, cover + margin, r
+
+
+@dataclass(frozen=True)
+class Clusters:
+    """One scan's clusters: `disks` (m, 3) [x, y, r] covering each (kept ones), `labels`
+    per beam (the kept cluster's row in `disks`, -1 otherwise), `fitted` (m,) the radius
+    of the partial-view fit before covering."""
+
+    disks: FloatArray
+    labels: np.ndarray
+    fitted: FloatArray
+
+
+def find_clusters(points: ScanPoints, angle_increment: float, full_circle: bool,
+                  rules: ClusterRules = ClusterRules(), static: StaticCells | None = None
+                  ) -> Clusters:
+    """The scan's returns, less the static cells', as clusters and their disks (the
+    module's rules); `full_circle`: the last beam neighbours the first."""
+    use = np.where(points.kind == HIT, KEEP, np.where(points.kind == NO_RETURN, BREAK, SKIP))
+    if static is not None:
+        hit = np.flatnonzero(use == KEEP)
+        use[hit[static.contains(points.ends[hit])]] = BREAK
+    labels = np.empty(len(use), dtype=np.int64)
+    ends = np.ascontiguousarray(points.ends)
+    count = _label(ends, np.ascontiguousarray(points.ranges), use.astype(np.int8),
+                   abs(float(angle_increment)),
+                   bool(full_circle), rules.gap, rules.gap_per_rad, labels)
+    kept = np.flatnonzero(labels >= 0)
+    order = kept[np.argsort(labels[kept], kind="stable")]
+    sizes = np.bincount(labels[kept], minlength=count)
+    starts = np.concatenate(([0], np.cumsum(sizes))).astype(np.int64)
+    fits = np.empty((count, 4))
+    _fit(np.ascontiguousarray(points.origins), ends, order, starts,
+         abs(float(angle_increment)), rules.known_radius, rules.margin, fits)
+    good = (sizes >= rules.min_points) & (fits[:, 2] <= rules.max_radius)
+    row = np.full(count + 1, -1, dtype=np.int64)
+    row[:count][good] = np.arange(int(good.sum()))
+    return Clusters(fits[good, :3], row[labels], fits[good, 3])
+
+
+@dataclass(frozen=True)
+class Tracks:
+    """The confirmed tracks of one scan: `ids` (k,), `disks` (k, 5) [x, y, r, vx, vy],
+    `covariance` (k, 4, 4) of [x, y, vx, vy], `misses` (k,) scans since the last hit."""
+
+    ids: np.ndarray
+    disks: FloatArray
+    covariance: FloatArray
+    misses: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.ids)
+
+
+class Tracker:
+    """Tracks over scans (the module's filter, gate, birth and death)."""
+
+    def __init__(self, rules: TrackRules = TrackRules(),
+                 clustering: ClusterRules = ClusterRules()) -> None:
+        self.rules = rules
+        self.clustering = clustering
+        self.time: float | None = None
+        self.next_id = 0
+        self.ids = np.zeros(0, dtype=np.int64)
+        self.state = np.zeros((0, 4))
+        self.cov = np.zeros((0, 4, 4))
+        self.hits = np.zeros(0, dtype=np.int64)
+        self.misses = np.zeros(0, dtype=np.int64)
+        self.seen = np.zeros(0)
+        self.radii = np.zeros((0, rules.radius_window))
+
+    def scan(self, scan: LaserScan, points: ScanPoints, static: StaticCells | None = None
+             ) -> Tracks:
+        """One scan: its clusters (`find_clusters`), then `update` at the scan's middle
+        beam time."""
+        n = len(scan.ranges)
+        full = n * abs(scan.angle_increment) >= 2.0 * math.pi - 1e-9
+        clusters = find_clusters(points, scan.angle_increment, full, self.clustering, static)
+        t = scan.stamp_ns * 1e-9 + scan.time_increment * 0.5 * max(0, n - 1)
+        return self.update(t, clusters.disks)
+
+    def _predict(self, dt: float) -> None:
+        if dt == 0.0 or not len(self.ids):
+            return
+        f = np.eye(4)
+        f[0, 2] = f[1, 3] = dt
+        q = self.rules.accel_noise * np.array([[dt ** 3 / 3, dt ** 2 / 2],
+                                               [dt ** 2 / 2, dt]])
+        big_q = np.kron(q, np.eye(2))
+        self.state = self.state @ f.T
+        self.cov = f @ self.cov @ f.T + big_q
+
+    def update(self, t: float, measured: FloatArray) -> Tracks:
+        """One scan at time `t` (s) with its disks (m, 3) [x, y, r]: predict, associate,
+        correct, kill, give birth; the confirmed tracks after it."""
+        z = np.asarray(measured, dtype=np.float64).reshape(-1, 3)
+        if not np.isfinite(z).all():
+            raise ScenarioError("tracker.disks", "must be finite")
+        if not math.isfinite(t):
+            raise ScenarioError("tracker.time", f"must be finite, got {t!r}")
+        if self.time is not None and t < self.time:
+            raise ScenarioError("tracker.time", f"went back from {self.time:.9f} to "
+                                f"{t:.9f} s")
+        rules = self.rules
+        self._predict(0.0 if self.time is None else t - self.time)
+        self.time = t
+        sigma2 = rules.measurement_std ** 2
+        track, disk = self._associate(z, sigma2)
+        if len(track):
+            self._correct(track, z[disk, :2], sigma2)
+            self.hits[track] += 1
+            self.misses[track] = 0
+            self.seen[track] = t
+            self.radii[track] = np.column_stack((self.radii[track, 1:], z[disk, 2]))
+        missed = np.ones(len(self.ids), dtype=bool)
+        missed[track] = False
+        self.misses[missed] += 1
+        confirmed = self.hits >= rules.confirm_hits
+        dead = missed & ~confirmed
+        dead |= confirmed & ((self.misses > rules.max_misses) | (t - self.seen > rules.max_age))
+        self._keep(~dead)
+        born = np.ones(len(z), dtype=bool)
+        born[disk] = False
+        self._birth(z[born], t, sigma2)
+        return self.confirmed()
+
+    def _associate(self, z: FloatArray, sigma2: float) -> tuple[np.ndarray, np.ndarray]:
+        """Gated nearest neighbour: (track rows, disk rows) of the pairs taken."""
+        if not len(self.ids) or not len(z):
+            return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+        s = self.cov[:, :2, :2] + sigma2 * np.eye(2)
+        det = s[:, 0, 0] * s[:, 1, 1] - s[:, 0, 1] * s[:, 1, 0]
+        nu = z[None, :, :2] - self.state[:, None, :2]  # (k, m, 2)
+        a, b, d = s[:, 0, 0, None], s[:, 0, 1, None], s[:, 1, 1, None]
+        d2 = (d * nu[..., 0] ** 2 - 2.0 * b * nu[..., 0] * nu[..., 1]
+              + a * nu[..., 1] ** 2) / det[:, None]
+        pairs = np.argwhere(d2 <= self.rules.gate)
+        pairs = pairs[np.argsort(d2[pairs[:, 0], pairs[:, 1]], kind="stable")]
+        used_t = np.zeros(len(self.ids), dtype=bool)
+        used_d = np.zeros(len(z), dtype=bool)
+        track, disk = [], []
+        for i, j in pairs:
+            if not (used_t[i] or used_d[j]):
+                used_t[i] = used_d[j] = True
+                track.append(i)
+                disk.append(j)
+        return np.array(track, dtype=np.int64), np.array(disk, dtype=np.int64)
+
+    def _correct(self, track: np.ndarray, z: FloatArray, sigma2: float) -> None:
+        """Kalman update of the tracks `track` with centres z (Joseph form)."""
+        p = self.cov[track]
+        s = p[:, :2, :2] + sigma2 * np.eye(2)
+        gain = p[:, :, :2] @ np.linalg.inv(s)  # P H^T S^-1, (n, 4, 2)
+        nu = z - self.state[track, :2]
+        self.state[track] += np.einsum("nij,nj->ni", gain, nu)
+        ikh = np.eye(4) - np.concatenate((gain, np.zeros((len(track), 4, 2))), axis=2)
+        self.cov[track] = ikh @ p @ ikh.transpose(0, 2, 1) \
+            + sigma2 * gain @ gain.transpose(0, 2, 1)
+
+    def _keep(self, alive: np.ndarray) -> None:
+        for name in ("ids", "state", "cov", "hits", "misses", "seen", "radii"):
+            setattr(self, name, getattr(self, name)[alive])
+
+    def _birth(self, z: FloatArray, t: float, sigma2: float) -> None:
+        n = len(z)
+        if not n:
+            return
+        v2 = self.rules.initial_speed_std ** 2
+        self.ids = np.concatenate((self.ids, np.arange(self.next_id, self.next_id + n)))
+        self.next_id += n
+        self.state = np.vstack((self.state, np.column_stack((z[:, :2], np.zeros((n, 2))))))
+        self.cov = np.concatenate((self.cov, np.tile(np.diag([sigma2, sigma2, v2, v2]),
+                                                     (n, 1, 1))))
+        self.hits = np.concatenate((self.hits, np.ones(n, dtype=np.int64)))
+        self.misses = np.concatenate((self.misses, np.zeros(n, dtype=np.int64)))
+        self.seen = np.concatenate((self.seen, np.full(n, t)))
+        self.radii = np.vstack((self.radii, np.tile(z[:, 2:3], (1, self.rules.radius_window))))
+
+    def confirmed(self) -> Tracks:
+        """The confirmed tracks now (`Tracks`)."""
+        ok = self.hits >= self.rules.confirm_hits
+        disks = np.column_stack((self.state[ok, :2], self.radii[ok].max(axis=1),
+                                 self.state[ok, 2:]))
+        return Tracks(self.ids[ok], disks.reshape(-1, 5), self.cov[ok], self.misses[ok])
