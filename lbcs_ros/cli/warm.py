@@ -27,6 +27,7 @@ from lbcs_ros.maps import OccupancyMap, cell_clearance, cover_disks
 from lbcs_ros.perception.lidar import Grid, Lidar
 from lbcs_ros.perception.obstacle_layer import ObstacleLayer
 from lbcs_ros.perception.scan import LaserScan, Mounting, scan_points
+from lbcs_ros.perception.tracker import Tracker
 from lbcs_ros.perception.transforms import Pose2D
 from lbcs_ros.planning.paths import plan_path
 from lbcs_ros.runtime.safety import CommandGuard
@@ -99,7 +100,8 @@ def warm_kernels() -> None:
 
 
 def warm_perception() -> None:
-    """The simulated lidar (disks and a grid) and the obstacle layer, as the nodes call them."""
+    """The simulated lidar (disks and a grid), the obstacle layer and the tracker, as the
+    nodes call them."""
     lidar = Lidar(beams=8, range_max=5.0)
     pose = Pose2D(0.0, 0.0, 0.0)
     ranges = lidar.scan(pose, np.array([[2.0, 0.0, 0.5]]), Grid(np.zeros((4, 4), bool), 0.5))
@@ -107,6 +109,10 @@ def warm_perception() -> None:
                      lidar.range_max, ranges, 0)
     points = scan_points(scan, np.array([0, 1]), np.zeros((2, 3)), Mounting.of(pose))
     ObstacleLayer((4, 4), 0.5, (-1.0, -1.0)).update(points)
+    tracker = Tracker()
+    tracker.scan(scan, points)
+    for t in (1.0, 1.1):  # a birth, then an association and a correction
+        tracker.update(t, np.array([[2.0, 0.0, 0.5]]))
 
 
 def warm_maps() -> None:

@@ -305,6 +305,78 @@ def find_clusters(points: ScanPoints, angle_increment: float, full_circle: bool,
     return Clusters(fits[good, :3], row[labels], fits[good, 3])
 
 
+@jit
+def _predict(x: FloatArray, p: FloatArray, dt: float, q: float) -> None:
+    """s = F s, P = F P F^T + Q (the module's F and Q), in place."""
+    x[0] += dt * x[2]
+    x[1] += dt * x[3]
+    for a in range(2):  # rows: F P
+        for b in range(4):
+            p[a, b] += dt * p[a + 2, b]
+    for a in range(4):  # columns: (F P) F^T
+        for b in range(2):
+            p[a, b] += dt * p[a, b + 2]
+    for a in range(2):
+        p[a, a] += q * dt ** 3 / 3.0
+        p[a, a + 2] += q * dt ** 2 / 2.0
+        p[a + 2, a] += q * dt ** 2 / 2.0
+        p[a + 2, a + 2] += q * dt
+
+
+@jit
+def _correct(x: FloatArray, p: FloatArray, zx: float, zy: float, sigma2: float) -> None:
+    """Kalman update with the centre (zx, zy), H = [I 0], R = sigma2 I; Joseph form."""
+    s00, s01, s11 = p[0, 0] + sigma2, p[0, 1], p[1, 1] + sigma2
+    det = s00 * s11 - s01 * p[1, 0]
+    i00, i01, i10, i11 = s11 / det, -s01 / det, -p[1, 0] / det, s00 / det
+    k = np.empty((4, 2))
+    for a in range(4):
+        k[a, 0] = p[a, 0] * i00 + p[a, 1] * i10
+        k[a, 1] = p[a, 0] * i01 + p[a, 1] * i11
+    nx, ny = zx - x[0], zy - x[1]
+    for a in range(4):
+        x[a] += k[a, 0] * nx + k[a, 1] * ny
+    m = np.eye(4)  # I - K H
+    for a in range(4):
+        m[a, 0] -= k[a, 0]
+        m[a, 1] -= k[a, 1]
+    mp = m @ p
+    out = mp @ m.T
+    for a in range(4):
+        for b in range(4):
+            p[a, b] = out[a, b] + sigma2 * (k[a, 0] * k[b, 0] + k[a, 1] * k[b, 1])
+
+
+@jit
+def _filter_step(state: FloatArray, cov: FloatArray, z: FloatArray, dt: float, q: float,
+                 sigma2: float, gate: float, disk_of: np.ndarray) -> None:
+    """Every track predicted by dt, associated (the module's gate, smallest d2 first, each
+    track and disk once) and corrected; disk_of[i] the disk track i took, -1 if none."""
+    k, m = state.shape[0], z.shape[0]
+    for i in range(k):
+        disk_of[i] = -1
+        if dt > 0.0:
+            _predict(state[i], cov[i], dt, q)
+    d2 = np.full(k * m, np.inf)
+    for i in range(k):
+        a, b, d = cov[i, 0, 0] + sigma2, cov[i, 0, 1], cov[i, 1, 1] + sigma2
+        det = a * d - b * cov[i, 1, 0]
+        for j in range(m):
+            nx, ny = z[j, 0] - state[i, 0], z[j, 1] - state[i, 1]
+            e = (d * nx * nx - (b + cov[i, 1, 0]) * nx * ny + a * ny * ny) / det
+            if e <= gate:
+                d2[i * m + j] = e
+    taken = np.zeros(m, dtype=np.bool_)
+    for flat in np.argsort(d2, kind="mergesort"):
+        if not d2[flat] <= gate:
+            break
+        i, j = flat // m, flat % m
+        if disk_of[i] < 0 and not taken[j]:
+            disk_of[i] = j
+            taken[j] = True
+            _correct(state[i], cov[i], z[j, 0], z[j, 1], sigma2)
+
+
 @dataclass(frozen=True)
 class Tracks:
     """The confirmed tracks of one scan: `ids` (k,), `disks` (k, 5) [x, y, r, vx, vy],
@@ -346,21 +418,10 @@ class Tracker:
         t = scan.stamp_ns * 1e-9 + scan.time_increment * 0.5 * max(0, n - 1)
         return self.update(t, clusters.disks)
 
-    def _predict(self, dt: float) -> None:
-        if dt == 0.0 or not len(self.ids):
-            return
-        f = np.eye(4)
-        f[0, 2] = f[1, 3] = dt
-        q = self.rules.accel_noise * np.array([[dt ** 3 / 3, dt ** 2 / 2],
-                                               [dt ** 2 / 2, dt]])
-        big_q = np.kron(q, np.eye(2))
-        self.state = self.state @ f.T
-        self.cov = f @ self.cov @ f.T + big_q
-
     def update(self, t: float, measured: FloatArray) -> Tracks:
         """One scan at time `t` (s) with its disks (m, 3) [x, y, r]: predict, associate,
         correct, kill, give birth; the confirmed tracks after it."""
-        z = np.asarray(measured, dtype=np.float64).reshape(-1, 3)
+        z = np.ascontiguousarray(measured, dtype=np.float64).reshape(-1, 3)
         if not np.isfinite(z).all():
             raise ScenarioError("tracker.disks", "must be finite")
         if not math.isfinite(t):
@@ -369,60 +430,28 @@ class Tracker:
             raise ScenarioError("tracker.time", f"went back from {self.time:.9f} to "
                                 f"{t:.9f} s")
         rules = self.rules
-        self._predict(0.0 if self.time is None else t - self.time)
-        self.time = t
         sigma2 = rules.measurement_std ** 2
-        track, disk = self._associate(z, sigma2)
-        if len(track):
-            self._correct(track, z[disk, :2], sigma2)
-            self.hits[track] += 1
-            self.misses[track] = 0
-            self.seen[track] = t
-            self.radii[track] = np.column_stack((self.radii[track, 1:], z[disk, 2]))
-        missed = np.ones(len(self.ids), dtype=bool)
-        missed[track] = False
+        disk_of = np.empty(len(self.ids), dtype=np.int64)
+        _filter_step(self.state, self.cov, z, 0.0 if self.time is None else t - self.time,
+                     rules.accel_noise, sigma2, rules.gate, disk_of)
+        self.time = t
+        track = np.flatnonzero(disk_of >= 0)
+        disk = disk_of[track]
+        self.hits[track] += 1
+        self.misses[track] = 0
+        self.seen[track] = t
+        self.radii[track] = np.column_stack((self.radii[track, 1:], z[disk, 2]))
+        missed = disk_of < 0
         self.misses[missed] += 1
         confirmed = self.hits >= rules.confirm_hits
         dead = missed & ~confirmed
         dead |= confirmed & ((self.misses > rules.max_misses) | (t - self.seen > rules.max_age))
-        self._keep(~dead)
+        if dead.any():
+            self._keep(~dead)
         born = np.ones(len(z), dtype=bool)
         born[disk] = False
         self._birth(z[born], t, sigma2)
         return self.confirmed()
-
-    def _associate(self, z: FloatArray, sigma2: float) -> tuple[np.ndarray, np.ndarray]:
-        """Gated nearest neighbour: (track rows, disk rows) of the pairs taken."""
-        if not len(self.ids) or not len(z):
-            return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
-        s = self.cov[:, :2, :2] + sigma2 * np.eye(2)
-        det = s[:, 0, 0] * s[:, 1, 1] - s[:, 0, 1] * s[:, 1, 0]
-        nu = z[None, :, :2] - self.state[:, None, :2]  # (k, m, 2)
-        a, b, d = s[:, 0, 0, None], s[:, 0, 1, None], s[:, 1, 1, None]
-        d2 = (d * nu[..., 0] ** 2 - 2.0 * b * nu[..., 0] * nu[..., 1]
-              + a * nu[..., 1] ** 2) / det[:, None]
-        pairs = np.argwhere(d2 <= self.rules.gate)
-        pairs = pairs[np.argsort(d2[pairs[:, 0], pairs[:, 1]], kind="stable")]
-        used_t = np.zeros(len(self.ids), dtype=bool)
-        used_d = np.zeros(len(z), dtype=bool)
-        track, disk = [], []
-        for i, j in pairs:
-            if not (used_t[i] or used_d[j]):
-                used_t[i] = used_d[j] = True
-                track.append(i)
-                disk.append(j)
-        return np.array(track, dtype=np.int64), np.array(disk, dtype=np.int64)
-
-    def _correct(self, track: np.ndarray, z: FloatArray, sigma2: float) -> None:
-        """Kalman update of the tracks `track` with centres z (Joseph form)."""
-        p = self.cov[track]
-        s = p[:, :2, :2] + sigma2 * np.eye(2)
-        gain = p[:, :, :2] @ np.linalg.inv(s)  # P H^T S^-1, (n, 4, 2)
-        nu = z - self.state[track, :2]
-        self.state[track] += np.einsum("nij,nj->ni", gain, nu)
-        ikh = np.eye(4) - np.concatenate((gain, np.zeros((len(track), 4, 2))), axis=2)
-        self.cov[track] = ikh @ p @ ikh.transpose(0, 2, 1) \
-            + sigma2 * gain @ gain.transpose(0, 2, 1)
 
     def _keep(self, alive: np.ndarray) -> None:
         for name in ("ids", "state", "cov", "hits", "misses", "seen", "radii"):
