@@ -12,9 +12,12 @@ synthetic stand-in). At each of 6 free poses (3 with --quick), 10 disks of radiu
 to 1 m/s; the lidar (360 beams, 12 m, noise 0.02 m) scans them and the walls every 0.1 s,
 30 scans (20). Timed per scan: `scan_points`, then `Tracker.scan` (clusters, the map's cells left
 out, the filter). A repeat runs the whole sequence with a new tracker (5 repeats, 3 with
---quick; `timing.timed`: the collector run before each call, so a call starts with cold
-caches, as a node's call every 0.1 s does); each scan's figure is the min over the repeats, and the workload's the median and the 99th percentile over
-every scan of every pose (process CPU and wall). Target (issue 20): < 2 ms per scan.
+--quick; `timing.timed`: the collector runs before each call, so a call starts with cold
+caches, as a node's call every 0.1 s does); each scan's figure is the min over the
+repeats, and the workload's the median and the 99th percentile over every scan of every
+pose (process CPU and wall). Target (issue 20): < 2 ms per scan. Also the accuracy the
+tests bound (`accuracy`): one disk's velocity and position errors after 20 scans, straight,
+on a turn and still, noise 0.01-0.03 m, 10 seeds.
 
 Baselines measured in the same run: the same sequence under LBCS_JIT=0 in a subprocess
 (the same tracks must come out), and the clustering alone (`find_clusters`, compiled).
@@ -113,6 +116,51 @@ def measure(repeats: int, poses_count: int, scans: int) -> dict[str, Any]:
     return {"jit": jit.ENABLED, "map": source, "rows": rows}
 
 
+def accuracy(seeds: int = 10, scans: int = 40, settle: int = 20) -> dict[str, Any]:
+    """The velocity and position errors of one disk's track after `settle` scans, as
+    test/perception/test_tracker.py checks them (the same motions), over `seeds` seeds."""
+    def straight(t: float) -> tuple[np.ndarray, np.ndarray]:
+        return np.array([3.0 + 0.5 * t, -1.0 + 0.2 * t]), np.array([0.5, 0.2])
+
+    def turning(t: float) -> tuple[np.ndarray, np.ndarray]:
+        a = 0.25 * t
+        return (np.array([2.0 + 2.0 * math.cos(a), 2.0 * math.sin(a)]),
+                0.5 * np.array([-math.sin(a), math.cos(a)]))
+
+    def still(t: float) -> tuple[np.ndarray, np.ndarray]:
+        return np.array([3.0, 1.0]), np.zeros(2)
+
+    pose = Pose2D(0.0, 0.0, 0.0)
+    out: dict[str, Any] = {}
+    for motion in (straight, turning, still):
+        for noise in (0.01, 0.02, 0.03):
+            lidar = Lidar(beams=360, noise_std=noise)
+            mounting = Mounting.of(lidar.mounting)
+            velocity, position, ids = [], [], []
+            for seed in range(seeds):
+                rng, tracker = np.random.default_rng(seed), Tracker()
+                for i in range(scans):
+                    t = i * PERIOD
+                    centre, v = motion(t)
+                    stamp = NS + round(t * NS)
+                    scan = LaserScan(lidar.angle_min, lidar.angle_increment, 0.0,
+                                     lidar.range_min, lidar.range_max,
+                                     lidar.scan(pose, np.array([[*centre, 0.3]]), None, rng),
+                                     stamp)
+                    points = scan_points(scan, np.array([stamp - 1000, stamp + 1000]),
+                                         np.array([pose, pose]), mounting)
+                    tracks = tracker.scan(scan, points)
+                    if i >= settle:
+                        velocity.append(float(np.hypot(*(tracks.disks[0, 3:] - v))))
+                        position.append(float(np.hypot(*(tracks.disks[0, :2] - centre))))
+                ids.append(tracker.next_id)
+            out[f"{motion.__name__}_noise_{noise}"] = {
+                "velocity_error_max": max(velocity),
+                "velocity_error_median": statistics.median(velocity),
+                "position_error_max": max(position), "tracks_born_max": max(ids)}
+    return out
+
+
 def interpreted(repeats: int, poses_count: int, scans: int) -> dict[str, Any]:
     env = {**os.environ, "LBCS_JIT": "0"}
     proc = subprocess.run([sys.executable, __file__, "--worker", "--repeats", str(repeats),
@@ -158,6 +206,7 @@ def main() -> int:
             other = {k: v for k, v in b.items() if not k.endswith("_s")}
             if same != other:
                 raise SystemExit(f"{name}: compiled and interpreted differ: {same} {other}")
+    errors = accuracy()
     tracker, clusters = summary(compiled["rows"]["tracker"]), summary(compiled["rows"]["clusters"])
     slow = summary(baseline["rows"]["tracker"])
     confirmed = [len(r["tracks"]) for r in compiled["rows"]["tracker"]]
@@ -169,6 +218,7 @@ def main() -> int:
         "quick": args.quick, "map": compiled["map"], "poses": poses_count, "scans": scans,
         "movers": MOVERS, "repeats": {"compiled": repeats, "interpreted": 1},
         "confirmed_tracks_median": statistics.median(confirmed),
+        "accuracy_after_20_scans": errors,
         "workloads": {
             "tracker": {"compiled": tracker, "interpreted": slow,
                         "ratio_interpreted_cpu": slow["cpu_s_median"] / tracker["cpu_s_median"],
@@ -191,6 +241,10 @@ def main() -> int:
           f"{clusters['cpu_s_median'] * 1e3:.3f}); the whole scan "
           f"{w['clusters']['ratio_tracker_to_clusters_cpu']:.1f}x of it; "
           f"{result['confirmed_tracks_median']} confirmed tracks per scan (median)")
+    for name, e in errors.items():
+        print(f"{name:22s} velocity error after 20 scans max {e['velocity_error_max']:.3f} "
+              f"m/s (median {e['velocity_error_median']:.3f}), position max "
+              f"{e['position_error_max']:.3f} m, tracks born {e['tracks_born_max']}")
     return 0
 
 

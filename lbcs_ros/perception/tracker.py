@@ -3,19 +3,22 @@
 with a velocity estimate (docs/scans.md, "Tracking moving obstacles").
 
 Clusters. The scan's HIT returns in odom (`scan.ScanPoints`; NO_RETURN, TOO_CLOSE and
-INVALID beams, so every NaN and inf reading, are left out here and never reach the filter),
-less those on static cells when the caller gives them (`StaticCells`: the map's occupied
-cells, grown by a margin, so walls are not tracks). In beam order, a return joins the
-previous kept one when the gap between the two points is at most
+INVALID beams, so every NaN and inf reading, are never a point, and never reach the
+filter), less those on static cells when the caller gives them (`StaticCells`: the map's
+occupied cells, grown by a margin, so walls are not tracks). In beam order, a return joins
+the previous kept one when the gap between the two points is at most
 ``gap + gap_per_rad * min(range_i, range_j) * angle(i, j)`` (a fixed gap plus a multiple of
 the spacing of neighbouring beams at that range, so a far disk is not cut into single
-beams); over a full circle the last cluster joins the first by the same rule. Clusters of
-fewer than `min_points` returns, or of a covering radius above `max_radius` (unmapped walls:
-the obstacle layer's business), are dropped.
+beams), and no beam between them saw free space (+inf) or a static cell; beams that say
+nothing (NaN, -inf, out of range) between them are stepped over. Over a full circle the
+last cluster joins the first by the same rule. Clusters of fewer than `min_points`
+returns, or of a covering radius above `max_radius` (unmapped walls: the obstacle layer's
+business), are dropped.
 
 Disks. A lidar sees only the near side of a round obstacle, so the centroid of its points
-lies between the centre and the robot (by about 0.4 r for a half circle seen from afar);
-`fit_disk` corrects for it. From the laser's position o, the points' bearings span
+lies between the centre and the robot (by pi r / 4, about 0.8 r, for a disk seen from afar:
+the returns are spread evenly across it, at depth sqrt(r^2 - y^2) in front of the centre);
+`find_clusters` corrects for it. From the laser's position o, the points' bearings span
 [lo, hi]: the disk's half angle is about h = (hi - lo) / 2 + da / 2 (half a beam each side,
 where the tangent lies between the last beam that hit and the first that missed), its
 centre is on the bearing (lo + hi) / 2 at the distance D with r = D sin h, and each point
@@ -23,7 +26,10 @@ centre is on the bearing (lo + hi) / 2 at the distance D with r = D sin h, and e
 rho^2 sin^2 d) (the circle's range profile solved for D); D is their mean, a few fixed-point
 rounds from D = min rho / (1 - sin h). A known radius replaces D sin h. The disk's radius
 is then the largest of that r and the distance of every point from the centre, plus
-`margin`: it covers every point of the cluster.
+`margin`: it covers every point of the cluster. A disk partly hidden (by a nearer one, or
+cut by the edge of a partial field of view) spans fewer beams: its radius comes out smaller
+and its centre moves toward the part seen; a track keeps the largest radius of its recent
+hits.
 
 Tracks. One constant-velocity Kalman filter per track, state s = [x, y, vx, vy], a scan
 every dt:
