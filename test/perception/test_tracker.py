@@ -270,6 +270,25 @@ def test_a_disk_is_born_when_it_enters_the_view_and_dies_when_it_leaves() -> Non
     assert ids[-1] == {1} and tracker.next_id == 2  # one id each, none born again
 
 
+@settings(max_examples=40, deadline=None)
+@given(vx=st.floats(-1.0, 1.0), vy=st.floats(-1.0, 1.0), seed=st.integers(0, 2 ** 16))
+def test_filter_alone_finds_any_constant_velocity(vx: float, vy: float, seed: int) -> None:
+    """Centres measured with N(0, 0.03^2) noise, 10 Hz: after 40 scans the velocity is within
+    0.25 m/s (1.5 times the filter's own steady-state standard deviation per axis, 0.165
+    m/s with its default q and sigma; the 0.03 m noise is below its sigma of 0.05 m), one id
+    all along, and the covariance stays symmetric positive definite."""
+    rng, tracker = np.random.default_rng(seed), Tracker()
+    for k in range(40):
+        t = k * PERIOD
+        centre = np.array([1.0 + vx * t, -2.0 + vy * t]) + rng.normal(0.0, 0.03, 2)
+        out = tracker.update(t, np.array([[*centre, 0.3]]))
+        if k >= 2:
+            assert list(out.ids) == [0]
+            cov = out.covariance[0]
+            assert np.allclose(cov, cov.T) and (np.linalg.eigvalsh(cov) > 0.0).all()
+    assert np.hypot(out.disks[0, 3] - vx, out.disks[0, 4] - vy) < 0.25
+
+
 def test_a_tentative_track_dies_at_its_first_miss() -> None:
     tracker = Tracker()
     tracker.update(0.0, np.array([[1.0, 1.0, 0.2]]))
