@@ -32,8 +32,6 @@ import math
 import os
 import platform
 import statistics
-import subprocess
-import sys
 import time
 from collections.abc import Callable
 from functools import partial
@@ -42,6 +40,7 @@ from typing import Any
 
 import numpy as np
 from machine_info import cpu_model, git_commit
+from timing import interpreted_worker
 
 from lbcs_ros.core import jit
 from lbcs_ros.perception.lidar import Grid, Lidar
@@ -201,16 +200,8 @@ def measure(repeats: int, poses_count: int) -> dict[str, Any]:
 
 
 def interpreted(repeats: int, poses_count: int) -> dict[str, Any]:
-    env = {**os.environ, "LBCS_JIT": "0"}
-    proc = subprocess.run([sys.executable, __file__, "--worker", "--repeats", str(repeats),
-                           "--poses", str(poses_count)], env=env, capture_output=True,
-                          text=True, check=False)
-    if proc.returncode != 0:
-        raise SystemExit(f"the LBCS_JIT=0 worker failed:\n{proc.stderr[-3000:]}")
-    out: dict[str, Any] = json.loads(proc.stdout)
-    if out["jit"]:
-        raise SystemExit("the worker ran compiled code: LBCS_JIT=0 was not honoured")
-    return out
+    return interpreted_worker(__file__, ["--repeats", str(repeats), "--poses",
+                                         str(poses_count)])
 
 
 def summary(rows: list[dict[str, Any]]) -> dict[str, float]:

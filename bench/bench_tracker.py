@@ -31,15 +31,13 @@ import math
 import os
 import platform
 import statistics
-import subprocess
-import sys
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from bench_scan import depot, free_poses
 from machine_info import cpu_model, git_commit
-from timing import timed
+from timing import interpreted_worker, timed
 
 from lbcs_ros.core import jit
 from lbcs_ros.perception.lidar import Grid, Lidar
@@ -162,16 +160,8 @@ def accuracy(seeds: int = 10, scans: int = 40, settle: int = 20) -> dict[str, An
 
 
 def interpreted(repeats: int, poses_count: int, scans: int) -> dict[str, Any]:
-    env = {**os.environ, "LBCS_JIT": "0"}
-    proc = subprocess.run([sys.executable, __file__, "--worker", "--repeats", str(repeats),
-                           "--poses", str(poses_count), "--scans", str(scans)], env=env,
-                          capture_output=True, text=True, check=False)
-    if proc.returncode != 0:
-        raise SystemExit(f"the LBCS_JIT=0 worker failed:\n{proc.stderr[-3000:]}")
-    out: dict[str, Any] = json.loads(proc.stdout)
-    if out["jit"]:
-        raise SystemExit("the worker ran compiled code: LBCS_JIT=0 was not honoured")
-    return out
+    return interpreted_worker(__file__, ["--repeats", str(repeats), "--poses",
+                                         str(poses_count), "--scans", str(scans)])
 
 
 def summary(rows: list[dict[str, Any]]) -> dict[str, float]:

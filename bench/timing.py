@@ -4,7 +4,10 @@
 from __future__ import annotations
 
 import gc
+import json
 import os
+import subprocess
+import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -55,3 +58,17 @@ def cpu_seconds(pid: int) -> float:
     except OSError:
         return float("nan")
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def interpreted_worker(script: str, args: list[str]) -> dict[str, Any]:
+    """`script --worker ARGS` run under LBCS_JIT=0 (the interpreted baseline), its stdout
+    read as JSON with a "jit" field that must be false."""
+    env = {**os.environ, "LBCS_JIT": "0"}
+    proc = subprocess.run([sys.executable, script, "--worker", *args], env=env,
+                          capture_output=True, text=True, check=False)
+    if proc.returncode != 0:
+        raise SystemExit(f"the LBCS_JIT=0 worker failed:\n{proc.stderr[-3000:]}")
+    out: dict[str, Any] = json.loads(proc.stdout)
+    if out["jit"]:
+        raise SystemExit("the worker ran compiled code: LBCS_JIT=0 was not honoured")
+    return out

@@ -160,17 +160,8 @@ class StaticCells:
                                 f"{cells.shape}")
         _positive("tracker.static.resolution", self.resolution)
         _count("tracker.static.margin", self.margin, 0)
-        object.__setattr__(self, "grown", dilated(cells, self.margin))
+        object.__setattr__(self, "grown", np.ascontiguousarray(dilated(cells, self.margin)))
 
-    def contains(self, xy: FloatArray) -> np.ndarray:
-        """Whether each point (n, 2) lies in a grown static cell (outside the grid: no)."""
-        col = np.floor((xy[:, 0] - self.origin[0]) / self.resolution)
-        row = np.floor((xy[:, 1] - self.origin[1]) / self.resolution)
-        rows, cols = self.grown.shape
-        inside = (col >= 0) & (col < cols) & (row >= 0) & (row < rows)
-        out = np.zeros(len(xy), dtype=bool)
-        out[inside] = self.grown[row[inside].astype(np.int64), col[inside].astype(np.int64)]
-        return out
 
 
 @jit
@@ -284,27 +275,69 @@ class Clusters:
     fitted: FloatArray
 
 
+@jit
+def _clusters(origins: FloatArray, ends: FloatArray, ranges: FloatArray, kind: np.ndarray,
+              grown: np.ndarray, resolution: float, gx: float, gy: float, increment: float,
+              wraps: bool, gap: float, gap_per_rad: float, known_radius: float, margin: float,
+              labels: np.ndarray, fits: FloatArray, sizes: np.ndarray) -> int:
+    """The whole clustering of one scan (the module's rules): which beams count, their
+    labels, and each cluster's fit into fits[c] and its size into sizes[c]; returns the
+    count. `grown` the static cells (an empty array: none)."""
+    n = kind.shape[0]
+    use = np.empty(n, dtype=np.int8)
+    rows, cols = grown.shape[0], grown.shape[1]
+    for i in range(n):
+        if kind[i] == HIT:
+            use[i] = KEEP
+            if rows > 0:
+                ci = math.floor((ends[i, 0] - gx) / resolution)
+                cj = math.floor((ends[i, 1] - gy) / resolution)
+                if 0 <= ci < cols and 0 <= cj < rows and grown[cj, ci]:
+                    use[i] = BREAK
+        elif kind[i] == NO_RETURN:
+            use[i] = BREAK
+        else:
+            use[i] = SKIP
+    count = _label(ends, ranges, use, increment, wraps, gap, gap_per_rad, labels)
+    for c in range(count):
+        sizes[c] = 0
+    for i in range(n):
+        if labels[i] >= 0:
+            sizes[labels[i]] += 1
+    starts = np.zeros(count + 1, dtype=np.int64)
+    for c in range(count):
+        starts[c + 1] = starts[c] + sizes[c]
+    order = np.empty(starts[count], dtype=np.int64)
+    fill = starts[:count].copy()
+    for i in range(n):
+        if labels[i] >= 0:
+            order[fill[labels[i]]] = i
+            fill[labels[i]] += 1
+    _fit(origins, ends, order, starts, increment, known_radius, margin, fits)
+    return count
+
+
+_NO_STATIC = np.zeros((0, 0), dtype=np.bool_)
+
+
 def find_clusters(points: ScanPoints, angle_increment: float, full_circle: bool,
                   rules: ClusterRules = ClusterRules(), static: StaticCells | None = None
                   ) -> Clusters:
-    """The scan's returns, less the static cells', as clusters and their disks (the
+    """The scan's returns, less the static cells', as clusters and their disks (22) (the
     module's rules); `full_circle`: the last beam neighbours the first."""
-    use = np.where(points.kind == HIT, KEEP, np.where(points.kind == NO_RETURN, BREAK, SKIP))
+    n = len(points.kind)
+    labels = np.empty(n, dtype=np.int64)
+    fits = np.empty((n, 4))
+    sizes = np.empty(n, dtype=np.int64)
+    grown, origin, res = _NO_STATIC, (0.0, 0.0), 1.0
     if static is not None:
-        hit = np.flatnonzero(use == KEEP)
-        use[hit[static.contains(points.ends[hit])]] = BREAK
-    labels = np.empty(len(use), dtype=np.int64)
-    ends = np.ascontiguousarray(points.ends)
-    count = _label(ends, np.ascontiguousarray(points.ranges), use.astype(np.int8),
-                   abs(float(angle_increment)),
-                   bool(full_circle), rules.gap, rules.gap_per_rad, labels)
-    kept = np.flatnonzero(labels >= 0)
-    order = kept[np.argsort(labels[kept], kind="stable")]
-    sizes = np.bincount(labels[kept], minlength=count)
-    starts = np.concatenate(([0], np.cumsum(sizes))).astype(np.int64)
-    fits = np.empty((count, 4))
-    _fit(np.ascontiguousarray(points.origins), ends, order, starts,
-         abs(float(angle_increment)), rules.known_radius, rules.margin, fits)
+        grown, origin, res = static.grown, static.origin, static.resolution
+    count = _clusters(np.ascontiguousarray(points.origins), np.ascontiguousarray(points.ends),
+                      np.ascontiguousarray(points.ranges), np.ascontiguousarray(points.kind),
+                      grown, float(res), float(origin[0]), float(origin[1]),
+                      abs(float(angle_increment)), bool(full_circle), rules.gap,
+                      rules.gap_per_rad, rules.known_radius, rules.margin, labels, fits, sizes)
+    fits, sizes = fits[:count], sizes[:count]
     good = (sizes >= rules.min_points) & (fits[:, 2] <= rules.max_radius)
     row = np.full(count + 1, -1, dtype=np.int64)
     row[:count][good] = np.arange(int(good.sum()))
