@@ -5,6 +5,8 @@ constant-velocity filter, association, birth and death (perception.tracker)."""
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
 from collections.abc import Callable
 
 import numpy as np
@@ -327,3 +329,17 @@ def test_bad_input_is_one_line_naming_the_field() -> None:
         tracker.update(0.5, np.zeros((0, 3)))
     with pytest.raises(ScenarioError, match=r"^tracker.disks: must be finite"):
         tracker.update(2.0, np.array([[1.0, math.nan, 0.2]]))
+
+
+def test_lbcs_warm_compiles_the_tracker_kernels() -> None:
+    from lbcs_ros.core import jit
+    if not jit.ENABLED:
+        pytest.skip("LBCS_JIT=0: nothing is compiled")
+    # a process of its own: here the other tests have compiled the kernels already
+    code = ("from lbcs_ros.cli.warm import warm_perception\n"
+            "from lbcs_ros.perception import tracker\n"
+            "warm_perception()\n"
+            "print([bool(k.signatures) for k in (tracker._clusters, tracker._filter_step)])\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout
+    assert out.strip() == "[True, True]"
