@@ -29,6 +29,7 @@ import math
 from dataclasses import dataclass
 
 from lbcs_ros.core.jit import inline, jit
+from lbcs_ros.core.motion import MotionData, corner_allowance, moving_centre, relative_contact
 from lbcs_ros.core.potentials import OX, OY, REACH, FloatArray
 
 _TWO_PI = 2.0 * math.pi
@@ -215,3 +216,92 @@ def motion_clearance(obstacles: FloatArray, car: bool, eta: float, x: float, y: 
                      theta: float, v: float, w: float, t: float) -> float:
     """The clearance of `motion_contact`."""
     return motion_contact(obstacles, car, eta, x, y, theta, v, w, t)[0]
+
+
+@inline
+def _moving_point_contact(cx: float, cy: float, qx: float, qy: float, dx: float, dy: float,
+                          rho: float) -> float:
+    """The least s in [0, 1] at which the segment from 0 to q + s d reaches the disk of
+    radius rho about c (0 outside it, and the segment to q clear of it); inf if none.
+
+    The points q whose segment from 0 meets the disk (its shadow from 0) form a convex set:
+    the disk and the part of its tangent cone beyond the chord of contact. So the s at which
+    q + s d meets it form an interval, and its first end is where q + s d enters the disk
+    through its near side or crosses a tangent ray beyond its point of contact: the least of
+    those candidates.
+    """
+    best = relative_contact(qx - cx, qy - cy, dx, dy, rho)  # the end enters the disk
+    dist = math.hypot(cx, cy)
+    tangent = math.sqrt(max(dist * dist - rho * rho, 0.0))
+    ux, uy = cx / dist, cy / dist
+    ca, sa = tangent / dist, rho / dist
+    for side in (-1.0, 1.0):
+        tx, ty = ca * ux - side * sa * uy, ca * uy + side * sa * ux  # a tangent's direction
+        across = dx * ty - dy * tx
+        if across == 0.0:
+            continue
+        s = -(qx * ty - qy * tx) / across
+        if 0.0 <= s <= 1.0 and s < best and (qx + s * dx) * tx + (qy + s * dy) * ty >= tangent:
+            best = s
+    return best
+
+
+@jit
+def moving_guard_scale(obstacles: FloatArray, motion: MotionData, t: float, car: bool,
+                       eta: float, x: float, y: float, theta: float, v: float, w: float,
+                       hold: float, margin: float) -> float:
+    """`guard_scale` with the moving obstacles (`motion`, the last rows of `obstacles`) where
+    they are over [t, t + hold]: the largest s such that every s' in [0, s] keeps W_k > 0
+    along the held motion at the obstacles' positions at the same time.
+
+    Point mass: in the frame of a disk moving linearly (from o(t) by do over the hold), the
+    centre moves on the segment from x - o(t) to x - o(t) + s d - do, d = (v, w) hold; its
+    first contact in s is `_moving_point_contact`, exact. Car: the arc is checked against the
+    disk that holds the whole swept one (centre midway, radius plus |do| / 2): safe, not
+    least. The margin and `corner_allowance` add to the reach. If even s = 0 is struck (the
+    disk reaches the still robot within the hold), the full command if it escapes every disk,
+    else 0: the robot stops, and a contact is the obstacle's (`motion.struck`).
+    """
+    first = motion.first
+    s = guard_scale(obstacles[:first], car, eta, x, y, theta, v, w, hold, margin)
+    straight, dx, dy, ccx, ccy, r, a0, turn = held_motion(car, eta, x, y, theta, v, w, hold)
+    length = math.hypot(dx, dy) if straight else r * abs(turn)
+    keep = margin + (0.125 * length * abs(turn) if straight else 0.0)
+    struck_still = False
+    for j in range(motion.count.shape[0]):
+        ax, ay, _, _ = moving_centre(motion, j, t)
+        bx, by, _, _ = moving_centre(motion, j, t + hold)
+        reach = obstacles[first + j, REACH] + corner_allowance(motion, j, t, t + hold)
+        ox, oy = bx - ax, by - ay
+        if car:  # the disk about the midpoint that holds the swept disk
+            mx, my = 0.5 * (ax + bx) - x, 0.5 * (ay + by) - y
+            reach += 0.5 * math.hypot(ox, oy)
+            ox = oy = 0.0
+        else:
+            mx, my = ax - x, ay - y
+        gap = math.hypot(mx, my) - reach
+        if not gap > 0.0:
+            return 0.0
+        rho = reach + min(keep, 0.5 * gap)
+        if relative_contact(-mx, -my, -ox, -oy, rho) <= 1.0:
+            struck_still = True  # the still robot is reached: only running may help
+            continue
+        if car:
+            u = _first_contact(straight, dx, dy, ccx, ccy, r, a0, turn, x, y, x + mx, y + my,
+                               rho)
+        else:
+            u = _moving_point_contact(mx, my, -ox, -oy, dx, dy, rho)
+        if u < s:
+            s = u
+    if struck_still:
+        if s < 1.0 or car:
+            return 0.0
+        for j in range(motion.count.shape[0]):  # the full command escapes every disk?
+            ax, ay, _, _ = moving_centre(motion, j, t)
+            bx, by, _, _ = moving_centre(motion, j, t + hold)
+            rho = (obstacles[first + j, REACH] + corner_allowance(motion, j, t, t + hold)
+                   + margin)
+            if relative_contact(x - ax, y - ay, dx - (bx - ax), dy - (by - ay), rho) <= 1.0:
+                return 0.0
+        return 1.0
+    return max(s, 0.0)

@@ -35,13 +35,28 @@ from lbcs_ros.core.controllers import (
 )
 from lbcs_ros.core.errors import ScenarioError
 from lbcs_ros.core.frames import body_twist, measured_yaw, twist_command
-from lbcs_ros.core.guard import GuardSettings, guard_scale, held_pose, motion_contact
+from lbcs_ros.core.guard import (
+    GuardSettings,
+    guard_scale,
+    held_pose,
+    motion_contact,
+    moving_guard_scale,
+)
 from lbcs_ros.core.jit import inline, jit
+from lbcs_ros.core.motion import (
+    MotionData,
+    moving_clearance,
+    moving_contact,
+    moving_step_clear,
+    place_obstacles,
+    struck,
+)
 from lbcs_ros.core.potentials import (
     OX,
     OY,
     REACH,
     FieldData,
+    FloatArray,
     Subsystem,
     barrier_sums,
     gradient_from_sums,
@@ -120,12 +135,17 @@ def plant_rk4(field: FieldData, law: LawData, x: float, y: float, theta: float,
 
 @jit
 def segment_hits(field: FieldData, ax: float, ay: float, bx: float, by: float) -> int:
-    """Index of an obstacle the straight move a -> b enters (W_k <= 0 on it), else -1.
+    """Index of an obstacle the straight move a -> b enters (W_k <= 0 on it), else -1."""
+    return segment_hits_disks(field.obstacles, ax, ay, bx, by)
+
+
+@inline
+def segment_hits_disks(obs: FloatArray, ax: float, ay: float, bx: float, by: float) -> int:
+    """`segment_hits` over the rows `obs` (FieldData.obstacles or its still part).
 
     The point of the segment nearest o_k is a + u (b - a), u clipped to [0, 1]; the move
     enters obstacle k when that point is within r_ok + r_a of o_k, i.e. W_k (24) <= 0 there.
     """
-    obs = field.obstacles
     ex = bx - ax
     ey = by - ay
     length2 = ex * ex + ey * ey
@@ -143,8 +163,9 @@ def segment_hits(field: FieldData, ax: float, ay: float, bx: float, by: float) -
 @jit
 def safe_step(field: FieldData, law: LawData, alpha: float, xl: float, yl: float, x: float,
               y: float, theta: float, dt: float, safe_fraction: float, k1x: float, k1y: float,
-              k1t: float, clear: float, sums: tuple[float, float, float]
-              ) -> tuple[bool, float, float, float, float, tuple[float, float, float]]:
+              k1t: float, clear: float, sums: tuple[float, float, float], motion: MotionData,
+              t0: float, t1: float
+              ) -> tuple[bool, float, float, float, float, tuple[float, float, float], float]:
     """Advance by dt in RK4 steps, each halved until it stays outside every obstacle, moves
     less than `safe_fraction` of the clearance where it starts, and does not raise the
     active L_p (11)/(25) (the ODE cannot); False: step underflow. k1, `clear` and `sums`
@@ -152,22 +173,39 @@ def safe_step(field: FieldData, law: LawData, alpha: float, xl: float, yl: float
     returned for the end (the next row's command uses them). The position along the step
     counts units of dt / 2**40, so the sum is exact. At most _MAX_TRIALS RK4 steps per dt,
     else underflow too: stiff gains (varphi = 1e6) could take 2**40 tiny steps to cover one.
+
+    Moving obstacles (`motion`, the step is [t0, t1]) are held where they are at the start
+    of each RK4 step (the law sees o_k there, and L_p must not rise at them: the robot's own
+    descent); the step must also keep each relative displacement under `safe_fraction` of
+    the gap (`moving_step_clear`), and the obstacles move on before the next. The last value
+    returned is the time reached (t1 unless an underflow stopped it earlier).
     """
     before = lyapunov(field, alpha, xl, yl, x, y, sums[0])
     full = 1 << _MAX_HALVINGS
     done = level = trials = 0
+    moving = motion.count.shape[0] > 0
+    tau = t0
     while done < full:
         trials += 1
         if trials > _MAX_TRIALS:
-            return False, x, y, theta, clear, sums
+            return False, x, y, theta, clear, sums, tau
+        h = dt / (1 << level)
         cx, cy, ct = rk4_step(field, law, alpha, xl, yl, 0.0, 0.0, 0.0, False, x, y, theta,
-                              dt / (1 << level), k1x, k1y, k1t)
+                              h, k1x, k1y, k1t)
         outside, inverse_sum, sum_x, sum_y = barrier_sums(field, cx, cy)
         after = lyapunov(field, alpha, xl, yl, cx, cy, inverse_sum)
+        tau_next = t1 if done + (full >> level) == full else tau + h
         if ((field.obstacles.shape[0] == 0 or (
                 outside and not math.hypot(cx - x, cy - y) > safe_fraction * clear))
-                and after <= before + 1e-12 * abs(before)):
+                and after <= before + 1e-12 * abs(before)
+                and (not moving or moving_step_clear(field.obstacles, motion, tau, tau_next, x,
+                                                     y, cx, cy, safe_fraction))):
             x, y, theta, before = cx, cy, ct, after
+            if moving:  # the obstacles move on; the sums, clearance and L_p there
+                tau = tau_next
+                place_obstacles(field.obstacles, motion, tau)
+                _, inverse_sum, sum_x, sum_y = barrier_sums(field, x, y)
+                before = lyapunov(field, alpha, xl, yl, x, y, inverse_sum)
             clear, sums = obstacle_clearance(field, x, y), (inverse_sum, sum_x, sum_y)
             done += full >> level
             if level and done % (full >> (level - 1)) == 0:
@@ -179,8 +217,8 @@ def safe_step(field: FieldData, law: LawData, alpha: float, xl: float, yl: float
         elif level < _MAX_HALVINGS:
             level += 1
         else:
-            return False, x, y, theta, clear, sums
-    return True, x, y, theta, clear, sums
+            return False, x, y, theta, clear, sums, tau
+    return True, x, y, theta, clear, sums, t1
 
 
 @jit
@@ -203,11 +241,12 @@ def sampled_control(law: LawData, in_target: bool, f: float, g: float, theta: fl
 @jit
 def guarded_command(field: FieldData, law: LawData, x: float, y: float, yaw: float, v: float,
                     w: float, dt: float, guard: np.ndarray, pending: np.ndarray,
-                    k: int) -> tuple[float, float, float]:
+                    k: int, motion: MotionData) -> tuple[float, float, float]:
     """(s v, s w, s): the sampled command scaled by the guard (`guard_scale`; `guard` is [on,
     hold, margin]), checked from where it starts: the measured pose, moved on by the
     commands in flight (`pending`, body twists, the one of step k at k % len) when they
-    are delayed."""
+    are delayed. With moving obstacles, `moving_guard_scale` over the hold from the time
+    the command starts."""
     if guard[0] == 0.0 or (v == 0.0 and w == 0.0):
         return v, w, 1.0
     car = law.kind != POINT_MASS_LAW
@@ -215,7 +254,11 @@ def guarded_command(field: FieldData, law: LawData, x: float, y: float, yaw: flo
         tw = pending[(k + i) % pending.shape[0]]
         pv, pw = twist_command(tw[0], tw[1], tw[2], yaw, car)
         x, y, yaw = held_pose(car, law.eta, x, y, yaw, pv, pw, dt)
-    s = guard_scale(field.obstacles, car, law.eta, x, y, yaw, v, w, guard[1], guard[2])
+    if motion.count.shape[0]:
+        s = moving_guard_scale(field.obstacles, motion, (k + pending.shape[0]) * dt, car,
+                               law.eta, x, y, yaw, v, w, guard[1], guard[2])
+    else:
+        s = guard_scale(field.obstacles, car, law.eta, x, y, yaw, v, w, guard[1], guard[2])
     return s * v, s * w, s
 
 
@@ -236,16 +279,21 @@ def integrate(field: FieldData, law: LawData, rule: RuleData, target_radius: flo
               theta: float, pv: float, pw: float, safe_fraction: float, stop_at_target: bool,
               stall: np.ndarray, max_accel: float, max_decel: float, out: np.ndarray,
               gradients: np.ndarray, guard: np.ndarray, pending: np.ndarray, until: int,
-              carry: np.ndarray
-              ) -> tuple[int, int, float, float, float, float, float, int, float, float]:
+              carry: np.ndarray, motion: MotionData
+              ) -> tuple[int, int, float, float, float, float, float, int, float, float, bool]:
     """Integrate one world from step `k_start` at (x, y, theta); row k of `out` is step k.
 
     Sampled mode: `guard` is [on, hold, margin] (`guarded_command`); `pending` the body
     twists of the last `delay_steps` commands (its length), the one applied in step k at
     k % length, kept between calls.
 
-    Returns (status, k, x, y, theta, pv, pw, obstacle, cx, cy): the last step, its state and
-    the command held before it, and for a collision the obstacle and where the step ended.
+    Returns (status, k, x, y, theta, pv, pw, obstacle, cx, cy, struck): the last step, its
+    state and the command held before it, and for a collision the obstacle, where the step
+    ended and its kind (`lbcs_ros.core.motion.struck`; a still obstacle's is the robot's).
+
+    Moving obstacles (`motion`) are placed at their centres at t = k dt before each row
+    (and along the safe step); a safe step with no acceptable move leaves the robot still
+    for the rest of the step, struck if a moving obstacle reaches it there.
     STALLED hands a stall at k to the caller, which may call again from k with `resume` (the
     rule selects anew, the stall window restarts). `stall` is [on, speed, gradient, dwell].
     PAUSED at step `until` (before it) leaves the loop's state in `carry` (with carry[0] = 1):
@@ -253,6 +301,8 @@ def integrate(field: FieldData, law: LawData, rule: RuleData, target_radius: flo
     """
     stall_on = stall[0] != 0.0
     car = law.kind != POINT_MASS_LAW
+    moving = motion.count.shape[0] > 0
+    still = field.obstacles[:motion.first] if moving else field.obstacles
     if carry[0] != 0.0:  # going on after PAUSED
         head = int(carry[1])
         sum_f, sum_g, clearance = carry[2], carry[3], carry[5]
@@ -268,9 +318,11 @@ def integrate(field: FieldData, law: LawData, rule: RuleData, target_radius: flo
             carry[0], carry[1], carry[2], carry[3] = 1.0, float(head), sum_f, sum_g
             carry[4] = 1.0 if carried else 0.0
             carry[5], carry[6], carry[7], carry[8] = clearance, inverse_sum, sum_x, sum_y
-            return PAUSED, k, x, y, theta, pv, pw, -1, x, y
+            return PAUSED, k, x, y, theta, pv, pw, -1, x, y, False
         t = k * dt
         yaw = theta
+        if moving:
+            place_obstacles(field.obstacles, motion, t)
         if not carried:  # else the safe step's last candidate had them, at this very state
             _, inverse_sum, sum_x, sum_y = barrier_sums(field, x, y)
             clearance = obstacle_clearance(field, x, y)
@@ -283,7 +335,8 @@ def integrate(field: FieldData, law: LawData, rule: RuleData, target_radius: flo
         if mode == SAMPLED:
             v, w, yaw = sampled_control(law, reached, f, g, theta, pv, pw, dt, max_accel,
                                         max_decel)
-            v, w, scale = guarded_command(field, law, x, y, yaw, v, w, dt, guard, pending, k)
+            v, w, scale = guarded_command(field, law, x, y, yaw, v, w, dt, guard, pending, k,
+                                          motion)
         else:
             v, w = control_law(law, f, g, theta)
         if not (resume and k == k_start):
@@ -296,7 +349,7 @@ def integrate(field: FieldData, law: LawData, rule: RuleData, target_radius: flo
             r[HELD_CLEARANCE] = clearance if mode == SAMPLED else math.nan  # no motion yet
             r[GUARD_SCALE] = scale
             if k == steps or (stop_at_target and reached):
-                return (REACHED if reached else TIMEOUT), k, x, y, theta, pv, pw, -1, x, y
+                return (REACHED if reached else TIMEOUT), k, x, y, theta, pv, pw, -1, x, y, False
             if stall_on:
                 if reached:
                     head = k + 1
@@ -311,8 +364,9 @@ def integrate(field: FieldData, law: LawData, rule: RuleData, target_radius: flo
                         head += 1
                     if at_rest(x - out[head, X], y - out[head, Y], t - out[head, T], sum_f,
                                sum_g, k - head + 1, stall[1], stall[2], stall[3]):
-                        return STALLED, k, x, y, theta, pv, pw, -1, x, y
+                        return STALLED, k, x, y, theta, pv, pw, -1, x, y, False
         held = -1
+        kind = False
         if mode == SAMPLED:
             pv, pw = v, w
             tx, ty, tz = body_twist(v, w, yaw, car)
@@ -321,30 +375,52 @@ def integrate(field: FieldData, law: LawData, rule: RuleData, target_radius: flo
                 tx, ty, tz, slot[0], slot[1], slot[2] = slot[0], slot[1], slot[2], tx, ty, tz
             nx, ny, nt = plant_rk4(field, law, x, y, theta, tx, ty, tz, dt)
             av, aw = twist_command(tx, ty, tz, theta, car)
-            held_gap, nearest = motion_contact(field.obstacles, car, law.eta, x, y, theta, av,
-                                               aw, dt)
-            out[k, HELD_CLEARANCE] = held_gap
+            held_gap, nearest = motion_contact(still, car, law.eta, x, y, theta, av, aw, dt)
             if not held_gap > 0.0 and nearest >= 0:
                 held = nearest
+            if moving:  # the chord of the applied motion; a car's arc is off it by its sagitta
+                sag = 0.0 if not car else 0.125 * math.hypot(nx - x, ny - y) * abs(nt - theta)
+                held_gap = min(held_gap, moving_clearance(field.obstacles, motion, t, t + dt, x,
+                                                          y, nx, ny) - sag)
+                if held < 0:
+                    j, _, _, _, cr, co = moving_contact(field.obstacles, motion, t, t + dt, x,
+                                                        y, nx, ny, sag)
+                    if j >= 0:
+                        held, kind = motion.first + j, struck(cr, co)
+            out[k, HELD_CLEARANCE] = held_gap
         elif mode == PAPER:
             k1x, k1y, k1t = vehicle_rates(law, theta, v, w)  # the rates of the command in force
             nx, ny, nt = rk4_step(field, law, alpha, xl, yl, 0.0, 0.0, 0.0, False, x, y,
                                   theta, dt, k1x, k1y, k1t)
         else:
             k1x, k1y, k1t = vehicle_rates(law, theta, v, w)
-            ok, nx, ny, nt, clearance, sums = safe_step(
+            ok, nx, ny, nt, clearance, sums, reached_t = safe_step(
                 field, law, alpha, xl, yl, x, y, theta, dt, safe_fraction, k1x, k1y, k1t,
-                clearance, (inverse_sum, sum_x, sum_y))
+                clearance, (inverse_sum, sum_x, sum_y), motion, t, t + dt)
             inverse_sum, sum_x, sum_y = sums
             carried = True
-            if not ok:
-                return STEP_UNDERFLOW, k, x, y, theta, pv, pw, -1, x, y
-        if mode != SAFE:
-            hit = held if mode == SAMPLED else segment_hits(field, x, y, nx, ny)
-            if hit >= 0:
-                return COLLISION, k, x, y, theta, pv, pw, hit, nx, ny
+            if not ok and not moving:
+                return STEP_UNDERFLOW, k, x, y, theta, pv, pw, -1, x, y, False
+            if not ok:  # the robot stops where it got to; is it struck there?
+                j, _, _, _, cr, co = moving_contact(field.obstacles, motion, reached_t, t + dt,
+                                                    nx, ny, nx, ny, 0.0)
+                if j >= 0:
+                    return (COLLISION, k, nx, ny, nt, pv, pw, motion.first + j, nx, ny,
+                            struck(cr, co))
+                carried = False  # the sums at t + dt: the next row's
+        if mode == PAPER:
+            hit = segment_hits_disks(still, x, y, nx, ny)
+            if hit < 0 and moving:
+                j, _, _, _, cr, co = moving_contact(field.obstacles, motion, t, t + dt, x, y,
+                                                    nx, ny, 0.0)
+                if j >= 0:
+                    hit, kind = motion.first + j, struck(cr, co)
+        else:
+            hit = held
+        if hit >= 0:
+            return COLLISION, k, x, y, theta, pv, pw, hit, nx, ny, kind
         x, y, theta = nx, ny, nt
-    return TIMEOUT, steps, x, y, theta, pv, pw, -1, x, y
+    return TIMEOUT, steps, x, y, theta, pv, pw, -1, x, y, False
 
 
 def plant_step(system: System, state: State, twist: tuple[float, float, float],
@@ -421,13 +497,17 @@ def simulate(system: System, start: State, dt: float, t_final: float, mode: str 
     state = (float(start[0]), float(start[1]), float(start[2]))
     previous = (0.0, 0.0)
     carry = np.zeros(9)
+    motion = system.motion
+    field = system.field.data
+    if motion.count.shape[0]:  # the run moves its own copy of the obstacles
+        field = field._replace(obstacles=field.obstacles.copy())
     k, resume = 0, False
     while True:  # in chunks; resumed from a stall with the rule's new landmark (or plan)
         status, k, *rest = integrate(
-            system.field.data, system.law, system.rule.data, float(system.target_radius),
+            field, system.law, system.rule.data, float(system.target_radius),
             MODES.index(mode), float(dt), steps, k, resume, *state, *previous,
             float(safe_fraction), bool(stop_at_target), window, *bounds, out, gradients,
-            guard_data, pending, k + CHUNK_STEPS, carry)
+            guard_data, pending, k + CHUNK_STEPS, carry, motion)
         state, previous = (rest[0], rest[1], rest[2]), (rest[3], rest[4])
         if status == PAUSED:  # a pending Ctrl-C is raised here
             resume = False
@@ -441,7 +521,8 @@ def simulate(system: System, start: State, dt: float, t_final: float, mode: str 
             break
     run = run_from_table(out[:k + 1], STATUSES[status], mode, dt)
     if status == COLLISION:
-        run.collision = Collision(k * dt + dt, rest[6], rest[7], rest[5])
+        run.collision = Collision(k * dt + dt, rest[6], rest[7], rest[5],
+                                  "struck" if rest[8] else "robot")
     elif status == STALLED:
         run.stall = Stall(k * dt, state[0], state[1], int(out[k, SUBSYSTEM]),
                           int(out[k, LANDMARK]))

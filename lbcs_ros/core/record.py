@@ -31,12 +31,15 @@ Intervals = dict[int, list[tuple[float, float]]]
 
 @dataclass(frozen=True)
 class Collision:
-    """Where a step entered an obstacle (paper and sampled modes stop there)."""
+    """Where a step entered an obstacle (paper and sampled modes stop there), and whose it
+    was: "robot" (it moved toward the obstacle) or "struck" (a moving obstacle reached a
+    robot that did not: `lbcs_ros.core.motion.struck`)."""
 
     t: float
     x: float
     y: float
     obstacle: int
+    kind: str = "robot"
 
 
 @dataclass
@@ -91,6 +94,10 @@ class Run:
             out["held_clearance"] = float(np.nanmin(held))
             out["guard_scaled"] = int(np.count_nonzero(scale < 1.0))
             out["guard_stopped"] = int(np.count_nonzero(scale == 0.0))
+        if self.world.get("moving_obstacles"):  # issue 20: whose collision it was
+            kind = self.collision.kind if self.collision is not None else ""
+            out["collisions_robot"] = int(kind == "robot")
+            out["collisions_struck"] = int(kind == "struck")
         if "replans" in self.notes:  # the path rule's replans after stalls
             out["replans"] = len(self.notes["replans"])
         return out

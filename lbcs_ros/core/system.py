@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from lbcs_ros.core.controllers import POINT_MASS_LAW, LawData, control_law, steering_angle
 from lbcs_ros.core.frames import twist_command
 from lbcs_ros.core.jit import inline
+from lbcs_ros.core.motion import NO_MOTION, MotionData
 from lbcs_ros.core.potentials import FieldData, LyapunovField, Subsystem, lyapunov_gradient
 from lbcs_ros.core.switching import SwitchingRule, landmark_at
 from lbcs_ros.core.vehicles import Control, State, car_rates, point_mass_rates
@@ -72,6 +73,7 @@ class System:
     law: LawData  # the vehicle and its control law (LawData.kind)
     target: tuple[float, float]
     target_radius: float
+    motion: MotionData = NO_MOTION  # the moving obstacles: the field's last rows
 
     @property
     def model(self) -> str:

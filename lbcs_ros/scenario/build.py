@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING
 from lbcs_ros.core.controllers import FEASIBLE_LAW, POINT_MASS_LAW, STEERING_LAW, LawData
 from lbcs_ros.core.errors import ScenarioError
 from lbcs_ros.core.integration import simulate
+from lbcs_ros.core.motion import motion_data
 from lbcs_ros.core.record import Run
 from lbcs_ros.core.switching import DetectionRule, HierarchicalRule, SwitchingRule
 from lbcs_ros.core.system import System
@@ -51,7 +52,8 @@ def build_system(scenario: Scenario) -> System:
         law = LawData(FEASIBLE_LAW if car.steering == "feasible" else STEERING_LAW,
                       eta=float(car.eta), v_max=float(car.v_max), chi=float(car.chi),
                       rho=float(car.rho), speed_limit=float(car.v_max))
-    return System(field, rule, law, scenario.target, scenario.target_radius)
+    return System(field, rule, law, scenario.target, scenario.target_radius,
+                  motion_data(len(scenario.obstacles), scenario.moving_obstacles))
 
 
 def run(scenario: Scenario, mode: str | None = None, dt: float | None = None,

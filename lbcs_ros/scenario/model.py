@@ -16,6 +16,7 @@ import numpy as np
 
 from lbcs_ros.core.controllers import AccelerationLimits
 from lbcs_ros.core.guard import GuardSettings
+from lbcs_ros.core.motion import MovingObstacle
 from lbcs_ros.core.potentials import FloatArray, LyapunovField
 from lbcs_ros.core.record import Run
 from lbcs_ros.core.stall import EscapeSettings, StallSettings
@@ -110,6 +111,7 @@ class Scenario:
     """One line each: what the file allows but the run may not like (e.g. a detection
     world's landmark in an obstacle's reach)."""
     world_map: MapSettings | None = None  # the `map:` section; its disks are in obstacles
+    moving_obstacles: tuple[MovingObstacle, ...] = ()  # issue 20; beta_k after the still ones
 
     @property
     def plan(self) -> PlannedPath | None:
@@ -117,8 +119,11 @@ class Scenario:
         return self.landmark_plan.path if self.landmark_plan is not None else None
 
     def field(self, target: tuple[float, float] | None = None) -> LyapunovField:
-        """The world's L1p/L2p functions (11)/(25), for this or another target."""
+        """The world's L1p/L2p functions (11)/(25), for this or another target. The moving
+        obstacles are its last rows, at their centres at t = 0 (`core.motion`)."""
         o = self.obstacles
+        if self.moving_obstacles:
+            o = np.vstack([o, [[*m.start(), m.radius] for m in self.moving_obstacles]])
         return LyapunovField(target if target is not None else self.target, self.gains.gamma,
                              self.gains.epsilon, o[:, :2], o[:, 2], np.asarray(self.gains.beta),
                              self.robot_radius)

@@ -34,6 +34,7 @@ from lbcs_ros.planning.landmarks import (
     plan_scenario,
 )
 from lbcs_ros.scenario.model import CarParams, Gains, Integration, Scenario
+from lbcs_ros.scenario.moving import parse_moving
 from lbcs_ros.scenario.random_worlds import random_disks
 from lbcs_ros.scenario.schema import CHECKS, KEYS, LEAVES, MODELS, RULES, STEERING
 from lbcs_ros.scenario.world_map import MapSettings, join_obstacles, parse_map
@@ -106,6 +107,7 @@ def parse_scenario(data: Any, overrides: Mapping[str, Any] | None = None,
     landmarks = _disks(root.get("landmarks", []), "landmarks", robot_radius, start[:2], target,
                        obstacles, positive_radius=False)
     n, q = len(landmarks), len(obstacles)
+    moving = parse_moving(root.get("moving_obstacles"), robot_radius, (start[0], start[1]))
 
     detection = None
     if rule == "detection":
@@ -117,7 +119,8 @@ def parse_scenario(data: Any, overrides: Mapping[str, Any] | None = None,
     elif "detection" in root:
         raise ScenarioError("detection", "only for rule: detection")
 
-    gains = _gains(_mapping(_require(root, "gains", ""), "gains"), rule, n, q)
+    # beta_k: one per obstacle, the still ones then the moving ones (or one for all)
+    gains = _gains(_mapping(_require(root, "gains", ""), "gains"), rule, n, q + len(moving))
     integ = _integration(_mapping(_require(root, "integration", ""), "integration"))
     # Local-minimum detection (on by default): slow and flat for `dwell` seconds.
     stall = StallSettings(**_settings(_mapping(root.get("stall", {}), "stall"), "stall"))
@@ -157,7 +160,8 @@ def parse_scenario(data: Any, overrides: Mapping[str, Any] | None = None,
         target=(target[0], target[1]), target_radius=target_radius, robot_radius=robot_radius,
         car=car, landmarks=landmarks, obstacles=obstacles, gains=gains, detection=detection,
         integration=integ, stall=stall, escape=escape, source=source, planning=planning,
-        limits=limits, v_max=v_max, guard=guard, warnings=tuple(warnings), world_map=world_map)
+        limits=limits, v_max=v_max, guard=guard, warnings=tuple(warnings), world_map=world_map,
+        moving_obstacles=moving)
     if not planning.enabled:
         scenario.build_system()  # the rules' own checks (e.g. a landmark beyond the target)
     _check_steps(integ)  # last of the checks, before any work (planning is work)

@@ -29,7 +29,7 @@ CHECKS = Checks(ScenarioError, limit=MAX_NUMBER)
 KEYS: dict[str, tuple[str, ...]] = {
     "": ("name", "description", "model", "rule", "start", "target", "robot_radius", "v_max",
          "car", "landmarks", "obstacles", "gains", "detection", "integration", "stall",
-         "escape", "planning", "limits", "guard", "map"),
+         "escape", "planning", "limits", "guard", "map", "moving_obstacles"),
     "target": ("position", "radius"),
     "car": ("eta", "l", "clearance", "v_max", "chi", "phi_max", "steering"),
     "gains": ("mu", "varphi", "alpha", "gamma", "beta", "lambda", "epsilon"),

@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING, Any
 from lbcs_ros.core.guard import GuardSettings
 from lbcs_ros.io.limits import MAX_STEPS_PER_RUN
 from lbcs_ros.planning.landmarks import plan_record
+from lbcs_ros.scenario.moving import moving_mapping
 
 if TYPE_CHECKING:  # the scenario's methods call these; typing only, no import cycle
     from lbcs_ros.scenario.model import Scenario
@@ -29,7 +30,7 @@ def to_mapping(scenario: Scenario) -> dict[str, Any]:
         gains["alpha"] = list(g.alpha)
     else:
         gains["lambda"] = g.lam
-    if len(scenario.obstacles):
+    if len(scenario.obstacles) or scenario.moving_obstacles:
         gains["beta"] = list(g.beta)
     i = scenario.integration
     out: dict[str, Any] = {
@@ -55,6 +56,8 @@ def to_mapping(scenario: Scenario) -> dict[str, Any]:
         out["v_max"] = scenario.v_max
     if scenario.guard != GuardSettings():  # likewise
         out["guard"] = dataclasses.asdict(scenario.guard)
+    if scenario.moving_obstacles:  # only then: recordings without them stay as they were
+        out["moving_obstacles"] = moving_mapping(scenario.moving_obstacles)
     if scenario.car is not None:
         c = scenario.car
         out["car"] = {"eta": c.eta, "l": c.l, "clearance": list(c.clearance),
@@ -75,6 +78,8 @@ def world(scenario: Scenario) -> dict[str, Any]:
     out.update((key, m[key]) for key in ("robot_radius", "landmarks", "obstacles"))
     if "v_max" in m:
         out["v_max"] = m["v_max"]
+    if "moving_obstacles" in m:
+        out["moving_obstacles"] = m["moving_obstacles"]
     if "detection" in m:
         out["detection"] = m["detection"]
     if "car" in m:
