@@ -84,3 +84,42 @@ def moving_mapping(moving: tuple[MovingObstacle, ...]) -> list[dict[str, Any]]:
             out.append({"radius": o.radius, "position": list(o.position),
                         "velocity": list(o.velocity)})
     return out
+
+
+def crossing_obstacles(start: tuple[float, float], target: tuple[float, float], count: int,
+                       speed: tuple[float, float], radius: tuple[float, float],
+                       robot_speed: float, robot_radius: float,
+                       seed: int) -> list[dict[str, Any]]:
+    """`count` disks at constant velocity that cross the straight way from `start` to
+    `target`, as `moving_obstacles` entries, drawn from `seed`.
+
+    Disk i crosses the way at the fraction u ~ U[0.2, 0.9] of it, at the time t_c ~
+    U[0.5, 1.5] u D / robot_speed (D the way's length: about when a robot at `robot_speed`
+    gets there), heading within 45 degrees of the way's normal (either side), at a speed
+    ~ U[speed] and a radius ~ U[radius]; it starts at t = 0 where that puts it, redrawn
+    (up to 100 times) while it would cover the start then, at least a robot radius clear.
+    """
+    import numpy as np
+
+    rng = np.random.default_rng(seed)
+    sx, sy = start
+    ex, ey = target[0] - sx, target[1] - sy
+    way = math.hypot(ex, ey)
+    ux, uy = ex / way, ey / way
+    out: list[dict[str, Any]] = []
+    for _ in range(count):
+        for _attempt in range(100):
+            u = rng.uniform(0.2, 0.9)
+            tc = rng.uniform(0.5, 1.5) * u * way / robot_speed
+            turn = rng.uniform(-0.25 * math.pi, 0.25 * math.pi) + (
+                0.5 * math.pi if rng.random() < 0.5 else -0.5 * math.pi)
+            c, s = math.cos(turn), math.sin(turn)
+            dx, dy = c * ux - s * uy, s * ux + c * uy
+            v = rng.uniform(*speed)
+            r = rng.uniform(*radius)
+            px, py = sx + u * ex - v * tc * dx, sy + u * ey - v * tc * dy
+            if math.hypot(px - sx, py - sy) - r - robot_radius > robot_radius:
+                break
+        out.append({"radius": float(r), "position": [float(px), float(py)],
+                    "velocity": [float(v * dx), float(v * dy)]})
+    return out

@@ -34,18 +34,21 @@ RESULT_COLUMNS = ("status", "reached", "stalled", "collided", "time", "steps", "
 # Only in the rows of a spec that plans the landmarks (its `planning` key): the number of
 # replans after stalls and the length of the first planned path.
 PLAN_COLUMNS = ("replans", "plan_length")
+# Only in the rows of a spec with moving obstacles (issue 20): a collision's kind, 0 or 1 each.
+MOVING_COLUMNS = ("collisions_robot", "collisions_struck")
 INT_COLUMNS = ("world", "gains", "landmarks_seed", "obstacles_seed", "steps", "switches",
-               "replans", "guard_scaled", "guard_stopped")
+               "replans", "guard_scaled", "guard_stopped", *MOVING_COLUMNS)
 BOOL_COLUMNS = ("reached", "stalled", "collided")
 FLOAT_COLUMNS = ("start_heading", "time", "path_length", "closest_approach",
                  "max_steering_angle", "final_distance", "plan_length", "held_clearance")
 GAIN_PREFIX = "gain."
 
 
-def row_columns(gain_keys: Sequence[str], planned: bool = False) -> tuple[str, ...]:
+def row_columns(gain_keys: Sequence[str], planned: bool = False,
+                moving: bool = False) -> tuple[str, ...]:
     """The columns of a results file for a spec whose gain sets set `gain_keys`."""
     return (*ID_COLUMNS, *(GAIN_PREFIX + k for k in gain_keys), *RESULT_COLUMNS,
-            *(PLAN_COLUMNS if planned else ()))
+            *(PLAN_COLUMNS if planned else ()), *(MOVING_COLUMNS if moving else ()))
 
 
 @dataclass(frozen=True)
@@ -71,7 +74,8 @@ class Task:
                     "landmarks_seed": self.landmarks_seed,
                     "obstacles_seed": self.obstacles_seed, "start_heading": self.start_heading}
         out.update({GAIN_PREFIX + k: v for k, v in self.gain_values})
-        return {**out, **{c: None for c in (*RESULT_COLUMNS, *PLAN_COLUMNS)}, **result}
+        return {**out, **{c: None for c in (*RESULT_COLUMNS, *PLAN_COLUMNS, *MOVING_COLUMNS)},
+                **result}
 
 
 def result_fields(run: Run) -> Row:
@@ -86,6 +90,7 @@ def result_fields(run: Run) -> Row:
         "held_clearance": s.get("held_clearance"), "guard_scaled": s.get("guard_scaled"),
         "guard_stopped": s.get("guard_stopped"), "error": None, "replans": s.get("replans", 0),
         "plan_length": run.world["plan"]["length"] if "plan" in run.world else None,
+        **{c: s[c] for c in MOVING_COLUMNS if c in s},
     }
 
 

@@ -89,7 +89,8 @@ SPEC_FORMAT = 1  # part of the hash: bump when a row's meaning changes
 _KEYS: dict[str, tuple[str, ...]] = {
     "": ("name", "description", "base", "worlds", "vary", "gains", "overrides", "planning"),
     "worlds": ("count", "seed"),
-    "vary": ("landmarks", "obstacles", "start_heading", "start_goal"),
+    "vary": ("landmarks", "obstacles", "start_heading", "start_goal", "moving_obstacles"),
+    "moving_obstacles": ("count", "speed", "radius", "robot_speed"),
     "random": ("count", "area", "radius", "min_gap"),
     "gains": ("grid", "list"),
 }
@@ -118,8 +119,13 @@ class SweepSpec:
         return bool(self.planning) and self.planning.get("enabled", True) is True
 
     @property
+    def moving(self) -> bool:
+        """Worlds with moving obstacles (issue 20): the rows count collisions by kind."""
+        return "moving_obstacles" in self.vary or bool(self.base.get("moving_obstacles"))
+
+    @property
     def columns(self) -> tuple[str, ...]:
-        return row_columns(self.gain_keys, self.planned)
+        return row_columns(self.gain_keys, self.planned, self.moving)
 
     def gain_label(self, j: int) -> str:
         """``lambda=0.1 gamma=0.05``; ``base gains`` for a spec without gain sets."""
@@ -286,6 +292,36 @@ def _vary(value: Any, base: dict[str, Any]) -> dict[str, Any]:
             raise SweepError("vary.start_goal.min_distance", f"must be a number >= 0 (m), got "
                              f"{distance!r}")
         out["start_goal"] = {"min_distance": float(distance)}
+    if "moving_obstacles" in vary:
+        out["moving_obstacles"] = _vary_moving(vary["moving_obstacles"], base)
+    return out
+
+
+def _vary_moving(value: Any, base: dict[str, Any]) -> dict[str, Any]:
+    """`vary.moving_obstacles`: count disks crossing the way from the start to the target
+    (`lbcs_ros.scenario.moving.crossing_obstacles`), speed and radius ranges [lo, hi] (or
+    one number), timed for a robot at robot_speed (m/s)."""
+    where = "vary.moving_obstacles"
+    section = _mapping(value, where)
+    _check_keys(section, "moving_obstacles", where)
+    out: dict[str, Any] = {"count": _whole(_require(section, "count", where), f"{where}.count",
+                                           0)}
+    for key in ("speed", "radius"):
+        v = _require(section, key, where)
+        lo, hi = (v, v) if _is_number(v) else _numbers(v, f"{where}.{key}", 2)
+        low_ok = lo >= 0.0 if key == "speed" else lo > 0.0
+        if not (math.isfinite(lo) and math.isfinite(hi) and low_ok and lo <= hi):
+            bound = "0 <=" if key == "speed" else "0 <"
+            raise SweepError(f"{where}.{key}", f"must be [lo, hi] with {bound} lo <= hi, got "
+                             f"{v!r}")
+        out[key] = [float(lo), float(hi)]
+    speed = _require(section, "robot_speed", where)
+    if not _is_number(speed) or not 0.0 < float(speed) < math.inf:
+        raise SweepError(f"{where}.robot_speed", f"must be a number > 0 (m/s), got {speed!r}")
+    out["robot_speed"] = float(speed)
+    start, target = base.get("start"), base.get("target")
+    if not (isinstance(start, list) and isinstance(target, dict) and "position" in target):
+        raise SweepError(where, "needs the base's start and target.position")
     return out
 
 

@@ -66,6 +66,8 @@ class GainSummary:
     unreachable: int = 0
     replans: int = 0
     replanned: int = 0  # runs with at least one replan
+    collisions_robot: int | None = None  # moving obstacles only (issue 20): by kind
+    collisions_struck: int | None = None
 
 
 def summarise(rows: Iterable[Row], labels: Sequence[str]) -> list[GainSummary]:
@@ -103,6 +105,9 @@ def _one(j: int, label: str, rows: list[Row]) -> GainSummary:
     stalled = status.count("stalled")
     collided = status.count("collision")
     replans = [int(r.get("replans") or 0) for r in valid]
+    kinds = {c: sum(int(r.get(c) or 0) for r in valid)
+             if any(r.get(c) is not None for r in rows) else None
+             for c in ("collisions_robot", "collisions_struck")}
     return GainSummary(
         gains=j, label=label, rows=len(rows), invalid=status.count(INVALID),
         errors=status.count(ERROR), n=n, reached=k, stalled=stalled, collided=collided,
@@ -110,14 +115,16 @@ def _one(j: int, label: str, rows: list[Row]) -> GainSummary:
         success_rate=rate(k), success_low=lo, success_high=hi, stall_rate=rate(stalled),
         collision_rate=rate(collided), mean_time=mean("time"),
         mean_path_length=mean("path_length"), unreachable=status.count(UNREACHABLE),
-        replans=sum(replans), replanned=sum(1 for k in replans if k))
+        replans=sum(replans), replanned=sum(1 for k in replans if k), **kinds)
 
 
 def format_table(summaries: Sequence[GainSummary]) -> str:
     """The summary as a fixed-width text table; the best set is marked with *."""
     planned = any(s.unreachable or s.replans for s in summaries)
+    moving = any(s.collisions_robot is not None for s in summaries)
     head = ("", "gains", "n", "success [95% CI]", "stall", "collide", "timeout", "invalid",
-            "mean time", "mean path", *(("unreachable", "replans") if planned else ()))
+            "mean time", "mean path", *(("unreachable", "replans") if planned else ()),
+            *(("robot's", "struck") if moving else ()))
     body = []
     for s in summaries:
         body.append((
@@ -126,7 +133,8 @@ def format_table(summaries: Sequence[GainSummary]) -> str:
             _pct(s.stall_rate), _pct(s.collision_rate), _pct(_ratio(s.timeout, s.n)),
             str(s.invalid) + (f" (+{s.errors} errors)" if s.errors else ""),
             _num(s.mean_time, " s"), _num(s.mean_path_length, ""),
-            *((str(s.unreachable), f"{s.replans} in {s.replanned} runs") if planned else ())))
+            *((str(s.unreachable), f"{s.replans} in {s.replanned} runs") if planned else ()),
+            *((str(s.collisions_robot), str(s.collisions_struck)) if moving else ())))
     widths = [max(len(r[i]) for r in (head, *body)) for i in range(len(head))]
     lines = ["  ".join(c.ljust(w) if i < 2 else c.rjust(w)
                        for i, (c, w) in enumerate(zip(r, widths, strict=True))).rstrip()
@@ -145,7 +153,9 @@ def format_table(summaries: Sequence[GainSummary]) -> str:
 
 
 def write_summary_csv(path: Path, summaries: Sequence[GainSummary]) -> None:
-    names = [f.name for f in fields(GainSummary)]
+    names = [f.name for f in fields(GainSummary)
+             if not (f.name.startswith("collisions_")
+                     and all(getattr(s, f.name) is None for s in summaries))]
     with path.open("w", newline="", encoding="utf-8") as f:
         writer = csv.writer(f, lineterminator="\n")
         writer.writerow(names)

@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from lbcs_ros.scenario.moving import crossing_obstacles
 from lbcs_ros.scenario.parse import apply_overrides
 from lbcs_ros.scenario.world_map import free_start_goal
 
@@ -33,13 +34,14 @@ class WorldSeeds:
     obstacles: int
     heading: int
     start_goal: int = 0
+    moving: int = 0
 
 
 def world_seeds(seed: int, index: int) -> WorldSeeds:
     """Seeds of world `index` of a sweep seeded `seed`: independent streams per world."""
-    # The fourth word came later: generate_state's first three are the same with four.
-    a, b, c, d = np.random.SeedSequence(seed, spawn_key=(index,)).generate_state(4)
-    return WorldSeeds(int(a), int(b), int(c), int(d))
+    # The fourth and fifth words came later: generate_state's first words stay the same.
+    a, b, c, d, e = np.random.SeedSequence(seed, spawn_key=(index,)).generate_state(5)
+    return WorldSeeds(int(a), int(b), int(c), int(d), int(e))
 
 
 def random_section(base: Mapping[str, Any], kind: str) -> dict[str, Any] | None:
@@ -72,6 +74,13 @@ def world_mapping(base: Mapping[str, Any], vary: Mapping[str, Any],
         out["start"] = [start[0], start[1], theta]
         target = out.get("target")
         out["target"] = {**(target if isinstance(target, dict) else {}), "position": goal}
+    if "moving_obstacles" in vary:  # issue 20: disks crossing the way, after the listed ones
+        m = vary["moving_obstacles"]
+        start, target = out["start"], out["target"]["position"]
+        listed = out.get("moving_obstacles") or []
+        out["moving_obstacles"] = [*listed, *crossing_obstacles(
+            (start[0], start[1]), (target[0], target[1]), m["count"], m["speed"], m["radius"],
+            m["robot_speed"], float(out.get("robot_radius", 0.0)), seeds.moving)]
     heading: float | None = None
     if "start_heading" in vary:
         lo, hi = vary["start_heading"]
