@@ -238,10 +238,11 @@ def _moving_point_contact(cx: float, cy: float, qx: float, qy: float, dx: float,
     for side in (-1.0, 1.0):
         tx, ty = ca * ux - side * sa * uy, ca * uy + side * sa * ux  # a tangent's direction
         across = dx * ty - dy * tx
-        if across == 0.0:
+        along = -(qx * ty - qy * tx)  # s = along / across, wanted in [0, 1]
+        if across == 0.0 or abs(along) > abs(across):
             continue
-        s = -(qx * ty - qy * tx) / across
-        if 0.0 <= s <= 1.0 and s < best and (qx + s * dx) * tx + (qy + s * dy) * ty >= tangent:
+        s = along / across
+        if 0.0 <= s < best and (qx + s * dx) * tx + (qy + s * dy) * ty >= tangent:
             best = s
     return best
 

@@ -1,0 +1,121 @@
+# SPDX-License-Identifier: Apache-2.0
+"""Acceptance of issue 20 (offline, obstacles known exactly): paper_8_2's worlds with 5
+disks crossing the robot's way at random constant velocities up to half the robot's speed.
+
+    nice -n 10 python bench/moving_obstacles.py [--worlds N] [--workers 2] [--no-still]
+
+Runs the worlds of config/sweeps/escape_8_2.yaml and paper_8_2.yaml (the same 1,000
+worlds; escape on and off) with ``vary.moving_obstacles`` added: 5 disks of radius
+U[0.5, 1.0] m crossing the straight way from the start to the target
+(`lbcs_ros.scenario.moving.crossing_obstacles`), at speeds U[0, 0.68] m/s. The robot's
+speed is the median mean speed (path length / time) of the reached runs of paper_8_2
+without them, 1.37 m/s (bench/results/sweeps/paper_8_2.csv), so 0.68 is half of it. With
+--still (the default) the same worlds run without the moving disks too, for comparison.
+Every struck run is listed with the obstacle's speed and the robot's speed in its last
+step. Results: bench/results/moving_obstacles.json (bench/results/moving_obstacles/*.csv).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from lbcs_ros.io.files import read_yaml  # noqa: E402
+from lbcs_ros.scenario import parse_scenario  # noqa: E402
+from lbcs_ros.sweep import parse_spec, run_sweep  # noqa: E402
+
+ROBOT_SPEED = 1.37  # m/s: median path length / time of paper_8_2's reached runs
+MOVING = {"count": 5, "speed": [0.0, 0.5 * ROBOT_SPEED], "radius": [0.5, 1.0],
+          "robot_speed": ROBOT_SPEED}
+OUT = ROOT / "bench" / "results" / "moving_obstacles"
+
+
+def spec_of(name: str, moving: bool, worlds: int) -> Any:
+    path = ROOT / "config" / "sweeps" / f"{name}.yaml"
+    data = read_yaml(path, lambda where, why: RuntimeError(f"{where}: {why}"))
+    data["worlds"]["count"] = worlds
+    if moving:
+        data["vary"]["moving_obstacles"] = dict(MOVING)
+    data["name"] = f"{name}{'_moving' if moving else ''}"
+    return parse_spec(data, path.parent, source=str(path))
+
+
+def struck_details(spec: Any, rows: list[dict[str, str]]) -> list[dict[str, Any]]:
+    """For each struck run: when, the obstacle's speed, the robot's last speed and gap."""
+    out = []
+    for r in rows:
+        if r.get("collisions_struck") != "1":
+            continue
+        task = spec.task(int(r["world"]), int(r["gains"]))
+        scenario = parse_scenario(task.scenario, source=task.source)
+        run = scenario.run()
+        c = run.collision
+        q = len(scenario.obstacles)
+        o = scenario.moving_obstacles[c.obstacle - q]
+        v = math.hypot(run["v"][-1], run["w"][-1])
+        out.append({"world": int(r["world"]), "t": c.t, "x": c.x, "y": c.y,
+                    "moving_obstacle": c.obstacle - q, "obstacle_speed": o.top_speed,
+                    "robot_speed_last_step": v,
+                    "distance_to_target": run.summary()["final_distance"]})
+    return out
+
+
+def tally(rows: list[dict[str, str]]) -> dict[str, Any]:
+    status = [r["status"] for r in rows]
+    valid = [r for r in rows if r["status"] not in ("invalid", "error")]
+    n = len(valid)
+    reached = status.count("reached")
+    return {"rows": len(rows), "n": n, "reached": reached,
+            "reached_rate": reached / n if n else math.nan,
+            **{s: status.count(s) for s in ("stalled", "collision", "timeout",
+                                            "step_underflow", "invalid", "error")},
+            "collisions_robot": sum(int(r.get("collisions_robot") or 0) for r in valid),
+            "collisions_struck": sum(int(r.get("collisions_struck") or 0) for r in valid)}
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--worlds", type=int, default=1000)
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--no-still", action="store_true", help="skip the runs without the disks")
+    ap.add_argument("--out", type=Path, default=ROOT / "bench" / "results" /
+                    "moving_obstacles.json")
+    args = ap.parse_args()
+    OUT.mkdir(parents=True, exist_ok=True)
+    result: dict[str, Any] = {
+        "command": " ".join(["python", "bench/moving_obstacles.py", *sys.argv[1:]]),
+        "commit": subprocess.run(["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True,
+                                 text=True).stdout.strip(),
+        "worlds": args.worlds, "moving_obstacles": MOVING, "sweeps": {}}
+    for name in ("escape_8_2", "paper_8_2"):
+        for moving in (True, False) if not args.no_still else (True,):
+            spec = spec_of(name, moving, args.worlds)
+            csv_path = OUT / f"{spec.name}_{args.worlds}.csv"
+            t0 = time.monotonic()
+            run_sweep(spec, csv_path, workers=args.workers, restart=True, progress=False,
+                      log=sys.stderr)
+            wall = time.monotonic() - t0
+            with csv_path.open() as f:
+                rows = list(csv.DictReader(line for line in f if not line.startswith("#")))
+            entry = {**tally(rows), "wall_s": round(wall, 1)}
+            if moving:
+                entry["struck"] = struck_details(spec, rows)
+            result["sweeps"][spec.name] = entry
+            print(spec.name, {k: v for k, v in entry.items() if k != "struck"}, flush=True)
+    args.out.write_text(json.dumps(result, indent=1) + "\n")
+    print(f"results in {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
