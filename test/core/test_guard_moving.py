@@ -120,7 +120,7 @@ def test_guard_keeps_the_full_command_when_the_disks_pass_far(world: dict) -> No
 def test_a_loop_stays_within_the_corner_allowance_of_its_chord(
         points: list, speed: float, t0: float, h: float) -> None:
     loop = tuple((float(x), float(y)) for x, y in points)
-    assume(all(math.dist(a, b) > 1e-3 for a, b in zip(loop, loop[1:] + loop[:1])))
+    assume(all(math.dist(a, b) > 1e-3 for a, b in zip(loop, loop[1:] + loop[:1], strict=True)))
     motion = motion_data(0, (MovingObstacle(0.5, waypoints=loop, speed=speed),))
     ox, oy = centres(motion, 0, t0, t0 + h, 500)
     u = np.linspace(0.0, 1.0, 501)
@@ -162,8 +162,7 @@ def test_the_safe_step_test_and_the_contact_agree_with_sampling(world: dict,
     assert abs(clear - sampled) < 1e-6 + 3.0 * hold * 4.0 / SAMPLES
     if moving_step_clear(obstacles, motion, t, t + hold, x0, y0, x1, y1, fraction):
         assert sampled > 0.0
-    j, u, nx, ny, closing_robot, closing_obstacle = moving_contact(
-        obstacles, motion, t, t + hold, x0, y0, x1, y1, 0.0)
+    j, u, *_ = moving_contact(obstacles, motion, t, t + hold, x0, y0, x1, y1, 0.0)
     if sampled > 1e-6:
         assert j == -1
     elif sampled < -1e-6:
