@@ -111,6 +111,11 @@ def run(args: argparse.Namespace) -> int:
     return 0 if result.reached else 1
 
 
+def is_moving_obstacle(scenario: Scenario, obstacle: int) -> bool:
+    """Obstacle `obstacle` of the run's field is one of the moving ones (after the still)."""
+    return bool(scenario.moving_obstacles) and obstacle >= len(scenario.obstacles)
+
+
 def report(scenario: Scenario, result: Run, quiet: bool = False) -> str:
     """The switching record and summary as `lbcs simulate` prints them."""
     s = result.summary()
@@ -138,10 +143,19 @@ def report(scenario: Scenario, result: Run, quiet: bool = False) -> str:
     if escapes:
         points = ", ".join(f"({x:.3g}, {y:.3g})" for x, y in escapes)
         lines.append(f"escapes          {len(escapes)} virtual landmark(s): {points}")
-    if result.collision is not None:
+    q = len(scenario.obstacles)
+    if result.collision is not None and is_moving_obstacle(scenario, result.collision.obstacle):
+        c = result.collision
+        whose = "struck: it reached the robot" if c.kind == "struck" else "the robot's"
+        lines.append(f"collision        moving_obstacles[{c.obstacle - q}] at t = {c.t:g} s, "
+                     f"({c.x:.4g}, {c.y:.4g}), {whose}")
+    elif result.collision is not None:
         c = result.collision
         lines.append(f"collision        obstacles[{c.obstacle}] at t = {c.t:g} s, "
                      f"({c.x:.4g}, {c.y:.4g})")
+    if scenario.moving_obstacles:
+        lines.append(f"moving obstacles {len(scenario.moving_obstacles)}; collisions: "
+                     f"{s['collisions_robot']} the robot's, {s['collisions_struck']} struck")
     lines += [
         f"final distance   {s['final_distance']:.6g}",
         f"time             {s['time']:g} s ({s['steps']} steps)",

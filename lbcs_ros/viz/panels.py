@@ -36,6 +36,7 @@ from lbcs_ros.viz.errors import PlotError
 from lbcs_ros.viz.style import (
     LIMIT_COLOR,
     MARGIN_COLOR,
+    MOVING_COLOR,
     OBSTACLE_COLOR,
     PLAN_COLOR,
     REPLAN_COLOR,
@@ -159,6 +160,7 @@ def draw_world(ax: Axes, canvas: Canvas,
         handles += [Patch(facecolor=OBSTACLE_COLOR, label="obstacle"),
                     Patch(facecolor=MARGIN_COLOR, edgecolor=(0.8, 0.4, 0.35, 0.5),
                           linestyle="--", label=f"+ robot radius {w.robot_radius:.3g} m")]
+    handles += draw_moving(ax, canvas)
     handles += draw_plans(ax, canvas)
     numbers = w.numbers()
     for i, (lx, ly, r) in enumerate(w.landmarks):
@@ -182,6 +184,25 @@ def draw_world(ax: Axes, canvas: Canvas,
         handles.append(Patch(facecolor=(*TARGET_COLOR[:3], 0.25), edgecolor=TARGET_COLOR,
                              label="target"))
     return handles
+
+
+def draw_moving(ax: Axes, canvas: Canvas) -> list[Patch | Line2D]:
+    """Each moving obstacle's track (dotted), and its disk and margin where the run ended."""
+    w = canvas.world
+    for track, r in zip(w.moving_tracks, w.moving_radii, strict=True):
+        if not len(track):
+            continue
+        ax.plot(track[:, 0], track[:, 1], color=MOVING_COLOR, linestyle=":", linewidth=1.0,
+                zorder=2)
+        x, y = track[-1]
+        ax.add_patch(Circle((x, y), r + w.robot_radius, facecolor="none",
+                            edgecolor=MOVING_COLOR, linestyle="--", linewidth=0.6, zorder=2))
+        ax.add_patch(Circle((x, y), r, facecolor=(*MOVING_COLOR[:3], 0.5), edgecolor="none",
+                            zorder=2))
+    if not w.moving_tracks:
+        return []
+    return [Line2D([], [], color=MOVING_COLOR, linestyle=":",
+                   label="moving obstacle: track, and where it is at the end")]
 
 
 def draw_map(ax: Axes, map_file: str) -> list[Patch]:

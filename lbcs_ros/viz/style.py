@@ -20,6 +20,7 @@ TARGET_COLOR: Color = (0.10, 0.60, 0.20, 1.0)
 LIMIT_COLOR: Color = (0.80, 0.10, 0.10, 1.0)
 PLAN_COLOR: Color = (0.15, 0.35, 0.75, 0.9)    # the planned path
 REPLAN_COLOR: Color = (0.60, 0.25, 0.70, 0.9)  # a replan's path
+MOVING_COLOR: Color = (0.85, 0.50, 0.05, 1.0)  # a moving obstacle and its track
 # Dark2: distinct from the subsystem palette, one colour per detection snapshot.
 SNAPSHOT_COLORS: tuple[str, ...] = ("#1b9e77", "#d95f02", "#7570b3", "#e7298a", "#66a61e",
                                     "#a6761d", "#e6ab02", "#666666")

@@ -15,9 +15,11 @@ from typing import Any
 import numpy as np
 
 from lbcs_ros.core.errors import ScenarioError
+from lbcs_ros.core.motion import motion_data, moving_centre
 from lbcs_ros.core.potentials import FloatArray
 from lbcs_ros.core.record import Run
 from lbcs_ros.core.switching import DetectionRegion, DetectionRule, HierarchicalRule
+from lbcs_ros.scenario.moving import parse_moving
 from lbcs_ros.viz.errors import PlotError
 
 
@@ -63,6 +65,9 @@ class World:
     plans: tuple[PlanShape, ...] = ()
     map_file: str | None = None  # the map_server YAML of a scenario's `map:` section
     unknown_is_occupied: bool = True
+    # Moving obstacles (issue 20): each one's centres at the run's rows, and its radius.
+    moving_tracks: tuple[FloatArray, ...] = ()
+    moving_radii: tuple[float, ...] = ()
 
     @property
     def n(self) -> int:
@@ -200,7 +205,23 @@ def world_of(run: Run) -> World:
         robot_radius=robot_radius,
         landmarks=_disks(w.get("landmarks"), "landmarks"),
         obstacles=_disks(w.get("obstacles"), "obstacles"),
-        detection=detection, car=car, plans=_plans(w), **_map(w.get("map")))
+        detection=detection, car=car, plans=_plans(w), **_map(w.get("map")),
+        **_moving(w.get("moving_obstacles"), run))
+
+
+def _moving(value: Any, run: Run) -> dict[str, Any]:
+    """The moving obstacles' tracks over the run's times (`lbcs_ros.core.motion`)."""
+    if not value:
+        return {}
+    try:
+        moving = parse_moving(value, 0.0, (math.inf, math.inf))
+    except ScenarioError as exc:
+        raise PlotError(f"run world: {exc}") from None
+    motion = motion_data(0, moving)
+    times = np.asarray(run.columns.get("t", np.array([0.0])), dtype=float)
+    tracks = tuple(np.array([moving_centre(motion, j, float(t))[:2] for t in times])
+                   .reshape(-1, 2) for j in range(len(moving)))
+    return {"moving_tracks": tracks, "moving_radii": tuple(o.radius for o in moving)}
 
 
 def _map(value: Any) -> dict[str, Any]:
