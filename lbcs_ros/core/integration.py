@@ -320,6 +320,7 @@ def integrate(field: FieldData, law: LawData, rule: RuleData, target_radius: flo
             carry[5], carry[6], carry[7], carry[8] = clearance, inverse_sum, sum_x, sum_y
             return PAUSED, k, x, y, theta, pv, pw, -1, x, y, False
         t = k * dt
+        t_next = (k + 1) * dt  # the next row's t exactly (k dt + dt may differ by an ulp)
         yaw = theta
         if moving:
             place_obstacles(field.obstacles, motion, t)
@@ -380,10 +381,10 @@ def integrate(field: FieldData, law: LawData, rule: RuleData, target_radius: flo
                 held = nearest
             if moving:  # the chord of the applied motion; a car's arc is off it by its sagitta
                 sag = 0.0 if not car else 0.125 * math.hypot(nx - x, ny - y) * abs(nt - theta)
-                held_gap = min(held_gap, moving_clearance(field.obstacles, motion, t, t + dt, x,
+                held_gap = min(held_gap, moving_clearance(field.obstacles, motion, t, t_next, x,
                                                           y, nx, ny) - sag)
                 if held < 0:
-                    j, _, _, _, cr, co = moving_contact(field.obstacles, motion, t, t + dt, x,
+                    j, _, _, _, cr, co = moving_contact(field.obstacles, motion, t, t_next, x,
                                                         y, nx, ny, sag)
                     if j >= 0:
                         held, kind = motion.first + j, struck(cr, co)
@@ -396,22 +397,22 @@ def integrate(field: FieldData, law: LawData, rule: RuleData, target_radius: flo
             k1x, k1y, k1t = vehicle_rates(law, theta, v, w)
             ok, nx, ny, nt, clearance, sums, reached_t = safe_step(
                 field, law, alpha, xl, yl, x, y, theta, dt, safe_fraction, k1x, k1y, k1t,
-                clearance, (inverse_sum, sum_x, sum_y), motion, t, t + dt)
+                clearance, (inverse_sum, sum_x, sum_y), motion, t, t_next)
             inverse_sum, sum_x, sum_y = sums
             carried = True
             if not ok and not moving:
                 return STEP_UNDERFLOW, k, x, y, theta, pv, pw, -1, x, y, False
             if not ok:  # the robot stops where it got to; is it struck there?
-                j, _, _, _, cr, co = moving_contact(field.obstacles, motion, reached_t, t + dt,
+                j, _, _, _, cr, co = moving_contact(field.obstacles, motion, reached_t, t_next,
                                                     nx, ny, nx, ny, 0.0)
                 if j >= 0:
                     return (COLLISION, k, nx, ny, nt, pv, pw, motion.first + j, nx, ny,
                             struck(cr, co))
-                carried = False  # the sums at t + dt: the next row's
+                carried = False  # the sums at t_next: the next row's
         if mode == PAPER:
             hit = segment_hits_disks(still, x, y, nx, ny)
             if hit < 0 and moving:
-                j, _, _, _, cr, co = moving_contact(field.obstacles, motion, t, t + dt, x, y,
+                j, _, _, _, cr, co = moving_contact(field.obstacles, motion, t, t_next, x, y,
                                                     nx, ny, 0.0)
                 if j >= 0:
                     hit, kind = motion.first + j, struck(cr, co)
