@@ -96,3 +96,17 @@ def test_the_safe_modes_keep_every_moving_disk_out_over_each_step(mode: str) -> 
         assert gap.min() > 0.0
     assert np.all(run["clearance"] > 0.0)
     assert math.isfinite(run.summary()["closest_approach"])
+
+
+@pytest.mark.parametrize("velocity", [[0.0, 0.0], [-1.0, -1.0]])
+def test_a_paper_step_into_a_moving_disk_is_the_robots_collision(velocity: list) -> None:
+    """Paper mode's fixed RK4 step carries the robot into a disk on its way (NOTES), still
+    or coming toward it: the robot moved toward it, so the contact is the robot's."""
+    s = parse_scenario({**BASE, "landmarks": [], "obstacles": [],
+                        "moving_obstacles": [{"radius": 1.0, "position": [14.0, 13.5],
+                                              "velocity": velocity}]},
+                       {"integration.mode": "paper", "integration.dt": 1.0,
+                        "gains.beta": 1e-9, "gains.gamma": 0.05, "stall.enabled": False})
+    run = s.run()
+    assert run.status == "collision" and run.collision.kind == "robot"
+    assert run.summary()["collisions_robot"] == 1
