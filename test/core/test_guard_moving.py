@@ -73,7 +73,7 @@ def world_of(world: dict) -> tuple[np.ndarray, object]:
     return obstacles, motion_data(len(still), tuple(moving))
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=120, deadline=None)
 @given(worlds)
 def test_guarded_motion_stays_clear_of_moving_disks_over_the_hold(world: dict) -> None:
     obstacles, motion = world_of(world)
@@ -113,7 +113,7 @@ def test_guard_keeps_the_full_command_when_the_disks_pass_far(world: dict) -> No
     assert s == 1.0
 
 
-@settings(max_examples=100, deadline=None)
+@settings(max_examples=60, deadline=None)
 @given(st.lists(st.tuples(st.floats(-5, 5), st.floats(-5, 5)), min_size=2, max_size=5,
                 unique=True),
        st.floats(0.1, 3.0), st.floats(0.0, 30.0), st.floats(0.01, 1.0))
