@@ -88,6 +88,7 @@ def main() -> int:
     ap.add_argument("--worlds", type=int, default=1000)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--no-still", action="store_true", help="skip the runs without the disks")
+    ap.add_argument("--specs", nargs="+", default=["escape_8_2", "paper_8_2"])
     ap.add_argument("--out", type=Path, default=ROOT / "bench" / "results" /
                     "moving_obstacles.json")
     args = ap.parse_args()
@@ -97,7 +98,7 @@ def main() -> int:
         "commit": subprocess.run(["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True,
                                  text=True).stdout.strip(),
         "worlds": args.worlds, "moving_obstacles": MOVING, "sweeps": {}}
-    for name in ("escape_8_2", "paper_8_2"):
+    for name in args.specs:
         for moving in (True, False) if not args.no_still else (True,):
             spec = spec_of(name, moving, args.worlds)
             csv_path = OUT / f"{spec.name}_{args.worlds}.csv"
