@@ -164,23 +164,39 @@ class Lidar:
     def angle_max(self) -> float:
         return self.angle_min + self.angle_increment * (self.beams - 1)
 
+    def beam_angles(self) -> FloatArray:
+        """Each beam's angle in the laser frame."""
+        return self.angle_min + self.angle_increment * np.arange(self.beams)
+
+    def swept_ranges(self, poses: FloatArray, disks: FloatArray, grid: Grid | None = None
+                     ) -> FloatArray:
+        """`true_ranges` with beam i taken from the robot's pose poses[i] ((beams, 3) of
+        x, y, yaw): a laser that turns while the robot moves (the simulator's)."""
+        poses = np.asarray(poses, dtype=np.float64)
+        if poses.shape != (self.beams, 3):
+            raise ScenarioError("poses", f"must be ({self.beams}, 3), got {poses.shape}")
+        obs = disk_array(disks)
+        out = np.full(self.beams, math.inf)
+        relative = self.beam_angles()
+        for i in range(self.beams):
+            laser = Pose2D(*poses[i]).compose(self.mounting)
+            angle = np.array([laser.yaw + relative[i]])
+            beam = out[i:i + 1]  # a view: the kernels write the range into out
+            ray_disks(laser.x, laser.y, angle, obs, beam)
+            if grid is not None:
+                gx, gy, gyaw = grid.origin
+                ray_grid(laser.x, laser.y, angle, grid.blocked, grid.resolution, float(gx),
+                         float(gy), float(gyaw), self.range_max, beam)
+        return out
+
     def true_ranges(self, pose: Pose2D, disks: FloatArray, grid: Grid | None = None
                     ) -> FloatArray:
         """Distance to the first obstacle along each beam, inf if none within range_max
         (disks beyond it are reported; the caller's REP 117 step turns them into +inf)."""
         laser = pose.compose(self.mounting)
-        angles = laser.yaw + self.angle_min + self.angle_increment * np.arange(self.beams)
+        angles = laser.yaw + self.beam_angles()
         out = np.full(self.beams, math.inf)
-        obs = np.ascontiguousarray(disks, dtype=np.float64)
-        if obs.size == 0:
-            obs = obs.reshape(0, 3)
-        if obs.ndim != 2 or obs.shape[1] != 3:
-            raise ScenarioError("obstacles", f"must be a (q, 3) array of [x, y, r], got shape "
-                                f"{obs.shape}")
-        if not (np.isfinite(obs).all() and (obs[:, 2] > 0.0).all()):
-            k = int(np.flatnonzero(~(np.isfinite(obs).all(axis=1) & (obs[:, 2] > 0.0)))[0])
-            raise ScenarioError(f"obstacles[{k}]", f"must be finite with radius > 0, got "
-                                f"{obs[k].tolist()}")
+        obs = disk_array(disks)
         ray_disks(laser.x, laser.y, angles, obs, out)
         if grid is not None:
             gx, gy, gyaw = grid.origin
@@ -193,6 +209,21 @@ class Lidar:
         """The REP 117 readings of one scan (`rng` draws the noise; None: no noise)."""
         return rep117(self.true_ranges(pose, disks, grid), self.range_min, self.range_max,
                       self.noise_std, rng)
+
+
+def disk_array(disks: FloatArray) -> FloatArray:
+    """`disks` as a contiguous (q, 3) array of [x, y, r]; a bad one is refused by index."""
+    obs = np.ascontiguousarray(disks, dtype=np.float64)
+    if obs.size == 0:
+        obs = obs.reshape(0, 3)
+    if obs.ndim != 2 or obs.shape[1] != 3:
+        raise ScenarioError("obstacles", f"must be a (q, 3) array of [x, y, r], got shape "
+                            f"{obs.shape}")
+    if not (np.isfinite(obs).all() and (obs[:, 2] > 0.0).all()):
+        k = int(np.flatnonzero(~(np.isfinite(obs).all(axis=1) & (obs[:, 2] > 0.0)))[0])
+        raise ScenarioError(f"obstacles[{k}]", f"must be finite with radius > 0, got "
+                            f"{obs[k].tolist()}")
+    return obs
 
 
 def rep117(distance: FloatArray, range_min: float, range_max: float, noise_std: float = 0.0,

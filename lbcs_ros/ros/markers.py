@@ -20,6 +20,7 @@ from lbcs_ros.scenario import Scenario
 
 FRAME = "odom"
 OBSTACLE = ColorRGBA(r=0.45, g=0.45, b=0.45, a=1.0)
+UNKNOWN = ColorRGBA(r=0.6, g=0.2, b=0.7, a=0.6)  # violet, see-through: not in the plan
 MARGIN = ColorRGBA(r=0.45, g=0.45, b=0.45, a=0.25)
 LANDMARK = ColorRGBA(r=0.1, g=0.4, b=0.9, a=0.9)
 TARGET = ColorRGBA(r=0.1, g=0.7, b=0.2, a=0.9)
@@ -73,9 +74,14 @@ def label(ns: str, ident: int, x: float, y: float, text: str, stamp: Time,
     return m
 
 
-def world_markers(scenario: Scenario, stamp: Time, frame: str = FRAME) -> list[Marker]:
-    """Obstacles (with the robot-radius margin), landmarks and the target."""
+def world_markers(scenario: Scenario, stamp: Time, frame: str = FRAME,
+                  unknown: Sequence[Sequence[float]] = ()) -> list[Marker]:
+    """Obstacles (with the robot-radius margin), landmarks and the target; the unknown
+    obstacles (only the simulator's world holds them) in their own namespace and colour."""
     out: list[Marker] = []
+    for k, (x, y, r) in enumerate(unknown):
+        out.append(disk("unknown_obstacles", k, x, y, r, stamp, UNKNOWN, height=0.5,
+                        frame=frame))
     for k, (x, y, r) in enumerate(scenario.obstacles):
         out.append(disk("obstacles", k, x, y, r, stamp, OBSTACLE, height=0.5, frame=frame))
         out.append(circle("obstacle_margins", k, x, y, r + scenario.robot_radius, stamp, MARGIN,

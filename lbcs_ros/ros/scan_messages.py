@@ -8,15 +8,18 @@ The nodes only convert here and call `lbcs_ros.runtime.scans` / `runtime.goals`;
 from __future__ import annotations
 
 import math
+from array import array
 from typing import Any
 
 import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import TransformStamped
+from nav_msgs.msg import OccupancyGrid
 from sensor_msgs.msg import LaserScan as LaserScanMsg
 
 from lbcs_ros.core.errors import ScenarioError
 from lbcs_ros.core.frames import yaw_to_quaternion
+from lbcs_ros.maps.grid import OccupancyMap
 from lbcs_ros.perception.lidar import Lidar
 from lbcs_ros.perception.scan import LaserScan
 from lbcs_ros.perception.transforms import Pose2D, Transform3D, TransformBuffer
@@ -36,16 +39,16 @@ def scan_from_message(msg: LaserScanMsg) -> LaserScan:
 
 
 def scan_message(lidar: Lidar, ranges: np.ndarray, stamp: Time, frame_id: str,
-                 scan_time: float) -> LaserScanMsg:
-    """A simulated scan: every beam at `stamp` (time_increment 0: the simulator's world is
-    still during one scan), `scan_time` the period between scans."""
+                 scan_time: float, time_increment: float = 0.0) -> LaserScanMsg:
+    """A simulated scan: beam i taken at `stamp` + i * `time_increment` (0: every beam at
+    `stamp`), `scan_time` the period between scans."""
     msg = LaserScanMsg()
     msg.header.stamp = stamp
     msg.header.frame_id = frame_id
     msg.angle_min = lidar.angle_min
     msg.angle_max = lidar.angle_max
     msg.angle_increment = lidar.angle_increment
-    msg.time_increment = 0.0
+    msg.time_increment = float(time_increment)
     msg.scan_time = float(scan_time)
     msg.range_min = lidar.range_min
     msg.range_max = lidar.range_max
@@ -88,3 +91,21 @@ def mounting_transform(parent: str, child: str, mounting: Pose2D, z: float = 0.0
     q = out.transform.rotation
     q.x, q.y, q.z, q.w = yaw_to_quaternion(float(mounting.yaw))
     return out
+
+
+def occupancy_grid_message(grid: OccupancyMap, frame_id: str, stamp: Time) -> OccupancyGrid:
+    """The map as map_server publishes it: the cells' values as read (trinary 0/100/-1,
+    scale 0..100 and -1, raw), row 0 at the bottom, `origin` the lower-left cell's corner."""
+    msg = OccupancyGrid()
+    msg.header.frame_id = frame_id
+    msg.header.stamp = stamp
+    info = msg.info
+    info.map_load_time = stamp
+    info.resolution = float(grid.resolution)
+    info.width, info.height = grid.width, grid.height
+    x, y, yaw = grid.origin
+    info.origin.position.x, info.origin.position.y = float(x), float(y)
+    q = info.origin.orientation
+    q.x, q.y, q.z, q.w = yaw_to_quaternion(float(yaw))
+    msg.data = array("b", np.ascontiguousarray(grid.data, dtype=np.int8).tobytes())
+    return msg

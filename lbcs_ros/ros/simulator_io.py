@@ -1,6 +1,6 @@
 # SPDX-License-Identifier: Apache-2.0
 """The simulator node's rclpy side: its parameters, and its outputs (odom, /clock, /tf and
-the world markers)."""
+the world markers; scan and map through `lbcs_ros.ros.sim_sensors`)."""
 
 from __future__ import annotations
 
@@ -20,8 +20,10 @@ from lbcs_ros.ros.poses import seconds_to_stamp
 from lbcs_ros.ros.qos import LATCHED_QOS, STREAM_QOS
 from lbcs_ros.ros.runner import wait_for_acknowledgements
 from lbcs_ros.ros.scenario_params import ScenarioParameters
+from lbcs_ros.ros.sim_sensors import SimSensors
 from lbcs_ros.ros.tf import TfBroadcaster
 from lbcs_ros.runtime.safety import CommandHold, Twist3
+from lbcs_ros.runtime.sim_world import SimulatedScan
 from lbcs_ros.runtime.start import PipelineStart
 
 if TYPE_CHECKING:
@@ -38,7 +40,7 @@ def declare_simulator(node: Simulator) -> tuple[bool, float]:
     returns (cmd_vel stamped, marker_rate)."""
     params = node.node_params = NodeParameters(node)
     node.params = ScenarioParameters(params)
-    scenario = node.params.scenario
+    scenario = node.scenario = node.params.scenario
     rate = params.declare("rate", 1.0 / scenario.integration.dt,
                           "steps per second of simulated time (default 1 / integration.dt)",
                           lo=0.0, hi=1e6, lo_open=True)
@@ -93,13 +95,18 @@ def declare_simulator(node: Simulator) -> tuple[bool, float]:
 def declare_tf(node: Simulator, params: NodeParameters) -> TfBroadcaster | None:
     # Declared whatever the first says, so that an override of another is not unknown.
     publish = params.declare("publish_tf", True, "broadcast frame_id -> child_frame_id on /tf")
-    map_frame = params.declare("map_frame_id", "map", "map frame (REP 105)")
-    with_map = params.declare("publish_map_odom_tf", False,
-                              "also an identity map_frame_id -> frame_id on /tf_static")
+    node.map_frame = params.declare("map_frame_id", "map", "map frame (REP 105)")
+    with_map = params.declare(
+        "publish_map_odom_tf", node.scenario.world_map is not None, "also map_frame_id -> "
+        "frame_id (map_odom; default whether the scenario has a map): on /tf_static, on "
+        "/tf when it drifts; a map_odom that is not the identity is always published")
+    sensors = node.sensors = SimSensors(node, params, node.scenario)
     if not publish:
         return None
+    with_map = with_map or not sensors.map_odom.identity
     return TfBroadcaster(node, node.frame_id, node.child_frame_id,
-                         map_frame if with_map else None)
+                         node.map_frame if with_map else None, sensors.map_odom,
+                         sensors.mounting)
 
 
 class SimulatorOutputs:
@@ -118,6 +125,14 @@ class SimulatorOutputs:
         self.msg.child_frame_id = child_frame_id
         self.clock = node.create_publisher(Clock, "/clock", STREAM_QOS)
         self.markers = node.create_publisher(MarkerArray, "lbcs/world_markers", LATCHED_QOS)
+        self.sensors: SimSensors = node.sensors  # type: ignore[attr-defined]
+        self.sensors.publish_map(node.map_frame)  # type: ignore[attr-defined]
+
+    def publish_scans(self, scans: list[SimulatedScan]) -> None:
+        """The scans a step finished, before the odometry of its end (which covers their
+        last beams, so a consumer that waits for it places them at once)."""
+        if scans:
+            self.sensors.publish_scans(scans)
 
     def publish_odom(self, t: float, state: State, twist: Twist3, car: CarParams | None,
                      publish_clock: bool) -> None:
@@ -140,12 +155,13 @@ class SimulatorOutputs:
         if publish_clock:
             self.clock.publish(Clock(clock=stamp))
         if self.tf is not None:  # before odom: a user of odom k finds its transform
-            self.tf.publish(stamp, x, y, q)
+            self.tf.publish(stamp, x, y, q, t)
         self.odom.publish(msg)
 
     def set_world(self, scenario: Scenario, t: float) -> None:
         """The world's markers (obstacles, landmarks, target) of `scenario`, stamped `t`."""
-        self.world = markers.world_markers(scenario, seconds_to_stamp(t), self.frame_id)
+        self.world = markers.world_markers(scenario, seconds_to_stamp(t), self.frame_id,
+                                           self.sensors.unknown)
 
     def publish_markers(self, scenario: Scenario, t: float, state: State,
                         trajectory: list[tuple[float, float]]) -> None:
@@ -157,7 +173,8 @@ class SimulatorOutputs:
         """exit_on_finish: the final odom is the run's result, so it must reach every
         subscriber before the process, and with it the writer that would resend it, is gone."""
         late = wait_for_acknowledgements(
-            [self.odom, self.clock, self.markers, None if self.tf is None else self.tf.pub],
+            [self.odom, self.clock, self.markers, None if self.tf is None else self.tf.pub,
+             getattr(self.sensors, "scan_pub", None)],
             EXIT_ACK_TIMEOUT)
         if late:
             self.node.get_logger().warning(

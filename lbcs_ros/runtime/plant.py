@@ -1,6 +1,8 @@
 # SPDX-License-Identifier: Apache-2.0
 """The simulator's vehicle: the plant (41) or (5) stepped with a held command, and the end of
-its run told with the core's statuses (`lbcs_ros.core.record.STATUSES`). No ROS in here."""
+its run told with the core's statuses (`lbcs_ros.core.record.STATUSES`); with a `SimWorld`
+the collision is judged in the true world, and a `SimulatedLaser` scans along the motion
+(`lbcs_ros.runtime.sim_world`). No ROS in here."""
 
 from __future__ import annotations
 
@@ -8,6 +10,7 @@ from lbcs_ros.core import System
 from lbcs_ros.core.integration import plant_step, segment_hits_obstacle
 from lbcs_ros.core.record import VERDICTS
 from lbcs_ros.core.vehicles import State
+from lbcs_ros.runtime.sim_world import SimulatedLaser, SimulatedScan, SimWorld
 
 MAX_TRAJECTORY_POINTS = 2000  # the trajectory the markers draw, thinned beyond this
 
@@ -18,33 +21,51 @@ class Plant:
     """The vehicle of `system` from `start`, `dt` per step, until t_final or the target."""
 
     def __init__(self, system: System, start: State, dt: float, t_final: float,
-                 stop_at_target: bool) -> None:
+                 stop_at_target: bool, world: SimWorld | None = None,
+                 laser: SimulatedLaser | None = None) -> None:
         self.system = system
+        self.world = None if world is None or world.trivial else world
+        self.laser = laser
         self.state = start
         self.dt = dt
         self.k = 0
         self.last_steps = round(t_final / dt)
         self.stop_at_target = stop_at_target
         self.hit = -1  # the obstacle the last step entered
+        self.hit_unknown = False  # whether hit indexes unknown_obstacles
         self.trajectory: list[tuple[float, float]] = [(start[0], start[1])]
 
     @property
     def t(self) -> float:
         return self.k * self.dt
 
-    def step(self, twist: Twist) -> None:
-        """One step of dt with `twist` held (zero-order hold, as `--mode sampled`)."""
-        before = self.state
+    def step(self, twist: Twist) -> list[SimulatedScan]:
+        """One step of dt with `twist` held (zero-order hold, as `--mode sampled`); the
+        scans finished during it."""
+        before, t0 = self.state, self.t
+        scans = self._scan(twist)
         self.state = plant_step(self.system, self.state, twist, self.dt)
         self.k += 1
-        self.hit = segment_hits_obstacle(self.system, before, self.state)
+        if self.world is None:
+            self.hit = segment_hits_obstacle(self.system, before, self.state)
+        else:
+            self.hit, self.hit_unknown = self.world.collision(self.system, t0, before, self.t,
+                                                              self.state)
         self.trajectory.append((self.state[0], self.state[1]))
         if len(self.trajectory) > MAX_TRAJECTORY_POINTS:
             self.trajectory = [*self.trajectory[::2], self.trajectory[-1]]
+        return scans
 
-    def stand(self) -> None:
-        """One step of dt standing still, after the finish: time goes on."""
+    def stand(self) -> list[SimulatedScan]:
+        """One step of dt standing still, after the finish: time goes on, the laser too."""
+        scans = self._scan((0.0, 0.0, 0.0))
         self.k += 1
+        return scans
+
+    def _scan(self, twist: Twist) -> list[SimulatedScan]:
+        if self.laser is None:
+            return []
+        return self.laser.advance(self.system, self.t, self.state, twist, self.dt)
 
     def go_on(self, t_final: float) -> None:
         """A new goal after the finish: the run goes on for `t_final` from now."""
@@ -62,14 +83,18 @@ class Plant:
             return "reached" if in_target else "timeout"
         return None
 
+    @property
+    def hit_name(self) -> str:
+        return f"{'unknown_obstacles' if self.hit_unknown else 'obstacles'}[{self.hit}]"
+
     def verdict(self, status: str) -> str:
         """The status as the simulator's log says it; a collision names the obstacle."""
         text = VERDICTS[status]
-        return f"{text} with obstacles[{self.hit}]" if status == "collision" else text
+        return f"{text} with {self.hit_name}" if status == "collision" else text
 
     def collision(self) -> str:
         """The simulator's error line when the last step entered an obstacle."""
-        return f"t = {self.t:g} s: the step entered obstacles[{self.hit}]"
+        return f"t = {self.t:g} s: the step entered {self.hit_name}"
 
     def summary(self, status: str) -> str:
         """The simulator's line at the finish: when, how, the pose and its distance."""

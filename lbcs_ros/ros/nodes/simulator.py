@@ -40,10 +40,11 @@ class Simulator(Node):
     def __init__(self) -> None:
         super().__init__("simulator")
         stamped, marker_rate = declare_simulator(self)
-        scenario = self.scenario = self.params.scenario
+        scenario = self.scenario
         self.callback_times = CallbackTimes(self, "cmd_vel")
         self.plant = Plant(scenario.build_system(), scenario.start, self.dt,
-                           scenario.integration.t_final, scenario.integration.stop_at_target)
+                           scenario.integration.t_final, scenario.integration.stop_at_target,
+                           self.sensors.world, self.sensors.laser)
         self.twist = ZERO_TWIST  # what the step being taken applies
         self.started = self.finished = self.crashed = False
         self.stood_at = -math.inf  # wall s of the last odometry published standing still
@@ -78,7 +79,7 @@ class Simulator(Node):
             # time_scale 1 (a fast run standing must not keep the machine busy).
             if not self.crashed and now - self.stood_at >= self.dt:
                 self.stood_at = now
-                self.plant.stand()
+                self.out.publish_scans(self.plant.stand())
                 self.publish_odom(awaits_answer=False)
             return
         if not self.hold.ready(now, self.cmd_sub.get_publisher_count() > 0):
@@ -100,7 +101,7 @@ class Simulator(Node):
             self.step_timer = self.create_timer(self.dt / self.time_scale, self.tick)
 
     def advance(self) -> None:
-        self.plant.step(self.twist)
+        self.out.publish_scans(self.plant.step(self.twist))
         self.publish_odom()
         self.check_finished()
 

@@ -1,0 +1,180 @@
+# SPDX-License-Identifier: Apache-2.0
+"""The simulator's world around its plant, without ROS: the frame map -> odom, the laser the
+robot carries, and the obstacles only the simulator knows (`unknown_obstacles`).
+
+Which frame moves (REP 105): the plant integrates the odometry pose in `odom`; the world (the
+map's cells, the scenario's obstacles, its unknown obstacles) is fixed in `map`. map -> odom
+at sim time t is `MapOdom.at(t)` = (x + vx t, y + vy t, yaw + wyaw t): with a drift it is
+odom that moves against the map, as a real robot's odometry drifts. The robot's true pose
+in map is map->odom(t) composed with its odom pose: the laser sees the world from there, and
+a collision is judged there. With the identity (the default) the two frames are one and a
+run is what it was without this module.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from lbcs_ros.core import System
+from lbcs_ros.core.errors import ScenarioError
+from lbcs_ros.core.integration import plant_step, segment_hits, segment_hits_obstacle
+from lbcs_ros.core.potentials import FieldData, FloatArray, LyapunovField
+from lbcs_ros.core.switching import wrap
+from lbcs_ros.core.vehicles import State
+from lbcs_ros.perception.lidar import Grid, Lidar, disk_array, rep117
+from lbcs_ros.perception.transforms import Pose2D
+
+IDENTITY = Pose2D(0.0, 0.0, 0.0)
+Twist = tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class MapOdom:
+    """map -> odom: `offset` (x, y, yaw) at t = 0, moving by `drift` (vx, vy, wyaw) per s."""
+
+    offset: Pose2D = IDENTITY
+    drift: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    @property
+    def moving(self) -> bool:
+        return any(v != 0.0 for v in self.drift)
+
+    @property
+    def identity(self) -> bool:
+        return not self.moving and tuple(self.offset) == (0.0, 0.0, 0.0)
+
+    def at(self, t: float) -> Pose2D:
+        x, y, yaw = self.offset
+        vx, vy, w = self.drift
+        return Pose2D(x + vx * t, y + vy * t, wrap(yaw + w * t))
+
+    def true_pose(self, t: float, state: State) -> Pose2D:
+        """The robot's pose in map: map->odom(t) * its odom pose."""
+        return self.at(t).compose(Pose2D(float(state[0]), float(state[1]), float(state[2])))
+
+
+@dataclass(frozen=True)
+class LaserSettings:
+    """The simulated laser: its beams and mounting (`lidar`), scans per simulated second,
+    and the seed of its range noise."""
+
+    lidar: Lidar
+    rate: float = 10.0
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.rate) and self.rate > 0.0):
+            raise ScenarioError("lidar.rate", f"must be > 0, got {self.rate!r}")
+
+    @property
+    def scan_time(self) -> float:
+        """s from one scan's first beam to the next scan's."""
+        return 1.0 / self.rate
+
+    @property
+    def time_increment(self) -> float:
+        """s between beams: the laser turns a full circle per scan, so a beam every
+        angle_increment / (2 pi rate) s (scan_time / beams for a full circle)."""
+        return self.lidar.angle_increment / (2.0 * math.pi * self.rate)
+
+
+@dataclass(frozen=True)
+class SimulatedScan:
+    """One finished scan: the sim time of its first beam (s) and its REP 117 readings."""
+
+    stamp: float
+    ranges: FloatArray
+
+
+@dataclass
+class SimulatedLaser:
+    """The laser over the plant's motion: scan n starts at n / rate; beam i of it is taken at
+    n / rate + i * time_increment from the pose the plant reaches then (the step's held
+    command integrated for the part of the step before the beam, `plant_step`), against
+    `disks` and `grid` (in map). Noise from one generator seeded `settings.seed`, drawn scan
+    by scan: a lockstep run gives the same scans every time."""
+
+    settings: LaserSettings
+    disks: FloatArray
+    grid: Grid | None = None
+    map_odom: MapOdom = field(default_factory=MapOdom)
+    scan: int = 0  # the scan being taken
+    taken: int = 0  # its beams taken so far
+
+    def __post_init__(self) -> None:
+        self.disks = disk_array(self.disks)
+        self.rng = np.random.default_rng(self.settings.seed)
+        self.poses = np.zeros((self.settings.lidar.beams, 3))
+
+    def configure(self, settings: LaserSettings, t: float) -> None:
+        """New settings from sim time `t` on: the scan under way is dropped, the next starts
+        at the first n / rate at or after `t`, the noise afresh from the seed."""
+        self.settings = settings
+        self.rng = np.random.default_rng(settings.seed)
+        self.poses = np.zeros((settings.lidar.beams, 3))
+        self.scan, self.taken = math.ceil(t * settings.rate - 1e-9), 0
+
+    def beam_time(self, i: int) -> float:
+        s = self.settings
+        return self.scan / s.rate + i * s.time_increment
+
+    def advance(self, system: System, t0: float, state: State, twist: Twist, dt: float
+                ) -> list[SimulatedScan]:
+        """A plant step from `t0` at `state` with `twist` held for `dt`: the beams taken in
+        [t0, t0 + dt), and the scans they finish."""
+        done = []
+        end = t0 + dt
+        beams = self.settings.lidar.beams
+        while True:
+            while self.taken < beams and (tau := self.beam_time(self.taken)) < end:
+                s = max(tau - t0, 0.0)
+                at = state if s == 0.0 else plant_step(system, state, twist, s)
+                self.poses[self.taken] = self.map_odom.true_pose(tau, at)
+                self.taken += 1
+            if self.taken < beams:
+                return done
+            lidar = self.settings.lidar
+            true = lidar.swept_ranges(self.poses, self.disks, self.grid)
+            done.append(SimulatedScan(self.beam_time(0), rep117(
+                true, lidar.range_min, lidar.range_max, lidar.noise_std, self.rng)))
+            self.scan, self.taken = self.scan + 1, 0
+
+
+def hidden_field(unknown: FloatArray, robot_radius: float) -> FieldData:
+    """The unknown obstacles as the collision check (`segment_hits`) takes them."""
+    obs = disk_array(unknown)
+    return LyapunovField((0.0, 0.0), 0.0, 0.0, obs[:, :2], obs[:, 2], np.zeros(len(obs)),
+                         robot_radius).data
+
+
+@dataclass
+class SimWorld:
+    """What the plant's collision check adds: the unknown obstacles, and the true pose."""
+
+    map_odom: MapOdom
+    unknown: FieldData | None = None
+
+    @property
+    def trivial(self) -> bool:
+        return self.map_odom.identity and self.unknown is None
+
+    def collision(self, system: System, t0: float, a: State, t1: float, b: State
+                  ) -> tuple[int, bool]:
+        """What the move a -> b (odom poses at t0, t1) enters in the true world: (k, False)
+        for obstacles[k], (j, True) for unknown_obstacles[j], else (-1, False)."""
+        if self.map_odom.identity:
+            pa, pb = a, b
+        else:
+            pa, pb = self.map_odom.true_pose(t0, a), self.map_odom.true_pose(t1, b)
+        k = segment_hits_obstacle(system, pa, pb)
+        if k >= 0:
+            return k, False
+        if self.unknown is not None:
+            j = segment_hits(self.unknown, float(pa[0]), float(pa[1]), float(pb[0]),
+                             float(pb[1]))
+            if j >= 0:
+                return j, True
+        return -1, False
