@@ -75,14 +75,16 @@ def label(ns: str, ident: int, x: float, y: float, text: str, stamp: Time,
 
 
 def world_markers(scenario: Scenario, stamp: Time, frame: str = FRAME,
-                  unknown: Sequence[Sequence[float]] = ()) -> list[Marker]:
-    """Obstacles (with the robot-radius margin), landmarks and the target; the unknown
-    obstacles (only the simulator's world holds them) in their own namespace and colour."""
+                  unknown: Sequence[Sequence[float]] = (),
+                  obstacles: Sequence[Sequence[float]] | None = None) -> list[Marker]:
+    """Obstacles (with the robot-radius margin; `obstacles`, default all the scenario's),
+    landmarks and the target; the unknown obstacles (only the simulator's world holds them)
+    in their own namespace and colour."""
     out: list[Marker] = []
     for k, (x, y, r) in enumerate(unknown):
         out.append(disk("unknown_obstacles", k, x, y, r, stamp, UNKNOWN, height=0.5,
                         frame=frame))
-    for k, (x, y, r) in enumerate(scenario.obstacles):
+    for k, (x, y, r) in enumerate(scenario.obstacles if obstacles is None else obstacles):
         out.append(disk("obstacles", k, x, y, r, stamp, OBSTACLE, height=0.5, frame=frame))
         out.append(circle("obstacle_margins", k, x, y, r + scenario.robot_radius, stamp, MARGIN,
                           frame=frame))

@@ -33,6 +33,7 @@ from lbcs_ros.runtime.sim_world import (
     SimulatedScan,
     SimWorld,
     hidden_field,
+    own_obstacles,
 )
 from lbcs_ros.scenario import Scenario
 
@@ -71,15 +72,6 @@ def laser_settings(values: dict[str, Any]) -> LaserSettings:
                   float(values["range_min"]), float(values["range_max"]),
                   float(values["noise_std"]), Pose2D(*mounting))
     return LaserSettings(lidar, float(values["rate"]), int(values["seed"]))
-
-
-def own_obstacles(scenario: Scenario) -> np.ndarray:
-    """The scenario's obstacles without the disks covering its map (the laser sees the
-    cells themselves)."""
-    obstacles = scenario.obstacles.reshape(-1, 3)
-    if scenario.world_map is None:
-        return obstacles
-    return obstacles[:len(obstacles) - len(scenario.world_map.disks())]
 
 
 class SimSensors:

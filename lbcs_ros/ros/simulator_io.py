@@ -23,7 +23,7 @@ from lbcs_ros.ros.scenario_params import ScenarioParameters
 from lbcs_ros.ros.sim_sensors import SimSensors
 from lbcs_ros.ros.tf import TfBroadcaster
 from lbcs_ros.runtime.safety import CommandHold, Twist3
-from lbcs_ros.runtime.sim_world import SimulatedScan
+from lbcs_ros.runtime.sim_world import SimulatedScan, own_obstacles
 from lbcs_ros.runtime.start import PipelineStart
 
 if TYPE_CHECKING:
@@ -159,9 +159,11 @@ class SimulatorOutputs:
         self.odom.publish(msg)
 
     def set_world(self, scenario: Scenario, t: float) -> None:
-        """The world's markers (obstacles, landmarks, target) of `scenario`, stamped `t`."""
+        """The world's markers (obstacles, landmarks, target) of `scenario`, stamped `t`.
+        Not the disks covering a map (thousands: 170 ms to send, 3.7 MB, on depot): the
+        map itself is on `map`."""
         self.world = markers.world_markers(scenario, seconds_to_stamp(t), self.frame_id,
-                                           self.sensors.unknown)
+                                           self.sensors.unknown, own_obstacles(scenario))
 
     def publish_markers(self, scenario: Scenario, t: float, state: State,
                         trajectory: list[tuple[float, float]]) -> None:

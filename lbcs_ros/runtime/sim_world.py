@@ -26,6 +26,7 @@ from lbcs_ros.core.switching import wrap
 from lbcs_ros.core.vehicles import State
 from lbcs_ros.perception.lidar import Grid, Lidar, disk_array, rep117
 from lbcs_ros.perception.transforms import Pose2D
+from lbcs_ros.scenario import Scenario
 
 IDENTITY = Pose2D(0.0, 0.0, 0.0)
 Twist = tuple[float, float, float]
@@ -141,6 +142,15 @@ class SimulatedLaser:
             done.append(SimulatedScan(self.beam_time(0), rep117(
                 true, lidar.range_min, lidar.range_max, lidar.noise_std, self.rng)))
             self.scan, self.taken = self.scan + 1, 0
+
+
+def own_obstacles(scenario: Scenario) -> FloatArray:
+    """The scenario's obstacles without the disks covering its map (the laser sees the
+    cells themselves)."""
+    obstacles = scenario.obstacles.reshape(-1, 3)
+    if scenario.world_map is None:
+        return obstacles
+    return obstacles[:len(obstacles) - len(scenario.world_map.disks())]
 
 
 def hidden_field(unknown: FloatArray, robot_radius: float) -> FieldData:
