@@ -108,7 +108,7 @@ class TfBroadcaster:
         return out
 
     def publish_static(self) -> None:
-        """The one /tf_static message (again after the laser's mounting changed)."""
+        """The one /tf_static message, latched."""
         transforms = self.static_transforms()
         if not transforms:
             return
@@ -116,11 +116,6 @@ class TfBroadcaster:
             self.static_pub = self.node.create_publisher(self.cls, "/tf_static",
                                                          TF_STATIC_QOS)
         self.static_pub.publish(self.cls(transforms=transforms))
-
-    def set_laser(self, laser: tuple[str, Pose2D]) -> None:
-        self.laser = laser
-        if self.pub is not None:
-            self.publish_static()
 
     def publish(self, stamp: Time, x: float, y: float,
                 quaternion: tuple[float, float, float, float], t: float = 0.0) -> None:

@@ -19,14 +19,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from lbcs_ros.core import System
-from lbcs_ros.core.errors import ScenarioError
 from lbcs_ros.core.integration import plant_step, segment_hits, segment_hits_obstacle
 from lbcs_ros.core.potentials import FieldData, FloatArray, LyapunovField
 from lbcs_ros.core.switching import wrap
 from lbcs_ros.core.vehicles import State
-from lbcs_ros.perception.lidar import Grid, Lidar, disk_array, rep117
+from lbcs_ros.perception.lidar import Grid, disk_array, rep117
 from lbcs_ros.perception.transforms import Pose2D
 from lbcs_ros.scenario import Scenario
+from lbcs_ros.scenario.lidar import LidarSettings
 
 IDENTITY = Pose2D(0.0, 0.0, 0.0)
 Twist = tuple[float, float, float]
@@ -57,29 +57,10 @@ class MapOdom:
         return self.at(t).compose(Pose2D(float(state[0]), float(state[1]), float(state[2])))
 
 
-@dataclass(frozen=True)
-class LaserSettings:
-    """The simulated laser: its beams and mounting (`lidar`), scans per simulated second,
-    and the seed of its range noise."""
-
-    lidar: Lidar
-    rate: float = 10.0
-    seed: int = 0
-
-    def __post_init__(self) -> None:
-        if not (math.isfinite(self.rate) and self.rate > 0.0):
-            raise ScenarioError("lidar.rate", f"must be > 0, got {self.rate!r}")
-
-    @property
-    def scan_time(self) -> float:
-        """s from one scan's first beam to the next scan's."""
-        return 1.0 / self.rate
-
-    @property
-    def time_increment(self) -> float:
-        """s between beams: the laser turns a full circle per scan, so a beam every
-        angle_increment / (2 pi rate) s (scan_time / beams for a full circle)."""
-        return self.lidar.angle_increment / (2.0 * math.pi * self.rate)
+def time_increment(settings: LidarSettings) -> float:
+    """s between beams: the laser turns a full circle per scan, so a beam every
+    angle_increment / (2 pi rate) s (period / beams for a full circle)."""
+    return settings.sensor().angle_increment / (2.0 * math.pi * settings.rate)
 
 
 @dataclass(frozen=True)
@@ -98,7 +79,7 @@ class SimulatedLaser:
     `disks` and `grid` (in map). Noise from one generator seeded `settings.seed`, drawn scan
     by scan: a lockstep run gives the same scans every time."""
 
-    settings: LaserSettings
+    settings: LidarSettings
     disks: FloatArray
     grid: Grid | None = None
     map_odom: MapOdom = field(default_factory=MapOdom)
@@ -107,20 +88,19 @@ class SimulatedLaser:
 
     def __post_init__(self) -> None:
         self.disks = disk_array(self.disks)
-        self.rng = np.random.default_rng(self.settings.seed)
-        self.poses = np.zeros((self.settings.lidar.beams, 3))
+        self.configure(self.settings, 0.0)
 
-    def configure(self, settings: LaserSettings, t: float) -> None:
-        """New settings from sim time `t` on: the scan under way is dropped, the next starts
-        at the first n / rate at or after `t`, the noise afresh from the seed."""
-        self.settings = settings
-        self.rng = np.random.default_rng(settings.seed)
-        self.poses = np.zeros((settings.lidar.beams, 3))
+    def configure(self, settings: LidarSettings, t: float) -> None:
+        """Settings from sim time `t` on: a scan under way is dropped, the next starts at the
+        first n / rate at or after `t`, the noise afresh from the seed."""
+        self.settings, self.lidar = settings, settings.sensor()
+        self.increment = time_increment(settings)
+        self.rng = settings.rng()
+        self.poses = np.zeros((settings.beams, 3))
         self.scan, self.taken = math.ceil(t * settings.rate - 1e-9), 0
 
     def beam_time(self, i: int) -> float:
-        s = self.settings
-        return self.scan / s.rate + i * s.time_increment
+        return self.scan / self.settings.rate + i * self.increment
 
     def advance(self, system: System, t0: float, state: State, twist: Twist, dt: float
                 ) -> list[SimulatedScan]:
@@ -128,7 +108,7 @@ class SimulatedLaser:
         [t0, t0 + dt), and the scans they finish."""
         done = []
         end = t0 + dt
-        beams = self.settings.lidar.beams
+        beams, lidar = self.settings.beams, self.lidar
         while True:
             while self.taken < beams and (tau := self.beam_time(self.taken)) < end:
                 s = max(tau - t0, 0.0)
@@ -137,7 +117,6 @@ class SimulatedLaser:
                 self.taken += 1
             if self.taken < beams:
                 return done
-            lidar = self.settings.lidar
             true = lidar.swept_ranges(self.poses, self.disks, self.grid)
             done.append(SimulatedScan(self.beam_time(0), rep117(
                 true, lidar.range_min, lidar.range_max, lidar.noise_std, self.rng)))

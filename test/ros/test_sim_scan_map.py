@@ -9,6 +9,7 @@ start-up (each about 0.3 s of CPU) and the run is 25 s of simulated time, 510 st
 
 from __future__ import annotations
 
+import itertools
 import math
 import signal
 from pathlib import Path
@@ -21,7 +22,10 @@ from map_worlds import SHARED_MAPS, base_for
 
 from lbcs_ros.bag import BagReader
 from lbcs_ros.bag.export import check_controller, decoded
+from lbcs_ros.core.frames import quaternion_to_yaw
+from lbcs_ros.perception.lidar import Grid
 from lbcs_ros.ros.processes import pipeline_params
+from lbcs_ros.runtime.sim_world import SimulatedLaser, own_obstacles
 from lbcs_ros.runtime.stamps import stamp_ns
 from lbcs_ros.scenario import load_scenario
 
@@ -30,17 +34,17 @@ pytest.importorskip("rclpy")
 DEPOT = SHARED_MAPS / "depot.yaml"
 # A pair of free cells 1.7 m apart that a flood fill connects (drawn with seed 3).
 START, GOAL = [4.075, 3.125, 0.0], [2.775, 4.175]
-SIM = {"wait_for_subscribers": 3, "wait_for_clock_subscribers": 1, "publish_scan": True,
+SIM = {"wait_for_subscribers": 3, "wait_for_clock_subscribers": 1,
        # reliable, so that the test may count on every scan reaching the recorder
-       "scan_qos": "reliable", "lidar.noise_std": 0.01, "lidar.seed": 7,
-       "lidar.mounting": [0.1, 0.0, 0.0]}
+       "scan_qos": "reliable"}
+LIDAR = {"noise_std": 0.01, "seed": 7, "mounting": [0.1, 0.0, 0.0]}
 
 
 def depot_world(folder: Path) -> Path:
     if not DEPOT.is_file():
         pytest.skip(f"Nav2's depot map is not at {DEPOT} (see test/support/map_worlds.py)")
     world = base_for("point_mass", DEPOT)
-    world.update(name="depot_scan", start=START)
+    world.update(name="depot_scan", start=START, lidar=LIDAR)
     world["target"]["position"] = GOAL
     path = folder / "depot_scan.yaml"
     path.write_text(yaml.safe_dump(world))
@@ -94,7 +98,7 @@ def test_a_lockstep_run_on_the_depot_with_scan_and_map_records_replays_and_check
 
     # The map as map_server sends it: the file's trinary cells, in the map frame.
     (grid,) = got["/map"]
-    cells = load_scenario(world).world_map.grid()
+    cells = load_scenario(world).world_map.grid()  # type: ignore[union-attr]
     assert (grid.header.frame_id, grid.info.width, grid.info.height) == ("map", 604, 307)
     assert grid.info.resolution == pytest.approx(0.05)
     data = np.asarray(grid.data, dtype=np.int8)
@@ -121,6 +125,25 @@ def test_a_lockstep_run_on_the_depot_with_scan_and_map_records_replays_and_check
     ranges = np.array([s.ranges for s in scans])
     assert np.isfinite(ranges).mean() > 0.5 and (ranges[np.isfinite(ranges)] <= 12.0).all()
     assert not math.isclose(float(ranges[0, 0]), float(ranges[-1, 0]))  # the robot moved
+
+    # Deterministic: the laser of the ROS-free runtime, driven step by step by the recorded
+    # odometry (pose k and, in odom k + 1, the command held over step k), takes the same
+    # scans, seeded noise and all.
+    scenario = load_scenario(world)
+    odom = list({stamp_ns(o.header.stamp): o for o in got["/odom"]}.values())
+    system, walls = scenario.build_system(), own_obstacles(scenario)
+    grid = Grid(cells.blocked(True), cells.resolution, cells.origin)
+    laser = SimulatedLaser(scenario.lidar, walls, grid)
+    offline = []
+    for k, (now, after) in enumerate(itertools.pairwise(odom)):
+        p, q, tw = now.pose.pose.position, now.pose.pose.orientation, after.twist.twist
+        pose = (p.x, p.y, quaternion_to_yaw(q.x, q.y, q.z, q.w))
+        offline += laser.advance(system, k * 0.05, pose, (tw.linear.x, tw.linear.y,
+                                                          tw.angular.z), 0.05)
+    assert len(offline) >= len(scans) - 1
+    for sim, mine in zip(scans, offline, strict=False):
+        np.testing.assert_allclose(np.array(sim.ranges), mine.ranges.astype(np.float32),
+                                   rtol=0.0, atol=1e-5)
 
     check = check_controller(bag)
     assert check.passed and check.worst_difference == 0.0, check

@@ -16,13 +16,14 @@ from lbcs_ros.perception.lidar import Lidar
 from lbcs_ros.perception.transforms import Pose2D
 from lbcs_ros.runtime.plant import Plant
 from lbcs_ros.runtime.sim_world import (
-    LaserSettings,
     MapOdom,
     SimulatedLaser,
     SimWorld,
     hidden_field,
+    time_increment,
 )
 from lbcs_ros.scenario import Scenario, load_scenario
+from lbcs_ros.scenario.lidar import LidarSettings
 
 pytestmark = pytest.mark.ros_free
 
@@ -46,17 +47,17 @@ def test_map_odom_moves_with_its_drift_and_places_the_robot() -> None:
 
 
 def test_beam_times_of_a_full_circle_and_a_partial_one() -> None:
-    full = LaserSettings(Lidar(beams=360), rate=10.0)
-    assert full.scan_time == 0.1 and full.time_increment == pytest.approx(0.1 / 360)
-    half = LaserSettings(Lidar(beams=181, field_of_view=math.pi), rate=5.0)
+    full = LidarSettings(beams=360, rate=10.0)
+    assert time_increment(full) == pytest.approx(0.1 / 360)
+    half = LidarSettings(beams=181, field_of_view=math.pi, rate=5.0)
     # the laser turns 2 pi per scan: a half circle of beams takes half the scan time
-    assert half.time_increment * 180 == pytest.approx(0.1)
+    assert time_increment(half) * 180 == pytest.approx(0.1)
 
 
 def test_a_still_robot_scans_what_the_lidar_sees_from_its_pose(scenario: Scenario) -> None:
     system = scenario.build_system()
     lidar = Lidar(beams=90, range_max=8.0)
-    laser = SimulatedLaser(LaserSettings(lidar, rate=10.0), WALL)
+    laser = SimulatedLaser(LidarSettings(beams=90, range_max=8.0, rate=10.0), WALL)
     scans = []
     for k in range(5):  # dt 0.05: a scan every 2 steps, stamped at its first beam
         scans += laser.advance(system, k * 0.05, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.05)
@@ -72,7 +73,7 @@ def test_each_beam_is_taken_from_the_pose_at_its_time(scenario: Scenario) -> Non
     (the held command integrated for t_i), not from the pose at the stamp."""
     system = scenario.build_system()
     lidar = Lidar(beams=8, range_max=20.0)
-    settings = LaserSettings(lidar, rate=2.0)  # 0.5 s per scan: the robot moves 0.5 m
+    settings = LidarSettings(beams=8, range_max=20.0, rate=2.0)  # 0.5 s: the robot moves 0.5 m
     laser = SimulatedLaser(settings, WALL)
     twist = (1.0, 0.0, 0.0)
     state, scans = (0.0, 0.0, 0.0), []
@@ -82,7 +83,7 @@ def test_each_beam_is_taken_from_the_pose_at_its_time(scenario: Scenario) -> Non
     first = scans[0]
     assert first.stamp == 0.0
     for i in range(8):
-        t = i * settings.time_increment
+        t = i * time_increment(settings)
         k = math.floor(t / 0.1 + 1e-12)
         at = (0.0, 0.0, 0.0)
         for _ in range(k):
@@ -91,15 +92,14 @@ def test_each_beam_is_taken_from_the_pose_at_its_time(scenario: Scenario) -> Non
             at = plant_step(system, at, twist, t - k * 0.1)
         assert first.ranges[i] == lidar.scan(Pose2D(*at), WALL)[i]
     ahead = 4  # beam 4 looks along x at the wall: from x = 0.25 at its time, not from 0
-    assert first.ranges[ahead] == pytest.approx(2.0 - 4 * settings.time_increment)
+    assert first.ranges[ahead] == pytest.approx(2.0 - 4 * time_increment(settings))
 
 
 def test_the_noise_is_seeded_and_a_lockstep_scan_repeats(scenario: Scenario) -> None:
     system = scenario.build_system()
 
     def run(seed: int) -> list[np.ndarray]:
-        laser = SimulatedLaser(LaserSettings(Lidar(beams=60, noise_std=0.05), 10.0, seed),
-                               WALL)
+        laser = SimulatedLaser(LidarSettings(beams=60, noise_std=0.05, seed=seed), WALL)
         out = []
         for k in range(8):
             out += [s.ranges for s in laser.advance(system, k * 0.05, (0.0, 0.0, 0.1),
@@ -115,9 +115,9 @@ def test_the_noise_is_seeded_and_a_lockstep_scan_repeats(scenario: Scenario) -> 
 
 def test_a_new_rate_starts_on_its_own_grid_of_times(scenario: Scenario) -> None:
     system = scenario.build_system()
-    laser = SimulatedLaser(LaserSettings(Lidar(beams=10), 10.0), WALL)
+    laser = SimulatedLaser(LidarSettings(beams=10, rate=10.0), WALL)
     laser.advance(system, 0.0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.05)
-    laser.configure(LaserSettings(Lidar(beams=10), 4.0), 0.05)
+    laser.configure(LidarSettings(beams=10, rate=4.0), 0.05)
     scans = []
     for k in range(1, 16):  # to 0.8 s: the scan of 0.5 s ends at 0.725 s
         scans += laser.advance(system, k * 0.05, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.05)
