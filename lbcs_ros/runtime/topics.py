@@ -19,6 +19,7 @@ class Topic:
     subscribers: tuple[str, ...] = ()
     latched: bool = False  # transient local: a late subscriber gets the last message
     other_type: str = ""  # the type under a parameter (cmd_vel: TwistStamped)
+    only_with: str = ""  # the scenario section without which the topic is not created
 
     @property
     def msgtypes(self) -> tuple[str, ...]:
@@ -35,6 +36,10 @@ TOPICS: tuple[Topic, ...] = (
     Topic("/clock", "rosgraph_msgs/msg/Clock", (SIMULATOR,)),
     Topic("/tf", "tf2_msgs/msg/TFMessage", (SIMULATOR,)),
     Topic("/tf_static", "tf2_msgs/msg/TFMessage", (SIMULATOR,), latched=True),
+    # The simulated laser (`publish_scan`, default on with a lidar section); base_link ->
+    # laser goes on /tf_static with it. The map as map_server sends it, with a `map:`.
+    Topic("/scan", "sensor_msgs/msg/LaserScan", (SIMULATOR,), only_with="lidar"),
+    Topic("/map", "nav_msgs/msg/OccupancyGrid", (SIMULATOR,), latched=True, only_with="map"),
     Topic("/lbcs/world_markers", "visualization_msgs/msg/MarkerArray", (SIMULATOR,),
           latched=True),
     Topic("/action_landmark", "geometry_msgs/msg/PointStamped", (DETECTOR,), (CONTROLLER,)),

@@ -180,7 +180,7 @@ def assert_graph_matches_the_table(ros2: Ros2Cli, node: str) -> None:
             assert graph <= table, f"{node} {section} not in the table: {graph - table}"
             present = {t for t, _ in graph}
             missing = {t.name for t in TOPICS if node in getattr(t, column)
-                       and t.name not in present}
+                       and t.name not in present and not t.only_with}
             if missing and attempt == 19:
                 raise AssertionError(f"{node} {section} missing: {missing}")
             missing_any = missing_any or bool(missing)

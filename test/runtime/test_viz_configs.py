@@ -5,7 +5,9 @@ that a shipped bag holds with that type and durability.
 
 Topics that no node publishes (goal_pose comes from the user) are in a bag only when one was
 sent: for them the table is required, not the bag. The plan topics come from the planned
-sample bag.
+sample bag. `scan` and `map` exist only for a scenario with a lidar or a map, which no sample
+bag has (a map bag would hold the map file's path): their type and durability are checked
+against the table here, and against a recording in test/ros/test_sim_scan_map.py.
 """
 
 from __future__ import annotations
@@ -26,6 +28,8 @@ FOXGLOVE = ROOT / "foxglove" / "lbcs_ros.foxglove.json"
 BAGS = (ROOT / "bags" / "example_9_4", ROOT / "bags" / "planned_9_4")
 # RViz display and tool classes -> the message type each subscribes to or publishes.
 RVIZ_TYPES = {
+    "rviz_default_plugins/LaserScan": "sensor_msgs/msg/LaserScan",
+    "rviz_default_plugins/Map": "nav_msgs/msg/OccupancyGrid",
     "rviz_default_plugins/MarkerArray": "visualization_msgs/msg/MarkerArray",
     "rviz_default_plugins/Odometry": "nav_msgs/msg/Odometry",
     "rviz_default_plugins/Path": "nav_msgs/msg/Path",
@@ -86,7 +90,7 @@ def check_topic(topic: str, msgtype: str | None, bag_topics: dict[str, Any],
     assert topic in BY_NAME, f"{where}: {topic} is no topic of the nodes"
     known = BY_NAME[topic]
     assert msgtype in (None, known.msgtype), f"{where}: {topic} is {known.msgtype}"
-    if not known.publishers:
+    if not known.publishers or known.only_with:
         return
     assert topic in bag_topics, f"{where}: {topic} is in none of {[b.name for b in BAGS]}"
     assert bag_topics[topic].msgtype == known.msgtype
@@ -99,7 +103,7 @@ def test_rviz_config_names_existing_topics(bag_topics: dict[str, Any]) -> None:
     assert config["Visualization Manager"]["Global Options"]["Fixed Frame"] == "odom"
     named = rviz_topics(config)
     assert {t for t, _, _ in named} >= {"/lbcs/world_markers", "/lbcs/detection_markers",
-                                        "/odom", "/lbcs/plan", "/goal_pose"}
+                                        "/odom", "/lbcs/plan", "/goal_pose", "/map", "/scan"}
     for topic, msgtype, durability in named:
         check_topic(topic, msgtype, bag_topics, RVIZ.name)
         want = "Transient Local" if BY_NAME[topic].latched else "Volatile"
@@ -111,7 +115,8 @@ def test_foxglove_layout_names_existing_topics(bag_topics: dict[str, Any]) -> No
     kinds = {panel.split("!")[0] for panel in layout["configById"]}
     assert kinds == {"3D", "Plot", "Publish"}
     named = foxglove_topics(layout)
-    assert {"/lbcs/lyapunov", "/lbcs/subsystem", "/goal_pose"} <= {t for t, _ in named}
+    assert {"/lbcs/lyapunov", "/lbcs/subsystem", "/goal_pose", "/map", "/scan"} <= {
+        t for t, _ in named}
     for topic, msgtype in named:
         check_topic(topic, msgtype, bag_topics, FOXGLOVE.name)
     # Every panel in the layout tree is configured, and every configured one is shown.
