@@ -10,8 +10,15 @@ simulator:
     frame_id: odom           # REP 105
     child_frame_id: base_link
     publish_tf: true         # frame_id -> child_frame_id on /tf (needs tf2_msgs)
-    publish_map_odom_tf: false  # an identity map_frame_id -> frame_id on /tf_static
+    # publish_map_odom_tf: map_frame_id -> frame_id (map_odom); unset = whether the scenario
+    # has a map. On /tf_static, or on /tf with each odometry stamp when it drifts.
     map_frame_id: map
+    map_odom: [0.0, 0.0, 0.0]        # x, y, yaw of map -> odom at t = 0 (not 0: published)
+    map_odom_drift: [0.0, 0.0, 0.0]  # vx, vy, wyaw per s of simulated time
+    # publish_scan: the simulated laser on scan; unset = whether the scenario has `lidar:`
+    # (its keys are parameters too: lidar.beams, lidar.rate, lidar.mounting, ...).
+    laser_frame: laser       # the scan's frame; base_link -> it on /tf_static
+    scan_qos: sensor_data    # sensor_data (best effort, REP 2003), best_effort or reliable
     # stamped (or Nav2's enable_stamped_cmd_vel): cmd_vel is geometry_msgs/TwistStamped;
     # unset, as Nav2 on this distro (TwistStamped from Kilted on, Twist on Jazzy).
     wait_for_subscribers: 2  # odom subscribers (detector, controller) before step 0

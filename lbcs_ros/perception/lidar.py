@@ -181,13 +181,17 @@ class Lidar:
         for i in range(self.beams):
             laser = Pose2D(*poses[i]).compose(self.mounting)
             angle = np.array([laser.yaw + relative[i]])
-            beam = out[i:i + 1]  # a view: the kernels write the range into out
-            ray_disks(laser.x, laser.y, angle, obs, beam)
-            if grid is not None:
-                gx, gy, gyaw = grid.origin
-                ray_grid(laser.x, laser.y, angle, grid.blocked, grid.resolution, float(gx),
-                         float(gy), float(gyaw), self.range_max, beam)
+            # a view: the kernels write the range into out
+            self._cast(laser, angle, obs, grid, out[i:i + 1])
         return out
+
+    def _cast(self, laser: Pose2D, angles: FloatArray, obs: FloatArray, grid: Grid | None,
+              out: FloatArray) -> None:
+        ray_disks(laser.x, laser.y, angles, obs, out)
+        if grid is not None:
+            gx, gy, gyaw = grid.origin
+            ray_grid(laser.x, laser.y, angles, grid.blocked, grid.resolution, float(gx),
+                     float(gy), float(gyaw), self.range_max, out)
 
     def true_ranges(self, pose: Pose2D, disks: FloatArray, grid: Grid | None = None
                     ) -> FloatArray:
@@ -196,12 +200,7 @@ class Lidar:
         laser = pose.compose(self.mounting)
         angles = laser.yaw + self.beam_angles()
         out = np.full(self.beams, math.inf)
-        obs = disk_array(disks)
-        ray_disks(laser.x, laser.y, angles, obs, out)
-        if grid is not None:
-            gx, gy, gyaw = grid.origin
-            ray_grid(laser.x, laser.y, angles, grid.blocked, grid.resolution, float(gx),
-                     float(gy), float(gyaw), self.range_max, out)
+        self._cast(laser, angles, disk_array(disks), grid, out)
         return out
 
     def scan(self, pose: Pose2D, disks: FloatArray, grid: Grid | None = None,
