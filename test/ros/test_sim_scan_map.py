@@ -3,8 +3,9 @@
 the simulated scan and the map on `map`, recorded; the bag holds LaserScan, OccupancyGrid
 and the one /tf_static message, replays, and `check-controller` finds difference 0.
 
-A node test of ~20-40 s on a loaded machine: three nodes plan on the depot's 2,265 disks at
-start-up (each about 0.3 s of CPU) and the run is 25 s of simulated time, 510 steps.
+A node test of 27 s of CPU (70-85 s wall at load average 15): five node processes start,
+three of them plan on the depot's 2,265 disks, the run is 510 steps (25 s of simulated
+time) with a swept 360-beam scan every 2, and the bag is played back and recorded again.
 """
 
 from __future__ import annotations
@@ -30,6 +31,9 @@ from lbcs_ros.runtime.stamps import stamp_ns
 from lbcs_ros.scenario import load_scenario
 
 pytest.importorskip("rclpy")
+# Our own logic end to end; the messages and QoS it rests on are in test_sim_frames and
+# test_sim_messages, which run on both distros.
+pytestmark = pytest.mark.one_distro
 
 DEPOT = SHARED_MAPS / "depot.yaml"
 # A pair of free cells 1.7 m apart that a flood fill connects (drawn with seed 3).
