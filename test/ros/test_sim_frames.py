@@ -71,3 +71,16 @@ def test_a_fixed_map_odom_shares_the_latched_message_with_the_laser(ros: RosHarn
     q = both["map", "odom"].transform.rotation
     assert quaternion_to_yaw(q.x, q.y, q.z, q.w) == pytest.approx(math.pi / 2)
     assert all(set(edges(m)) == {("odom", "base_link")} for m in dynamic)
+
+
+@pytest.mark.parametrize(("params", "message"), [
+    ({"map_odom": [1.0, 2.0]}, "parameter map_odom: must be 3 numbers, got [1.0, 2.0]"),
+    ({"map_odom_drift": [0.0, 0.0, 11.0]}, "parameter map_odom_drift"),
+    ({"scan_qos": "fast"}, "parameter scan_qos: must be one of"),
+])
+def test_a_bad_frame_or_scan_parameter_is_one_line(ros: RosHarness, params: dict,
+                                                   message: str) -> None:
+    proc = ros.start("simulator", {"scenario": str(WORLD), **params})
+    assert proc.popen.wait(timeout=30) == 2
+    lines = [line for line in proc.text().splitlines() if line.strip()]
+    assert len(lines) == 1 and message in lines[0], proc.text()
