@@ -83,6 +83,18 @@ def test_bad_start_up_parameter_is_one_line(ros: RosHarness, params: dict,
     assert message in one_line_failure(proc)
 
 
+def test_moving_obstacles_are_refused_by_the_nodes_in_one_line(ros: RosHarness,
+                                                                tmp_path) -> None:
+    """Held still at t = 0 they would be a world other than the one simulated offline."""
+    import yaml
+    data = yaml.safe_load(SCENARIO_9_4.read_text())
+    data["moving_obstacles"] = [{"radius": 0.4, "position": [20.0, 20.0], "velocity": [0.1, 0]}]
+    path = tmp_path / "moving.yaml"
+    path.write_text(yaml.safe_dump(data))
+    proc = ros.start("controller", {"scenario": str(path)})
+    assert "moving_obstacles: the nodes do not move obstacles yet" in one_line_failure(proc)
+
+
 def test_integers_are_doubles_and_every_schema_key_is_a_parameter(ros: RosHarness) -> None:
     """`-p time_scale:=10`, `-p v_max:=1`; car.steering (not in the file)
     is declared with its default and can be set; ranges and read-only in the descriptors."""
