@@ -111,6 +111,7 @@ def test_grid_range_max_and_the_nearer_of_disks_and_cells() -> None:
 @settings(max_examples=40, deadline=None)
 @given(st.integers(0, 10_000))
 @example(2121)  # a ray that clips a cell's corner for less than a marching step
+@example(2272)
 def test_grid_against_marching(seed: int) -> None:
     rng = np.random.default_rng(seed)
     res = 0.25
