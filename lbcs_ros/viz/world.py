@@ -9,7 +9,7 @@ the detection rule of Def. 8.1.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -68,6 +68,9 @@ class World:
     # Moving obstacles (issue 20): each one's centres at the run's rows, and its radius.
     moving_tracks: tuple[FloatArray, ...] = ()
     moving_radii: tuple[float, ...] = ()
+    unknown_obstacles: FloatArray = field(default_factory=lambda: np.zeros((0, 3)))
+    scan_points: FloatArray = field(default_factory=lambda: np.zeros((0, 2)))
+    """The returns of the run's last simulated scan (a scenario with `lidar`)."""
 
     @property
     def n(self) -> int:
@@ -206,6 +209,8 @@ def world_of(run: Run) -> World:
         landmarks=_disks(w.get("landmarks"), "landmarks"),
         obstacles=_disks(w.get("obstacles"), "obstacles"),
         detection=detection, car=car, plans=_plans(w), **_map(w.get("map")),
+        unknown_obstacles=_disks(w.get("unknown_obstacles"), "unknown_obstacles"),
+        scan_points=_scan_points(w.get("scan")),
         **_moving(w.get("moving_obstacles"), run))
 
 
@@ -222,6 +227,14 @@ def _moving(value: Any, run: Run) -> dict[str, Any]:
     tracks = tuple(np.array([moving_centre(motion, j, float(t))[:2] for t in times])
                    .reshape(-1, 2) for j in range(len(moving)))
     return {"moving_tracks": tracks, "moving_radii": tuple(o.radius for o in moving)}
+
+
+def _scan_points(value: Any) -> FloatArray:
+    if value is None:
+        return np.zeros((0, 2))
+    if not isinstance(value, dict):
+        raise PlotError("run world: scan: must be {scans, replans, last_scan, ...}")
+    return _points(value.get("last_scan", []), "scan.last_scan")
 
 
 def _map(value: Any) -> dict[str, Any]:
