@@ -25,8 +25,7 @@ from lbcs_ros.bag.reader import BagReader
 from lbcs_ros.bag.streams import Streams, assemble_run
 from lbcs_ros.core import Run, ScenarioError
 from lbcs_ros.core.frames import body_to_command, command_to_body, quaternion_to_yaw
-from lbcs_ros.planning.landmarks import plan_scenario
-from lbcs_ros.runtime.goals import plan_inputs
+from lbcs_ros.runtime.goals import follow_plan, plan_inputs
 from lbcs_ros.runtime.pairing import PlanFollower
 from lbcs_ros.runtime.safety import CommandGuard, CommandRamp
 from lbcs_ros.runtime.stamps import stamp_ns
@@ -142,7 +141,7 @@ def plan_follower(path: Source, scenario: Scenario, topics: Topics = Topics(),
                   tolerant: bool = False) -> PlanFollower:
     """The recorded plans as the controller followed them; with none, the scenario's own."""
     follower = PlanFollower(lambda inputs: scenario.build_system() if inputs is None
-                            else plan_scenario(scenario, *inputs).build_system())
+                            else follow_plan(scenario, inputs).build_system())
     with _opened(path, tolerant) as reader:
         for topic, m in decoded(reader, {topics.plan, topics.plan_stamp}):
             try:

@@ -26,7 +26,7 @@ from typing import NamedTuple
 from lbcs_ros.core.potentials import Subsystem
 from lbcs_ros.core.system import System
 from lbcs_ros.core.vehicles import State
-from lbcs_ros.planning.landmarks import plan_scenario
+from lbcs_ros.runtime.goals import PlanInputs, follow_plan
 from lbcs_ros.runtime.pairing import PlanFollower
 from lbcs_ros.runtime.safety import (
     ZERO_TWIST,
@@ -91,9 +91,10 @@ class ControlPath:
             self.system = self.plan_system(None)
         self.law = CommandLaw(self.system)
 
-    def plan_system(self, inputs: tuple[State, tuple[float, float]] | None) -> System:
-        """The closed loop of the scenario's own plan (None) or of a detector's plan."""
-        scenario = self.scenario if inputs is None else plan_scenario(self.scenario, *inputs)
+    def plan_system(self, inputs: PlanInputs | None) -> System:
+        """The closed loop of the scenario's own plan (None) or of a detector's plan, among
+        the disks it was planned among (the potentials (24) and the guard take those)."""
+        scenario = self.scenario if inputs is None else follow_plan(self.scenario, inputs)
         system = scenario.build_system()
         system.v_max = self.limit
         return system

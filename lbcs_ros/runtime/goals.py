@@ -4,7 +4,10 @@
 The landmark detector plans; every other node follows its plans. The protocol:
 
 - A goal (`goal_pose`, geometry_msgs/PoseStamped, RViz's "2D Goal Pose") must be in the odom
-  frame or have an empty frame: there is no TF lookup. The detector plans it at once from
+  frame, have an empty frame, or be in the map frame (`lbcs_ros.runtime.map_frame`: kept in
+  map, planned in odom with the latest map -> odom, planned again when that moved it more
+  than a tolerance; held, said in one line, while map -> odom is not known). The detector
+  plans it at once from
   the latest odometry pose (`plan_scenario`, the scenario's `planning` settings); a goal in
   another frame, inside an obstacle or unreachable is refused with one logged reason and the
   plan in force stays (`GoalPlanner.goal`). The same goal sent again (even with the same
@@ -23,9 +26,13 @@ The landmark detector plans; every other node follows its plans. The protocol:
   its id; the poses are the path, from the pose it was planned from to the goal). For every
   odom k it publishes the action landmark k and `lbcs/plan_stamp` k
   (sensor_msgs/TimeReference: header.stamp k, time_ref the id of the plan it selected with).
-- A follower rebuilds a plan from its Path: `plan_scenario(its scenario, first pose, last
-  pose)` is deterministic, so the landmarks are the detector's to the bit (and the alphas
-  its own gains' ones).
+- Every plan the detector publishes has its obstacles on `lbcs/obstacles`, stamped with the
+  plan's id: the disks (odom) it was planned among beyond the scenario's own (the map's,
+  the scan's; none is an empty list), reliable and transient local like the plan.
+- A follower rebuilds a plan from its Path and its obstacles: `plan_scenario(its scenario
+  with those disks (`with_obstacles`), first pose, last pose)` is deterministic, so the
+  landmarks are the detector's to the bit (and the alphas its own gains' ones), and the
+  potentials (24) and the guard take exactly the disks it was planned among.
 - The controller answers stamp k only with the plan that stamp's action landmark was
   selected with (`lbcs_ros.runtime.pairing.PlanFollower`), whatever order DDS delivers the
   three topics in: no message on one topic is ordered against another. Nothing waits for
@@ -38,16 +45,23 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import Any, NamedTuple
+
+import numpy as np
 
 from lbcs_ros.core import ScenarioError
 from lbcs_ros.core.frames import quaternion_to_yaw
+from lbcs_ros.core.potentials import FloatArray
 from lbcs_ros.core.vehicles import State
 from lbcs_ros.perception.transforms import Pose2D, TransformBuffer
 from lbcs_ros.planning.landmarks import plan_scenario
+from lbcs_ros.runtime.map_frame import NO_DISKS, FramedGoal, MapView
 from lbcs_ros.runtime.stamps import stamp_ns
 from lbcs_ros.scenario import Scenario
+
+__all__ = ["FramedGoal", "GoalPlanner", "Plan", "PlanInputs", "Verdict", "follow_plan",
+           "plan_inputs", "with_obstacles"]
 
 PLAN_HISTORY = 10  # plans a late or slow follower can still get from lbcs/plan
 
@@ -64,6 +78,42 @@ class Plan:
     scenario: Scenario
     start: State
     goal: tuple[float, float]
+    obstacles: FloatArray = field(default_factory=lambda: NO_DISKS)  # beyond the scenario's
+
+
+def with_obstacles(scenario: Scenario, disks: FloatArray) -> Scenario:
+    """`scenario` with `disks` (k, 3) [x, y, r] in odom (22) after its own obstacles. They
+    take the smallest beta of the scenario's obstacles (the gentlest barrier of (25)); a
+    scenario without obstacles has no beta for them, and raises ScenarioError."""
+    d = np.asarray(disks, dtype=float).reshape(-1, 3)
+    if not len(d):
+        return scenario
+    if not scenario.gains.beta:
+        raise ScenarioError("gains.beta", "the scenario has no obstacles, so no beta for the "
+                            "map's or the scan's disks (give it an obstacle or a map)")
+    beta = scenario.gains.beta + (min(scenario.gains.beta),) * len(d)
+    return replace(scenario, obstacles=np.vstack((scenario.obstacles.reshape(-1, 3), d)),
+                   gains=replace(scenario.gains, beta=beta))
+
+
+class PlanInputs(NamedTuple):
+    """What a follower rebuilds a plan from: the pose it was planned from, its goal, and
+    the disks (odom) beyond the scenario's it was planned among (lbcs/obstacles)."""
+
+    start: State
+    goal: tuple[float, float]
+    obstacles: FloatArray = NO_DISKS
+
+    def key(self) -> tuple[object, ...]:
+        """Equal for the same inputs (the disks by their bytes)."""
+        d = np.ascontiguousarray(self.obstacles, dtype=float)
+        return (tuple(self.start), tuple(self.goal), d.shape, d.tobytes())
+
+
+def follow_plan(scenario: Scenario, inputs: PlanInputs) -> Scenario:
+    """The detector's plan of `inputs`, rebuilt: deterministic, so the same to the bit."""
+    return plan_scenario(with_obstacles(scenario, inputs.obstacles), inputs.start,
+                         inputs.goal)
 
 
 class Verdict(NamedTuple):
@@ -76,10 +126,17 @@ class Verdict(NamedTuple):
 class GoalPlanner:
     """The detector's side: goals in, plans out, each applied from the next odom stamp."""
 
-    def __init__(self, base: Scenario, frame: str) -> None:
+    def __init__(self, base: Scenario, frame: str, map_frame: str = "map",
+                 buffer: TransformBuffer | None = None, tolerance: float = 0.05) -> None:
         self.base = base
         self.frame = frame
+        self.map_frame = map_frame
+        self.view = MapView(buffer or TransformBuffer(), frame, map_frame)
+        self.tolerance = tolerance  # m the goal or the map may move in odom before a replan
+        self.sensed: FloatArray = NO_DISKS  # disks in odom the scan found
         self.current = Plan(0, base, base.start, base.target)
+        self._held_since: float | None = None  # monotonic s a goal in map waits since
+        self._again: str | None = None  # why the goal in force is to be planned again
         self.pending: Plan | None = None
         self._planned_at = -1  # odom stamp the pending plan was planned from
         self._pending_since: float | None = None  # monotonic s it was accepted at
@@ -101,6 +158,11 @@ class GoalPlanner:
             return self._replan
         return (self.pending or self.current).goal
 
+    @property
+    def held(self) -> bool:
+        """A goal in map waits for map -> odom."""
+        return self._held_since is not None
+
     def goal(self, stamp: int, frame: str, x: float, y: float) -> Verdict:
         """Check and plan a goal. The same goal message again is taken again (said so)."""
         key = (stamp, frame, float(x).hex(), float(y).hex())  # NaN too is the same again
@@ -108,42 +170,63 @@ class GoalPlanner:
         self._last_goal = key
         where = f"goal_pose ({x:g}, {y:g}){again}"
         keep = "; keeping the goal ({:g}, {:g})".format(*self.goal_in_force)
-        if frame not in ("", self.frame):
-            return Verdict(False, f"{where}: refused: frame '{frame}' is not the odom frame "
-                                  f"'{self.frame}' (goals are not transformed){keep}")
+        frame = frame.lstrip("/")
+        if frame not in ("", self.frame, self.map_frame):
+            return Verdict(False, f"{where}: refused: frame '{frame}' is neither the odom frame "
+                                  f"'{self.frame}' nor the map frame '{self.map_frame}'{keep}")
         if not (math.isfinite(x) and math.isfinite(y)):
             return Verdict(False, f"{where}: refused: not finite{keep}")
         if self.distrust is not None:
             return Verdict(False, f"{where}: refused: {self.distrust}{keep}")
         if self._pose is None:
             return Verdict(False, f"{where}: refused: no odometry yet to plan from{keep}")
+        previous = self.view.goal
+        self.view.goal = FramedGoal(frame, float(x), float(y))
+        transform = self.view.now()
+        if transform is None:
+            self.pending, self._replan = None, None
+            self._held_since = time.monotonic()
+            return Verdict(True, f"{self._where()}{again}: held until {self.map_frame} -> "
+                                 f"{self.frame} is known (none on /tf yet){keep} until then")
         at, pose = self._pose
-        verdict = self._plan(at, pose, x, y, where)
+        verdict = self._plan(at, pose, self._where() + again, transform)
         if verdict.accepted:
             self._replan = None
+            self._held_since = None
             return verdict
+        self.view.goal = previous
         return Verdict(False, verdict.text + keep)
 
-    def _plan(self, at: int, pose: State, x: float, y: float, where: str) -> Verdict:
+    def _plan(self, at: int, pose: State, where: str, transform: Pose2D) -> Verdict:
+        """Plan the view's goal (the scenario's target when there is none) from `pose`,
+        among the scenario's, the map's and the scan's disks, with odom -> map
+        `transform`."""
         began = time.perf_counter()
+        view = self.view
+        goal = view.goal_in_odom(transform)
+        x, y = self.base.target if goal is None else goal
+        extra = np.vstack((view.disks_in_odom(transform), self.sensed))
         try:
-            planned = plan_scenario(self.base, pose, (x, y))
+            planned = plan_scenario(with_obstacles(self.base, extra), pose, (x, y))
         except ScenarioError as exc:
             return Verdict(False, f"{where}: refused: {exc}")
         took = time.perf_counter() - began
-        self.pending = Plan(0, planned, pose, (x, y))
+        view.used = transform
+        self.pending = Plan(0, planned, pose, (x, y), extra)
         self._planned_at = at
         self._pending_since = time.monotonic()
         path = planned.plan
         length = f", path {path.length:.2f} m" if path is not None else ""
-        return Verdict(True, f"{where}: planned from ({pose[0]:.3f}, {pose[1]:.3f}) in "
+        to = f" to ({x:.3f}, {y:.3f}) in {self.frame}" if (x, y) != self._given() else ""
+        return Verdict(True, f"{where}: planned{to} from ({pose[0]:.3f}, {pose[1]:.3f}) in "
                              f"{took * 1e3:.1f} ms: {len(planned.landmarks)} landmarks{length}; "
                              "in force from the next odom")
 
     def plan_check(self) -> list[str]:
         """What the plan check found wrong with the accepted goal's plan (it still runs)."""
         plan = self.pending
-        assert plan is not None and plan.scenario.landmark_plan is not None
+        if plan is None or plan.scenario.landmark_plan is None:
+            return []  # held for map -> odom: nothing planned yet
         return list(plan.scenario.landmark_plan.violations)
 
     def untrusted(self, reason: str) -> None:
@@ -163,6 +246,10 @@ class GoalPlanner:
     def overdue(self, now: float, bound: float) -> str | None:
         """One line, once, when the pending plan is still not in force `bound` s after it
         was accepted (`now`: monotonic s)."""
+        if self._held_since is not None and now - self._held_since > bound:
+            self._held_since = now + math.inf  # said once; planned when map -> odom comes
+            return (f"{self._where()}: not planned after {bound:g} s: no {self.map_frame} -> "
+                    f"{self.frame} on /tf (is localization running?); held until it comes")
         if self.pending is None or self._pending_since is None:
             return None
         if now - self._pending_since <= bound:
@@ -175,15 +262,63 @@ class GoalPlanner:
                 "the next odom")
 
     def replan(self, stamp: int, pose: State) -> Verdict | None:
-        """Trusted odometry at `stamp`, before `odom`: a goal that waited from before a
-        restart is planned from this pose now (None: no such goal)."""
-        if self._replan is None:
+        """Trusted odometry at `stamp`, before `odom`: a goal that waited (from before a
+        restart, or in map for map -> odom) is planned from this pose now, and the goal in
+        force is planned again when map -> odom moved it or the map's disks more than
+        `tolerance` in odom, or when `again` asked for it (None: nothing planned)."""
+        transform = self.view.now()
+        if transform is None:
             return None
-        x, y = self._replan
-        self._replan = None
-        verdict = self._plan(stamp, pose, x, y, f"goal_pose ({x:g}, {y:g})")
-        return verdict._replace(text=verdict.text.replace(
-            ": planned from", ": planned again after the restart from", 1))
+        if self._replan is not None:
+            self._replan = None
+            why = "again after the restart"
+        elif self._held_since is not None:
+            self._held_since = None
+            why = f"now that {self.map_frame} -> {self.frame} is known,"
+        elif self._again is not None:
+            why, self._again = f"again ({self._again})", None
+        else:
+            moved = self.view.moved(transform)
+            if moved <= self.tolerance:
+                return None
+            why = f"again ({self.map_frame} -> {self.frame} moved it {moved:.3f} m)"
+        verdict = self._plan(stamp, pose, self._where(), transform)
+        if not verdict.accepted:
+            self.view.used = transform  # tried: again only once it moves on
+            keep = "; keeping the plan in force to ({:g}, {:g})".format(*self.current.goal)
+            return verdict._replace(text=f"{verdict.text} (planning {why}){keep}")
+        return verdict._replace(text=verdict.text.replace(": planned", f": planned {why}", 1))
+
+    def again(self, reason: str) -> Verdict | None:
+        """Plan the goal in force again from the latest pose now (`reason`: a new map, a
+        scan that blocks the plan); None when there is no pose yet or map -> odom is not
+        known (then it is planned with the next odom that has them)."""
+        self._again = reason
+        if self._pose is None or self.distrust is not None:
+            return None
+        return self.replan(*self._pose)
+
+    def set_map(self, disks: FloatArray, frame: str, corners: FloatArray) -> None:
+        """A new map's covering disks in `frame` (the map frame or odom), `corners` the box
+        around its cells there: they replace the old ones; the goal is planned again."""
+        frame = frame.lstrip("/")
+        if frame not in ("", self.frame, self.map_frame):
+            raise ScenarioError("map", f"frame '{frame}' is neither the odom frame "
+                                f"'{self.frame}' nor the map frame '{self.map_frame}'")
+        self.view.map_disks = np.asarray(disks, dtype=float).reshape(-1, 3)
+        self.view.disks_frame = frame
+        self.view.corners = np.asarray(corners, dtype=float).reshape(-1, 2)
+
+    def _given(self) -> tuple[float, float]:
+        goal = self.view.goal
+        return self.base.target if goal is None else (goal.x, goal.y)
+
+    def _where(self) -> str:
+        x, y = self._given()
+        frame = self.view.goal.frame if self.view.goal is not None else ""
+        name = "goal_pose" if self.view.goal is not None else "the target"
+        shown = f" in '{frame}'" if frame == self.map_frame else ""
+        return f"{name} ({x:g}, {y:g}){shown}"
 
     def odom(self, stamp: int, pose: State) -> Plan | None:
         """Trusted odometry at `stamp`; returns the pending plan if it comes into force now."""
@@ -208,22 +343,3 @@ def plan_inputs(msg: Any) -> tuple[int, State, tuple[float, float]] | None:
     start = (first.position.x, first.position.y, quaternion_to_yaw(q.x, q.y, q.z, q.w))
     return (stamp_ns(msg.header.stamp), start,
             (last.position.x, last.position.y))
-
-
-@dataclass(frozen=True)
-class FramedGoal:
-    """A goal position (x, y) in `frame`."""
-
-    frame: str
-    x: float
-    y: float
-
-    def in_frame(self, buffer: TransformBuffer, odom_frame: str, stamp_ns: int | None
-                 ) -> tuple[float, float]:
-        """The goal in `odom_frame` at `stamp_ns` (None: the latest transform): odom ->
-        frame applied to the goal; the goal itself when it is given in odom."""
-        if self.frame == odom_frame:
-            return self.x, self.y
-        t: Pose2D = buffer.lookup_2d(odom_frame, self.frame, stamp_ns)
-        p = t.apply([[self.x, self.y]])[0]
-        return float(p[0]), float(p[1])

@@ -20,9 +20,11 @@ from collections.abc import Callable
 from typing import Generic, NamedTuple, TypeVar
 
 from lbcs_ros.core import Subsystem, System
+from lbcs_ros.core.potentials import FloatArray
 from lbcs_ros.core.vehicles import State
-from lbcs_ros.runtime.goals import PLAN_HISTORY
+from lbcs_ros.runtime.goals import PLAN_HISTORY, PlanInputs
 from lbcs_ros.runtime.lockstep import should_answer_again
+from lbcs_ros.runtime.map_frame import NO_DISKS
 
 MEMORY = 1000  # stamps remembered while pairing, and answered
 Odom = TypeVar("Odom")  # what an odom brings (the message and its pose)
@@ -43,10 +45,10 @@ class Ready(NamedTuple):
 class PlanFollower:
     """The controller's side: each stamp's action landmark, read in the plan it came from.
 
-    `build(None)` is the closed loop of the scenario's own plan, `build((start, goal))` that
-    of a plan from the detector (`Plan`'s inputs). Until the detector's plan stamps are
-    heard (`expect_stamps`, or a first stamp), a landmark is read in the scenario's own plan:
-    that is the plan in force until a goal comes, and a goal's plan only comes into force
+    `build(None)` is the closed loop of the scenario's own plan, `build(PlanInputs)` that
+    of a plan from the detector (`Plan`'s inputs: its pose, goal and obstacles). Until the
+    detector's plan stamps are heard (`expect_stamps`, or a first stamp), a landmark is read
+    in the scenario's own plan: that is the plan in force until a goal comes, and a goal's plan only comes into force
     after the detector has sent stamps. From then on a landmark waits for its stamp, and a
     stamp for its plan.
 
@@ -56,11 +58,9 @@ class PlanFollower:
     scenario's own plan, instead of waiting for a stamp that will never come.
     """
 
-    def __init__(self, build: Callable[[tuple[State, tuple[float, float]] | None], System]
-                 ) -> None:
+    def __init__(self, build: Callable[[PlanInputs | None], System]) -> None:
         self.build = build
-        self.inputs: OrderedDict[int, tuple[State, tuple[float, float]] | None] = (
-            OrderedDict({0: None}))
+        self.inputs: OrderedDict[int, PlanInputs | None] = OrderedDict({0: None})
         self.systems: dict[int, System] = {0: build(None)}
         self.points: OrderedDict[int, tuple[float, float]] = OrderedDict()
         self.stamps: OrderedDict[int, int] = OrderedDict()
@@ -74,14 +74,18 @@ class PlanFollower:
         """Every known plan again, after the scenario changed (gains, v_max)."""
         self.systems = {ident: self.build(inputs) for ident, inputs in self.inputs.items()}
 
-    def add_plan(self, ident: int, start: State, goal: tuple[float, float]) -> list[Ready]:
-        """A plan from lbcs/plan; raises ScenarioError if it cannot be rebuilt here."""
-        if ident == 0 or self.inputs.get(ident, False) == (start, goal):
+    def add_plan(self, ident: int, start: State, goal: tuple[float, float],
+                 obstacles: FloatArray = NO_DISKS) -> list[Ready]:
+        """A plan from lbcs/plan and its lbcs/obstacles; raises ScenarioError if it cannot
+        be rebuilt here."""
+        inputs = PlanInputs(start, goal, obstacles)
+        known = self.inputs.get(ident)
+        if ident == 0 or (known is not None and known.key() == inputs.key()):
             return []  # the scenario's own, or one heard before (transient local)
         # A new plan with a known id: one of a run before the odometry restarted.
         self.inputs.pop(ident, None)
-        self.systems[ident] = self.build((start, goal))
-        self.inputs[ident] = (start, goal)
+        self.systems[ident] = self.build(inputs)
+        self.inputs[ident] = inputs
         while len(self.inputs) > PLAN_HISTORY + 1:
             old, _ = next((k, v) for k, v in self.inputs.items() if k != 0)
             del self.inputs[old], self.systems[old]
@@ -137,6 +141,34 @@ class PlanFollower:
         return not any(0 < ident <= key for ident in self.systems)
 
 
+
+
+class PlanParts:
+    """A plan's two messages, lbcs/plan (its pose and goal) and lbcs/obstacles (its disks),
+    paired by the plan's id: every plan the detector publishes has both (reliable,
+    transient local), in either order. The last `PLAN_HISTORY` ids of each are kept."""
+
+    def __init__(self) -> None:
+        self.paths: OrderedDict[int, tuple[State, tuple[float, float]]] = OrderedDict()
+        self.disks: OrderedDict[int, FloatArray] = OrderedDict()
+
+    def path(self, ident: int, start: State, goal: tuple[float, float]
+             ) -> tuple[int, State, tuple[float, float], FloatArray] | None:
+        self.paths[ident] = (start, goal)
+        bound(self.paths, PLAN_HISTORY)
+        return self._pair(ident)
+
+    def obstacles(self, ident: int, disks: FloatArray
+                  ) -> tuple[int, State, tuple[float, float], FloatArray] | None:
+        self.disks[ident] = disks
+        bound(self.disks, PLAN_HISTORY)
+        return self._pair(ident)
+
+    def _pair(self, ident: int) -> tuple[int, State, tuple[float, float], FloatArray] | None:
+        if ident not in self.paths or ident not in self.disks:
+            return None
+        start, goal = self.paths.pop(ident)
+        return ident, start, goal, self.disks.pop(ident)
 
 
 class Answer(NamedTuple, Generic[A]):

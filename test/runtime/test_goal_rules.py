@@ -9,8 +9,7 @@ import time
 import pytest
 from goal_world import GOAL, write_world
 
-from lbcs_ros.planning.landmarks import plan_scenario
-from lbcs_ros.runtime.goals import GoalPlanner
+from lbcs_ros.runtime.goals import GoalPlanner, follow_plan
 from lbcs_ros.runtime.pairing import PlanFollower
 from lbcs_ros.scenario import load_scenario
 
@@ -102,7 +101,7 @@ def test_a_follower_takes_a_new_plan_that_reuses_an_old_plan_id_after_a_restart(
     """After a restart the stamps, and so the plan ids, start again from 0: a new goal's
     plan can have the id of one of the run before, and was ignored as heard before."""
     def build(inputs):
-        return (world if inputs is None else plan_scenario(world, *inputs)).build_system()
+        return (world if inputs is None else follow_plan(world, inputs)).build_system()
 
     follower = PlanFollower(build)
     follower.add_plan(5 * DT_NS, (6.0, 1.0, 0.0), (8.0, 0.0))

@@ -13,7 +13,7 @@ from goal_world import ENCLOSED, GOAL, INSIDE, write_world
 from lbcs_ros.core.frames import command_to_body
 from lbcs_ros.core.integration import plant_step
 from lbcs_ros.planning.landmarks import plan_scenario
-from lbcs_ros.runtime.goals import GoalPlanner
+from lbcs_ros.runtime.goals import GoalPlanner, follow_plan
 from lbcs_ros.runtime.pairing import PlanFollower
 from lbcs_ros.scenario import load_scenario
 
@@ -27,7 +27,7 @@ def world(tmp_path_factory: pytest.TempPathFactory):
 
 def follower_for(scenario):
     def build(inputs):
-        planned = scenario if inputs is None else plan_scenario(scenario, *inputs)
+        planned = scenario if inputs is None else follow_plan(scenario, inputs)
         return planned.build_system()
     return PlanFollower(build)
 
@@ -37,7 +37,7 @@ def test_goals_are_refused_with_one_reason_and_the_goal_is_kept(world) -> None:
     early = planner.goal(1, "odom", *GOAL)
     assert not early.accepted and "no odometry yet" in early.text
     planner.odom(0, world.start)
-    cases = {"map": (2, "map", *GOAL), "inside": (3, "odom", *INSIDE),
+    cases = {"frame": (2, "base_link", *GOAL), "inside": (3, "odom", *INSIDE),
              "enclosed": (4, "", *ENCLOSED), "nan": (5, "odom", math.nan, 1.0)}
     texts = {}
     for name, goal in cases.items():
@@ -46,7 +46,8 @@ def test_goals_are_refused_with_one_reason_and_the_goal_is_kept(world) -> None:
         assert "\n" not in verdict.text and verdict.text.endswith("keeping the goal (8, 0)")
         texts[name] = verdict.text
         assert planner.pending is None and planner.current.ident == 0
-    assert "frame 'map' is not the odom frame 'odom'" in texts["map"]
+    assert ("frame 'base_link' is neither the odom frame 'odom' nor the map frame 'map'"
+            in texts["frame"])
     assert "inside obstacles[0]" in texts["inside"]
     assert "unreachable" in texts["enclosed"] and "enclosed" in texts["enclosed"]
     assert "not finite" in texts["nan"]
@@ -68,7 +69,7 @@ def test_a_goal_comes_into_force_at_the_next_odom_stamp(world) -> None:
     assert plan is not None and plan.ident == 6 * DT_NS and plan.start == pose
     assert plan.scenario.target == GOAL and plan.scenario.rule == "planned"
     assert planner.pending is None and planner.current is plan
-    refused = planner.goal(8, "map", 1.0, 1.0)
+    refused = planner.goal(8, "base_link", 1.0, 1.0)
     assert refused.text.endswith("keeping the goal (0, 6)")
     # A newer goal replaces one not yet in force.
     planner.goal(9, "odom", 8.0, 0.0)
