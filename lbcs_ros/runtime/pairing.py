@@ -48,9 +48,9 @@ class PlanFollower:
     `build(None)` is the closed loop of the scenario's own plan, `build(PlanInputs)` that
     of a plan from the detector (`Plan`'s inputs: its pose, goal and obstacles). Until the
     detector's plan stamps are heard (`expect_stamps`, or a first stamp), a landmark is read
-    in the scenario's own plan: that is the plan in force until a goal comes, and a goal's plan only comes into force
-    after the detector has sent stamps. From then on a landmark waits for its stamp, and a
-    stamp for its plan.
+    in the scenario's own plan: that is the plan in force until a goal comes, and a goal's
+    plan only comes into force after the detector has sent stamps. From then on a landmark
+    waits for its stamp, and a stamp for its plan.
 
     DDS matches the two ends of a link separately, so the first stamps can be lost although
     this end sees the detector's publisher. Once a stamp is heard, a landmark older than every
