@@ -1,25 +1,30 @@
 # SPDX-License-Identifier: Apache-2.0
 """The controller node's rclpy side: its parameters (the speed limits, the watchdogs, the
-clock mode) and its outputs (cmd_vel, lbcs/lyapunov, lbcs/subsystem, lbcs/guard_scale,
-lbcs/stalled)."""
+clock mode), its outputs (cmd_vel, lbcs/lyapunov, lbcs/subsystem, lbcs/guard_scale,
+lbcs/stalled) and the detector's plans it follows (lbcs/plan with lbcs/obstacles)."""
 
 from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import Twist, TwistStamped
+from geometry_msgs.msg import PoseArray, Twist, TwistStamped
+from nav_msgs.msg import Path
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
 from std_msgs.msg import Bool, Float64, Int32
 
+from lbcs_ros.core.errors import ScenarioError
 from lbcs_ros.ros.cmd_vel import declare_stamped
 from lbcs_ros.ros.params import NodeParameters, StartupError
+from lbcs_ros.ros.plan_messages import PLAN_QOS, obstacles_from_message
 from lbcs_ros.ros.qos import LATCHED_QOS, STREAM_QOS, declare_odom_qos
 from lbcs_ros.ros.scenario_params import ScenarioParameters, declare_control_point_offset
 from lbcs_ros.runtime.control import Command
+from lbcs_ros.runtime.goals import plan_inputs
+from lbcs_ros.runtime.pairing import PlanParts
 from lbcs_ros.runtime.safety import Watchdog
 
 if TYPE_CHECKING:
@@ -120,3 +125,35 @@ class ControllerOutputs:
             self.subsystem.publish(Int32(data=p))
             self.guard.publish(Float64(data=out.guard_scale))
         return cmd
+
+
+class PlanInputsIn:
+    """The detector's plans: lbcs/plan and lbcs/obstacles, paired by the plan's id
+    (`PlanParts`), rebuilt (`PlanFollower.add_plan`) and handed to the node's `take`."""
+
+    def __init__(self, node: Controller) -> None:
+        self.node = node
+        self.parts = PlanParts()
+        node.create_subscription(Path, "lbcs/plan", self.on_plan, PLAN_QOS)
+        node.create_subscription(PoseArray, "lbcs/obstacles", self.on_obstacles, PLAN_QOS)
+
+    def on_plan(self, msg: Path) -> None:
+        inputs = plan_inputs(msg)
+        if inputs is not None:
+            self.follow(self.parts.path(*inputs))
+
+    def on_obstacles(self, msg: PoseArray) -> None:
+        self.follow(self.parts.obstacles(*obstacles_from_message(msg)))
+
+    def follow(self, whole: tuple | None) -> None:
+        if whole is None:
+            return  # the other half of the plan is on its way
+        ident, start, goal, disks = whole
+        try:
+            ready = self.node.path.plans.add_plan(ident, start, goal, disks)
+        except ScenarioError as exc:
+            self.node.get_logger().error(
+                f"lbcs/plan of t = {ident * 1e-9:.3f} s: cannot follow it: {exc} (do the "
+                "detector and the controller have the same scenario?)")
+            return
+        self.node.take(ready)

@@ -1,18 +1,29 @@
 # SPDX-License-Identifier: Apache-2.0
-"""lbcs/plan and lbcs/plan_stamp as messages (the protocol is in `lbcs_ros.runtime.goals`)."""
+"""lbcs/plan, lbcs/obstacles and lbcs/plan_stamp as messages (the protocol is in
+`lbcs_ros.runtime.goals`).
+
+lbcs/obstacles is a geometry_msgs/PoseArray stamped with the plan's id, in the odom frame:
+pose k's position is disk k of (22) beyond the scenario's, x and y its centre and z its
+radius r (the orientation the identity). A standard message, so a recorder, RViz and the
+bag tools take it as they are; the numbers are float64, so a follower rebuilds the plan
+among the very disks the detector planned among.
+"""
 
 from __future__ import annotations
 
 import math
 
-from geometry_msgs.msg import PoseStamped
+import numpy as np
+from geometry_msgs.msg import Pose, PoseArray, PoseStamped
 from nav_msgs.msg import Path
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import TimeReference
 
 from lbcs_ros.core.frames import yaw_to_quaternion
+from lbcs_ros.core.potentials import FloatArray
 from lbcs_ros.ros.poses import ns_to_stamp
 from lbcs_ros.runtime.goals import PLAN_HISTORY, Plan
+from lbcs_ros.runtime.stamps import stamp_ns
 
 # Transient local: RViz, Foxglove or a recorder that starts late still gets the plan; a
 # history of several so that a slow follower misses none of a quick succession of goals.
@@ -53,3 +64,23 @@ def path_message(plan: Plan, frame: str) -> Path:
 def plan_stamp(ident: int) -> TimeReference:
     """An lbcs/plan_stamp naming plan `ident`; its header.stamp is set per odom."""
     return TimeReference(time_ref=ns_to_stamp(ident), source=PLAN_STAMP_SOURCE)
+
+
+def obstacles_message(plan: Plan, frame: str) -> PoseArray:
+    """lbcs/obstacles of `plan`: the disks it was planned among beyond the scenario's."""
+    msg = PoseArray()
+    msg.header.stamp = ns_to_stamp(plan.ident)
+    msg.header.frame_id = frame
+    for x, y, r in np.asarray(plan.obstacles, dtype=float).reshape(-1, 3):
+        pose = Pose()
+        pose.position.x, pose.position.y, pose.position.z = float(x), float(y), float(r)
+        pose.orientation.w = 1.0
+        msg.poses.append(pose)
+    return msg
+
+
+def obstacles_from_message(msg: PoseArray) -> tuple[int, FloatArray]:
+    """(plan id, (k, 3) disks) of an lbcs/obstacles message."""
+    disks = np.array([(p.position.x, p.position.y, p.position.z) for p in msg.poses],
+                     dtype=float).reshape(-1, 3)
+    return stamp_ns(msg.header.stamp), disks

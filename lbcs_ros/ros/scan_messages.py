@@ -19,9 +19,9 @@ from sensor_msgs.msg import LaserScan as LaserScanMsg
 
 from lbcs_ros.core.errors import ScenarioError
 from lbcs_ros.core.frames import yaw_to_quaternion
-from lbcs_ros.maps.grid import OccupancyMap
+from lbcs_ros.maps.grid import OccupancyMap, grid_from_message
 from lbcs_ros.perception.lidar import Lidar
-from lbcs_ros.perception.scan import LaserScan
+from lbcs_ros.perception.scan import LaserScan, Mounting
 from lbcs_ros.perception.transforms import Pose2D, Transform3D, TransformBuffer
 from lbcs_ros.runtime.stamps import stamp_ns
 
@@ -109,3 +109,27 @@ def occupancy_grid_message(grid: OccupancyMap, frame_id: str, stamp: Time) -> Oc
     q.x, q.y, q.z, q.w = yaw_to_quaternion(float(yaw))
     msg.data = array("b", np.ascontiguousarray(grid.data, dtype=np.int8).tobytes())
     return msg
+
+
+# --- decoding for the detector and the controller --------------------------------------
+
+
+def grid_from_occupancy(msg: OccupancyGrid, topic: str = "map") -> OccupancyMap:
+    """The cells of an OccupancyGrid (`maps.grid_from_message`); bad fields raise
+    ScenarioError naming them (`map: info.resolution: ...`)."""
+    info = msg.info
+    p, q = info.origin.position, info.origin.orientation
+    data = (np.frombuffer(msg.data, dtype=np.int8) if isinstance(msg.data, array)
+            else np.asarray(msg.data, dtype=np.int64))
+    return grid_from_message(info.resolution, (p.x, p.y, p.z), (q.x, q.y, q.z, q.w),
+                             int(info.width), int(info.height), data, topic, ScenarioError)
+
+
+def mounting_from_buffer(buffer: TransformBuffer, base_frame: str, laser_frame: str
+                         ) -> Mounting | None:
+    """base_link -> laser from the buffer's /tf_static edge, None while it is not there
+    (a dynamic one is not taken: a laser does not move on its robot)."""
+    edge = buffer.edges.get(laser_frame)
+    if edge is None or not edge.static or edge.parent != base_frame:
+        return None
+    return Mounting.of(buffer.lookup(base_frame, laser_frame, None))

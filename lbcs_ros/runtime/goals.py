@@ -82,18 +82,23 @@ class Plan:
 
 
 def with_obstacles(scenario: Scenario, disks: FloatArray) -> Scenario:
-    """`scenario` with `disks` (k, 3) [x, y, r] in odom (22) after its own obstacles. They
-    take the smallest beta of the scenario's obstacles (the gentlest barrier of (25)); a
+    """`scenario` without its `map:` section's disks, with `disks` (k, 3) [x, y, r] in odom
+    (22) after its listed obstacles: a plan's map disks are its own (the file's, or those
+    of the `map` topic), and so are the scan's. They take the smallest beta of the
+    scenario's obstacles (the gentlest barrier of (25); with a map, the one beta); a
     scenario without obstacles has no beta for them, and raises ScenarioError."""
     d = np.asarray(disks, dtype=float).reshape(-1, 3)
-    if not len(d):
+    if not len(d) and scenario.world_map is None:
         return scenario
     if not scenario.gains.beta:
         raise ScenarioError("gains.beta", "the scenario has no obstacles, so no beta for the "
                             "map's or the scan's disks (give it an obstacle or a map)")
-    beta = scenario.gains.beta + (min(scenario.gains.beta),) * len(d)
-    return replace(scenario, obstacles=np.vstack((scenario.obstacles.reshape(-1, 3), d)),
-                   gains=replace(scenario.gains, beta=beta))
+    q = len(scenario.obstacles)
+    if scenario.world_map is not None:
+        q -= len(scenario.world_map.disks())
+    beta = scenario.gains.beta[:q] + (min(scenario.gains.beta),) * len(d)
+    return replace(scenario, obstacles=np.vstack((scenario.obstacles[:q].reshape(-1, 3), d)),
+                   gains=replace(scenario.gains, beta=beta), world_map=None)
 
 
 class PlanInputs(NamedTuple):
@@ -111,7 +116,8 @@ class PlanInputs(NamedTuple):
 
 
 def follow_plan(scenario: Scenario, inputs: PlanInputs) -> Scenario:
-    """The detector's plan of `inputs`, rebuilt: deterministic, so the same to the bit."""
+    """The detector's plan of `inputs`, rebuilt among the scenario's listed obstacles and
+    the plan's own: deterministic, so the same to the bit."""
     return plan_scenario(with_obstacles(scenario, inputs.obstacles), inputs.start,
                          inputs.goal)
 
@@ -132,6 +138,7 @@ class GoalPlanner:
         self.frame = frame
         self.map_frame = map_frame
         self.view = MapView(buffer or TransformBuffer(), frame, map_frame)
+        self._file_map(base)
         self.tolerance = tolerance  # m the goal or the map may move in odom before a replan
         self.sensed: FloatArray = NO_DISKS  # disks in odom the scan found
         self.current = Plan(0, base, base.start, base.target)
@@ -145,9 +152,19 @@ class GoalPlanner:
         self._replan: tuple[float, float] | None = None  # a goal to plan after a restart
         self.distrust: str | None = None  # why odometry is not trusted now
 
+    def _file_map(self, base: Scenario) -> None:
+        """The scenario's own map disks, as the nodes take them: in odom (until a map comes
+        on the `map` topic)."""
+        if base.world_map is not None and self.view.disks_frame in ("", self.frame):
+            disks = base.world_map.disks()
+            xmin, xmax, ymin, ymax = base.world_map.grid().extent()
+            self.set_map(disks, self.frame, [[xmin, ymin], [xmax, ymin], [xmin, ymax],
+                                             [xmax, ymax]])
+
     def set_base(self, base: Scenario) -> None:
         """The scenario after a parameter change; plans of goals stay in force."""
         self.base = base
+        self._file_map(base)
         if self.current.ident == 0:
             self.current = replace(self.current, scenario=base)
 

@@ -127,7 +127,8 @@ def test_goals_mid_run_reached_refused_ones_keep_it_and_a_late_reader_gets_the_p
 
     # At step 80, on the way to it: goals that are refused.
     ros.spin_until(gate.waiting, timeout=90, what="step 80")
-    refusals = {"frame 'map' is not the odom frame 'odom'": goal_message(*GOAL, "map", 2),
+    refusals = {"frame 'base_link' is neither the odom frame 'odom' nor the map frame 'map'":
+                goal_message(*GOAL, "base_link", 2),
                 "inside obstacles[0]": goal_message(*INSIDE, "odom", 3),
                 "unreachable: the target is enclosed": goal_message(*ENCLOSED, "", 4)}
     for reason, msg in refusals.items():

@@ -6,7 +6,10 @@ Publishes `cmd_vel` (Twist, or TwistStamped stamped with the odom it answers),
 `lbcs/guard_scale`, one of each per command, and `lbcs/stalled` (`lbcs_ros.ros.controller_io`).
 In lockstep it computes each odom stamp's command once, pairing odom and action landmark by
 stamp (an odom sent again: `lbcs_ros.runtime.pairing`); in real time it uses the latest
-action landmark. Odometry is acted on only while one publisher sends it
+action landmark. Each plan of the detector is followed among the disks it was planned
+among (lbcs/plan with its lbcs/obstacles: the map's and the scan's, in odom; the detector
+re-expresses what is kept in map and plans again, so nothing here reads /tf). Odometry is
+acted on only while one publisher sends it
 (`lbcs_ros.runtime.odometry`); a watchdog commands zero once when odometry is older than
 `odom_timeout`; NaN or inf odometry is ignored. The command path (`v_max`, acceleration
 limits, guard, target, stall watch, the detector's plans) is `lbcs_ros.runtime.control`.
@@ -18,20 +21,23 @@ import sys
 from collections.abc import Sequence
 
 from geometry_msgs.msg import PointStamped, Twist, TwistStamped
-from nav_msgs.msg import Odometry, Path
+from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import TimeReference
 
-from lbcs_ros.core import ScenarioError, Subsystem
+from lbcs_ros.core import Subsystem
 from lbcs_ros.core.vehicles import State
-from lbcs_ros.ros.controller_io import ControllerOutputs, declare_controller, speed_limit
-from lbcs_ros.ros.plan_messages import PLAN_QOS
+from lbcs_ros.ros.controller_io import (
+    ControllerOutputs,
+    PlanInputsIn,
+    declare_controller,
+    speed_limit,
+)
 from lbcs_ros.ros.poses import checked_pose
 from lbcs_ros.ros.qos import STREAM_QOS
 from lbcs_ros.ros.runner import CallbackTimes, run_node, timed
 from lbcs_ros.runtime.control import ControlPath, LatestLandmark, Note
-from lbcs_ros.runtime.goals import plan_inputs
 from lbcs_ros.runtime.odometry import OdomTrust
 from lbcs_ros.runtime.pairing import LockstepPairing, Ready
 from lbcs_ros.runtime.stamps import stamp_ns
@@ -53,7 +59,7 @@ class Controller(Node):
         self.odom_sub = self.create_subscription(Odometry, "odom", self.on_odom,
                                                  STREAM_QOS if self.lockstep else odom_qos)
         self.create_subscription(PointStamped, "action_landmark", self.on_landmark, STREAM_QOS)
-        self.create_subscription(Path, "lbcs/plan", self.on_plan, PLAN_QOS)
+        self.plan_in = PlanInputsIn(self)
         self.stamp_sub = self.create_subscription(TimeReference, "lbcs/plan_stamp",
                                                   self.on_plan_stamp, STREAM_QOS)
         if not self.lockstep:
@@ -123,20 +129,6 @@ class Controller(Node):
         key = stamp_ns(msg.header.stamp)
         if not (self.lockstep and self.pairing.answered(key)):
             self.take(self.path.plans.add_stamp(key, stamp_ns(msg.time_ref)))
-
-    def on_plan(self, msg: Path) -> None:
-        inputs = plan_inputs(msg)
-        if inputs is None:
-            return
-        ident, start, goal = inputs
-        try:
-            ready = self.path.plans.add_plan(ident, start, goal)
-        except ScenarioError as exc:
-            self.get_logger().error(f"lbcs/plan of t = {ident * 1e-9:.3f} s: cannot follow it: "
-                                    f"{exc} (do the detector and the controller have the "
-                                    "same scenario?)")
-            return
-        self.take(ready)
 
     def take(self, ready: list[Ready]) -> None:
         """Action landmarks read in their plans: the latest (real time), or paired by stamp."""

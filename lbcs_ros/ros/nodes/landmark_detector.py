@@ -28,7 +28,7 @@ from collections.abc import Sequence
 
 import numpy as np
 from geometry_msgs.msg import PointStamped, PoseStamped
-from nav_msgs.msg import Odometry, Path
+from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import TimeReference
@@ -37,13 +37,12 @@ from visualization_msgs.msg import MarkerArray
 
 from lbcs_ros.core.switching import DetectionRule
 from lbcs_ros.ros import markers
-from lbcs_ros.ros.params import NodeParameters
-from lbcs_ros.ros.plan_messages import PLAN_QOS, path_message, plan_stamp
+from lbcs_ros.ros.detector_io import PlanOutputs, WorldInputs, declare_detector
+from lbcs_ros.ros.plan_messages import plan_stamp
 from lbcs_ros.ros.poses import checked_pose
-from lbcs_ros.ros.qos import LATCHED_QOS, STREAM_QOS, declare_odom_qos
+from lbcs_ros.ros.qos import LATCHED_QOS, STREAM_QOS
 from lbcs_ros.ros.runner import CallbackTimes, run_node, say, timed
-from lbcs_ros.ros.scenario_params import ScenarioParameters, declare_control_point_offset
-from lbcs_ros.runtime.goals import GoalPlanner, Plan
+from lbcs_ros.runtime.goals import Plan, Verdict
 from lbcs_ros.runtime.odometry import OdomTrust
 from lbcs_ros.runtime.stamps import stamp_ns
 from lbcs_ros.scenario import Scenario
@@ -54,22 +53,7 @@ NO_LANDMARK_POINT = (math.nan, math.nan, math.nan)
 class LandmarkDetector(Node):
     def __init__(self) -> None:
         super().__init__("landmark_detector")
-        params = self.node_params = NodeParameters(self)
-        self.params = ScenarioParameters(params, on_change=self.rebuild)
-        self.offset = float(declare_control_point_offset(
-            params, self.params.scenario, lambda v: setattr(self, "offset", v)))
-        self.goal_timeout = params.declare(
-            "goal_timeout", 5.0, "say so when an accepted goal is not in force after this "
-            "(wall s: no newer odometry)", lo=0.0, hi=3600.0, lo_open=True,
-            on_change=lambda v: setattr(self, "goal_timeout", v))
-        self.marker_period = 1.0 / params.declare(
-            "marker_rate", 5.0, "detection marker updates per wall s (Hz)", lo=0.0, hi=1000.0,
-            lo_open=True, on_change=lambda v: setattr(self, "marker_period", 1.0 / v))
-        self.frame = str(params.declare(
-            "frame_id", "odom", "odom frame (REP 105): goals must be in it, or have no frame"))
-        odom_qos = declare_odom_qos(params)
-        params.refuse_unknown_overrides()
-        self.planner = GoalPlanner(self.params.scenario, self.frame)
+        odom_qos = declare_detector(self)
         self.rebuild(self.params.scenario)
         self.callback_times = CallbackTimes(self, "odom")
         self.current = -2  # no message yet
@@ -81,9 +65,7 @@ class LandmarkDetector(Node):
         # The resolved scenario, so a recording can be replayed through the same loop.
         self.scenario_pub = self.create_publisher(String, "lbcs/scenario", LATCHED_QOS)
         self.publish_scenario()
-        self.plan_pub = self.create_publisher(Path, "lbcs/plan", PLAN_QOS)
-        self.plan_marker_pub = self.create_publisher(MarkerArray, "lbcs/plan_markers",
-                                                     LATCHED_QOS)
+        self.plans = PlanOutputs(self)
         self.stamp_pub = self.create_publisher(TimeReference, "lbcs/plan_stamp", STREAM_QOS)
         self.stamp_out = plan_stamp(self.planner.current.ident)  # refilled per odom
         if self.scenario.plan is not None:
@@ -91,6 +73,7 @@ class LandmarkDetector(Node):
         self.trust = OdomTrust()
         self.odom_sub = self.create_subscription(Odometry, "odom", self.on_odom, odom_qos)
         self.create_subscription(PoseStamped, "goal_pose", self.on_goal, 10)
+        self.world = WorldInputs(self)
         self.create_timer(0.25, self.watch_goal, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"{self.scenario.name}: {self.scenario.rule} rule over "
                                f"{len(self.scenario.landmarks)} landmarks")
@@ -124,9 +107,7 @@ class LandmarkDetector(Node):
             return
         if heard.restart:
             self.planner.restart()
-        again = self.planner.replan(stamp, pose)
-        if again is not None:
-            say(self, again.accepted, again.text)
+        self.replanned(self.planner.replan(stamp, pose))
         adopted = self.planner.odom(stamp, pose)
         if adopted is not None:
             self.adopt(adopted)
@@ -163,6 +144,11 @@ class LandmarkDetector(Node):
         for problem in self.planner.plan_check():
             self.get_logger().warning(f"goal_pose: plan check: {problem}")
 
+    def replanned(self, verdict: Verdict | None) -> None:
+        """The goal in force planned again (map -> odom moved, a new map, a scan)."""
+        if verdict is not None:
+            say(self, verdict.accepted, verdict.text)
+
     def watch_goal(self) -> None:
         late = self.planner.overdue(time.monotonic(), self.goal_timeout)
         if late is not None:
@@ -180,10 +166,7 @@ class LandmarkDetector(Node):
         self.publish_plan(plan)
 
     def publish_plan(self, plan: Plan) -> None:
-        path = path_message(plan, self.frame)
-        self.plan_pub.publish(path)
-        self.plan_marker_pub.publish(markers.plan_markers(plan.scenario, path.header.stamp,
-                                                          self.frame))
+        self.plans.publish(plan)
 
     def describe(self, landmark: int) -> str:
         if landmark < 0:
