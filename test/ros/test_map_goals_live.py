@@ -109,7 +109,7 @@ def test_a_goal_in_map_is_reached_there_with_a_map_to_odom_that_is_not_the_ident
     # In odom the goal is elsewhere: planned there, not at the map's numbers.
     expected = map_odom.offset.inverse().apply(np.array([GOAL_IN_MAP]))[0]
     assert f"to ({expected[0]:.3f}, {expected[1]:.3f}) in odom" in log
-    stamp, x, y, _ = odom[-1]
+    _, x, y, _ = odom[-1]
     assert np.hypot(x - GOAL_IN_MAP[0], y - GOAL_IN_MAP[1]) > 3 * radius  # not the identity's
 
 
