@@ -1,7 +1,8 @@
 # SPDX-License-Identifier: Apache-2.0
 """The landmark detector's rclpy side: its parameters, its plan outputs (lbcs/plan,
 lbcs/obstacles, lbcs/plan_markers) and its world inputs (/tf and /tf_static, the map on
-`map_topic`, the laser on `scan`), converted here and handed to `lbcs_ros.runtime.goals`."""
+`map_topic`, the laser on `scan`), converted here and handed to `lbcs_ros.runtime.goals`
+and `lbcs_ros.runtime.detector_scans`."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ import numpy as np
 from geometry_msgs.msg import PoseArray
 from nav_msgs.msg import OccupancyGrid, Path
 from rclpy.qos import QoSProfile
+from sensor_msgs.msg import LaserScan as LaserScanMsg
 from visualization_msgs.msg import MarkerArray
 
 from lbcs_ros.core.errors import ScenarioError
@@ -21,9 +23,14 @@ from lbcs_ros.ros import markers
 from lbcs_ros.ros.params import NodeParameters
 from lbcs_ros.ros.plan_messages import PLAN_QOS, obstacles_message, path_message
 from lbcs_ros.ros.qos import LATCHED_QOS, ODOM_QOS, declare_odom_qos
-from lbcs_ros.ros.scan_messages import grid_from_occupancy, mounting_from_buffer
+from lbcs_ros.ros.scan_messages import (
+    grid_from_occupancy,
+    mounting_from_buffer,
+    scan_from_message,
+)
 from lbcs_ros.ros.scenario_params import ScenarioParameters, declare_control_point_offset
 from lbcs_ros.ros.tf_listener import TfListener
+from lbcs_ros.runtime.detector_scans import DetectorScans
 from lbcs_ros.runtime.goals import GoalPlanner, Plan
 
 if TYPE_CHECKING:
@@ -112,6 +119,17 @@ class WorldInputs:
         self.tf = TfListener(node, node.buffer)
         if node.map_topic:
             node.create_subscription(OccupancyGrid, node.map_topic, self.on_map, LATCHED_QOS)
+        self.scans = DetectorScans(node.planner)
+        node.create_subscription(LaserScanMsg, "scan", self.on_scan, node.scan_qos)
+
+    def on_scan(self, msg: LaserScanMsg) -> None:
+        try:
+            scan = scan_from_message(msg)
+        except ScenarioError as exc:
+            self.node.get_logger().warning(f"scan: ignored: {exc}", throttle_duration_sec=5.0)
+            return
+        for verdict in self.scans.scan(scan, self.mounting(msg.header.frame_id)):
+            self.node.replanned(verdict)
 
     def on_map(self, msg: OccupancyGrid) -> None:
         node = self.node

@@ -84,15 +84,15 @@ class Plan:
 def with_obstacles(scenario: Scenario, disks: FloatArray) -> Scenario:
     """`scenario` without its `map:` section's disks, with `disks` (k, 3) [x, y, r] in odom
     (22) after its listed obstacles: a plan's map disks are its own (the file's, or those
-    of the `map` topic), and so are the scan's. They take the smallest beta of the
-    scenario's obstacles (the gentlest barrier of (25); with a map, the one beta); a
-    scenario without obstacles has no beta for them, and raises ScenarioError."""
+    of the `map` topic), and so are the scan's. They take `Gains.beta_found` in (25), as
+    the disks the offline loop's scans find (`runtime.sensing`); a scenario without
+    obstacles or a lidar has none, and raises ScenarioError."""
     d = np.asarray(disks, dtype=float).reshape(-1, 3)
     if not len(d) and scenario.world_map is None:
         return scenario
-    if not scenario.gains.beta:
+    if not scenario.gains.beta_found > 0.0:
         raise ScenarioError("gains.beta", "the scenario has no obstacles, so no beta for the "
-                            "map's or the scan's disks (give it an obstacle or a map)")
+                            "map's or the scan's disks (give it an obstacle, a map or a lidar)")
     q = len(scenario.obstacles)
     if scenario.world_map is not None:
         q -= len(scenario.world_map.disks())

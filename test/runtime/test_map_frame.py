@@ -112,13 +112,13 @@ def plan_inputs_of(plan: Plan) -> PlanInputs:
     return PlanInputs(plan.start, plan.goal, plan.obstacles)
 
 
-def test_with_obstacles_takes_the_smallest_beta_and_needs_one(world) -> None:
+def test_with_obstacles_takes_beta_found_and_needs_one(world) -> None:
     extra = np.array([[20.0, 20.0, 1.0]])
     joined = with_obstacles(world, extra)
-    assert joined.gains.beta[-1] == min(world.gains.beta)
+    assert joined.gains.beta[-1] == world.gains.beta_found > 0.0
     assert with_obstacles(world, np.zeros((0, 3))) is world
     bare = dataclasses.replace(world, obstacles=np.zeros((0, 3)),
-                               gains=dataclasses.replace(world.gains, beta=()))
+                               gains=dataclasses.replace(world.gains, beta=(), beta_found=0.0))
     with pytest.raises(ScenarioError, match=r"gains\.beta: the scenario has no obstacles"):
         with_obstacles(bare, extra)
 

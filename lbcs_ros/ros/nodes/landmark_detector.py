@@ -111,6 +111,8 @@ class LandmarkDetector(Node):
         adopted = self.planner.odom(stamp, pose)
         if adopted is not None:
             self.adopt(adopted)
+        for verdict in self.world.scans.odom(stamp, pose):
+            self.replanned(verdict)
         sub = self.rule.select(x, y)
         out = self.out  # refilled, not rebuilt, every odom
         out.header.stamp = msg.header.stamp
@@ -160,6 +162,7 @@ class LandmarkDetector(Node):
         self.rule = plan.scenario.build_system().rule
         self.current = -2  # log the first subsystem of the new plan
         self.stamp_out = plan_stamp(plan.ident)
+        self.world.scans.follow(plan)
         self.get_logger().info(
             f"t = {plan.ident * 1e-9:.3f} s: following the plan to ({plan.goal[0]:g}, "
             f"{plan.goal[1]:g}) over {len(plan.scenario.landmarks)} landmarks")

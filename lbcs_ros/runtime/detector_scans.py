@@ -1,0 +1,76 @@
+# SPDX-License-Identifier: Apache-2.0
+"""The detector's scans, without ROS: `runtime.sensing.Sensing` (the offline loop's own
+scan -> obstacles -> plan check) fed the node's odometry and scans; a scan that shows the
+plan ahead blocked plans the goal in force again at once (`GoalPlanner.again`), among every
+disk the scans found, and the new plan comes into force with the next odom.
+
+The layer is `sensing.world_layer` of the scenario (aligned with the file's map when it has
+one; else a square around start, target and the disks, grown by the laser's range). The
+disks it finds are in odom, so they go with every plan on lbcs/obstacles as they are.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from lbcs_ros.perception.scan import LaserScan, Mounting
+from lbcs_ros.perception.transforms import Pose2D
+from lbcs_ros.runtime.goals import GoalPlanner, Plan, Verdict
+from lbcs_ros.runtime.sensing import BLOCKING_SHARE, SensedScan, Sensing, world_layer
+from lbcs_ros.scenario.lidar import LidarSettings
+
+
+class DetectorScans:
+    """Odometry and scans into `Sensing`; what to say when a scan made the detector plan."""
+
+    def __init__(self, planner: GoalPlanner) -> None:
+        self.planner = planner
+        self.sensing: Sensing | None = None  # made by the first scan (its range)
+        self.last: tuple[int, Pose2D] | None = None  # odometry before the first scan
+
+    def start(self, scan: LaserScan, mounting: Mounting) -> Sensing:
+        """The sensing of the plan in force, its layer reaching the first scan's range."""
+        scenario = self.planner.current.scenario
+        if scenario.lidar is None:  # a real laser: the layer reaches as far as it sees
+            scenario = dataclasses.replace(scenario, lidar=LidarSettings(
+                range_max=scan.range_max, range_min=scan.range_min))
+        sensing = Sensing(scenario, world_layer(scenario))
+        sensing.watch.mounting = mounting
+        if self.last is not None:
+            sensing.add_odometry(*self.last)
+        self.sensing = sensing
+        return sensing
+
+    def follow(self, plan: Plan) -> None:
+        """The plan in force now: the scans check it from its first piece."""
+        landmark_plan = plan.scenario.landmark_plan
+        if self.sensing is None or landmark_plan is None:
+            return
+        self.sensing.plan = landmark_plan
+        self.sensing.watch.set_path(landmark_plan.path)
+        self.sensing.watch.margin = BLOCKING_SHARE * landmark_plan.margin
+
+    def odom(self, stamp_ns: int, pose: tuple[float, float, float]) -> list[Verdict]:
+        x, y, yaw = (float(v) for v in pose[:3])
+        if self.sensing is None:
+            self.last = (stamp_ns, Pose2D(x, y, yaw))
+            return []
+        seen = self.sensing.add_odometry(stamp_ns, Pose2D(x, y, yaw))
+        self.sensing.progress(x, y)
+        return [v for s in seen for v in self._took(s, stamp_ns)]
+
+    def scan(self, scan: LaserScan, mounting: Mounting) -> list[Verdict]:
+        sensing = self.sensing or self.start(scan, mounting)
+        sensing.watch.mounting = mounting
+        seen = sensing.add_scan(scan)
+        return [] if seen is None else self._took(seen, scan.stamp_ns)
+
+    def _took(self, seen: SensedScan, stamp_ns: int) -> list[Verdict]:
+        assert self.sensing is not None
+        sensed = self.sensing.recheck(seen)
+        self.planner.sensed = self.sensing.found
+        if not sensed.blocked:
+            return []
+        verdict = self.planner.again(f"the scan of t = {stamp_ns * 1e-9:.3f} s blocks the "
+                                     f"plan: {len(self.sensing.found)} disks found")
+        return [] if verdict is None else [verdict]
