@@ -33,8 +33,11 @@ TOPICS: tuple[Topic, ...] = (
     Topic("/cmd_vel", "geometry_msgs/msg/Twist", (CONTROLLER,), (SIMULATOR,),
           other_type="geometry_msgs/msg/TwistStamped"),
     Topic("/clock", "rosgraph_msgs/msg/Clock", (SIMULATOR,)),
-    Topic("/tf", "tf2_msgs/msg/TFMessage", (SIMULATOR,)),
-    Topic("/tf_static", "tf2_msgs/msg/TFMessage", (SIMULATOR,), latched=True),
+    Topic("/tf", "tf2_msgs/msg/TFMessage", (SIMULATOR,), (DETECTOR,)),
+    Topic("/tf_static", "tf2_msgs/msg/TFMessage", (SIMULATOR,), (DETECTOR,), latched=True),
+    # The robot's laser and map (the simulator's only with a lidar or a map: not listed).
+    Topic("/scan", "sensor_msgs/msg/LaserScan", (), (DETECTOR,)),
+    Topic("/map", "nav_msgs/msg/OccupancyGrid", (), (DETECTOR,), latched=True),
     Topic("/lbcs/world_markers", "visualization_msgs/msg/MarkerArray", (SIMULATOR,),
           latched=True),
     Topic("/action_landmark", "geometry_msgs/msg/PointStamped", (DETECTOR,), (CONTROLLER,)),
@@ -47,6 +50,9 @@ TOPICS: tuple[Topic, ...] = (
     # Published by the user (RViz's "2D Goal Pose"), so in a bag only when one was sent.
     Topic("/goal_pose", "geometry_msgs/msg/PoseStamped", (), (DETECTOR,)),
     Topic("/lbcs/plan", "nav_msgs/msg/Path", (DETECTOR,), (SIMULATOR, CONTROLLER), latched=True),
+    # A plan's disks beyond the scenario's (the map's, the scan's), stamped with its id.
+    Topic("/lbcs/obstacles", "geometry_msgs/msg/PoseArray", (DETECTOR,), (CONTROLLER,),
+          latched=True),
     Topic("/lbcs/plan_markers", "visualization_msgs/msg/MarkerArray", (DETECTOR,), latched=True),
     Topic("/lbcs/plan_stamp", "sensor_msgs/msg/TimeReference", (DETECTOR,), (CONTROLLER,)),
 )
