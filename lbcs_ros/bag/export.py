@@ -25,8 +25,9 @@ from lbcs_ros.bag.reader import BagReader
 from lbcs_ros.bag.streams import Streams, assemble_run
 from lbcs_ros.core import Run, ScenarioError
 from lbcs_ros.core.frames import body_to_command, command_to_body, quaternion_to_yaw
-from lbcs_ros.runtime.goals import follow_plan, plan_inputs
-from lbcs_ros.runtime.pairing import PlanFollower
+from lbcs_ros.runtime.goals import follow_plan, obstacles_inputs, plan_inputs
+from lbcs_ros.runtime.map_frame import NO_DISKS
+from lbcs_ros.runtime.pairing import PlanFollower, PlanParts
 from lbcs_ros.runtime.safety import CommandGuard, CommandRamp
 from lbcs_ros.runtime.stamps import stamp_ns
 from lbcs_ros.scenario import Scenario, parse_scenario
@@ -45,6 +46,7 @@ class Topics:
     scenario: str = "/lbcs/scenario"
     plan: str = "/lbcs/plan"
     plan_stamp: str = "/lbcs/plan_stamp"
+    obstacles: str = "/lbcs/obstacles"
 
 
 def decoded(reader: BagReader, topics: set[str]) -> Iterator[tuple[str, Any]]:
@@ -139,24 +141,35 @@ def _take(streams: Streams, topics: Topics, topic: str, m: Any) -> Any:
 
 def plan_follower(path: Source, scenario: Scenario, topics: Topics = Topics(),
                   tolerant: bool = False) -> PlanFollower:
-    """The recorded plans as the controller followed them; with none, the scenario's own."""
+    """The recorded plans as the controller followed them (each among its lbcs/obstacles,
+    paired by the plan's id; a bag without that topic: none beyond the scenario's); with no
+    plans, the scenario's own."""
     follower = PlanFollower(lambda inputs: scenario.build_system() if inputs is None
                             else follow_plan(scenario, inputs).build_system())
     with _opened(path, tolerant) as reader:
-        for topic, m in decoded(reader, {topics.plan, topics.plan_stamp}):
+        parts = PlanParts() if topics.obstacles in reader.topics else None
+        for topic, m in decoded(reader, {topics.plan, topics.plan_stamp, topics.obstacles}):
+            whole = None
             try:
                 if topic == topics.plan_stamp:
                     follower.add_stamp(stamp_ns(m.header.stamp), stamp_ns(m.time_ref))
                     continue
-                inputs = plan_inputs(m)
+                if topic == topics.obstacles:
+                    if parts is not None:
+                        ident, disks = obstacles_inputs(m)
+                        whole = parts.obstacles(ident, disks)
+                else:
+                    inputs = plan_inputs(m)
+                    if inputs is not None:
+                        whole = (*inputs, NO_DISKS) if parts is None else parts.path(*inputs)
             except (AttributeError, TypeError, ValueError, OverflowError) as exc:
                 raise BagError(topic, f"{reader.topics[topic].msgtype} is not what a run "
                                f"records here ({type(exc).__name__}: {exc})") from None
-            if inputs is not None:
+            if whole is not None:
                 try:
-                    follower.add_plan(*inputs)
+                    follower.add_plan(*whole)
                 except ScenarioError as exc:
-                    raise BagError(topics.plan, f"plan of {inputs[0]} ns: {exc}") from None
+                    raise BagError(topics.plan, f"plan of {whole[0]} ns: {exc}") from None
     return follower
 
 

@@ -19,11 +19,11 @@ from std_msgs.msg import Bool, Float64, Int32
 from lbcs_ros.core.errors import ScenarioError
 from lbcs_ros.ros.cmd_vel import declare_stamped
 from lbcs_ros.ros.params import NodeParameters, StartupError
-from lbcs_ros.ros.plan_messages import PLAN_QOS, obstacles_from_message
+from lbcs_ros.ros.plan_messages import PLAN_QOS
 from lbcs_ros.ros.qos import LATCHED_QOS, STREAM_QOS, declare_odom_qos
 from lbcs_ros.ros.scenario_params import ScenarioParameters, declare_control_point_offset
 from lbcs_ros.runtime.control import Command
-from lbcs_ros.runtime.goals import plan_inputs
+from lbcs_ros.runtime.goals import obstacles_inputs, plan_inputs
 from lbcs_ros.runtime.pairing import PlanParts
 from lbcs_ros.runtime.safety import Watchdog
 
@@ -143,7 +143,7 @@ class PlanInputsIn:
             self.follow(self.parts.path(*inputs))
 
     def on_obstacles(self, msg: PoseArray) -> None:
-        self.follow(self.parts.obstacles(*obstacles_from_message(msg)))
+        self.follow(self.parts.obstacles(*obstacles_inputs(msg)))
 
     def follow(self, whole: tuple | None) -> None:
         if whole is None:

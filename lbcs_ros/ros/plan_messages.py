@@ -20,10 +20,8 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from sensor_msgs.msg import TimeReference
 
 from lbcs_ros.core.frames import yaw_to_quaternion
-from lbcs_ros.core.potentials import FloatArray
 from lbcs_ros.ros.poses import ns_to_stamp
 from lbcs_ros.runtime.goals import PLAN_HISTORY, Plan
-from lbcs_ros.runtime.stamps import stamp_ns
 
 # Transient local: RViz, Foxglove or a recorder that starts late still gets the plan; a
 # history of several so that a slow follower misses none of a quick succession of goals.
@@ -77,10 +75,3 @@ def obstacles_message(plan: Plan, frame: str) -> PoseArray:
         pose.orientation.w = 1.0
         msg.poses.append(pose)
     return msg
-
-
-def obstacles_from_message(msg: PoseArray) -> tuple[int, FloatArray]:
-    """(plan id, (k, 3) disks) of an lbcs/obstacles message."""
-    disks = np.array([(p.position.x, p.position.y, p.position.z) for p in msg.poses],
-                     dtype=float).reshape(-1, 3)
-    return stamp_ns(msg.header.stamp), disks

@@ -61,7 +61,7 @@ from lbcs_ros.runtime.stamps import stamp_ns
 from lbcs_ros.scenario import Scenario
 
 __all__ = ["FramedGoal", "GoalPlanner", "Plan", "PlanInputs", "Verdict", "follow_plan",
-           "plan_inputs", "with_obstacles"]
+           "obstacles_inputs", "plan_inputs", "with_obstacles"]
 
 PLAN_HISTORY = 10  # plans a late or slow follower can still get from lbcs/plan
 
@@ -360,3 +360,11 @@ def plan_inputs(msg: Any) -> tuple[int, State, tuple[float, float]] | None:
     start = (first.position.x, first.position.y, quaternion_to_yaw(q.x, q.y, q.z, q.w))
     return (stamp_ns(msg.header.stamp), start,
             (last.position.x, last.position.y))
+
+
+def obstacles_inputs(msg: Any) -> tuple[int, FloatArray]:
+    """(plan id, (k, 3) disks) of an lbcs/obstacles PoseArray (a node's message or a bag's:
+    pose k's position is disk k, z its radius)."""
+    disks = np.array([(p.position.x, p.position.y, p.position.z) for p in msg.poses],
+                     dtype=float).reshape(-1, 3)
+    return stamp_ns(msg.header.stamp), disks

@@ -44,3 +44,40 @@ def test_a_plan_rebuilt_from_its_path_message_is_the_detectors_to_the_bit(world)
     spaces = [m.ns for m in markers[1:]]
     assert spaces.count("plan_landmarks") == len(plan.scenario.landmarks)
     assert spaces.count("plan_path") == spaces.count("plan_goal") == 1
+
+
+def test_a_plans_obstacles_round_trip_and_pair_with_its_path_in_either_order(world) -> None:
+    """lbcs/obstacles carries the disks beyond the scenario's to the bit (float64), and a
+    follower takes a plan only with both its messages, whichever comes first."""
+    pytest.importorskip("rclpy")
+    from lbcs_ros.ros.plan_messages import obstacles_message, path_message
+    from lbcs_ros.runtime.goals import follow_plan, obstacles_inputs, plan_inputs
+    from lbcs_ros.runtime.pairing import PlanParts
+
+    planner = GoalPlanner(world, "odom")
+    planner.odom(0, (1.0, -1.5, 2.5))
+    planner.sensed = np.array([[0.1 + 1e-13, 3.3, 0.25], [-2.0 / 3.0, 4.0, 0.5]])
+    assert planner.goal(1, "", *GOAL).accepted
+    plan = planner.odom(DT_NS, (1.0, -1.4, 2.5))
+    ident, disks = obstacles_inputs(obstacles_message(plan, "odom"))
+    assert ident == plan.ident and np.array_equal(disks, planner.sensed)
+    path = plan_inputs(path_message(plan, "odom"))
+    for first in ("path", "obstacles"):
+        parts = PlanParts()
+        if first == "path":
+            assert parts.path(*path) is None
+            whole = parts.obstacles(ident, disks)
+        else:
+            assert parts.obstacles(ident, disks) is None
+            whole = parts.path(*path)
+        assert whole is not None and whole[0] == ident
+        assert np.array_equal(whole[3], disks) and not parts.paths and not parts.disks
+    rebuilt = follow_plan(world, plan_inputs_of(path, disks))
+    assert np.array_equal(rebuilt.landmarks, plan.scenario.landmarks)
+    assert np.array_equal(rebuilt.obstacles, plan.scenario.obstacles)
+
+
+def plan_inputs_of(path, disks):
+    from lbcs_ros.runtime.goals import PlanInputs
+    _, start, goal = path
+    return PlanInputs(start, goal, disks)

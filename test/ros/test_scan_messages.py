@@ -66,3 +66,38 @@ def test_transforms_into_the_buffer() -> None:
         math.pi / 2)
     parent, child, ns, t = transform_from_message(static)
     assert (parent, child, ns, t.translation) == ("base_link", "laser", 0, (0.2, 0.0, 0.3))
+
+
+def test_an_occupancy_grid_message_decodes_to_the_maps_cells() -> None:
+    """The detector's `map`: the message's cells as `maps` reads them; bad fields named."""
+    from nav_msgs.msg import OccupancyGrid
+
+    from lbcs_ros.ros.scan_messages import grid_from_occupancy
+
+    msg = OccupancyGrid()
+    msg.header.frame_id = "map"
+    msg.info.resolution = 0.05
+    msg.info.width, msg.info.height = 3, 2
+    msg.info.origin.position.x, msg.info.origin.position.y = -1.0, 2.0
+    msg.info.origin.orientation.w = 1.0
+    msg.data = [0, 100, -1, 0, 0, 100]
+    grid = grid_from_occupancy(msg)
+    assert grid.data.tolist() == [[0, 100, -1], [0, 0, 100]] and grid.origin == (-1.0, 2.0, 0.0)
+    assert grid.blocked().tolist() == [[False, True, True], [False, False, True]]
+    msg.info.resolution = 0.0
+    with pytest.raises(ScenarioError, match=r"map: info\.resolution"):
+        grid_from_occupancy(msg)
+
+
+def test_the_lasers_mounting_comes_from_tf_static_only() -> None:
+    from lbcs_ros.ros.scan_messages import mounting_from_buffer
+
+    buffer = TransformBuffer()
+    assert mounting_from_buffer(buffer, "base_link", "laser") is None
+    buffer.set("base_link", "laser", 5 * NS, Pose2D(0.2, 0.0, 0.5))  # on /tf: not taken
+    assert mounting_from_buffer(buffer, "base_link", "laser") is None
+    buffer.set("base_link", "laser", 0, Pose2D(0.2, 0.1, 0.5), static=True)
+    found = mounting_from_buffer(buffer, "base_link", "laser")
+    expected = Mounting.of(Pose2D(0.2, 0.1, 0.5))
+    np.testing.assert_allclose(found.linear, expected.linear, atol=1e-12)
+    np.testing.assert_allclose(found.offset, expected.offset, atol=1e-12)
