@@ -8,13 +8,16 @@ as a point whose x, y and z are all NaN. The start x(t0) of rule (12) is the sce
 never the first odometry, so a restarted detector resumes the same subsystem.
 
 Goals at run time: a PoseStamped on `goal_pose` (RViz's "2D Goal Pose") in the odom frame
-(`frame_id`) or with an empty frame is planned from the latest odometry and comes into
-force at the next odom stamp; a refused goal (another frame, inside an obstacle,
-unreachable) is logged with its reason and the plan in force stays; the same goal again is
-planned again. Only trusted odometry is acted on (`lbcs_ros.runtime.odometry`: one
-publisher, stamps forward, a restart said); a goal not in force `goal_timeout` s after it
-was accepted is said in one line. Plans go out on `lbcs/plan` (nav_msgs/Path, transient
-local) and `lbcs/plan_markers`, and every odom's answer names its plan on `lbcs/plan_stamp`
+(`frame_id`), with an empty frame, or in `map_frame` (kept in map, planned in odom with
+map -> odom from /tf, planned again when that moves it) is planned from the latest odometry
+and comes into force at the next odom stamp; a refused goal (another frame, inside an
+obstacle, unreachable) is logged with its reason and the plan in force stays; the same goal
+again is planned again. The map on `map_topic` and the scans on `scan` join the obstacles
+and replan (`lbcs_ros.ros.detector_io`, docs/scans.md). Only trusted odometry is acted on
+(`lbcs_ros.runtime.odometry`: one publisher, stamps forward, a restart said); a goal not in
+force `goal_timeout` s after it was accepted is said in one line. Plans go out on
+`lbcs/plan` (nav_msgs/Path, transient local), `lbcs/obstacles` (the disks they were planned
+among) and `lbcs/plan_markers`, and every odom's answer names its plan on `lbcs/plan_stamp`
 (the protocol: `lbcs_ros.runtime.goals`).
 """
 
