@@ -42,8 +42,9 @@ def wall_grid(column: int) -> OccupancyGrid:
 def expected_disks(msg: OccupancyGrid) -> np.ndarray:
     info = msg.info
     # info.resolution is a float32 on the wire: the detector's cells are that size
-    grid = grid_from_message(float(np.float32(info.resolution)), (info.origin.position.x, info.origin.position.y),
-                             (0.0, 0.0, 0.0, 1.0), info.width, info.height, msg.data)
+    origin = (info.origin.position.x, info.origin.position.y)
+    grid = grid_from_message(float(np.float32(info.resolution)), origin, (0.0, 0.0, 0.0, 1.0),
+                             info.width, info.height, msg.data)
     return cover_disks(grid).disks
 
 
