@@ -20,7 +20,7 @@ from lbcs_ros.ros.poses import seconds_to_stamp
 from lbcs_ros.ros.qos import LATCHED_QOS, STREAM_QOS
 from lbcs_ros.ros.runner import wait_for_acknowledgements
 from lbcs_ros.ros.scenario_params import ScenarioParameters
-from lbcs_ros.ros.sim_sensors import SimSensors
+from lbcs_ros.ros.sim_sensors import LIDAR_PARAMS, SimSensors
 from lbcs_ros.ros.tf import TfBroadcaster
 from lbcs_ros.runtime.safety import CommandHold, Twist3
 from lbcs_ros.runtime.sim_world import SimulatedScan
@@ -39,7 +39,9 @@ def declare_simulator(node: Simulator) -> tuple[bool, float]:
     """Declare the simulator's parameters onto `node` (the scenario's, then its own);
     returns (cmd_vel stamped, marker_rate)."""
     params = node.node_params = NodeParameters(node)
-    node.params = ScenarioParameters(params)
+    # lidar.* are the simulator's own laser parameters (SimSensors), settable at run time:
+    # not declared twice as scenario keys.
+    node.params = ScenarioParameters(params, skip=tuple(f"lidar.{k}" for k, *_ in LIDAR_PARAMS))
     scenario = node.scenario = node.params.scenario
     rate = params.declare("rate", 1.0 / scenario.integration.dt,
                           "steps per second of simulated time (default 1 / integration.dt)",
