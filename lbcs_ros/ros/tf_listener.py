@@ -18,12 +18,12 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from lbcs_ros.perception.transforms import TransformBuffer
+from lbcs_ros.ros.qos import STREAM_QOS
 from lbcs_ros.ros.scan_messages import add_transforms
 from lbcs_ros.ros.tf import tf_message_class
 
-TF_LISTENER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
-                             reliability=ReliabilityPolicy.RELIABLE,
-                             durability=DurabilityPolicy.VOLATILE)
+# tf2's DynamicListenerQoS is the nodes' stream profile (keep last 100, reliable, volatile).
+TF_LISTENER_QOS = STREAM_QOS
 TF_STATIC_LISTENER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
                                     reliability=ReliabilityPolicy.RELIABLE,
                                     durability=DurabilityPolicy.TRANSIENT_LOCAL)

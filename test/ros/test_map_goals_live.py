@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conftest import RosHarness
+from tf_nodes import with_tf2_msgs
 
 from lbcs_ros.perception.transforms import Pose2D
 from lbcs_ros.ros.processes import pipeline_params
@@ -25,8 +26,6 @@ pytest.importorskip("rclpy")
 
 from geometry_msgs.msg import PoseStamped
 from run_monitor import RunMonitor
-
-from lbcs_ros.ros import dds
 
 WORLD = """\
 name: map_goal_world
@@ -48,12 +47,8 @@ GOAL_IN_MAP = (2.0, 5.0)
 
 @pytest.fixture
 def ros_tf(ros: RosHarness, ros2_tools: dict[str, str]) -> RosHarness:
-    """The harness whose node processes have tf2_msgs (no wheel: scripts/ros2_tools.sh)."""
-    domain = {k: ros.env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE",
-                                      "PYTHONUNBUFFERED", *dds.PROFILE_VARIABLES)
-              if k in ros.env}
-    ros.env = dict(ros2_tools, **domain)
-    return ros
+    """The harness whose node processes have tf2_msgs."""
+    return with_tf2_msgs(ros, ros2_tools)
 
 
 def goal_in_map(x: float, y: float) -> PoseStamped:

@@ -14,6 +14,7 @@ from pathlib import Path
 import pytest
 from conftest import RosHarness
 from goal_world import WORLD
+from tf_nodes import with_tf2_msgs
 
 from lbcs_ros.ros.processes import pipeline_params
 
@@ -22,7 +23,6 @@ pytest.importorskip("rclpy")
 from geometry_msgs.msg import PoseArray
 from run_monitor import RunMonitor
 
-from lbcs_ros.ros import dds
 from lbcs_ros.ros.plan_messages import PLAN_QOS
 from lbcs_ros.runtime.goals import obstacles_inputs
 
@@ -31,11 +31,8 @@ HIDDEN = [6.4, 0.8, 0.3]  # on the planned path's last leg, (4.81, 1.61) -> (8, 
 
 @pytest.fixture
 def ros_tf(ros: RosHarness, ros2_tools: dict[str, str]) -> RosHarness:
-    domain = {k: ros.env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE",
-                                      "PYTHONUNBUFFERED", *dds.PROFILE_VARIABLES)
-              if k in ros.env}
-    ros.env = dict(ros2_tools, **domain)
-    return ros
+    """The harness whose node processes have tf2_msgs."""
+    return with_tf2_msgs(ros, ros2_tools)
 
 
 def test_a_scan_that_shows_an_unlisted_obstacle_replans_and_the_robot_drives_around(
