@@ -90,3 +90,12 @@ def test_a_lidar_without_obstacles_needs_beta() -> None:
     scenario = load_scenario(base, {"lidar": {}, "gains.beta": 1e-3, "gains.epsilon": 0.1})
     assert scenario.gains.beta_found == 1e-3
     assert parse_scenario(scenario.to_mapping()).gains.beta_found == 1e-3
+
+
+def test_moving_obstacles_with_a_lidar_are_refused_in_one_line() -> None:
+    """The scanned loop finds still disks only; held still they would be another world."""
+    moving = [{"radius": 0.4, "position": [20.0, 5.0], "velocity": [0.0, 0.1]}]
+    with pytest.raises(ScenarioError) as err:
+        load_scenario(EXAMPLE, {"lidar": LIDAR, "moving_obstacles": moving})
+    assert str(err.value).startswith("moving_obstacles: not with a lidar yet")
+    assert load_scenario(EXAMPLE, {"moving_obstacles": moving}).moving_obstacles
