@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from lbcs_ros.core.potentials import FloatArray
-from lbcs_ros.planning.paths import _GRAZE, PlannedPath, _nonnegative, _validated
+from lbcs_ros.planning.paths import GRAZE, PlannedPath, nonnegative, validated_inputs
 
 TWO_PI = 2.0 * np.pi
 
@@ -43,13 +43,13 @@ def piece_distances(path: PlannedPath, points: FloatArray) -> FloatArray:
 def blocked_pieces(path: PlannedPath, disks: FloatArray, radius: float,
                    margin: float = 0.0) -> np.ndarray:
     """Indices of the pieces (vertices[i] -> vertices[i + 1]) that some disk blocks."""
-    radius, margin = _nonnegative(radius, "radius"), _nonnegative(margin, "margin")
+    radius, margin = nonnegative(radius, "radius"), nonnegative(margin, "margin")
     obs = np.asarray(disks, dtype=float)
     if not (obs.ndim == 2 and obs.shape[1] == 3 and np.isfinite(obs).all()
             and (obs[:, 2] > 0.0).all()):
         # the planner's checks, for their one-line message (row by row: only when bad)
-        obs = _validated(path.vertices[0], path.vertices[-1], disks, radius, margin)[2]
+        obs = validated_inputs(path.vertices[0], path.vertices[-1], disks, radius, margin)[2]
     if obs.size == 0 or len(path.vertices) < 2:
         return np.zeros(0, dtype=np.int64)
     d = piece_distances(path, obs[:, :2])
-    return np.flatnonzero((d < obs[None, :, 2] + radius + margin - _GRAZE).any(axis=1))
+    return np.flatnonzero((d < obs[None, :, 2] + radius + margin - GRAZE).any(axis=1))

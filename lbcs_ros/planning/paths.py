@@ -66,7 +66,7 @@ from lbcs_ros.io.checks import Checks
 
 TWO_PI = 2.0 * math.pi
 # A segment may graze an inflated disk by this much (rounding of the tangent points).
-_GRAZE = 1e-10
+GRAZE = 1e-10
 # Pieces shorter than this are left out of a path (a segment's direction would be rounding).
 _TOUCH = 1e-9
 # A start or target within the margin of an obstacle keeps this much clearance (m) from
@@ -179,7 +179,7 @@ def clearance_radii(start: Sequence[float], target: Sequence[float], obstacles: 
     The margin of obstacle k is reduced to the clearance the start or the target has from
     it, less 1e-9 m, where that is less than `margin`.
     """
-    s, t, obs, radius, margin = _validated(start, target, obstacles, radius, margin)
+    s, t, obs, radius, margin = validated_inputs(start, target, obstacles, radius, margin)
     return _inflated(s, t, obs, radius, margin)
 
 
@@ -191,7 +191,7 @@ def plan_path(start: Sequence[float], target: Sequence[float], obstacles: FloatA
     `obstacles` is (q, 3) rows [x, y, r]. Raises ScenarioError on malformed input. With
     `explain` false an Unreachable's reason is empty (naming the ring costs more searches).
     """
-    s, t, obs, radius, margin = _validated(start, target, obstacles, radius, margin)
+    s, t, obs, radius, margin = validated_inputs(start, target, obstacles, radius, margin)
     for name, point in (("start", s), ("target", t)):
         clear = np.hypot(*(obs[:, :2] - point).T) - obs[:, 2] - radius
         if clear.size and clear.min() < -_OFF:  # touching, to rounding, is allowed
@@ -213,9 +213,11 @@ def plan_path(start: Sequence[float], target: Sequence[float], obstacles: FloatA
 # --- input ------------------------------------------------------------------------------
 
 
-def _validated(start: Sequence[float], target: Sequence[float], obstacles: FloatArray,
-               radius: float, margin: float
-               ) -> tuple[FloatArray, FloatArray, FloatArray, float, float]:
+def validated_inputs(start: Sequence[float], target: Sequence[float], obstacles: FloatArray,
+                     radius: float, margin: float
+                     ) -> tuple[FloatArray, FloatArray, FloatArray, float, float]:
+    """The planner's inputs checked, each bad one a `ScenarioError` naming its field:
+    start and target as points, obstacles as a (q, 3) float array, radius and margin."""
     s, t = _point(start, "start"), _point(target, "target")
     try:
         obs = np.asarray(obstacles, dtype=float)
@@ -231,7 +233,7 @@ def _validated(start: Sequence[float], target: Sequence[float], obstacles: Float
             raise ScenarioError(f"obstacles[{k}]", f"must be finite, got {row.tolist()}")
         if row[2] <= 0.0:
             raise ScenarioError(f"obstacles[{k}]", f"radius must be > 0, got {row[2]:g}")
-    return s, t, obs, _nonnegative(radius, "radius"), _nonnegative(margin, "margin")
+    return s, t, obs, nonnegative(radius, "radius"), nonnegative(margin, "margin")
 
 
 def _point(value: Sequence[float], field: str) -> FloatArray:
@@ -249,7 +251,8 @@ def _point(value: Sequence[float], field: str) -> FloatArray:
 _number = Checks(ScenarioError).number
 
 
-def _nonnegative(value: float, field: str) -> float:
+def nonnegative(value: float, field: str) -> float:
+    """`value` as a float >= 0, or a `ScenarioError` naming `field`."""
     x = _number(value, field)
     if x < 0.0:
         raise ScenarioError(field, f"must be >= 0, got {x:g}")
@@ -556,7 +559,7 @@ def _segments_free_kernel(a: FloatArray, b: FloatArray, own_a: np.ndarray, own_b
             acx, acy = centres[kk, 0] - ax, cy - ay
             tau = min(max((acx * abx + acy * aby) / length2, 0.0), 1.0)
             dx, dy = acx - tau * abx, acy - tau * aby
-            if dx * dx + dy * dy < (R[kk] - _GRAZE) ** 2:
+            if dx * dx + dy * dy < (R[kk] - GRAZE) ** 2:
                 free[m] = False
                 break
     return free

@@ -152,3 +152,21 @@ def test_the_docs_list_the_layers() -> None:
     listed = [line.split("`")[1] for line in section.splitlines()
               if line.startswith(("- `", "1. `")) or (line[:1].isdigit() and "`" in line)]
     assert [name.rstrip("/") for name in listed] == list(LAYERS)
+
+
+def private_imports(path: Path) -> list[str]:
+    """`from lbcs_ros.x import _name` in `path`: a name its module keeps to itself."""
+    found = []
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("lbcs_ros"):
+            found += [f"{path.relative_to(PACKAGE.parent)}:{node.lineno}: {node.module}."
+                      f"{alias.name}" for alias in node.names
+                      if alias.name.startswith("_") and not alias.name.startswith("__")]
+    return found
+
+
+def test_no_module_imports_another_modules_private_name() -> None:
+    """What a module shares is public; a leading underscore is its own (planning.blocked
+    imported three of planning.paths)."""
+    wrong = [line for path in MODULES.values() for line in private_imports(path)]
+    assert not wrong, "private names imported:\n" + "\n".join(wrong)
