@@ -217,6 +217,29 @@ def test_a_robot_that_arrived_takes_the_next_goal(ros: RosHarness, goal_world) -
     assert "distance" in sim.text().split("reached the target")[-1]
 
 
+def test_a_robot_that_arrived_in_lockstep_takes_the_next_goal(ros: RosHarness,
+                                                               goal_world) -> None:
+    """Item 5 in lockstep: the lockstep simulator stopped at its finish, so a later goal got
+    the `goal_timeout` line but never came into force (no odometry to plan it at). Now it
+    keeps stepping on each paired command (Twist here, the pairing without stamps) and
+    moves on to the new target."""
+    params = pipeline_params(goal_world, True, {
+        "simulator": {"exit_on_finish": False, "stamped": False},
+        "controller": {"stamped": False}})
+    det = ros.start("landmark_detector", params["landmark_detector"])
+    ros.start("controller", params["controller"])
+    sim = ros.start("simulator", params["simulator"])
+    goals = ros.node.create_publisher(PoseStamped, "goal_pose", 10)
+    wait_line(ros, sim, "reached the target", timeout=120.0)
+    ros.spin_until(lambda: "goal_pose (0, 6): planned from" in det.text(), what="the goal",
+                   resend=lambda: goals.publish(goal(*GOAL, 1)))
+    wait_line(ros, sim, "moving again, to the new target")
+    ros.spin_until(lambda: sim.text().count("reached the target") >= 2, timeout=120.0,
+                   what="the second target reached")
+    assert "not in force" not in det.text()
+    assert "distance" in sim.text().split("reached the target")[-1]
+
+
 # --- item 17 ---------------------------------------------------------------------------------
 
 def test_best_effort_odom_qos_subscribes_best_effort(ros: RosHarness) -> None:

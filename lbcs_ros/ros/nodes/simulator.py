@@ -1,13 +1,11 @@
 # SPDX-License-Identifier: Apache-2.0
 """simulator: integrates the car (41) or the point mass (5) from cmd_vel, publishes odom.
 
-In real time a timer at `rate` Hz (sped up by `time_scale`) holds the latest cmd_vel for one
-period (zero-order hold, `lbcs_ros.runtime.safety.CommandHold`); in lockstep step k is
-integrated only once the command computed from odom k has arrived, so the pipeline equals
-`lbcs simulate --mode sampled` (`lbcs_ros.runtime.lockstep`). It follows the detector's
-plans (`lbcs/plan`). After the finish the real-time simulator (without `exit_on_finish`)
-stands still publishing odometry, so a later goal's plan is taken and the run goes on to
-it; a collision, or the finish in lockstep, ends the run (docs/ros.md).
+In real time a timer at `rate` Hz (times `time_scale`) holds the latest cmd_vel for a period
+(zero-order hold, `runtime.safety.CommandHold`); in lockstep step k is integrated once odom
+k's command is in, as `lbcs simulate --mode sampled` (`runtime.lockstep`). It follows the
+detector's plans (`lbcs/plan`). After the finish (no `exit_on_finish`) it stands publishing
+odometry (lockstep: a step per paired answer), so a later goal is taken (docs/ros.md).
 """
 
 from __future__ import annotations
@@ -46,7 +44,7 @@ class Simulator(Node):
                            scenario.integration.t_final, scenario.integration.stop_at_target,
                            self.sensors.world, self.sensors.laser)
         self.twist = ZERO_TWIST  # what the step being taken applies
-        self.started = self.finished = self.crashed = False
+        self.started = self.finished = self.crashed = self.standing = False
         self.stood_at = -math.inf  # wall s of the last odometry published standing still
         self.waiting_since = 0.0  # wall s of the odom last published
         self.step_timer: Timer | None = None
@@ -107,8 +105,8 @@ class Simulator(Node):
 
     def check_finished(self) -> None:
         status = self.plant.status()
-        if status is None:
-            return
+        if status is None or (self.finished and status != "collision"):
+            return  # going on, or standing after the finish
         self.finished, self.crashed, self.twist = True, status == "collision", ZERO_TWIST
         if status == "collision":
             self.get_logger().error(self.plant.collision())
@@ -130,12 +128,13 @@ class Simulator(Node):
         if not self.lockstep:
             self.hold.command(values, time.monotonic(), for_this_step)
             return
-        if not self.started or self.finished or not for_this_step:
+        if not self.started or self.crashed or not for_this_step:
             return
         if self.answers is not None and not self.answers.take(values):
             return  # step k's answer sent again, after step k's odom was
-        self.twist = values
-        self.advance()
+        self.twist, self.standing = values, self.finished  # standing: watch takes the step
+        if not self.standing:
+            self.advance()
 
     def on_plan(self, msg: Path) -> None:
         """A goal's plan: its target ends the run (the vehicle and its world stay)."""
@@ -153,13 +152,13 @@ class Simulator(Node):
         self.out.set_world(planned, self.plant.t)
         self.get_logger().info(f"t = {self.plant.t:g} s: the target is now ({goal[0]:g}, "
                                f"{goal[1]:g}) (lbcs/plan of t = {ident * 1e-9:.3f} s)")
-        if self.finished and not self.crashed and not self.lockstep:
+        if self.finished and not self.crashed:
             self.finished = False
             self.plant.go_on(self.params.scenario.integration.t_final)
             self.get_logger().info(f"t = {self.plant.t:g} s: moving again, to the new target")
 
     def watch(self) -> None:
-        """Start once the pipeline is connected; in lockstep, republish odom k if late."""
+        """Start once the pipeline is connected; in lockstep, step standing, resend if late."""
         if not self.started:
             poll = self.gate.poll(time.monotonic(), self.out.odom.get_subscription_count(),
                                   self.cmd_sub.get_publisher_count(),
@@ -171,8 +170,11 @@ class Simulator(Node):
             if poll.start:
                 self.start()
             return
+        if self.standing:
+            self.standing = False
+            self.advance()
         late = time.monotonic() - self.waiting_since > self.resend_after
-        if self.lockstep and not self.finished and late:
+        if self.lockstep and not self.crashed and late:
             self.get_logger().warning(f"lockstep: no command for t = {self.plant.t:g} s yet; "
                                       "republishing odom", throttle_duration_sec=5.0)
             self.publish_odom()
