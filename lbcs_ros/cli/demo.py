@@ -76,12 +76,13 @@ def apply_verdict(result: Run, t: float, what: str, x: float, y: float) -> None:
         result.collision = Collision(t, x, y, int(hit.group(1)))
 
 
-_FATAL = re.compile(r"^\[FATAL\] \[([^\]]+)\]: (.+)$", re.M)
+# rclpy's default line, `[FATAL] [time] [name]: text`; the time may be left out of the format.
+_FATAL = re.compile(r"^\[FATAL\] (?:\[[\d.]+\] )?\[([^\]]+)\]: (.+)$", re.M)
 
 
 def fatal_reason(nodes: Sequence[NodeProcess]) -> str | None:
     """"NODE: reason" of the first node that stopped on a start-up error (its one
-    ``[FATAL]`` line, `lbcs_ros.ros.runner`), else None."""
+    ``[FATAL]`` line, `lbcs_ros.ros.runner.refuse`), else None."""
     for node in nodes:
         if node.popen.returncode == 2:
             found = _FATAL.search(node.text())

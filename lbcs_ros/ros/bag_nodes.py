@@ -12,9 +12,9 @@ import contextlib
 import importlib
 import threading
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from dataclasses import dataclass
-from typing import Any, TypeVar
+from typing import Any
 
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.exceptions import ParameterUninitializedException
@@ -26,10 +26,8 @@ from rclpy.subscription import Subscription
 from lbcs_ros.bag import BagError
 from lbcs_ros.bag.recording import DEFAULT_EXCLUDE
 from lbcs_ros.bag.writer import COMPRESSIONS
-from lbcs_ros.ros.params import NodeParameters, StartupError
+from lbcs_ros.ros.params import NodeParameters
 from lbcs_ros.ros.runner import StopSignals
-
-N = TypeVar("N", bound=Node)
 
 MAX_QUEUE_DEPTH = 1_000_000  # queue_depth of the recorder and the player
 MAX_RATE = 1e6  # playback speed factors up to this
@@ -151,19 +149,6 @@ class PlayerParameters:
                    start_offset=start_offset, loop=loop, delay=delay,
                    wait_for_subscribers=wait, clock=clock, clock_period=clock_period,
                    queue_depth=depth)
-
-
-def bag_node(cls: Callable[[], N]) -> Callable[[], N]:
-    """`cls` for `run_node`: a bad parameter (`StartupError`) as its one-line BagError."""
-
-    def make() -> N:
-        try:
-            return cls()
-        except StartupError as exc:
-            where, _, reason = str(exc).partition(": ")
-            raise BagError(where, reason) from None
-
-    return make
 
 
 def message_class(msgtype: str) -> Any:

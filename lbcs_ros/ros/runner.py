@@ -22,6 +22,7 @@ from rclpy.duration import Duration
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation
+from rclpy.logging import get_logger
 from rclpy.node import Node
 from rclpy.publisher import Publisher
 from rclpy.qos import ReliabilityPolicy
@@ -157,6 +158,13 @@ def first_line(exc: BaseException) -> str:
     return lines[0] if lines else type(exc).__name__
 
 
+def refuse(name: str, text: str) -> None:
+    """A node's start-up refusal: one FATAL line of its rclpy logger, as ROS users read the
+    node's other lines (`[FATAL] [time] [name]: text` by default; RCUTILS_CONSOLE_OUTPUT_FORMAT
+    is followed), on stderr, the same for the control and the bag nodes."""
+    get_logger(name).fatal(text)
+
+
 def run_node(name: str, factory: Callable[[], N], args: Sequence[str] | None = None,
              body: Callable[[N, StopSignals], int] | None = None,
              cleanup: Callable[[N], None] | None = None) -> int:
@@ -168,7 +176,7 @@ def run_node(name: str, factory: Callable[[], N], args: Sequence[str] | None = N
     result is the exit status. `cleanup` runs before the node is destroyed.
 
     Bad ROS arguments, a `StartupError`, a `BagError` or a `ParameterException` while the
-    node is made are printed as one line naming the node and give exit status 2.
+    node is made give exit status 2 and one line, `refuse`'s.
     """
     stop = StopSignals()  # before rclpy.init, which chains its handlers to these
     prepare: threading.Thread | None = None
@@ -183,15 +191,15 @@ def run_node(name: str, factory: Callable[[], N], args: Sequence[str] | None = N
         try:
             rclpy.init(args=args, signal_handler_options=options)
         except rclpy_implementation.RCLError as exc:
-            print(f"{name}: bad ROS arguments: {first_line(exc)}", file=sys.stderr)
+            refuse(name, f"bad ROS arguments: {first_line(exc)}")
             return 2
         # Before the node: once its start-up line is out, a signal must not find the
         # executor half built (its __del__ then prints tracebacks on a clean exit).
         executor = SingleThreadedExecutor() if body is None else None
         try:
             node = factory()
-        except (BagError, ParameterException) as exc:
-            print(f"{name}: {first_line(exc)}", file=sys.stderr)
+        except (StartupError, BagError, ParameterException) as exc:
+            refuse(name, first_line(exc))
             return 2
         if body is not None:
             return body(node, stop)
@@ -200,8 +208,8 @@ def run_node(name: str, factory: Callable[[], N], args: Sequence[str] | None = N
         # Not rclpy.spin(): a wait with no timer to wake it misses rclpy's SIGTERM shutdown.
         while rclpy.ok() and not stop:
             executor.spin_once(timeout_sec=0.25)
-    except StartupError as exc:
-        print(f"[FATAL] [{name}]: {exc}", file=sys.stderr)
+    except StartupError as exc:  # a parameter read later, by the body
+        refuse(name, first_line(exc))
         status = 2
     except ExternalShutdownException:
         pass

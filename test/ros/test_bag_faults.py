@@ -8,6 +8,7 @@ import sys
 
 from bag_helpers import DISK_FULL, lbcs, on_full_disk, one_line
 from conftest import ROOT
+from refusals import refusal
 
 from lbcs_ros.bag import BagWriter
 
@@ -21,7 +22,8 @@ def test_recorder_started_on_a_full_disk_says_so_in_one_line_and_leaves_nothing(
             f"output:={disk / 'rec'}"]
     how, (done,) = on_full_disk(disk, [node])
     assert done["returncode"] == 2, (how, done)
-    line = one_line(done["stderr"], f"recorder: {disk / 'rec'}: cannot write: ")
+    line = one_line(done["stderr"], "[FATAL] ")
+    assert refusal(line, "recorder").startswith(f"{disk / 'rec'}: cannot write: "), line
     assert any(reason in line for reason in DISK_FULL), line
     assert done["files"] == []
 

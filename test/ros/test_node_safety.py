@@ -10,6 +10,7 @@ from typing import Any
 
 import pytest
 from conftest import SCENARIOS, RosHarness
+from refusals import refusal
 from test_robot_odometry import SCENARIO_9_3, Robot, odometry
 
 pytest.importorskip("rclpy")
@@ -93,6 +94,18 @@ def test_moving_obstacles_are_refused_by_the_nodes_in_one_line(ros: RosHarness,
     path.write_text(yaml.safe_dump(data))
     proc = ros.start("controller", {"scenario": str(path)})
     assert "moving_obstacles: the nodes do not move obstacles yet" in one_line_failure(proc)
+
+
+@pytest.mark.parametrize(("node", "params", "text"), [
+    ("controller", {"scenario": str(SCENARIO_9_4), "v_max": math.inf},
+     "parameter v_max: must be finite, got inf"),
+    ("player", {"bag": "/", "rate": math.nan}, "parameter rate: must be finite, got nan"),
+])
+def test_a_start_up_refusal_is_the_nodes_fatal_log_line_for_control_and_bag_nodes(
+        ros: RosHarness, node: str, params: dict, text: str) -> None:
+    """Issue 21: a bag node said `player: ...`, a control node `[FATAL] [controller]: ...`;
+    both now say rclpy's own FATAL line, `[FATAL] [time] [name]: text`."""
+    assert refusal(one_line_failure(ros.start(node, params)), node) == text
 
 
 def test_integers_are_doubles_and_every_schema_key_is_a_parameter(ros: RosHarness) -> None:

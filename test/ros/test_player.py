@@ -21,6 +21,7 @@ from mcap.reader import make_reader
 from mcap_ros2.writer import Writer as Ros2Writer
 from rclpy.duration import Duration
 from rclpy.serialization import serialize_message
+from refusals import refusal
 
 from lbcs_ros.bag import BagReader, BagWriter, message_definition
 
@@ -216,19 +217,19 @@ def test_truncated_bag_plays_its_readable_part_after_one_warning(ros, ros_env, t
 @pytest.mark.parametrize(
     ("params", "expected"),
     [
-        ({"bag": "/nonexistent/bag"}, "player: /nonexistent/bag: no such file or directory"),
-        ({}, "player: bag: parameter is required"),
-        ({"bag": "NOTE"}, "player: NOTE: not a bag folder or an .mcap file"),
-        ({"bag": "/", "rate": "0.0"}, "player: parameter rate: must be > 0 and <= 1e+06, got 0"),
+        ({"bag": "/nonexistent/bag"}, "/nonexistent/bag: no such file or directory"),
+        ({}, "bag: parameter is required"),
+        ({"bag": "NOTE"}, "NOTE: not a bag folder or an .mcap file"),
+        ({"bag": "/", "rate": "0.0"}, "parameter rate: must be > 0 and <= 1e+06, got 0"),
         ({"bag": "/", "delay": "-1.0"},
-         "player: parameter delay: must be >= 0 and <= 3600, got -1"),
+         "parameter delay: must be >= 0 and <= 3600, got -1"),
         # Issue 21, items 9, 11 and 16: a traceback, a player that plays nothing for ever,
         # and values taken without a word.
-        ({"bag": "/", "start_offset": ".nan"}, "player: parameter start_offset: must be finite"),
-        ({"bag": "/", "rate": ".nan"}, "player: parameter rate: must be finite, got nan"),
+        ({"bag": "/", "start_offset": ".nan"}, "parameter start_offset: must be finite"),
+        ({"bag": "/", "rate": ".nan"}, "parameter rate: must be finite, got nan"),
         ({"bag": "/", "queue_depth": "-1"},
-         "player: parameter queue_depth: must be >= 1 and <= 1e+06, got -1"),
-        ({"bag": "/", "rat": "2.0"}, "player: parameter rat: no such parameter of player "
+         "parameter queue_depth: must be >= 1 and <= 1e+06, got -1"),
+        ({"bag": "/", "rat": "2.0"}, "parameter rat: no such parameter of player "
          "(did you mean 'rate'?)"),
     ],
     ids=["missing", "no-bag", "not-a-bag", "rate-0", "delay", "start-offset-nan", "rate-nan",
@@ -242,7 +243,7 @@ def test_bad_bag_is_one_line_and_exit_2(ros_env, tmp_path, params, expected):
     proc = bag_node("player", params, ros_env, tmp_path / "bad.log")
     assert proc.wait(30) == 2
     lines = proc.text().splitlines()
-    assert len(lines) == 1 and lines[0].startswith(expected), lines
+    assert len(lines) == 1 and refusal(lines[0], "player").startswith(expected), lines
 
 
 def test_a_remap_to_a_bad_topic_name_is_one_line_and_exit_2(ros_env, tmp_path):
@@ -255,8 +256,8 @@ def test_a_remap_to_a_bad_topic_name_is_one_line_and_exit_2(ros_env, tmp_path):
                     ros_env, tmp_path / "remap.log")
     assert proc.wait(30) == 2
     lines = proc.text().splitlines()
-    assert len(lines) == 1 and lines[0].startswith(
-        "player: remap /odom:=/9bad name: not a valid topic name"), lines
+    assert len(lines) == 1 and refusal(lines[0], "player").startswith(
+        "remap /odom:=/9bad name: not a valid topic name"), lines
 
 
 def test_sigint_stops_a_looping_player_cleanly(ros, ros_env, tmp_path):

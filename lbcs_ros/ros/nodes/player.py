@@ -47,7 +47,7 @@ from lbcs_ros.bag import BagError, BagReader
 from lbcs_ros.bag.playback import parse_remaps, play_once, sleep_unless
 from lbcs_ros.bag.qos import offer_for_recorded
 from lbcs_ros.bag.recording import CLOCK_TOPIC, CLOCK_TYPE
-from lbcs_ros.ros.bag_nodes import PlayerParameters, bag_node, message_class, serving
+from lbcs_ros.ros.bag_nodes import PlayerParameters, message_class, serving
 from lbcs_ros.ros.runner import StopSignals, first_line, run_node, wait_for_acknowledgements
 from lbcs_ros.runtime.stamps import ns_parts
 
@@ -161,7 +161,7 @@ def main(args: list[str] | None = None) -> int:
         node.get_logger().info(f"played {node.published} messages from {node.reader.path}")
         return 0
 
-    return run_node("player", bag_node(Player), args, play)
+    return run_node("player", Player, args, play)
 
 
 if __name__ == "__main__":

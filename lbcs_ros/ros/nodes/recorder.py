@@ -50,7 +50,7 @@ from lbcs_ros.bag import BagError, BagWriter
 from lbcs_ros.bag.qos import qos_to_dict, request_for_offers
 from lbcs_ros.bag.recording import CLOCK_TOPIC, CLOCK_TYPE, Recording, TopicChoice
 from lbcs_ros.io.distro import ros_distro
-from lbcs_ros.ros.bag_nodes import RecorderParameters, bag_node, message_class, take_queued
+from lbcs_ros.ros.bag_nodes import RecorderParameters, message_class, take_queued
 from lbcs_ros.ros.runner import StopSignals, first_line, run_node, spin_until
 from lbcs_ros.runtime.stamps import stamp_ns
 
@@ -192,7 +192,7 @@ def main(args: list[str] | None = None) -> int:
             with contextlib.suppress(OSError, BagError):
                 node.writer.close()
 
-    return run_node("recorder", bag_node(Recorder), args, record, cleanup=close)
+    return run_node("recorder", Recorder, args, record, cleanup=close)
 
 
 if __name__ == "__main__":
