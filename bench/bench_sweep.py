@@ -2,6 +2,7 @@
 """Benchmark: full sweeps through `lbcs sweep`, one of them interrupted once and resumed.
 
     python bench/bench_sweep.py [SPEC ...] [--interrupt NAME] [--at 0.5] [--workers N]
+                                [--logs DIR]
 
 Runs each spec (default: paper_8_2, paper_9_4, gains_8_2 of config/sweeps/) from scratch
 as a subprocess (`python -m lbcs_ros.cli.sweep ... --restart`), writing
@@ -10,8 +11,8 @@ bench/results/sweeps/NAME.csv (+ .summary.csv, .spec.json). The spec named by
 again with the same command, which must resume: the first session's rows are kept and
 only the rest are run. Timings (wall time per session, runs/s as the CLI reports them)
 and the summary tables go to bench/results/sweeps/bench_sweep.json (with the commit
-each sweep ran on); each session's
-stderr (progress lines) to /tmp/lbcs_bench_sweep/NAME.log.
+each sweep ran on); each session's stderr (progress lines) to DIR/NAME.log, DIR a new
+temporary folder unless --logs names one (it is printed first and kept).
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ import re
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 from typing import Any
@@ -31,7 +33,6 @@ from typing import Any
 ROOT = Path(__file__).resolve().parents[1]
 SWEEPS = ROOT / "config" / "sweeps"
 OUT_DIR = ROOT / "bench" / "results" / "sweeps"
-LOG_DIR = Path("/tmp/lbcs_bench_sweep")
 
 
 def git(*args: str) -> str:
@@ -79,9 +80,13 @@ def main() -> int:
     ap.add_argument("--interrupt", default="paper_9_4", help="spec name to interrupt once")
     ap.add_argument("--at", type=float, default=0.5, help="fraction done when interrupted")
     ap.add_argument("--workers", type=int, help="default: all cores")
+    ap.add_argument("--logs", type=Path, help="folder of the sessions' stderr (default: a new "
+                    "temporary folder)")
     args = ap.parse_args()
     OUT_DIR.mkdir(parents=True, exist_ok=True)
-    LOG_DIR.mkdir(parents=True, exist_ok=True)
+    log_dir = args.logs or Path(tempfile.mkdtemp(prefix="lbcs_bench_sweep_"))
+    log_dir.mkdir(parents=True, exist_ok=True)
+    print(f"logs in {log_dir}", flush=True)
     sys.path.insert(0, str(ROOT))
     from lbcs_ros.sweep import load_spec
 
@@ -98,7 +103,7 @@ def main() -> int:
         spec = load_spec(spec_path)
         total = spec.world_count * len(spec.gain_sets)
         out = OUT_DIR / f"{name}.csv"
-        log = LOG_DIR / f"{name}.log"
+        log = log_dir / f"{name}.log"
         log.write_text("")
         cmd = [sys.executable, "-m", "lbcs_ros.cli.sweep", str(spec_path), "--out", str(out)]
         if args.workers:

@@ -79,6 +79,17 @@ def test_no_commit_hash_or_machine_path(path: Path) -> None:
     assert not found, f"{path.relative_to(ROOT)}: {found}"
 
 
+def test_the_code_names_no_machine_path() -> None:
+    """Code writes where it is told or to a temporary folder (`tempfile`), never to a fixed
+    folder of one machine (bench/bench_sweep.py kept its logs under /tmp)."""
+    found = [f"{path.relative_to(ROOT)}:{number}: {m.group(0)}"
+             for folder in ("lbcs_ros", "bench", "scripts", "launch")
+             for path in sorted((ROOT / folder).rglob("*")) if path.suffix in {".py", ".sh"}
+             for number, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1)
+             for m in MACHINE_PATH.finditer(line)]
+    assert not found, "\n".join(found)
+
+
 def test_the_checks_catch_what_they_are_for() -> None:
     assert HASH.search("the core of f98b6b5") and HASH.search("ca2544e")
     assert not HASH.search("max_steps: 1000000") and not HASH.search("a defaced bag")
