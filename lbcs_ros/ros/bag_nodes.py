@@ -12,7 +12,7 @@ import contextlib
 import importlib
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from typing import Any
 
@@ -27,8 +27,9 @@ from lbcs_ros.bag import BagError
 from lbcs_ros.bag.recording import DEFAULT_EXCLUDE
 from lbcs_ros.bag.writer import COMPRESSIONS
 from lbcs_ros.ros.params import NodeParameters
-from lbcs_ros.ros.runner import StopSignals
+from lbcs_ros.ros.runner import StopSignals, spin_until
 
+SpinOnce = Callable[[float], None]  # spin_once(timeout)
 MAX_QUEUE_DEPTH = 1_000_000  # queue_depth of the recorder and the player
 MAX_RATE = 1e6  # playback speed factors up to this
 MAX_SECONDS = 1e9  # start_offset: about 31 years of bag
@@ -166,6 +167,30 @@ def take_queued(sub: Subscription) -> Iterator[tuple[Any, Any]]:
         if taken is None:
             return
         yield taken
+
+
+def record_until(node: Node, stop: StopSignals, drain: Callable[[SpinOnce], None],
+                 subs: Iterable[Subscription]) -> None:
+    """The recorder's run: spin `node` until `stop`, `drain` what is still on its way, then
+    take every message still queued on `subs` through its callback. The middleware has
+    acknowledged those to their publishers, so they are the bag's however far a starved
+    process fell behind (a wait for a quiet spell alone would end with them untaken). The
+    executor is shut down at the end: left to the garbage collector after rclpy's shutdown,
+    its __del__ prints a traceback."""
+    executor = SingleThreadedExecutor(context=node.context)
+    executor.add_node(node)
+
+    def spin_once(timeout: float) -> None:
+        executor.spin_once(timeout_sec=timeout)
+
+    try:
+        spin_until(spin_once, stop)
+        drain(spin_once)
+        for sub in list(subs):
+            for data, info in take_queued(sub):
+                sub.callback(data, info)
+    finally:
+        executor.shutdown()
 
 
 @contextlib.contextmanager

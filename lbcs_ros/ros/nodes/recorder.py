@@ -39,7 +39,6 @@ from collections.abc import Callable
 from typing import Any
 
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from rclpy.subscription import Subscription
@@ -50,8 +49,8 @@ from lbcs_ros.bag import BagError, BagWriter
 from lbcs_ros.bag.qos import qos_to_dict, request_for_offers
 from lbcs_ros.bag.recording import CLOCK_TOPIC, CLOCK_TYPE, Recording, TopicChoice
 from lbcs_ros.io.distro import ros_distro
-from lbcs_ros.ros.bag_nodes import RecorderParameters, message_class, take_queued
-from lbcs_ros.ros.runner import StopSignals, first_line, run_node, spin_until
+from lbcs_ros.ros.bag_nodes import RecorderParameters, message_class, record_until, take_queued
+from lbcs_ros.ros.runner import StopSignals, first_line, run_node
 from lbcs_ros.runtime.stamps import stamp_ns
 
 
@@ -176,11 +175,8 @@ def main(args: list[str] | None = None) -> int:
     """Run the recorder until SIGINT/SIGTERM; 0 on a clean finish, 2 on a bad setup."""
 
     def record(node: Recorder, stop: StopSignals) -> int:
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
         try:
-            spin_until(lambda timeout: executor.spin_once(timeout_sec=timeout), stop)
-            node.recording.drain(lambda timeout: executor.spin_once(timeout_sec=timeout))
+            record_until(node, stop, node.recording.drain, node._subs.values())
             node.get_logger().info(node.finish())
         except (OSError, BagError) as exc:  # disk full, output removed under us
             node.get_logger().error(f"recording stopped: {first_line(exc)}")
