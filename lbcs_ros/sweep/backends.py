@@ -79,7 +79,16 @@ class PoolBackend:
                                          initializer=_ignore_sigint)
 
     def run(self, fn: ChunkFn, chunks: Sequence[list[Task]]) -> Iterator[list[Row]]:
-        pending: set[Future[list[Row]]] = {self._pool.submit(fn, c) for c in chunks}
+        # The submits start the forkserver and the workers, which import for a while (long
+        # on a loaded machine) before `_ignore_sigint` runs: a Ctrl-C to the process group
+        # then was a KeyboardInterrupt traceback in them. They start with SIGINT blocked
+        # (the mask is inherited through fork and exec); here it waits until the submits
+        # are done, then reaches this process as usual.
+        blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+        try:
+            pending: set[Future[list[Row]]] = {self._pool.submit(fn, c) for c in chunks}
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
         while pending:
             done, pending = wait(pending, return_when=FIRST_COMPLETED)
             for future in done:

@@ -178,3 +178,28 @@ def test_sweep_out_may_not_be_the_spec_or_its_base(tmp_path: Path,
     out = tmp_path / "spec.yaml.csv"  # results beside the spec are fine
     assert cli.main([str(spec), "--out", str(out), "--dry-run"]) == 0
     assert spec.read_bytes() == before
+
+
+# A parent with a Python SIGINT handler (as `lbcs sweep` has), Ctrl-C to its whole process
+# group while its pool's forkserver and workers start, then the first chunk's result.
+CTRL_C_AT_START = """
+import os, signal, threading
+from lbcs_ros.sweep.backends import PoolBackend
+signal.signal(signal.SIGINT, lambda signum, frame: None)
+for delay in (0.0, 0.05, 0.1, 0.2, 0.4, 0.8, 1.6):
+    threading.Timer(delay, os.killpg, (0, signal.SIGINT)).start()
+print("rows", next(iter(PoolBackend(2).run(len, [[1], [2]]))), flush=True)
+"""
+
+
+def test_pool_workers_starting_up_take_a_ctrl_c_without_a_traceback() -> None:
+    """Issue 21 (a sweep's Ctrl-C under load): the workers ignored SIGINT only once their
+    initializer ran, after the forkserver's start and their imports; a Ctrl-C before that
+    was a KeyboardInterrupt traceback in them (and a broken pool)."""
+    import subprocess
+    import sys
+
+    done = subprocess.run([sys.executable, "-c", CTRL_C_AT_START], cwd=ROOT, timeout=120,
+                          capture_output=True, text=True, start_new_session=True)
+    assert done.returncode == 0 and "Traceback" not in done.stderr, done.stderr
+    assert done.stdout.strip() == "rows 1", done.stdout
