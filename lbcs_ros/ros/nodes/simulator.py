@@ -4,8 +4,7 @@
 In real time a timer at `rate` Hz (times `time_scale`) holds the latest cmd_vel for a period
 (zero-order hold, `runtime.safety.CommandHold`); in lockstep step k is integrated once odom
 k's command is in, as `lbcs simulate --mode sampled` (`runtime.lockstep`). It follows the
-detector's plans (`lbcs/plan`). After the finish (no `exit_on_finish`) it stands publishing
-odometry (lockstep: a step per paired answer), so a later goal is taken (docs/ros.md).
+detector's plans (`lbcs/plan`), after the finish too (docs/ros.md: goals after arrival).
 """
 
 from __future__ import annotations
