@@ -198,11 +198,16 @@ def test_a_goal_not_in_force_within_goal_timeout_says_so_in_one_line(
               "t = 0.000 s")
 
 
-def test_a_robot_that_arrived_takes_the_next_goal(ros: RosHarness, goal_world) -> None:
+@pytest.mark.parametrize("lockstep", [False, True], ids=["real-time", "lockstep"])
+def test_a_robot_that_arrived_takes_the_next_goal(ros: RosHarness, goal_world,
+                                                  lockstep: bool) -> None:
     """Item 5: the real-time simulator stopped publishing odometry at its finish, so a later
-    goal never came into force and the robot never moved again."""
-    params = pipeline_params(goal_world, False, {
-        "simulator": {"exit_on_finish": False, "time_scale": 20.0, "stamped": False},
+    goal never came into force and the robot never moved again. In lockstep the goal got the
+    `goal_timeout` line but never came into force; now the lockstep simulator keeps stepping
+    on each paired command (Twist here, the pairing without stamps)."""
+    extra = {} if lockstep else {"time_scale": 20.0}
+    params = pipeline_params(goal_world, lockstep, {
+        "simulator": {"exit_on_finish": False, "stamped": False, **extra},
         "controller": {"stamped": False}})
     det = ros.start("landmark_detector", params["landmark_detector"])
     ros.start("controller", params["controller"])
@@ -215,29 +220,8 @@ def test_a_robot_that_arrived_takes_the_next_goal(ros: RosHarness, goal_world) -
     ros.spin_until(lambda: sim.text().count("reached the target") >= 2, timeout=120.0,
                    what="the second target reached")
     assert "distance" in sim.text().split("reached the target")[-1]
-
-
-def test_a_robot_that_arrived_in_lockstep_takes_the_next_goal(ros: RosHarness,
-                                                               goal_world) -> None:
-    """Item 5 in lockstep: the lockstep simulator stopped at its finish, so a later goal got
-    the `goal_timeout` line but never came into force (no odometry to plan it at). Now it
-    keeps stepping on each paired command (Twist here, the pairing without stamps) and
-    moves on to the new target."""
-    params = pipeline_params(goal_world, True, {
-        "simulator": {"exit_on_finish": False, "stamped": False},
-        "controller": {"stamped": False}})
-    det = ros.start("landmark_detector", params["landmark_detector"])
-    ros.start("controller", params["controller"])
-    sim = ros.start("simulator", params["simulator"])
-    goals = ros.node.create_publisher(PoseStamped, "goal_pose", 10)
-    wait_line(ros, sim, "reached the target", timeout=120.0)
-    ros.spin_until(lambda: "goal_pose (0, 6): planned from" in det.text(), what="the goal",
-                   resend=lambda: goals.publish(goal(*GOAL, 1)))
-    wait_line(ros, sim, "moving again, to the new target")
-    ros.spin_until(lambda: sim.text().count("reached the target") >= 2, timeout=120.0,
-                   what="the second target reached")
-    assert "not in force" not in det.text()
-    assert "distance" in sim.text().split("reached the target")[-1]
+    if lockstep:
+        assert "not in force" not in det.text()
 
 
 # --- item 17 ---------------------------------------------------------------------------------
