@@ -12,9 +12,9 @@ import contextlib
 import importlib
 import threading
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
-from typing import Any, TypeVar
+from typing import Any
 
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.exceptions import ParameterUninitializedException
@@ -26,11 +26,10 @@ from rclpy.subscription import Subscription
 from lbcs_ros.bag import BagError
 from lbcs_ros.bag.recording import DEFAULT_EXCLUDE
 from lbcs_ros.bag.writer import COMPRESSIONS
-from lbcs_ros.ros.params import NodeParameters, StartupError
-from lbcs_ros.ros.runner import StopSignals
+from lbcs_ros.ros.params import NodeParameters
+from lbcs_ros.ros.runner import StopSignals, spin_until
 
-N = TypeVar("N", bound=Node)
-
+SpinOnce = Callable[[float], None]  # spin_once(timeout)
 MAX_QUEUE_DEPTH = 1_000_000  # queue_depth of the recorder and the player
 MAX_RATE = 1e6  # playback speed factors up to this
 MAX_SECONDS = 1e9  # start_offset: about 31 years of bag
@@ -153,19 +152,6 @@ class PlayerParameters:
                    queue_depth=depth)
 
 
-def bag_node(cls: Callable[[], N]) -> Callable[[], N]:
-    """`cls` for `run_node`: a bad parameter (`StartupError`) as its one-line BagError."""
-
-    def make() -> N:
-        try:
-            return cls()
-        except StartupError as exc:
-            where, _, reason = str(exc).partition(": ")
-            raise BagError(where, reason) from None
-
-    return make
-
-
 def message_class(msgtype: str) -> Any:
     """The Python class of ``pkg/msg/Type`` (raises ImportError/AttributeError if absent)."""
     pkg, ns, name = msgtype.split("/")
@@ -181,6 +167,30 @@ def take_queued(sub: Subscription) -> Iterator[tuple[Any, Any]]:
         if taken is None:
             return
         yield taken
+
+
+def record_until(node: Node, stop: StopSignals, drain: Callable[[SpinOnce], None],
+                 subs: Iterable[Subscription]) -> None:
+    """The recorder's run: spin `node` until `stop`, `drain` what is still on its way, then
+    take every message still queued on `subs` through its callback. The middleware has
+    acknowledged those to their publishers, so they are the bag's however far a starved
+    process fell behind (a wait for a quiet spell alone would end with them untaken). The
+    executor is shut down at the end: left to the garbage collector after rclpy's shutdown,
+    its __del__ prints a traceback."""
+    executor = SingleThreadedExecutor(context=node.context)
+    executor.add_node(node)
+
+    def spin_once(timeout: float) -> None:
+        executor.spin_once(timeout_sec=timeout)
+
+    try:
+        spin_until(spin_once, stop)
+        drain(spin_once)
+        for sub in list(subs):
+            for data, info in take_queued(sub):
+                sub.callback(data, info)
+    finally:
+        executor.shutdown()
 
 
 @contextlib.contextmanager
