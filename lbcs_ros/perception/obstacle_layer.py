@@ -175,6 +175,7 @@ class ObstacleLayer:
     a wall lands in the wall's cell or, by the range's noise, just in front of it. Every
     point of a cell left out so lies within sqrt 2 * known_margin * resolution of a known
     cell: a plan with at least that margin around the map's obstacles stays clear of it.
+    `know` adds cells known later (a map that came on a topic) to those it was made with.
     """
 
     def __init__(self, shape: tuple[int, int], resolution: float,
@@ -196,8 +197,20 @@ class ObstacleLayer:
                 or known_margin < 0:
             raise ScenarioError("obstacle_layer.known_margin", f"must be an integer >= 0 "
                                 f"(cells), got {known_margin!r}")
+        self.known_margin = known_margin
+        self.made_known = self.known  # known when made; `know` adds to these
         self.near_known = dilated(self.known, known_margin)
         self.cover = cover
+
+    def know(self, cells: np.ndarray) -> None:
+        """(rows, cols) bool: cells known beyond those the layer was made with (a map's
+        covering disks); they replace those of the call before (a new or moved map)."""
+        cells = np.asarray(cells, dtype=bool)
+        if cells.shape != self.marked.shape:
+            raise ScenarioError("obstacle_layer.known", f"must have the layer's shape "
+                                f"{self.marked.shape}, got {cells.shape}")
+        self.known = self.made_known | cells
+        self.near_known = dilated(self.known, self.known_margin)
 
     @classmethod
     def around(cls, centre: tuple[float, float], half_width: float, resolution: float

@@ -71,7 +71,8 @@ class Plan:
     """A plan in force from odom stamp `ident` (ns; 0 = the scenario's own plan).
 
     `start` is the pose it was planned from and `goal` its target: the inputs of
-    `plan_scenario`, which is all a follower needs to rebuild it.
+    `plan_scenario`, which is all a follower needs to rebuild it. `map_disks` are the map's
+    covering disks in odom among `obstacles` (the detector's scan layer knows them).
     """
 
     ident: int
@@ -79,6 +80,7 @@ class Plan:
     start: State
     goal: tuple[float, float]
     obstacles: FloatArray = field(default_factory=lambda: NO_DISKS)  # beyond the scenario's
+    map_disks: FloatArray = field(default_factory=lambda: NO_DISKS)
 
 
 def with_obstacles(scenario: Scenario, disks: FloatArray) -> Scenario:
@@ -222,14 +224,15 @@ class GoalPlanner:
         view = self.view
         goal = view.goal_in_odom(transform)
         x, y = self.base.target if goal is None else goal
-        extra = np.vstack((view.disks_in_odom(transform), self.sensed))
+        map_disks = view.disks_in_odom(transform)
+        extra = np.vstack((map_disks, self.sensed))
         try:
             planned = plan_scenario(with_obstacles(self.base, extra), pose, (x, y))
         except ScenarioError as exc:
             return Verdict(False, f"{where}: refused: {exc}")
         took = time.perf_counter() - began
         view.used = transform
-        self.pending = Plan(0, planned, pose, (x, y), extra)
+        self.pending = Plan(0, planned, pose, (x, y), extra, map_disks)
         self._planned_at = at
         self._pending_since = time.monotonic()
         path = planned.plan

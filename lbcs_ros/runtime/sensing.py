@@ -46,15 +46,18 @@ def default_resolution(scenario: Scenario) -> float:
     return max(0.05, scenario.robot_radius / CELLS_PER_RADIUS)
 
 
-def world_layer(scenario: Scenario, resolution: float | None = None) -> ObstacleLayer:
+def world_layer(scenario: Scenario, resolution: float | None = None,
+                known_margin: int | None = None) -> ObstacleLayer:
     """An obstacle layer covering what the lidar can see of the scenario's world.
 
     With a map: aligned with the map's grid (its occupied cells known). Without: a square
-    of its own around start, target and every disk, grown by the lidar's range."""
+    of its own around start, target and every disk, grown by the lidar's range.
+    `known_margin` (cells) defaults to 1 with a map or a noisy lidar, else 0."""
     if scenario.world_map is not None:
         grid = scenario.world_map.grid()
         known = grid.blocked(scenario.world_map.unknown_is_occupied)
-        return ObstacleLayer(known.shape, grid.resolution, grid.origin[:2], known=known)
+        return ObstacleLayer(known.shape, grid.resolution, grid.origin[:2], known=known,
+                             known_margin=1 if known_margin is None else known_margin)
     res = default_resolution(scenario) if resolution is None else float(resolution)
     reach = scenario.lidar.range_max if scenario.lidar is not None else 0.0
     disks = np.vstack((scenario.obstacles, scenario.unknown_obstacles)).reshape(-1, 3)
@@ -68,8 +71,9 @@ def world_layer(scenario: Scenario, resolution: float | None = None) -> Obstacle
     # The cells the known disks meet are known: a return from a known disk is not new.
     # Without noise a return lies on the disk, in such a cell, so no margin is needed.
     noisy = scenario.lidar is not None and scenario.lidar.noise_std > 0.0
+    margin = int(noisy) if known_margin is None else known_margin
     return ObstacleLayer(own.marked.shape, res, own.origin,
-                         known=disk_cells(scenario.obstacles, own), known_margin=int(noisy))
+                         known=disk_cells(scenario.obstacles, own), known_margin=margin)
 
 
 def disk_cells(disks: FloatArray, layer: ObstacleLayer) -> np.ndarray:
@@ -206,6 +210,16 @@ class Sensing:
             self.found = self.layer.disks()
             self._world = None
         return SensedScan(result, bool(result.replan))  # (b)
+
+    def relearn(self) -> None:
+        """The layer's known cells changed (`ObstacleLayer.know`): the disks found again."""
+        remembered = self.watch.remembered
+        if remembered is not None:
+            remembered &= ~self.layer.near_known
+            self.found = self.layer.disks(np.argwhere(remembered))
+        else:
+            self.found = self.layer.disks()
+        self._world = None
 
     def progress(self, x: float, y: float) -> None:
         """The robot is at (x, y): the pieces of the plan before the one nearest it are
