@@ -161,7 +161,9 @@ def plan_follower(path: Source, scenario: Scenario, topics: Topics = Topics(),
                 else:
                     inputs = plan_inputs(m)
                     if inputs is not None:
-                        whole = (*inputs, NO_DISKS) if parts is None else parts.path(*inputs)
+                        ident, start, goal, radius = inputs
+                        whole = ((ident, start, goal, NO_DISKS, radius) if parts is None
+                                 else parts.path(*inputs))
             except (AttributeError, TypeError, ValueError, OverflowError) as exc:
                 raise BagError(topic, f"{reader.topics[topic].msgtype} is not what a run "
                                f"records here ({type(exc).__name__}: {exc})") from None

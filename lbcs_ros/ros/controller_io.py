@@ -148,9 +148,9 @@ class PlanInputsIn:
     def follow(self, whole: tuple | None) -> None:
         if whole is None:
             return  # the other half of the plan is on its way
-        ident, start, goal, disks = whole
+        ident = whole[0]
         try:
-            ready = self.node.path.plans.add_plan(ident, start, goal, disks)
+            ready = self.node.path.plans.add_plan(*whole)
         except ScenarioError as exc:
             self.node.get_logger().error(
                 f"lbcs/plan of t = {ident * 1e-9:.3f} s: cannot follow it: {exc} (do the "

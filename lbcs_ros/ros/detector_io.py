@@ -61,7 +61,8 @@ def declare_detector(node: LandmarkDetector) -> QoSProfile:
     node.planner = GoalPlanner(scenario, node.frame, map_frame, node.buffer)
     node.planner.tolerance = params.declare(
         "map_tolerance", 0.05, "plan again when map -> odom moved the goal in map or the "
-        "map's disks this far in odom (m; keep it below the clearance planned with)",
+        "map's disks this far in odom; a goal in map is planned with the target radius less "
+        "this (m; keep it below the clearance planned with)",
         lo=0.0, hi=100.0, lo_open=True,
         on_change=lambda v: setattr(node.planner, "tolerance", v))
     node.map_topic = str(params.declare(

@@ -34,7 +34,8 @@ _MAX_CHORD = 0.1  # m: arcs of the path as chords this long at most
 
 def path_message(plan: Plan, frame: str) -> Path:
     """The plan as a Path stamped with its id: the first pose is the pose it was planned
-    from (heading included), the last the goal; each pose between faces along the path."""
+    from (heading included), the last the goal (z: the plan's target radius when not the
+    scenario's, else 0); each pose between faces along the path."""
     path = plan.scenario.plan
     assert path is not None, "a plan without a path"
     points = path.polyline(_MAX_CHORD)
@@ -56,6 +57,7 @@ def path_message(plan: Plan, frame: str) -> Path:
         o = pose.pose.orientation
         o.x, o.y, o.z, o.w = yaw_to_quaternion(yaw)
         msg.poses.append(pose)
+    msg.poses[-1].pose.position.z = float(plan.target_radius)
     return msg
 
 

@@ -23,14 +23,17 @@ The landmark detector plans; every other node follows its plans. The protocol:
   own plan: its file landmarks, or the landmarks planned at start-up when its planning is
   enabled (every node plans those itself, from the same file, to the same result).
 - On adopting a plan the detector publishes it on `lbcs/plan` (nav_msgs/Path stamped with
-  its id; the poses are the path, from the pose it was planned from to the goal). For every
+  its id; the poses are the path, from the pose it was planned from to the goal; the last
+  pose's z is the target radius it was planned with when not the scenario's, else 0: a
+  goal kept in map is planned with the radius less `map_tolerance`, `kept_radius`). For every
   odom k it publishes the action landmark k and `lbcs/plan_stamp` k
   (sensor_msgs/TimeReference: header.stamp k, time_ref the id of the plan it selected with).
 - Every plan the detector publishes has its obstacles on `lbcs/obstacles`, stamped with the
   plan's id: the disks (odom) it was planned among beyond the scenario's own (the map's,
   the scan's; none is an empty list), reliable and transient local like the plan.
 - A follower rebuilds a plan from its Path and its obstacles: `plan_scenario(its scenario
-  with those disks (`with_obstacles`), first pose, last pose)` is deterministic, so the
+  with that target radius and those disks (`follow_plan`), first pose, last pose)` is
+  deterministic, so the
   landmarks are the detector's to the bit (and the alphas its own gains' ones), and the
   potentials (24) and the guard take exactly the disks it was planned among.
 - The controller answers stamp k only with the plan that stamp's action landmark was
@@ -60,18 +63,21 @@ from lbcs_ros.runtime.map_frame import NO_DISKS, FramedGoal, MapView
 from lbcs_ros.runtime.stamps import stamp_ns
 from lbcs_ros.scenario import Scenario
 
-__all__ = ["FramedGoal", "GoalPlanner", "Plan", "PlanInputs", "Verdict", "follow_plan",
-           "obstacles_inputs", "plan_inputs", "with_obstacles"]
+__all__ = ["FramedGoal", "GoalPlanner", "Plan", "PlanInputs", "Verdict", "aimed",
+           "follow_plan", "kept_radius", "obstacles_inputs", "plan_inputs", "with_obstacles"]
 
 PLAN_HISTORY = 10  # plans a late or slow follower can still get from lbcs/plan
+# A goal kept in map is planned with at least this share of the target radius (kept_radius).
+MIN_TARGET_SHARE = 0.5
 
 
 @dataclass(frozen=True)
 class Plan:
     """A plan in force from odom stamp `ident` (ns; 0 = the scenario's own plan).
 
-    `start` is the pose it was planned from and `goal` its target: the inputs of
-    `plan_scenario`, which is all a follower needs to rebuild it. `map_disks` are the map's
+    `start` is the pose it was planned from and `goal` its target (with `target_radius`
+    when it is not the scenario's, 0 else): the inputs of `plan_scenario`, which is all a
+    follower needs to rebuild it. `map_disks` are the map's
     covering disks in odom among `obstacles` (the detector's scan layer knows them).
     """
 
@@ -81,6 +87,7 @@ class Plan:
     goal: tuple[float, float]
     obstacles: FloatArray = field(default_factory=lambda: NO_DISKS)  # beyond the scenario's
     map_disks: FloatArray = field(default_factory=lambda: NO_DISKS)
+    target_radius: float = 0.0  # planned with, when not the scenario's (a goal in map)
 
 
 def with_obstacles(scenario: Scenario, disks: FloatArray) -> Scenario:
@@ -104,24 +111,50 @@ def with_obstacles(scenario: Scenario, disks: FloatArray) -> Scenario:
 
 
 class PlanInputs(NamedTuple):
-    """What a follower rebuilds a plan from: the pose it was planned from, its goal, and
-    the disks (odom) beyond the scenario's it was planned among (lbcs/obstacles)."""
+    """What a follower rebuilds a plan from: the pose it was planned from, its goal, the
+    disks (odom) beyond the scenario's it was planned among (lbcs/obstacles), and the target
+    radius it was planned with when not the scenario's (0: the scenario's)."""
 
     start: State
     goal: tuple[float, float]
     obstacles: FloatArray = NO_DISKS
+    target_radius: float = 0.0
 
     def key(self) -> tuple[object, ...]:
         """Equal for the same inputs (the disks by their bytes)."""
         d = np.ascontiguousarray(self.obstacles, dtype=float)
-        return (tuple(self.start), tuple(self.goal), d.shape, d.tobytes())
+        return (tuple(self.start), tuple(self.goal), d.shape, d.tobytes(),
+                float(self.target_radius))
+
+
+def aimed(scenario: Scenario, target_radius: float) -> Scenario:
+    """`scenario` with a plan's target radius (0: its own)."""
+    if target_radius > 0.0:
+        return replace(scenario, target_radius=float(target_radius))
+    return scenario
+
+
+def kept_radius(radius: float, tolerance: float) -> tuple[float, str]:
+    """The target radius to plan a goal kept in map with, and a line when it is floored.
+
+    Its plan is made again only once map -> odom moved the goal more than `tolerance` in
+    odom, so the goal is up to `tolerance` from where the plan has it: arriving within
+    radius - tolerance of that is arriving within `radius` of the goal in map. The radius
+    is never below MIN_TARGET_SHARE of the scenario's (a target the controller still
+    reaches); then the bound is that plus `tolerance`, said in the line."""
+    floor = MIN_TARGET_SHARE * radius
+    if radius - tolerance >= floor:
+        return radius - tolerance, ""
+    return floor, (f"target radius {radius:g} m too small for map_tolerance {tolerance:g} m:"
+                   f" planned with {floor:g} m, so within {floor + tolerance:g} m of the goal "
+                   "in map")
 
 
 def follow_plan(scenario: Scenario, inputs: PlanInputs) -> Scenario:
     """The detector's plan of `inputs`, rebuilt among the scenario's listed obstacles and
-    the plan's own: deterministic, so the same to the bit."""
-    return plan_scenario(with_obstacles(scenario, inputs.obstacles), inputs.start,
-                         inputs.goal)
+    the plan's own, with its target radius: deterministic, so the same to the bit."""
+    return plan_scenario(with_obstacles(aimed(scenario, inputs.target_radius),
+                                        inputs.obstacles), inputs.start, inputs.goal)
 
 
 class Verdict(NamedTuple):
@@ -226,13 +259,16 @@ class GoalPlanner:
         x, y = self.base.target if goal is None else goal
         map_disks = view.disks_in_odom(transform)
         extra = np.vstack((map_disks, self.sensed))
+        radius, floored = 0.0, ""
+        if view.goal is not None and view.goal.frame == self.map_frame:
+            radius, floored = kept_radius(self.base.target_radius, self.tolerance)
         try:
-            planned = plan_scenario(with_obstacles(self.base, extra), pose, (x, y))
+            planned = follow_plan(self.base, PlanInputs(pose, (x, y), extra, radius))
         except ScenarioError as exc:
             return Verdict(False, f"{where}: refused: {exc}")
         took = time.perf_counter() - began
         view.used = transform
-        self.pending = Plan(0, planned, pose, (x, y), extra, map_disks)
+        self.pending = Plan(0, planned, pose, (x, y), extra, map_disks, radius)
         self._planned_at = at
         self._pending_since = time.monotonic()
         path = planned.plan
@@ -240,7 +276,7 @@ class GoalPlanner:
         to = f" to ({x:.3f}, {y:.3f}) in {self.frame}" if (x, y) != self._given() else ""
         return Verdict(True, f"{where}: planned{to} from ({pose[0]:.3f}, {pose[1]:.3f}) in "
                              f"{took * 1e3:.1f} ms: {len(planned.landmarks)} landmarks{length}; "
-                             "in force from the next odom")
+                             f"in force from the next odom{'; ' if floored else ''}{floored}")
 
     def plan_check(self) -> list[str]:
         """What the plan check found wrong with the accepted goal's plan (it still runs)."""
@@ -353,16 +389,17 @@ class GoalPlanner:
         return adopted
 
 
-def plan_inputs(msg: Any) -> tuple[int, State, tuple[float, float]] | None:
-    """(id, start pose, goal) of an lbcs/plan Path (any decoding of nav_msgs/Path: a node's
-    message or a bag's); None if it has no poses."""
+def plan_inputs(msg: Any) -> tuple[int, State, tuple[float, float], float] | None:
+    """(id, start pose, goal, target radius) of an lbcs/plan Path (any decoding of
+    nav_msgs/Path: a node's message or a bag's; the last pose's z is the target radius, 0
+    for the scenario's); None if it has no poses."""
     if not msg.poses:
         return None
     first, last = msg.poses[0].pose, msg.poses[-1].pose
     q = first.orientation
     start = (first.position.x, first.position.y, quaternion_to_yaw(q.x, q.y, q.z, q.w))
     return (stamp_ns(msg.header.stamp), start,
-            (last.position.x, last.position.y))
+            (last.position.x, last.position.y), float(last.position.z))
 
 
 def obstacles_inputs(msg: Any) -> tuple[int, FloatArray]:

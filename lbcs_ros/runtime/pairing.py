@@ -29,6 +29,8 @@ from lbcs_ros.runtime.map_frame import NO_DISKS
 MEMORY = 1000  # stamps remembered while pairing, and answered
 Odom = TypeVar("Odom")  # what an odom brings (the message and its pose)
 A = TypeVar("A")  # what answered it (the command sent)
+# A plan's two messages paired: id, start, goal, disks, target radius (PlanParts).
+Whole = tuple[int, State, tuple[float, float], FloatArray, float]
 
 
 class Ready(NamedTuple):
@@ -75,10 +77,11 @@ class PlanFollower:
         self.systems = {ident: self.build(inputs) for ident, inputs in self.inputs.items()}
 
     def add_plan(self, ident: int, start: State, goal: tuple[float, float],
-                 obstacles: FloatArray = NO_DISKS) -> list[Ready]:
-        """A plan from lbcs/plan and its lbcs/obstacles; raises ScenarioError if it cannot
-        be rebuilt here."""
-        inputs = PlanInputs(start, goal, obstacles)
+                 obstacles: FloatArray = NO_DISKS, target_radius: float = 0.0
+                 ) -> list[Ready]:
+        """A plan from lbcs/plan (with its target radius, 0: the scenario's) and its
+        lbcs/obstacles; raises ScenarioError if it cannot be rebuilt here."""
+        inputs = PlanInputs(start, goal, obstacles, target_radius)
         known = self.inputs.get(ident)
         if ident == 0 or (known is not None and known.key() == inputs.key()):
             return []  # the scenario's own, or one heard before (transient local)
@@ -149,26 +152,26 @@ class PlanParts:
     transient local), in either order. The last `PLAN_HISTORY` ids of each are kept."""
 
     def __init__(self) -> None:
-        self.paths: OrderedDict[int, tuple[State, tuple[float, float]]] = OrderedDict()
+        self.paths: OrderedDict[int, tuple[State, tuple[float, float], float]] = OrderedDict()
         self.disks: OrderedDict[int, FloatArray] = OrderedDict()
 
-    def path(self, ident: int, start: State, goal: tuple[float, float]
-             ) -> tuple[int, State, tuple[float, float], FloatArray] | None:
-        self.paths[ident] = (start, goal)
+    def path(self, ident: int, start: State, goal: tuple[float, float],
+             target_radius: float = 0.0) -> Whole | None:
+        self.paths[ident] = (start, goal, target_radius)
         bound(self.paths, PLAN_HISTORY)
         return self._pair(ident)
 
-    def obstacles(self, ident: int, disks: FloatArray
-                  ) -> tuple[int, State, tuple[float, float], FloatArray] | None:
+    def obstacles(self, ident: int, disks: FloatArray) -> Whole | None:
         self.disks[ident] = disks
         bound(self.disks, PLAN_HISTORY)
         return self._pair(ident)
 
-    def _pair(self, ident: int) -> tuple[int, State, tuple[float, float], FloatArray] | None:
+    def _pair(self, ident: int) -> Whole | None:
+        """(id, start, goal, disks, target radius): `PlanFollower.add_plan`'s arguments."""
         if ident not in self.paths or ident not in self.disks:
             return None
-        start, goal = self.paths.pop(ident)
-        return ident, start, goal, self.disks.pop(ident)
+        start, goal, radius = self.paths.pop(ident)
+        return ident, start, goal, self.disks.pop(ident), radius
 
 
 class Answer(NamedTuple, Generic[A]):

@@ -126,7 +126,7 @@ def test_goals_mid_run_reached_refused_ones_keep_it_and_a_late_reader_gets_the_p
     ros.spin_until(lambda: any(ident(p) > 0 for p in plans), what="the goal's plan")
     assert ident(plans[0]) == 0  # the start-up plan of the file (planning enabled)
     (new,) = [p for p in plans if ident(p) > 0]
-    s, start, target = plan_inputs(new)
+    s, start, target, _ = plan_inputs(new)
     assert s == round(31 * DT * 1e9) and target == GOAL
 
     # At step 80, on the way to it: goals that are refused.

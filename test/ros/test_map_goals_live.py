@@ -112,16 +112,16 @@ def test_a_goal_in_map_is_reached_there_while_map_to_odom_drifts(
         ros_tf: RosHarness, tmp_path: Path) -> None:
     """map -> odom slides 2.2 cm/s and turns 0.004 rad/s: planned again each time that moved
     the goal more than map_tolerance (1 cm) in odom, so the robot ends where the goal is in
-    map at the end, not where it was at the start. The target is reached around the goal as
-    last planned, which is at most map_tolerance (and what it moved in the last step) from
-    where the goal is now: that is the bound in map coordinates."""
+    map at the end, not where it was at the start. The goal as last planned is at most
+    map_tolerance from where it is now, and it is planned with the target radius less
+    map_tolerance: so the robot ends within the radius of the goal in map."""
     tolerance = 0.01
     map_odom = MapOdom(Pose2D(1.0, 0.5, 0.3), (0.02, -0.01, 0.004))
     log, odom = run_to_goal(ros_tf, tmp_path, map_odom, tolerance)
     radius = load_scenario(tmp_path / "world.yaml").target_radius
     distance = distance_in_map(map_odom, odom)
     print(f"drift: {distance:.4f} m from the goal in map (radius {radius:g} m)")
-    assert distance <= radius + tolerance, log
+    assert distance <= radius, log
     assert log.count("planned again (map -> odom moved it") >= 3, log
     # The goal moved in odom by several tolerances over the run: followed, not left behind.
     first, last = (map_odom.at(t).inverse().apply(np.array([GOAL_IN_MAP]))[0]

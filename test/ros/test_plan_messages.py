@@ -33,7 +33,8 @@ def test_a_plan_rebuilt_from_its_path_message_is_the_detectors_to_the_bit(world)
     plan = planner.odom(DT_NS, (1.0, -1.4, 2.5))
     msg = path_message(plan, "odom")
     assert msg.header.frame_id == "odom" and msg.header.stamp.nanosec == DT_NS
-    ident, start, goal = plan_inputs(msg)
+    ident, start, goal, radius = plan_inputs(msg)
+    assert radius == 0.0  # a goal in odom: the scenario's target radius
     assert ident == plan.ident and start[:2] == plan.start[:2] and goal == GOAL
     assert start[2] == pytest.approx(2.5, abs=1e-12)
     rebuilt = plan_scenario(world, start, goal)
@@ -79,5 +80,35 @@ def test_a_plans_obstacles_round_trip_and_pair_with_its_path_in_either_order(wor
 
 def plan_inputs_of(path, disks):
     from lbcs_ros.runtime.goals import PlanInputs
-    _, start, goal = path
-    return PlanInputs(start, goal, disks)
+    _, start, goal, radius = path
+    return PlanInputs(start, goal, disks, radius)
+
+
+def test_a_goal_in_maps_target_radius_goes_with_its_path_to_the_follower(world) -> None:
+    """A goal kept in map is planned with the radius less map_tolerance: the Path carries
+    that radius (the last pose's z), so the controller and `lbcs bag check-controller`
+    (both `PlanParts` -> `PlanFollower.add_plan`) rebuild the same plan."""
+    pytest.importorskip("rclpy")
+    from lbcs_ros.perception.transforms import Pose2D, TransformBuffer
+    from lbcs_ros.ros.plan_messages import obstacles_message, path_message
+    from lbcs_ros.runtime.goals import follow_plan, obstacles_inputs, plan_inputs
+    from lbcs_ros.runtime.pairing import PlanFollower, PlanParts
+
+    buffer = TransformBuffer()
+    buffer.set("map", "odom", 0, Pose2D(1.5, -1.0, 0.5), static=True)
+    planner = GoalPlanner(world, "odom", "map", buffer, tolerance=0.1)
+    planner.odom(0, world.start)
+    assert planner.goal(1, "map", 0.0, 6.0).accepted
+    plan = planner.odom(DT_NS, world.start)
+    assert plan.scenario.target_radius == pytest.approx(world.target_radius - 0.1)
+    parts = PlanParts()
+    parts.path(*plan_inputs(path_message(plan, "odom")))
+    whole = parts.obstacles(*obstacles_inputs(obstacles_message(plan, "odom")))
+    assert whole is not None and whole[4] == plan.target_radius
+    built = []
+    follower = PlanFollower(lambda inputs: built.append(
+        None if inputs is None else follow_plan(world, inputs)) or world.build_system())
+    follower.add_plan(*whole)
+    rebuilt = built[-1]
+    assert rebuilt.target_radius == plan.scenario.target_radius
+    assert np.array_equal(rebuilt.landmarks, plan.scenario.landmarks)

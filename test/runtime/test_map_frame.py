@@ -76,6 +76,37 @@ def test_a_drifting_map_to_odom_replans_past_the_tolerance_only(world) -> None:
     np.testing.assert_allclose(plan.goal, in_odom(moved, 0.0, 6.0), atol=1e-12)
 
 
+def test_a_goal_kept_in_map_is_planned_with_the_radius_less_the_tolerance(world) -> None:
+    """The plan in force has the goal up to map_tolerance from where it is in map: planned
+    with radius - tolerance, arriving there is arriving within the radius in map; the
+    follower rebuilds that plan, with that radius, to the bit."""
+    buffer = TransformBuffer()
+    buffer.set("map", "odom", 0, MAP_ODOM, static=True)
+    planner = GoalPlanner(world, "odom", "map", buffer, tolerance=0.05)
+    planner.odom(0, world.start)
+    verdict = planner.goal(1, "map", 0.0, 6.0)
+    assert verdict.accepted and "too small" not in verdict.text
+    plan = planner.odom(DT_NS, world.start)
+    r = world.target_radius
+    assert plan.target_radius == plan.scenario.target_radius == pytest.approx(r - 0.05)
+    assert plan.scenario.build_system().target_radius == pytest.approx(r - 0.05)
+    rebuilt = follow_plan(world, plan_inputs_of(plan))
+    assert np.array_equal(rebuilt.landmarks, plan.scenario.landmarks)
+    assert rebuilt.target_radius == plan.scenario.target_radius
+    # A tolerance the radius cannot take: floored at half of it, said in the line.
+    planner.tolerance = 0.4
+    again = planner.again("a test")
+    assert again is not None and again.accepted
+    assert again.text.endswith(f"; target radius {r:g} m too small for map_tolerance 0.4 m: "
+                               f"planned with {r / 2:g} m, so within {r / 2 + 0.4:g} m of "
+                               "the goal in map")
+    assert planner.odom(2 * DT_NS, world.start).target_radius == r / 2
+    # A goal in odom is not moved by map -> odom: its own radius.
+    assert planner.goal(2, "odom", 0.0, 6.0).accepted
+    plan = planner.odom(3 * DT_NS, world.start)
+    assert plan.target_radius == 0.0 and plan.scenario.target_radius == r
+
+
 def test_goals_in_odom_never_look_at_tf(world) -> None:
     planner = GoalPlanner(world, "odom", "map", TransformBuffer())
     planner.odom(0, world.start)
@@ -109,7 +140,7 @@ def test_the_map_disks_move_with_map_to_odom_and_the_follower_plans_among_them(w
 
 
 def plan_inputs_of(plan: Plan) -> PlanInputs:
-    return PlanInputs(plan.start, plan.goal, plan.obstacles)
+    return PlanInputs(plan.start, plan.goal, plan.obstacles, plan.target_radius)
 
 
 def test_with_obstacles_takes_beta_found_and_needs_one(world) -> None:

@@ -26,7 +26,7 @@ from lbcs_ros.ros.poses import seconds_to_stamp
 from lbcs_ros.ros.qos import STREAM_QOS
 from lbcs_ros.ros.runner import CallbackTimes, retimed, run_node, timed
 from lbcs_ros.ros.simulator_io import SimulatorOutputs, declare_simulator
-from lbcs_ros.runtime.goals import plan_inputs
+from lbcs_ros.runtime.goals import aimed, plan_inputs
 from lbcs_ros.runtime.lockstep import UnstampedAnswers
 from lbcs_ros.runtime.plant import Plant
 from lbcs_ros.runtime.safety import ZERO_TWIST, finite_twist
@@ -140,9 +140,9 @@ class Simulator(Node):
         inputs = plan_inputs(msg)
         if inputs is None or inputs[0] <= self.plan_ident:
             return  # the scenario's own plan, or not newer than the one followed
-        ident, start, goal = inputs
+        ident, start, goal, radius = inputs
         try:
-            planned = plan_scenario(self.params.scenario, start, goal)
+            planned = plan_scenario(aimed(self.params.scenario, radius), start, goal)
         except ScenarioError as exc:
             self.get_logger().error(f"lbcs/plan of t = {ident * 1e-9:.3f} s: {exc}")
             return
