@@ -145,9 +145,9 @@ class Scenario:
         """Simulate with the file's integration settings unless overridden."""
         return build.run(self, mode, dt, t_final)
 
-    def to_mapping(self) -> dict[str, Any]:
+    def to_mapping(self, map_by_file: bool = False) -> dict[str, Any]:
         """This scenario as a mapping `parse_scenario` accepts (`serialise.to_mapping`)."""
-        return serialise.to_mapping(self)
+        return serialise.to_mapping(self, map_by_file)
 
     def world(self) -> dict[str, Any]:
         """The resolved world as plain data (JSON), for CSV headers, bags and plots."""

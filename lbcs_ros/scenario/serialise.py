@@ -17,11 +17,14 @@ if TYPE_CHECKING:  # the scenario's methods call these; typing only, no import c
 _WORLD_CAR = ("eta", "l", "phi_max", "v_max", "steering")
 
 
-def to_mapping(scenario: Scenario) -> dict[str, Any]:
+def to_mapping(scenario: Scenario, map_by_file: bool = False) -> dict[str, Any]:
     """This scenario as a mapping `parse_scenario` accepts, random worlds resolved.
 
     Recordings carry it (topic lbcs/scenario), so a bag can be replayed through the
-    same closed loop it was made with.
+    same closed loop it was made with. A map's covering disks are listed among the
+    obstacles; with `map_by_file`, its `map:` section (the file's absolute path) is kept
+    instead, so the parsed scenario tells its listed obstacles from the map's as the nodes
+    do (a plan's own map disks replace the scenario's: `runtime.goals.with_obstacles`).
     """
     g = scenario.gains
     gains: dict[str, Any] = {"mu": g.mu, "varphi": g.varphi, "gamma": g.gamma,
@@ -30,17 +33,22 @@ def to_mapping(scenario: Scenario) -> dict[str, Any]:
         gains["alpha"] = list(g.alpha)
     else:
         gains["lambda"] = g.lam
-    if len(scenario.obstacles) or scenario.moving_obstacles:
+    if map_by_file and scenario.world_map is not None:
+        gains["beta"] = g.beta[0]  # one beta with a map (`parse`), the map's disks' too
+    elif len(scenario.obstacles) or scenario.moving_obstacles:
         gains["beta"] = list(g.beta)
     elif scenario.lidar is not None:
         gains["beta"] = g.beta_found
     i = scenario.integration
+    listed = scenario.obstacles
+    if map_by_file and scenario.world_map is not None:
+        listed = listed[:len(listed) - len(scenario.world_map.disks())]
     out: dict[str, Any] = {
         "name": scenario.name, "description": scenario.description, "model": scenario.model,
         "rule": scenario.rule, "start": list(scenario.start),
         "target": {"position": list(scenario.target), "radius": scenario.target_radius},
         "robot_radius": scenario.robot_radius,
-        "landmarks": scenario.landmarks.tolist(), "obstacles": scenario.obstacles.tolist(),
+        "landmarks": scenario.landmarks.tolist(), "obstacles": listed.tolist(),
         "gains": gains,
         "integration": {"mode": i.mode, "dt": i.dt, "t_final": i.t_final,
                         "safe_fraction": i.safe_fraction, "stop_at_target": i.stop_at_target},
@@ -68,6 +76,8 @@ def to_mapping(scenario: Scenario) -> dict[str, Any]:
     if scenario.detection is not None:
         out["detection"] = {"range": scenario.detection.range_,
                             "half_angle": scenario.detection.half_angle}
+    if map_by_file and scenario.world_map is not None:
+        out["map"] = scenario.world_map.to_mapping()
     if scenario.lidar is not None:  # only then: recordings of runs without it stay as they were
         out["lidar"] = scenario.lidar.to_mapping()
         if len(scenario.unknown_obstacles):

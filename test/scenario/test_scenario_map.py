@@ -71,3 +71,23 @@ def test_simulate_and_plot_a_map_scenario(tmp_path: Path) -> None:
     assert main(["simulate", str(_write(tmp_path)), "--out", str(out), "--quiet"]) == 0
     assert main(["plot", str(out), "--out", str(figure)]) == 0
     assert figure.stat().st_size > 10_000
+
+
+def test_by_file_the_mapping_keeps_the_map_apart_from_the_listed_obstacles(
+        tmp_path: Path) -> None:
+    """lbcs/scenario carries it so: a replay tells the map's disks from the listed ones, as
+    the nodes do (a plan's own map disks replace the scenario's)."""
+    from lbcs_ros.runtime.goals import with_obstacles
+    from lbcs_ros.scenario import parse_scenario
+
+    scenario = load_scenario(_write(tmp_path))
+    mapping = scenario.to_mapping(map_by_file=True)
+    assert len(mapping["obstacles"]) == 1 and mapping["map"]["file"] == scenario.world_map.file
+    again = parse_scenario(mapping, source="<recorded>")
+    np.testing.assert_array_equal(again.obstacles, scenario.obstacles)
+    assert again.gains.beta == scenario.gains.beta
+    disks = scenario.world_map.disks()
+    np.testing.assert_array_equal(with_obstacles(again, disks).obstacles,
+                                  with_obstacles(scenario, disks).obstacles)
+    inline = parse_scenario(scenario.to_mapping(), source="<recorded>")  # the map inlined
+    assert len(with_obstacles(inline, disks).obstacles) == len(scenario.obstacles) + len(disks)

@@ -93,7 +93,8 @@ class LandmarkDetector(Node):
             self.publish_scenario()
 
     def publish_scenario(self) -> None:
-        self.scenario_pub.publish(String(data=json.dumps(self.planner.base.to_mapping())))
+        # by file: a replay tells the map's disks from the listed ones, as the nodes do
+        self.scenario_pub.publish(String(data=json.dumps(self.planner.base.to_mapping(True))))
 
     @timed
     def on_odom(self, msg: Odometry) -> None:
