@@ -188,7 +188,9 @@ def test_a_subscriber_that_fell_behind_gets_the_final_odom(ros: RosHarness,
         listener.wait(timeout=20)
     last = re.search(r"last odom (\S+)", log.read_text())
     assert last and last.group(1) != "None", log.read_text()
-    assert math.isclose(int(last.group(1)) * 1e-9, final_time(sim.text()), rel_tol=1e-5), (
+    # The final odom, or one of those a finished simulator keeps sending as it stands
+    # (a later goal is taken: docs/faults.md), never one before it.
+    assert int(last.group(1)) * 1e-9 >= final_time(sim.text()) * (1 - 1e-5), (
         log.read_text(), sim.text())
 
 
