@@ -102,11 +102,9 @@ def with_obstacles(scenario: Scenario, disks: FloatArray) -> Scenario:
     if not scenario.gains.beta_found > 0.0:
         raise ScenarioError("gains.beta", "the scenario has no obstacles, so no beta for the "
                             "map's or the scan's disks (give it an obstacle, a map or a lidar)")
-    q = len(scenario.obstacles)
-    if scenario.world_map is not None:
-        q -= len(scenario.world_map.disks())
-    beta = scenario.gains.beta[:q] + (min(scenario.gains.beta),) * len(d)
-    return replace(scenario, obstacles=np.vstack((scenario.obstacles[:q].reshape(-1, 3), d)),
+    listed = scenario.listed_obstacles.reshape(-1, 3)
+    beta = scenario.gains.beta[:len(listed)] + (min(scenario.gains.beta),) * len(d)
+    return replace(scenario, obstacles=np.vstack((listed, d)),
                    gains=replace(scenario.gains, beta=beta), world_map=None)
 
 

@@ -106,16 +106,13 @@ class TrueWorld:
             raise ScenarioError("lidar", "needed to simulate a scan")
         self.lidar = scenario.lidar
         self.sensor = scenario.lidar.sensor()
-        q = len(scenario.obstacles)
-        listed = scenario.obstacles
         self.grid: Grid | None = None
         if scenario.world_map is not None:  # the map's cells stop beams, not their cover
             grid = scenario.world_map.grid()
             self.grid = Grid(grid.blocked(scenario.world_map.unknown_is_occupied),
                              grid.resolution, grid.origin)
-            q -= len(scenario.world_map.disks())
-            listed = scenario.obstacles[:q]
-        self.disks = np.vstack((listed, scenario.unknown_obstacles)).reshape(-1, 3)
+        self.disks = np.vstack((scenario.listed_obstacles.reshape(-1, 3),
+                                scenario.unknown_obstacles)).reshape(-1, 3)
         self.rng = scenario.lidar.rng()
 
     def scan(self, pose: Pose2D, stamp_ns: int) -> LaserScan:

@@ -126,10 +126,7 @@ class SimulatedLaser:
 def own_obstacles(scenario: Scenario) -> FloatArray:
     """The scenario's obstacles without the disks covering its map (the laser sees the
     cells themselves)."""
-    obstacles = scenario.obstacles.reshape(-1, 3)
-    if scenario.world_map is None:
-        return obstacles
-    return obstacles[:len(obstacles) - len(scenario.world_map.disks())]
+    return scenario.listed_obstacles.reshape(-1, 3)
 
 
 def hidden_field(unknown: FloatArray, robot_radius: float) -> FieldData:

@@ -122,6 +122,14 @@ class Scenario:
     """Disks only the simulated world holds, found through the scan (not in `obstacles`)."""
 
     @property
+    def listed_obstacles(self) -> FloatArray:
+        """The obstacles without the disks covering the `map:` section's cells (they come
+        last in `obstacles`)."""
+        if self.world_map is None:
+            return self.obstacles
+        return self.obstacles[:len(self.obstacles) - len(self.world_map.disks())]
+
+    @property
     def plan(self) -> PlannedPath | None:
         """The planned path the landmarks lie on (None if the landmarks were not planned)."""
         return self.landmark_plan.path if self.landmark_plan is not None else None

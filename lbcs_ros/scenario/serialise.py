@@ -40,9 +40,7 @@ def to_mapping(scenario: Scenario, map_by_file: bool = False) -> dict[str, Any]:
     elif scenario.lidar is not None:
         gains["beta"] = g.beta_found
     i = scenario.integration
-    listed = scenario.obstacles
-    if map_by_file and scenario.world_map is not None:
-        listed = listed[:len(listed) - len(scenario.world_map.disks())]
+    listed = scenario.listed_obstacles if map_by_file else scenario.obstacles
     out: dict[str, Any] = {
         "name": scenario.name, "description": scenario.description, "model": scenario.model,
         "rule": scenario.rule, "start": list(scenario.start),
