@@ -15,10 +15,17 @@ time); zero commands (no input, stale input, no finite law) and the target's are
 limited. Then the held-command guard (the scenario's `guard`) scales each command so that
 its motion over the hold stays outside every obstacle. A new plan, or a restart of the
 odometry, starts the arrival and stall watch afresh.
+
+Moving obstacles (other robots, the detector's tracks) are `movers` (`runtime.movers`): at
+a command's time t the plan's field gains one row per moving disk at o_k(t) (W_k (24), the
+pass-on-the-right bias of `movers.pass_on_the_right`) and the guard checks the hold
+against them where they move over it (`moving_guard_scale`). With none, the command is the
+plan's own, bit for bit.
 """
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 from collections.abc import Callable
 from typing import NamedTuple
@@ -27,6 +34,7 @@ from lbcs_ros.core.potentials import Subsystem
 from lbcs_ros.core.system import System
 from lbcs_ros.core.vehicles import State
 from lbcs_ros.runtime.goals import PlanInputs, follow_plan
+from lbcs_ros.runtime.movers import MoverRows, Movers, mover_beta
 from lbcs_ros.runtime.pairing import PlanFollower
 from lbcs_ros.runtime.safety import (
     ZERO_TWIST,
@@ -71,6 +79,8 @@ class ControlPath:
         self.arrived = False
         self.stalled = False
         self.ramp = CommandRamp()
+        self.movers = Movers()
+        self.mover_rows = MoverRows()
         self.rebuild(scenario)
         self.plans = PlanFollower(self.plan_system)
 
@@ -102,6 +112,7 @@ class ControlPath:
     def restart(self) -> None:
         """The odometry restarted: what was keyed by its stamps is of the run before."""
         self.plans.restart()
+        self.movers.restart()
         self.ramp.stopped()
         self.stall = StallDetector(self.scenario.stall)
         self.arrived = False
@@ -128,40 +139,57 @@ class ControlPath:
         self.guard.scale = 1.0
         return Command(ZERO_TWIST, None, self.guard.scale, notes or [])
 
+    def with_movers(self, pose: State, t: float) -> tuple[System, CommandLaw]:
+        """The plan's system and law with the movers at time t (their t = 0) as the field's
+        last rows and its motion; the plan's own when there are none."""
+        moving = self.movers.obstacles(t)
+        if not moving:
+            return self.system, self.law
+        system = self.system
+        gains = self.scenario.gains
+        rows, motion = self.mover_rows.place(
+            system.field.data.obstacles, moving, self.scenario.robot_radius,
+            mover_beta(gains.beta, gains.beta_found), float(pose[0]), float(pose[1]))
+        field = copy.copy(system.field)
+        field.data = system.field.data._replace(obstacles=rows)
+        moved = dataclasses.replace(system, field=field, motion=motion)
+        return moved, CommandLaw(moved)
+
     def command(self, pose: State, sub: Subsystem, t: float, now: float) -> Command:
-        """The command at `pose` (its odom stamped `t` s) for action landmark `sub`; `now`
-        is the time for the acceleration limits. In the target the law's own command goes
-        out unlimited and unguarded."""
-        result = self.law.command(pose, sub)
+        """The command at `pose` (its odom stamped `t` s) for action landmark `sub`, among
+        the plan's disks and the movers at t; `now` is the time for the acceleration
+        limits. In the target the law's own command goes out unlimited and unguarded."""
+        system, law = self.with_movers(pose, t)
+        motion = None if system is self.system else system.motion
+        notes = [Note("warning", line) for line in self.movers.take_said()]
+        result = law.command(pose, sub)
         if result is None:
-            return self.zero([Note("warning", f"odom: no finite command at ({pose[0]:g}, "
-                                   f"{pose[1]:g}) (far outside the world?); commanding zero",
-                                   True)])
-        notes: list[Note] = []
-        arrived = self.system.in_target(pose)
+            return self.zero([*notes, Note("warning", f"odom: no finite command at "
+                                           f"({pose[0]:g}, {pose[1]:g}) (far outside the "
+                                           "world?); commanding zero", True)])
+        arrived = system.in_target(pose)
         if arrived and not self.arrived:
             notes.append(Note("info", f"target reached at ({pose[0]:.3f}, {pose[1]:.3f}), "
-                              f"{self.system.distance_to_target(pose):.3f} from its centre; "
+                              f"{system.distance_to_target(pose):.3f} from its centre; "
                               "commanding zero"))
         self.arrived = arrived
-        stalled = self.watch_for_stall(t, pose, sub, arrived, notes)
+        stalled = self.watch_for_stall(t, pose, sub, arrived, notes, system)
         control = result[0]
         if self.arrived:
             self.ramp.stopped()
             self.guard.scale = 1.0
         else:
-            system = self.system
             control = self.ramp.limited(control, now, self.scenario.limits, system.model,
                                         self.scenario.integration.dt,
-                                        lambda c: self.guard.scaled(system, pose, c))
-        return Command(self.law.body_twist(control, pose[2]), result[1], self.guard.scale,
+                                        lambda c: self.guard.scaled(system, pose, c, motion))
+        return Command(law.body_twist(control, pose[2]), result[1], self.guard.scale,
                        notes, stalled)
 
     def watch_for_stall(self, t: float, pose: State, sub: Subsystem, arrived: bool,
-                        notes: list[Note]) -> bool | None:
+                        notes: list[Note], system: System | None = None) -> bool | None:
         """A local minimum: at rest short of the target with L flat (said once); the new
         stall state when it changed."""
-        f, g = self.system.field.gradient(pose[0], pose[1], sub)
+        f, g = (system or self.system).field.gradient(pose[0], pose[1], sub)
         stalled = self.stall.update(t, arrived, pose[0], pose[1], f, g)
         if stalled and not self.stalled:
             s = self.scenario.stall

@@ -24,7 +24,8 @@ from collections.abc import Callable, Sequence
 
 from lbcs_ros.core.controllers import AccelerationLimits
 from lbcs_ros.core.frames import command_to_body, control_point, quaternion_to_yaw
-from lbcs_ros.core.guard import GuardSettings, guard_scale
+from lbcs_ros.core.guard import GuardSettings, guard_scale, moving_guard_scale
+from lbcs_ros.core.motion import MotionData
 from lbcs_ros.core.potentials import Subsystem
 from lbcs_ros.core.system import System
 from lbcs_ros.core.vehicles import Control, State
@@ -192,13 +193,22 @@ class CommandGuard:
         self.hold = settings.hold(dt)
         self.scale = 1.0
 
-    def scaled(self, system: System, pose: State, control: Control) -> Control:
+    def scaled(self, system: System, pose: State, control: Control,
+               motion: MotionData | None = None) -> Control:
+        """`motion`: the movers (the last rows of the field, t = 0 the command's time), checked
+        where they are over the hold (`moving_guard_scale`)."""
         v, w = float(control[0]), float(control[1])
         self.scale = 1.0
         if self.settings.enabled and (v != 0.0 or w != 0.0):
-            self.scale = guard_scale(system.field.data.obstacles, system.model == "car",
-                                     system.law.eta, float(pose[0]), float(pose[1]),
-                                     float(pose[2]), v, w, self.hold, self.settings.margin)
+            obstacles, car = system.field.data.obstacles, system.model == "car"
+            x, y, theta = float(pose[0]), float(pose[1]), float(pose[2])
+            if motion is not None:
+                self.scale = moving_guard_scale(obstacles, motion, 0.0, car,
+                                                system.law.eta, x, y, theta, v, w, self.hold,
+                                                self.settings.margin)
+            else:
+                self.scale = guard_scale(obstacles, car, system.law.eta, x, y, theta, v, w,
+                                         self.hold, self.settings.margin)
         return v * self.scale, w * self.scale
 
 
