@@ -14,6 +14,16 @@ and (27) or (43)/(46), then `moving_guard_scale`. Baseline in the same run: the 
 in the same world with the 20 disks held still (`guard_scale`). Each command is timed alone
 (perf_counter, the garbage collector off); the p50, p99 and max are over all of them.
 Target: p99 < 1 ms. Results: bench/results/moving.json.
+
+`control_path`: the same through the controller node's command path (`runtime.control.
+ControlPath.command` in the worlds of `config/scenarios/example_8_2.yaml` and
+`example_9_4.yaml`), 20 moving disks (radius 0.3-1.0, up to 0.7 m/s) put as lbcs/tracks
+50 ms before each command (`Movers.put`, timed with it): the movers' rows written into a copy
+of the plan's field (`MoverRows`), the pass-on-the-right bias, the law, the acceleration
+limits and `moving_guard_scale`. Baseline: the same commands with no mover (the plan's own
+command path). Timed as wall time and as the thread's CPU time; the target is held to the
+CPU time's p99 (on a shared machine the wall p99 is the scheduler's slice, the baseline's
+too: both are in the results).
 """
 
 from __future__ import annotations
@@ -44,6 +54,8 @@ from lbcs_ros.core.potentials import (
     FieldData,
     lyapunov_gradient,
 )
+from lbcs_ros.runtime.control import ControlPath
+from lbcs_ros.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "bench" / "results" / "moving.json"
@@ -86,16 +98,19 @@ def commands(obstacles: np.ndarray, motion: Any, car: bool, n: int, seed: int) -
     return np.array(rows)
 
 
-def per_command(fn: Any, cmds: np.ndarray) -> np.ndarray:
+def per_command(fn: Any, cmds: np.ndarray, cpu: bool = False) -> np.ndarray:
+    """Each call's wall time, or (`cpu`) this thread's CPU time (CLOCK_THREAD_CPUTIME_ID:
+    what the command costs, without the time another job held the core)."""
     for c in cmds[:50]:
         fn(c)  # compiled and warm
+    clock = time.thread_time if cpu else time.perf_counter
     out = np.empty(len(cmds))
     gc.disable()
     try:
         for i, c in enumerate(cmds):
-            t0 = time.perf_counter()
+            t0 = clock()
             fn(c)
-            out[i] = time.perf_counter() - t0
+            out[i] = clock() - t0
     finally:
         gc.enable()
     return out
@@ -141,6 +156,48 @@ def measure(n: int) -> dict[str, Any]:
     return rows
 
 
+def control_path(n: int) -> dict[str, Any]:
+    rows: dict[str, Any] = {}
+    for name in ("example_8_2", "example_9_4"):
+        scenario = load_scenario(ROOT / "config" / "scenarios" / f"{name}.yaml")
+        rng = np.random.default_rng(3)
+        still = scenario.field().data.obstacles
+        cases = []
+        while len(cases) < n:
+            x, y = rng.uniform(0.0, 30.0, 2)
+            if (np.hypot(x - still[:, OX], y - still[:, OY]) - still[:, REACH]).min() <= 0.5:
+                continue
+            disks = np.column_stack([rng.uniform(0.0, 30.0, (20, 2)), rng.uniform(0.3, 1.0, 20),
+                                     rng.uniform(-0.5, 0.5, (20, 2))])
+            cases.append((float(rng.uniform(0.0, 60.0)), (float(x), float(y),
+                                                          float(rng.uniform(-3.0, 3.0))),
+                          disks))
+        cases.sort(key=lambda c: c[0])  # odometry comes in order
+        limit = scenario.car.v_max if scenario.car is not None else 3.0
+        times = {}
+        for with_movers in (True, False):
+            path = ControlPath(scenario, limit)
+            subs = [path.system.select(pose) for _, pose, _ in cases]
+
+            def one(i: int, path: ControlPath = path, subs: list = subs, cases: list = cases,
+                    with_movers: bool = with_movers) -> None:
+                t, pose, disks = cases[int(i)]
+                if with_movers:
+                    path.movers.put("tracks", t - 0.05, disks)
+                path.command(pose, subs[int(i)], t, t)
+
+            times[with_movers] = per_command(one, np.arange(n))
+            times[with_movers, "cpu"] = per_command(one, np.arange(n), cpu=True)
+        m, s = stats(times[True]), stats(times[False])
+        mc, sc = stats(times[True, "cpu"]), stats(times[False, "cpu"])
+        rows[name] = {"commands": n, "moving": m, "no_movers_baseline": s,
+                      "moving_cpu": mc, "no_movers_baseline_cpu": sc,
+                      "p99_over_no_movers": m["p99_s"] / s["p99_s"],
+                      "cpu_p99_over_no_movers": mc["p99_s"] / sc["p99_s"],
+                      "target_p99_s": TARGET_P99, "passed": mc["p99_s"] < TARGET_P99}
+    return rows
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="500 commands, not 2,000")
@@ -149,6 +206,15 @@ def main() -> int:
         print("bench_moving: LBCS_JIT=0 times the interpreter", file=sys.stderr)
         return 2
     rows = measure(500 if args.quick else 2000)
+    through = control_path(500 if args.quick else 2000)
+    for key, r in through.items():
+        print(f"ControlPath {key}: cpu p50 {r['moving_cpu']['p50_s'] * 1e6:6.1f}us  p99 "
+              f"{r['moving_cpu']['p99_s'] * 1e6:6.1f}us (no movers: p99 "
+              f"{r['no_movers_baseline_cpu']['p99_s'] * 1e6:6.1f}us, ratio "
+              f"{r['cpu_p99_over_no_movers']:.2f}); wall p50 "
+              f"{r['moving']['p50_s'] * 1e6:6.1f}us p99 {r['moving']['p99_s'] * 1e6:7.1f}us "
+              f"(no movers {r['no_movers_baseline']['p99_s'] * 1e6:7.1f}us)  "
+              f"{'PASS' if r['passed'] else 'MISS'}")
     for key, r in rows.items():
         print(f"{key:11} p50 {r['moving']['p50_s'] * 1e6:7.1f}us  p99 "
               f"{r['moving']['p99_s'] * 1e6:7.1f}us  max {r['moving']['max_s'] * 1e6:7.1f}us"
@@ -157,9 +223,9 @@ def main() -> int:
     RESULTS.write_text(json.dumps({
         "benchmark": "bench_moving", "commit": git_commit(ROOT), "cpu": cpu_model(),
         "python": platform.python_version(), "hold_s": HOLD, "margin_m": MARGIN,
-        "results": rows}, indent=1) + "\n")
+        "results": rows, "control_path": through}, indent=1) + "\n")
     print(f"written {RESULTS.relative_to(ROOT)}")
-    return 0 if all(r["passed"] for r in rows.values()) else 1
+    return 0 if all(r["passed"] for r in [*rows.values(), *through.values()]) else 1
 
 
 if __name__ == "__main__":

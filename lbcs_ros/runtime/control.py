@@ -142,8 +142,8 @@ class ControlPath:
     def with_movers(self, pose: State, t: float) -> tuple[System, CommandLaw]:
         """The plan's system and law with the movers at time t (their t = 0) as the field's
         last rows and its motion; the plan's own when there are none."""
-        moving = self.movers.obstacles(t)
-        if not moving:
+        moving = self.movers.disks(t)
+        if not len(moving):
             return self.system, self.law
         system = self.system
         gains = self.scenario.gains

@@ -17,7 +17,6 @@ with a small bias for the symmetric head-on encounter (`pass_on_the_right`).
 
 from __future__ import annotations
 
-import math
 from collections import deque
 from dataclasses import dataclass, field
 
@@ -27,6 +26,7 @@ from lbcs_ros.core.motion import NO_MOTION, MotionData, MovingObstacle
 from lbcs_ros.core.potentials import BETA, HALF_REACH2, OX, OY, REACH, FloatArray
 
 TRACKS = "tracks"
+NO_DISKS = np.zeros((0, 5))
 HISTORY = 64  # states kept per source: steps a lockstep pipeline may lag the other
 # The paper's example 8.2 beta_k: a mover's barrier gain when the scenario gives none.
 DEFAULT_MOVER_BETA = 0.005
@@ -103,20 +103,22 @@ class Movers:
             self.said.append(f"{source}: receiving again")
         return chosen
 
-    def obstacles(self, t: float) -> tuple[MovingObstacle, ...]:
-        """Every source's disks as constant-velocity obstacles, t = 0 being time t."""
-        out: list[MovingObstacle] = []
+    def disks(self, t: float) -> FloatArray:
+        """Every source's disks (m, 5) [x, y, r, vx, vy] extrapolated to time t."""
+        parts = []
         for name in self.sources:
             state = self.state_at(name, t)
-            if state is None:
-                continue
-            t_s, rows = state
-            ahead = t - t_s
-            for x, y, r, vx, vy in rows:
-                out.append(MovingObstacle(float(r), (float(x + vx * ahead),
-                                                     float(y + vy * ahead)),
-                                          (float(vx), float(vy))))
-        return tuple(out)
+            if state is not None and len(state[1]):
+                t_s, rows = state
+                moved = rows.copy()
+                moved[:, :2] += rows[:, 3:5] * (t - t_s)
+                parts.append(moved)
+        return np.concatenate(parts) if parts else NO_DISKS
+
+    def obstacles(self, t: float) -> tuple[MovingObstacle, ...]:
+        """Every source's disks as constant-velocity obstacles, t = 0 being time t."""
+        return tuple(MovingObstacle(float(r), (float(x), float(y)), (float(vx), float(vy)))
+                     for x, y, r, vx, vy in self.disks(t))
 
     def take_said(self) -> list[str]:
         said, self.said = self.said, []
@@ -134,16 +136,16 @@ def pass_on_the_right(x: float, y: float, rows: FloatArray) -> None:
     one at every time of the hold (|o' - o| = b, the reach grown by b), so W_k > 0 of the
     biased disk keeps the true W_k > 0; b <= gap / 2 keeps the robot outside it (its
     distance to o' is at least that to o, so the new gap is at least gap / 2)."""
-    for j in range(rows.shape[0]):
-        dx, dy = rows[j, 0] - x, rows[j, 1] - y
-        dist = math.hypot(dx, dy)
-        if not dist > 0.0 or rows[j, 3] * dx + rows[j, 4] * dy >= 0.0:
-            continue  # not closing in: no encounter to break
-        gap = dist - rows[j, 2]
-        b = min(PASS_RIGHT_BIAS * rows[j, 2], 0.5 * max(gap, 0.0))
-        rows[j, 0] -= b * dy / dist
-        rows[j, 1] += b * dx / dist
-        rows[j, 2] += b
+    dx, dy = rows[:, 0] - x, rows[:, 1] - y
+    dist = np.hypot(dx, dy)
+    closing = (dist > 0.0) & (rows[:, 3] * dx + rows[:, 4] * dy < 0.0)
+    if not closing.any():
+        return
+    b = np.minimum(PASS_RIGHT_BIAS * rows[:, 2], 0.5 * np.maximum(dist - rows[:, 2], 0.0))
+    b = np.where(closing, b, 0.0) / np.where(closing, dist, 1.0)  # b / |d|
+    rows[:, 0] -= b * dy
+    rows[:, 1] += b * dx
+    rows[:, 2] += b * dist
 
 
 class MoverRows:
@@ -155,19 +157,20 @@ class MoverRows:
         self.base: FloatArray | None = None
         self.rows: FloatArray = np.zeros((0, 5))
 
-    def place(self, base: FloatArray, moving: tuple[MovingObstacle, ...], robot_radius: float,
-              beta: float, x: float, y: float) -> tuple[FloatArray, MotionData]:
+    def place(self, base: FloatArray, disks: FloatArray, robot_radius: float, beta: float,
+              x: float, y: float) -> tuple[FloatArray, MotionData]:
         """(obstacles (q + m, 5), motion) among `base` (the plan's FieldData.obstacles) and
-        `moving`, seen from the robot at (x, y) (`pass_on_the_right`)."""
-        q, m = base.shape[0], len(moving)
+        the movers' `disks` (m, 5) [x, y, r, vx, vy] at the command's time, seen from the
+        robot at (x, y) (`pass_on_the_right`)."""
+        q, m = base.shape[0], len(disks)
         if m == 0:
             return base, NO_MOTION
         if self.base is not base or self.rows.shape[0] != q + m:
             self.base = base
             self.rows = np.empty((q + m, 5))
             self.rows[:q] = base
-        movers = np.array([(o.position[0], o.position[1], o.radius + robot_radius,
-                            o.velocity[0], o.velocity[1]) for o in moving])
+        movers = np.array(disks, dtype=float)
+        movers[:, 2] += robot_radius
         pass_on_the_right(x, y, movers)
         out = self.rows
         out[q:, OX], out[q:, OY] = movers[:, 0], movers[:, 1]

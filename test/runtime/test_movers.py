@@ -183,9 +183,7 @@ def test_without_the_tie_break_the_head_on_encounter_is_a_saddle() -> None:
 def test_mover_rows_copy_the_plans_rows_once() -> None:
     base = np.array([[1.0, 2.0, 0.5, 1.0, 0.01]])
     rows = MoverRows()
-    a, _ = rows.place(base, (MovingObstacle(0.3, (5.0, 5.0), (0.0, 0.0)),), RADIUS, 0.01,
-                      0.0, 0.0)
-    b, motion = rows.place(base, (MovingObstacle(0.3, (6.0, 5.0), (0.0, 0.0)),), RADIUS, 0.01,
-                           0.0, 0.0)
+    a, _ = rows.place(base, np.array([[5.0, 5.0, 0.3, 0.0, 0.0]]), RADIUS, 0.01, 0.0, 0.0)
+    b, motion = rows.place(base, np.array([[6.0, 5.0, 0.3, 0.0, 0.0]]), RADIUS, 0.01, 0.0, 0.0)
     assert a is b and motion.first == 1 and b[1, 0] == 6.0 and b[1, REACH] == 0.3 + RADIUS
     np.testing.assert_array_equal(b[:1], base)
