@@ -1,7 +1,8 @@
 # SPDX-License-Identifier: Apache-2.0
 """The controller node's rclpy side: its parameters (the speed limits, the watchdogs, the
-clock mode), its outputs (cmd_vel, lbcs/lyapunov, lbcs/subsystem, lbcs/guard_scale,
-lbcs/stalled) and the detector's plans it follows (lbcs/plan with lbcs/obstacles)."""
+clock mode, the moving obstacles of `ros.movers_io`), its outputs (cmd_vel, lbcs/lyapunov,
+lbcs/subsystem, lbcs/guard_scale, lbcs/stalled) and the detector's plans it follows
+(lbcs/plan with lbcs/obstacles)."""
 
 from __future__ import annotations
 
@@ -18,6 +19,7 @@ from std_msgs.msg import Bool, Float64, Int32
 
 from lbcs_ros.core.errors import ScenarioError
 from lbcs_ros.ros.cmd_vel import declare_stamped
+from lbcs_ros.ros.movers_io import MoversIn
 from lbcs_ros.ros.params import NodeParameters, StartupError
 from lbcs_ros.ros.plan_messages import PLAN_QOS
 from lbcs_ros.ros.qos import LATCHED_QOS, STREAM_QOS, declare_odom_qos
@@ -71,6 +73,7 @@ def declare_controller(node: Controller) -> QoSProfile:
         "lockstep", False, "pair odom and action landmark by stamp, answer each once"))
     node.stamped = declare_stamped(node)
     odom_qos = declare_odom_qos(params)
+    node.movers_in = MoversIn(node, STREAM_QOS if node.lockstep else odom_qos)
     params.refuse_unknown_overrides()
 
     def validate_v_max(changed: list[Parameter]) -> SetParametersResult:

@@ -64,10 +64,13 @@ class Spec:
     hi: float | None = None
     lo_open: bool = False
     choices: tuple[str, ...] = ()
+    texts: bool = False  # a list of strings (else a list default is one of numbers)
 
     @property
     def kind(self) -> str:
         d = self.default
+        if self.texts:
+            return "texts"
         if isinstance(d, bool):
             return "flag"
         if isinstance(d, int):
@@ -94,6 +97,11 @@ class Spec:
             if self.choices and value not in self.choices:
                 raise ValueError(f"must be one of {', '.join(self.choices)}, got {value!r}")
             return value
+        if kind == "texts":
+            if isinstance(value, str | bytes) or not isinstance(value, Sequence) or not all(
+                    isinstance(v, str) for v in value):
+                raise ValueError(f"must be a list of strings, got {_shown(value)}")
+            return list(value)
         if kind == "numbers":
             if isinstance(value, str | bytes) or not isinstance(value, Sequence | _Array):
                 raise ValueError(f"must be a list of numbers, got {_shown(value)}")
@@ -112,6 +120,11 @@ class Spec:
             raise ValueError(problem)
         return float(value)
 
+    @property
+    def array_type(self) -> Parameter.Type:
+        """The array's type, which an empty default or set does not tell rclpy."""
+        return Parameter.Type.STRING_ARRAY if self.texts else Parameter.Type.DOUBLE_ARRAY
+
     def descriptor(self, description: str, read_only: bool) -> ParameterDescriptor:
         text = description
         if self.bounds():
@@ -119,7 +132,7 @@ class Spec:
         if read_only:
             text += " [start-up only]"
         out = ParameterDescriptor(description=text, read_only=read_only)
-        if self.kind == "number":
+        if self.kind == "number" or (self.kind == "numbers" and self.lo is not None):
             out.floating_point_range = [FloatingPointRange(
                 from_value=max(-MAX_NUMBER, -math.inf if self.lo is None else self.lo),
                 to_value=min(MAX_NUMBER, math.inf if self.hi is None else self.hi), step=0.0)]
@@ -158,15 +171,17 @@ class NodeParameters:
     def declare(self, name: str, default: Any, description: str, *, lo: float | None = None,
                 hi: float | None = None, lo_open: bool = False, choices: Sequence[str] = (),
                 on_change: Callable[[Any], None] | None = None,
-                read_only: bool | None = None) -> Any:
-        spec = Spec(default, lo, hi, lo_open, tuple(choices))
+                read_only: bool | None = None, texts: bool = False) -> Any:
+        spec = Spec(default, lo, hi, lo_open, tuple(choices), texts)
         overrides = self.node._parameter_overrides  # rclpy has no public view of them
+        empty = spec.kind in ("numbers", "texts") and not default
         if name in overrides:
             try:
                 value = spec.check(overrides[name].value)
             except ValueError as exc:
                 raise StartupError(f"parameter {name}: {exc}") from None
-            overrides[name] = Parameter(name, value=value)
+            overrides[name] = (Parameter(name, spec.array_type, value) if empty
+                               else Parameter(name, value=value))
         else:
             try:
                 spec.check(default)
@@ -179,11 +194,15 @@ class NodeParameters:
             self.handlers[name] = on_change
         self.declaring = True  # rclpy runs the post-set callbacks for a declaration too
         try:
-            value = self.node.declare_parameter(name, default,
+            # An empty list tells rclpy no type (it takes it as bytes): declare the type.
+            value = self.node.declare_parameter(name, spec.array_type if empty else default,
                                                 spec.descriptor(description, read_only)).value
+            if empty and value is None:  # declared without a value: the empty default
+                self.node.set_parameters([Parameter(name, spec.array_type, [])])
+                value = []
         finally:
             self.declaring = False
-        return list(value) if spec.kind == "numbers" else value
+        return list(value) if spec.kind in ("numbers", "texts") else value
 
     def _coerce(self, params: list[Parameter]) -> list[Parameter]:
         # rclpy runs this before its own check for undeclared names: refuse them here, by name.
@@ -205,6 +224,11 @@ class NodeParameters:
                     p = Parameter(p.name, Parameter.Type.DOUBLE, float(p.value))
                 except ValueError:
                     pass  # rclpy refuses it: wrong type
+            elif (spec is not None and spec.kind in ("numbers", "texts") and not p.value
+                  and p.type_ in (Parameter.Type.BYTE_ARRAY, Parameter.Type.BOOL_ARRAY,
+                                  Parameter.Type.INTEGER_ARRAY, Parameter.Type.STRING_ARRAY,
+                                  Parameter.Type.DOUBLE_ARRAY)):
+                p = Parameter(p.name, spec.array_type, [])  # [] tells no type: the spec's
             elif (spec is not None and p.type_ == Parameter.Type.INTEGER_ARRAY
                   and spec.kind == "numbers"):
                 p = Parameter(p.name, Parameter.Type.DOUBLE_ARRAY, [float(v) for v in p.value])

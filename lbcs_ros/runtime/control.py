@@ -73,13 +73,13 @@ class ControlPath:
 
     plans: PlanFollower
 
-    def __init__(self, scenario: Scenario, limit: float) -> None:
+    def __init__(self, scenario: Scenario, limit: float, movers: Movers | None = None) -> None:
         self.limit = limit
         self.plan_ident = 0  # the plan in force (lbcs_ros.runtime.goals)
         self.arrived = False
         self.stalled = False
         self.ramp = CommandRamp()
-        self.movers = Movers()
+        self.movers = movers if movers is not None else Movers()
         self.mover_rows = MoverRows()
         self.rebuild(scenario)
         self.plans = PlanFollower(self.plan_system)

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -18,11 +19,12 @@ from lbcs_ros.core.potentials import REACH
 from lbcs_ros.runtime import movers as movers_module
 from lbcs_ros.runtime.control import ControlPath
 from lbcs_ros.runtime.movers import MoverRows, Movers, pass_on_the_right
-from lbcs_ros.scenario import Scenario, parse_scenario
+from lbcs_ros.scenario import Scenario, load_scenario, parse_scenario
 
 pytestmark = pytest.mark.ros_free
 
 RADIUS = 0.5
+SCENARIOS = Path(__file__).resolve().parents[2] / "config" / "scenarios"
 
 
 def corridor(name: str, start: tuple[float, float], target: tuple[float, float]) -> Scenario:
@@ -136,12 +138,7 @@ def test_the_guard_stops_a_command_into_a_crossing_mover() -> None:
 def meet(geometry: str, bias: float) -> dict[str, Any]:
     """Two point masses under two ControlPaths, each told the other's pose and velocity as
     a mover every step (as the nodes do from odometry): time, least distance, arrivals."""
-    if geometry == "head_on":
-        robots = [corridor("r1", (0.0, 0.0), (16.0, 0.0)),
-                  corridor("r2", (16.0, 0.0), (0.0, 0.0))]
-    else:
-        robots = [corridor("r1", (0.0, 8.0), (16.0, 8.0)),
-                  corridor("r2", (8.0, 0.0), (8.0, 16.0))]
+    robots = [load_scenario(SCENARIOS / f"two_robots_{geometry}_{r}.yaml") for r in ("r1", "r2")]
     paths = [ControlPath(s, 1.0) for s in robots]
     pose = [np.array(s.start, dtype=float) for s in robots]
     velocity = [np.zeros(2), np.zeros(2)]
@@ -157,7 +154,9 @@ def meet(geometry: str, bias: float) -> dict[str, Any]:
                                                        *velocity[1 - i]]]))
             for i, path in enumerate(paths):
                 sub = path.system.rule.select(pose[i][0], pose[i][1])
-                velocity[i] = np.array(path.command(tuple(pose[i]), sub, t, t).twist[:2])
+                bx, by, _ = path.command(tuple(pose[i]), sub, t, t).twist  # body frame
+                c, s = math.cos(pose[i][2]), math.sin(pose[i][2])  # a point mass keeps yaw
+                velocity[i] = np.array([c * bx - s * by, s * bx + c * by])
             for i in range(2):
                 pose[i][:2] += velocity[i] * dt
             least = min(least, float(np.hypot(*(pose[0][:2] - pose[1][:2]))))

@@ -4,6 +4,8 @@
 Publishes `cmd_vel` (Twist, or TwistStamped stamped with the odom it answers),
 `lbcs/lyapunov` (the active L_p), `lbcs/subsystem` (the paper's p; 0 = no action landmark),
 `lbcs/guard_scale`, one of each per command, and `lbcs/stalled` (`lbcs_ros.ros.controller_io`).
+Other robots' odometry (`other_robots`) and lbcs/tracks are moving obstacles
+(`lbcs_ros.ros.movers_io`).
 In lockstep it computes each odom stamp's command once, pairing odom and action landmark by
 stamp (an odom sent again: `lbcs_ros.runtime.pairing`); in real time it uses the latest
 action landmark. Each plan of the detector is followed among the disks it was planned
@@ -48,7 +50,8 @@ class Controller(Node):
     def __init__(self) -> None:
         super().__init__("controller")
         odom_qos = declare_controller(self)
-        self.path = ControlPath(self.params.scenario, speed_limit(self.v_max, self.max_speed))
+        self.path = ControlPath(self.params.scenario, speed_limit(self.v_max, self.max_speed),
+                                self.movers_in.movers)
         self.callback_times = CallbackTimes(self, "odom, action_landmark and lbcs/plan_stamp")
         self.wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.landmark = LatestLandmark(self.landmark_watch, self.times)  # real time
@@ -87,6 +90,7 @@ class Controller(Node):
         pose = checked_pose(self, msg, self.offset)
         if pose is None:
             return
+        self.movers_in.own_odometry(msg)
         if self.odom_watch.heard(*self.times()):
             self.get_logger().info("odom: receiving again")
         heard = self.trust.heard(stamp_ns(msg.header.stamp), self.odom_sub.get_publisher_count())
