@@ -13,7 +13,10 @@ is not used and a throttled warning says why. lbcs/tracks (`ros.track_messages`)
 source "tracks"; a malformed cloud is one warning line and dropped.
 
 Clocks: in lockstep every simulator stamps step k with k dt, so the stamps of two robots
-are on one clock. In real time each simulator's clock starts at its own step 0, and two
+are on one clock, and the controller holds its answer to odom k until every other robot
+that publishes has sent odometry of that time too (`hold`; at most movers_timeout wall s):
+two lockstep pipelines then step together, each seeing the other where it is at that step.
+In real time each simulator's clock starts at its own step 0, and two
 started apart differ by a constant offset; so another robot's stamp is put on our odom
 clock by `ClockOffset` (the detector's tracks are on ours already).
 """
@@ -21,12 +24,15 @@ clock by `ClockOffset` (the detector's tracks are on ours already).
 from __future__ import annotations
 
 import math
+import time
 from collections import deque
-from typing import TYPE_CHECKING
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.clock import Clock, ClockType
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
 from rclpy.subscription import Subscription
@@ -107,6 +113,8 @@ class MoversIn:
         self.frame: str | None = None  # our odom frame, from our own odometry
         self.own_stamp: float | None = None  # s: our newest odom's
         self.offsets: dict[str, ClockOffset] = {}
+        self.last: dict[str, float] = {}  # s: each other robot's newest stamp (lockstep)
+        self.parked: tuple[float, Any, Callable[[Any], None], float] | None = None
         self.buffer: TransformBuffer | None = None
         self.subs: dict[str, Subscription] = {}
         params = node.node_params
@@ -134,6 +142,45 @@ class MoversIn:
         self.set_robots(topics, self.radii_given)
         node.add_on_set_parameters_callback(self.validate)
         node.create_subscription(PointCloud2, "lbcs/tracks", self.on_tracks, TRACKS_QOS)
+        if node.lockstep:
+            node.create_timer(0.05, self.release, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def wall(self) -> float:
+        return time.monotonic()
+
+    def behind(self, t: float) -> str | None:
+        """Lockstep: an other robot that publishes but has not reached time t yet."""
+        for topic, sub in self.subs.items():
+            if sub.get_publisher_count() and self.last.get(topic, -math.inf) < t - 1e-9:
+                return topic
+        return None
+
+    def hold(self, t: float, pair: Any, answer: Callable[[Any], None]) -> bool:
+        """Lockstep: park the answer to odom at t while another robot is behind (True), or
+        go on (False); once it is, or after movers_timeout wall s, `answer(pair)` runs."""
+        if not self.node.lockstep or not self.subs:
+            return False
+        if self.parked is not None and self.parked[0] == t:
+            since = self.parked[3]
+        else:
+            since = self.wall()
+        late = self.behind(t)
+        if late is None:
+            self.parked = None
+            return False
+        if self.wall() - since > self.timeout:
+            self.node.get_logger().warning(
+                f"{late}: no odometry of t = {t:.3f} s within {self.timeout:g} s "
+                "(movers_timeout); answering without it", throttle_duration_sec=5.0)
+            self.parked = None
+            return False
+        self.parked = (t, pair, answer, since)
+        return True
+
+    def release(self) -> None:
+        if self.parked is not None:
+            _, pair, answer, _ = self.parked
+            answer(pair)  # parks it again while still behind
 
     def validate(self, changed: list[Parameter]) -> SetParametersResult:
         values = {p.name: p.value for p in changed}
@@ -216,9 +263,12 @@ class MoversIn:
         if disks is None or self.own_stamp is None:
             return
         t_s = ns * 1e-9
+        self.last[topic] = max(self.last.get(topic, -math.inf), t_s)
         if not self.node.lockstep:
             t_s = self.offsets.setdefault(topic, ClockOffset()).mapped(self.own_stamp, t_s)
         self.movers.put(topic, t_s, disks)
+        if self.parked is not None and self.behind(self.parked[0]) is None:
+            self.release()
 
     def on_tracks(self, msg: PointCloud2) -> None:
         try:

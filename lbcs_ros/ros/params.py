@@ -238,8 +238,8 @@ class NodeParameters:
     def _validate(self, params: list[Parameter]) -> SetParametersResult:
         for p in params:
             spec = self.specs.get(p.name)
-            if spec is None:
-                continue
+            if spec is None or (self.declaring and p.type_ == Parameter.Type.NOT_SET):
+                continue  # an empty array declared by its type, set to [] right after
             try:
                 spec.check(p.value)
             except ValueError as exc:

@@ -161,8 +161,9 @@ class Controller(Node):
 
     def answer(self, pair: tuple[tuple[Odometry, State], Ready] | None) -> None:
         """Lockstep: the command for an odom and its action landmark, in that one's plan."""
-        if pair is None:
-            return
+        if pair is None or self.movers_in.hold(stamp_ns(pair[0][0].header.stamp) * 1e-9,
+                                               pair, self.answer):
+            return  # no pair yet, or another robot is behind this step (ros.movers_io)
         (msg, pose), ready = pair
         assert ready.sub is not None
         self.say([self.path.follow(ready.ident, ready.system)])
