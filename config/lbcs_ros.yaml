@@ -50,3 +50,5 @@ controller:
     landmark_timeout: 0.5      # s: real time, an older action landmark (dead detector) too
     control_point_offset: 0.0
     odom_qos: reliable         # reliable | best_effort | sensor_data (start-up only)
+    # other_robots: ["/r2/odom"] and other_robot_radii: [0.6] avoid another robot (ros.md)
+    movers_timeout: 1.0        # s: a moving obstacle's source older than this is not used
