@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import math
 import time
-from collections import deque
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
@@ -46,23 +45,13 @@ from lbcs_ros.ros.params import StartupError
 from lbcs_ros.ros.scan_messages import frame_name
 from lbcs_ros.ros.tf_listener import TfListener
 from lbcs_ros.ros.track_messages import TRACKS_QOS, TracksError, read_tracks
-from lbcs_ros.runtime.movers import TRACKS, Movers
+from lbcs_ros.runtime.movers import TRACKS, ClockOffset, Movers, planar_motion, robot_radii
 from lbcs_ros.runtime.stamps import stamp_ns
 
 if TYPE_CHECKING:
     from lbcs_ros.ros.nodes.controller import Controller
 
 MAX_RADIUS = 100.0  # m: a protective radius beyond it is no robot
-
-
-def robot_radii(topics: list[str], radii: list[float], own: float) -> list[float] | str:
-    """The radius of each other robot, or the one line that refuses the lists."""
-    if len(radii) in (len(topics), 1) or not topics:
-        return list(radii) if len(radii) == len(topics) else [radii[0]] * len(topics)
-    if not radii:
-        return [own] * len(topics)
-    return (f"other_robot_radii: {len(radii)} radii for {len(topics)} other_robots (give "
-            "one per topic, one for all, or none for our robot_radius)")
 
 
 def topics_problem(node: Controller, topics: list[str]) -> str | None:
@@ -81,26 +70,6 @@ def topics_problem(node: Controller, topics: list[str]) -> str | None:
             return f"other_robots: {topic!r} is listed twice"
         seen.add(full)
     return None
-
-
-def planar_motion(yaw: float, vx_body: float, vy_body: float) -> tuple[float, float]:
-    """An odometry twist's linear part (child frame, REP 105) in the header's frame."""
-    c, s = math.cos(yaw), math.sin(yaw)
-    return c * vx_body - s * vy_body, s * vx_body + c * vy_body
-
-
-class ClockOffset:
-    """Another robot's clock onto ours, in real time: at each arrival our newest odom
-    stamp less theirs is the offset less the age of our odom (0 to one period) plus the
-    delivery time (small), so the largest over the recent arrivals is the offset (to
-    within the delivery time)."""
-
-    def __init__(self, window: int = 50) -> None:
-        self.seen: deque[float] = deque(maxlen=window)
-
-    def mapped(self, own_stamp: float, their_stamp: float) -> float:
-        self.seen.append(own_stamp - their_stamp)
-        return their_stamp + max(self.seen)
 
 
 class MoversIn:

@@ -17,6 +17,7 @@ with a small bias for the symmetric head-on encounter (`pass_on_the_right`).
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from dataclasses import dataclass, field
 
@@ -189,3 +190,33 @@ def mover_beta(beta: tuple[float, ...], beta_found: float) -> float:
     if beta:
         return float(min(beta))
     return float(beta_found) if beta_found > 0.0 else DEFAULT_MOVER_BETA
+
+
+def robot_radii(topics: list[str], radii: list[float], own: float) -> list[float] | str:
+    """The radius of each other robot, or the one line that refuses the lists."""
+    if len(radii) in (len(topics), 1) or not topics:
+        return list(radii) if len(radii) == len(topics) else [radii[0]] * len(topics)
+    if not radii:
+        return [own] * len(topics)
+    return (f"other_robot_radii: {len(radii)} radii for {len(topics)} other_robots (give "
+            "one per topic, one for all, or none for our robot_radius)")
+
+
+def planar_motion(yaw: float, vx_body: float, vy_body: float) -> tuple[float, float]:
+    """An odometry twist's linear part (child frame, REP 105) in the header's frame."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    return c * vx_body - s * vy_body, s * vx_body + c * vy_body
+
+
+class ClockOffset:
+    """Another robot's clock onto ours, in real time: at each arrival our newest odom
+    stamp less theirs is the offset less the age of our odom (0 to one period) plus the
+    delivery time (small), so the largest over the recent arrivals is the offset (to
+    within the delivery time)."""
+
+    def __init__(self, window: int = 50) -> None:
+        self.seen: deque[float] = deque(maxlen=window)
+
+    def mapped(self, own_stamp: float, their_stamp: float) -> float:
+        self.seen.append(own_stamp - their_stamp)
+        return their_stamp + max(self.seen)

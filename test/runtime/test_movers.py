@@ -18,7 +18,14 @@ from lbcs_ros.core.motion import MovingObstacle, moving_clearance
 from lbcs_ros.core.potentials import REACH
 from lbcs_ros.runtime import movers as movers_module
 from lbcs_ros.runtime.control import ControlPath
-from lbcs_ros.runtime.movers import MoverRows, Movers, pass_on_the_right
+from lbcs_ros.runtime.movers import (
+    ClockOffset,
+    MoverRows,
+    Movers,
+    pass_on_the_right,
+    planar_motion,
+    robot_radii,
+)
 from lbcs_ros.scenario import Scenario, load_scenario, parse_scenario
 
 pytestmark = pytest.mark.ros_free
@@ -186,3 +193,30 @@ def test_mover_rows_copy_the_plans_rows_once() -> None:
     b, motion = rows.place(base, np.array([[6.0, 5.0, 0.3, 0.0, 0.0]]), RADIUS, 0.01, 0.0, 0.0)
     assert a is b and motion.first == 1 and b[1, 0] == 6.0 and b[1, REACH] == 0.3 + RADIUS
     np.testing.assert_array_equal(b[:1], base)
+
+
+def test_other_robot_radii_are_one_per_topic_one_for_all_or_ours() -> None:
+    topics = ["/r2/odom", "/r3/odom"]
+    assert robot_radii(topics, [0.4, 0.6], 0.5) == [0.4, 0.6]
+    assert robot_radii(topics, [0.7], 0.5) == [0.7, 0.7]
+    assert robot_radii(topics, [], 0.5) == [0.5, 0.5]
+    assert robot_radii([], [0.4, 0.6], 0.5) == []
+    assert robot_radii(topics, [0.1, 0.2, 0.3], 0.5) == (
+        "other_robot_radii: 3 radii for 2 other_robots (give one per topic, one for all, "
+        "or none for our robot_radius)")
+
+
+def test_an_odometry_twist_is_rotated_from_the_child_frame() -> None:
+    vx, vy = planar_motion(math.pi / 2, 1.0, 0.0)  # heading north, driving forward
+    assert (vx, vy) == pytest.approx((0.0, 1.0))
+    assert planar_motion(math.pi, 0.5, 0.25) == pytest.approx((-0.5, -0.25))
+
+
+def test_another_clock_is_mapped_onto_ours_by_the_least_delayed_arrival() -> None:
+    """Their clock runs 3 s behind ours; our newest odom is 0-0.1 s old at each arrival."""
+    offset = ClockOffset()
+    ages = [0.07, 0.02, 0.09, 0.0, 0.05]
+    mapped = [offset.mapped(t + 3.0 - age, t) for t, age in zip(np.arange(5) * 0.1, ages,
+                                                                 strict=True)]
+    assert mapped[-1] == pytest.approx(0.4 + 3.0)  # once an arrival saw a fresh odom of ours
+    assert all(m <= t + 3.0 + 1e-12 for m, t in zip(mapped, np.arange(5) * 0.1, strict=True))
