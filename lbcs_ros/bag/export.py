@@ -285,10 +285,11 @@ def check_controller(path: str | Path, scenario: Scenario | None = None,
                            "is no landmark of the scenario or its plans")
         pose = (x, y, yaw)
         t = stamp * 1e-9
+        system.place_moving(t)  # the moving disks where the controller had them
         control = system.controller_output(pose, sub)
         if not system.in_target(pose):  # the target's zero is not limited
             control = ramp.limited(control, t, sc.limits, system.model, sc.integration.dt,
-                                   lambda c, s=system, p=pose: guard.scaled(s, p, c))
+                                   lambda c, s=system, p=pose, t=t: guard.scaled(s, p, c, t))
         ours = command_to_body(control, yaw, system.model)
         ramp.previous, ramp.time = body_to_command(*cmd[1:], yaw, system.model), t
         diff = max(abs(a - b) for a, b in zip(ours, cmd[1:], strict=True))

@@ -222,6 +222,22 @@ def safe_step(field: FieldData, law: LawData, alpha: float, xl: float, yl: float
     return True, x, y, theta, clear, sums, t1
 
 
+@inline
+def held_moving_contact(obstacles: FloatArray, motion: MotionData, car: bool, t0: float,
+                        t1: float, x0: float, y0: float, theta0: float, x1: float, y1: float,
+                        theta1: float) -> tuple[int, bool, float]:
+    """A held step (x0, y0, theta0) at t0 -> (x1, y1, theta1) at t1 against the moving
+    obstacles, W_k (24) at their centres at the same time: (j, struck, clearance), j the
+    first moving obstacle entered (-1: none; `moving_contact`), its kind (`struck`) and the
+    least clearance over the step (`moving_clearance`). Both take the chord of the motion;
+    a car's arc is off it by at most its sagitta, which covers it. The sampled loop and the
+    simulator node judge a step so."""
+    sag = 0.0 if not car else 0.125 * math.hypot(x1 - x0, y1 - y0) * abs(theta1 - theta0)
+    gap = moving_clearance(obstacles, motion, t0, t1, x0, y0, x1, y1) - sag
+    j, _, _, _, cr, co = moving_contact(obstacles, motion, t0, t1, x0, y0, x1, y1, sag)
+    return j, (j >= 0 and struck(cr, co)), gap
+
+
 @jit
 def sampled_control(law: LawData, in_target: bool, f: float, g: float, theta: float,
                     pv: float, pw: float, dt: float, max_accel: float,
@@ -380,15 +396,12 @@ def integrate(field: FieldData, law: LawData, rule: RuleData, target_radius: flo
             held_gap, nearest = motion_contact(still, car, law.eta, x, y, theta, av, aw, dt)
             if not held_gap > 0.0 and nearest >= 0:
                 held = nearest
-            if moving:  # the chord of the applied motion; a car's arc is off it by its sagitta
-                sag = 0.0 if not car else 0.125 * math.hypot(nx - x, ny - y) * abs(nt - theta)
-                held_gap = min(held_gap, moving_clearance(field.obstacles, motion, t, t_next, x,
-                                                          y, nx, ny) - sag)
-                if held < 0:
-                    j, _, _, _, cr, co = moving_contact(field.obstacles, motion, t, t_next, x,
-                                                        y, nx, ny, sag)
-                    if j >= 0:
-                        held, kind = motion.first + j, struck(cr, co)
+            if moving:
+                j, is_struck, gap = held_moving_contact(field.obstacles, motion, car, t, t_next,
+                                                        x, y, theta, nx, ny, nt)
+                held_gap = min(held_gap, gap)
+                if held < 0 and j >= 0:
+                    held, kind = motion.first + j, is_struck
             out[k, HELD_CLEARANCE] = held_gap
         elif mode == PAPER:
             k1x, k1y, k1t = vehicle_rates(law, theta, v, w)  # the rates of the command in force

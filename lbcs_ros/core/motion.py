@@ -128,6 +128,17 @@ def place_obstacles(obstacles: FloatArray, motion: MotionData, t: float) -> None
         obstacles[motion.first + j, OY] = oy
 
 
+@jit
+def moving_centres(motion: MotionData, times: FloatArray, out: FloatArray) -> None:
+    """out[i, j] = the centre of moving obstacle j at times[i] (out: (len(times), m, 2)): the
+    simulator's laser (one row per beam) and markers."""
+    for i in range(times.shape[0]):
+        for j in range(motion.count.shape[0]):
+            ox, oy, _, _ = moving_centre(motion, j, times[i])
+            out[i, j, 0] = ox
+            out[i, j, 1] = oy
+
+
 @inline
 def relative_contact(ex: float, ey: float, dx: float, dy: float, rho: float) -> float:
     """The fraction u in [0, 1] of the relative motion e + u d at which it first reaches the

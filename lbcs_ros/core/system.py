@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from lbcs_ros.core.controllers import POINT_MASS_LAW, LawData, control_law, steering_angle
 from lbcs_ros.core.frames import twist_command
 from lbcs_ros.core.jit import inline
-from lbcs_ros.core.motion import NO_MOTION, MotionData
+from lbcs_ros.core.motion import NO_MOTION, MotionData, place_obstacles
 from lbcs_ros.core.potentials import FieldData, LyapunovField, Subsystem, lyapunov_gradient
 from lbcs_ros.core.switching import SwitchingRule, landmark_at
 from lbcs_ros.core.vehicles import Control, State, car_rates, point_mass_rates
@@ -87,6 +87,17 @@ class System:
     @v_max.setter
     def v_max(self, value: float) -> None:
         self.law = self.law._replace(speed_limit=float(value))
+
+    @property
+    def moving(self) -> bool:
+        """The field has moving obstacles (its last rows, `motion`)."""
+        return self.motion.count.shape[0] > 0
+
+    def place_moving(self, t: float) -> None:
+        """Put the moving obstacles' rows of the field at their centres o_k(t) of W_k (24)
+        (in place: the field is this system's own): a node's command at its odom time t."""
+        if self.moving:
+            place_obstacles(self.field.data.obstacles, self.motion, float(t))
 
     def select(self, state: State) -> Subsystem:
         """The subsystem the switching rule puts in force at `state`."""

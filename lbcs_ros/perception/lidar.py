@@ -168,10 +168,11 @@ class Lidar:
         """Each beam's angle in the laser frame."""
         return self.angle_min + self.angle_increment * np.arange(self.beams)
 
-    def swept_ranges(self, poses: FloatArray, disks: FloatArray, grid: Grid | None = None
-                     ) -> FloatArray:
+    def swept_ranges(self, poses: FloatArray, disks: FloatArray, grid: Grid | None = None,
+                     moving: FloatArray | None = None) -> FloatArray:
         """`true_ranges` with beam i taken from the robot's pose poses[i] ((beams, 3) of
-        x, y, yaw): a laser that turns while the robot moves (the simulator's)."""
+        x, y, yaw): a laser that turns while the robot moves (the simulator's). `moving`
+        ((beams, m, 3)): disks that beam i sees too, where they are at its time."""
         poses = np.asarray(poses, dtype=np.float64)
         if poses.shape != (self.beams, 3):
             raise ScenarioError("poses", f"must be ({self.beams}, 3), got {poses.shape}")
@@ -183,6 +184,8 @@ class Lidar:
             angle = np.array([laser.yaw + relative[i]])
             # a view: the kernels write the range into out
             self._cast(laser, angle, obs, grid, out[i:i + 1])
+            if moving is not None:
+                ray_disks(laser.x, laser.y, angle, moving[i], out[i:i + 1])
         return out
 
     def _cast(self, laser: Pose2D, angles: FloatArray, obs: FloatArray, grid: Grid | None,

@@ -22,6 +22,7 @@ FRAME = "odom"
 OBSTACLE = ColorRGBA(r=0.45, g=0.45, b=0.45, a=1.0)
 UNKNOWN = ColorRGBA(r=0.6, g=0.2, b=0.7, a=0.6)  # violet, see-through: not in the plan
 MARGIN = ColorRGBA(r=0.45, g=0.45, b=0.45, a=0.25)
+MOVING = ColorRGBA(r=0.85, g=0.2, b=0.2, a=0.8)  # red: the disks that move
 LANDMARK = ColorRGBA(r=0.1, g=0.4, b=0.9, a=0.9)
 TARGET = ColorRGBA(r=0.1, g=0.7, b=0.2, a=0.9)
 VEHICLE = ColorRGBA(r=0.9, g=0.5, b=0.1, a=0.9)
@@ -93,6 +94,18 @@ def world_markers(scenario: Scenario, stamp: Time, frame: str = FRAME,
         out.append(label("landmark_ids", i, x, y, str(i), stamp, frame))
     tx, ty = scenario.target
     out.append(disk("target", 0, tx, ty, scenario.target_radius, stamp, TARGET, frame=frame))
+    return out
+
+
+def moving_markers(disks: Sequence[Sequence[float]], robot_radius: float, stamp: Time,
+                   frame: str = FRAME) -> list[Marker]:
+    """The moving obstacles ([x, y, r] where they are at `stamp`; namespace `moving`) and
+    their robot-radius margins (`moving_margins`)."""
+    out: list[Marker] = []
+    for j, (x, y, r) in enumerate(disks):
+        out.append(disk("moving", j, x, y, r, stamp, MOVING, height=0.5, frame=frame))
+        out.append(circle("moving_margins", j, x, y, r + robot_radius, stamp, MOVING,
+                          frame=frame))
     return out
 
 

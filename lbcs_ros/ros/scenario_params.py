@@ -112,10 +112,6 @@ class ScenarioParameters:
             scenario = parse_scenario(self.data, overrides, source=str(self.path))
         except ScenarioError as exc:
             raise StartupError(f"scenario: {self.path}: {exc}") from None
-        if scenario.moving_obstacles:
-            # Held still at t = 0 they would be a world the controller does not live in.
-            raise StartupError(f"scenario: {self.path}: moving_obstacles: the nodes do not move "
-                               "obstacles yet; run it with lbcs simulate")
         for warning in scenario.warnings:
             self.node.get_logger().warning(f"scenario: {self.path}: {warning}")
         return scenario

@@ -70,7 +70,7 @@ class SimSensors:
                                self.grid.resolution, self.grid.origin)
             walls = own_obstacles(scenario)
             self.laser = SimulatedLaser(self.settings, np.vstack((walls, unknown)), blocked,
-                                        self.map_odom)
+                                        self.map_odom, scenario.moving_obstacles)
             self.scan_pub = node.create_publisher(LaserScan, "scan", ODOM_QOS[qos])
         self.map_pub = None if self.grid is None else node.create_publisher(
             OccupancyGrid, "map", LATCHED_QOS)

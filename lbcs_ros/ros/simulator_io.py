@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
+import numpy as np
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
@@ -23,11 +24,12 @@ from lbcs_ros.ros.scenario_params import ScenarioParameters
 from lbcs_ros.ros.sim_sensors import SimSensors
 from lbcs_ros.ros.tf import TfBroadcaster
 from lbcs_ros.runtime.safety import CommandHold, Twist3
-from lbcs_ros.runtime.sim_world import SimulatedScan, own_obstacles
+from lbcs_ros.runtime.sim_world import SimulatedScan, moving_disks, own_obstacles
 from lbcs_ros.runtime.start import PipelineStart
 
 if TYPE_CHECKING:
     from lbcs_ros.ros.nodes.simulator import Simulator
+    from lbcs_ros.runtime.plant import Plant
     from lbcs_ros.scenario import Scenario
     from lbcs_ros.scenario.model import CarParams
 
@@ -165,10 +167,16 @@ class SimulatorOutputs:
         self.world = markers.world_markers(scenario, seconds_to_stamp(t), self.frame_id,
                                            self.sensors.unknown, own_obstacles(scenario))
 
-    def publish_markers(self, scenario: Scenario, t: float, state: State,
-                        trajectory: list[tuple[float, float]]) -> None:
-        vehicle = markers.vehicle_markers(scenario, state, seconds_to_stamp(t), trajectory,
+    def publish_markers(self, scenario: Scenario, plant: Plant) -> None:
+        """The world's markers, the vehicle's, and the moving obstacles where they are at
+        the plant's time (each publish moves them)."""
+        stamp = seconds_to_stamp(plant.t)
+        vehicle = markers.vehicle_markers(scenario, plant.state, stamp, plant.trajectory,
                                           self.frame_id)
+        if scenario.moving_obstacles:
+            disks = moving_disks(scenario.moving_obstacles, np.array([plant.t]))[0]
+            vehicle += markers.moving_markers(disks, scenario.robot_radius, stamp,
+                                              self.frame_id)
         self.markers.publish(markers.as_array(self.world + vehicle))
 
     def exit(self, code: int) -> None:

@@ -131,7 +131,10 @@ class ControlPath:
     def command(self, pose: State, sub: Subsystem, t: float, now: float) -> Command:
         """The command at `pose` (its odom stamped `t` s) for action landmark `sub`; `now`
         is the time for the acceleration limits. In the target the law's own command goes
-        out unlimited and unguarded."""
+        out unlimited and unguarded. The scenario's moving obstacles are placed at `t` first
+        (as the sampled loop places them at each row), and the guard takes them over the hold
+        from `t`."""
+        self.system.place_moving(t)
         result = self.law.command(pose, sub)
         if result is None:
             return self.zero([Note("warning", f"odom: no finite command at ({pose[0]:g}, "
@@ -153,7 +156,7 @@ class ControlPath:
             system = self.system
             control = self.ramp.limited(control, now, self.scenario.limits, system.model,
                                         self.scenario.integration.dt,
-                                        lambda c: self.guard.scaled(system, pose, c))
+                                        lambda c: self.guard.scaled(system, pose, c, t))
         return Command(self.law.body_twist(control, pose[2]), result[1], self.guard.scale,
                        notes, stalled)
 

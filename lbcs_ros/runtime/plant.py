@@ -10,7 +10,7 @@ from lbcs_ros.core import System
 from lbcs_ros.core.integration import plant_step, segment_hits_obstacle
 from lbcs_ros.core.record import VERDICTS
 from lbcs_ros.core.vehicles import State
-from lbcs_ros.runtime.sim_world import SimulatedLaser, SimulatedScan, SimWorld
+from lbcs_ros.runtime.sim_world import NO_HIT, Hit, MapOdom, SimulatedLaser, SimulatedScan, SimWorld
 
 MAX_TRAJECTORY_POINTS = 2000  # the trajectory the markers draw, thinned beyond this
 
@@ -25,14 +25,14 @@ class Plant:
                  laser: SimulatedLaser | None = None) -> None:
         self.system = system
         self.world = None if world is None or world.trivial else world
+        self.moving_world = world or SimWorld(MapOdom())  # the check with moving obstacles
         self.laser = laser
         self.state = start
         self.dt = dt
         self.k = 0
         self.last_steps = round(t_final / dt)
         self.stop_at_target = stop_at_target
-        self.hit = -1  # the obstacle the last step entered
-        self.hit_unknown = False  # whether hit indexes unknown_obstacles
+        self.entered = NO_HIT  # what the last step entered
         self.trajectory: list[tuple[float, float]] = [(start[0], start[1])]
 
     @property
@@ -46,21 +46,36 @@ class Plant:
         scans = self._scan(twist)
         self.state = plant_step(self.system, self.state, twist, self.dt)
         self.k += 1
-        if self.world is None:
+        if self.system.moving:
+            self.entered = self.moving_world.collision(self.system, t0, before, self.t,
+                                                       self.state)
+        elif self.world is None:
             self.hit = segment_hits_obstacle(self.system, before, self.state)
         else:
-            self.hit, self.hit_unknown = self.world.collision(self.system, t0, before, self.t,
-                                                              self.state)
+            self.entered = self.world.collision(self.system, t0, before, self.t, self.state)
         self.trajectory.append((self.state[0], self.state[1]))
         if len(self.trajectory) > MAX_TRAJECTORY_POINTS:
             self.trajectory = [*self.trajectory[::2], self.trajectory[-1]]
         return scans
 
     def stand(self) -> list[SimulatedScan]:
-        """One step of dt standing still, after the finish: time goes on, the laser too."""
-        scans = self._scan((0.0, 0.0, 0.0))
+        """One step of dt standing still, after the finish: time goes on, the laser too, and
+        so do the moving obstacles (one that reaches the robot strikes it)."""
+        t0, scans = self.t, self._scan((0.0, 0.0, 0.0))
         self.k += 1
+        if self.system.moving:
+            self.entered = self.moving_world.collision(self.system, t0, self.state, self.t,
+                                                       self.state)
         return scans
+
+    @property
+    def hit(self) -> int:
+        """The obstacle the last step entered (its index in `entered.where`), else -1."""
+        return self.entered.index
+
+    @hit.setter
+    def hit(self, index: int) -> None:
+        self.entered = Hit(index)
 
     def _scan(self, twist: Twist) -> list[SimulatedScan]:
         if self.laser is None:
@@ -85,7 +100,7 @@ class Plant:
 
     @property
     def hit_name(self) -> str:
-        return f"{'unknown_obstacles' if self.hit_unknown else 'obstacles'}[{self.hit}]"
+        return self.entered.name
 
     def verdict(self, status: str) -> str:
         """The status as the simulator's log says it; a collision names the obstacle."""

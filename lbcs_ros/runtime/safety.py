@@ -24,7 +24,7 @@ from collections.abc import Callable, Sequence
 
 from lbcs_ros.core.controllers import AccelerationLimits
 from lbcs_ros.core.frames import command_to_body, control_point, quaternion_to_yaw
-from lbcs_ros.core.guard import GuardSettings, guard_scale
+from lbcs_ros.core.guard import GuardSettings, guard_scale, moving_guard_scale
 from lbcs_ros.core.potentials import Subsystem
 from lbcs_ros.core.system import System
 from lbcs_ros.core.vehicles import Control, State
@@ -181,10 +181,12 @@ class CommandRamp:
 
 
 class CommandGuard:
-    """The controller's held-command guard: `guard_scale` over the hold `settings.hold(dt)`.
+    """The controller's held-command guard: `guard_scale` over the hold `settings.hold(dt)`;
+    with moving obstacles, `moving_guard_scale` at their positions over [t, t + hold].
 
-    `scaled(system, pose, control)` is the command scaled by the guard's factor s, which
-    stays in `scale` (1 untouched, 0 stopped) for the node to publish.
+    `scaled(system, pose, control, t)` is the command scaled by the guard's factor s, which
+    stays in `scale` (1 untouched, 0 stopped) for the node to publish; `t` (s) is the time
+    the command starts at, the pose's odom stamp.
     """
 
     def __init__(self, settings: GuardSettings, dt: float) -> None:
@@ -192,13 +194,18 @@ class CommandGuard:
         self.hold = settings.hold(dt)
         self.scale = 1.0
 
-    def scaled(self, system: System, pose: State, control: Control) -> Control:
+    def scaled(self, system: System, pose: State, control: Control, t: float = 0.0) -> Control:
         v, w = float(control[0]), float(control[1])
         self.scale = 1.0
         if self.settings.enabled and (v != 0.0 or w != 0.0):
-            self.scale = guard_scale(system.field.data.obstacles, system.model == "car",
-                                     system.law.eta, float(pose[0]), float(pose[1]),
-                                     float(pose[2]), v, w, self.hold, self.settings.margin)
+            car, x, y, yaw = system.model == "car", float(pose[0]), float(pose[1]), float(pose[2])
+            obstacles, eta, margin = (system.field.data.obstacles, system.law.eta,
+                                      self.settings.margin)
+            if system.moving:
+                self.scale = moving_guard_scale(obstacles, system.motion, float(t), car, eta, x,
+                                                y, yaw, v, w, self.hold, margin)
+            else:
+                self.scale = guard_scale(obstacles, car, eta, x, y, yaw, v, w, self.hold, margin)
         return v * self.scale, w * self.scale
 
 

@@ -5,7 +5,7 @@ In real time a timer at `rate` Hz (times `time_scale`) holds the latest cmd_vel 
 (zero-order hold, `runtime.safety.CommandHold`); in lockstep step k is integrated once odom
 k's command is in, as `lbcs simulate --mode sampled` (`runtime.lockstep`). It follows the
 detector's plans (`lbcs/plan`), after the finish too (docs/ros.md: goals after arrival).
-"""
+The scenario's moving obstacles move with its time (`runtime.sim_world`)."""
 
 from __future__ import annotations
 
@@ -78,6 +78,7 @@ class Simulator(Node):
                 self.stood_at = now
                 self.out.publish_scans(self.plant.stand())
                 self.publish_odom(awaits_answer=False)
+                self.check_finished()  # a moving obstacle may strike the standing robot
             return
         if not self.hold.ready(now, self.cmd_sub.get_publisher_count() > 0):
             return  # the answer to the last odom is late: the clock waits for it
@@ -188,8 +189,7 @@ class Simulator(Node):
                 self.answers.odom_sent()
 
     def publish_markers(self) -> None:
-        self.out.publish_markers(self.scenario, self.plant.t, self.plant.state,
-                                 self.plant.trajectory)
+        self.out.publish_markers(self.scenario, self.plant)
 
 
 def main(args: Sequence[str] | None = None) -> None:
