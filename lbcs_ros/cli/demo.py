@@ -53,7 +53,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 _VERDICT = re.compile(r"finished at t = (\S+) s: ([^;]+); pose \((\S+), (\S+), ")
-_OBSTACLE = re.compile(VERDICTS["collision"] + r" with obstacles\[(\d+)\]")
+_OBSTACLE = re.compile(VERDICTS["collision"]
+                       + r" with (moving_)?obstacles\[(\d+)\](?: \((struck)?[^)]*\))?")
 
 
 def simulator_verdict(log: str) -> tuple[float, str, float, float] | None:
@@ -69,11 +70,16 @@ def simulator_verdict(log: str) -> tuple[float, str, float, float] | None:
     return float(t), what, float(x), float(y)
 
 
-def apply_verdict(result: Run, t: float, what: str, x: float, y: float) -> None:
+def apply_verdict(result: Run, t: float, what: str, x: float, y: float,
+                  moving_first: int = 0) -> None:
+    """The simulator's collision as the run's: obstacles[k], or moving_obstacles[j] (the
+    field's row moving_first + j) with its kind, "(struck)" or "(the robot's)"."""
     hit = _OBSTACLE.search(what)
     if hit is not None:
+        moving, index, struck = hit.groups()
         result.status = "collision"
-        result.collision = Collision(t, x, y, int(hit.group(1)))
+        result.collision = Collision(t, x, y, int(index) + (moving_first if moving else 0),
+                                     "struck" if struck else "robot")
 
 
 # rclpy's default line, `[FATAL] [time] [name]: text`; the time may be left out of the format.
@@ -165,7 +171,7 @@ def run(args: argparse.Namespace) -> int:
     result.mode = "realtime" if args.realtime else "lockstep"
     verdict = simulator_verdict(simulator.text())
     if verdict is not None:
-        apply_verdict(result, *verdict)
+        apply_verdict(result, *verdict, len(scenario.obstacles))
     print(report(scenario, result))
     if verdict is not None:
         print(f"simulator        {verdict[1]} at t = {verdict[0]:g} s")
