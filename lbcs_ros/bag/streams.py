@@ -15,8 +15,9 @@ import numpy as np
 
 from lbcs_ros.core.frames import body_to_command
 from lbcs_ros.core.guard import motion_clearance
+from lbcs_ros.core.integration import held_moving_contact
 from lbcs_ros.core.record import Run, run_from_table
-from lbcs_ros.core.switching import landmark_at
+from lbcs_ros.core.switching import landmark_at, wrap
 from lbcs_ros.core.system import System
 
 
@@ -67,12 +68,18 @@ def assemble_run(system: System, streams: Streams, status: str, mode: str,
         if point is not None and not math.isnan(point[0]):
             landmark = landmark_at(system.rule, point[0], point[1])
         steer = system.steering_angle(control) if cmd is not None else math.nan
+        system.place_moving(stamp * 1e-9)  # the moving disks where they were then
         clearance = system.field.clearance(x, y)
         held = clearance
         if cmd is not None and i + 1 < len(streams.odom):
-            held = motion_clearance(system.field.data.obstacles, system.model == "car",
-                                    system.law.eta, x, y, yaw, control[0], control[1],
-                                    (streams.odom[i + 1][0] - stamp) * 1e-9)
+            after, car = streams.odom[i + 1], system.model == "car"
+            held = motion_clearance(system.still_obstacles, car, system.law.eta, x, y, yaw,
+                                    control[0], control[1], (after[0] - stamp) * 1e-9)
+            if system.moving:  # over the step to the next odom, as the sampled loop
+                held = min(held, held_moving_contact(
+                    system.field.data.obstacles, system.motion, car, stamp * 1e-9,
+                    after[0] * 1e-9, x, y, yaw, after[1], after[2],
+                    yaw + wrap(after[3] - yaw))[2])
         scale = streams.guard_scales[k] if 0 <= k < len(streams.guard_scales) else math.nan
         rows.append((stamp * 1e-9, x, y, yaw, control[0], control[1], steer, p, landmark, lyap,
                      clearance, held, scale))

@@ -13,7 +13,13 @@ from lbcs_ros.core.controllers import POINT_MASS_LAW, LawData, control_law, stee
 from lbcs_ros.core.frames import twist_command
 from lbcs_ros.core.jit import inline
 from lbcs_ros.core.motion import NO_MOTION, MotionData, place_obstacles
-from lbcs_ros.core.potentials import FieldData, LyapunovField, Subsystem, lyapunov_gradient
+from lbcs_ros.core.potentials import (
+    FieldData,
+    FloatArray,
+    LyapunovField,
+    Subsystem,
+    lyapunov_gradient,
+)
 from lbcs_ros.core.switching import SwitchingRule, landmark_at
 from lbcs_ros.core.vehicles import Control, State, car_rates, point_mass_rates
 
@@ -92,6 +98,12 @@ class System:
     def moving(self) -> bool:
         """The field has moving obstacles (its last rows, `motion`)."""
         return self.motion.count.shape[0] > 0
+
+    @property
+    def still_obstacles(self) -> FloatArray:
+        """The field's rows of the obstacles that stand still (the moving ones come last)."""
+        rows = self.field.data.obstacles
+        return rows[:self.motion.first] if self.moving else rows
 
     def place_moving(self, t: float) -> None:
         """Put the moving obstacles' rows of the field at their centres o_k(t) of W_k (24)

@@ -95,7 +95,8 @@ def with_obstacles(scenario: Scenario, disks: FloatArray) -> Scenario:
     (22) after its listed obstacles: a plan's map disks are its own (the file's, or those
     of the `map` topic), and so are the scan's. They take `Gains.beta_found` in (25), as
     the disks the offline loop's scans find (`runtime.sensing`); a scenario without
-    obstacles or a lidar has none, and raises ScenarioError."""
+    obstacles or a lidar has none, and raises ScenarioError. The moving obstacles' beta_k
+    stay last, after these, as their rows of the field do."""
     d = np.asarray(disks, dtype=float).reshape(-1, 3)
     if not len(d) and scenario.world_map is None:
         return scenario
@@ -103,7 +104,8 @@ def with_obstacles(scenario: Scenario, disks: FloatArray) -> Scenario:
         raise ScenarioError("gains.beta", "the scenario has no obstacles, so no beta for the "
                             "map's or the scan's disks (give it an obstacle, a map or a lidar)")
     listed = scenario.listed_obstacles.reshape(-1, 3)
-    beta = scenario.gains.beta[:len(listed)] + (min(scenario.gains.beta),) * len(d)
+    beta = (scenario.gains.beta[:len(listed)] + (min(scenario.gains.beta),) * len(d)
+            + scenario.gains.beta[len(scenario.obstacles):])
     return replace(scenario, obstacles=np.vstack((listed, d)),
                    gains=replace(scenario.gains, beta=beta), world_map=None)
 

@@ -187,12 +187,6 @@ class Hit(NamedTuple):
 NO_HIT = Hit(-1)
 
 
-def still_obstacles(system: System) -> FloatArray:
-    """The field's rows of the obstacles that stand still (the moving ones come last)."""
-    obstacles = system.field.data.obstacles
-    return obstacles[:system.motion.first] if system.moving else obstacles
-
-
 @dataclass
 class SimWorld:
     """What the plant's collision check adds: the unknown obstacles, the true pose, and the
@@ -214,7 +208,7 @@ class SimWorld:
         else:
             pa, pb = self.map_odom.true_pose(t0, a), self.map_odom.true_pose(t1, b)
         ax, ay, bx, by = float(pa[0]), float(pa[1]), float(pb[0]), float(pb[1])
-        k = (segment_hits_disks(still_obstacles(system), ax, ay, bx, by) if system.moving
+        k = (segment_hits_disks(system.still_obstacles, ax, ay, bx, by) if system.moving
              else segment_hits_obstacle(system, pa, pb))
         if k >= 0:
             return Hit(k)

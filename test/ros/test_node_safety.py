@@ -84,18 +84,6 @@ def test_bad_start_up_parameter_is_one_line(ros: RosHarness, params: dict,
     assert message in one_line_failure(proc)
 
 
-def test_moving_obstacles_are_refused_by_the_nodes_in_one_line(ros: RosHarness,
-                                                                tmp_path) -> None:
-    """Held still at t = 0 they would be a world other than the one simulated offline."""
-    import yaml
-    data = yaml.safe_load(SCENARIO_9_4.read_text())
-    data["moving_obstacles"] = [{"radius": 0.4, "position": [20.0, 20.0], "velocity": [0.1, 0]}]
-    path = tmp_path / "moving.yaml"
-    path.write_text(yaml.safe_dump(data))
-    proc = ros.start("controller", {"scenario": str(path)})
-    assert "moving_obstacles: the nodes do not move obstacles yet" in one_line_failure(proc)
-
-
 @pytest.mark.parametrize(("node", "params", "text"), [
     ("controller", {"scenario": str(SCENARIO_9_4), "v_max": math.inf},
      "parameter v_max: must be finite, got inf"),

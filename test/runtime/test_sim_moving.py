@@ -17,7 +17,9 @@ import yaml
 from lbcs_ros.core.frames import command_to_body
 from lbcs_ros.core.motion import MovingObstacle
 from lbcs_ros.perception.transforms import Pose2D
+from lbcs_ros.planning.landmarks import plan_scenario
 from lbcs_ros.runtime.control import ControlPath
+from lbcs_ros.runtime.goals import with_obstacles
 from lbcs_ros.runtime.plant import Plant
 from lbcs_ros.runtime.sim_world import SimulatedLaser, moving_disks
 from lbcs_ros.scenario import Scenario, load_scenario, parse_scenario
@@ -124,3 +126,18 @@ def test_the_controller_commands_among_moving_obstacles_as_the_sampled_loop() ->
         expected = command_to_body((run["v"][k], run["w"][k]), pose[2], system.model)
         assert out.twist == pytest.approx(expected, rel=0.0, abs=1e-12), k
         assert out.guard_scale == pytest.approx(scales[k], rel=0.0, abs=1e-12), k
+
+
+def test_a_plan_among_more_disks_keeps_the_moving_obstacles_last() -> None:
+    """The detector plans among the still obstacles (and the disks a map or scan adds);
+    the plan's system keeps the moving ones as its last rows, with their beta_k."""
+    scenario = load_scenario(MOVING_KNOWN)
+    q = len(scenario.obstacles)
+    found = np.array([[10.0, 4.0, 0.5]])
+    planned = plan_scenario(with_obstacles(scenario, found), (3.0, 2.0, 0.0), (25.0, 25.0))
+    assert planned.moving_obstacles == scenario.moving_obstacles
+    system = planned.build_system()
+    rows = system.field.data.obstacles
+    assert rows.shape[0] == q + 1 + 2 and system.motion.first == q + 1
+    assert rows[q, :2].tolist() == [10.0, 4.0]
+    assert planned.gains.beta[q + 1:] == scenario.gains.beta[q:]
