@@ -43,6 +43,11 @@ def test_a_lockstep_run_among_moving_obstacles_arrives_as_sampled_and_checks(
     assert expected.status == "reached"
     extra = {node: dict(DT) for node in NODES}
     extra["simulator"].update(wait_for_subscribers=3, wait_for_clock_subscribers=1)
+    # Stamped commands pair with their odom by stamp: a slow first command (kernels being
+    # compiled) makes the simulator resend odom 0, and plain Twists answering it twice would
+    # pair with the later odoms by order, one off.
+    for node in ("simulator", "controller"):
+        extra[node]["stamped"] = True
     bag = tmp_path / "run"
     record(ros, bag, params=pipeline_params(MOVING_KNOWN, True, extra))
     sim_log = next(p for p in ros.started if p.name == "simulator").text()
