@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from typing import Any
 
 import numpy as np
 
@@ -31,7 +32,9 @@ from lbcs_ros.perception.tracker import Tracker
 from lbcs_ros.perception.transforms import Pose2D
 from lbcs_ros.planning.paths import plan_path
 from lbcs_ros.runtime.safety import CommandGuard
+from lbcs_ros.runtime.sim_world import MapOdom, SimulatedLaser, SimWorld
 from lbcs_ros.scenario import parse_scenario
+from lbcs_ros.scenario.lidar import LidarSettings
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -95,8 +98,25 @@ def warm_kernels() -> None:
         motion_clearance(system.field.data.obstacles, system.model == "car", system.law.eta,
                          *pose, 0.5, 0.1, 0.1)  # lbcs bag export
     quaternion_to_yaw(*yaw_to_quaternion(0.5))
+    warm_moving({**base, "name": "warm", **worlds[0]})
     warm_perception()
     warm_maps()
+
+
+def warm_moving(world: dict[str, Any]) -> None:
+    """The moving obstacles' entry points of the nodes: placing them (the controller, a
+    bag's run), the guard among them, the simulator's collision check, laser and markers."""
+    scenario = parse_scenario({**world, "moving_obstacles": [
+        {"radius": 0.5, "position": [8.0, 2.0], "velocity": [0.0, 0.5]}]}, source="<warm>")
+    system = scenario.build_system()
+    pose = scenario.start
+    system.place_moving(0.1)
+    CommandGuard(scenario.guard, 0.1).scaled(system, pose, (0.5, 0.1), 0.1)
+    new = plant_step(system, pose, (0.5, 0.0, 0.1), 0.1)
+    SimWorld(MapOdom()).collision(system, 0.0, pose, 0.1, new)
+    laser = SimulatedLaser(LidarSettings(beams=8, rate=10.0), np.zeros((0, 3)),
+                           moving=scenario.moving_obstacles)
+    laser.advance(system, 0.0, pose, (0.5, 0.0, 0.1), 0.1)
 
 
 def warm_perception() -> None:
