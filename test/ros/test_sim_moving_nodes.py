@@ -4,12 +4,13 @@ with its time, the controller commands among them as `--mode sampled` does, the 
 them where they are, the recorded run checks to difference 0, and a disk driven into the
 still robot is reported struck.
 
-The lockstep run is a node test of 20-30 s wall (560 lockstep steps of moving_known at dt
-0.05, three node processes and a recorder): the robot must reach the target past both
-crossing disks, which takes 28 s of simulated time; a shorter horizon would show neither
-the arrival nor the guard's commands near the second disk. It drives our own logic end to
-end (one_distro); the markers and odometry it rests on are ordinary messages, covered on
-both distros by test_sim_messages, and the struck test below runs on both.
+The lockstep run is a node test of 30-45 s wall on a busy 2-core machine (560 lockstep
+steps of moving_known at dt 0.05, three node processes and a recorder): the robot must
+reach the target past both crossing disks, which takes 28 s of simulated time; a shorter
+horizon would show neither the arrival nor the guard's commands near the second disk. It
+drives our own logic end to end (one_distro); the markers and odometry it rests on are
+ordinary messages, covered on both distros by test_sim_messages, and the struck test below
+runs on both.
 """
 
 from __future__ import annotations
