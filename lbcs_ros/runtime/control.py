@@ -140,16 +140,19 @@ class ControlPath:
         return Command(ZERO_TWIST, None, self.guard.scale, notes or [])
 
     def with_movers(self, pose: State, t: float) -> tuple[System, CommandLaw]:
-        """The plan's system and law with the movers at time t (their t = 0) as the field's
-        last rows and its motion; the plan's own when there are none."""
+        """The plan's system and law at time t: the scenario's moving obstacles placed at
+        o_k(t), and the movers after them as the field's last rows and its motion (one time
+        base, the odom clock's); the plan's own when there are no movers."""
+        system = self.system
+        system.place_moving(t)
         moving = self.movers.disks(t)
         if not len(moving):
-            return self.system, self.law
-        system = self.system
+            return system, self.law
         gains = self.scenario.gains
         rows, motion = self.mover_rows.place(
             system.field.data.obstacles, moving, self.scenario.robot_radius,
-            mover_beta(gains.beta, gains.beta_found), float(pose[0]), float(pose[1]))
+            mover_beta(gains.beta, gains.beta_found), float(pose[0]), float(pose[1]), t,
+            system.motion if system.moving else None)
         field = copy.copy(system.field)
         field.data = system.field.data._replace(obstacles=rows)
         moved = dataclasses.replace(system, field=field, motion=motion)
@@ -157,10 +160,11 @@ class ControlPath:
 
     def command(self, pose: State, sub: Subsystem, t: float, now: float) -> Command:
         """The command at `pose` (its odom stamped `t` s) for action landmark `sub`, among
-        the plan's disks and the movers at t; `now` is the time for the acceleration
-        limits. In the target the law's own command goes out unlimited and unguarded."""
+        the plan's disks, the scenario's moving obstacles placed at t (as the sampled loop
+        places them at each row) and the movers at t; `now` is the time for the acceleration
+        limits. In the target the law's own command goes out unlimited and unguarded. The
+        guard takes every moving disk over the hold from t."""
         system, law = self.with_movers(pose, t)
-        motion = None if system is self.system else system.motion
         notes = [Note("warning", line) for line in self.movers.take_said()]
         result = law.command(pose, sub)
         if result is None:
@@ -181,7 +185,7 @@ class ControlPath:
         else:
             control = self.ramp.limited(control, now, self.scenario.limits, system.model,
                                         self.scenario.integration.dt,
-                                        lambda c: self.guard.scaled(system, pose, c, motion))
+                                        lambda c: self.guard.scaled(system, pose, c, t))
         return Command(law.body_twist(control, pose[2]), result[1], self.guard.scale,
                        notes, stalled)
 

@@ -151,25 +151,30 @@ def pass_on_the_right(x: float, y: float, rows: FloatArray) -> None:
 
 class MoverRows:
     """The field rows and `MotionData` of the plan's disks plus the movers at a command's
-    time: the plan's rows are copied once per plan (and mover count), the movers' written
-    in place; t = 0 of the motion is the command's time."""
+    time t: the plan's rows are copied once per plan (and mover count), its own moving rows
+    (the scenario's, placed at t) and the movers' written in place. The motion keeps the
+    plan's time base (the odom clock): a mover at (x, y) at t has its origin at
+    (x, y) - v t."""
 
     def __init__(self) -> None:
         self.base: FloatArray | None = None
         self.rows: FloatArray = np.zeros((0, 5))
 
     def place(self, base: FloatArray, disks: FloatArray, robot_radius: float, beta: float,
-              x: float, y: float) -> tuple[FloatArray, MotionData]:
-        """(obstacles (q + m, 5), motion) among `base` (the plan's FieldData.obstacles) and
-        the movers' `disks` (m, 5) [x, y, r, vx, vy] at the command's time, seen from the
-        robot at (x, y) (`pass_on_the_right`)."""
+              x: float, y: float, t: float = 0.0, motion: MotionData | None = None
+              ) -> tuple[FloatArray, MotionData]:
+        """(obstacles (q + m, 5), motion) among `base` (the plan's FieldData.obstacles, its
+        last rows moving as `motion` says, if given) and the movers' `disks` (m, 5)
+        [x, y, r, vx, vy] at time t, seen from the robot at (x, y) (`pass_on_the_right`)."""
         q, m = base.shape[0], len(disks)
         if m == 0:
-            return base, NO_MOTION
+            return base, NO_MOTION if motion is None else motion
         if self.base is not base or self.rows.shape[0] != q + m:
             self.base = base
             self.rows = np.empty((q + m, 5))
             self.rows[:q] = base
+        elif motion is not None:
+            self.rows[motion.first:q] = base[motion.first:q]  # placed at t by the plan
         movers = np.array(disks, dtype=float)
         movers[:, 2] += robot_radius
         pass_on_the_right(x, y, movers)
@@ -178,10 +183,28 @@ class MoverRows:
         out[q:, REACH] = movers[:, 2]
         out[q:, HALF_REACH2] = 0.5 * movers[:, 2] ** 2
         out[q:, BETA] = beta
-        motion = MotionData(q, np.ascontiguousarray(movers[:, :2]),
-                            np.ascontiguousarray(movers[:, 3:5]), np.zeros((m, 1, 2)),
-                            np.zeros((m, 2)), np.zeros(m, dtype=np.int64), np.zeros(m))
-        return out, motion
+        origin = movers[:, :2] - movers[:, 3:5] * t
+        own = MotionData(q, np.ascontiguousarray(origin), np.ascontiguousarray(movers[:, 3:5]),
+                         np.zeros((m, 1, 2)), np.zeros((m, 2)), np.zeros(m, dtype=np.int64),
+                         np.zeros(m))
+        return out, own if motion is None else joined_motion(motion, own)
+
+
+def joined_motion(a: MotionData, b: MotionData) -> MotionData:
+    """The motion of a's rows followed by b's (b.first is the row after a's last)."""
+    size = max(a.points.shape[1], b.points.shape[1])
+
+    def padded(p: FloatArray) -> FloatArray:
+        return np.pad(p, ((0, 0), (0, size - p.shape[1]), (0, 0)))
+
+    def lengths(n: FloatArray) -> FloatArray:
+        return np.pad(n, ((0, 0), (0, size + 1 - n.shape[1])))
+
+    return MotionData(a.first, np.concatenate((a.origin, b.origin)),
+                      np.concatenate((a.velocity, b.velocity)),
+                      np.concatenate((padded(a.points), padded(b.points))),
+                      np.concatenate((lengths(a.lengths), lengths(b.lengths))),
+                      np.concatenate((a.count, b.count)), np.concatenate((a.speed, b.speed)))
 
 
 def mover_beta(beta: tuple[float, ...], beta_found: float) -> float:

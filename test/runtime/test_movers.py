@@ -220,3 +220,28 @@ def test_another_clock_is_mapped_onto_ours_by_the_least_delayed_arrival() -> Non
                                                                  strict=True)]
     assert mapped[-1] == pytest.approx(0.4 + 3.0)  # once an arrival saw a fresh odom of ours
     assert all(m <= t + 3.0 + 1e-12 for m, t in zip(mapped, np.arange(5) * 0.1, strict=True))
+
+
+def test_the_scenarios_moving_obstacles_and_the_movers_share_one_time_base() -> None:
+    """A scenario's own moving obstacles (placed at o_k(t)) and a mover (at its position at
+    t) in one field and one motion: every moving row is where its motion says at t, and a
+    hold later where its velocity takes it."""
+    scenario = load_scenario(SCENARIOS / "moving_known.yaml")
+    path = ControlPath(scenario, limit=1.0)
+    t = 2.0
+    path.movers.put("r2/odom", 1.5, np.array([[10.0, 4.0, 0.3, -0.5, 0.2]]))
+    system, _ = path.with_movers(np.array([3.0, 2.0, 0.0]), t)
+    motion, rows = system.motion, system.field.data.obstacles
+    own = len(scenario.moving_obstacles)
+    assert motion.count.shape[0] == own + 1 and rows.shape[0] == motion.first + own + 1
+    for j, obstacle in enumerate(scenario.moving_obstacles):
+        x0, y0 = obstacle.start()
+        vx, vy = obstacle.velocity
+        assert rows[motion.first + j, :2] == pytest.approx((x0 + vx * t, y0 + vy * t))
+    mover = motion.first + own
+    ox, oy = motion.origin[own] + motion.velocity[own] * t
+    assert (ox, oy) == pytest.approx(tuple(rows[mover, :2]))
+    assert motion.velocity[own] == pytest.approx((-0.5, 0.2))
+    # the guard sees all of them over the hold from t
+    scale = path.guard.scaled(system, np.array([3.0, 2.0, 0.0]), (0.5, 0.0), t)
+    assert all(math.isfinite(c) for c in scale)
