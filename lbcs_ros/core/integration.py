@@ -471,14 +471,16 @@ class Sensed(Protocol):
     stops every `period_steps` steps and calls `sense`, which may hand back a new system
     (more obstacles in its field, a new plan in its rule); `true_hit` checks the motion of
     steps k0..k1 - 1 (rows k0..k1 - 1 of the table, then `state` at k1) against the true
-    world: (step, obstacle, x, y) of the first that entered one, else None."""
+    world: (step, obstacle, x, y) of the first that entered one, or (step, obstacle, x, y,
+    struck) when a moving obstacle may have reached the robot (`motion.struck`), else None."""
 
     period_steps: int
 
     def sense(self, k: int, state: State, system: System) -> System | None: ...
 
     def true_hit(self, table: np.ndarray, k0: int, k1: int, state: State
-                 ) -> tuple[int, int, float, float] | None: ...
+                 ) -> tuple[int, int, float, float] | tuple[int, int, float, float, bool] | None:
+        ...
 
 
 def simulate(system: System, start: State, dt: float, t_final: float, mode: str = "safe",
@@ -540,9 +542,12 @@ def simulate(system: System, start: State, dt: float, t_final: float, mode: str 
         if sensed is not None:
             if k >= next_sense:
                 changed = sensed.sense(k, state, system)
-                if changed is not None:  # (a scenario with a lidar has no moving obstacles)
+                if changed is not None:  # the disks known now, the tracks (moving) among them
                     system = changed
                     field = system.field.data
+                    motion = system.motion
+                    if motion.count.shape[0]:
+                        field = field._replace(obstacles=field.obstacles.copy())
                     carry[4] = 0.0  # the barrier sums of the new field, at this state
                 next_sense = k + sensed.period_steps
             until = min(until, next_sense)
@@ -556,7 +561,9 @@ def simulate(system: System, start: State, dt: float, t_final: float, mode: str 
             hit = sensed.true_hit(out, checked, k, state)
             if hit is not None:  # into an obstacle the loop did not know (yet)
                 status, k = COLLISION, hit[0]
-                rest[5], rest[6], rest[7], rest[8] = hit[1], hit[2], hit[3], 0.0  # robot's
+                # the robot's, unless a moving obstacle reached it (`motion.struck`)
+                rest[5], rest[6], rest[7] = hit[1], hit[2], hit[3]
+                rest[8] = bool(hit[4]) if len(hit) > 4 else False
                 break
             checked = k
         if status == PAUSED:  # a pending Ctrl-C is raised here

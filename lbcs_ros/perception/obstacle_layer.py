@@ -104,9 +104,10 @@ def _end_cell_point(origins: FloatArray, ends: FloatArray, ranges: FloatArray,
 @jit
 def _update(cells: np.ndarray, origins: FloatArray, ends: FloatArray, ranges: FloatArray,
             kind: np.ndarray, resolution: float, gx: float, gy: float, mark_range: float,
-            clear_range: float, changed: np.ndarray) -> int:
-    """Clear along every HIT and NO_RETURN beam, then mark the HITs within mark_range; the
-    flat index of every cell that changed, in order, into `changed`; returns how many."""
+            clear_range: float, changed: np.ndarray, unmarked: np.ndarray) -> int:
+    """Clear along every HIT and NO_RETURN beam, then mark the HITs within mark_range but
+    those `unmarked` (an empty array: none); the flat index of every cell that changed, in
+    order, into `changed`; returns how many."""
     n = 0
     for i in range(kind.shape[0]):
         if kind[i] != HIT and kind[i] != NO_RETURN:
@@ -121,14 +122,18 @@ def _update(cells: np.ndarray, origins: FloatArray, ends: FloatArray, ranges: Fl
         else:
             n = _trace(cells, u0, v0, u1, v1, False, kind[i] != HIT, changed, n)
     rows, cols = cells.shape[0], cells.shape[1]
+    held = unmarked.shape[0] > 0
     for i in range(kind.shape[0]):
-        if kind[i] != HIT or ranges[i] > mark_range:
+        if kind[i] != HIT or ranges[i] > mark_range or (held and unmarked[i]):
             continue
         u1, v1 = _end_cell_point(origins, ends, ranges, kind, i, resolution, gx, gy)
         ci, cj = math.floor(u1), math.floor(v1)
         if 0 <= ci < cols and 0 <= cj < rows:
             n = _set(cells, cj, ci, True, changed, n)
     return n
+
+
+_NONE_HELD = np.zeros(0, dtype=np.bool_)
 
 
 def cell_disks(cells: np.ndarray, resolution: float, origin: tuple[float, float]
@@ -221,14 +226,17 @@ class ObstacleLayer:
                                         centre[1] - 0.5 * n * resolution))
 
     def update(self, points: ScanPoints, mark_range: float = math.inf,
-               clear_range: float = math.inf) -> LayerUpdate:
-        """One scan: clear, then mark (the module's rules)."""
+               clear_range: float = math.inf, unmarked: np.ndarray | None = None
+               ) -> LayerUpdate:
+        """One scan: clear, then mark (the module's rules); `unmarked` (bool per beam): HITs
+        that clear their beam but mark nothing (a moving obstacle's, `runtime.sensing`)."""
+        held = _NONE_HELD if unmarked is None else np.ascontiguousarray(unmarked, dtype=bool)
         # each change flips a cell: at most every marked cell cleared, every return marked
         changed = np.empty(np.count_nonzero(self.marked) + len(points.kind), dtype=np.int64)
         n = _update(self.marked, np.ascontiguousarray(points.origins),
                     np.ascontiguousarray(points.ends), np.ascontiguousarray(points.ranges),
                     np.ascontiguousarray(points.kind), self.resolution, self.origin[0],
-                    self.origin[1], float(mark_range), float(clear_range), changed)
+                    self.origin[1], float(mark_range), float(clear_range), changed, held)
         cell, flips = np.unique(changed[:n], return_counts=True)
         now = self.marked.ravel()[cell]
         before = now ^ (flips % 2 == 1)

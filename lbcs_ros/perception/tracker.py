@@ -273,6 +273,9 @@ class Clusters:
     disks: FloatArray
     labels: np.ndarray
     fitted: FloatArray
+    objects: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
+    """per beam: in a cluster of covering radius at most `max_radius`, kept or too small
+    (a thing, not a wall: `runtime.sensing` keeps a moving one out of the obstacle layer)"""
 
 
 @jit
@@ -338,10 +341,13 @@ def find_clusters(points: ScanPoints, angle_increment: float, full_circle: bool,
                       abs(float(angle_increment)), bool(full_circle), rules.gap,
                       rules.gap_per_rad, rules.known_radius, rules.margin, labels, fits, sizes)
     fits, sizes = fits[:count], sizes[:count]
-    good = (sizes >= rules.min_points) & (fits[:, 2] <= rules.max_radius)
+    small = fits[:, 2] <= rules.max_radius
+    good = (sizes >= rules.min_points) & small
     row = np.full(count + 1, -1, dtype=np.int64)
     row[:count][good] = np.arange(int(good.sum()))
-    return Clusters(fits[good, :3], row[labels], fits[good, 3])
+    objects = np.zeros(count + 1, dtype=bool)
+    objects[:count] = small
+    return Clusters(fits[good, :3], row[labels], fits[good, 3], objects[labels])
 
 
 @jit
@@ -446,6 +452,8 @@ class Tracker:
         self.misses = np.zeros(0, dtype=np.int64)
         self.seen = np.zeros(0)
         self.radii = np.zeros((0, rules.radius_window))
+        self.clusters: Clusters | None = None  # the last scan's (`scan`)
+        self.assigned = np.zeros(0, dtype=np.int64)  # per disk of the last update: its track
 
     def scan(self, scan: LaserScan, points: ScanPoints, static: StaticCells | None = None
              ) -> Tracks:
@@ -454,6 +462,7 @@ class Tracker:
         n = len(scan.ranges)
         full = n * abs(scan.angle_increment) >= 2.0 * math.pi - 1e-9
         clusters = find_clusters(points, scan.angle_increment, full, self.clustering, static)
+        self.clusters = clusters
         t = scan.stamp_ns * 1e-9 + scan.time_increment * 0.5 * max(0, n - 1)
         return self.update(t, clusters.disks)
 
@@ -476,6 +485,7 @@ class Tracker:
         self.time = t
         track = np.flatnonzero(disk_of >= 0)
         disk = disk_of[track]
+        updated = self.ids[track]  # a track that took a disk is alive after it
         self.hits[track] += 1
         self.misses[track] = 0
         self.seen[track] = t
@@ -489,6 +499,10 @@ class Tracker:
             self._keep(~dead)
         born = np.ones(len(z), dtype=bool)
         born[disk] = False
+        assigned = np.empty(len(z), dtype=np.int64)
+        assigned[disk] = updated
+        assigned[born] = np.arange(self.next_id, self.next_id + int(born.sum()))
+        self.assigned = assigned
         self._birth(z[born], t, sigma2)
         return self.confirmed()
 
@@ -510,6 +524,14 @@ class Tracker:
         self.misses = np.concatenate((self.misses, np.zeros(n, dtype=np.int64)))
         self.seen = np.concatenate((self.seen, np.full(n, t)))
         self.radii = np.vstack((self.radii, np.tile(z[:, 2:3], (1, self.rules.radius_window))))
+
+    def still(self, speed: float, sigmas: float = 2.0) -> np.ndarray:
+        """Ids of the confirmed tracks surely slower than `speed` (m/s): |v| plus `sigmas`
+        standard deviations of its largest axis below it."""
+        ok = self.hits >= self.rules.confirm_hits
+        v = np.hypot(self.state[:, 2], self.state[:, 3])
+        spread = np.sqrt(np.linalg.eigvalsh(self.cov[:, 2:, 2:])[:, -1]) if len(v) else v
+        return self.ids[ok & (v + sigmas * spread < speed)]
 
     def confirmed(self) -> Tracks:
         """The confirmed tracks now (`Tracks`)."""

@@ -10,6 +10,14 @@ The potentials, the guard and the planner see only what is known; the motion of 
 is checked against the true world (the listed obstacles with the map's disks, and the
 unknown ones): the chord between the recorded states, in sampled mode the held motion of
 the applied command, as the compiled loop judges a collision.
+
+Moving obstacles (issue 20) are seen only through the scan: `TrueWorld` places them at the
+scan's time, `Sensing` tracks them, and each chunk's system takes the confirmed tracks as
+constant-velocity obstacles from the scan's time (`Sensing.moving_world`, the motion rows
+of (24), the guard and the safe step at their predicted positions over the chunk). The
+true moving disks are checked against the robot's chord of every step with both moving
+(`core.motion.moving_contact`): the robot's collision or struck, as the compiled loop
+names one.
 """
 
 from __future__ import annotations
@@ -22,6 +30,7 @@ import numpy as np
 
 from lbcs_ros.core.guard import motion_contact
 from lbcs_ros.core.integration import THETA, V, W, X, Y
+from lbcs_ros.core.motion import NO_MOTION, motion_data, moving_contact
 from lbcs_ros.core.potentials import REACH, FloatArray
 from lbcs_ros.core.record import Run
 from lbcs_ros.core.system import System
@@ -52,8 +61,15 @@ class ScanLoop:
         self.world = TrueWorld(scenario)
         everything = np.vstack((scenario.obstacles, scenario.unknown_obstacles))
         self.true_disks = everything
+        moving = scenario.moving_obstacles
+        # the still disks, then the moving ones (their REACH; the centres are `true_motion`'s)
         self.true_field = dataclasses.replace(scenario, obstacles=everything, gains=(
-            dataclasses.replace(scenario.gains, beta=(1.0,) * len(everything)))).field().data
+            dataclasses.replace(scenario.gains, beta=(1.0,) * (len(everything) + len(moving))
+                                ))).field().data
+        self.true_still = self.true_field.obstacles[:len(everything)]
+        self.true_motion = motion_data(len(everything), moving) if moving else NO_MOTION
+        self.tracked = 0  # tracks handed to the chunks, summed
+        self.known_rows = len(scenario.obstacles)  # the last chunk's still rows (the tracks after)
         self.scan_replans = 0
         self.failed_replans: list[dict[str, Any]] = []
         self.last_points: FloatArray = np.zeros((0, 2))
@@ -92,12 +108,37 @@ class ScanLoop:
                 self.scan_replans += 1
             else:  # no way among the disks known now: go on (a stall replans later)
                 self._failed(k * self.dt, plan)
+        if self.true_motion.count.shape[0]:
+            return self._with_tracks(k, x, y, system)
         if sensing.found is before:
             return None
         # below 0: a disk found inside the robot's reach (W_k <= 0 at once, (24))
         self.least_found_clearance = min(self.least_found_clearance,
                                          sensing.clearance(x, y))
         return dataclasses.replace(system, field=sensing.world().field())
+
+    def _with_tracks(self, k: int, x: float, y: float, system: System) -> System:
+        """The chunk's system: the disks known now and the tracks, predicted over the chunk.
+        A track's disk that reaches the robot is cut to 0.9 of its distance: the robot is
+        outside every true disk (`true_hit` checked it), so the estimate is too big there,
+        and inside it the barrier (24) would pull the robot in."""
+        sensing = self.sensing
+        world = sensing.moving_world(self.period_steps * self.dt)
+        t = k * self.dt
+        r_a = self.scenario.robot_radius
+        moving = []
+        for m in world.moving_obstacles:
+            cx, cy = m.position[0] + m.velocity[0] * t, m.position[1] + m.velocity[1] * t
+            room = math.hypot(x - cx, y - cy) - r_a
+            moving.append(m if m.radius < 0.9 * room
+                          else dataclasses.replace(m, radius=max(0.0, 0.9 * room)))
+        world = dataclasses.replace(world, moving_obstacles=tuple(moving))
+        self.tracked += len(moving)
+        self.known_rows = len(world.obstacles)
+        self.least_found_clearance = min(self.least_found_clearance,
+                                         sensing.clearance(x, y))
+        return dataclasses.replace(system, field=world.field(),
+                                   motion=motion_data(len(world.obstacles), world.moving_obstacles))
 
     def _failed(self, t: float, reason: str) -> None:
         """A replan that found no way: counted per reason, the first time kept."""
@@ -108,11 +149,40 @@ class ScanLoop:
         self.failed_replans.append({"reason": reason, "first_t": t, "count": 1})
 
     def true_hit(self, table: np.ndarray, k0: int, k1: int, state: State
-                 ) -> tuple[int, int, float, float] | None:
-        if k1 <= k0 or not len(self.true_disks):
+                 ) -> tuple[int, int, float, float] | tuple[int, int, float, float, bool] | None:
+        if k1 <= k0:
             return None
         pts = np.vstack((table[k0:k1, [X, Y]], [[state[0], state[1]]]))
-        obs = self.true_field.obstacles
+        still = self._still_hit(table, k0, k1, pts) if len(self.true_disks) else None
+        if self.true_motion.count.shape[0]:
+            moved = self._moving_hit(table, k0, k1 if still is None else still[0] + 1, pts)
+            if moved is not None:
+                self.hit = moved[:4]
+                return moved
+        return still
+
+    def _moving_hit(self, table: np.ndarray, k0: int, k1: int, pts: FloatArray
+                    ) -> tuple[int, int, float, float, bool] | None:
+        """The first step of k0..k1 - 1 whose chord (a car's arc off it by its sagitta)
+        meets a true moving disk, both moving over the step; struck as `core.motion.struck`."""
+        car = self.scenario.car is not None
+        for j in range(k0, k1):
+            a, b = pts[j - k0], pts[j + 1 - k0]
+            sag = 0.0
+            if car:  # the last step's heading at its end is not in the table: its start's
+                turn = abs(table[min(j + 1, k1 - 1), THETA] - table[j, THETA])
+                sag = 0.125 * math.hypot(b[0] - a[0], b[1] - a[1]) * turn
+            hit, _, _, _, cr, co = moving_contact(self.true_field.obstacles, self.true_motion,
+                                                  j * self.dt, (j + 1) * self.dt, a[0], a[1],
+                                                  b[0], b[1], sag)
+            if hit >= 0:
+                return (j, self.true_motion.first + hit, float(b[0]), float(b[1]),
+                        bool(co > 0.0 and not cr > 0.0))
+        return None
+
+    def _still_hit(self, table: np.ndarray, k0: int, k1: int, pts: FloatArray
+                   ) -> tuple[int, int, float, float] | None:
+        obs = self.true_still
         if self.mode == "sampled":
             return self._held_hit(table, k0, k1, pts)
         a, b = pts[:-1], pts[1:]
@@ -139,7 +209,7 @@ class ScanLoop:
         for j in range(k0, k1):
             v, w = (table[j - d, V], table[j - d, W]) if j >= d else (0.0, 0.0)
             theta = table[j, THETA]
-            gap, nearest = motion_contact(self.true_field.obstacles, car, eta, table[j, X],
+            gap, nearest = motion_contact(self.true_still, car, eta, table[j, X],
                                           table[j, Y], theta, v, w, self.dt)
             if not gap > 0.0 and nearest >= 0:
                 n = j + 1 - k0
@@ -150,7 +220,8 @@ class ScanLoop:
     def record(self) -> dict[str, Any]:
         """What the run learnt, for its world (CSV header, plots)."""
         s = self.sensing
-        return {"scans": s.scans, "replans": self.scan_replans, "found": len(s.found),
+        tracked = {"tracked": self.tracked} if self.true_motion.count.shape[0] else {}
+        return {"scans": s.scans, "replans": self.scan_replans, "found": len(s.found), **tracked,
                 "found_disks": s.found.tolist(), "failed_replans": self.failed_replans,
                 "least_found_clearance": (self.least_found_clearance
                                           if math.isfinite(self.least_found_clearance)
@@ -166,14 +237,23 @@ def run_scanned(scenario: Scenario, mode: str | None = None, dt: float | None = 
         return scenario.run(mode=mode, dt=dt, t_final=t_final)
     step = dt or scenario.integration.dt
     loop = ScanLoop(scenario, step, mode or scenario.integration.mode)
-    system = build_system(scenario)
+    system = build_system(loop.sensing.scenario)  # the moving ones are not known: tracked
     loop.attach(system)
     run = run_system(scenario, mode, dt, t_final, system=system, sensed=loop)
     run.world["scan"] = loop.record()
     q = len(scenario.obstacles)
-    if run.collision is not None and run.collision.obstacle >= q:
-        # true_hit numbers the true world (obstacles, then unknown ones); the compiled loop
-        # the disks known (obstacles, then those found)
-        key = "unknown_obstacle" if loop.hit is not None else "found_disk"
-        run.notes[key] = run.collision.obstacle - q
+    c = run.collision
+    if c is not None and c.obstacle >= q:
+        # true_hit numbers the true world (obstacles, unknown ones, moving ones); the
+        # compiled loop the disks known (obstacles, those found, then the tracks)
+        still = len(loop.true_disks)
+        if loop.hit is None:
+            key = "found_disk"
+            if loop.true_motion.count.shape[0] and c.obstacle >= loop.known_rows:
+                key = "track"  # into a track's predicted disk, not a true one
+            run.notes[key] = c.obstacle - q
+        elif c.obstacle >= still:
+            run.notes["moving_obstacle"] = c.obstacle - still
+        else:
+            run.notes["unknown_obstacle"] = c.obstacle - q
     return run

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -61,6 +62,9 @@ class ScanWatch:
     """Cells found before (bool, the layer's shape), or None. Given, a cell the layer marks
     again after clearing it is not new (for a static world: a beam grazing an obstacle's
     edge clears its cell), and the mask grows by every new cell."""
+    hold_out: Callable[[LaserScan, ScanPoints], np.ndarray] | None = None
+    """Called with each scan and its points before the layer takes them: the beams (bool)
+    that clear but mark nothing (a moving obstacle's: `runtime.sensing`'s tracker)."""
 
     def set_path(self, path: PlannedPath | None, ahead: int = 0) -> None:
         self.path, self.ahead = path, ahead
@@ -98,7 +102,8 @@ class ScanWatch:
             stamps, poses = np.array([stamps[0], stamps[0] + 1.0]), np.vstack((poses, poses))
         points = scan_points(scan, stamps, poses, self.mounting, self.clear_range)
         clear = math.inf if self.clear_range is None else self.clear_range
-        update = self.layer.update(points, self.mark_range, clear)
+        held = None if self.hold_out is None else self.hold_out(scan, points)
+        update = self.layer.update(points, self.mark_range, clear, held)
         added = update.added
         if self.remembered is not None:
             added = added[~self.remembered[added[:, 0], added[:, 1]]]

@@ -10,6 +10,17 @@ with every disk known now. It counts the scans and the replans. The controller n
 
 The disks the layer finds take `Gains.beta_found` in (25); a world's `field()` is
 `world().field()`.
+
+With `tracking` (on by default when the scenario has moving obstacles) every scan also goes
+through the tracker (`perception.tracker`, docs/scans.md "Tracking moving obstacles"): the
+layer's known and found cells are its `StaticCells` (walls are not tracked), and the beams
+of every thing it clusters (a cluster of covering radius up to `max_radius`) mark nothing
+in the layer unless the thing's track is surely still (`STILL_SPEED`): a passer-by is
+never a wall, not even in the scans before its track is confirmed, nor in the remembered
+cells of a static world. A still unknown disk is so marked 2 scans late (its track is
+confirmed at its third hit), and then its returns are static cells: its track ends.
+`SensedScan.tracks` are the confirmed tracks, [x, y, r, vx, vy] in odom at `tracks_time`;
+`moving_obstacles` turns them into the constant-velocity obstacles of (24).
 """
 
 from __future__ import annotations
@@ -21,10 +32,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from lbcs_ros.core.errors import ScenarioError
+from lbcs_ros.core.motion import MovingObstacle, motion_data, place_obstacles
 from lbcs_ros.core.potentials import FloatArray
 from lbcs_ros.perception.lidar import Grid
 from lbcs_ros.perception.obstacle_layer import ObstacleLayer
-from lbcs_ros.perception.scan import LaserScan, Mounting
+from lbcs_ros.perception.scan import LaserScan, Mounting, ScanPoints
+from lbcs_ros.perception.tracker import StaticCells, Tracker, Tracks
 from lbcs_ros.perception.transforms import Pose2D
 from lbcs_ros.planning.blocked import piece_distances
 from lbcs_ros.planning.landmarks import LandmarkPlan, plan_landmarks
@@ -39,6 +52,14 @@ BLOCKING_SHARE = 0.5
 
 # Layer cells per robot radius by default: fine against the robot, few disks for (24).
 CELLS_PER_RADIUS = 10.0
+
+# A track is still (its cells go to the layer) when |v| + 2 sigma of its velocity is below
+# this (m/s): a disk this slow moves less than 5 cm in a second.
+STILL_SPEED = 0.05
+
+# A track's disk in (24) is its radius grown by this many standard deviations of its
+# position, plus as many of its velocity times the time it is predicted over.
+TRACK_SIGMAS = 3.0
 
 
 def default_resolution(scenario: Scenario) -> float:
@@ -113,11 +134,19 @@ class TrueWorld:
                              grid.resolution, grid.origin)
         self.disks = np.vstack((scenario.listed_obstacles.reshape(-1, 3),
                                 scenario.unknown_obstacles)).reshape(-1, 3)
+        moving = scenario.moving_obstacles
+        self.motion = motion_data(len(self.disks), moving)
+        if moving:
+            self.disks = np.vstack((self.disks, [[*m.start(), m.radius] for m in moving]))
         self.rng = scenario.lidar.rng()
 
     def scan(self, pose: Pose2D, stamp_ns: int) -> LaserScan:
-        """One simulated scan at `pose` (all beams at `stamp_ns`: time_increment 0)."""
+        """One simulated scan at `pose`, all beams at `stamp_ns` (time_increment 0: the
+        simulated laser is instantaneous, so the moving obstacles are where they are then,
+        and the scan's time is the time of every beam)."""
         s = self.sensor
+        if self.motion.count.shape[0]:
+            place_obstacles(self.disks, self.motion, stamp_ns * 1e-9)
         ranges = s.scan(pose, self.disks, self.grid, self.rng if s.noise_std > 0.0 else None)
         return LaserScan(s.angle_min, s.angle_increment, 0.0, s.range_min, s.range_max,
                          ranges, int(stamp_ns))
@@ -125,10 +154,30 @@ class TrueWorld:
 
 @dataclass
 class SensedScan:
-    """One processed scan: the watch's result, and whether the plan ahead is blocked."""
+    """One processed scan: the watch's result, whether the plan ahead is blocked, and the
+    confirmed tracks after it ((k, 5) [x, y, r, vx, vy] in odom at `tracks_time` s; none
+    without tracking)."""
 
     result: ScanResult
     blocked: bool
+    tracks: FloatArray = dataclasses.field(default_factory=lambda: np.zeros((0, 5)))
+    tracks_time: float = math.nan
+
+
+def moving_obstacles(tracks: Tracks, t: float, horizon: float,
+                     sigmas: float = TRACK_SIGMAS) -> tuple[MovingObstacle, ...]:
+    """The tracks (at time `t`) as constant-velocity obstacles (`core.motion`, centres at
+    time 0 = o(t) - v t): each radius grown by `sigmas` standard deviations of the centre
+    (the largest axis of its covariance) and of the velocity times `horizon` (s, how long
+    the prediction is used): the estimate's own uncertainty, not a guarantee."""
+    out = []
+    for disk, cov in zip(tracks.disks, tracks.covariance, strict=True):
+        x, y, r, vx, vy = (float(v) for v in disk)
+        pos = math.sqrt(max(0.0, float(np.linalg.eigvalsh(cov[:2, :2])[-1])))
+        vel = math.sqrt(max(0.0, float(np.linalg.eigvalsh(cov[2:, 2:])[-1])))
+        out.append(MovingObstacle(radius=r + sigmas * (pos + vel * horizon),
+                                  position=(x - vx * t, y - vy * t), velocity=(vx, vy)))
+    return tuple(out)
 
 
 class Sensing:
@@ -139,7 +188,13 @@ class Sensing:
     """
 
     def __init__(self, scenario: Scenario, layer: ObstacleLayer | None = None,
-                 mounting: Pose2D | None = None, remember: bool = False) -> None:
+                 mounting: Pose2D | None = None, remember: bool = False,
+                 tracking: bool | None = None) -> None:
+        if scenario.moving_obstacles:  # the true ones: the robot knows only its tracks
+            q = len(scenario.obstacles)
+            scenario = dataclasses.replace(scenario, moving_obstacles=(), gains=(
+                dataclasses.replace(scenario.gains, beta=scenario.gains.beta[:q])))
+            tracking = True if tracking is None else tracking
         self.scenario = scenario
         # remember: a cell once marked stays known (a static world: `lbcs simulate`), else
         # the layer's cells as they are now (cleared by later beams, as Nav2's layer)
@@ -163,6 +218,13 @@ class Sensing:
         if remember:
             self.watch.remembered = np.zeros(layer.marked.shape, dtype=bool)
         self._world: Scenario | None = scenario
+        self.tracker: Tracker | None = Tracker() if tracking else None
+        self.tracks = Tracks(np.zeros(0, dtype=np.int64), np.zeros((0, 5)),
+                             np.zeros((0, 4, 4)), np.zeros(0, dtype=np.int64))
+        self.tracks_time = math.nan
+        self._static: tuple[FloatArray, StaticCells] | None = None
+        if self.tracker is not None:
+            self.watch.hold_out = self._track
 
     @property
     def layer(self) -> ObstacleLayer:
@@ -196,6 +258,49 @@ class Sensing:
         result = self.watch.add_scan(scan)
         return None if result is None else self._sensed(result)
 
+    def _static_cells(self) -> StaticCells:
+        """The layer's known cells and those found (remembered ones too), for the tracker;
+        made again when the found disks change."""
+        if self._static is None or self._static[0] is not self.found:
+            layer = self.layer
+            found = self.watch.remembered if self.watch.remembered is not None \
+                else layer.marked
+            self._static = (self.found, StaticCells(layer.near_known | found,
+                                                    layer.resolution, layer.origin))
+        return self._static[1]
+
+    def _track(self, scan: LaserScan, points: ScanPoints) -> np.ndarray:
+        """`ScanWatch.hold_out`: the tracker's scan; the beams that must not mark the layer
+        (every thing clustered but those of surely still tracks: module doc)."""
+        tracker = self.tracker
+        assert tracker is not None
+        self.tracks = tracker.scan(scan, points, self._static_cells())
+        self.tracks_time = float(tracker.time) if tracker.time is not None else math.nan
+        clusters = tracker.clusters
+        assert clusters is not None
+        held = clusters.objects.copy()
+        settled = np.flatnonzero(np.isin(tracker.assigned, tracker.still(STILL_SPEED)))
+        if settled.size:
+            held &= ~np.isin(clusters.labels, settled)
+        return held
+
+    def moving_obstacles(self, horizon: float) -> tuple[MovingObstacle, ...]:
+        """The tracks now as moving obstacles used for `horizon` s (`moving_obstacles`)."""
+        if not len(self.tracks):
+            return ()
+        return moving_obstacles(self.tracks, self.tracks_time, horizon)
+
+    def moving_world(self, horizon: float) -> Scenario:
+        """`world()` with the tracks as its moving obstacles (`moving_obstacles`, beta_found
+        each): the last rows of its field, `core.motion.motion_data` from len(obstacles)."""
+        world = self.world()
+        moving = self.moving_obstacles(horizon)
+        if not moving:
+            return world
+        gains = world.gains
+        return dataclasses.replace(world, moving_obstacles=moving, gains=dataclasses.replace(
+            gains, beta=(*gains.beta, *(gains.beta_found,) * len(moving))))
+
     def _sensed(self, result: ScanResult) -> SensedScan:
         self.scans += 1
         remembered = self.watch.remembered
@@ -206,7 +311,8 @@ class Sensing:
         elif len(result.update.added) or len(result.update.removed):
             self.found = self.layer.disks()
             self._world = None
-        return SensedScan(result, bool(result.replan))  # (b)
+        return SensedScan(result, bool(result.replan), self.tracks.disks,  # (b)
+                          self.tracks_time)
 
     def relearn(self) -> None:
         """The layer's known cells changed (`ObstacleLayer.know`): the disks found again."""
@@ -217,6 +323,7 @@ class Sensing:
         else:
             self.found = self.layer.disks()
         self._world = None
+        self._static = None
 
     def progress(self, x: float, y: float) -> None:
         """The robot is at (x, y): the pieces of the plan before the one nearest it are
@@ -230,7 +337,7 @@ class Sensing:
         """`seen` with its blocked pieces from `watch.ahead` on only (after `progress`)."""
         blocked = seen.result.blocked[seen.result.blocked >= self.watch.ahead]
         result = dataclasses.replace(seen.result, blocked=blocked)
-        return SensedScan(result, bool(result.replan))
+        return dataclasses.replace(seen, result=result, blocked=bool(result.replan))
 
     def replan(self, x: float, y: float, attempt: int = 0) -> LandmarkPlan | str:
         """(c) A plan from (x, y) to the target among every disk known now, or why there is

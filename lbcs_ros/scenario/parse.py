@@ -115,9 +115,6 @@ def parse_scenario(data: Any, overrides: Mapping[str, Any] | None = None,
                        everything, positive_radius=False)
     n, q = len(landmarks), len(obstacles)
     moving = parse_moving(root.get("moving_obstacles"), robot_radius, (start[0], start[1]))
-    if moving and lidar is not None:
-        raise ScenarioError("moving_obstacles", "not with a lidar yet: the scanned loop finds "
-                            "still disks only (the tracker is not in the loop)")
 
     detection = None
     if rule == "detection":

@@ -92,10 +92,11 @@ def test_a_lidar_without_obstacles_needs_beta() -> None:
     assert parse_scenario(scenario.to_mapping()).gains.beta_found == 1e-3
 
 
-def test_moving_obstacles_with_a_lidar_are_refused_in_one_line() -> None:
-    """The scanned loop finds still disks only; held still they would be another world."""
+def test_moving_obstacles_with_a_lidar_are_a_world() -> None:
+    """The scanned loop tracks moving disks (issue 20): a lidar with moving obstacles is
+    valid input, and both survive the round trip."""
     moving = [{"radius": 0.4, "position": [20.0, 5.0], "velocity": [0.0, 0.1]}]
-    with pytest.raises(ScenarioError) as err:
-        load_scenario(EXAMPLE, {"lidar": LIDAR, "moving_obstacles": moving})
-    assert str(err.value).startswith("moving_obstacles: not with a lidar yet")
-    assert load_scenario(EXAMPLE, {"moving_obstacles": moving}).moving_obstacles
+    scenario = load_scenario(EXAMPLE, {"lidar": LIDAR, "moving_obstacles": moving})
+    assert scenario.lidar is not None and len(scenario.moving_obstacles) == 1
+    again = parse_scenario(scenario.to_mapping())
+    assert again.moving_obstacles == scenario.moving_obstacles and again.lidar is not None
