@@ -13,6 +13,11 @@ without them, 1.37 m/s (bench/results/sweeps/paper_8_2.csv), so 0.68 is half of 
 --still (the default) the same worlds run without the moving disks too, for comparison.
 Every struck run is listed with the obstacle's speed and the robot's speed in its last
 step. Results: bench/results/moving_obstacles.json (bench/results/moving_obstacles/*.csv).
+
+With --sensed (acceptance 2) each world gets the 360-beam 12 m lidar
+(`scenario.unknown.ACCEPTANCE_LIDAR`) and the moving disks are seen only through its
+simulated scan and the tracker (`runtime.scanned_run`); the 15 still obstacles stay known
+exactly, as in acceptance 1. Results: bench/results/moving_scanned.json.
 """
 
 from __future__ import annotations
@@ -31,7 +36,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from lbcs_ros.io.files import read_yaml  # noqa: E402
+from lbcs_ros.runtime.scanned_run import run_scanned  # noqa: E402
 from lbcs_ros.scenario import parse_scenario  # noqa: E402
+from lbcs_ros.scenario.unknown import ACCEPTANCE_LIDAR  # noqa: E402
 from lbcs_ros.sweep import parse_spec, run_sweep  # noqa: E402
 
 ROBOT_SPEED = 1.37  # m/s: median path length / time of paper_8_2's reached runs
@@ -40,32 +47,39 @@ MOVING = {"count": 5, "speed": [0.0, 0.5 * ROBOT_SPEED], "radius": [0.5, 1.0],
 OUT = ROOT / "bench" / "results" / "moving_obstacles"
 
 
-def spec_of(name: str, moving: bool, worlds: int) -> Any:
+def spec_of(name: str, moving: bool, worlds: int, sensed: bool = False) -> Any:
     path = ROOT / "config" / "sweeps" / f"{name}.yaml"
     data = read_yaml(path, lambda where, why: RuntimeError(f"{where}: {why}"))
     data["worlds"]["count"] = worlds
     if moving:
         data["vary"]["moving_obstacles"] = dict(MOVING)
-    data["name"] = f"{name}{'_moving' if moving else ''}"
+    if sensed:
+        data.setdefault("overrides", {}).update(
+            {f"lidar.{k}": v for k, v in ACCEPTANCE_LIDAR.items()})
+    data["name"] = f"{name}{'_moving' if moving else ''}{'_scanned' if sensed else ''}"
     return parse_spec(data, path.parent, source=str(path))
 
 
 def struck_details(spec: Any, rows: list[dict[str, str]]) -> list[dict[str, Any]]:
-    """For each struck run: when, the obstacle's speed, the robot's last speed and gap."""
+    """For each collision run (struck or the robot's): when, its kind, the obstacle's speed,
+    the robot's last speed and gap, and the run's notes (a track's disk: "track")."""
     out = []
     for r in rows:
-        if r.get("collisions_struck") != "1":
+        if r.get("collisions_struck") != "1" and r.get("collisions_robot") != "1":
             continue
         task = spec.task(int(r["world"]), int(r["gains"]))
         scenario = parse_scenario(task.scenario, source=task.source)
-        run = scenario.run()
+        run = run_scanned(scenario)  # the plain run without a lidar
         c = run.collision
         q = len(scenario.obstacles)
-        o = scenario.moving_obstacles[c.obstacle - q]
+        j = c.obstacle - q
+        speed = (scenario.moving_obstacles[j].top_speed
+                 if 0 <= j < len(scenario.moving_obstacles) and "track" not in run.notes
+                 else None)
         v = math.hypot(run["v"][-1], run["w"][-1])
-        out.append({"world": int(r["world"]), "t": c.t, "x": c.x, "y": c.y,
-                    "moving_obstacle": c.obstacle - q, "obstacle_speed": o.top_speed,
-                    "robot_speed_last_step": v,
+        out.append({"world": int(r["world"]), "kind": c.kind, "t": c.t, "x": c.x, "y": c.y,
+                    "moving_obstacle": j, "obstacle_speed": speed,
+                    "robot_speed_last_step": v, "notes": dict(run.notes),
                     "distance_to_target": run.summary()["final_distance"]})
     return out
 
@@ -88,19 +102,24 @@ def main() -> int:
     ap.add_argument("--worlds", type=int, default=1000)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--no-still", action="store_true", help="skip the runs without the disks")
+    ap.add_argument("--sensed", action="store_true",
+                    help="the moving disks seen only through the simulated scan and tracker")
     ap.add_argument("--specs", nargs="+", default=["escape_8_2", "paper_8_2"])
-    ap.add_argument("--out", type=Path, default=ROOT / "bench" / "results" /
-                    "moving_obstacles.json")
+    ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args()
+    if args.out is None:
+        args.out = ROOT / "bench" / "results" / (
+            "moving_scanned.json" if args.sensed else "moving_obstacles.json")
     OUT.mkdir(parents=True, exist_ok=True)
     result: dict[str, Any] = {
         "command": " ".join(["python", "bench/moving_obstacles.py", *sys.argv[1:]]),
         "commit": subprocess.run(["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True,
                                  text=True).stdout.strip(),
-        "worlds": args.worlds, "moving_obstacles": MOVING, "sweeps": {}}
+        "worlds": args.worlds, "moving_obstacles": MOVING,
+        **({"lidar": ACCEPTANCE_LIDAR} if args.sensed else {}), "sweeps": {}}
     for name in args.specs:
         for moving in (True, False) if not args.no_still else (True,):
-            spec = spec_of(name, moving, args.worlds)
+            spec = spec_of(name, moving, args.worlds, args.sensed)
             csv_path = OUT / f"{spec.name}_{args.worlds}.csv"
             t0 = time.monotonic()
             run_sweep(spec, csv_path, workers=args.workers, restart=True, progress=False,

@@ -525,17 +525,19 @@ class Tracker:
         self.seen = np.concatenate((self.seen, np.full(n, t)))
         self.radii = np.vstack((self.radii, np.tile(z[:, 2:3], (1, self.rules.radius_window))))
 
-    def still(self, speed: float, sigmas: float = 2.0) -> np.ndarray:
-        """Ids of the confirmed tracks surely slower than `speed` (m/s): |v| plus `sigmas`
-        standard deviations of its largest axis below it."""
-        ok = self.hits >= self.rules.confirm_hits
-        v = np.hypot(self.state[:, 2], self.state[:, 3])
-        spread = np.sqrt(np.linalg.eigvalsh(self.cov[:, 2:, 2:])[:, -1]) if len(v) else v
-        return self.ids[ok & (v + sigmas * spread < speed)]
+    def still(self, speed: float, hits: int = 10) -> np.ndarray:
+        """Ids of the tracks of at least `hits` hits (at least confirmed) whose estimated
+        speed |v| is below `speed` (m/s). The estimate's spread does not enter: with white
+        acceleration q its standard deviation settles near 0.16 m/s at the defaults, so no
+        track would ever be surely still; `hits` lets the estimate settle from its birth at
+        v = 0 (a young track is slow because it is young)."""
+        ok = self.hits >= max(hits, self.rules.confirm_hits)
+        return self.ids[ok & (np.hypot(self.state[:, 2], self.state[:, 3]) < speed)]
 
-    def confirmed(self) -> Tracks:
-        """The confirmed tracks now (`Tracks`)."""
-        ok = self.hits >= self.rules.confirm_hits
+    def confirmed(self, tentative: bool = False) -> Tracks:
+        """The confirmed tracks now (`Tracks`); with `tentative` every track (one born this
+        scan at velocity 0 with its initial covariance)."""
+        ok = self.hits >= (1 if tentative else self.rules.confirm_hits)
         disks = np.column_stack((self.state[ok, :2], self.radii[ok].max(axis=1),
                                  self.state[ok, 2:]))
         return Tracks(self.ids[ok], disks.reshape(-1, 5), self.cov[ok], self.misses[ok])

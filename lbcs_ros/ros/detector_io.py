@@ -1,7 +1,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """The landmark detector's rclpy side: its parameters, its plan outputs (lbcs/plan,
-lbcs/obstacles, lbcs/plan_markers) and its world inputs (/tf and /tf_static, the map on
-`map_topic`, the laser on `scan`), converted here and handed to `lbcs_ros.runtime.goals`
+lbcs/obstacles, lbcs/plan_markers), its world inputs (/tf and /tf_static, the map on
+`map_topic`, the laser on `scan`) and the tracks the scans show (lbcs/tracks), converted here and handed to `lbcs_ros.runtime.goals`
 and `lbcs_ros.runtime.detector_scans`."""
 
 from __future__ import annotations
@@ -13,9 +13,11 @@ from geometry_msgs.msg import PoseArray
 from nav_msgs.msg import OccupancyGrid, Path
 from rclpy.qos import QoSProfile
 from sensor_msgs.msg import LaserScan as LaserScanMsg
+from sensor_msgs.msg import PointCloud2
 from visualization_msgs.msg import MarkerArray
 
 from lbcs_ros.core.errors import ScenarioError
+from lbcs_ros.core.potentials import FloatArray
 from lbcs_ros.maps.cover import cover_disks
 from lbcs_ros.perception.scan import Mounting
 from lbcs_ros.perception.transforms import Pose2D, TransformBuffer
@@ -30,6 +32,7 @@ from lbcs_ros.ros.scan_messages import (
 )
 from lbcs_ros.ros.scenario_params import ScenarioParameters, declare_control_point_offset
 from lbcs_ros.ros.tf_listener import TfListener
+from lbcs_ros.ros.track_messages import TRACKS_QOS, tracks_message
 from lbcs_ros.runtime.detector_scans import DetectorScans
 from lbcs_ros.runtime.goals import GoalPlanner, Plan
 
@@ -120,8 +123,13 @@ class WorldInputs:
         self.tf = TfListener(node, node.buffer)
         if node.map_topic:
             node.create_subscription(OccupancyGrid, node.map_topic, self.on_map, LATCHED_QOS)
-        self.scans = DetectorScans(node.planner)
+        self.tracks = node.create_publisher(PointCloud2, "lbcs/tracks", TRACKS_QOS)
+        self.scans = DetectorScans(node.planner, self.on_tracks)
         node.create_subscription(LaserScanMsg, "scan", self.on_scan, node.scan_qos)
+
+    def on_tracks(self, stamp_ns: int, disks: FloatArray) -> None:
+        """The confirmed tracks of a scan on lbcs/tracks (an empty cloud: none now)."""
+        self.tracks.publish(tracks_message(stamp_ns, self.node.frame, disks))
 
     def on_scan(self, msg: LaserScanMsg) -> None:
         try:

@@ -11,11 +11,17 @@ cells of the map's covering disks that the plan in force was made among (the fil
 map from the `map` topic, in odom with the map -> odom of that plan) are known to the layer:
 a scan of the map's walls finds nothing new. With a real laser (no `lidar` in the scenario:
 its noise unknown) a return within one cell of a known cell is not new either.
+
+Every scan also goes through the tracker (`Sensing`, tracking on): `tracks` after each scan
+are the confirmed tracks, (k, 5) [x, y, r, vx, vy] in odom at `tracks_time` (s, the
+scan's middle beam), published on lbcs/tracks; `on_tracks` is called with each.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
+from collections.abc import Callable
 
 import numpy as np
 
@@ -37,8 +43,10 @@ from lbcs_ros.scenario.lidar import LidarSettings
 class DetectorScans:
     """Odometry and scans into `Sensing`; what to say when a scan made the detector plan."""
 
-    def __init__(self, planner: GoalPlanner) -> None:
+    def __init__(self, planner: GoalPlanner,
+                 on_tracks: Callable[[int, FloatArray], None] | None = None) -> None:
         self.planner = planner
+        self.on_tracks = on_tracks  # (stamp ns of the tracks' time, disks) after each scan
         self.sensing: Sensing | None = None  # made by the first scan (its range)
         self.last: tuple[int, Pose2D] | None = None  # odometry before the first scan
         self._known = NO_DISKS.tobytes()  # the map disks the layer knows (their bytes)
@@ -50,7 +58,8 @@ class DetectorScans:
         if real:  # a real laser: the layer reaches as far as it sees
             scenario = dataclasses.replace(scenario, lidar=LidarSettings(
                 range_max=scan.range_max, range_min=scan.range_min))
-        sensing = Sensing(scenario, world_layer(scenario, known_margin=1 if real else None))
+        sensing = Sensing(scenario, world_layer(scenario, known_margin=1 if real else None),
+                          tracking=True)
         sensing.watch.mounting = mounting
         if self.last is not None:
             sensing.add_odometry(*self.last)
@@ -98,6 +107,8 @@ class DetectorScans:
 
     def _took(self, seen: SensedScan, stamp_ns: int) -> list[Verdict]:
         assert self.sensing is not None
+        if self.on_tracks is not None and math.isfinite(seen.tracks_time):
+            self.on_tracks(round(seen.tracks_time * 1e9), seen.tracks)
         sensed = self.sensing.recheck(seen)
         self.planner.sensed = self.sensing.found
         if not sensed.blocked:

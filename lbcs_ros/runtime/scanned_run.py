@@ -7,9 +7,11 @@ The compiled loop (`core.integration.simulate`) runs in chunks of one scan perio
 `sensing.Sensing`, and when the plan ahead is blocked replans from the pose among every
 disk known now; the next chunk runs with the field (24) of those disks and the new plan.
 The potentials, the guard and the planner see only what is known; the motion of every step
-is checked against the true world (the listed obstacles with the map's disks, and the
-unknown ones): the chord between the recorded states, in sampled mode the held motion of
-the applied command, as the compiled loop judges a collision.
+is checked against what they do not know, the unknown obstacles: the chord between the
+recorded states, in sampled mode the held motion of the applied command, as the compiled
+loop judges a collision. The known disks (the listed obstacles with the map's disks) are
+the compiled loop's own: its safe step and guard judge them on the motion itself (the
+chord between two rows of a fast robot can cut a disk its sub-steps went round).
 
 Moving obstacles (issue 20) are seen only through the scan: `TrueWorld` places them at the
 scan's time, `Sensing` tracks them, and each chunk's system takes the confirmed tracks as
@@ -66,7 +68,10 @@ class ScanLoop:
         self.true_field = dataclasses.replace(scenario, obstacles=everything, gains=(
             dataclasses.replace(scenario.gains, beta=(1.0,) * (len(everything) + len(moving))
                                 ))).field().data
-        self.true_still = self.true_field.obstacles[:len(everything)]
+        # The known disks are the compiled loop's own (its safe step, its guard): checked
+        # again on the chord between rows, a fast robot's curve round one would be a hit.
+        self.known_q = len(scenario.obstacles)
+        self.true_unknown = self.true_field.obstacles[self.known_q:len(everything)]
         self.true_motion = motion_data(len(everything), moving) if moving else NO_MOTION
         self.tracked = 0  # tracks handed to the chunks, summed
         self.known_rows = len(scenario.obstacles)  # the last chunk's still rows (the tracks after)
@@ -153,7 +158,7 @@ class ScanLoop:
         if k1 <= k0:
             return None
         pts = np.vstack((table[k0:k1, [X, Y]], [[state[0], state[1]]]))
-        still = self._still_hit(table, k0, k1, pts) if len(self.true_disks) else None
+        still = self._still_hit(table, k0, k1, pts) if len(self.true_unknown) else None
         if self.true_motion.count.shape[0]:
             moved = self._moving_hit(table, k0, k1 if still is None else still[0] + 1, pts)
             if moved is not None:
@@ -182,7 +187,7 @@ class ScanLoop:
 
     def _still_hit(self, table: np.ndarray, k0: int, k1: int, pts: FloatArray
                    ) -> tuple[int, int, float, float] | None:
-        obs = self.true_still
+        obs = self.true_unknown
         if self.mode == "sampled":
             return self._held_hit(table, k0, k1, pts)
         a, b = pts[:-1], pts[1:]
@@ -196,7 +201,7 @@ class ScanLoop:
         if not steps.size:
             return None
         j = int(steps[0])
-        self.hit = (k0 + j, int(disks[0]), float(b[j, 0]), float(b[j, 1]))
+        self.hit = (k0 + j, self.known_q + int(disks[0]), float(b[j, 0]), float(b[j, 1]))
         return self.hit
 
     def _held_hit(self, table: np.ndarray, k0: int, k1: int, pts: FloatArray
@@ -209,11 +214,11 @@ class ScanLoop:
         for j in range(k0, k1):
             v, w = (table[j - d, V], table[j - d, W]) if j >= d else (0.0, 0.0)
             theta = table[j, THETA]
-            gap, nearest = motion_contact(self.true_still, car, eta, table[j, X],
+            gap, nearest = motion_contact(self.true_unknown, car, eta, table[j, X],
                                           table[j, Y], theta, v, w, self.dt)
             if not gap > 0.0 and nearest >= 0:
                 n = j + 1 - k0
-                self.hit = (j, nearest, float(pts[n, 0]), float(pts[n, 1]))
+                self.hit = (j, self.known_q + nearest, float(pts[n, 0]), float(pts[n, 1]))
                 return self.hit
         return None
 

@@ -14,13 +14,16 @@ The disks the layer finds take `Gains.beta_found` in (25); a world's `field()` i
 With `tracking` (on by default when the scenario has moving obstacles) every scan also goes
 through the tracker (`perception.tracker`, docs/scans.md "Tracking moving obstacles"): the
 layer's known and found cells are its `StaticCells` (walls are not tracked), and the beams
-of every thing it clusters (a cluster of covering radius up to `max_radius`) mark nothing
-in the layer unless the thing's track is surely still (`STILL_SPEED`): a passer-by is
-never a wall, not even in the scans before its track is confirmed, nor in the remembered
-cells of a static world. A still unknown disk is so marked 2 scans late (its track is
-confirmed at its third hit), and then its returns are static cells: its track ends.
+of every thing it clusters (a cluster of covering radius up to `THING_RADIUS`) mark nothing
+in the layer unless the thing's track is slower than `STILL_SPEED` after `STILL_HITS` hits: a
+passer-by is never a wall, not even in the scans before its track is confirmed, nor in the
+remembered cells of a static world. A still unknown disk is so marked once its track has
+those hits and its speed estimate has settled below it, and then its returns are static
+cells: its track ends. A disk that truly moves slower than that is a wall (offline, with
+`remember`, it leaves its cells behind).
 `SensedScan.tracks` are the confirmed tracks, [x, y, r, vx, vy] in odom at `tracks_time`;
-`moving_obstacles` turns them into the constant-velocity obstacles of (24).
+`moving_obstacles` turns every track, tentative ones too, into the constant-velocity
+obstacles of (24).
 """
 
 from __future__ import annotations
@@ -37,7 +40,7 @@ from lbcs_ros.core.potentials import FloatArray
 from lbcs_ros.perception.lidar import Grid
 from lbcs_ros.perception.obstacle_layer import ObstacleLayer
 from lbcs_ros.perception.scan import LaserScan, Mounting, ScanPoints
-from lbcs_ros.perception.tracker import StaticCells, Tracker, Tracks
+from lbcs_ros.perception.tracker import ClusterRules, StaticCells, Tracker, Tracks
 from lbcs_ros.perception.transforms import Pose2D
 from lbcs_ros.planning.blocked import piece_distances
 from lbcs_ros.planning.landmarks import LandmarkPlan, plan_landmarks
@@ -53,9 +56,14 @@ BLOCKING_SHARE = 0.5
 # Layer cells per robot radius by default: fine against the robot, few disks for (24).
 CELLS_PER_RADIUS = 10.0
 
-# A track is still (its cells go to the layer) when |v| + 2 sigma of its velocity is below
-# this (m/s): a disk this slow moves less than 5 cm in a second.
+# A track is still (its cells go to the layer) when its estimated speed is below this
+# (m/s: a disk this slow moves less than 5 cm in a second) after STILL_HITS hits.
 STILL_SPEED = 0.05
+STILL_HITS = 10
+
+# The tracker's clusters up to this covering radius (m) are things: two or three disks
+# side by side moving together are one cluster, and not a wall (`ClusterRules.max_radius`).
+THING_RADIUS = 3.0
 
 # A track's disk in (24) is its radius grown by this many standard deviations of its
 # position, plus as many of its velocity times the time it is predicted over.
@@ -218,7 +226,8 @@ class Sensing:
         if remember:
             self.watch.remembered = np.zeros(layer.marked.shape, dtype=bool)
         self._world: Scenario | None = scenario
-        self.tracker: Tracker | None = Tracker() if tracking else None
+        self.tracker: Tracker | None = (
+            Tracker(clustering=ClusterRules(max_radius=THING_RADIUS)) if tracking else None)
         self.tracks = Tracks(np.zeros(0, dtype=np.int64), np.zeros((0, 5)),
                              np.zeros((0, 4, 4)), np.zeros(0, dtype=np.int64))
         self.tracks_time = math.nan
@@ -265,8 +274,11 @@ class Sensing:
             layer = self.layer
             found = self.watch.remembered if self.watch.remembered is not None \
                 else layer.marked
+            # no margin of its own: a return in a static cell marks nothing new in the layer
+            # (known, or found already); one beside it would, and a passer-by's next returns
+            # would then be beside that one: a trail of walls
             self._static = (self.found, StaticCells(layer.near_known | found,
-                                                    layer.resolution, layer.origin))
+                                                    layer.resolution, layer.origin, margin=0))
         return self._static[1]
 
     def _track(self, scan: LaserScan, points: ScanPoints) -> np.ndarray:
@@ -279,16 +291,21 @@ class Sensing:
         clusters = tracker.clusters
         assert clusters is not None
         held = clusters.objects.copy()
-        settled = np.flatnonzero(np.isin(tracker.assigned, tracker.still(STILL_SPEED)))
+        settled = np.flatnonzero(np.isin(tracker.assigned, tracker.still(STILL_SPEED, STILL_HITS)))
         if settled.size:
             held &= ~np.isin(clusters.labels, settled)
         return held
 
     def moving_obstacles(self, horizon: float) -> tuple[MovingObstacle, ...]:
-        """The tracks now as moving obstacles used for `horizon` s (`moving_obstacles`)."""
-        if not len(self.tracks):
+        """Every track now, tentative ones too, as moving obstacles used for `horizon` s
+        (`moving_obstacles`). A tentative track is a thing seen once or twice: it may be a
+        disk that just came out from behind another, near the robot; held out of (24)
+        until confirmed (3 scans), it is not avoided for those scans. Born at velocity 0
+        with the initial velocity spread, its disk is grown by that spread's 3 sigma."""
+        tracker = self.tracker
+        if tracker is None or not len(tracker.ids):
             return ()
-        return moving_obstacles(self.tracks, self.tracks_time, horizon)
+        return moving_obstacles(tracker.confirmed(tentative=True), self.tracks_time, horizon)
 
     def moving_world(self, horizon: float) -> Scenario:
         """`world()` with the tracks as its moving obstacles (`moving_obstacles`, beta_found
