@@ -14,13 +14,16 @@ The disks the layer finds take `Gains.beta_found` in (25); a world's `field()` i
 With `tracking` (on by default when the scenario has moving obstacles) every scan also goes
 through the tracker (`perception.tracker`, docs/scans.md "Tracking moving obstacles"): the
 layer's known and found cells are its `StaticCells` (walls are not tracked), and the beams
-of every thing it clusters (a cluster of covering radius up to `THING_RADIUS`) mark nothing
-in the layer unless the thing's track is slower than `STILL_SPEED` after `STILL_HITS` hits: a
-passer-by is never a wall, not even in the scans before its track is confirmed, nor in the
-remembered cells of a static world. A still unknown disk is so marked once its track has
-those hits and its speed estimate has settled below it, and then its returns are static
-cells: its track ends. A disk that truly moves slower than that is a wall (offline, with
-`remember`, it leaves its cells behind).
+of the things it tracks are kept out of the layer. Without `remember` (the detector node:
+the layer's cells are cleared by later beams) those of the confirmed tracks at least
+`STILL_SPEED` fast: a still unknown disk is marked at its first scan, as without tracking,
+and a passer-by only in the 2 scans before its track is confirmed, cleared by the beams
+that later pass where it was. With `remember` (`lbcs simulate`: a cell found stays found)
+the beams of every thing clustered (a cluster of covering radius up to `THING_RADIUS`)
+unless its track is slower than `STILL_SPEED` after `STILL_HITS` hits: a passer-by is never
+a wall, not even before its track is confirmed; a still unknown disk is marked once its
+track has those hits, and then its returns are static cells: its track ends. A disk that
+truly moves slower than that is a wall (offline it leaves its cells behind).
 `SensedScan.tracks` are the confirmed tracks, [x, y, r, vx, vy] in odom at `tracks_time`;
 `moving_obstacles` turns every track, tentative ones too, into the constant-velocity
 obstacles of (24).
@@ -290,6 +293,9 @@ class Sensing:
         self.tracks_time = float(tracker.time) if tracker.time is not None else math.nan
         clusters = tracker.clusters
         assert clusters is not None
+        if self.watch.remembered is None:  # a cell marked is cleared by the beams later
+            moving = np.setdiff1d(self.tracks.ids, tracker.still(STILL_SPEED, 0))
+            return np.isin(clusters.labels, np.flatnonzero(np.isin(tracker.assigned, moving)))
         held = clusters.objects.copy()
         settled = np.flatnonzero(np.isin(tracker.assigned, tracker.still(STILL_SPEED, STILL_HITS)))
         if settled.size:
