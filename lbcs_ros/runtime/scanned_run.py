@@ -124,19 +124,26 @@ class ScanLoop:
 
     def _with_tracks(self, k: int, x: float, y: float, system: System) -> System:
         """The chunk's system: the disks known now and the tracks, predicted over the chunk.
-        A track's disk that reaches the robot is cut to 0.9 of its distance: the robot is
-        outside every true disk (`true_hit` checked it), so the estimate is too big there,
-        and inside it the barrier (24) would pull the robot in."""
+        A track's disk that reaches the robot is cut: the robot is outside every true disk
+        (`true_hit` checked it), and inside a disk the barrier (24) would pull it in. The
+        growth for the estimate's spread goes first (to 0.9 of the robot's distance, not
+        below the fitted radius); a fitted radius that reaches the robot itself is cut to
+        just short of it (the scan saw the near side there: it is the robot's neighbour)."""
         sensing = self.sensing
         world = sensing.moving_world(self.period_steps * self.dt)
+        tracker = sensing.tracker
+        fitted = (tracker.confirmed(tentative=True).disks[:, 2] if tracker is not None
+                  and world.moving_obstacles else np.zeros(0))
         t = k * self.dt
         r_a = self.scenario.robot_radius
         moving = []
-        for m in world.moving_obstacles:
+        for m, r_fit in zip(world.moving_obstacles, fitted, strict=True):
             cx, cy = m.position[0] + m.velocity[0] * t, m.position[1] + m.velocity[1] * t
             room = math.hypot(x - cx, y - cy) - r_a
-            moving.append(m if m.radius < 0.9 * room
-                          else dataclasses.replace(m, radius=max(0.0, 0.9 * room)))
+            radius = m.radius
+            if radius >= 0.9 * room:
+                radius = max(min(radius, 0.9 * room), min(float(r_fit), 0.999 * room), 0.0)
+            moving.append(m if radius == m.radius else dataclasses.replace(m, radius=radius))
         world = dataclasses.replace(world, moving_obstacles=tuple(moving))
         self.tracked += len(moving)
         self.known_rows = len(world.obstacles)
