@@ -1,8 +1,8 @@
 # SPDX-License-Identifier: Apache-2.0
 """The landmark detector's rclpy side: its parameters, its plan outputs (lbcs/plan,
 lbcs/obstacles, lbcs/plan_markers), its world inputs (/tf and /tf_static, the map on
-`map_topic`, the laser on `scan`) and the tracks the scans show (lbcs/tracks), converted here and handed to `lbcs_ros.runtime.goals`
-and `lbcs_ros.runtime.detector_scans`."""
+`map_topic`, the laser on `scan`) and the tracks the scans show (lbcs/tracks), converted
+here and handed to `lbcs_ros.runtime.goals` and `lbcs_ros.runtime.detector_scans`."""
 
 from __future__ import annotations
 
