@@ -141,7 +141,9 @@ def report(scenario: Scenario, result: Run, quiet: bool = False) -> str:
         stalls = sum(1 for r in result.notes.get("replans", []) if "cause" not in r)
         lines.append(f"scan             {scan['scans']} scans, {scan['replans']} replans "
                      f"(plan blocked), {stalls} after stalls, {scan['found']} disks found "
-                     f"(of {len(scenario.unknown_obstacles)} unknown obstacles)")
+                     f"(of {len(scenario.unknown_obstacles)} unknown obstacles)"
+                     + (f", {scan['tracked']} tracks handed to the loop (summed over the "
+                        "scans)" if "tracked" in scan else ""))
         lines += [f"replan failed    {f['count']} time(s) from t = {f['first_t']:g} s: "
                   f"{f['reason']}" for f in scan["failed_replans"]]
     elif "replans" in s:  # the path rule: how often it replanned after a stall
