@@ -69,13 +69,17 @@ def test_a_known_disk_is_not_tracked() -> None:
     assert all(len(s.tracks) == 0 for s in seen) and not len(sensing.found)
 
 
-def test_a_still_unknown_disk_goes_to_the_layer_once_its_track_has_settled() -> None:
+def still_and_moving(moving: dict[str, object], remember: bool) -> tuple[Sensing, list]:
+    """20 scans from the start of a still unknown disk at (6, 6) and one moving disk."""
     scenario = load_scenario(EXAMPLE, {"lidar": LIDAR, "unknown_obstacles": [[6.0, 6.0, 0.6]],
-                                       "moving_obstacles": [
-                                           {"radius": 0.5, "position": [20.0, 2.0],
-                                            "velocity": [0.0, 0.3]}]})
-    sensing, world = Sensing(scenario, remember=True), TrueWorld(scenario)
-    seen = feed(sensing, world, Pose2D(3.0, 2.0, 0.0), 20)
+                                       "moving_obstacles": [moving]})
+    sensing = Sensing(scenario, remember=remember, tracking=True)
+    return sensing, feed(sensing, TrueWorld(scenario), Pose2D(3.0, 2.0, 0.0), 20)
+
+
+def test_a_still_unknown_disk_goes_to_the_layer_once_its_track_has_settled() -> None:
+    sensing, seen = still_and_moving(
+        {"radius": 0.5, "position": [20.0, 2.0], "velocity": [0.0, 0.3]}, remember=True)
     assert not len(seen[2].result.added_disks)  # confirmed, but not yet still
     assert len(sensing.found)
     gap = np.hypot(sensing.found[:, 0] - 6.0, sensing.found[:, 1] - 6.0) - 0.6
@@ -116,3 +120,16 @@ def test_a_true_moving_disk_hit_is_named_by_who_closed_in(robot_moves: bool,
     hit = loop.true_hit(table, 0, 2, (table[2, X], 2.0, 0.0))
     assert hit is not None and hit[1] == len(scenario.obstacles) and hit[4] is kind
     assert loop.true_hit(table[:1], 0, 0, (3.0, 2.0, 0.0)) is None
+
+
+def test_without_memory_a_confirmed_moving_track_marks_nothing_and_a_still_disk_at_once() -> None:
+    """The detector's layer (not remembered): a still unknown disk is marked at its first
+    scan, as without the tracker; a moving disk's cells are gone once its track is
+    confirmed (held out, and the cells it marked before cleared by later beams)."""
+    sensing, seen = still_and_moving(
+        {"radius": 0.6, "position": [6.0, 8.5], "velocity": [0.5, 0.0]}, remember=False)
+    assert len(seen[0].result.added_disks)
+    assert len(seen[-1].tracks) == 1
+    cells = sensing.layer.disks()
+    gap = np.hypot(cells[:, 0] - 6.0, cells[:, 1] - 6.0) - 0.6
+    assert len(cells) and (np.abs(gap) <= cells[:, 2] + 1e-9).all()  # the still disk's only
