@@ -17,7 +17,9 @@ step. Results: bench/results/moving_obstacles.json (bench/results/moving_obstacl
 With --sensed (acceptance 2) each world gets the 360-beam 12 m lidar
 (`scenario.unknown.ACCEPTANCE_LIDAR`) and the moving disks are seen only through its
 simulated scan and the tracker (`runtime.scanned_run`); the 15 still obstacles stay known
-exactly, as in acceptance 1. Results: bench/results/moving_scanned.json.
+exactly, as in acceptance 1. Results: bench/results/moving_scanned.json. --v-max V bounds
+the point mass's speed (the paper's has none: near an action landmark it runs at 50-100
+m/s, several metres per 10 Hz scan, into space the last scan did not show).
 """
 
 from __future__ import annotations
@@ -31,6 +33,8 @@ import sys
 import time
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
@@ -47,7 +51,8 @@ MOVING = {"count": 5, "speed": [0.0, 0.5 * ROBOT_SPEED], "radius": [0.5, 1.0],
 OUT = ROOT / "bench" / "results" / "moving_obstacles"
 
 
-def spec_of(name: str, moving: bool, worlds: int, sensed: bool = False) -> Any:
+def spec_of(name: str, moving: bool, worlds: int, sensed: bool = False,
+            v_max: float = 0.0) -> Any:
     path = ROOT / "config" / "sweeps" / f"{name}.yaml"
     data = read_yaml(path, lambda where, why: RuntimeError(f"{where}: {why}"))
     data["worlds"]["count"] = worlds
@@ -56,7 +61,10 @@ def spec_of(name: str, moving: bool, worlds: int, sensed: bool = False) -> Any:
     if sensed:
         data.setdefault("overrides", {}).update(
             {f"lidar.{k}": v for k, v in ACCEPTANCE_LIDAR.items()})
-    data["name"] = f"{name}{'_moving' if moving else ''}{'_scanned' if sensed else ''}"
+    if v_max > 0.0:
+        data.setdefault("overrides", {})["v_max"] = v_max
+    data["name"] = (f"{name}{'_moving' if moving else ''}{'_scanned' if sensed else ''}"
+                    f"{f'_vmax{v_max:g}' if v_max > 0.0 else ''}")
     return parse_spec(data, path.parent, source=str(path))
 
 
@@ -77,11 +85,30 @@ def struck_details(spec: Any, rows: list[dict[str, str]]) -> list[dict[str, Any]
                  if 0 <= j < len(scenario.moving_obstacles) and "track" not in run.notes
                  else None)
         v = math.hypot(run["v"][-1], run["w"][-1])
-        out.append({"world": int(r["world"]), "kind": c.kind, "t": c.t, "x": c.x, "y": c.y,
-                    "moving_obstacle": j, "obstacle_speed": speed,
-                    "robot_speed_last_step": v, "notes": dict(run.notes),
-                    "distance_to_target": run.summary()["final_distance"]})
+        entry = {"world": int(r["world"]), "kind": c.kind, "t": c.t, "x": c.x, "y": c.y,
+                 "moving_obstacle": j, "obstacle_speed": speed,
+                 "robot_speed_last_step": v, "notes": dict(run.notes),
+                 "distance_to_target": run.summary()["final_distance"]}
+        if scenario.lidar is not None and speed is not None:
+            entry.update(seen_before(scenario, run, j))
+        out.append(entry)
     return out
+
+
+def seen_before(scenario: Any, run: Any, j: int) -> dict[str, float]:
+    """Was moving disk j in the loop's field before the hit? The last row's gap to it
+    (true) against its clearance to every disk the loop knew (tracks among them): a known
+    clearance far above the true gap says the disk was not tracked there. And how far the
+    robot went in the scan period before the hit."""
+    m = scenario.moving_obstacles[j]
+    t, x, y = (np.asarray(run[k]) for k in ("t", "x", "y"))
+    gap = (np.hypot(x - (m.position[0] + m.velocity[0] * t),
+                    y - (m.position[1] + m.velocity[1] * t)) - m.radius - scenario.robot_radius)
+    n = max(1, round(scenario.lidar.period / scenario.integration.dt))
+    path = float(np.hypot(np.diff(x[-n - 1:]), np.diff(y[-n - 1:])).sum())
+    return {"true_gap_last_row": float(gap[-1]),
+            "known_clearance_last_row": float(np.asarray(run["clearance"])[-1]),
+            "robot_travel_last_scan_period": path}
 
 
 def tally(rows: list[dict[str, str]]) -> dict[str, Any]:
@@ -104,8 +131,12 @@ def main() -> int:
     ap.add_argument("--no-still", action="store_true", help="skip the runs without the disks")
     ap.add_argument("--sensed", action="store_true",
                     help="the moving disks seen only through the simulated scan and tracker")
+    ap.add_argument("--v-max", type=float, default=0.0,
+                    help="the point mass's speed bound (m/s; 0: none, the paper's)")
     ap.add_argument("--specs", nargs="+", default=["escape_8_2", "paper_8_2"])
     ap.add_argument("--out", type=Path, default=None)
+    ap.add_argument("--from-csv", action="store_true",
+                    help="tally the CSVs already in bench/results/moving_obstacles (no sweep)")
     args = ap.parse_args()
     if args.out is None:
         args.out = ROOT / "bench" / "results" / (
@@ -116,18 +147,22 @@ def main() -> int:
         "commit": subprocess.run(["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True,
                                  text=True).stdout.strip(),
         "worlds": args.worlds, "moving_obstacles": MOVING,
-        **({"lidar": ACCEPTANCE_LIDAR} if args.sensed else {}), "sweeps": {}}
+        **({"lidar": ACCEPTANCE_LIDAR} if args.sensed else {}),
+        **({"v_max": args.v_max} if args.v_max > 0.0 else {}), "sweeps": {}}
     for name in args.specs:
         for moving in (True, False) if not args.no_still else (True,):
-            spec = spec_of(name, moving, args.worlds, args.sensed)
+            spec = spec_of(name, moving, args.worlds, args.sensed, args.v_max)
             csv_path = OUT / f"{spec.name}_{args.worlds}.csv"
             t0 = time.monotonic()
-            run_sweep(spec, csv_path, workers=args.workers, restart=True, progress=False,
-                      log=sys.stderr)
+            if not args.from_csv:
+                run_sweep(spec, csv_path, workers=args.workers, restart=True, progress=False,
+                          log=sys.stderr)
+            elif not csv_path.exists():
+                continue
             wall = time.monotonic() - t0
             with csv_path.open() as f:
                 rows = list(csv.DictReader(line for line in f if not line.startswith("#")))
-            entry = {**tally(rows), "wall_s": round(wall, 1)}
+            entry = {**tally(rows), **({} if args.from_csv else {"wall_s": round(wall, 1)})}
             if moving:
                 entry["struck"] = struck_details(spec, rows)
             result["sweeps"][spec.name] = entry
