@@ -133,3 +133,20 @@ def test_without_memory_a_confirmed_moving_track_marks_nothing_and_a_still_disk_
     cells = sensing.layer.disks()
     gap = np.hypot(cells[:, 0] - 6.0, cells[:, 1] - 6.0) - 0.6
     assert len(cells) and (np.abs(gap) <= cells[:, 2] + 1e-9).all()  # the still disk's only
+
+
+def test_an_unknown_wall_is_not_tracked_and_goes_to_the_layer() -> None:
+    """A row of touching disks 8 m long (a wall the scenario does not list) is no thing
+    (covering radius above `THING_RADIUS`): its cells are found at the first scan, kept
+    (remembered), and no track is made of it."""
+    wall = [[x, 8.0, 0.3] for x in np.arange(2.0, 10.01, 0.5)]
+    scenario = load_scenario(EXAMPLE, {"lidar": LIDAR, "unknown_obstacles": wall,
+                                       "moving_obstacles": [
+                                           {"radius": 0.5, "position": [20.0, 2.0],
+                                            "velocity": [0.0, 0.3]}]})
+    sensing = Sensing(scenario, remember=True)
+    seen = feed(sensing, TrueWorld(scenario), Pose2D(3.0, 2.0, 0.0), 6)
+    assert len(seen[0].result.added_disks) > 10
+    assert sensing.tracker is not None and not np.isin(
+        sensing.tracker.confirmed(tentative=True).disks[:, 1].round(), [8.0]).any()
+    assert all(len(s.tracks) <= 1 for s in seen)  # the moving disk's, at most
