@@ -59,8 +59,9 @@ TOPICS: tuple[Topic, ...] = (
           latched=True),
     Topic("/lbcs/plan_markers", "visualization_msgs/msg/MarkerArray", (DETECTOR,), latched=True),
     Topic("/lbcs/plan_stamp", "sensor_msgs/msg/TimeReference", (DETECTOR,), (CONTROLLER,)),
-    # The tracked moving obstacles (`ros.track_messages`); the detector's tracker sends them.
-    Topic("/lbcs/tracks", "sensor_msgs/msg/PointCloud2", (), (CONTROLLER,)),
+    # The scans' confirmed tracks of moving obstacles (`ros.track_messages`), one cloud per
+    # scan once the laser is heard, to the controller's movers.
+    Topic("/lbcs/tracks", "sensor_msgs/msg/PointCloud2", (DETECTOR,), (CONTROLLER,)),
 )
 
 BY_NAME = {t.name: t for t in TOPICS}
