@@ -258,6 +258,8 @@ def check_controller(path: str | Path, scenario: Scenario | None = None,
     with BagReader(path) as reader:
         recorded, streams, _ = read_streams(reader, topics)
         sc = scenario_of(path, recorded, scenario, overrides)
+        if sc.lidar is not None:  # the controller took those moving disks as tracks only
+            sc = sc.without_moving()
         follower = plan_follower(reader, sc, topics)
     ramp = CommandRamp()
     guard = CommandGuard(sc.guard, sc.integration.dt)

@@ -89,6 +89,8 @@ class ControlPath:
         if limit is not None:
             self.limit = limit
         self.stall = StallDetector(scenario.stall)
+        if scenario.lidar is not None:  # its moving disks reach us as tracks (lbcs/tracks)
+            scenario = scenario.without_moving()
         if scenario.car is not None:
             scenario = dataclasses.replace(
                 scenario, car=dataclasses.replace(scenario.car, v_max=self.limit))

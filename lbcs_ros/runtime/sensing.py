@@ -202,9 +202,7 @@ class Sensing:
                  mounting: Pose2D | None = None, remember: bool = False,
                  tracking: bool | None = None) -> None:
         if scenario.moving_obstacles:  # the true ones: the robot knows only its tracks
-            q = len(scenario.obstacles)
-            scenario = dataclasses.replace(scenario, moving_obstacles=(), gains=(
-                dataclasses.replace(scenario.gains, beta=scenario.gains.beta[:q])))
+            scenario = scenario.without_moving()
             tracking = True if tracking is None else tracking
         self.scenario = scenario
         # remember: a cell once marked stays known (a static world: `lbcs simulate`), else

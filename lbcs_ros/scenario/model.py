@@ -129,6 +129,16 @@ class Scenario:
             return self.obstacles
         return self.obstacles[:len(self.obstacles) - len(self.world_map.disks())]
 
+    def without_moving(self) -> Scenario:
+        """This scenario without its `moving_obstacles` (and their beta_k, last): with a
+        `lidar` the moving disks are the simulated world's, and the robot knows them only
+        through its tracks (the offline loop, the detector and the controller alike)."""
+        if not self.moving_obstacles:
+            return self
+        q = len(self.obstacles)
+        return dataclasses.replace(self, moving_obstacles=(), gains=dataclasses.replace(
+            self.gains, beta=self.gains.beta[:q]))
+
     @property
     def plan(self) -> PlannedPath | None:
         """The planned path the landmarks lie on (None if the landmarks were not planned)."""

@@ -104,3 +104,27 @@ def test_a_moving_disk_driven_into_the_still_robot_is_reported_struck(
     assert "the step entered moving_obstacles[0] (struck)" in log
     assert "finished at t = 0.51 s: collided with moving_obstacles[0] (struck); pose (3.0000, " \
         "2.0000, 0.0000)" in log
+
+
+@pytest.mark.one_distro
+def test_moving_disks_seen_only_through_the_scan_reach_the_controller_as_tracks(
+        ros: RosHarness, tmp_path: Path) -> None:
+    """moving_scanned in lockstep: the simulator's laser sees the two crossing disks, the
+    detector tracks them and sends them on lbcs/tracks, and the controller commands among
+    them (the scenario's own moving disks are the simulator's only, with a lidar). The
+    robot arrives without a collision; the commands differ from a replay without the tracks
+    (check-controller does not feed lbcs/tracks back), so the tracks were on the command
+    path. About 465 lockstep steps and 233 scans: 30-60 s on a busy machine."""
+    scenario = SCENARIOS / "moving_scanned.yaml"
+    dt = {"integration.dt": 0.05}
+    extra = {node: dict(dt) for node in NODES}
+    extra["simulator"].update(wait_for_subscribers=3, wait_for_clock_subscribers=1)
+    for node in ("simulator", "controller"):
+        extra[node]["stamped"] = True
+    bag = tmp_path / "run"
+    record(ros, bag, params=pipeline_params(scenario, True, extra))
+    sim_log = next(p for p in ros.started if p.name == "simulator").text()
+    assert "reached the target" in sim_log and "collided" not in sim_log, ros.logs()
+    clouds = messages(bag, {"/lbcs/tracks"})["/lbcs/tracks"]
+    assert any(c.width > 0 for c in clouds), ros.logs()
+    assert not check_controller(bag).passed

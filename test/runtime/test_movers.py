@@ -245,3 +245,15 @@ def test_the_scenarios_moving_obstacles_and_the_movers_share_one_time_base() -> 
     # the guard sees all of them over the hold from t
     scale = path.guard.scaled(system, np.array([3.0, 2.0, 0.0]), (0.5, 0.0), t)
     assert all(math.isfinite(c) for c in scale)
+
+
+def test_with_a_lidar_the_scenarios_moving_disks_reach_the_controller_only_as_tracks() -> None:
+    """moving_scanned: the simulator holds the moving disks, the controller knows only the
+    still ones (its movers come from lbcs/tracks), as the offline loop's Sensing does."""
+    scenario = load_scenario(SCENARIOS / "moving_scanned.yaml")
+    assert scenario.lidar is not None and scenario.moving_obstacles
+    path = ControlPath(scenario, limit=1.0)
+    assert not path.system.moving
+    assert path.system.field.data.obstacles.shape[0] == len(scenario.obstacles)
+    known = ControlPath(load_scenario(SCENARIOS / "moving_known.yaml"), limit=1.0)
+    assert known.system.moving  # without a lidar they are known exactly
