@@ -47,6 +47,12 @@ def ros_free_path(path: Path) -> bool:
 
 
 def pytest_configure(config: pytest.Config) -> None:
+    # The tests Ctrl-C their children as a terminal would. A suite started in the background
+    # of a non-interactive shell (`.ci/run ... &`, as scripts do) inherits SIGINT ignored,
+    # and every child with it: `lbcs simulate` then ran to the end and exited 0. A terminal's
+    # foreground process never has it ignored, so neither do the tests' children.
+    if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
     config.addinivalue_line("markers", "ros_free: needs no ROS (CI runs it on one distro only); "
                             "set by folder (test/conftest.py: ROS_FREE_FOLDERS), never by hand")
     config.addinivalue_line("markers", "one_distro: a ROS test of our own logic end to end, whose "

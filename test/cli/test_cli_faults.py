@@ -17,7 +17,9 @@ import pytest
 from bag_helpers import on_full_disk
 
 from lbcs_ros.cli.main import main
+from lbcs_ros.core.integration import CHUNK_STEPS
 from lbcs_ros.io.files import read_yaml
+from lbcs_ros.io.limits import BYTES_PER_RUN_STEP
 
 pytestmark = pytest.mark.ros_free
 
@@ -206,7 +208,7 @@ source, path = sys.argv[1:]
 load_scenario(source, {"integration.t_final": 1.0}).run()  # compiled (or cached) now
 data = read_yaml(source)
 memory = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
-steps = int(min(3e7, 0.5 * memory / 430))  # minutes of work (430 bytes a recorded step)
+steps = int(min(3e7, 0.5 * memory / 430))  # tens of seconds of work (430 bytes a step)
 data["integration"].update(t_final=steps * data["integration"]["dt"], stop_at_target=False,
                            max_steps=steps)
 with open(path, "w") as out:
@@ -216,22 +218,44 @@ sys.exit(main(["simulate", path, "--quiet"]))
 """
 
 
+def resident_bytes(pid: int) -> int:
+    """The resident memory of process `pid` (/proc/PID/statm)."""
+    with open(f"/proc/{pid}/statm") as statm:
+        return int(statm.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
+
+
 def test_ctrl_c_during_a_compiled_run_is_honoured_within_a_chunk(tmp_path: Path) -> None:
     """Before: the signal waited for the end of the run (SIGINT at 2 s, exit 130 at 8.8 s;
-    here a run of Example 9.3 that goes on after the target: minutes of compiled work)."""
+    here a run of Example 9.3 that goes on after the target: minutes of compiled work).
+
+    Measured in work, not in time, so that load cannot break it: the run writes its table
+    row by row (BYTES_PER_RUN_STEP a step), so the child's resident memory says how far it
+    got. The signal goes once the table grows (the compiled loop runs); the child's memory
+    until it exits stays within a few chunks of what it had then, far from the whole table.
+    (A suite whose SIGINT is ignored, as in the background of a script, had the child run to
+    the end and exit 0: test/conftest.py gives the children a terminal's SIGINT.)"""
     child = subprocess.Popen([sys.executable, "-c", CTRL_C_CHILD, str(EXAMPLE_9_3),
                               str(tmp_path / "long.json")],
                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                              env={**os.environ, "LBCS_JIT": "1"})
+    chunk = CHUNK_STEPS * BYTES_PER_RUN_STEP
     try:
         assert child.stdout is not None and child.stdout.readline() == "ready\n"
-        time.sleep(1.0)  # into the compiled loop (loading and set-up are milliseconds)
+        base = resident_bytes(child.pid)
+        while resident_bytes(child.pid) < base + 4 * chunk:  # into the compiled loop
+            assert child.poll() is None, child.communicate()[1]
+            time.sleep(0.01)
         child.send_signal(signal.SIGINT)
-        _, err = child.communicate(timeout=60)  # a chunk is milliseconds; the run, minutes
+        reached = most = resident_bytes(child.pid)
+        while child.poll() is None:
+            most = max(most, resident_bytes(child.pid))  # 0 once it has exited
+            time.sleep(0.01)
+        err = child.communicate()[1]
     finally:
         if child.poll() is None:
             child.kill()
             child.wait()
     assert child.returncode == 130, err
     assert one_line(err) == "lbcs: interrupted"
+    assert most < reached + 10 * chunk, f"the run went on after the signal: {most} B"
 
