@@ -5,7 +5,7 @@
 #   bash scripts/ci_under_load.sh [RUNS=3] [HOGS=1]
 # Prints one line per run (exit status, wall seconds) and exits non-zero if any run failed.
 # The clones go to a temporary folder; ../shared is linked beside them when it exists, as in
-# a developer's checkout.
+# a developer's checkout. CI_LOAD_LOGS=DIR keeps each run's full log there (ciN.log).
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 runs=${1:-3} hogs=${2:-1}
@@ -41,6 +41,7 @@ for i in $(seq "$runs"); do
     (cd "$clone" && CI=true bash .ci/run >"$work/ci$i.log" 2>&1) || rc=$?
     echo "run $i: exit $rc in $((SECONDS - start)) s (load $(cut -d' ' -f1-3 /proc/loadavg))"
     tail -n 3 "$work/ci$i.log" | sed 's/^/    /'
+    [[ -z ${CI_LOAD_LOGS:-} ]] || { mkdir -p "$CI_LOAD_LOGS" && cp "$work/ci$i.log" "$CI_LOAD_LOGS/"; }
     ((rc == 0)) || { status=1; grep -E "FAILED|Error" "$work/ci$i.log" | head -n 20 | sed 's/^/    /'; }
     rm -rf "$clone"
 done
