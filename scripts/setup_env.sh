@@ -49,6 +49,14 @@ warm() {
     one_at_a_time "$venv/bin/lbcs" warm >&2
 }
 
+# Each step's wall time, said (CI prints these lines per distro: where the set-up goes).
+timed() {
+    local name=$1 begin=$SECONDS
+    shift
+    "$@"
+    echo "setup_env: $name in $((SECONDS - begin)) s" >&2
+}
+
 # Steps that write into the checkout itself, not only into the venv.
 one_at_a_time() {
     if command -v flock >/dev/null; then
@@ -60,8 +68,8 @@ one_at_a_time() {
 
 if [[ ${SETUP_ENV_FRESH:-0} != 1 && -x $venv/bin/python && -f $stamp && $(<"$stamp") == "$hash" ]]; then
     echo "setup_env: $venv is up to date" >&2
-    ros2_tools
-    warm
+    timed "ros2 tools" ros2_tools
+    timed "lbcs warm" warm
     echo "$venv"
     exit 0
 fi
@@ -78,13 +86,13 @@ rm -f "$stamp"
 unset _ROS_WHEELS_BOOTSTRAP_COMPLETE
 pip=("$venv/bin/python" -m pip --disable-pip-version-check)
 export PIP_NO_INPUT=1
-"${pip[@]}" install -q -r "$base_req" -r "$distro_req" >&2
+timed "pip install of the pins" "${pip[@]}" install -q -r "$base_req" -r "$distro_req" >&2
 # --no-build-isolation: build with the pinned setuptools already in the venv (no extra download).
 # It writes lbcs_ros.egg-info into the checkout: one venv at a time.
-one_at_a_time "${pip[@]}" install -q --no-build-isolation -e "$repo" >&2
+timed "editable install" one_at_a_time "${pip[@]}" install -q --no-build-isolation -e "$repo" >&2
 
-ros2_tools
-warm
+timed "ros2 tools" ros2_tools
+timed "lbcs warm" warm
 echo "$hash" >"$stamp"
 echo "setup_env: $venv ready for ROS 2 $distro" >&2
 echo "$venv"
