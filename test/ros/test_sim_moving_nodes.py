@@ -36,12 +36,8 @@ MOVING_KNOWN = SCENARIOS / "moving_known.yaml"
 DT = {"integration.dt": 0.05}  # 560 steps to the target; the guard scales 5 commands
 
 
-@pytest.mark.one_distro
-def test_a_lockstep_run_among_moving_obstacles_arrives_as_sampled_and_checks(
-        ros: RosHarness, tmp_path: Path) -> None:
-    scenario = load_scenario(MOVING_KNOWN, DT)
-    expected = scenario.run(mode="sampled")
-    assert expected.status == "reached"
+def record_arrival(ros: RosHarness, bag: Path, scenario: Path) -> None:
+    """A recorded lockstep run of `scenario` at DT that reaches the target, no collision."""
     extra = {node: dict(DT) for node in NODES}
     extra["simulator"].update(wait_for_subscribers=3, wait_for_clock_subscribers=1)
     # Stamped commands pair with their odom by stamp: a slow first command (kernels being
@@ -49,10 +45,19 @@ def test_a_lockstep_run_among_moving_obstacles_arrives_as_sampled_and_checks(
     # pair with the later odoms by order, one off.
     for node in ("simulator", "controller"):
         extra[node]["stamped"] = True
-    bag = tmp_path / "run"
-    record(ros, bag, params=pipeline_params(MOVING_KNOWN, True, extra))
+    record(ros, bag, params=pipeline_params(scenario, True, extra))
     sim_log = next(p for p in ros.started if p.name == "simulator").text()
     assert "reached the target" in sim_log and "collided" not in sim_log, ros.logs()
+
+
+@pytest.mark.one_distro
+def test_a_lockstep_run_among_moving_obstacles_arrives_as_sampled_and_checks(
+        ros: RosHarness, tmp_path: Path) -> None:
+    scenario = load_scenario(MOVING_KNOWN, DT)
+    expected = scenario.run(mode="sampled")
+    assert expected.status == "reached"
+    bag = tmp_path / "run"
+    record_arrival(ros, bag, MOVING_KNOWN)
 
     got = messages(bag, {"/odom", "/lbcs/world_markers"})
     odom = list({stamp_ns(o.header.stamp): o for o in got["/odom"]}.values())
@@ -115,16 +120,8 @@ def test_moving_disks_seen_only_through_the_scan_reach_the_controller_as_tracks(
     robot arrives without a collision; the commands differ from a replay without the tracks
     (check-controller does not feed lbcs/tracks back), so the tracks were on the command
     path. About 465 lockstep steps and 233 scans: 30-60 s on a busy machine."""
-    scenario = SCENARIOS / "moving_scanned.yaml"
-    dt = {"integration.dt": 0.05}
-    extra = {node: dict(dt) for node in NODES}
-    extra["simulator"].update(wait_for_subscribers=3, wait_for_clock_subscribers=1)
-    for node in ("simulator", "controller"):
-        extra[node]["stamped"] = True
     bag = tmp_path / "run"
-    record(ros, bag, params=pipeline_params(scenario, True, extra))
-    sim_log = next(p for p in ros.started if p.name == "simulator").text()
-    assert "reached the target" in sim_log and "collided" not in sim_log, ros.logs()
+    record_arrival(ros, bag, SCENARIOS / "moving_scanned.yaml")
     clouds = messages(bag, {"/lbcs/tracks"})["/lbcs/tracks"]
     assert any(c.width > 0 for c in clouds), ros.logs()
     assert not check_controller(bag).passed
