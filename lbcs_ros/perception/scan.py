@@ -168,3 +168,33 @@ def scan_points(scan: LaserScan, stamps_ns: np.ndarray, poses: FloatArray, mount
 
     origins, ends = to_odom(start), to_odom(end)
     return ScanPoints(origins, ends, np.hypot(*(ends - origins).T), kind)
+
+
+def unseen_distance(points: ScanPoints, x: float, y: float, known: FloatArray,
+                    angle_increment: float) -> float:
+    """The distance from (x, y) to the nearest point the scan did not show free.
+
+    A beam shows free the segment from its origin to its end (its return, or its clear
+    range without one); what lies beyond is unseen, unless the return lies on one of the
+    `known` disks (n, 3) [x, y, r]: then the beam's unseen part starts where it leaves that
+    disk (a body outside the known disk cannot be inside it). A beam that saw nothing
+    (too close, invalid) shows nothing. Each end is brought nearer by half the gap between
+    two beams at its range: a disk wider than that gap cannot lie between two beams
+    unseen (the rule's assumption: the scan resolves every obstacle it must avoid).
+    """
+    o, e, r = points.origins, points.ends, points.ranges
+    reach = np.where((points.kind == HIT) | (points.kind == NO_RETURN), r, 0.0)
+    hit = np.flatnonzero((points.kind == HIT) & (r > 0.0))
+    if len(known) and hit.size:
+        u = (e[hit] - o[hit]) / r[hit, None]
+        c = known[None, :, :2] - o[hit, None, :]  # beam -> disk centre
+        along = np.einsum("ijk,ik->ij", c, u)
+        across2 = (c ** 2).sum(axis=2) - along ** 2
+        half = np.sqrt(np.maximum(known[None, :, 2] ** 2 - across2, 0.0))
+        inside = (np.hypot(e[hit, None, 0] - known[None, :, 0], e[hit, None, 1]
+                           - known[None, :, 1]) <= known[None, :, 2] + 1e-9)
+        leave = np.where(inside, along + half, -np.inf).max(axis=1)
+        reach[hit] = np.maximum(reach[hit], leave)
+    ends = o + (e - o) * np.divide(reach, r, out=np.zeros_like(r), where=r > 0.0)[:, None]
+    gap = np.hypot(ends[:, 0] - x, ends[:, 1] - y) - 0.5 * abs(angle_increment) * reach
+    return float(max(gap.min(), 0.0)) if len(gap) else 0.0

@@ -37,7 +37,7 @@ from lbcs_ros.core.potentials import REACH, FloatArray
 from lbcs_ros.core.record import Run
 from lbcs_ros.core.system import System
 from lbcs_ros.core.vehicles import State
-from lbcs_ros.perception.scan import HIT
+from lbcs_ros.perception.scan import HIT, ScanPoints, unseen_distance
 from lbcs_ros.perception.transforms import NS, Pose2D
 from lbcs_ros.planning.landmarks import LandmarkPlan, PathRule
 from lbcs_ros.runtime.sensing import Sensing, TrueWorld
@@ -81,9 +81,14 @@ class ScanLoop:
         self.rule: PathRule | None = None
         self.hit: tuple[int, int, float, float] | None = None  # into the true world
         self.least_found_clearance = math.inf  # the robot's, to the disks known, at a find
+        # the fastest a disk the scan has not shown moves (the world's moving disks' bound)
+        self.hidden_speed = max((m.top_speed for m in moving), default=0.0)
+        self.speed_limit = math.inf  # the law's own, set by `attach`
+        self.least_sight_speed = math.inf
 
     def attach(self, system: System) -> None:
         """The run's system: its path rule's stall replans plan among the disks known now."""
+        self.speed_limit = system.v_max
         if isinstance(system.rule, PathRule):
             self.rule = system.rule
             system.rule.replanner = self._stall_replan
@@ -92,7 +97,7 @@ class ScanLoop:
         plan = self.sensing.replan(x, y, attempt)
         return plan if isinstance(plan, LandmarkPlan) else None
 
-    def sense(self, k: int, state: State, system: System) -> System | None:
+    def sense(self, k: int, state: State, system: System) -> System:
         x, y, theta = (float(v) for v in state)
         pose = Pose2D(x, y, theta)
         stamp = round(k * self.dt * NS)
@@ -114,13 +119,35 @@ class ScanLoop:
             else:  # no way among the disks known now: go on (a stall replans later)
                 self._failed(k * self.dt, plan)
         if self.true_motion.count.shape[0]:
-            return self._with_tracks(k, x, y, system)
-        if sensing.found is before:
-            return None
-        # below 0: a disk found inside the robot's reach (W_k <= 0 at once, (24))
-        self.least_found_clearance = min(self.least_found_clearance,
-                                         sensing.clearance(x, y))
-        return dataclasses.replace(system, field=sensing.world().field())
+            system = self._with_tracks(k, x, y, system)
+        elif sensing.found is not before:
+            # below 0: a disk found inside the robot's reach (W_k <= 0 at once, (24))
+            self.least_found_clearance = min(self.least_found_clearance,
+                                             sensing.clearance(x, y))
+            system = dataclasses.replace(system, field=sensing.world().field())
+        return self._within_sight(seen.result.points, x, y, system)
+
+    def _within_sight(self, points: ScanPoints, x: float, y: float, system: System) -> System:
+        """The chunk's speed limit: the robot does not outrun its scan (docs/theory.md,
+        "Moving obstacles"). Over the scan period T it moves at most
+        D - r_a - v_h T, D the distance to the nearest point the scan did not show free
+        (`unseen_distance`, the disks known and the tracks' disks seeing through), v_h the
+        fastest a hidden disk moves: a disk there cannot reach the robot within the chunk,
+        so W_k > 0 over it for every disk the scan could not see."""
+        known = self.sensing.disks()
+        moving = self.sensing.moving_obstacles(0.0)
+        if moving:
+            t = self.sensing.tracks_time
+            known = np.vstack((known, [[m.position[0] + m.velocity[0] * t, m.position[1]
+                                        + m.velocity[1] * t, m.radius] for m in moving]))
+        period = self.period_steps * self.dt
+        lidar = self.scenario.lidar
+        assert lidar is not None
+        sight = unseen_distance(points, x, y, known, lidar.field_of_view / lidar.beams)
+        room = sight - self.scenario.robot_radius - self.hidden_speed * period
+        limit = min(self.speed_limit, max(room, 0.0) / period)
+        self.least_sight_speed = min(self.least_sight_speed, limit)
+        return dataclasses.replace(system, law=system.law._replace(speed_limit=limit))
 
     def _with_tracks(self, k: int, x: float, y: float, system: System) -> System:
         """The chunk's system: the disks known now and the tracks, predicted over the chunk.
@@ -238,6 +265,8 @@ class ScanLoop:
                 "least_found_clearance": (self.least_found_clearance
                                           if math.isfinite(self.least_found_clearance)
                                           else None),
+                "least_sight_speed": (self.least_sight_speed
+                                      if math.isfinite(self.least_sight_speed) else None),
                 "last_scan": self.last_points.tolist()}
 
 
