@@ -73,7 +73,7 @@ def struck_details(spec: Any, rows: list[dict[str, str]]) -> list[dict[str, Any]
     the robot's last speed and gap, and the run's notes (a track's disk: "track")."""
     out = []
     for r in rows:
-        if r.get("collisions_struck") != "1" and r.get("collisions_robot") != "1":
+        if "1" not in (r.get("collisions_struck"), r.get("collisions_robot"), r.get("blocked")):
             continue
         task = spec.task(int(r["world"]), int(r["gains"]))
         scenario = parse_scenario(task.scenario, source=task.source)
@@ -119,7 +119,8 @@ def tally(rows: list[dict[str, str]]) -> dict[str, Any]:
     return {"rows": len(rows), "n": n, "reached": reached,
             "reached_rate": reached / n if n else math.nan,
             **{s: status.count(s) for s in ("stalled", "collision", "timeout",
-                                            "step_underflow", "invalid", "error")},
+                                            "step_underflow", "blocked", "invalid",
+                                            "error")},
             "collisions_robot": sum(int(r.get("collisions_robot") or 0) for r in valid),
             "collisions_struck": sum(int(r.get("collisions_struck") or 0) for r in valid)}
 

@@ -18,11 +18,13 @@ COLUMNS = ("t", "x", "y", "theta", "v", "w", "steering_angle", "subsystem", "lan
            "lyapunov", "clearance", "held_clearance", "guard_scale")
 LEGACY_COLUMNS = COLUMNS[:11]  # a CSV written before held_clearance and guard_scale
 INT_COLUMNS = ("subsystem", "landmark")
-STATUSES = ("reached", "timeout", "collision", "stalled", "step_underflow")
+# "blocked": the scanned loop only (runtime.scanned_run): stopped at a track's predicted disk
+STATUSES = ("reached", "timeout", "collision", "stalled", "step_underflow", "blocked")
 # How a run that ended with each status is told (lbcs simulate's result, the simulator's log).
 VERDICTS = {"reached": "reached the target", "timeout": "did not reach the target by t_final",
             "collision": "collided", "stalled": "stalled",
-            "step_underflow": "stopped: no acceptable step"}
+            "step_underflow": "stopped: no acceptable step",
+            "blocked": "stopped: a tracked disk's predicted disk reached it, no true one"}
 WORLD_PREFIX = "# lbcs_ros world: "
 
 # I(S|p): for each subsystem p, the [start, end] sample times of its active intervals.
@@ -33,7 +35,8 @@ Intervals = dict[int, list[tuple[float, float]]]
 class Collision:
     """Where a step entered an obstacle (paper and sampled modes stop there), and whose it
     was: "robot" (it moved toward the obstacle) or "struck" (a moving obstacle reached a
-    robot that did not: `lbcs_ros.core.motion.struck`)."""
+    robot that did not: `lbcs_ros.core.motion.struck`); "blocked" (the scanned loop's: a
+    track's predicted disk, no true one, reached the robot; run status "blocked")."""
 
     t: float
     x: float
@@ -98,6 +101,7 @@ class Run:
             kind = self.collision.kind if self.collision is not None else ""
             out["collisions_robot"] = int(kind == "robot")
             out["collisions_struck"] = int(kind == "struck")
+            out["blocked"] = int(self.status == "blocked")
         if "replans" in self.notes:  # the path rule's replans after stalls
             out["replans"] = len(self.notes["replans"])
         return out

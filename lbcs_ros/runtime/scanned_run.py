@@ -291,7 +291,12 @@ def run_scanned(scenario: Scenario, mode: str | None = None, dt: float | None = 
         if loop.hit is None:
             key = "found_disk"
             if loop.true_motion.count.shape[0] and c.obstacle >= loop.known_rows:
-                key = "track"  # into a track's predicted disk, not a true one
+                key = "track"
+                # A track's predicted disk, not a true one: true_hit saw the robot's every
+                # step up to here clear of the true disks, so this is no collision. A robot
+                # stopped there can only be struck later, never the robot's: "blocked".
+                run.status = "blocked"
+                run.collision = dataclasses.replace(c, kind="blocked")
             run.notes[key] = c.obstacle - q
         elif c.obstacle >= still:
             run.notes["moving_obstacle"] = c.obstacle - still

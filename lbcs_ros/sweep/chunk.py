@@ -35,8 +35,9 @@ RESULT_COLUMNS = ("status", "reached", "stalled", "collided", "time", "steps", "
 # Only in the rows of a spec that plans the landmarks (its `planning` key): the number of
 # replans after stalls and the length of the first planned path.
 PLAN_COLUMNS = ("replans", "plan_length")
-# Only in the rows of a spec with moving obstacles (issue 20): a collision's kind, 0 or 1 each.
-MOVING_COLUMNS = ("collisions_robot", "collisions_struck")
+# Only in the rows of a spec with moving obstacles (issue 20): a collision's kind, 0 or 1 each,
+# and whether the scanned loop stopped at a track's predicted disk (status "blocked").
+MOVING_COLUMNS = ("collisions_robot", "collisions_struck", "blocked")
 INT_COLUMNS = ("world", "gains", "landmarks_seed", "obstacles_seed", "steps", "switches",
                "replans", "guard_scaled", "guard_stopped", *MOVING_COLUMNS)
 BOOL_COLUMNS = ("reached", "stalled", "collided")

@@ -68,6 +68,7 @@ class GainSummary:
     replanned: int = 0  # runs with at least one replan
     collisions_robot: int | None = None  # moving obstacles only (issue 20): by kind
     collisions_struck: int | None = None
+    blocked: int | None = None  # the scanned loop's: at a track's predicted disk, no true one
 
 
 def summarise(rows: Iterable[Row], labels: Sequence[str]) -> list[GainSummary]:
@@ -107,7 +108,7 @@ def _one(j: int, label: str, rows: list[Row]) -> GainSummary:
     replans = [int(r.get("replans") or 0) for r in valid]
     kinds = {c: sum(int(r.get(c) or 0) for r in valid)
              if any(r.get(c) is not None for r in rows) else None
-             for c in ("collisions_robot", "collisions_struck")}
+             for c in ("collisions_robot", "collisions_struck", "blocked")}
     return GainSummary(
         gains=j, label=label, rows=len(rows), invalid=status.count(INVALID),
         errors=status.count(ERROR), n=n, reached=k, stalled=stalled, collided=collided,
