@@ -48,6 +48,16 @@ one after `max_misses` misses in a row or when unseen for `max_age` s. Ids count
 and are never reused. A track's radius is the largest fitted radius of its last
 `radius_window` hits (a disk's size does not change; a partial view makes it smaller).
 
+The partial view in the filter. The fitted centre lies one radius beyond the near side, so
+a radius misjudged by dr puts the centre dr off along the line of sight: a disk coming out
+from behind another is fitted small, then larger scan by scan, and its centre runs away
+from the laser as it grows, read as a velocity that is not there (escape_8_2 world 912 at
+v_max 10: 3 m/s away from a robot the disk then met, its covariance 0.24 m/s). So before a
+track takes a disk, both centres are put at the larger of the two radii along the line of
+sight (laser -> disk): the track's moved out by what its radius was short, the disk's by
+what its fit was short, each only when short by more than 3 sigma (the noise's own
+spread would ratchet the track outward). The radius's growth never enters the velocity.
+
 `Tracker.update` returns the confirmed tracks (`Tracks`): ids, disks (k, 5) rows
 [x, y, r, vx, vy] for the core, and the covariance (k, 4, 4) of [x, y, vx, vy].
 """
@@ -394,9 +404,12 @@ def _correct(x: FloatArray, p: FloatArray, zx: float, zy: float, sigma2: float) 
 
 @jit
 def _filter_step(state: FloatArray, cov: FloatArray, z: FloatArray, dt: float, q: float,
-                 sigma2: float, gate: float, disk_of: np.ndarray) -> None:
+                 sigma2: float, gate: float, disk_of: np.ndarray, radius: FloatArray,
+                 view: FloatArray) -> None:
     """Every track predicted by dt, associated (the module's gate, smallest d2 first, each
-    track and disk once) and corrected; disk_of[i] the disk track i took, -1 if none."""
+    track and disk once) and corrected; disk_of[i] the disk track i took, -1 if none.
+    `radius` (k,) each track's radius, `view` (m, 2) the unit direction laser -> disk j
+    (zeros: none): the pair's centres are put at the larger radius first (module doc)."""
     k, m = state.shape[0], z.shape[0]
     for i in range(k):
         disk_of[i] = -1
@@ -419,7 +432,14 @@ def _filter_step(state: FloatArray, cov: FloatArray, z: FloatArray, dt: float, q
         if disk_of[i] < 0 and not taken[j]:
             disk_of[i] = j
             taken[j] = True
-            _correct(state[i], cov[i], z[j, 0], z[j, 1], sigma2)
+            # shorter by more than the noise's 3 sigma: a partial view, not the noise
+            short = 3.0 * math.sqrt(sigma2)
+            fit_short_by = radius[i] - z[j, 2] if radius[i] - z[j, 2] > short else 0.0
+            track_short_by = z[j, 2] - radius[i] if z[j, 2] - radius[i] > short else 0.0
+            state[i, 0] += track_short_by * view[j, 0]
+            state[i, 1] += track_short_by * view[j, 1]
+            _correct(state[i], cov[i], z[j, 0] + fit_short_by * view[j, 0],
+                     z[j, 1] + fit_short_by * view[j, 1], sigma2)
 
 
 @dataclass(frozen=True)
@@ -464,11 +484,15 @@ class Tracker:
         clusters = find_clusters(points, scan.angle_increment, full, self.clustering, static)
         self.clusters = clusters
         t = scan.stamp_ns * 1e-9 + scan.time_increment * 0.5 * max(0, n - 1)
-        return self.update(t, clusters.disks)
+        hit = points.kind == HIT
+        origin = points.origins[hit].mean(axis=0) if hit.any() else None
+        return self.update(t, clusters.disks, origin)
 
-    def update(self, t: float, measured: FloatArray) -> Tracks:
+    def update(self, t: float, measured: FloatArray,
+               origin: FloatArray | tuple[float, float] | None = None) -> Tracks:
         """One scan at time `t` (s) with its disks (m, 3) [x, y, r]: predict, associate,
-        correct, kill, give birth; the confirmed tracks after it."""
+        correct, kill, give birth; the confirmed tracks after it. `origin`: the laser's
+        position (odom), for the partial view's radius (module doc); None: not used."""
         z = np.ascontiguousarray(measured, dtype=np.float64).reshape(-1, 3)
         if not np.isfinite(z).all():
             raise ScenarioError("tracker.disks", "must be finite")
@@ -480,8 +504,15 @@ class Tracker:
         rules = self.rules
         sigma2 = rules.measurement_std ** 2
         disk_of = np.empty(len(self.ids), dtype=np.int64)
+        view = np.zeros((len(z), 2))
+        if origin is not None and len(z):
+            view = z[:, :2] - np.asarray(origin, dtype=np.float64)[None, :]
+            norm = np.hypot(view[:, 0], view[:, 1])
+            view = np.divide(view, norm[:, None], out=np.zeros_like(view),
+                             where=norm[:, None] > 0.0)
         _filter_step(self.state, self.cov, z, 0.0 if self.time is None else t - self.time,
-                     rules.accel_noise, sigma2, rules.gate, disk_of)
+                     rules.accel_noise, sigma2, rules.gate, disk_of, self.radii.max(axis=1)
+                     if len(self.ids) else np.zeros(0), view)
         self.time = t
         track = np.flatnonzero(disk_of >= 0)
         disk = disk_of[track]
