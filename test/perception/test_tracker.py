@@ -343,3 +343,16 @@ def test_lbcs_warm_compiles_the_tracker_kernels() -> None:
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout
     assert out.strip() == "[True, True]"
+
+
+def test_a_radius_that_grows_with_the_view_is_no_velocity() -> None:
+    # a still disk at (5, 0), r 1, coming into view from the laser at the origin: its fit
+    # is near + r_fit, r_fit growing 0.2 -> 1.0, so the centre moves 0.8 m away
+    fits = [0.2, 0.4, 0.6, 0.8, 1.0, 1.0, 1.0, 1.0]
+    z = [np.array([[4.0 + r, 0.0, r]]) for r in fits]
+    seen, blind = Tracker(), Tracker()
+    for k, disk in enumerate(z):
+        out = seen.update(0.1 * k, disk, origin=(0.0, 0.0))
+        blind_out = blind.update(0.1 * k, disk)
+    assert abs(out.disks[0, 3]) < 0.3 and out.disks[0, 0] == pytest.approx(5.0, abs=0.1)
+    assert blind_out.disks[0, 3] > 1.0  # without the line of sight: read as a velocity
