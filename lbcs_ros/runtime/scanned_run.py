@@ -37,6 +37,7 @@ from lbcs_ros.core.potentials import REACH, FloatArray
 from lbcs_ros.core.record import Run
 from lbcs_ros.core.system import System
 from lbcs_ros.core.vehicles import State
+from lbcs_ros.perception.lidar import TWO_PI
 from lbcs_ros.perception.scan import HIT, ScanPoints, unseen_distance
 from lbcs_ros.perception.transforms import NS, Pose2D
 from lbcs_ros.planning.landmarks import LandmarkPlan, PathRule
@@ -133,7 +134,13 @@ class ScanLoop:
         D - r_a - v_h T, D the distance to the nearest point the scan did not show free
         (`unseen_distance`, the disks known and the tracks' disks seeing through), v_h the
         fastest a hidden disk moves: a disk there cannot reach the robot within the chunk,
-        so W_k > 0 over it for every disk the scan could not see."""
+        so W_k > 0 over it for every disk the scan could not see. A scan short of the full
+        circle leaves the space behind the robot unseen, D would be 0: not bounded (the
+        rule needs a bound that depends on the direction of motion; not done)."""
+        lidar = self.scenario.lidar
+        assert lidar is not None
+        if lidar.field_of_view < TWO_PI - 1e-9:
+            return system
         known = self.sensing.disks()
         moving = self.sensing.moving_obstacles(0.0)
         if moving:
@@ -141,8 +148,6 @@ class ScanLoop:
             known = np.vstack((known, [[m.position[0] + m.velocity[0] * t, m.position[1]
                                         + m.velocity[1] * t, m.radius] for m in moving]))
         period = self.period_steps * self.dt
-        lidar = self.scenario.lidar
-        assert lidar is not None
         sight = unseen_distance(points, x, y, known, lidar.field_of_view / lidar.beams)
         room = sight - self.scenario.robot_radius - self.hidden_speed * period
         limit = min(self.speed_limit, max(room, 0.0) / period)

@@ -39,11 +39,23 @@ def test_an_unknown_disk_across_the_path_is_found_and_driven_around() -> None:
     assert len(scan["last_scan"]) > 0
 
 
-def test_unseen_it_is_a_collision_with_the_true_world() -> None:
-    """A lidar that sees no farther than 0.13 m: the plan never learns of the disk, and the
-    true-world check ends the run where the robot's disk enters it."""
+def test_a_lidar_that_sees_less_than_the_robot_s_radius_holds_the_robot() -> None:
+    """A lidar that sees no farther than 0.13 m shows no free space beyond the robot's own
+    disk: the robot does not outrun its scan, so it does not move (docs/theory.md)."""
     scenario = load_scenario(EXAMPLE, {**PLANNED, "unknown_obstacles": ACROSS,
                                        "lidar": {"range_max": 0.13}})
+    run = run_scanned(scenario)
+    assert run.collision is None and run.status != "reached"
+    assert run.world["scan"]["least_sight_speed"] == 0.0
+    assert np.hypot(run["x"][-1] - run["x"][0], run["y"][-1] - run["y"][0]) < 1e-9
+
+
+def test_unseen_it_is_a_collision_with_the_true_world() -> None:
+    """A lidar looking back over a half circle: the plan never learns of the disk ahead
+    (and the speed rule is off, the scan being short of the full circle), and the
+    true-world check ends the run where the robot's disk enters it."""
+    scenario = load_scenario(EXAMPLE, {**PLANNED, "unknown_obstacles": ACROSS, "lidar": {
+        "field_of_view": 3.0, "mounting": [0.0, 0.0, 3.141592653589793]}})
     run = run_scanned(scenario)
     assert run.status == "collision"
     assert run.notes["unknown_obstacle"] == 0
