@@ -176,12 +176,20 @@ class NodeParameters:
         overrides = self.node._parameter_overrides  # rclpy has no public view of them
         empty = spec.kind in ("numbers", "texts") and not default
         if name in overrides:
+            given = overrides[name].value
+            array = spec.kind in ("numbers", "texts")
+            if given is None and array:
+                given = []  # `[]` in a params file (`ros2 param dump`'s) arrives with no type
             try:
-                value = spec.check(overrides[name].value)
+                value = spec.check(given)
             except ValueError as exc:
                 raise StartupError(f"parameter {name}: {exc}") from None
-            overrides[name] = (Parameter(name, spec.array_type, value) if empty
-                               else Parameter(name, value=value))
+            if array and not value:  # rclpy takes [] for bytes: declared by type, set below
+                del overrides[name]
+                empty = True
+            else:
+                overrides[name] = (Parameter(name, spec.array_type, value) if array
+                                   else Parameter(name, value=value))
         else:
             try:
                 spec.check(default)
