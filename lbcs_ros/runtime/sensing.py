@@ -58,6 +58,9 @@ BLOCKING_SHARE = 0.5
 
 # Layer cells per robot radius by default: fine against the robot, few disks for (24).
 CELLS_PER_RADIUS = 10.0
+# At most this many cells a side (about 4 million in all): a wider world gets coarser cells,
+# not a grid that outgrows the memory (a world the paper allows may span 30,000 km).
+MAX_LAYER_SIDE = 2048
 
 # A track is still (its cells go to the layer) when its estimated speed is below this
 # (m/s: a disk this slow moves less than 5 cm in a second) after STILL_HITS hits.
@@ -83,7 +86,8 @@ def world_layer(scenario: Scenario, resolution: float | None = None,
     """An obstacle layer covering what the lidar can see of the scenario's world.
 
     With a map: aligned with the map's grid (its occupied cells known). Without: a square
-    of its own around start, target and every disk, grown by the lidar's range.
+    of its own around start, target and every disk, grown by the lidar's range, with cells
+    coarser than `resolution` where the square would be more than MAX_LAYER_SIDE cells wide.
     `known_margin` (cells) defaults to 1 with a map or a noisy lidar, else 0."""
     if scenario.world_map is not None:
         grid = scenario.world_map.grid()
@@ -98,6 +102,9 @@ def world_layer(scenario: Scenario, resolution: float | None = None,
     ys = [scenario.start[1], scenario.target[1], *(disks[:, 1] - disks[:, 2]),
           *(disks[:, 1] + disks[:, 2])]
     half = 0.5 * max(max(xs) - min(xs), max(ys) - min(ys)) + reach + res
+    if 2.0 * half > MAX_LAYER_SIDE * res:
+        res = 2.0 * half / MAX_LAYER_SIDE
+        half += res
     own = ObstacleLayer.around((0.5 * (max(xs) + min(xs)), 0.5 * (max(ys) + min(ys))), half,
                                res)
     # The cells the known disks meet are known: a return from a known disk is not new.

@@ -7,13 +7,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import yaml
 from conftest import SCENARIOS
 
 from lbcs_ros.core.integration import COLUMNS, X, Y
 from lbcs_ros.perception.transforms import NS, Pose2D
 from lbcs_ros.runtime.scanned_run import ScanLoop, run_scanned
-from lbcs_ros.runtime.sensing import Sensing, TrueWorld
-from lbcs_ros.scenario import load_scenario
+from lbcs_ros.runtime.sensing import MAX_LAYER_SIDE, Sensing, TrueWorld, world_layer
+from lbcs_ros.scenario import load_scenario, parse_scenario
 
 pytestmark = pytest.mark.ros_free
 
@@ -150,3 +151,15 @@ def test_an_unknown_wall_is_not_tracked_and_goes_to_the_layer() -> None:
     assert sensing.tracker is not None and not np.isin(
         sensing.tracker.confirmed(tentative=True).disks[:, 1].round(), [8.0]).any()
     assert all(len(s.tracks) <= 1 for s in seen)  # the moving disk's, at most
+
+
+def test_a_world_of_30000_km_gets_a_coarser_layer_not_one_that_outgrows_the_memory() -> None:
+    """The fuzz found it: moving_scanned with its obstacles drawn over 30,000 km asked for a
+    grid of 6e8 cells a side. The layer keeps at most MAX_LAYER_SIDE (+2) cells a side."""
+    path = SCENARIOS / "moving_scanned.yaml"
+    data = yaml.safe_load(path.read_text())
+    data["obstacles"]["random"]["area"] = [0.0, 30.0, 0.0, 3.0e7]
+    layer = world_layer(parse_scenario(data))
+    assert max(layer.marked.shape) <= MAX_LAYER_SIDE + 2
+    small = world_layer(parse_scenario(yaml.safe_load(path.read_text())))
+    assert small.resolution == pytest.approx(0.05)  # a world of 30 m keeps its cells
