@@ -42,6 +42,7 @@ from lbcs_ros.perception.scan import HIT, ScanPoints, unseen_distance
 from lbcs_ros.perception.transforms import NS, Pose2D
 from lbcs_ros.planning.landmarks import LandmarkPlan, PathRule
 from lbcs_ros.runtime.sensing import Sensing, TrueWorld
+from lbcs_ros.runtime.sim_world import moving_disks
 from lbcs_ros.scenario.build import build_system
 from lbcs_ros.scenario.build import run as run_system
 from lbcs_ros.scenario.model import Scenario
@@ -144,9 +145,7 @@ class ScanLoop:
         known = self.sensing.disks()
         moving = self.sensing.moving_obstacles(0.0)
         if moving:
-            t = self.sensing.tracks_time
-            known = np.vstack((known, [[m.position[0] + m.velocity[0] * t, m.position[1]
-                                        + m.velocity[1] * t, m.radius] for m in moving]))
+            known = np.vstack((known, moving_disks(moving, [self.sensing.tracks_time])[0]))
         period = self.period_steps * self.dt
         sight = unseen_distance(points, x, y, known, lidar.field_of_view / lidar.beams)
         room = sight - self.scenario.robot_radius - self.hidden_speed * period
@@ -169,8 +168,8 @@ class ScanLoop:
         t = k * self.dt
         r_a = self.scenario.robot_radius
         moving = []
-        for m, r_fit in zip(world.moving_obstacles, fitted, strict=True):
-            cx, cy = m.position[0] + m.velocity[0] * t, m.position[1] + m.velocity[1] * t
+        centres = moving_disks(world.moving_obstacles, [t])[0]
+        for m, r_fit, (cx, cy, _) in zip(world.moving_obstacles, fitted, centres, strict=True):
             room = math.hypot(x - cx, y - cy) - r_a
             radius = m.radius
             if radius >= 0.9 * room:
