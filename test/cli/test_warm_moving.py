@@ -5,26 +5,16 @@ otherwise compile them for seconds while a real-time simulator drives on."""
 
 from __future__ import annotations
 
-import subprocess
-import sys
-
 import pytest
+from warm_check import assert_warm_compiles
 
 from lbcs_ros.core import jit
-
-_CHECK = """
-from lbcs_ros.cli.warm import warm_kernels
-from lbcs_ros.core import guard, integration, motion
-warm_kernels()
-kernels = [motion.place_obstacles, motion.moving_centres, guard.moving_guard_scale,
-           integration.held_moving_contact, integration.segment_hits_disks]
-missing = [k.__name__ for k in kernels if not k.signatures]
-assert not missing, missing
-"""
 
 
 @pytest.mark.skipif(not jit.ENABLED, reason="LBCS_JIT=0: nothing is compiled")
 def test_warm_compiles_the_moving_obstacles_entry_points() -> None:
-    done = subprocess.run([sys.executable, "-c", _CHECK], capture_output=True, text=True,
-                          timeout=600)
-    assert done.returncode == 0, done.stderr[-2000:]
+    assert_warm_compiles([
+        ("lbcs_ros.core.motion", "place_obstacles"), ("lbcs_ros.core.motion", "moving_centres"),
+        ("lbcs_ros.core.guard", "moving_guard_scale"),
+        ("lbcs_ros.core.integration", "held_moving_contact"),
+        ("lbcs_ros.core.integration", "segment_hits_disks")])
