@@ -66,8 +66,25 @@ one_at_a_time() {
     fi
 }
 
+# pip of the venv; the ROS wheels re-exec the interpreter once (via a .pth file) to set
+# LD_LIBRARY_PATH, and a guard variable inherited from another venv's python would skip that.
+unset _ROS_WHEELS_BOOTSTRAP_COMPLETE
+pip=("$venv/bin/python" -m pip --disable-pip-version-check)
+export PIP_NO_INPUT=1
+# --no-build-isolation: build with the pinned setuptools already in the venv (no extra download).
+# It writes lbcs_ros.egg-info into the checkout: one venv at a time.
+editable() {
+    one_at_a_time "${pip[@]}" install -q --no-build-isolation -e "$repo" >&2
+}
+
 if [[ ${SETUP_ENV_FRESH:-0} != 1 && -x $venv/bin/python && -f $stamp && $(<"$stamp") == "$hash" ]]; then
     echo "setup_env: $venv is up to date" >&2
+    # A venv kept outside the clone (.ci/run's cache) last installed another checkout.
+    installed=$("$venv/bin/python" -c \
+        'import importlib.util as u; s = u.find_spec("lbcs_ros"); print(s.origin if s else "")')
+    if [[ $installed != "$repo/lbcs_ros/__init__.py" ]]; then
+        timed "editable install (was ${installed:-none})" editable
+    fi
     timed "ros2 tools" ros2_tools
     timed "lbcs warm" warm
     echo "$venv"
@@ -81,15 +98,8 @@ if [[ ! -x $venv/bin/python ]]; then
 fi
 rm -f "$stamp"
 
-# The ROS wheels re-exec the interpreter once (via a .pth file) to set LD_LIBRARY_PATH; a
-# guard variable inherited from another venv's python would skip that, so drop it.
-unset _ROS_WHEELS_BOOTSTRAP_COMPLETE
-pip=("$venv/bin/python" -m pip --disable-pip-version-check)
-export PIP_NO_INPUT=1
 timed "pip install of the pins" "${pip[@]}" install -q -r "$base_req" -r "$distro_req" >&2
-# --no-build-isolation: build with the pinned setuptools already in the venv (no extra download).
-# It writes lbcs_ros.egg-info into the checkout: one venv at a time.
-timed "editable install" one_at_a_time "${pip[@]}" install -q --no-build-isolation -e "$repo" >&2
+timed "editable install" editable
 
 timed "ros2 tools" ros2_tools
 timed "lbcs warm" warm

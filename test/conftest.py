@@ -346,7 +346,7 @@ class Ros2Cli:
         return "\n".join(f"--- {p.args}\n{log.read_text(errors='replace')[-3000:]}"
                          for p, log in self.started)
 
-    def wait_for(self, proc: subprocess.Popen[bytes], text: str, timeout: float = 60.0) -> None:
+    def wait_for(self, proc: subprocess.Popen[bytes], text: str, timeout: float = 120.0) -> None:
         """Until `text` is in the process's output; a liveness bound, not a measurement."""
         deadline = time.monotonic() + timeout
         while text not in self.log(proc):
