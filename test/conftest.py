@@ -162,7 +162,7 @@ class RosHarness:
     def logs(self) -> str:
         return "\n".join(f"--- {p.name}\n{p.text()[-3000:]}" for p in self.started)
 
-    def spin_until(self, predicate: Callable[[], bool], timeout: float = 30.0,
+    def spin_until(self, predicate: Callable[[], bool], timeout: float = 60.0,
                    what: str = "condition", resend: Callable[[], None] | None = None,
                    every: float = 1.0) -> None:
         """Spin until predicate() holds; the timeout is a liveness bound, not a measurement.

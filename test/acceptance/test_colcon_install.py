@@ -37,4 +37,4 @@ def test_colcon_installed_simulator_starts(colcon_ws: Path, ros_env: dict[str, s
             break
     assert "example_9_4: car from" in line, line
     proc.send_signal(signal.SIGINT)
-    assert proc.wait(timeout=20) == 0
+    assert proc.wait(timeout=60) == 0

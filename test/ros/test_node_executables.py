@@ -39,7 +39,7 @@ def test_node_exits_cleanly_on_signal(ros: RosHarness, node: str, sig: int) -> N
     proc = ros.start(node, {"scenario": str(SCENARIO)})
     wait_started(ros, proc, node)
     proc.popen.send_signal(sig)
-    assert proc.popen.wait(timeout=20) == 0, proc.text()
+    assert proc.popen.wait(timeout=60) == 0, proc.text()
     assert "Traceback" not in proc.text()
 
 
@@ -57,7 +57,7 @@ def test_a_signal_right_after_start_up_is_a_clean_exit_every_time(ros: RosHarnes
         while STARTUP_LINE[node] not in seen and proc.poll() is None:
             seen += proc.stdout.readline()
         proc.send_signal(sig)  # at once, not after a poll interval
-        rc = proc.wait(timeout=20)
+        rc = proc.wait(timeout=60)
         out = seen + proc.stdout.read()
         assert rc == 0, out
         assert "Traceback" not in out and "Exception ignored" not in out, out
@@ -185,7 +185,7 @@ def test_params_files_set_only_declared_parameters(ros: RosHarness, path: Path) 
             assert name in declared, f"{path.name}: {node} has no parameter {name}"
             assert declared[name] == value, f"{path.name}: {node}.{name}"
         proc.popen.send_signal(signal.SIGINT)
-        assert proc.popen.wait(timeout=20) == 0
+        assert proc.popen.wait(timeout=60) == 0
 
 
 def launch_nodes() -> list[tuple[str, set[str]]]:

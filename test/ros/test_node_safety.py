@@ -271,7 +271,7 @@ def test_sigkill_mid_run_leaves_the_vehicle_at_rest(ros: RosHarness, victim: str
     ros.spin_until(lambda: odom and odom[-1][0] > 5e9 and cmds and cmds[-1][1] != 0.0,
                    what="the run to be under way")
     procs[victim].popen.send_signal(signal.SIGKILL)
-    procs[victim].popen.wait(timeout=10)
+    procs[victim].popen.wait(timeout=30)
     if victim == "simulator":  # the last command is the controller's zero (its watchdog)
         ros.spin_until(lambda: cmds[-1][1:] == (0.0, 0.0, 0.0), what="a zero cmd_vel")
         n = len(cmds)

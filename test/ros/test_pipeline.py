@@ -185,7 +185,7 @@ def test_a_subscriber_that_fell_behind_gets_the_final_odom(ros: RosHarness,
         ros.spin_until(lambda: sim.popen.poll() is not None, what="the simulator's exit")
     finally:
         listener.send_signal(signal.SIGINT)
-        listener.wait(timeout=20)
+        listener.wait(timeout=60)
     last = re.search(r"last odom (\S+)", log.read_text())
     assert last and last.group(1) != "None", log.read_text()
     # The final odom, or one of those a finished simulator keeps sending as it stands

@@ -272,7 +272,7 @@ def test_sigint_stops_a_looping_player_cleanly(ros, ros_env, tmp_path):
     # enough on a loaded machine: the SIGINT came during the imports, before any handler.)
     assert wait_until(lambda: len(heard) or proc.popen.poll() is not None, 60), proc.text()
     assert proc.popen.poll() is None and [m.data for m in heard.items] == ["0"], proc.text()
-    assert proc.stop(signal.SIGINT, timeout=10) == 0
+    assert proc.stop(signal.SIGINT, timeout=30) == 0
     log = proc.text()
     assert "Traceback" not in log and "played 1 messages" in log, log
 

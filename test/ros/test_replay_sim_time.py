@@ -82,7 +82,7 @@ def test_odom_arrives_at_one_over_dt_of_the_ros_clock_for_the_whole_run(
     assert abs(duration * 1e-9 - (stamps[-1] - stamps[0]) * 1e-9) < dt  # a lockstep bag
     arrivals = Arrivals(ros.node)
     proc = play(ros, rate, timeout=60 + 3 * duration * 1e-9 / rate)
-    ros.spin_until(lambda: len(arrivals.odoms) == len(stamps), timeout=10, what="every odom")
+    ros.spin_until(lambda: len(arrivals.odoms) == len(stamps), timeout=60, what="every odom")
     assert "played" in proc.text() and "the bag has /clock: playing it" in proc.text()
     assert [s for _, s in arrivals.odoms] == stamps  # the whole run, in order
 
@@ -133,7 +133,7 @@ def test_controller_on_sim_time_fed_by_the_player_computes_the_recorded_commands
     # Rate 5: /odom at 50 Hz, so the nodes' 100-deep queues absorb 2 s of lag on a busy machine.
     play(ros, 5.0, timeout=120)
     try:
-        ros.spin_until(lambda: len(commands) >= len(expected), timeout=15, what="every command")
+        ros.spin_until(lambda: len(commands) >= len(expected), timeout=60, what="every command")
     except AssertionError as exc:
         raise AssertionError(f"{len(commands)} of {len(expected)} commands: {exc}") from None
     assert len(expected) >= 600

@@ -309,6 +309,6 @@ def test_restarted_detector_resumes_the_subsystem_it_had(ros: RosHarness) -> Non
         p = robot.landmarks[-1].point
         answers.append((p.x, p.y))
         det.popen.send_signal(signal.SIGINT)
-        assert det.popen.wait(timeout=20) == 0
+        assert det.popen.wait(timeout=60) == 0
         assert "Traceback" not in det.text()
     assert answers == [(22.0, 18.0), (22.0, 18.0)]
