@@ -10,7 +10,10 @@ interpreted: nothing to compile.
 from __future__ import annotations
 
 import argparse
+import multiprocessing
+import os
 import time
+from concurrent.futures import ProcessPoolExecutor
 from typing import Any
 
 import numpy as np
@@ -43,12 +46,34 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Compile every numba kernel of the core and the nodes into numba's cache "
         "(__pycache__ beside the sources, or NUMBA_CACHE_DIR), so that later processes, the "
         "nodes among them, start without compiling. With LBCS_JIT=0 there is nothing to do.")
-    p.set_defaults(func=lambda _args: main())
+    p.add_argument("--jobs", type=_jobs, default=None, metavar="N",
+                   help="processes that compile side by side (default: one per core, at most "
+                   "one per group of kernels)")
+    p.set_defaults(func=lambda args: main(args.jobs))
 
 
-def main() -> int:
+def _jobs(text: str) -> int:
+    try:
+        jobs = int(text)
+    except ValueError:
+        jobs = 0
+    if jobs < 1:
+        raise argparse.ArgumentTypeError(f"must be a whole number of at least 1, got {text!r}")
+    return jobs
+
+
+def main(jobs: int | None = None) -> int:
     start = time.perf_counter()
-    warm_kernels()
+    jobs = min(jobs or os.cpu_count() or 1, len(WARM_GROUPS))
+    if jobs == 1 or not jit.ENABLED:
+        warm_kernels()
+    else:
+        # numba compiles in one thread; groups in processes of their own use every core, and
+        # each writes its kernels' cache files whole (numba renames them into place).
+        spawn = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(jobs, mp_context=spawn) as pool:
+            for _ in pool.map(warm_group, range(len(WARM_GROUPS))):
+                pass
     what = "compiled or loaded" if jit.ENABLED else "interpreted (LBCS_JIT=0): nothing to compile"
     print(f"lbcs warm: kernels {what} in {time.perf_counter() - start:.1f} s")
     return 0
@@ -60,47 +85,57 @@ def warm_kernels() -> None:
     The nodes' entry points too (`System`, the rules, frames, `plant_step`, the lidar and
     the obstacle layer), with the argument types they are called with.
     """
-    base = {"start": [0.0, 0.0, 0.3], "target": {"position": [10.0, 10.0], "radius": 0.5},
-            "robot_radius": 0.5, "obstacles": [[5.0, 4.0, 1.0]],
-            "gains": {"gamma": 0.05, "beta": 0.001, "epsilon": 0.1},
-            "integration": {"dt": 0.1, "t_final": 1.0}}
-    car = {"eta": 4.0, "l": 2.0, "v_max": 1.0, "chi": 1.0}
-    worlds = [
-        {"model": "point_mass", "rule": "hierarchical", "landmarks": [[3.0, 3.0, 0.5]],
-         "gains": {**base["gains"], "alpha": 0.1}},
-        {"model": "car", "car": car, "rule": "detection", "landmarks": [[3.0, 3.0, 0.5]],
-         "detection": {"range": 5.0, "half_angle": 0.8}, "gains": {**base["gains"], "lambda": 0.1}},
-        {"model": "car", "car": {**car, "steering": "feasible"}, "rule": "hierarchical",
-         "landmarks": [], "gains": {**base["gains"], "alpha": 0.1},
-         "escape": {"enabled": True}, "limits": {"max_accel": 1.0}},
-    ]
-    for world in worlds:
-        scenario = parse_scenario({**base, "name": "warm", **world}, source="<warm>")
-        for mode in MODES:
-            if mode == "sampled" or not scenario.limits.enabled:
-                scenario.run(mode=mode)
-        system = scenario.build_system()
-        pose = scenario.start
-        sub = system.select(pose)
-        system.controller_output(pose, sub)
-        system.steering_angle((0.5, 0.1))
-        system.field.value(1.0, 1.0, sub)
-        system.field.barriers(1.0, 1.0)
-        system.subsystem_at_point(3.0, 3.0)
-        detected = getattr(system.rule, "detected", None)
-        if detected is not None:
-            detected(1.0, 1.0)
-        new = plant_step(system, pose, (0.5, 0.0, 0.1), 0.1)
-        segment_hits_obstacle(system, pose, new)
-        step_closed_loop(system.field.data, system.law, system.rule.data, *pose, 0.1)
-        scenario.limits.apply((0.0, 0.0), (0.5, 0.1), 0.1, scenario.model)
-        CommandGuard(scenario.guard, 0.1).scaled(system, pose, (0.5, 0.1))  # the controller
-        motion_clearance(system.field.data.obstacles, system.model == "car", system.law.eta,
-                         *pose, 0.5, 0.1, 0.1)  # lbcs bag export
+    for index in range(len(WARM_GROUPS)):
+        warm_group(index)
+
+
+def warm_group(index: int) -> None:
+    """One group of `WARM_GROUPS` (a process of `lbcs warm --jobs` runs some of them)."""
+    WARM_GROUPS[index]()
+
+
+_BASE: dict[str, Any] = {
+    "start": [0.0, 0.0, 0.3], "target": {"position": [10.0, 10.0], "radius": 0.5},
+    "robot_radius": 0.5, "obstacles": [[5.0, 4.0, 1.0]],
+    "gains": {"gamma": 0.05, "beta": 0.001, "epsilon": 0.1},
+    "integration": {"dt": 0.1, "t_final": 1.0}}
+_CAR = {"eta": 4.0, "l": 2.0, "v_max": 1.0, "chi": 1.0}
+_WORLDS: list[dict[str, Any]] = [
+    {"model": "point_mass", "rule": "hierarchical", "landmarks": [[3.0, 3.0, 0.5]],
+     "gains": {**_BASE["gains"], "alpha": 0.1}},
+    {"model": "car", "car": _CAR, "rule": "detection", "landmarks": [[3.0, 3.0, 0.5]],
+     "detection": {"range": 5.0, "half_angle": 0.8}, "gains": {**_BASE["gains"], "lambda": 0.1}},
+    {"model": "car", "car": {**_CAR, "steering": "feasible"}, "rule": "hierarchical",
+     "landmarks": [], "gains": {**_BASE["gains"], "alpha": 0.1},
+     "escape": {"enabled": True}, "limits": {"max_accel": 1.0}},
+]
+
+
+def warm_world(world: dict[str, Any]) -> None:
+    """A model's kernels: every integration mode, and the entry points the nodes call."""
+    scenario = parse_scenario({**_BASE, "name": "warm", **world}, source="<warm>")
+    for mode in MODES:
+        if mode == "sampled" or not scenario.limits.enabled:
+            scenario.run(mode=mode)
+    system = scenario.build_system()
+    pose = scenario.start
+    sub = system.select(pose)
+    system.controller_output(pose, sub)
+    system.steering_angle((0.5, 0.1))
+    system.field.value(1.0, 1.0, sub)
+    system.field.barriers(1.0, 1.0)
+    system.subsystem_at_point(3.0, 3.0)
+    detected = getattr(system.rule, "detected", None)
+    if detected is not None:
+        detected(1.0, 1.0)
+    new = plant_step(system, pose, (0.5, 0.0, 0.1), 0.1)
+    segment_hits_obstacle(system, pose, new)
+    step_closed_loop(system.field.data, system.law, system.rule.data, *pose, 0.1)
+    scenario.limits.apply((0.0, 0.0), (0.5, 0.1), 0.1, scenario.model)
+    CommandGuard(scenario.guard, 0.1).scaled(system, pose, (0.5, 0.1))  # the controller
+    motion_clearance(system.field.data.obstacles, system.model == "car", system.law.eta,
+                     *pose, 0.5, 0.1, 0.1)  # lbcs bag export
     quaternion_to_yaw(*yaw_to_quaternion(0.5))
-    warm_moving({**base, "name": "warm", **worlds[0]})
-    warm_perception()
-    warm_maps()
 
 
 def warm_moving(world: dict[str, Any]) -> None:
@@ -144,3 +179,11 @@ def warm_maps() -> None:
     grid = OccupancyMap(data, 0.05, (0.0, 0.0, 0.0))
     cover_disks(grid)
     cell_clearance(grid, np.array([[0.01, 0.01], [0.39, 0.29]]), 0.1)
+
+
+WARM_GROUPS: list[Any] = [
+    *(lambda world=world: warm_world(world) for world in _WORLDS),
+    lambda: warm_moving({**_BASE, "name": "warm", **_WORLDS[0]}),
+    warm_perception,
+    warm_maps,
+]

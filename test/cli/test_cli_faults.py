@@ -66,6 +66,7 @@ def simulate_args(path: Path) -> list[str]:
     ["bag", "export", "x"], ["sweep", "s.yaml", "--workers", "0"], ["plot", "r.csv"],
     ["demo", "--timeout", "0"], ["demo", "--timeout", "nan"], ["demo", "--timeout", "-5"],
     ["demo", "--timeout", "inf"], ["demo", "--realtime", "--time-scale", "0"],
+    ["warm", "--jobs", "0"], ["warm", "--jobs", "two"],
 ])
 def test_a_usage_error_is_one_line_and_exit_2(capsys: pytest.CaptureFixture[str],
                                               argv: list[str]) -> None:
