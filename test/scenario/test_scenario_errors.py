@@ -36,7 +36,14 @@ def mutate(data: dict, dotted: str, value: object) -> dict:
     return data
 
 
-DELETE = object()
+class _Delete:
+    """The field is removed (its repr is a stable test id: pytest-xdist's workers compare them)."""
+
+    def __repr__(self) -> str:
+        return "deleted"
+
+
+DELETE = _Delete()
 NAN, INF = float("nan"), float("inf")
 
 CASES = [
