@@ -79,8 +79,9 @@ editable() {
 
 if [[ ${SETUP_ENV_FRESH:-0} != 1 && -x $venv/bin/python && -f $stamp && $(<"$stamp") == "$hash" ]]; then
     echo "setup_env: $venv is up to date" >&2
-    # A venv kept outside the clone (.ci/run's cache) last installed another checkout.
-    installed=$("$venv/bin/python" -c \
+    # A venv kept outside the clone (.ci/run's cache) last installed another checkout. Asked
+    # from / without PYTHONPATH: a checkout in the working folder would answer for the venv.
+    installed=$(cd / && env -u PYTHONPATH "$venv/bin/python" -c \
         'import importlib.util as u; s = u.find_spec("lbcs_ros"); print(s.origin if s else "")')
     if [[ $installed != "$repo/lbcs_ros/__init__.py" ]]; then
         timed "editable install (was ${installed:-none})" editable
