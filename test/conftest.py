@@ -93,11 +93,34 @@ _BASE = int(os.environ.get("ROS_DOMAIN_ID", str(1 + os.getpid() % 50)))
 _NEXT = [_BASE]
 
 
+# Domains where a participant without a claim was seen (another pipeline, not a test of
+# ours), with when it was last seen. A pipeline run again and again on one domain leaves it
+# free for a moment between two runs, and a test that took it then would hear the next run
+# (seen: another cmd_vel reader matched a lockstep controller, which answered once more).
+# Such a domain is left alone for STRANGER_MEMORY s after it was last seen busy.
+_STRANGERS: dict[int, float] = {}
+STRANGER_MEMORY = 300.0
+
+
+def _strangers() -> set[int]:
+    """The domains a stranger held within STRANGER_MEMORY s (this sighting included)."""
+    from lbcs_ros.ros import dds
+
+    ports = {s.port for s in dds.udp_sockets()}
+    now = time.monotonic()
+    for domain in dds.domains_in_use():
+        if dds.PORT_BASE + dds.DOMAIN_GAIN * domain + dds.CLAIM_OFFSET not in ports:
+            _STRANGERS[domain] = now
+    return {d for d, seen in _STRANGERS.items() if now - seen < STRANGER_MEMORY}
+
+
 def _next_domain_id() -> tuple[int, socket.socket]:
     """A free domain (wrapping in 1..100) and its claim, held while the test runs."""
     from lbcs_ros.ros import dds
 
-    skip: set[int] = set()
+    skip = _strangers()
+    if len(skip) > (dds.LAST_DOMAIN - dds.FIRST_DOMAIN) // 2:
+        skip = set()  # a crowded machine: any free domain, as before
     while True:
         domain = dds.pick_domain(_NEXT[0], skip)
         _NEXT[0] = domain + 1

@@ -179,14 +179,16 @@ def test_lockstep_answers_again_a_subscriber_that_came_after_the_answer(ros: Ros
         ros.spin_until(lambda: answers(sent[-1]), what=f"odom {sent[-1]} answered")
 
     all_answered()
-    before = answers(0)
-    # Odom 0 twice more: one of the two is the second copy since its answer last went out
-    # (that answer was lost) and is answered; never both (a Twist has no stamp: an answer
-    # too many shifts the lockstep by a step).
+    last = sent[-1]
+    before = answers(last)
+    # The newest odom twice more (a simulator sends its step's odom again, never an older
+    # one: an earlier stamp is a restart, `runtime.odometry`): the second of the two is the
+    # third copy since its answer went out (that answer was lost) and is answered; the first
+    # is not (a Twist has no stamp: an answer too many shifts the lockstep by a step).
     for _ in range(2):
-        send(0)
-        all_answered()
-    assert answers(0) == before + 1
+        send(last)
+    all_answered()  # the next odom's answer: both copies were handled (one writer, in order)
+    assert answers(last) == before + 1
     assert robot.commands[0].linear.x != 0.0
 
 

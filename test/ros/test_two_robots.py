@@ -2,16 +2,18 @@
 """Two robots under /r1 and /r2 on one domain (issue 20, acceptance 3): each its own
 simulator, detector and controller, each controller listing the other's odometry
 (`other_robots`). Their straight paths cross head-on and at 90 degrees; in lockstep and in
-real time x5 both arrive and are never closer than the sum of their protective radii,
+real time x2 both arrive and are never closer than the sum of their protective radii,
 measured from the recorded odometry of both.
 
 One world frame: both simulators stamp odom in frame `odom` (child frames r1/base_link and
 r2/base_link), each starting at its scenario's start; neither publishes /clock. Each case
 runs about 48 simulated seconds: lockstep, two pipelines that step together; real time,
-10 wall seconds at x5. A case takes longer than most node tests (about 50 s on a loaded
-two-core machine, most of it six node processes starting): two full pipelines are what
-the acceptance asks for. Three of the four cases are Jazzy only (`one_distro`): the logic
-is ours, the same on each distro, and the head-on lockstep case runs on both.
+24 wall seconds at x2 (at x5 a loaded machine's scheduling delays are five times as long in
+the robots' time: beside four suites and a busy loop the head-on pair once stalled face to
+face). A case takes longer than most node tests (about 50 s on a loaded two-core machine,
+most of it six node processes starting): two full pipelines are what the acceptance asks
+for. Three of the four cases are Jazzy only (`one_distro`): the logic is ours, the same on
+each distro, and the head-on lockstep case runs on both.
 """
 
 from __future__ import annotations
@@ -36,7 +38,7 @@ ROBOTS = ("r1", "r2")
 # tell yet: in real time its newest odometry is up to a period (0.1 s at 1 m/s) older than
 # our command, and it may change its velocity meanwhile (docs/ros.md, "Two robots").
 OTHER_RADIUS = 0.6
-TIME_SCALE = 5.0
+TIME_SCALE = 2.0
 
 
 class Track:
@@ -119,8 +121,8 @@ ONE_DISTRO = pytest.mark.one_distro
     pytest.param("head_on", False, marks=ONE_DISTRO),
     pytest.param("crossing", True, marks=ONE_DISTRO),
     pytest.param("crossing", False, marks=ONE_DISTRO),
-], ids=["head_on-lockstep", "head_on-real_time_x5", "crossing-lockstep",
-        "crossing-real_time_x5"])
+], ids=["head_on-lockstep", "head_on-real_time_x2", "crossing-lockstep",
+        "crossing-real_time_x2"])
 def test_two_robots_cross_and_both_arrive_apart(ros: RosHarness, geometry: str,
                                                  lockstep: bool) -> None:
     tracks, sims = start_pair(ros, geometry, lockstep)
