@@ -300,15 +300,20 @@ def test_restarted_detector_resumes_the_subsystem_it_had(ros: RosHarness) -> Non
     for run in range(2):
         det = ros.start("landmark_detector", {"scenario": str(SCENARIO_9_3)},
                         name=f"landmark_detector_{run}")
-        n = len(robot.landmarks)
-        # Until the new process is matched (the old one lingers in discovery for a while).
+        # Until the new process answers this run's odom (stamped t = run s): a landmark the
+        # old one sent for its last odom can still be on its way (seen under load: the new
+        # one was signalled while it was importing numpy).
+        def this_runs(run: int = run) -> list[PointStamped]:
+            return [m for m in robot.landmarks if (m.header.stamp.sec, m.header.stamp.nanosec)
+                    == (run, 0)]
+
         for _ in range(150):
             robot.odom.publish(odometry(run, *here, 0.0))
             ros.spin_for(0.2)
-            if len(robot.landmarks) > n:
+            if this_runs():
                 break
-        assert len(robot.landmarks) > n, det.text()
-        p = robot.landmarks[-1].point
+        assert this_runs(), det.text()
+        p = this_runs()[-1].point
         answers.append((p.x, p.y))
         det.popen.send_signal(signal.SIGINT)
         assert det.popen.wait(timeout=60) == 0
