@@ -15,6 +15,7 @@ from conftest import RosHarness
 from lbcs_ros.scenario import parse_scenario
 
 pytest.importorskip("rclpy")
+from run_monitor import poses
 from test_pipeline import run_pipeline
 
 # Our own planner and guard through the nodes: the same on each distro,
@@ -34,12 +35,6 @@ def world_file(tmp_path: Path, which: str) -> tuple[hw.HardWorld, Path]:
     mapping = world.mapping("sampled", t_final=90.0)
     path.write_text(yaml.safe_dump(mapping), encoding="utf-8")
     return world, path
-
-
-def poses(odom: list[tuple[int, float, float, float]]) -> np.ndarray:
-    """(x, y, yaw) per stamp, in order: an odom the simulator sent again counts once."""
-    by_stamp = {o[0]: o[1:] for o in odom}
-    return np.array([by_stamp[k] for k in sorted(by_stamp)])
 
 
 @pytest.mark.parametrize("which", sorted(WORLDS))

@@ -74,7 +74,9 @@ def test_lockstep_pipeline_equals_core_sampled_mode(ros: RosHarness, name: str,
     expected = load_scenario(SCENARIOS / f"{name}.yaml", overrides).run(mode="sampled")
     streams, sim = run_pipeline(ros, name, lockstep=True, overrides=overrides)
     assert "finished at t" in sim.text()
-    odom = np.array([o[1:] for o in streams.odom])
+    from run_monitor import poses
+
+    odom = poses(streams.odom)
     assert len(odom) == len(expected), ros.logs()
     assert np.max(np.abs(odom[:, 0] - expected["x"])) <= 1e-9
     assert np.max(np.abs(odom[:, 1] - expected["y"])) <= 1e-9

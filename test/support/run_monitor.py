@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
 from geometry_msgs.msg import PointStamped, Twist, TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
@@ -67,3 +68,10 @@ class RunMonitor(Node):
 
     def on_landmark(self, msg: PointStamped) -> None:
         self.streams.landmarks.append((stamp_ns(msg.header.stamp), msg.point.x, msg.point.y))
+
+
+def poses(odom: list[tuple[int, float, float, float]]) -> np.ndarray:
+    """(x, y, yaw) per stamp, in order: an odom the simulator sent again (lockstep, no
+    command yet) counts once."""
+    by_stamp = {o[0]: o[1:] for o in odom}
+    return np.array([by_stamp[k] for k in sorted(by_stamp)])
