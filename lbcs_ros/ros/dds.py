@@ -195,11 +195,16 @@ def pick_domain(start: int, skip: set[int] | frozenset[int] = frozenset()) -> in
                       f"all {len(busy)} are in use on this machine")
 
 
+def claim_port(domain: int) -> int:
+    """The port `claim` binds for `domain` (one RTPS leaves unused)."""
+    return PORT_BASE + DOMAIN_GAIN * domain + CLAIM_OFFSET
+
+
 def claim(domain: int) -> socket.socket | None:
     """Mark `domain` as in use for other pickers until the socket is closed (None: taken)."""
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     try:
-        sock.bind(("127.0.0.1", PORT_BASE + DOMAIN_GAIN * domain + CLAIM_OFFSET))
+        sock.bind(("127.0.0.1", claim_port(domain)))
     except OSError:
         sock.close()
         return None
