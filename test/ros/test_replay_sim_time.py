@@ -106,36 +106,46 @@ def test_odom_arrives_at_one_over_dt_of_the_ros_clock_for_the_whole_run(
 
 def test_controller_on_sim_time_fed_by_the_player_computes_the_recorded_commands(
         ros: RosHarness) -> None:
-    """The regression check, live: detector and controller (use_sim_time) on the replay."""
-    from geometry_msgs.msg import Twist
+    """The regression check, live: detector and controller (use_sim_time) on the replay.
+
+    The player does not wait for the nodes: on a busy machine a node more than its queue
+    (100 odoms, 2 s at rate 5) behind loses the oldest. Each command is stamped with the
+    odom it answers (TwistStamped) and must be the command the bag holds for that odom (the
+    switching rule and the law are functions of the pose), and the last odom's command
+    arrives (keep last holds the newest). The count is printed, never asserted."""
+    from geometry_msgs.msg import TwistStamped
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-    commands: list[tuple[float, float, float]] = []
+    commands: list[tuple[int, tuple[float, float, float]]] = []  # (odom stamp, twist)
     qos = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
     ros.node.create_subscription(
-        Twist, "/cmd_vel_live",
-        lambda m: commands.append((m.linear.x, m.linear.y, m.angular.z)), qos)
+        TwistStamped, "/cmd_vel_live",
+        lambda m: commands.append((_ns(m.header.stamp), (m.twist.linear.x, m.twist.linear.y,
+                                                          m.twist.angular.z))), qos)
     scenario = str(ROOT / "config" / "scenarios" / f"{BAG.name}.yaml")
     ros.start("landmark_detector", {"scenario": scenario, "use_sim_time": True})
     # lockstep: pair odom and action landmark by stamp (in real time the latest landmark
     # is used, one step behind at a switch).
-    # The bag's commands are plain Twist (recorded on Jazzy); Kilted defaults to TwistStamped.
     ros.start("controller", {"scenario": scenario, "use_sim_time": True, "lockstep": True,
-                             "stamped": False},
+                             "stamped": True},
               remaps={"cmd_vel": "/cmd_vel_live"})
     ros.spin_until(lambda: ros.node.count_publishers("/cmd_vel_live") >= 1
                    and ros.node.count_subscribers("/odom") >= 2
                    and ros.node.count_subscribers("/action_landmark") >= 1,
                    what="detector and controller")
     ros.spin_for(1.0)  # the far ends of those matches (what is sent before them is lost)
+    stamps, _, _ = recorded()
     _, streams, _ = read_streams(BAG)
-    expected = [c[1:] for c in streams.commands]
-    # Rate 5: /odom at 50 Hz, so the nodes' 100-deep queues absorb 2 s of lag on a busy machine.
-    play(ros, 5.0, timeout=120)
-    try:
-        ros.spin_until(lambda: len(commands) >= len(expected), timeout=60, what="every command")
-    except AssertionError as exc:
-        raise AssertionError(f"{len(commands)} of {len(expected)} commands: {exc}") from None
+    expected = dict(zip(stamps, (c[1:] for c in streams.commands), strict=True))
     assert len(expected) >= 600
-    diff = np.abs(np.array(commands[: len(expected)]) - np.array(expected))
-    assert diff.max() <= 1e-9, (int(diff.max(axis=1).argmax()), diff.max())
+    play(ros, 5.0, timeout=120)
+    ros.spin_until(lambda: any(s == stamps[-1] for s, _ in commands), timeout=60,
+                   what="the last odom's command")
+    answered = [s for s, _ in commands]
+    assert answered == sorted(set(answered)), "each odom answered once, in order"
+    assert set(answered) <= set(expected), "a command for no odom of the bag"
+    got = np.array([c for _, c in commands])
+    want = np.array([expected[s] for s in answered])
+    diff = np.abs(got - want)
+    assert diff.max() <= 1e-9, (answered[int(diff.max(axis=1).argmax())], diff.max())
+    print(f"{len(commands)} of {len(expected)} odoms answered, each as recorded")
