@@ -6,6 +6,7 @@
 - `chunk`: `Task`, the row columns and `run_chunk`, the swappable unit of work;
 - `backends`: this process, a local process pool, or a Dask cluster;
 - `store`: CSV (or Parquet) results appended per chunk;
+- `signals`: Ctrl-C held over code it must not cut (the pool's locks, a row's write);
 - `summary`: success rates with Wilson intervals, per gain set;
 - `runner`: `run_sweep`, resuming from what is already in the results file.
 """

@@ -21,6 +21,9 @@ from urllib.parse import urlsplit
 
 from lbcs_ros.sweep.chunk import ChunkFn, Row, Task, one_line
 from lbcs_ros.sweep.errors import SweepError
+from lbcs_ros.sweep.signals import deferred_signals
+
+WAKE = 0.1  # s: how long a held Ctrl-C may wait while chunks run
 
 
 class Backend(Protocol):
@@ -79,22 +82,31 @@ class PoolBackend:
                                          initializer=_ignore_sigint)
 
     def run(self, fn: ChunkFn, chunks: Sequence[list[Task]]) -> Iterator[list[Row]]:
+        # Ctrl-C never lands inside the pool's lock code (`sweep.signals`): this thread is
+        # in the pool only within `deferred_signals`, which it leaves every WAKE s.
         # The submits start the forkserver and the workers, which import for a while (long
         # on a loaded machine) before `_ignore_sigint` runs: a Ctrl-C to the process group
         # then was a KeyboardInterrupt traceback in them. They start with SIGINT blocked
-        # (the mask is inherited through fork and exec); here it waits until the submits
-        # are done, then reaches this process as usual.
-        blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
-        try:
-            pending: set[Future[list[Row]]] = {self._pool.submit(fn, c) for c in chunks}
-        finally:
-            signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
+        # (the mask is inherited through fork and exec).
+        with deferred_signals():
+            blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+            try:
+                pending: set[Future[list[Row]]] = {self._pool.submit(fn, c) for c in chunks}
+            finally:
+                signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
         while pending:
-            done, pending = wait(pending, return_when=FIRST_COMPLETED)
+            with deferred_signals():
+                done, pending = wait(pending, timeout=WAKE, return_when=FIRST_COMPLETED)
             for future in done:
-                yield future.result()
+                with deferred_signals():
+                    rows = future.result()
+                yield rows
 
     def cancel(self) -> None:
+        with deferred_signals():
+            self._cancel()
+
+    def _cancel(self) -> None:
         terminate = getattr(self._pool, "terminate_workers", None)  # Python >= 3.14
         if terminate is not None:
             terminate()
@@ -107,7 +119,8 @@ class PoolBackend:
             process.terminate()
 
     def close(self) -> None:
-        self._pool.shutdown(wait=True)
+        with deferred_signals():
+            self._pool.shutdown(wait=True)
 
 
 SCHEDULER_TIMEOUT = 10.0

@@ -18,14 +18,14 @@ import csv
 import importlib.util
 import io
 import os
-import signal
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import IO, Any, Protocol
 
 from lbcs_ros.io.files import decode_text
 from lbcs_ros.sweep.chunk import BOOL_COLUMNS, FLOAT_COLUMNS, GAIN_PREFIX, INT_COLUMNS, Row
 from lbcs_ros.sweep.errors import SweepError
+from lbcs_ros.sweep.signals import deferred_signals
 
 
 class Store(Protocol):
@@ -78,20 +78,6 @@ def parse_value(column: str, text: str) -> Any:
         except ValueError:
             return text
     return text
-
-
-@contextlib.contextmanager
-def deferred_signals() -> Iterator[None]:
-    """Hold SIGINT and SIGTERM until the block ends (POSIX main thread; else no-op)."""
-    try:
-        old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
-    except (AttributeError, ValueError, OSError):
-        yield
-        return
-    try:
-        yield
-    finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
 class CsvStore:
