@@ -154,15 +154,17 @@ def test_runtime_sets_are_applied_or_refused_as_read_only(ros: RosHarness) -> No
 # --- commands -------------------------------------------------------------------------------
 
 def test_huge_and_odd_odometry_never_kills_the_controller(ros: RosHarness) -> None:
-    """(1e200, 1e200) gets a zero command and a warning; the nodes live on."""
-    ctl = ros.start("controller", {"scenario": str(SCENARIO_9_3), **TWIST})
+    """(1e200, 1e200) gets a zero command and a warning; the nodes live on. Commands are
+    stamped: the answer to the huge odometry is the one with its stamp (under load a late
+    answer to the first question, asked again, came before it)."""
+    ctl = ros.start("controller", {"scenario": str(SCENARIO_9_3), "stamped": True})
     det = ros.start("landmark_detector", {"scenario": str(SCENARIO_9_3)})
-    robot = Robot(ros)
+    robot = Robot(ros, stamped=True)
     ros.spin_until(lambda: robot.connected_to_controller()
                    and robot.odom.get_subscription_count() >= 2, what="the nodes")
-    ros.spin_until(lambda: robot.ask(ros, 0.0, (0.0, 0.0, 0.0), (8.0, 3.0)).linear.x != 0.0,
-                   what="a command once the action landmark is in")
-    huge = robot.ask(ros, 0.1, (1e200, 1e200, 0.0), (8.0, 3.0))
+    ros.spin_until(lambda: robot.ask(ros, 0.0, (0.0, 0.0, 0.0), (8.0, 3.0)).twist.linear.x
+                   != 0.0, what="a command once the action landmark is in")
+    huge = robot.ask(ros, 0.1, (1e200, 1e200, 0.0), (8.0, 3.0)).twist
     assert (huge.linear.x, huge.angular.z) == (0.0, 0.0)
     odd = odometry(0.2, 1e-320, -1e154, 0.0)
     odd.pose.pose.orientation.z, odd.pose.pose.orientation.w = 3.0, 4.0  # not unit
@@ -170,10 +172,10 @@ def test_huge_and_odd_odometry_never_kills_the_controller(ros: RosHarness) -> No
     ros.spin_until(lambda: len(robot.commands) > n, what="the answer to odd odometry",
                    resend=lambda: robot.odom.publish(odd))
     # Still alive and commanding (answers to the odd odometry sent again may come first).
-    ros.spin_until(lambda: robot.commands[-1].linear.x != 0.0, what="a command again",
+    ros.spin_until(lambda: robot.commands[-1].twist.linear.x != 0.0, what="a command again",
                    resend=lambda: robot.odom.publish(odometry(0.3, 0.0, 0.0, 0.0)))
-    assert all(abs(c.linear.x) <= 1.0 for c in robot.commands)
-    assert all(finite(c) for c in robot.commands)
+    assert all(abs(c.twist.linear.x) <= 1.0 for c in robot.commands)
+    assert all(finite(c.twist) for c in robot.commands)
     wait_line(ros, ctl, "no finite command")
     assert ctl.popen.poll() is None and det.popen.poll() is None, ros.logs()
     assert "Traceback" not in ctl.text() + det.text()

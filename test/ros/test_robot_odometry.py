@@ -78,18 +78,24 @@ class Robot:
 
         They are sent again while no command comes: the controller answers a repeated stamp
         only when its first answer reached nobody (or is stamped), so the list stays in step.
+        Stamped commands are picked by stamp: under load an earlier question's late answer
+        may come first.
         """
         n = len(self.commands)
+        stamp = seconds_to_stamp(t)
 
         def send() -> None:
             if action_landmark is not None:
                 self.landmark.publish(landmark(t, *action_landmark))
             self.odom.publish(odometry(t, *pose))
 
+        def answers() -> list:
+            new = self.commands[n:]
+            return [c for c in new if c.header.stamp == stamp] if self.stamped else new
+
         send()
-        ros.spin_until(lambda: len(self.commands) > n, what=f"the command at t = {t:g}",
-                       resend=send)
-        return self.commands[n]
+        ros.spin_until(lambda: bool(answers()), what=f"the command at t = {t:g}", resend=send)
+        return answers()[0]
 
     def connected_to_controller(self) -> bool:
         return (self.odom.get_subscription_count() > 0
