@@ -108,8 +108,8 @@ def _strangers() -> set[int]:
 
     ports = {s.port for s in dds.udp_sockets()}  # read once: the domains come from these
     now = time.monotonic()
-    for domain in {dds.domain_of_port(port) for port in ports} - {None}:
-        if domain <= dds.LAST_DOMAIN and dds.claim_port(domain) not in ports:
+    for domain in dds.domains_in_use(ports):
+        if dds.claim_port(domain) not in ports:
             _STRANGERS[domain] = now
     return {d for d, seen in _STRANGERS.items() if now - seen < STRANGER_MEMORY}
 

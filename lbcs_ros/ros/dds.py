@@ -34,7 +34,7 @@ import shlex
 import socket
 import sys
 import time
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from xml.etree import ElementTree
@@ -172,9 +172,12 @@ def domain_of_port(port: int) -> int | None:
     return (port - PORT_BASE) // DOMAIN_GAIN
 
 
-def domains_in_use() -> set[int]:
-    """The domains of which a participant (or a claim) holds a port on this machine."""
-    found = {domain_of_port(s.port) for s in udp_sockets()}
+def domains_in_use(ports: Iterable[int] | None = None) -> set[int]:
+    """The domains of which a participant (or a claim) holds a port on this machine (of
+    `ports`, when given: the ports of one read of the socket table)."""
+    if ports is None:
+        ports = (s.port for s in udp_sockets())
+    found = {domain_of_port(port) for port in ports}
     return {d for d in found if d is not None and d <= LAST_DOMAIN}
 
 

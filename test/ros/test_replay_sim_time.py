@@ -134,12 +134,13 @@ def test_controller_on_sim_time_fed_by_the_player_computes_the_recorded_commands
                    and ros.node.count_subscribers("/action_landmark") >= 1,
                    what="detector and controller")
     ros.spin_for(1.0)  # the far ends of those matches (what is sent before them is lost)
-    stamps, _, _ = recorded()
     _, streams, _ = read_streams(BAG)
-    expected = dict(zip(stamps, (c[1:] for c in streams.commands), strict=True))
+    # a lockstep bag: command k answers odom k
+    expected = {o[0]: c[1:] for o, c in zip(streams.odom, streams.commands, strict=True)}
     assert len(expected) >= 600
+    last = streams.odom[-1][0]
     play(ros, 5.0, timeout=120)
-    ros.spin_until(lambda: any(s == stamps[-1] for s, _ in commands), timeout=60,
+    ros.spin_until(lambda: any(s == last for s, _ in commands), timeout=60,
                    what="the last odom's command")
     answered = [s for s, _ in commands]
     assert answered == sorted(set(answered)), "each odom answered once, in order"
