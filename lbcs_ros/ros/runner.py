@@ -30,7 +30,6 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.timer import Timer
 
 from lbcs_ros.bag.errors import BagError
-from lbcs_ros.core.jit import prepare_jit
 from lbcs_ros.ros.params import StartupError
 
 N = TypeVar("N", bound=Node)
@@ -181,7 +180,10 @@ def run_node(name: str, factory: Callable[[], N], args: Sequence[str] | None = N
     stop = StopSignals()  # before rclpy.init, which chains its handlers to these
     prepare: threading.Thread | None = None
     if body is None:  # the control nodes' kernels; the bag nodes compute nothing
-        # numba's compiler set-up overlaps rclpy's and the node's start-up and discovery.
+        # Imported here: the core brings numba (half a second of start-up), which the bag
+        # nodes never use. Its compiler set-up overlaps rclpy's and the node's start-up.
+        from lbcs_ros.core.jit import prepare_jit
+
         prepare = threading.Thread(target=prepare_jit, name="jit-prepare", daemon=True)
         prepare.start()
     node: N | None = None
