@@ -244,6 +244,18 @@ def test_simulator_without_tf2_msgs_warns_once_and_runs(ros_env: dict[str, str])
     assert len(warnings) == 1 and "tf2_msgs is not installed" in warnings[0], out
 
 
+@pytest.mark.parametrize("node", ["player", "recorder"])
+def test_bag_nodes_start_without_the_core(ros_env: dict[str, str], node: str) -> None:
+    """The bag nodes compute nothing: importing them must not bring in the core and numba
+    (half a second of CPU at each start; the node runner imported them for all nodes)."""
+    probe = (f"import sys, lbcs_ros.ros.nodes.{node}; "
+             "print(sorted(m for m in ('numba', 'lbcs_ros.core') if m in sys.modules))")
+    done = subprocess.run([sys.executable, "-c", probe], env=ros_env, capture_output=True,
+                          text=True, timeout=60)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "[]", done.stdout
+
+
 def test_stamped_default_follows_the_distro_as_nav2() -> None:
     from lbcs_ros.ros.cmd_vel import stamped_by_default
 
